@@ -1,0 +1,1 @@
+"""Evaluation: packing statistics, stress-strain metrics, statistics of strength."""

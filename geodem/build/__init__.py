@@ -1,0 +1,1 @@
+"""Building the model: size distributions, packings, bonds, clusters, shapes."""

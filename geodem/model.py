@@ -1,0 +1,153 @@
+"""Particles, bonds and specimens as structure-of-arrays, with lossless npz I/O.
+
+These are the plain data that every stage hands to the next: a packing is a
+:class:`Specimen` without bonds; the rock model adds bonds and clusters; the
+engines read a specimen and never change it.
+"""
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+FORMAT_VERSION = 1
+
+
+@dataclass
+class Particles:
+    """Spheres as arrays.
+
+    Attributes
+    ----------
+    pos : (N, 3) float64
+        Centre positions [m].
+    radius : (N,) float64
+        Radii [m].
+    density : float
+        Density [kg/m^3]; masses follow from it.
+    cluster : (N,) int32
+        Cluster id, -1 for a particle outside every cluster.
+    """
+    pos: np.ndarray
+    radius: np.ndarray
+    density: float
+    cluster: np.ndarray = None
+
+    def __post_init__(self):
+        self.pos = np.ascontiguousarray(self.pos, dtype=np.float64).reshape(-1, 3)
+        self.radius = np.ascontiguousarray(self.radius, dtype=np.float64).ravel()
+        if self.cluster is None:
+            self.cluster = np.full(len(self.radius), -1, dtype=np.int32)
+        self.cluster = np.ascontiguousarray(self.cluster, dtype=np.int32)
+        if not (len(self.pos) == len(self.radius) == len(self.cluster)):
+            raise ValueError("Particles: pos, radius and cluster differ in length")
+
+    def __len__(self):
+        return len(self.radius)
+
+    @property
+    def mass(self):
+        return self.density * (4.0 / 3.0) * np.pi * self.radius ** 3
+
+    def subset(self, index):
+        """The particles selected by a boolean mask or index array."""
+        return Particles(self.pos[index].copy(), self.radius[index].copy(), self.density,
+                         self.cluster[index].copy())
+
+
+@dataclass
+class Bonds:
+    """Normal-only breakable springs between particle pairs (i < j).
+
+    Attributes
+    ----------
+    i, j : (M,) int32
+        The bonded particles.
+    rest_length : (M,) float64
+        L of Eq. 5 [m].
+    stiffness : (M,) float64
+        k of Eq. 2 (times the cluster factor for cluster bonds) [N/m].
+    f_tension, f_compression : (M,) float64
+        Undamaged breaking forces of Eq. 6 [N].
+    breakable : (M,) bool
+        False for the unbreakable bonds inside a cluster.
+    """
+    i: np.ndarray
+    j: np.ndarray
+    rest_length: np.ndarray
+    stiffness: np.ndarray
+    f_tension: np.ndarray
+    f_compression: np.ndarray
+    breakable: np.ndarray
+
+    def __post_init__(self):
+        self.i = np.ascontiguousarray(self.i, dtype=np.int32)
+        self.j = np.ascontiguousarray(self.j, dtype=np.int32)
+        for name in ("rest_length", "stiffness", "f_tension", "f_compression"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.float64))
+        self.breakable = np.ascontiguousarray(self.breakable, dtype=bool)
+        n = len(self.i)
+        for name in ("j", "rest_length", "stiffness", "f_tension", "f_compression", "breakable"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"Bonds: {name} has length {len(getattr(self, name))}, not {n}")
+
+    def __len__(self):
+        return len(self.i)
+
+    @classmethod
+    def empty(cls):
+        z = np.zeros(0)
+        return cls(np.zeros(0, np.int32), np.zeros(0, np.int32), z, z, z, z, np.zeros(0, bool))
+
+    def subset(self, index, particle_map=None):
+        """Selected bonds, optionally renumbering particles with ``particle_map``."""
+        i, j = self.i[index], self.j[index]
+        if particle_map is not None:
+            i, j = particle_map[i], particle_map[j]
+        return Bonds(i, j, self.rest_length[index], self.stiffness[index],
+                     self.f_tension[index], self.f_compression[index], self.breakable[index])
+
+    def coordination(self, n_particles):
+        """Number of bonds of each particle."""
+        return np.bincount(self.i, minlength=n_particles) + np.bincount(self.j, minlength=n_particles)
+
+
+@dataclass
+class Specimen:
+    """Particles, their bonds and the geometry the load case needs.
+
+    ``geometry`` is a JSON-able dict: ``{"shape": "box", "size": [...]}`` or
+    ``{"shape": "cylinder", "size": [diameter, height], "axis": 2}``, with the
+    centre of the domain's lower corner/base at the origin of ``"origin"``.
+    ``info`` holds free-form provenance (scene name, seed, packing statistics).
+    """
+    particles: Particles
+    bonds: Bonds = field(default_factory=Bonds.empty)
+    geometry: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+    def save(self, path):
+        """Write a lossless ``.npz``."""
+        p, b = self.particles, self.bonds
+        np.savez_compressed(
+            path, format_version=FORMAT_VERSION,
+            pos=p.pos, radius=p.radius, density=p.density, cluster=p.cluster,
+            bond_i=b.i, bond_j=b.j, bond_rest_length=b.rest_length,
+            bond_stiffness=b.stiffness, bond_f_tension=b.f_tension,
+            bond_f_compression=b.f_compression, bond_breakable=b.breakable,
+            geometry=json.dumps(self.geometry), info=json.dumps(self.info))
+
+    @classmethod
+    def load(cls, path):
+        """Read a file written by :meth:`save`."""
+        from .errors import ParseError
+        try:
+            d = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise ParseError(f"{path}: not a geodem specimen file ({exc})") from None
+        with d:
+            if "format_version" not in d or int(d["format_version"]) > FORMAT_VERSION:
+                raise ParseError(f"{path}: not a geodem specimen file of a known version")
+            particles = Particles(d["pos"], d["radius"], float(d["density"]), d["cluster"])
+            bonds = Bonds(d["bond_i"], d["bond_j"], d["bond_rest_length"], d["bond_stiffness"],
+                          d["bond_f_tension"], d["bond_f_compression"], d["bond_breakable"])
+            return cls(particles, bonds, json.loads(str(d["geometry"])), json.loads(str(d["info"])))

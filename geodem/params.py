@@ -1,0 +1,148 @@
+"""Typed, documented parameters that reject unknown keys.
+
+A scene section is a frozen dataclass whose fields are declared with
+:func:`param`. :func:`build_section` turns a TOML table into that dataclass:
+unknown keys, values of the wrong type, units of the wrong kind and values
+outside their allowed range all raise :class:`~geodem.errors.SceneError`
+naming the full key (``section.key``).
+"""
+import dataclasses
+import math
+
+from .errors import SceneError
+from .units import parse_quantity
+
+
+def param(default, doc, kind=None, choices=None, low=None, high=None,
+          low_open=False, high_open=False, type=None):
+    """Declare a scene field.
+
+    Parameters
+    ----------
+    default
+        Default value (SI for quantities); ``dataclasses.MISSING`` if required.
+    doc : str
+        One line of documentation, shown by ``geodem scene --doc``.
+    kind : str, optional
+        Quantity kind for unit conversion ("length", "pressure", ...).
+    choices : tuple of str, optional
+        Allowed string values.
+    low, high : float, optional
+        Bounds of a numeric value (closed unless ``low_open``/``high_open``).
+    type : type, optional
+        Python type for non-quantity values (int, bool, str, list).
+    """
+    meta = dict(doc=doc, kind=kind, choices=choices, low=low, high=high,
+                low_open=low_open, high_open=high_open, type=type)
+    if isinstance(default, (list, dict)):
+        return dataclasses.field(default_factory=lambda d=default: list(d) if isinstance(d, list) else dict(d),
+                                 metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def _check_bounds(full, x, m):
+    if isinstance(x, float) and not math.isfinite(x):
+        raise SceneError(full, f"must be finite, got {x}")
+    lo, hi = m["low"], m["high"]
+    if lo is not None and (x < lo or (m["low_open"] and x == lo)):
+        op = ">" if m["low_open"] else ">="
+        raise SceneError(full, f"must be {op} {lo}, got {x}")
+    if hi is not None and (x > hi or (m["high_open"] and x == hi)):
+        op = "<" if m["high_open"] else "<="
+        raise SceneError(full, f"must be {op} {hi}, got {x}")
+
+
+def convert_value(full, value, m):
+    """Convert one raw TOML value following the field metadata ``m``."""
+    kind, typ = m["kind"], m["type"]
+    if kind is None and typ is None and m["choices"] is None:
+        kind = "dimensionless"
+    if m["choices"] is not None:
+        if not isinstance(value, str) or value not in m["choices"]:
+            raise SceneError(full, f"must be one of {', '.join(m['choices'])}; got {value!r}")
+        return value
+    if kind is not None:
+        if isinstance(value, (list, tuple)):
+            out = tuple(parse_quantity(v, kind, f"{full}[{i}]") for i, v in enumerate(value))
+            for i, x in enumerate(out):
+                _check_bounds(f"{full}[{i}]", x, m)
+            return out
+        x = parse_quantity(value, kind, full)
+        _check_bounds(full, x, m)
+        return x
+    if typ is bool:
+        if not isinstance(value, bool):
+            raise SceneError(full, f"must be true or false, got {value!r}")
+        return value
+    if typ is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+            else:
+                raise SceneError(full, f"must be an integer, got {value!r}")
+        _check_bounds(full, value, m)
+        return value
+    if typ is str:
+        if not isinstance(value, str):
+            raise SceneError(full, f"must be a string, got {value!r}")
+        return value
+    if typ is list:
+        if not isinstance(value, (list, tuple)):
+            raise SceneError(full, f"must be a list, got {value!r}")
+        return tuple(tuple(v) if isinstance(v, list) else v for v in value)
+    return value
+
+
+def build_section(cls, name, table):
+    """Build the dataclass ``cls`` of section ``name`` from a TOML table."""
+    if table is None:
+        table = {}
+    if not isinstance(table, dict):
+        raise SceneError(name, f"must be a table, got {type(table).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for key, value in table.items():
+        full = f"{name}.{key}"
+        if key not in fields:
+            known = ", ".join(sorted(fields))
+            raise SceneError(full, f"unknown key (known keys of [{name}]: {known})")
+        kwargs[key] = convert_value(full, value, fields[key].metadata)
+    for f in fields.values():
+        if f.name not in kwargs and f.default is dataclasses.MISSING \
+                and f.default_factory is dataclasses.MISSING:
+            raise SceneError(f"{name}.{f.name}", "is required")
+    obj = cls(**kwargs)
+    check = getattr(obj, "check", None)
+    if check is not None:
+        check(name)
+    return obj
+
+
+def section_to_dict(obj):
+    """Plain TOML-ready dict of a section (SI numbers, tuples as lists)."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if v is None:
+            continue
+        if isinstance(v, tuple):
+            v = [list(x) if isinstance(x, tuple) else x for x in v]
+        out[f.name] = v
+    return out
+
+
+def section_doc(cls, name):
+    """Lines documenting every key of a section."""
+    lines = [f"[{name}]"]
+    for f in dataclasses.fields(cls):
+        m = f.metadata
+        extra = []
+        if m.get("kind"):
+            extra.append(f"unit: {m['kind']}")
+        if m.get("choices"):
+            extra.append("one of " + "/".join(m["choices"]))
+        default = f.default if f.default is not dataclasses.MISSING else (
+            f.default_factory() if f.default_factory is not dataclasses.MISSING else "required")
+        lines.append(f"  {f.name} = {default!r}   # {m.get('doc', '')}"
+                     + (f" ({'; '.join(extra)})" if extra else ""))
+    return lines

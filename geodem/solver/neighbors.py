@@ -1,0 +1,150 @@
+"""Cell-grid neighbour search with a Verlet skin.
+
+The list is a full one (every pair appears for both particles) in CSR form, so
+force kernels can gather per particle in parallel without write conflicts.
+Each entry also carries the bond id of the pair (-1 if unbonded), so a kernel
+can skip intact bonds without a search.
+"""
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def _cell_setup(pos, cell_size, max_cells):
+    n = pos.shape[0]
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for k in range(3):
+        lo[k] = pos[0, k]
+        hi[k] = pos[0, k]
+    for i in range(n):
+        for k in range(3):
+            x = pos[i, k]
+            if x < lo[k]:
+                lo[k] = x
+            if x > hi[k]:
+                hi[k] = x
+    dims = np.empty(3, np.int64)
+    cs = cell_size
+    # Keep the grid bounded in memory even for a few particles flying far away.
+    while True:
+        total = 1
+        for k in range(3):
+            dims[k] = max(1, int((hi[k] - lo[k]) / cs) + 1)
+            total *= dims[k]
+        if total <= max_cells:
+            break
+        cs *= 1.26
+    return lo, dims, cs
+
+
+@nb.njit(cache=True)
+def _bin(pos, lo, dims, cs):
+    n = pos.shape[0]
+    ncell = dims[0] * dims[1] * dims[2]
+    cell_of = np.empty(n, np.int64)
+    counts = np.zeros(ncell + 1, np.int64)
+    for i in range(n):
+        cx = min(int((pos[i, 0] - lo[0]) / cs), dims[0] - 1)
+        cy = min(int((pos[i, 1] - lo[1]) / cs), dims[1] - 1)
+        cz = min(int((pos[i, 2] - lo[2]) / cs), dims[2] - 1)
+        c = (cx * dims[1] + cy) * dims[2] + cz
+        cell_of[i] = c
+        counts[c + 1] += 1
+    for c in range(ncell):
+        counts[c + 1] += counts[c]
+    fill = counts[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        c = cell_of[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return cell_of, counts, order
+
+
+@nb.njit(cache=True)
+def _bond_of(i, j, pb_start, pb_partner, pb_bond):
+    for q in range(pb_start[i], pb_start[i + 1]):
+        if pb_partner[q] == j:
+            return pb_bond[q]
+    return -1
+
+
+@nb.njit(cache=True)
+def _visit(i, pos, radius, skin, cell_of, cstart, order, dims, pb_start, pb_partner, pb_bond,
+           write, k0, nbr, bond):
+    c = cell_of[i]
+    cz = c % dims[2]
+    cy = (c // dims[2]) % dims[1]
+    cx = c // (dims[1] * dims[2])
+    k = k0
+    for dx in range(-1, 2):
+        x = cx + dx
+        if x < 0 or x >= dims[0]:
+            continue
+        for dy in range(-1, 2):
+            y = cy + dy
+            if y < 0 or y >= dims[1]:
+                continue
+            for dz in range(-1, 2):
+                z = cz + dz
+                if z < 0 or z >= dims[2]:
+                    continue
+                cc = (x * dims[1] + y) * dims[2] + z
+                for q in range(cstart[cc], cstart[cc + 1]):
+                    j = order[q]
+                    if j == i:
+                        continue
+                    d0 = pos[j, 0] - pos[i, 0]
+                    d1 = pos[j, 1] - pos[i, 1]
+                    d2 = pos[j, 2] - pos[i, 2]
+                    cut = radius[i] + radius[j] + skin
+                    if d0 * d0 + d1 * d1 + d2 * d2 < cut * cut:
+                        if write:
+                            nbr[k] = j
+                            bond[k] = _bond_of(i, j, pb_start, pb_partner, pb_bond)
+                        k += 1
+    return k - k0
+
+
+@nb.njit(parallel=True, cache=True)
+def build_neighbors(pos, radius, skin, pb_start, pb_partner, pb_bond):
+    """Full neighbour list of all pairs closer than r_i + r_j + skin.
+
+    Returns
+    -------
+    start : (N+1,) int64, CSR offsets
+    nbr : (K,) int32, neighbour index
+    bond : (K,) int32, bond id of the pair or -1
+    """
+    n = pos.shape[0]
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, radius[i])
+    lo, dims, cs = _cell_setup(pos, 2.0 * rmax + skin, max(8 * n, 1000))
+    cell_of, cstart, order = _bin(pos, lo, dims, cs)
+    counts = np.zeros(n + 1, np.int64)
+    dummy_i = np.empty(0, np.int32)
+    for i in nb.prange(n):
+        counts[i + 1] = _visit(i, pos, radius, skin, cell_of, cstart, order, dims,
+                               pb_start, pb_partner, pb_bond, False, 0, dummy_i, dummy_i)
+    for i in range(n):
+        counts[i + 1] += counts[i]
+    nbr = np.empty(counts[n], np.int32)
+    bond = np.empty(counts[n], np.int32)
+    for i in nb.prange(n):
+        _visit(i, pos, radius, skin, cell_of, cstart, order, dims,
+               pb_start, pb_partner, pb_bond, True, counts[i], nbr, bond)
+    return counts, nbr, bond
+
+
+def bond_csr(n, bi, bj):
+    """Per-particle CSR of bonds: start, partner, bond id (numpy, once per specimen)."""
+    m = len(bi)
+    owner = np.concatenate([bi, bj]).astype(np.int64)
+    partner = np.concatenate([bj, bi]).astype(np.int32)
+    bond = np.concatenate([np.arange(m), np.arange(m)]).astype(np.int32)
+    order = np.argsort(owner, kind="stable")
+    start = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(owner, minlength=n), out=start[1:])
+    return start, partner[order], bond[order]
