@@ -1,0 +1,157 @@
+"""The ``geodem`` command. Thin: heavy modules (numba, engines) load lazily."""
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import GeodemError
+
+
+def _add_scene_args(p):
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a scene value (repeatable), e.g. --set packing.c_hat=6")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _load(args):
+    from .scene import load_scene, parse_set
+    return load_scene(args.scene, parse_set(args.overrides))
+
+
+def packing_outputs(out):
+    """Paths of the files ``geodem pack -o OUT.npz`` writes beside OUT.npz."""
+    out = Path(out)
+    stem = out.with_suffix("")
+    return {
+        "specimen": out,
+        "history": Path(f"{stem}_history.csv"),
+        "sizes": Path(f"{stem}_sizes.csv"),
+        "fig1a": Path(f"{stem}_fig1a.png"),
+        "fig1b": Path(f"{stem}_fig1b.png"),
+        "vtk": Path(f"{stem}.vtu"),
+    }
+
+
+def cmd_pack(args):
+    import os
+
+    import pandas as pd
+
+    from .build.packing import pack
+    from .report.packing import plot_coordination, plot_size_distribution
+    from .report.vtk import write_spheres
+
+    scene = _load(args)
+    paths = packing_outputs(args.output)
+    paths["specimen"].parent.mkdir(parents=True, exist_ok=True)
+    res = pack(scene, progress=not args.quiet, history_path=paths["history"])
+    sp = res.specimen
+    pd.DataFrame({"radius_before_m": res.radii_before,
+                  "radius_after_m": sp.particles.radius}).to_csv(paths["sizes"], index=False)
+    label = f"Eq. 4, c_hat = {scene.packing.c_hat:g}" if scene.packing.growth == "coordination" \
+        else "Eq. 3"
+    plot_size_distribution(paths["fig1a"], res.radii_before, sp.particles.radius,
+                           f"{scene.run.name}: size distribution ({label})")
+    plot_coordination(paths["fig1b"], {label: res.history}, f"{scene.run.name}: coordination")
+    from .analysis.packing import packing_statistics
+    deg = packing_statistics(sp.particles.pos, sp.particles.radius, sp.geometry,
+                             scene.material.youngs_modulus)["coordination_per_particle"]
+    write_spheres(paths["vtk"], sp.particles.pos, sp.particles.radius, coordination=deg)
+    # The specimen is written last and atomically: its presence means "finished".
+    tmp = paths["specimen"].with_name(paths["specimen"].name + ".part.npz")
+    sp.save(tmp)
+    os.replace(tmp, paths["specimen"])
+    summary = {k: v for k, v in res.statistics.items()}
+    summary["wall_time_s"] = round(res.wall_time_s, 2)
+    summary["steps"] = sp.info["steps"]
+    _print_summary(summary, args.quiet)
+    return 0
+
+
+def _print_summary(d, quiet=False):
+    width = max(len(k) for k in d)
+    for k, v in d.items():
+        if isinstance(v, float):
+            v = f"{v:.6g}"
+        print(f"{k:<{width}}  {v}")
+
+
+def cmd_info(args):
+    from .analysis.packing import packing_statistics
+    from .model import Specimen
+
+    sp = Specimen.load(args.file)
+    E = sp.info.get("youngs_modulus_Pa")
+    if E is None:
+        raise GeodemError(f"{args.file}: the specimen does not record the contact modulus")
+    stats = packing_statistics(sp.particles.pos, sp.particles.radius, sp.geometry, E)
+    stats.pop("coordination_per_particle")
+    stats["n_bonds"] = len(sp.bonds)
+    if len(sp.bonds):
+        stats["mean_bond_coordination"] = 2.0 * len(sp.bonds) / len(sp.particles)
+    if args.json:
+        print(json.dumps(stats, indent=2))
+    else:
+        _print_summary(stats)
+    return 0
+
+
+def cmd_scene(args):
+    from .scene import dump_scene, scene_doc
+    if args.doc:
+        print(scene_doc())
+        return 0
+    scene = _load(args)
+    print(dump_scene(scene))
+    return 0
+
+
+INFO_HELP = """Conventions: mean_coordination = 2 x particle-particle contacts / N;
+mean_coordination_with_walls adds wall contacts; mean_coordination_interior
+counts particles more than 3 mean radii from every wall that are not rattlers
+(rattlers: fewer than 4 contacts, removed iteratively, wall contacts counting);
+overlaps are over the pair's mean radius (mean) and the smaller radius (max);
+mean_pressure_Pa = sum F d / (3 V) over particle contacts."""
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="geodem", description=__doc__.splitlines()[0] if __doc__ else "")
+    parser.add_argument("--version", action="version", version=f"geodem {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("pack", help="build a dense packing by inflation")
+    _add_scene_args(p)
+    p.add_argument("-o", "--output", required=True, help="output specimen file (.npz)")
+    p.set_defaults(func=cmd_pack)
+
+    p = sub.add_parser("info", help="statistics of a specimen file",
+                       description=INFO_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("file", help="specimen .npz")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("scene", help="validate a scene and print it resolved, or --doc")
+    p.add_argument("scene", nargs="?", help="scene file")
+    p.add_argument("--set", dest="overrides", action="append", default=[])
+    p.add_argument("--doc", action="store_true", help="document every scene key")
+    p.set_defaults(func=cmd_scene)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except GeodemError as exc:
+        print(f"geodem: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("geodem: interrupted; files written so far are kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

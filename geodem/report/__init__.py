@@ -1,0 +1,1 @@
+"""Plots (matplotlib, Agg backend) and VTK/STL export for ParaView."""
