@@ -277,7 +277,9 @@ def wall_contacts(pos, vel, radius, mass, E, zeta, pw_i, pw_w, wtype, wpoint, wn
         wall_force[w, 1] -= f * n1
         wall_force[w, 2] -= f * n2
         wall_contacts_count[i] += 1
-        ratio = delta / radius[i]
+        # Soft walls legitimately allow deep overlaps: judge stability by the
+        # overlap a wall of particle stiffness would have under this force.
+        ratio = delta * min(1.0, wkscale[w]) / radius[i]
         if ratio > max_overlap_ratio[i]:
             max_overlap_ratio[i] = ratio
 

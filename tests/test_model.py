@@ -1,0 +1,45 @@
+import numpy as np
+import pytest
+
+from geodem.errors import ParseError
+from geodem.model import Bonds, Particles, Specimen
+
+
+def test_specimen_npz_round_trip_is_lossless(tmp_path):
+    rng = np.random.default_rng(0)
+    n, m = 50, 120
+    p = Particles(rng.random((n, 3)), rng.random(n) + 0.1, 2650.0,
+                  rng.integers(-1, 5, n).astype(np.int32))
+    b = Bonds(rng.integers(0, n, m), rng.integers(0, n, m), rng.random(m), rng.random(m) * 1e9,
+              rng.random(m), rng.random(m), rng.random(m) > 0.5)
+    sp = Specimen(p, b, {"shape": "box", "size": [1.0, 2.0, 3.0], "origin": [0, 0, 0]},
+                  {"seed": 4, "note": "x"})
+    path = tmp_path / "s.npz"
+    sp.save(path)
+    q = Specimen.load(path)
+    for name in ("pos", "radius", "cluster"):
+        a, c = getattr(sp.particles, name), getattr(q.particles, name)
+        assert a.dtype == c.dtype and np.array_equal(a, c)
+    assert q.particles.density == sp.particles.density
+    for name in ("i", "j", "rest_length", "stiffness", "f_tension", "f_compression", "breakable"):
+        a, c = getattr(sp.bonds, name), getattr(q.bonds, name)
+        assert a.dtype == c.dtype and np.array_equal(a, c)
+    assert q.geometry == sp.geometry and q.info == sp.info
+
+
+def test_load_rejects_other_files(tmp_path):
+    bad = tmp_path / "x.npz"
+    np.savez(bad, a=np.zeros(3))
+    with pytest.raises(ParseError):
+        Specimen.load(bad)
+    txt = tmp_path / "y.npz"
+    txt.write_text("hello")
+    with pytest.raises(ParseError):
+        Specimen.load(txt)
+
+
+def test_inconsistent_arrays_are_rejected():
+    with pytest.raises(ValueError, match="differ in length"):
+        Particles(np.zeros((3, 3)), np.ones(2), 1.0)
+    with pytest.raises(ValueError, match="rest_length"):
+        Bonds([0], [1], [1.0, 2.0], [1.0], [1.0], [1.0], [True])

@@ -1,0 +1,144 @@
+import json
+
+import numpy as np
+import pytest
+
+from geodem.build.packing import initial_state, pack
+from geodem.errors import GeodemError, UnstableRun
+from geodem.scene import scene_from_dict
+from geodem.solver import integrate
+
+from .helpers import run_cli
+
+
+def _scene(base, **packing):
+    d = {k: dict(v) for k, v in base.items()}
+    d["packing"].update(packing)
+    return scene_from_dict(d)
+
+
+def test_start_lattice_is_dilute_and_inside(small_packing_scene):
+    sc = _scene(small_packing_scene)
+    geo, pos, rad = initial_state(sc, np.random.default_rng(0))
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=2) + np.eye(len(rad)) * 1e9
+    assert (d > rad[:, None] + rad[None]).all()
+    assert (pos - rad[:, None] > 0).all() and (pos + rad[:, None] < 0.008).all()
+
+
+def test_same_seed_gives_bit_identical_packing(small_packing_scene):
+    a = pack(_scene(small_packing_scene), progress=False).specimen.particles
+    b = pack(_scene(small_packing_scene), progress=False).specimen.particles
+    assert a.pos.tobytes() == b.pos.tobytes() and a.radius.tobytes() == b.radius.tobytes()
+    base = dict(small_packing_scene, run={"name": "small", "seed": 4})
+    c = pack(_scene(base), progress=False).specimen.particles
+    assert c.pos.tobytes() != a.pos.tobytes()
+
+
+def test_eq4_with_huge_c_hat_is_eq3(small_packing_scene):
+    std = pack(_scene(small_packing_scene, growth="standard"), progress=False)
+    big = pack(_scene(small_packing_scene, growth="coordination", c_hat=1e30), progress=False)
+    assert np.array_equal(std.specimen.particles.radius, big.specimen.particles.radius)
+    assert np.array_equal(std.specimen.particles.pos, big.specimen.particles.pos)
+    eq4 = pack(_scene(small_packing_scene, growth="coordination", c_hat=8), progress=False)
+    assert not np.array_equal(std.specimen.particles.radius, eq4.specimen.particles.radius)
+
+
+def test_growth_law_never_shrinks_and_slows_with_contacts():
+    r = np.ones(5)
+    m = np.ones(5)
+    contacts = np.array([0, 4, 8, 12, 20], np.int32)
+    integrate.grow(r, m, 1.0, contacts, np.zeros(5, np.int32), False, 1.0, 8.0, 0.01, r.copy())
+    rate = (r - 1.0) / 0.01
+    assert rate == pytest.approx([1.0, 0.5, 0.0, 0.0, 0.0])
+    # wall contacts count only when asked
+    r2 = np.ones(2)
+    integrate.grow(r2, np.ones(2), 1.0, np.zeros(2, np.int32), np.array([4, 0], np.int32), True,
+                   1.0, 8.0, 0.01, r2.copy())
+    assert (r2 - 1) / 0.01 == pytest.approx([0.5, 1.0])
+
+
+def test_packing_radii_only_grow_and_reach_target(small_packing_scene):
+    sc = _scene(small_packing_scene, growth="coordination")
+    _, _, r0 = initial_state(sc, np.random.default_rng(sc.run.seed))
+    res = pack(sc, progress=False)
+    assert (res.specimen.particles.radius >= r0).all()
+    h = res.history
+    grow = h[h.phase == "grow"]
+    assert grow.mean_radius_m.is_monotonic_increasing
+    assert grow.mean_overlap_over_radius.iloc[-1] >= sc.packing.target_overlap
+    assert res.history.unbalanced_force_ratio.iloc[-1] < sc.packing.relax_tolerance
+    st = res.statistics
+    assert 4.0 < st["mean_coordination"] < st["mean_coordination_with_walls"]
+    assert 5.5 < st["mean_coordination_interior"] < 7.5
+    assert 0.3 < st["porosity"] < 0.5
+
+
+@pytest.mark.parametrize("stop,key,value", [("pressure", "target_pressure", "2 MPa"),
+                                            ("porosity", "target_porosity", 0.42)])
+def test_other_stop_criteria(small_packing_scene, stop, key, value):
+    sc = _scene(small_packing_scene, stop=stop, **{key: value})
+    res = pack(sc, progress=False)
+    grow = res.history[res.history.phase == "grow"]
+    last = grow.iloc[-1]
+    if stop == "pressure":
+        assert last.mean_pressure_Pa >= 2e6
+        assert grow.iloc[-2].mean_pressure_Pa < 2e6
+    else:
+        assert last.porosity <= 0.42 < grow.iloc[-2].porosity
+
+
+def test_cylinder_domain(small_packing_scene):
+    sc = _scene(small_packing_scene, domain="cylinder", size=["9 mm", "9 mm"])
+    res = pack(sc, progress=False)
+    p = res.specimen.particles
+    rho = np.hypot(p.pos[:, 0] - 0.0045, p.pos[:, 1] - 0.0045)
+    assert (rho < 0.0045).all() and (p.pos[:, 2] > 0).all() and (p.pos[:, 2] < 0.009).all()
+    assert res.statistics["mean_coordination_interior"] > 5.0
+
+
+def test_step_budget_exhausted_is_an_error_not_a_result(small_packing_scene):
+    with pytest.raises(GeodemError, match="packing.max_steps"):
+        pack(_scene(small_packing_scene, max_steps=1000), progress=False)
+
+
+def test_unstable_time_step_raises(small_packing_scene):
+    d = dict(small_packing_scene, solver={"timestep_safety": 6.0, "check_interval": 10})
+    with pytest.raises(UnstableRun):
+        pack(scene_from_dict(d), progress=False)
+
+
+def test_cli_pack_and_info(tmp_path, small_packing_scene):
+    scene = tmp_path / "s.toml"
+    scene.write_text('[material]\nyoungs_modulus = "10 GPa"\n[packing]\nn_particles = 300\n'
+                     'size = ["8 mm", "8 mm", "8 mm"]\nrecord_interval = 500\n')
+    out = tmp_path / "out" / "p.npz"
+    r = run_cli("pack", scene, "-o", out, "--quiet", "--set", "packing.growth=standard")
+    assert r.returncode == 0, r.stderr
+    for suffix in ("_history.csv", "_sizes.csv", "_fig1a.png", "_fig1b.png", ".vtu"):
+        assert (tmp_path / "out" / f"p{suffix}").stat().st_size > 0
+    r = run_cli("info", out, "--json")
+    assert r.returncode == 0, r.stderr
+    info = json.loads(r.stdout)
+    for key in ("n_particles", "mean_coordination", "mean_coordination_with_walls",
+                "mean_coordination_interior", "rattler_fraction", "porosity",
+                "mean_overlap_over_radius", "max_overlap_over_radius", "mean_pressure_Pa"):
+        assert key in info
+    assert info["n_particles"] == 300
+
+
+def test_cli_bad_scene_gives_clear_error_and_no_output(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text("[packing]\nhalf_width = 0.7\n")
+    out = tmp_path / "p.npz"
+    r = run_cli("pack", scene, "-o", out, "--quiet")
+    assert r.returncode == 2
+    assert "packing.half_width" in r.stderr
+    assert not list(tmp_path.glob("p*"))
+
+
+def test_help_is_fast_and_does_not_import_numba():
+    import subprocess
+    import sys
+    code = "import sys, geodem.cli; geodem.cli.build_parser(); print('numba' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.strip() == "False"
