@@ -1,0 +1,29 @@
+# The two set-up commands of the README: `make run` and `make test`.
+PYTHON ?= python3
+PIP := $(PYTHON) -m pip
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+MAIN_SCENE ?= examples/packing_coordination.toml
+
+.PHONY: install run test engines benchmarks
+
+install:
+	$(PIP) install -q -e ".[test]"
+
+# The main job on the reference solver (no engine needed).
+run: install
+	$(PYTHON) -m geodem pack $(MAIN_SCENE) -o runs/main.npz
+
+# YADE and LIGGGHTS from Debian's packages, only where missing.
+engines:
+	@if command -v yade >/dev/null 2>&1 && command -v liggghts >/dev/null 2>&1; then \
+	  echo "YADE and LIGGGHTS already installed"; \
+	else \
+	  $(SUDO) apt-get update -q && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -q yade liggghts; \
+	fi
+
+test: install engines
+	$(PYTHON) -m pytest -q -ra
+
+benchmarks: install
+	$(PYTHON) benchmarks/kernels.py
+	$(PYTHON) benchmarks/packing.py
