@@ -8,7 +8,8 @@ YADE on ``PYTHONPATH`` (no ``yade`` executable, so no TCP/XMLRPC ports)::
 
 It reads only data files from the run directory (``specimen.npz``,
 ``loadcase.json``, ``params.json``; see docs/run_directory.md) and writes
-``history.csv`` and ``breaks.csv`` as it runs and ``result.json`` last. No
+``history.csv`` and ``breaks.csv`` as it runs, then ``final_state.npz`` and
+``yade_status.json`` (geodem computes ``result.json`` from them). No
 value from a scene is ever evaluated as code: everything arrives as numbers or
 strings parsed by ``json``/``numpy``.
 
@@ -96,8 +97,8 @@ class Run:
         self.radius = self.spec["radius"].astype(np.float64)
         self.history_fh = self.breaks_fh = None
         self.broken_counts = {"tension": 0, "compression": 0, "cluster": 0}
-        self.peak = (0.0, 0.0, 0)   # |stress|, strain, step
-        self.stop_reason = None
+        self.peak = (-np.inf, 0.0, 0)   # stress, strain (loading sense), step
+        self.stop_reason = "max_steps"
         self.last_row = None
 
     # -- building ---------------------------------------------------------
@@ -209,7 +210,6 @@ class Run:
         pos = self.spec["pos"]
         centre = 0.5 * (pos[:, a].min() + pos[:, a].max())
         self.boundaries = []
-        self.group_ke = 0.0
         self.group_mask = np.zeros(self.n, bool)
         mass = float(self.spec["density"]) * 4.0 / 3.0 * math.pi * self.radius ** 3
         for g in self.lc.get("groups", []):
@@ -221,7 +221,6 @@ class Run:
                 b.state.vel = v
                 b.state.angVel = (0, 0, 0)
             self.group_mask[ids] = True
-            self.group_ke += 0.5 * float(mass[ids].sum()) * float(np.dot(v, v))
             c0 = float(pos[ids, a].mean())
             inward = np.zeros(3)
             inward[a] = -1.0 if c0 > centre else 1.0
@@ -229,6 +228,8 @@ class Run:
         for name, (wid, n, p) in self.platen_bodies.items():
             self.boundaries.append(Boundary(name, "platen", wid, p.get("velocity", (0, 0, 0)),
                                             n, float(p["point"][a])))
+        self.free_ids = [int(i) for i in np.nonzero(~self.group_mask)[0]]
+        self.free_mass = mass[~self.group_mask]
         m = self.lc["measure"]
         src = "platen" if m.get("source") == "platen" else "group"
         cand = [b for b in self.boundaries if b.kind == src]
@@ -243,16 +244,19 @@ class Run:
         sign = 1.0 if self.meas.coord0 > self.other.coord0 else -1.0
         self.gap_rate = sign * (self.meas.velocity[a] - self.other.velocity[a])
         self.length = float(m.get("length_m", self.gap0))
-        kind = self.lc.get("kind")
-        if kind == "brazilian":
-            self.stress_factor = 2.0 / (math.pi * float(m["diameter_m"]) * float(m["thickness_m"]))
-        else:
-            self.stress_factor = 1.0 / float(m["area_m2"])
-        self.lat_axis = (a + 1) % 3
-        self.lat_width = float(m.get("lateral_width_m", 0.0) or 0.0)
-        free = ~self.group_mask
-        self.lat_free = np.nonzero(free)[0] if free.any() else np.arange(self.n)
-        self.lat0 = self._lateral_extent(pos)
+        # The load case chooses area_m2 (pi D t / 2 for the Brazilian test).
+        self.stress_factor = 1.0 / float(m["area_m2"])
+        # Lateral strain as the reference engine measures it: mean distance
+        # from the axis of the free particles in the middle third of the
+        # length, relative to its start value.
+        z = pos[:, a]
+        lo, hi = z.min(), z.max()
+        mid = (z > lo + (hi - lo) / 3) & (z < hi - (hi - lo) / 3) & ~self.group_mask
+        self.mid = np.nonzero(mid)[0]
+        self.lat = [int(k) for k in m.get("lateral_axes", [k for k in range(3) if k != a])]
+        self.lat_centre = pos[self.mid][:, self.lat].mean(axis=0) if len(self.mid) else None
+        self.rho0 = self._rho(pos)
+        self.sign = -1.0 if self.lc.get("kind") == "direct_tension" else 1.0
 
     # -- measuring ---------------------------------------------------------
     def positions(self):
@@ -260,10 +264,16 @@ class Run:
         cols = [np.asarray(utils.coordsAndDisplacements(k)[0][:self.n]) for k in range(3)]
         return np.column_stack(cols)
 
-    def _lateral_extent(self, pos):
-        x = pos[self.lat_free, self.lat_axis]
-        r = self.radius[self.lat_free]
-        return float((x + r).max() - (x - r).min())
+    def _rho(self, pos):
+        if self.lat_centre is None:
+            return 0.0
+        rel = pos[self.mid][:, self.lat] - self.lat_centre
+        return float(np.linalg.norm(rel, axis=1).mean())
+
+    def kinetic_energy(self):
+        """Translational kinetic energy of the free particles (the reference's measure)."""
+        v = np.array([O.bodies[i].state.vel for i in self.free_ids], dtype=float).reshape(-1, 3)
+        return float(0.5 * (self.free_mass * (v * v).sum(axis=1)).sum())
 
     def strain(self, step):
         return -self.gap_rate * step * self.dt / self.length
@@ -285,10 +295,8 @@ class Run:
         force = self.axial_force()
         stress = force * self.stress_factor
         strain = self.strain(step)
-        lat = 0.0
-        if self.lat_width > 0:
-            lat = -(self._lateral_extent(pos) - self.lat0) / self.lat_width
-        ke = max(utils.kineticEnergy() - self.group_ke, 0.0)
+        lat = self._rho(pos) / self.rho0 - 1.0 if self.rho0 > 0 else 0.0
+        ke = self.kinetic_energy()
         c = self.broken_counts
         row = [step, step * self.dt, strain, lat, force, stress, c["tension"],
                c["compression"], c["cluster"], ke]
@@ -350,7 +358,6 @@ class Run:
         after = float(stop.get("min_strain_after_peak", 0.0))
         max_steps = int(stop.get("max_steps", 10 ** 9))
         rec = max(1, int(self.lc.get("record_interval", 100)))
-        self.record(0)
         step = 0
         while True:
             k = min(rec, max_steps - step)
@@ -363,39 +370,47 @@ class Run:
                 O.step()
             step = O.iter
             strain, stress = self.record(step)
-            s, e = abs(stress), abs(strain)
+            # Stop rule in the loading sense (tension negated), as the reference.
+            s, e = self.sign * stress, self.sign * strain
             if s > self.peak[0]:
-                self.peak = (s, strain, step)
+                self.peak = (s, e, step)
             if e > max_strain:
                 self.stop_reason = "max_strain"
                 break
-            if (self.peak[0] > 0 and s < drop * self.peak[0]
-                    and e >= abs(self.peak[1]) + after):
+            if self.peak[0] > 0 and e - self.peak[1] >= after and s < drop * self.peak[0]:
                 self.stop_reason = "stress_drop"
                 break
         self.history_fh.close()
         self.breaks_fh.close()
 
-    def result(self):
-        """The metrics this runtime can compute alone (the host may add more)."""
+    def status(self):
+        """What the host needs to finish the run (it computes the metrics)."""
         c = self.broken_counts
         return {
             "engine": "yade",
-            "finished": True,
             "stop_reason": self.stop_reason,
             "steps": int(O.iter),
             "timestep_s": self.dt,
+            "wall_time_s": time.perf_counter() - self.t_start,
             "n_particles": self.n,
             "n_bonds": int(len(self.breakage.bi)),
-            "peak_stress_Pa": float(self.peak[0]),
-            "strain_at_peak": float(self.peak[1]),
-            "step_at_peak": int(self.peak[2]),
             "bonds_broken_tension": c["tension"],
             "bonds_broken_compression": c["compression"],
-            "bonds_broken_cluster": c["cluster"],
             "break_checks": int(self.breakage.n_checks),
-            "wall_time_s": time.perf_counter() - self.t_start,
+            "break_check_mode": self.breakage.mode,
+            "break_check_interval": self.breakage.interval,
+            "peak_step": int(self.peak[2]),
         }
+
+    def save_final_state(self):
+        """final_state.npz as the reference engine leaves it: pos, intact, bond_force."""
+        pos = self.positions()
+        eng = self.breakage
+        d = np.sqrt(((pos[eng.bj] - pos[eng.bi]) ** 2).sum(axis=1))
+        f = np.where(eng.intact, eng.k * (eng.rest - d), 0.0)
+        tmp = os.path.join(self.run_dir, "final_state.part.npz")
+        np.savez_compressed(tmp, pos=pos, intact=eng.intact, bond_force=f)
+        os.replace(tmp, os.path.join(self.run_dir, "final_state.npz"))
 
 
 def _fmt(v):
@@ -408,19 +423,27 @@ def _fmt(v):
     return repr(float(v))
 
 
-def write_result(run_dir, result):
-    """result.json, atomically: its presence marks a finished run."""
-    tmp = os.path.join(run_dir, "result.json.part")
+STATUS_FILE = "yade_status.json"
+
+
+def write_status(run_dir, status):
+    """yade_status.json, atomically: its presence marks a finished simulation.
+
+    result.json (the metrics) is written by geodem on the host from the
+    recorded history, the same code for every engine.
+    """
+    tmp = os.path.join(run_dir, STATUS_FILE + ".part")
     with open(tmp, "w") as fh:
-        json.dump(result, fh, indent=2)
-    os.replace(tmp, os.path.join(run_dir, "result.json"))
+        json.dump(status, fh, indent=2)
+    os.replace(tmp, os.path.join(run_dir, STATUS_FILE))
 
 
 def main(run_dir):
     """Build, run and write the outputs of ``run_dir``; return the exit code."""
-    old = os.path.join(run_dir, "result.json")
-    if os.path.exists(old):
-        os.remove(old)     # a re-run is unfinished until it writes a new one
+    for name in ("result.json", STATUS_FILE):
+        old = os.path.join(run_dir, name)
+        if os.path.exists(old):
+            os.remove(old)     # a re-run is unfinished until it ends again
     try:
         run = Run(run_dir)
         run.build()
@@ -434,8 +457,27 @@ def main(run_dir):
     except FloatingPointError as exc:
         print(f"geodem_yade: UNSTABLE step={O.iter}: {exc}", file=sys.stderr, flush=True)
         return EXIT_UNSTABLE
-    res = run.result()
-    write_result(run_dir, res)
+    run.save_final_state()
+    res = run.status()
+    write_status(run_dir, res)
     print(f"geodem_yade: finished ({res['stop_reason']}) after {res['steps']} steps, "
           f"{res['wall_time_s']:.2f} s", flush=True)
     return 0
+
+
+def bond_network():
+    """Arrays (i, j, kn, rest_length) of the intact bonds now in YADE (for checks).
+
+    The rest length is read back from the law's own state: ``L = r_i + r_j - unp``.
+    """
+    rows = []
+    for I in O.interactions:
+        ph = I.phys
+        if type(ph).__name__ != "CohFrictPhys" or ph.cohesionBroken:
+            continue
+        i, j = sorted((I.id1, I.id2))
+        ri, rj = O.bodies[i].shape.radius, O.bodies[j].shape.radius
+        rows.append((i, j, ph.kn, ri + rj - ph.unp))
+    rows.sort()
+    a = np.array(rows, dtype=float).reshape(-1, 4)
+    return a[:, 0].astype(np.int64), a[:, 1].astype(np.int64), a[:, 2], a[:, 3]
