@@ -116,6 +116,21 @@ overlaps are over the pair's mean radius (mean) and the smaller radius (max);
 mean_pressure_Pa = sum F d / (3 V) over particle contacts."""
 
 
+def cmd_run(args):
+    import json as _json
+
+    from .run_job import format_table, run_scene
+
+    scene = _load(args)
+    res, m = run_scene(scene, Path(args.scene).resolve().parent, args.output, args.engine,
+                       progress=not args.quiet)
+    print(f"run directory: {res.run_dir}")
+    print(format_table(m))
+    if args.json:
+        print(_json.dumps(m, indent=2))
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="geodem", description=__doc__.splitlines()[0] if __doc__ else "")
     parser.add_argument("--version", action="version", version=f"geodem {__version__}")
@@ -125,6 +140,14 @@ def build_parser():
     _add_scene_args(p)
     p.add_argument("-o", "--output", required=True, help="output specimen file (.npz)")
     p.set_defaults(func=cmd_pack)
+
+    p = sub.add_parser("run", help="build the bonded specimen and run the scene's test")
+    _add_scene_args(p)
+    p.add_argument("-o", "--output", default=None, metavar="RUN_DIR",
+                   help="run directory (default: runs/<scene name>)")
+    p.add_argument("--engine", default="reference", help="engine (default: reference)")
+    p.add_argument("--json", action="store_true", help="also print result.json")
+    p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("info", help="statistics of a specimen file",
                        description=INFO_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)

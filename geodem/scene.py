@@ -114,6 +114,11 @@ SECTIONS = {
     "packing": PackingSection,
 }
 
+# The rock model's sections (specimen, bonds, clusters, progressive, test).
+from .scene_rock import ROCK_SECTIONS  # noqa: E402
+
+SECTIONS.update(ROCK_SECTIONS)
+
 
 class Scene:
     """All sections of a job, each a frozen dataclass (``scene.packing.c_hat``)."""

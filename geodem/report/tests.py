@@ -1,0 +1,117 @@
+"""Figures of the laboratory tests: stress-strain with breaks (Fig. 2a style)
+and the failed specimen (Fig. 3b style). matplotlib with the Agg backend."""
+import numpy as np
+
+from ..analysis.stress_strain import loading_sign
+
+_LABEL = {"uniaxial_compression": ("axial strain [%]", "axial stress [MPa]"),
+          "direct_tension": ("axial tensile strain [%]", "axial tensile stress [MPa]"),
+          "brazilian": ("platen travel / D [%]", "2F / (pi D t) [MPa]")}
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_stress_strain(path, curves, kind, title=""):
+    """Stress-strain curves with cumulative breaks by mode on a second axis.
+
+    Parameters
+    ----------
+    curves : dict label -> history DataFrame (history.csv columns)
+    kind : load case kind (sets the sign and the axis labels)
+    """
+    plt = _plt()
+    sg = loading_sign(kind)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    ax2 = ax.twinx()
+    styles = ["-", "--", ":", "-."]
+    for k, (label, h) in enumerate(curves.items()):
+        e = 100 * sg * h["axial_strain"].to_numpy(float)
+        s = sg * h["axial_stress_Pa"].to_numpy(float) / 1e6
+        ls = styles[k % len(styles)]
+        ax.plot(e, s, "k" + ls, lw=1.6, label=f"stress {label}".strip())
+        ax2.plot(e, h["bonds_broken_tension"], color="tab:blue", ls=ls, lw=1,
+                 label=f"tension breaks {label}".strip())
+        ax2.plot(e, h["bonds_broken_compression"], color="tab:red", ls=ls, lw=1,
+                 label=f"compression breaks {label}".strip())
+    xl, yl = _LABEL.get(kind, ("strain [%]", "stress [MPa]"))
+    ax.set_xlabel(xl)
+    ax.set_ylabel(yl)
+    ax2.set_ylabel("broken bonds (cumulative)")
+    ax.set_ylim(bottom=0)
+    ax2.set_ylim(bottom=0)
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, loc="upper left", fontsize=7, frameon=False)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def plot_failure(path, pos, radius, broken_fraction, axis=2, title=""):
+    """The failed specimen: particles coloured by their fraction of broken bonds.
+
+    Two views: a 3-D scatter and a slab through the middle (a section along
+    the loading axis), where a localised fracture shows as a band.
+    """
+    plt = _plt()
+    pos = np.asarray(pos)
+    frac = np.asarray(broken_fraction)
+    fig = plt.figure(figsize=(9, 4.6))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    order = np.argsort(frac)  # damaged particles drawn last, on top
+    size = 4e3 * (np.asarray(radius) / np.max(radius)) ** 2 * 20 / max(len(pos) ** (1 / 3), 1)
+    sc = ax.scatter(pos[order, 0] * 1e3, pos[order, 1] * 1e3, pos[order, 2] * 1e3,
+                    c=frac[order], s=size[order], cmap="inferno_r", vmin=0, vmax=1,
+                    depthshade=False, edgecolors="none")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    try:
+        ax.set_box_aspect(np.ptp(pos, axis=0) + 1e-12)
+    except Exception:  # noqa: BLE001 - older matplotlib: keep the default aspect
+        pass
+    ax2 = fig.add_subplot(1, 2, 2)
+    lat = [k for k in range(3) if k != axis]
+    depth = pos[:, lat[1]]
+    mid = np.abs(depth - np.median(depth)) < 0.25 * np.ptp(depth)
+    o = np.argsort(frac[mid])
+    ax2.scatter(pos[mid, lat[0]][o] * 1e3, pos[mid, axis][o] * 1e3, c=frac[mid][o],
+                s=size[mid][o] * 1.5, cmap="inferno_r", vmin=0, vmax=1, edgecolors="none")
+    ax2.set_aspect("equal")
+    ax2.set_xlabel(f"{'xyz'[lat[0]]} [mm]")
+    ax2.set_ylabel(f"{'xyz'[axis]} [mm]")
+    ax2.set_title("central slab (half the depth)", fontsize=8)
+    fig.colorbar(sc, ax=[ax, ax2], shrink=0.7, label="fraction of bonds broken")
+    fig.suptitle(title, fontsize=9)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def write_figures(run_dir, metrics=None):
+    """stress_strain.png and failure.png of a run directory."""
+    from pathlib import Path
+
+    from ..engines.base import FINAL_STATE, parse_run_dir
+    from ..analysis.stress_strain import broken_fraction
+    run_dir = Path(run_dir)
+    res = parse_run_dir(run_dir)
+    kind = res.loadcase["kind"]
+    m = metrics or res.metrics or {}
+    title = f"{run_dir.name}: {kind}"
+    if m.get("mean_bond_coordination") is not None:
+        title += f", bond coordination {m['mean_bond_coordination']:.2f}"
+    plot_stress_strain(run_dir / "stress_strain.png", {"": res.history}, kind, title)
+    fs = run_dir / FINAL_STATE
+    if fs.exists():
+        sp = res.specimen()
+        with np.load(fs) as d:
+            frac = broken_fraction(len(sp.particles), sp.bonds.i, sp.bonds.j, d["intact"])
+            pos = d["pos"]
+        plot_failure(run_dir / "failure.png", pos, sp.particles.radius, frac,
+                     int(res.loadcase["axis"]), title)

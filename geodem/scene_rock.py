@@ -1,0 +1,116 @@
+"""Scene sections of the bonded rock model and its laboratory tests.
+
+Registered into :data:`geodem.scene.SECTIONS` by ``scene.py``; kept here so
+that the packing sections and the rock sections can grow independently.
+"""
+from dataclasses import dataclass
+
+from .errors import SceneError
+from .params import param
+
+TEST_KINDS = ("uniaxial_compression", "direct_tension", "brazilian")
+
+
+@dataclass(frozen=True)
+class SpecimenSection:
+    source: str = param("", "a specimen .npz to reuse (packed or bonded; relative to the "
+                            "scene file); empty = pack it from [packing]", type=str)
+    shape: str = param("auto", "specimen shape: auto = prism for a box packing, cylinder for a "
+                               "cylinder packing", choices=("auto", "prism", "cylinder", "disc"))
+    cut: bool = param(False, "cut the shape (cut_size, centred) out of the packing instead of "
+                             "using the packing domain as the shape", type=bool)
+    cut_size: tuple = param((), "prism: [x, y, z]; cylinder/disc: [diameter, height]",
+                            kind="length", low=0, low_open=True)
+    rebond: bool = param(False, "with a bonded source: discard its bonds and bond again from "
+                                "[bonds]/[clusters]", type=bool)
+
+    def check(self, name):
+        if self.cut:
+            need = 3 if self.shape == "prism" else 2
+            if self.shape == "auto":
+                raise SceneError(f"{name}.shape", "cut = true needs an explicit shape")
+            if len(self.cut_size) != need:
+                raise SceneError(f"{name}.cut_size", f"a {self.shape} cut needs {need} lengths")
+
+
+@dataclass(frozen=True)
+class BondsSection:
+    rest_length: str = param("IL0", "Eq. 5: IL0 = |x_i - x_j| (relaxed), IL1 = r_i + r_j "
+                                    "(internal stress)", choices=("IL0", "IL1"))
+    tolerance: float = param(0.0, "bond pairs with gap < tolerance * r_ij (0: overlapping only)",
+                             low=0.0, high=1.0)
+    tensile_strength: float = param(845e6, "R_mT of Eq. 6", kind="pressure", low=0,
+                                    low_open=True)
+    compressive_strength: float = param(2600e6, "R_mC of Eq. 6", kind="pressure", low=0,
+                                        low_open=True)
+
+
+@dataclass(frozen=True)
+class ClustersSection:
+    enabled: bool = param(True, "build clusters by the 3-D stamp logic", type=bool)
+    stamp_radius: tuple = param((1.5, 3.0), "[min, max] stamp radius over the mean particle "
+                                "radius (uniform)", low=0, low_open=True)
+    free_fraction: float = param(0.25, "target fraction of particles outside every cluster",
+                                 low=0.0, high=1.0, high_open=True)
+    stiffness_factor: float = param(5.0, "stiffness of intra-cluster bonds over Eq. 2",
+                                    low=0, low_open=True)
+    breakable: bool = param(False, "intra-cluster bonds may break (paper: no)", type=bool)
+    max_attempts: int = param(20000, "random stamp placements tried", type=int, low=1)
+
+    def check(self, name):
+        if len(self.stamp_radius) != 2 or self.stamp_radius[0] > self.stamp_radius[1]:
+            raise SceneError(f"{name}.stamp_radius", "must be [min, max] with min <= max")
+
+
+@dataclass(frozen=True)
+class ProgressiveSection:
+    alpha: float = param(1.5, "alpha of Eq. 8 (0 = no progressive failure)", low=0.0)
+    b: float = param(4.0, "maximal exponent b of Eq. 8", low=0.0)
+    variant: str = param("product", "Eq. 7 with the product or the (weaker) sum of bond counts",
+                         choices=("product", "sum"))
+
+
+@dataclass(frozen=True)
+class LabTestSection:
+    kind: str = param("uniaxial_compression", "laboratory test", choices=TEST_KINDS)
+    axis: int = param(2, "loading axis (0, 1, 2) of prism/cylinder tests", type=int, low=0,
+                      high=2)
+    strain_rate: float = param(10.0, "axial strain rate (platen or frame speed / length)",
+                               kind="rate", low=0, low_open=True)
+    end_layer: float = param(1.0, "thickness of the glued end layers in mean diameters",
+                             low=0, low_open=True)
+    max_strain: float = param(0.01, "stop at this axial strain (loading sense)", low=0,
+                              low_open=True)
+    drop_fraction: float = param(0.5, "stop after the peak once stress < this x peak", low=0.0,
+                                 high=1.0)
+    min_strain_after_peak: float = param(0.0005, "... and the strain is this far past the peak",
+                                         low=0.0)
+    max_steps: int = param(2_000_000, "step budget", type=int, low=1)
+    record_interval: int = param(100, "steps between history rows", type=int, low=1)
+    platen_stiffness: float = param(1.0, "platen stiffness scale (Brazilian)", low=0,
+                                    low_open=True)
+    break_check_interval: int = param(1, "steps between breakage checks", type=int, low=1)
+    vtk_strains: tuple = param((), "axial strains (loading sense) at which to write VTK "
+                                   "(the final state is always written)", low=0)
+    modulus_window: tuple = param((0.1, 0.5), "E is fitted on the pre-peak stress window "
+                                  "[lo, hi] x (peak - initial stress) above the initial stress",
+                                  low=0.0, high=1.0)
+    crack_initiation_fraction: float = param(0.005, "crack initiation: stress when the broken "
+                                             "bonds first reach this fraction of the breakable "
+                                             "bonds", low=0, low_open=True, high=1.0)
+    peak_window: float = param(5e-5, "strain width of the running median the peak is read "
+                                     "from (removes the impact spike of the collapse)", low=0.0)
+
+    def check(self, name):
+        lo, hi = (self.modulus_window + (None, None))[:2]
+        if len(self.modulus_window) != 2 or lo >= hi:
+            raise SceneError(f"{name}.modulus_window", "must be [lo, hi] with lo < hi")
+
+
+ROCK_SECTIONS = {
+    "specimen": SpecimenSection,
+    "bonds": BondsSection,
+    "clusters": ClustersSection,
+    "progressive": ProgressiveSection,
+    "test": LabTestSection,
+}
