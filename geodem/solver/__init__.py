@@ -1,5 +1,7 @@
 """geodem's reference DEM solver: numba kernels over arrays and one run loop."""
+import hashlib
 import os
+from pathlib import Path
 
 # TBB's scheduler was measured here at ~0.5 ms per parallel launch on 2 cores
 # (and growing), OpenMP at ~3 us; the solver launches several per step.
@@ -8,3 +10,18 @@ import numba  # noqa: E402
 
 if "NUMBA_THREADING_LAYER" not in os.environ:
     numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
+
+
+def _cache_dir():
+    # numba invalidates a cached function only when its own file changes, not
+    # when a kernel it calls from another file does; keying the cache folder by
+    # the hash of every solver source makes any kernel change recompile all.
+    h = hashlib.sha1()
+    for f in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(f.read_bytes())
+    base = os.environ.get("GEODEM_CACHE_DIR") or Path.home() / ".cache" / "geodem"
+    return str(Path(base) / f"numba-{h.hexdigest()[:12]}")
+
+
+if "NUMBA_CACHE_DIR" not in os.environ:
+    numba.config.CACHE_DIR = _cache_dir()

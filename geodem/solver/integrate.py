@@ -84,6 +84,21 @@ def grow(radius, mass, density, contacts, wall_contacts, count_walls, rate, c_ha
 
 
 @nb.njit(parallel=True, cache=True)
+def moved_since_rebuild(pos, pos_ref, radius, radius_ref):
+    """(max displacement^2, max radius growth) since the last neighbour rebuild."""
+    maxd2 = 0.0
+    maxdr = 0.0
+    for i in nb.prange(pos.shape[0]):
+        d2 = 0.0
+        for k in range(3):
+            e = pos[i, k] - pos_ref[i, k]
+            d2 += e * e
+        maxd2 = max(maxd2, d2)
+        maxdr = max(maxdr, radius[i] - radius_ref[i])
+    return maxd2, maxdr
+
+
+@nb.njit(parallel=True, cache=True)
 def kinetic_energy(vel, mass, group):
     e = 0.0
     for i in nb.prange(vel.shape[0]):

@@ -37,8 +37,8 @@ def _advance(nsteps, step0, dt, pos, vel, omega, force, torque, radius, mass, de
              grow_rate, c_hat, count_walls, check_every, max_overlap):
     """Run up to ``nsteps`` steps; return (steps done, status code, detail value)."""
     n_bonds_total = bi.shape[0]
-    maxd2 = 0.0
-    maxdr = 0.0
+    # Carried over from earlier calls: the criterion is relative to the rebuild.
+    maxd2, maxdr = integrate.moved_since_rebuild(pos, pos_ref, radius, radius_ref)
     for s in range(nsteps):
         # Rebuild when some pair may have closed the skin: two particles
         # approach by at most 2 max|dx| + 2 max dr, a wall adds its travel.
