@@ -134,8 +134,19 @@ def log_tail(run_dir, lines=LOG_TAIL_LINES):
     return "\n".join(text[-lines:])
 
 
-def run(run_dir, timeout=None):
+def run(run_dir, progress=False, before_result=None, timeout=None):
     """Run a written run directory in YADE, write result.json, return the Result.
+
+    Parameters
+    ----------
+    run_dir : path
+        Written by :func:`write`.
+    progress : bool
+        Accepted for the engine interface; YADE's progress is in log.txt.
+    before_result : callable(run_dir, metrics), optional
+        Called before result.json is written (figures), as for the reference.
+    timeout : float, optional
+        Seconds before the YADE process is killed (RunFailed).
 
     Raises
     ------
@@ -189,7 +200,7 @@ def run(run_dir, timeout=None):
              "break_checks": status["break_checks"],
              "break_check_mode": status["break_check_mode"],
              "break_check_interval": status["break_check_interval"]}
-    base.finish(run_dir, extra)
+    base.finish(run_dir, extra, before_result)
     return parse(run_dir)
 
 

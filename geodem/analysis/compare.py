@@ -1,0 +1,114 @@
+"""Engine-vs-engine comparison of two runs: metrics side by side and curve distance.
+
+Used by ``geodem compare`` and by the agreement tests. Curves are compared in
+the loading sense (see :mod:`geodem.analysis.stress_strain`): B's stress is
+interpolated at A's strains, and the largest difference up to the point where
+A first reaches ``up_to`` of its peak is reported as a fraction of A's peak.
+"""
+import math
+
+import numpy as np
+
+from .stress_strain import loading_sign
+
+#: Metrics compared by default (the rest of result.json is provenance).
+METRICS = ("youngs_modulus_Pa", "peak_stress_Pa", "peak_strain", "crack_initiation_stress_Pa",
+           "breakage_strain", "bonds_broken_at_peak", "bonds_broken_tension",
+           "bonds_broken_compression", "compression_break_fraction_at_peak", "steps",
+           "wall_time_s")
+
+
+def relative_difference(a, b):
+    """(b - a) / |a|, None when either is missing or a is 0."""
+    if a is None or b is None:
+        return None
+    try:
+        a, b = float(a), float(b)
+    except (TypeError, ValueError):
+        return None
+    if not (math.isfinite(a) and math.isfinite(b)) or a == 0:
+        return None
+    return (b - a) / abs(a)
+
+
+def peak_row(result):
+    """Index of the history row of the run's peak (result.json's ``peak_strain``).
+
+    The metrics define the peak (a running median that ignores the impact
+    spike of a brittle collapse); this finds the same row again.
+    """
+    h = result.history
+    sg = loading_sign(result.loadcase["kind"])
+    e = sg * h["axial_strain"].to_numpy(float)
+    m = result.metrics or {}
+    if m.get("peak_strain") is None:
+        return int(np.argmax(sg * h["axial_stress_Pa"].to_numpy(float)))
+    return int(np.argmin(np.abs(e - float(m["peak_strain"]))))
+
+
+def curve_difference(a, b, up_to=0.8):
+    """Max |s_b(e) - s_a(e)| / peak_a over A's rows before it first exceeds ``up_to`` x peak_a.
+
+    ``a`` and ``b`` are Results; B is interpolated at A's strains on its own
+    branch up to its peak, so that B's post-peak rows never pair with A's.
+    """
+    sg = loading_sign(a.loadcase["kind"])
+    ha, hb = a.history, b.history
+    ea = sg * ha["axial_strain"].to_numpy(float)
+    sa = sg * ha["axial_stress_Pa"].to_numpy(float)
+    eb = sg * hb["axial_strain"].to_numpy(float)
+    sb = sg * hb["axial_stress_Pa"].to_numpy(float)
+    ipa, ipb = peak_row(a), peak_row(b)
+    peak = float((a.metrics or {}).get("peak_stress_Pa") or sa[ipa])
+    over = np.nonzero(sa[: ipa + 1] > up_to * peak)[0]
+    end = int(over[0]) if len(over) else ipa + 1
+    if end == 0 or peak <= 0:
+        return math.nan
+    sbi = np.interp(ea[:end], eb[: ipb + 1], sb[: ipb + 1])
+    return float(np.abs(sbi - sa[:end]).max() / peak)
+
+
+def breaks_at_peak_by_mode(result):
+    """{tension, compression}: bonds broken up to the peak row of a Result."""
+    h = result.history
+    ip = peak_row(result)
+    return {"tension": int(h["bonds_broken_tension"].iloc[ip]),
+            "compression": int(h["bonds_broken_compression"].iloc[ip])}
+
+
+def compare_results(a, b, up_to=0.8, metrics=METRICS):
+    """Dict: per metric (a, b, relative difference), curve distance, breaks by mode at peak."""
+    ma, mb = a.metrics or {}, b.metrics or {}
+    rows = {k: {"a": ma.get(k), "b": mb.get(k), "rel_diff": relative_difference(ma.get(k),
+                                                                                mb.get(k))}
+            for k in metrics}
+    pa, pb = breaks_at_peak_by_mode(a), breaks_at_peak_by_mode(b)
+    for mode in ("tension", "compression"):
+        rows[f"bonds_broken_{mode}_at_peak"] = {"a": pa[mode], "b": pb[mode],
+                                                "rel_diff": relative_difference(pa[mode],
+                                                                                pb[mode])}
+    return {"run_a": str(a.run_dir), "run_b": str(b.run_dir),
+            "engine_a": ma.get("engine"), "engine_b": mb.get("engine"),
+            "metrics": rows,
+            "curve_max_diff_over_peak": curve_difference(a, b, up_to),
+            "curve_up_to_fraction_of_peak": up_to}
+
+
+def plot_overlay(path, a, b, label_a="A", label_b="B"):
+    """PNG of both stress-strain curves (loading sense, MPa vs %)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for res, lab, style in ((a, label_a, "-"), (b, label_b, "--")):
+        sg = loading_sign(res.loadcase["kind"])
+        h = res.history
+        ax.plot(100 * sg * h["axial_strain"], sg * h["axial_stress_Pa"] / 1e6, style, label=lab)
+    ax.set_xlabel("axial strain [%]")
+    ax.set_ylabel("stress [MPa]")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
