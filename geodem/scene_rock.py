@@ -86,6 +86,9 @@ class LabTestSection:
     min_strain_after_peak: float = param(0.0005, "... and the strain is this far past the peak",
                                          low=0.0)
     max_steps: int = param(2_000_000, "step budget", type=int, low=1)
+    settle_steps: int = param(5000, "steps with the frame at rest before loading (lets an "
+                                    "IL1 specimen reach its preloaded equilibrium)", type=int,
+                              low=0)
     record_interval: int = param(100, "steps between history rows", type=int, low=1)
     platen_stiffness: float = param(1.0, "platen stiffness scale (Brazilian)", low=0,
                                     low_open=True)

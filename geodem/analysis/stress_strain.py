@@ -135,13 +135,15 @@ def stress_strain_metrics(history, kind, modulus_window=(0.1, 0.5),
     bt = history["bonds_broken_tension"].to_numpy(np.int64)
     bc = history["bonds_broken_compression"].to_numpy(np.int64)
     total = bt + bc
+    # Bonds broken before the loading (IL1 settling) are no cracks of the test.
+    loading = total - total[0]
     n_peak = int(total[ip])
     sci = math.nan
     if n_breakable is None:
         n_breakable = max(int(total[-1]), 1)
     need = max(1, int(math.ceil(crack_initiation_fraction * n_breakable)))
-    if total[-1] >= need:
-        k = int(np.argmax(total >= need))
+    if loading[-1] >= need:
+        k = int(np.argmax(loading >= need))
         sci = float(sm[k])
     t_end, c_end = int(bt[-1]), int(bc[-1])
     brazil = kind == "brazilian"

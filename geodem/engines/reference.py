@@ -190,27 +190,45 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
     log.write(f"reference engine: {sim.n} particles, {len(sim.bi)} bonds, dt = {sim.dt:.4e} s\n")
     hist = base.CsvAppender(run_dir / "history.csv", base.HISTORY_COLUMNS)
     brk = base.CsvAppender(run_dir / "breaks.csv", base.BREAKS_COLUMNS)
+    def log_breaks(strain):
+        nonlocal n_logged
+        b, st, mode = sim.breaks_since(n_logged)
+        n_logged += len(b)
+        if len(b):
+            i, j = sim.bi[b], sim.bj[b]
+            c = 0.5 * (sim.pos[i] + sim.pos[j])
+            # Constant frame speed: strain is linear in the step within a chunk.
+            es = prev_strain + (strain - prev_strain) * (st - prev_step) / max(sim.step - prev_step, 1)
+            rows = [[int(st[k]), st[k] * sim.dt, es[k], int(b[k]), int(i[k]), int(j[k]),
+                     MODE_NAMES[int(mode[k])], c[k, 0], c[k, 1], c[k, 2],
+                     int(cl_bond[b[k]])] for k in range(len(b))]
+            brk.write(rows)
+            counts[0] += int(np.sum(mode == 1))
+            counts[1] += int(np.sum(mode == 2))
+            counts[2] += int(np.sum(cl_bond[b]))
+
     try:
+        settle = int(lc.get("settle_steps", 0))
+        if settle > 0:
+            # Frame and platens at rest: an IL1 specimen releases its internal
+            # stress into its preloaded equilibrium before the loading starts.
+            gv, wv = sim.group_vel.copy(), sim.walls.velocity.copy()
+            sim.group_vel[:] = 0.0
+            sim.walls.velocity[:] = 0.0
+            sim.advance(settle)
+            sim.group_vel[:] = gv
+            sim.walls.velocity[:] = wv
+            probe.d0 = probe._distance()
+            prev_step = sim.step
+            log_breaks(0.0)
+            log.write(f"settled {settle} steps: kinetic energy {sim.kinetic_energy():.3e} J\n")
         while True:
-            n = min(every, stop["max_steps"] - sim.step)
+            n = min(every, stop["max_steps"] + settle - sim.step)
             if n <= 0:
                 break
             sim.advance(n)
             strain = probe.strain()
-            b, st, mode = sim.breaks_since(n_logged)
-            n_logged += len(b)
-            if len(b):
-                i, j = sim.bi[b], sim.bj[b]
-                c = 0.5 * (sim.pos[i] + sim.pos[j])
-                # Constant frame speed: strain is linear in the step within a chunk.
-                es = prev_strain + (strain - prev_strain) * (st - prev_step) / max(sim.step - prev_step, 1)
-                rows = [[int(st[k]), st[k] * sim.dt, es[k], int(b[k]), int(i[k]), int(j[k]),
-                         MODE_NAMES[int(mode[k])], c[k, 0], c[k, 1], c[k, 2],
-                         int(cl_bond[b[k]])] for k in range(len(b))]
-                brk.write(rows)
-                counts[0] += int(np.sum(mode == 1))
-                counts[1] += int(np.sum(mode == 2))
-                counts[2] += int(np.sum(cl_bond[b]))
+            log_breaks(strain)
             force = probe.force()
             row = {"step": sim.step, "time_s": sim.time, "axial_strain": strain,
                    "lateral_strain": probe.lateral(), "axial_force_N": force,
@@ -234,7 +252,8 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
             if e > stop["max_strain"]:
                 reason = "max_strain"
                 break
-            if peak > 0 and e - e_peak >= stop["min_strain_after_peak"] \
+            broke = counts[:2].sum() > 0 or not stop.get("require_breaks", False)
+            if peak > 0 and broke and e - e_peak >= stop["min_strain_after_peak"] \
                     and s < stop["drop_fraction"] * peak:
                 reason = "stress_drop"
                 break

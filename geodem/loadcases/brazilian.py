@@ -44,6 +44,7 @@ def brazilian(specimen, test):
                     "lateral_axes": [k for k in range(3) if k not in (ax, int(g.get("axis", 0)))]},
         "stop": stop,
         "record_interval": int(test.record_interval),
+        "settle_steps": int(test.settle_steps),
         "strain_rate_per_s": float(test.strain_rate),
         "analysis": analysis,
     }

@@ -61,6 +61,7 @@ def uniaxial(specimen, test, direction):
                     "lateral_axes": [k for k in range(3) if k != axis]},
         "stop": stop,
         "record_interval": int(test.record_interval),
+        "settle_steps": int(test.settle_steps),
         "strain_rate_per_s": float(test.strain_rate),
         "analysis": analysis,
     }

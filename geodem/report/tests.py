@@ -65,7 +65,9 @@ def plot_failure(path, pos, radius, broken_fraction, axis=2, title=""):
     fig = plt.figure(figsize=(9, 4.6))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     order = np.argsort(frac)  # damaged particles drawn last, on top
-    size = 4e3 * (np.asarray(radius) / np.max(radius)) ** 2 * 20 / max(len(pos) ** (1 / 3), 1)
+    # marker area in points^2: ~ particle diameter on a 4-inch axis
+    span = float(np.ptp(pos, axis=0).max()) + 1e-12
+    size = (2.0 * np.asarray(radius) / span * 260.0) ** 2
     sc = ax.scatter(pos[order, 0] * 1e3, pos[order, 1] * 1e3, pos[order, 2] * 1e3,
                     c=frac[order], s=size[order], cmap="inferno_r", vmin=0, vmax=1,
                     depthshade=False, edgecolors="none")
@@ -82,7 +84,7 @@ def plot_failure(path, pos, radius, broken_fraction, axis=2, title=""):
     mid = np.abs(depth - np.median(depth)) < 0.25 * np.ptp(depth)
     o = np.argsort(frac[mid])
     ax2.scatter(pos[mid, lat[0]][o] * 1e3, pos[mid, axis][o] * 1e3, c=frac[mid][o],
-                s=size[mid][o] * 1.5, cmap="inferno_r", vmin=0, vmax=1, edgecolors="none")
+                s=size[mid][o] * 2.0, cmap="inferno_r", vmin=0, vmax=1, edgecolors="none")
     ax2.set_aspect("equal")
     ax2.set_xlabel(f"{'xyz'[lat[0]]} [mm]")
     ax2.set_ylabel(f"{'xyz'[axis]} [mm]")
