@@ -179,6 +179,8 @@ class Simulation:
         self.c_hat = np.inf
         self.count_wall_contacts = False
         self.dt = self.critical_timestep() * self.safety
+        # size of the system at the start, to tell a blow-up from motion
+        self._extent0 = float(np.ptp(self.pos, axis=0).max() + 2.0 * self.radius.max()) if n else 1.0
         self.rebuild()
 
     # -- set-up -----------------------------------------------------------
@@ -284,6 +286,16 @@ class Simulation:
             self.step += k
             self.time += k * self.dt
             if code == REBUILD:
+                # A blow-up between two stability checks makes positions
+                # non-finite and sends the list rebuild here first: report it
+                # as the instability it is, not as a grid error.
+                if not (np.isfinite(self.pos).all() and np.isfinite(self.vel).all()):
+                    raise UnstableRun(self.step, "non-finite positions/velocities "
+                                      f"(time step {self.dt:.3e} s)")
+                extent = float(np.ptp(self.pos, axis=0).max())
+                if extent > 1e4 * self._extent0:
+                    raise UnstableRun(self.step, f"particles flew {extent:.3g} m apart "
+                                      f"(time step {self.dt:.3e} s)")
                 self.rebuild()
             elif code == NONFINITE:
                 raise UnstableRun(self.step, f"{int(value)} non-finite position/velocity "

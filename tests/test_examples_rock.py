@@ -1,0 +1,36 @@
+"""Every rock example scene runs (shortened) through ``geodem run``."""
+import json
+from pathlib import Path
+
+import pytest
+
+from geodem.cli import main
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+SHORT = ["packing.n_particles=200", "test.strain_rate=50", "test.max_steps=15000",
+         "test.settle_steps=500", "solver.threads=1"]
+SIZES = {"granite_brazilian": 'packing.size=["8 mm", "3 mm"]'}
+
+
+@pytest.mark.parametrize("name", ["granite_ucs", "granite_ucs_il1", "granite_tension",
+                                  "granite_brazilian"])
+def test_example_runs(name, tmp_path, capsys):
+    scene = EXAMPLES / f"{name}.toml"
+    size = SIZES.get(name, 'packing.size=["5 mm", "5 mm", "10 mm"]')
+    args = ["run", str(scene), "-o", str(tmp_path / name), "--quiet", "--set", size]
+    for s in SHORT:
+        args += ["--set", s]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "paper" in out and "mean bond coordination" in out
+    rd = tmp_path / name
+    m = json.loads((rd / "result.json").read_text())
+    assert m["n_particles"] > 0 and m["steps"] > 0
+    assert (rd / "stress_strain.png").exists() and (rd / "failure.png").exists()
+    assert (rd / "particles_final.vtu").exists()
+    # the specimen is cached: a second run reuses it
+    from geodem.run_job import get_specimen
+    from geodem.scene import load_scene, parse_set
+    sc = load_scene(scene, parse_set([size] + SHORT))
+    _, cached = get_specimen(sc, scene.parent, rd, progress=False)
+    assert cached

@@ -1,0 +1,167 @@
+"""Load cases, the run directory contract and the reference engine on a small specimen."""
+import json
+
+import numpy as np
+import pytest
+
+from geodem.build.specimen import build_specimen
+from geodem.engines import base, reference
+from geodem.errors import SceneError, UnstableRun
+from geodem.loadcases import loadcase_from_scene
+from geodem.scene import dump_scene, scene_from_dict
+
+SMALL = {
+    "run": {"name": "small_rock", "seed": 2},
+    "solver": {"threads": 1},
+    "packing": {"n_particles": 250, "size": ["6 mm", "6 mm", "12 mm"], "record_interval": 500},
+    "test": {"strain_rate": 50.0, "max_strain": 0.012, "record_interval": 100,
+             "settle_steps": 500},
+}
+
+
+def _scene(**over):
+    d = {k: dict(v) for k, v in SMALL.items()}
+    for sec, vals in over.items():
+        d.setdefault(sec, {}).update(vals)
+    return scene_from_dict(d)
+
+
+@pytest.fixture(scope="module")
+def specimen():
+    return build_specimen(_scene())
+
+
+def _write(tmp_path, specimen, **over):
+    sc = _scene(**over)
+    lc = loadcase_from_scene(sc, specimen)
+    pr = base.params_from_scene(sc, specimen, lc)
+    reference.write(specimen, lc, pr, tmp_path, dump_scene(sc))
+    return lc, pr
+
+
+def test_specimen_reports_bonds_and_clusters(specimen):
+    b = specimen.info["bonds"]
+    assert b["n_bonds"] == len(specimen.bonds) > 0
+    assert b["mean_bond_coordination"] == pytest.approx(2 * len(specimen.bonds) / 250)
+    assert specimen.info["clusters"]["free_fraction"] == pytest.approx(0.25, abs=0.02)
+    # cluster bonds are exactly the unbreakable ones
+    cl = specimen.particles.cluster
+    inside = (cl[specimen.bonds.i] >= 0) & (cl[specimen.bonds.i] == cl[specimen.bonds.j])
+    assert np.array_equal(inside, ~specimen.bonds.breakable)
+
+
+def test_uniaxial_loadcase_follows_the_contract(specimen):
+    sc = _scene()
+    lc = loadcase_from_scene(sc, specimen)
+    assert lc["kind"] == "uniaxial_compression" and lc["axis"] == 2
+    bottom, top = (np.array(g["particles"]) for g in lc["groups"])
+    z = specimen.particles.pos[:, 2]
+    d = 2 * specimen.particles.radius.mean()
+    assert z[bottom].max() < d and z[top].min() > 12e-3 - d
+    v = lc["groups"][1]["velocity"]
+    assert v[2] == pytest.approx(-50.0 * lc["measure"]["length_m"])
+    assert lc["measure"]["area_m2"] == pytest.approx(36e-6)
+    t = loadcase_from_scene(_scene(test={"kind": "direct_tension"}), specimen)
+    assert t["groups"][1]["velocity"][2] == pytest.approx(-v[2])
+    json.dumps(lc)
+
+
+def test_brazilian_needs_a_disc_and_sets_tb_area():
+    sc = _scene(packing={"domain": "cylinder", "size": ["10 mm", "4 mm"]},
+                specimen={"shape": "disc"}, test={"kind": "brazilian"})
+    sp = build_specimen(sc)
+    assert sp.geometry["shape"] == "disc"
+    # turned: the disc axis is x, so the x extent is the thickness
+    assert np.ptp(sp.particles.pos[:, 0]) < 4e-3 < np.ptp(sp.particles.pos[:, 2])
+    lc = loadcase_from_scene(sc, sp)
+    assert lc["measure"]["area_m2"] == pytest.approx(np.pi * 10e-3 * 4e-3 / 2)
+    lo, hi = lc["platens"]
+    assert lo["normal"] == [0, 0, 1.0] and hi["normal"] == [0, 0, -1.0]
+    assert hi["velocity"][2] < 0
+    with pytest.raises(SceneError, match="specimen.shape"):
+        loadcase_from_scene(_scene(test={"kind": "brazilian"}), build_specimen(_scene()))
+
+
+def test_cut_from_a_larger_packing():
+    sc = _scene(specimen={"shape": "cylinder", "cut": True, "cut_size": ["5 mm", "10 mm"]})
+    sp = build_specimen(sc)
+    g = sp.geometry
+    assert g["shape"] == "cylinder"
+    rel = sp.particles.pos - np.asarray(g["origin"])
+    assert np.all(np.hypot(rel[:, 0], rel[:, 1]) <= 2.5e-3 + 1e-12)
+    assert 0 < len(sp.particles) < 250
+    with pytest.raises(SceneError, match="specimen.cut_size"):
+        build_specimen(_scene(specimen={"shape": "prism", "cut": True,
+                                        "cut_size": ["9 mm", "9 mm", "9 mm"]}))
+
+
+def test_ucs_run_writes_the_run_directory(tmp_path, specimen):
+    _write(tmp_path, specimen)
+    res = reference.run(tmp_path)
+    for f in base.INPUT_FILES + ("history.csv", "breaks.csv", "result.json",
+                                 "particles_final.vtu", "bonds_final.vtu"):
+        assert (tmp_path / f).exists(), f
+    m = json.loads((tmp_path / "result.json").read_text())
+    for k in ("youngs_modulus_Pa", "peak_stress_Pa", "peak_strain", "crack_initiation_stress_Pa",
+              "breakage_strain", "bonds_broken_tension", "bonds_broken_compression",
+              "compression_break_fraction", "wall_time_s", "steps", "mean_bond_coordination",
+              "n_particles", "n_bonds"):
+        assert k in m, k
+    assert m["peak_stress_Pa"] > 0 and m["youngs_modulus_Pa"] > 0
+    assert list(res.history.columns) == base.HISTORY_COLUMNS
+    br = res.breaks
+    assert list(br.columns) == base.BREAKS_COLUMNS
+    assert len(br) == m["bonds_broken_tension"] + m["bonds_broken_compression"] > 0
+    assert set(br["mode"]) <= {"tension", "compression"}
+    assert br["cluster_bond"].sum() == 0  # cluster bonds never break
+    # every logged bond is a breakable bond between the logged particles
+    b = specimen.bonds
+    assert np.array_equal(b.i[br["bond"]], br["i"]) and np.array_equal(b.j[br["bond"]], br["j"])
+    assert b.breakable[br["bond"]].all()
+    assert res.finished
+
+
+def test_interrupted_run_leaves_history_and_no_result(tmp_path, specimen):
+    _write(tmp_path, specimen)
+    rows = []
+
+    def stop_after_three(sim, row):
+        rows.append(row)
+        if len(rows) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        reference.run(tmp_path, callback=stop_after_three)
+    assert not (tmp_path / "result.json").exists()
+    res = reference.parse(tmp_path)
+    assert not res.finished and res.metrics is None
+    assert len(res.history) == 3
+    assert res.history["step"].tolist() == [r["step"] for r in rows]
+
+
+def test_unstable_run_raises_and_writes_no_result(tmp_path, specimen):
+    lc, pr = _write(tmp_path, specimen)
+    pr["timestep_s"] *= 30.0
+    base.write_json(tmp_path / "params.json", pr)
+    with pytest.raises(UnstableRun):
+        reference.run(tmp_path, vtk=False)
+    assert not (tmp_path / "result.json").exists()
+    assert "UNSTABLE" in (tmp_path / "log.txt").read_text()
+
+
+def test_direct_tension_breaks_mostly_in_tension(tmp_path, specimen):
+    _write(tmp_path, specimen, test={"kind": "direct_tension", "max_strain": 0.004})
+    m = reference.run(tmp_path, vtk=False).metrics
+    assert m["tensile_strength_Pa"] == m["peak_stress_Pa"] > 0
+    assert m["bonds_broken_tension"] > m["bonds_broken_compression"]
+
+
+def test_scene_errors_name_the_key():
+    with pytest.raises(SceneError, match="test.kind"):
+        _scene(test={"kind": "shear"})
+    with pytest.raises(SceneError, match="bonds.rest_length"):
+        _scene(bonds={"rest_length": "IL2"})
+    with pytest.raises(SceneError, match="clusters.stamp_radius"):
+        _scene(clusters={"stamp_radius": [3.0, 1.0]})
+    with pytest.raises(SceneError, match="specimen.cut_size"):
+        _scene(specimen={"shape": "prism", "cut": True, "cut_size": ["1 mm"]})
