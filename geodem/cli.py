@@ -149,6 +149,24 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="also print result.json")
     p.set_defaults(func=cmd_run)
 
+    p = sub.add_parser("batch", help="one run per row of a parameter table (resumable)")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--table", required=True, help="CSV: columns are --set keys, optional 'name'")
+    p.add_argument("--engine", default="reference", help="engine (default: reference)")
+    p.add_argument("-j", "--jobs", type=int, default=1, help="parallel processes")
+    p.add_argument("-o", "--output", default=None, help="batch folder (default: runs/<scene>_batch)")
+    p.add_argument("--export-yade-table", action="store_true",
+                   help="write YADE run directories and a yade-batch table instead of running")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=lambda a: __import__("geodem.batch", fromlist=["main"]).main(a))
+
+    p = sub.add_parser("compare", help="two run directories side by side (+ PNG overlay)")
+    p.add_argument("run_a")
+    p.add_argument("run_b")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.add_argument("--png", default=None, help="overlay PNG (default: RUN_B/compare_stress_strain.png)")
+    p.set_defaults(func=lambda a: __import__("geodem.analysis.compare", fromlist=["main"]).main(a))
+
     p = sub.add_parser("info", help="statistics of a specimen file",
                        description=INFO_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", help="specimen .npz")

@@ -46,11 +46,15 @@ def peak_row(result):
     return int(np.argmin(np.abs(e - float(m["peak_strain"]))))
 
 
-def curve_difference(a, b, up_to=0.8):
+def curve_difference(a, b, up_to=0.8, window=None):
     """Max |s_b(e) - s_a(e)| / peak_a over A's rows before it first exceeds ``up_to`` x peak_a.
 
     ``a`` and ``b`` are Results; B is interpolated at A's strains on its own
     branch up to its peak, so that B's post-peak rows never pair with A's.
+    ``window`` (strain) smooths both curves with the running median that
+    the metrics take the peak from: a break sets off an elastic transient of
+    a few records, and a break one record earlier in one engine would
+    otherwise count as a difference of the curves. ``None`` compares raw rows.
     """
     sg = loading_sign(a.loadcase["kind"])
     ha, hb = a.history, b.history
@@ -58,6 +62,10 @@ def curve_difference(a, b, up_to=0.8):
     sa = sg * ha["axial_stress_Pa"].to_numpy(float)
     eb = sg * hb["axial_strain"].to_numpy(float)
     sb = sg * hb["axial_stress_Pa"].to_numpy(float)
+    if window:
+        from .stress_strain import _running_median
+        sa = _running_median(ea, sa, window)
+        sb = _running_median(eb, sb, window)
     ipa, ipb = peak_row(a), peak_row(b)
     peak = float((a.metrics or {}).get("peak_stress_Pa") or sa[ipa])
     over = np.nonzero(sa[: ipa + 1] > up_to * peak)[0]
@@ -91,6 +99,8 @@ def compare_results(a, b, up_to=0.8, metrics=METRICS):
             "engine_a": ma.get("engine"), "engine_b": mb.get("engine"),
             "metrics": rows,
             "curve_max_diff_over_peak": curve_difference(a, b, up_to),
+            "curve_max_diff_over_peak_smoothed": curve_difference(
+                a, b, up_to, (a.metrics or {}).get("peak_window", 5e-5)),
             "curve_up_to_fraction_of_peak": up_to}
 
 
@@ -112,3 +122,42 @@ def plot_overlay(path, a, b, label_a="A", label_b="B"):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def main(args):
+    """``geodem compare RUN_A RUN_B [--json] [--png PATH]`` (called by cli.py)."""
+    import json
+    from pathlib import Path
+
+    from ..engines import base
+    res = []
+    for rd in (args.run_a, args.run_b):
+        r = base.parse_run_dir(rd)
+        if not r.finished:
+            from ..errors import ParseError
+            raise ParseError(f"{rd}: no result.json (unfinished run)")
+        res.append(r)
+    a, b = res
+    out = compare_results(a, b)
+    png = Path(args.png) if args.png else Path(args.run_b) / "compare_stress_strain.png"
+    la = f"A: {(a.metrics or {}).get('engine', '?')} ({Path(args.run_a).name})"
+    lb = f"B: {(b.metrics or {}).get('engine', '?')} ({Path(args.run_b).name})"
+    plot_overlay(png, a, b, la, lb)
+    out["png"] = str(png)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"A = {args.run_a}\nB = {args.run_b}")
+    print(f"{'metric':40s} {'A':>14s} {'B':>14s} {'(B-A)/|A|':>10s}")
+    for k, row in out["metrics"].items():
+        def f(v):
+            return "-" if v is None else (f"{v:14.6g}" if isinstance(v, (int, float)) else str(v))
+        rd = row["rel_diff"]
+        print(f"{k:40s} {f(row['a']):>14s} {f(row['b']):>14s} "
+              f"{'-' if rd is None else f'{100 * rd:+9.3f}%':>10s}")
+    for k in ("curve_max_diff_over_peak", "curve_max_diff_over_peak_smoothed"):
+        v = out[k]
+        print(f"{k} (up to {out['curve_up_to_fraction_of_peak']:.0%} of A's peak): "
+              f"{100 * v:.3f} % of A's peak")
+    print(f"overlay: {png}")
+    return 0

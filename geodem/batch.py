@@ -1,0 +1,200 @@
+"""``geodem batch``: one run per row of a parameter table, resumable, in parallel.
+
+The table is a CSV file whose columns are ``--set`` keys (``section.key``);
+an optional ``name`` column names the jobs (else ``job_000``, ...). Each job
+is a run directory ``OUT/<name>``; a job is finished when its ``result.json``
+exists (every engine writes it last), so a re-run after an interruption
+skips finished jobs and redoes the rest. ``summary.csv`` has one row per job:
+its parameters, status, every scalar of result.json and the wall time.
+
+``--export-yade-table`` writes, instead of running, every job's YADE run
+directory and the equivalent ``yade-batch`` table (see :func:`export_yade_table`).
+"""
+import csv
+import math
+import re
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from .errors import GeodemError, SceneError
+
+NAME_RE = re.compile(r"^[A-Za-z0-9_.-]{1,100}$")
+SUMMARY = "summary.csv"
+
+
+def read_table(path):
+    """(keys, jobs) of a table: ``jobs`` is a list of (name, {key: text})."""
+    path = Path(path)
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except FileNotFoundError:
+        raise SceneError("--table", f"file not found: {path}") from None
+    if not rows:
+        raise SceneError("--table", f"{path}: no rows")
+    keys = [k for k in rows[0] if k != "name"]
+    for k in keys:
+        if k is None or k.count(".") != 1:
+            raise SceneError("--table", f"{path}: column {k!r} is not a section.key")
+    jobs, seen = [], set()
+    for n, row in enumerate(rows):
+        name = (row.get("name") or f"job_{n:03d}").strip()
+        # Names become directory names and yade-batch table entries: keep
+        # them to a safe alphabet, so they can be neither paths nor code.
+        if not NAME_RE.match(name) or name in (".", ".."):
+            raise SceneError("--table", f"row {n + 1}: job name {name!r} must match "
+                             "[A-Za-z0-9_.-]+")
+        if name in seen:
+            raise SceneError("--table", f"row {n + 1}: duplicate job name {name!r}")
+        seen.add(name)
+        jobs.append((name, {k: row[k].strip() for k in keys if row[k] not in (None, "")}))
+    return keys, jobs
+
+
+def _scene(scene_path, overrides):
+    from .scene import load_scene, parse_set
+    return load_scene(scene_path, parse_set([f"{k}={v}" for k, v in overrides.items()]))
+
+
+def run_job(scene_path, overrides, run_dir, engine):
+    """Run one job (in a worker process); return (status, metrics, wall time)."""
+    from .run_job import run_scene
+    t0 = time.perf_counter()
+    try:
+        scene = _scene(scene_path, overrides)
+        _, metrics = run_scene(scene, Path(scene_path).resolve().parent, run_dir, engine,
+                               progress=False)
+        return "done", metrics, time.perf_counter() - t0
+    except Exception as exc:  # noqa: BLE001 - one failed job must not stop the batch
+        kind = type(exc).__name__ if isinstance(exc, GeodemError) else f"bug {type(exc).__name__}"
+        first = (str(exc).splitlines() or [""])[0]
+        return f"failed: {kind}: {first}", {}, time.perf_counter() - t0
+
+
+def _scalar(v):
+    return v is None or isinstance(v, (bool, int, float, str))
+
+
+def write_summary(out_dir, keys, rows):
+    """summary.csv: parameters, status, wall time and every scalar metric."""
+    metric_keys = []
+    for r in rows:
+        for k, v in r["metrics"].items():
+            if _scalar(v) and k not in metric_keys:
+                metric_keys.append(k)
+    cols = ["job"] + keys + ["status", "batch_wall_time_s"] + metric_keys
+    path = Path(out_dir) / SUMMARY
+    tmp = path.with_name(SUMMARY + ".part")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for r in rows:
+            m = r["metrics"]
+            w.writerow([r["job"]] + [r["params"].get(k, "") for k in keys]
+                       + [r["status"], "" if r["wall"] is None else f"{r['wall']:.3f}"]
+                       + ["" if m.get(k) is None or (isinstance(m.get(k), float)
+                                                      and not math.isfinite(m[k]))
+                          else m[k] for k in metric_keys])
+    tmp.replace(path)
+    return path
+
+
+def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=False):
+    """Run every unfinished job of ``table``; write summary.csv; return its rows."""
+    from .engines.base import read_json
+    keys, table_jobs = read_table(table)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for _, ov in table_jobs:       # reject a bad table before anything runs
+        _scene(scene_path, ov)
+    rows = {}
+    todo = []
+    for name, ov in table_jobs:
+        rd = out_dir / name
+        if (rd / "result.json").exists():
+            rows[name] = {"job": name, "params": ov, "status": "done (skipped: finished)",
+                          "metrics": read_json(rd / "result.json"), "wall": None}
+        else:
+            todo.append((name, ov))
+    if not quiet:
+        print(f"batch: {len(table_jobs)} jobs, {len(rows)} finished, {len(todo)} to run "
+              f"on {engine} with {jobs} processes")
+    if todo:
+        with ProcessPoolExecutor(max_workers=max(1, int(jobs))) as pool:
+            futs = {pool.submit(run_job, str(scene_path), ov, str(out_dir / name), engine):
+                    (name, ov) for name, ov in todo}
+            for fut in as_completed(futs):
+                name, ov = futs[fut]
+                status, metrics, wall = fut.result()
+                rows[name] = {"job": name, "params": ov, "status": status,
+                              "metrics": metrics, "wall": wall}
+                if not quiet:
+                    print(f"  {name}: {status} ({wall:.1f} s)")
+    ordered = [rows[name] for name, _ in table_jobs]
+    write_summary(out_dir, keys, ordered)
+    return ordered
+
+
+YADE_BATCH_DRIVER = '''#!/usr/bin/env python3
+# yade-batch driver written by geodem: runs the run directory named in the
+# table's runDir column. The table is eval'd by YADE; geodem writes only
+# repr()-quoted directory names there (job names are [A-Za-z0-9_.-]).
+#   yade-batch yade_batch_table.txt yade_batch_driver.py
+# Ports: yade-batch serves HTTP on 0.0.0.0:9080 and every yade job listens on
+# TCP 9000+ (Python prompt) and 21000+ (XMLRPC), unauthenticated. Prefer
+# `geodem batch`, which runs the same directories without any port.
+import os, sys
+from yade import utils
+utils.readParamsFromTable(runDir=".", noTableOk=True)
+from yade.params import table
+run_dir = os.path.abspath(table.runDir)
+sys.path.insert(0, run_dir)
+import geodem_yade
+sys.exit(geodem_yade.main(run_dir))
+'''
+
+
+def export_yade_table(scene_path, table, out_dir):
+    """Write every job's YADE run directory and a yade-batch table over them.
+
+    Returns the path of ``yade_batch_table.txt``. The table has the columns
+    ``description`` and ``runDir`` (a repr()-quoted string: yade-batch
+    evals table values); ``yade_batch_driver.py`` beside it runs one row.
+    A directory run this way ends with ``yade_status.json``;
+    :func:`geodem.engines.yade.finish` then writes its result.json.
+    """
+    from .engines import base, yade
+    from .loadcases import loadcase_from_scene
+    from .run_job import get_specimen
+    from .scene import dump_scene
+    keys, table_jobs = read_table(table)
+    out_dir = Path(out_dir).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    lines = ["description runDir"]
+    for name, ov in table_jobs:
+        scene = _scene(scene_path, ov)
+        rd = out_dir / name
+        sp, _ = get_specimen(scene, Path(scene_path).resolve().parent, rd, progress=False)
+        lc = loadcase_from_scene(scene, sp)
+        params = base.params_from_scene(scene, sp, lc)
+        yade.write(sp, lc, params, rd, scene_text=dump_scene(scene))
+        lines.append(f"{name} {str(rd)!r}")
+    (out_dir / "yade_batch_driver.py").write_text(YADE_BATCH_DRIVER)
+    path = out_dir / "yade_batch_table.txt"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def main(args):
+    """``geodem batch`` (called by cli.py)."""
+    out = Path(args.output) if args.output else Path("runs") / (Path(args.scene).stem + "_batch")
+    if args.export_yade_table:
+        path = export_yade_table(args.scene, args.table, out)
+        print(f"yade-batch table: {path}\n  yade-batch {path} {path.parent / 'yade_batch_driver.py'}"
+              "\n  (yade-batch opens ports 9080 (HTTP), 9000+ and 21000+ per job)")
+        return 0
+    rows = run_batch(args.scene, args.table, out, args.engine, args.jobs, args.quiet)
+    failed = [r for r in rows if r["status"].startswith("failed")]
+    print(f"summary: {out / SUMMARY} ({len(rows) - len(failed)} done, {len(failed)} failed)")
+    return 1 if failed else 0
