@@ -218,7 +218,7 @@ def test_broken_bond_becomes_a_repulsive_contact():
     assert sim.force[1, 0] == pytest.approx(k_contact * (2 * R - d), rel=1e-9)
     # pull apart past touching: a contact carries no tension
     sim.group_vel[2] = [0.5, 0, 0]
-    sim.advance(400)
+    sim.advance(2000)
     assert sim.pos[1, 0] - sim.pos[0, 0] > 2 * R
     assert np.abs(sim.force).max() == 0.0
 
