@@ -31,8 +31,8 @@ np.savez(os.path.join(HERE, "network.npz"), i=i, j=j, kn=kn, rest=rest,
 
 def _uniaxial(specimen):
     from geodem.loadcases import uniaxial_compression
-    from yade_support import test_section
-    return uniaxial_compression(specimen, test_section())
+    from yade_support import loading_section
+    return uniaxial_compression(specimen, loading_section())
 
 
 @pytest.mark.parametrize("rest_length", ["IL0", "IL1"])

@@ -99,6 +99,7 @@ class Run:
         self.broken_counts = {"tension": 0, "compression": 0, "cluster": 0}
         self.peak = (-np.inf, 0.0, 0)   # stress, strain (loading sense), step
         self.stop_reason = "max_steps"
+        self.settle = int(self.lc.get("settle_steps", 0))
         self.last_row = None
 
     # -- building ---------------------------------------------------------
@@ -135,8 +136,10 @@ class Run:
         # previous one, as in the reference solver.
         main = sys.modules["__main__"].__dict__
         main["_geodem_break_hook"] = self.break_hook
-        O.engines = [
-            PyRunner(command="_geodem_break_hook()", iterPeriod=1, label="geodemBreak"),
+        # mode "none" (benchmarks, purely elastic runs): no PyRunner at all.
+        check = [] if self.params.get("break_check", {}).get("mode") == "none" else [
+            PyRunner(command="_geodem_break_hook()", iterPeriod=1, label="geodemBreak")]
+        O.engines = check + [
             ForceResetter(),
             InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()]),
             self.iloop,
@@ -173,6 +176,7 @@ class Run:
         prog = self.params.get("progressive", {})
         chk = self.params.get("break_check", {})
         mode = chk.get("mode", "adaptive")
+        mode = "every" if mode == "none" else mode     # engine built but never called
         self.breakage = BreakageEngine(
             bi, bj, rest, kb, s["bond_f_tension"], s["bond_f_compression"],
             s["bond_breakable"], self.n, alpha=float(prog.get("alpha", 0.0)),
@@ -276,7 +280,8 @@ class Run:
         return float(0.5 * (self.free_mass * (v * v).sum(axis=1)).sum())
 
     def strain(self, step):
-        return -self.gap_rate * step * self.dt / self.length
+        """Axial strain after ``step`` steps: the frame moves only after the settle phase."""
+        return -self.gap_rate * max(step - self.settle, 0) * self.dt / self.length
 
     def axial_force(self):
         """Force on the measuring boundary, positive when it is pushed outward."""
@@ -342,6 +347,14 @@ class Run:
         self.breaks_fh.flush()
 
     # -- running -----------------------------------------------------------
+    def _set_frame_velocity(self, moving):
+        """Give the groups and platens their prescribed velocity, or stop them."""
+        for b in self.boundaries:
+            v = tuple(float(x) for x in b.velocity) if moving else (0.0, 0.0, 0.0)
+            ids = [int(i) for i in b.ids] if b.kind == "group" else [int(b.ids)]
+            for i in ids:
+                O.bodies[i].state.vel = v
+
     def _open_outputs(self):
         self.history_fh = open(os.path.join(self.run_dir, "history.csv"), "w")
         self.history_fh.write(",".join(HISTORY_COLUMNS) + "\n")
@@ -358,7 +371,19 @@ class Run:
         after = float(stop.get("min_strain_after_peak", 0.0))
         max_steps = int(stop.get("max_steps", 10 ** 9))
         rec = max(1, int(self.lc.get("record_interval", 100)))
-        step = 0
+        need_breaks = bool(stop.get("require_breaks", False))
+        t0 = time.perf_counter()
+        if self.settle > 0:
+            # Frame and platens at rest, as the reference engine does: an IL1
+            # specimen settles into its preloaded equilibrium first.
+            self._set_frame_velocity(False)
+            for _ in range(self.settle):
+                O.step()
+            self._set_frame_velocity(True)
+            print(f"geodem_yade: settled {self.settle} steps: kinetic energy "
+                  f"{self.kinetic_energy():.3e} J", flush=True)
+        step = O.iter
+        max_steps += self.settle
         while True:
             k = min(rec, max_steps - step)
             if k <= 0:
@@ -377,9 +402,13 @@ class Run:
             if e > max_strain:
                 self.stop_reason = "max_strain"
                 break
-            if self.peak[0] > 0 and e - self.peak[1] >= after and s < drop * self.peak[0]:
+            broke = (self.broken_counts["tension"] + self.broken_counts["compression"] > 0
+                     or not need_breaks)
+            if (self.peak[0] > 0 and broke and e - self.peak[1] >= after
+                    and s < drop * self.peak[0]):
                 self.stop_reason = "stress_drop"
                 break
+        self.loop_time = time.perf_counter() - t0
         self.history_fh.close()
         self.breaks_fh.close()
 
@@ -392,6 +421,7 @@ class Run:
             "steps": int(O.iter),
             "timestep_s": self.dt,
             "wall_time_s": time.perf_counter() - self.t_start,
+            "loop_wall_time_s": self.loop_time,
             "n_particles": self.n,
             "n_bonds": int(len(self.breakage.bi)),
             "bonds_broken_tension": c["tension"],

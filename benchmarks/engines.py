@@ -1,0 +1,107 @@
+"""Speed of the reference solver and YADE on the same bonded specimen.
+
+Same FCC-lattice specimen (geodem.build.lattice, ~1000 / 5000 / 20000
+particles), uniaxial compression in its elastic phase, a fixed number of
+steps, one thread each, with the breakage check on (every step) and off.
+Prints one JSON object: particle-steps per second per engine and setting,
+and the ratio reference / YADE. Only the stepping loop is timed (YADE's
+``loop_wall_time_s``; the reference's ``Simulation.advance`` after a warm-up
+that compiles/loads the numba kernels), not start-up or bond creation.
+
+    python benchmarks/engines.py [--sizes 1000 5000 20000] [--steps 200] [-o DIR]
+
+Writes its run directories under ``-o`` (default: runs/bench_engines).
+"""
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from geodem.build.lattice import E, lattice_specimen
+from geodem.engines import base, reference, yade
+from geodem.loadcases import uniaxial_compression
+
+CELLS = {1000: (5, 5, 10), 5000: (10, 10, 12), 20000: (14, 14, 25)}
+
+
+def section(steps):
+    from types import SimpleNamespace
+    return SimpleNamespace(axis=2, end_layer=0.6, strain_rate=1.0, record_interval=steps,
+                           max_strain=1.0, drop_fraction=0.0, min_strain_after_peak=1.0,
+                           max_steps=steps, modulus_window=(0.1, 0.5),
+                           crack_initiation_fraction=0.05, peak_window=5e-5, vtk_strains=[],
+                           settle_steps=0)
+
+
+def params(sp, breakage):
+    return {"material": {"density": 2650.0, "youngs_modulus": E, "friction": 0.0},
+            "damping": {"kind": "local", "coefficient": 0.7},
+            "timestep_s": base.stable_timestep(sp, E, 1.0, 0.2),
+            "progressive": {"alpha": 1.5, "b": 4.0, "variant": "product"},
+            "break_check": breakage,
+            "solver": {"threads": 1}}
+
+
+def time_reference(sp, lc, pr, steps):
+    sim = reference.make_simulation(sp, lc, pr)
+    sim.advance(2)                       # numba kernels loaded/compiled
+    t0 = time.perf_counter()
+    sim.advance(steps)
+    return time.perf_counter() - t0
+
+
+def time_yade(sp, lc, pr, steps, run_dir):
+    yade.write(sp, lc, pr, run_dir)
+    yade.run(run_dir)
+    return base.read_json(Path(run_dir) / yade.STATUS_FILE)["loop_wall_time_s"]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000, 20000])
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("-o", "--output", default="runs/bench_engines")
+    args = ap.parse_args(argv)
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    out = {"steps": args.steps, "threads": 1, "machine_cpus": os.cpu_count(), "sizes": {}}
+    settings = {"off": {"mode": "none", "interval": 0},
+                "every_1": {"mode": "every", "interval": 1},
+                "adaptive_10": {"mode": "adaptive", "interval": 10, "near_fraction": 0.9}}
+    for n in args.sizes:
+        cells = CELLS.get(n) or (max(2, round((n / 4) ** (1 / 3))),) * 3
+        sp = lattice_specimen(cells)
+        lc = uniaxial_compression(sp, section(args.steps))
+        row = {"n_particles": len(sp.particles), "n_bonds": len(sp.bonds)}
+        N = len(sp.particles)
+        for name, bc in settings.items():
+            pr = params(sp, bc)
+            ref_bc = dict(bc, mode="every") if bc["mode"] != "every" else bc
+            if name == "adaptive_10":
+                t_ref = None            # the reference checks at a fixed period only
+            else:
+                t_ref = time_reference(sp, lc, params(sp, ref_bc), args.steps)
+            t_y = time_yade(sp, lc, pr, args.steps, Path(args.output) / f"yade_{n}_{name}")
+            r = {"yade_particle_steps_per_s": N * args.steps / t_y, "yade_loop_s": t_y}
+            if t_ref is not None:
+                r["reference_particle_steps_per_s"] = N * args.steps / t_ref
+                r["reference_loop_s"] = t_ref
+                r["ratio_reference_over_yade"] = t_y / t_ref
+            row[name] = r
+            print(f"{N} particles, breakage {name}: {json.dumps(r)}", file=sys.stderr)
+        for eng in ("yade",):
+            off = row["off"][f"{eng}_loop_s"]
+            row[f"{eng}_break_check_cost_every_1"] = row["every_1"][f"{eng}_loop_s"] / off - 1
+            row[f"{eng}_break_check_cost_adaptive_10"] = row["adaptive_10"][f"{eng}_loop_s"] / off - 1
+        row["reference_break_check_cost_every_1"] = (row["every_1"]["reference_loop_s"]
+                                                     / row["off"]["reference_loop_s"] - 1)
+        out["sizes"][str(n)] = row
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
