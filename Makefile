@@ -2,7 +2,7 @@
 PYTHON ?= python3
 PIP := $(PYTHON) -m pip
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
-MAIN_SCENE ?= examples/packing_coordination.toml
+MAIN_SCENE ?= examples/granite_ucs.toml
 
 .PHONY: install run test engines benchmarks
 
@@ -11,7 +11,7 @@ install:
 
 # The main job on the reference solver (no engine needed).
 run: install
-	$(PYTHON) -m geodem pack $(MAIN_SCENE) -o runs/main.npz
+	$(PYTHON) -m geodem run $(MAIN_SCENE)
 
 # YADE and LIGGGHTS from Debian's packages, only where missing.
 engines:
