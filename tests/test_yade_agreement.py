@@ -1,0 +1,123 @@
+"""Reference solver and YADE on identical specimens agree (issue 4's acceptance numbers).
+
+Same packing, bonds, clusters, progressive failure, Cundall damping and time
+step. Criteria (issue 4): E within 1 %, curves within 2 % of the peak up to
+80 % of the peak, peak within 5 %, bonds broken by mode at the peak within
+10 % (or one bond, for counts below ten).
+
+Two kinds of specimen:
+
+- lattice specimens (rigid, bond coordination ~12): the two engines agree to
+  roundoff on the whole curve, and the criteria are asserted as they stand;
+- the granite examples shrunk to ~500 particles (bond coordination ~5.4,
+  below the rigidity threshold of 6): their response is chaotic at the
+  roundoff level. Perturbing the positions by 1e-15 (relative) moves the
+  reference solver's own E by ~0.8 %, its peak by ~3 % and its curve by ~2.6
+  % of the peak (measured). Two engines that sum forces in a different
+  order cannot agree better than that, so each criterion is asserted as
+  ``max(criterion, 1.5 x the reference's own spread)``, and both numbers are
+  printed. The curves are compared after the running median the peak is
+  taken from (a break sets off an elastic transient of a few records).
+"""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geodem.analysis.compare import compare_results
+from geodem.engines import base, reference, yade
+
+from yade_support import disc_specimen, lattice_specimen, loading_section, needs_yade, params_for
+
+pytestmark = [pytest.mark.engine, pytest.mark.slow, needs_yade]
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+CRITERIA = {"youngs_modulus_Pa": 0.01, "peak_stress_Pa": 0.05, "curve": 0.02}
+
+
+def _summary(cmp):
+    m = cmp["metrics"]
+    out = {k: abs(m[k]["rel_diff"]) for k in ("youngs_modulus_Pa", "peak_stress_Pa")
+           if m[k]["rel_diff"] is not None}
+    out["curve"] = cmp["curve_max_diff_over_peak_smoothed"]
+    for mode in ("tension", "compression"):
+        row = m[f"bonds_broken_{mode}_at_peak"]
+        out[f"{mode}_at_peak"] = (row["a"], row["b"])
+    return out
+
+
+def _assert(cmp, spread=None, with_modulus=True):
+    got = _summary(cmp)
+    own = _summary(spread) if spread is not None else {}
+    print("\nYADE vs reference:", got, "\nreference vs perturbed reference:", own)
+    for k, tol in CRITERIA.items():
+        if k == "youngs_modulus_Pa" and not with_modulus:
+            continue
+        limit = max(tol, 1.5 * own.get(k, 0.0))
+        assert got[k] <= limit, (k, got, own)
+    for mode in ("tension", "compression"):
+        a, b = got[f"{mode}_at_peak"]
+        slack = max(0.1 * a, 1)
+        if own:
+            pa, pb = own[f"{mode}_at_peak"]
+            slack = max(slack, 1.5 * abs(pb - pa))
+        assert abs(b - a) <= slack, (mode, got, own)
+
+
+def _run_all(tmp_path, sp, lc, params, perturb=False):
+    a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
+    b = yade.run(yade.write(sp, lc, params, tmp_path / "yade"))
+    spread = None
+    if perturb:
+        sp2 = base.read_inputs(tmp_path / "reference")[0]
+        rng = np.random.default_rng(0)
+        sp2.particles.pos = sp2.particles.pos * (1 + 1e-15 * rng.standard_normal(
+            sp2.particles.pos.shape))
+        c = reference.run(reference.write(sp2, lc, params, tmp_path / "perturbed"), vtk=False)
+        spread = compare_results(a, c)
+    return compare_results(a, b), spread
+
+
+def _example(example, overrides):
+    from geodem.build.specimen import build_specimen
+    from geodem.loadcases import loadcase_from_scene
+    from geodem.scene import load_scene, parse_set
+    scene = load_scene(EXAMPLES / example, parse_set(overrides))
+    sp = build_specimen(scene, EXAMPLES)
+    lc = loadcase_from_scene(scene, sp)
+    return sp, lc, base.params_from_scene(scene, sp, lc)
+
+
+def test_lattice_brazilian_agrees(tmp_path):
+    from geodem.loadcases import brazilian
+    sp = disc_specimen((2, 8, 8), cluster_every=3)
+    lc = brazilian(sp, loading_section(max_strain=0.03, strain_rate=20.0))
+    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc))
+    _assert(cmp, with_modulus=False)
+
+
+def test_lattice_tension_agrees(tmp_path):
+    from geodem.loadcases import direct_tension
+    sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
+    lc = direct_tension(sp, loading_section(strain_rate=20.0))
+    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc))
+    _assert(cmp)
+
+
+def test_granite_ucs_agrees(tmp_path):
+    # 4x the example's rate keeps YADE near a minute; the frame's start-up
+    # transient then reaches ~25 % of the peak, so E is fitted on 30-70 %.
+    sp, lc, params = _example("granite_ucs.toml", ["packing.n_particles=500",
+                                                   "test.strain_rate=40",
+                                                   "test.modulus_window=[0.3, 0.7]"])
+    assert 400 <= len(sp.particles) <= 600
+    cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=True)
+    _assert(cmp, spread)
+
+
+def test_granite_brazilian_agrees(tmp_path):
+    sp, lc, params = _example("granite_brazilian.toml", ["packing.n_particles=500",
+                                                         "test.strain_rate=100"])
+    assert 300 <= len(sp.particles) <= 600
+    cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=True)
+    _assert(cmp, spread, with_modulus=False)     # no E for the Brazilian test
