@@ -1,0 +1,71 @@
+"""geodem batch: one job per table row, resumable, summary.csv (reference engine)."""
+import csv
+import os
+from pathlib import Path
+
+import pytest
+
+from geodem.batch import read_table, run_batch
+from geodem.errors import SceneError
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+@pytest.fixture
+def scene(tmp_path):
+    """The granite UCS example shrunk to a few seconds per job."""
+    text = (EXAMPLES / "granite_ucs.toml").read_text()
+    text = text.replace("n_particles = 1000", "n_particles = 150")
+    text = text.replace('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]')
+    text = text.replace("max_strain = 0.012", "max_strain = 0.0015")
+    text = text.replace("vtk_strains = [0.003, 0.006]", "vtk_strains = []")
+    p = tmp_path / "scene.toml"
+    p.write_text(text)
+    return p
+
+
+def test_interrupted_batch_does_not_repeat_finished_jobs(tmp_path, scene):
+    table = tmp_path / "table.csv"
+    table.write_text("name,bonds.tensile_strength,progressive.alpha\n"
+                     "weak,600 MPa,0\nstrong,900 MPa,1.5\n")
+    out = tmp_path / "batch"
+    rows = run_batch(scene, table, out, "reference", jobs=2, quiet=True)
+    assert [r["status"] for r in rows] == ["done", "done"]
+    first = {n: (out / n / "result.json").stat().st_mtime_ns for n in ("weak", "strong")}
+    # Interrupt "strong": an unfinished job has no result.json.
+    (out / "strong" / "result.json").unlink()
+    rows = run_batch(scene, table, out, "reference", jobs=1, quiet=True)
+    assert rows[0]["status"].startswith("done (skipped")
+    assert rows[1]["status"] == "done"
+    assert (out / "weak" / "result.json").stat().st_mtime_ns == first["weak"]
+    assert (out / "strong" / "result.json").exists()
+    with open(out / "summary.csv") as fh:
+        summary = list(csv.DictReader(fh))
+    assert [s["job"] for s in summary] == ["weak", "strong"]
+    assert summary[0]["bonds.tensile_strength"] == "600 MPa"
+    for s in summary:
+        assert float(s["peak_stress_Pa"]) > 0 and s["engine"] == "reference"
+        assert "wall_time_s" in s and "batch_wall_time_s" in s
+
+
+def test_table_names_are_checked(tmp_path):
+    t = tmp_path / "t.csv"
+    t.write_text("name,bonds.tensile_strength\n../evil,1 MPa\n")
+    with pytest.raises(SceneError):
+        read_table(t)
+    t.write_text("bad_column\n1\n")
+    with pytest.raises(SceneError):
+        read_table(t)
+
+
+def test_export_yade_table(tmp_path, scene):
+    from geodem.batch import export_yade_table
+    table = tmp_path / "table.csv"
+    table.write_text("name,bonds.tensile_strength\na,600 MPa\n")
+    path = export_yade_table(scene, table, tmp_path / "yb")
+    lines = path.read_text().splitlines()
+    assert lines[0] == "description runDir"
+    assert lines[1] == f"a {str((tmp_path / 'yb' / 'a').resolve())!r}"
+    for f in ("driver.py", "geodem_yade.py", "specimen.npz", "params.json"):
+        assert (tmp_path / "yb" / "a" / f).exists()
+    assert (tmp_path / "yb" / "yade_batch_driver.py").exists()
+    assert not os.path.exists(tmp_path / "yb" / "a" / "result.json")
