@@ -84,6 +84,15 @@ def breaks_at_peak_by_mode(result):
             "compression": int(h["bonds_broken_compression"].iloc[ip])}
 
 
+def breaks_at_strain(result, strain):
+    """{tension, compression}: bonds broken by the row nearest ``strain`` (loading sense)."""
+    h = result.history
+    sg = loading_sign(result.loadcase["kind"])
+    k = int(np.argmin(np.abs(sg * h["axial_strain"].to_numpy(float) - strain)))
+    return {"tension": int(h["bonds_broken_tension"].iloc[k]),
+            "compression": int(h["bonds_broken_compression"].iloc[k])}
+
+
 def compare_results(a, b, up_to=0.8, metrics=METRICS):
     """Dict: per metric (a, b, relative difference), curve distance, breaks by mode at peak."""
     ma, mb = a.metrics or {}, b.metrics or {}
@@ -91,6 +100,15 @@ def compare_results(a, b, up_to=0.8, metrics=METRICS):
                                                                                 mb.get(k))}
             for k in metrics}
     pa, pb = breaks_at_peak_by_mode(a), breaks_at_peak_by_mode(b)
+    # Also at A's peak strain: a peak on a plateau, where breaks pile up
+    # fast, can sit some records apart in two runs that agree.
+    e_peak = (a.metrics or {}).get("peak_strain")
+    if e_peak is not None:
+        pbs = breaks_at_strain(b, float(e_peak))
+        for mode in ("tension", "compression"):
+            rows[f"bonds_broken_{mode}_at_peak_strain_of_a"] = {
+                "a": pa[mode], "b": pbs[mode], "rel_diff": relative_difference(pa[mode],
+                                                                               pbs[mode])}
     for mode in ("tension", "compression"):
         rows[f"bonds_broken_{mode}_at_peak"] = {"a": pa[mode], "b": pb[mode],
                                                 "rel_diff": relative_difference(pa[mode],
