@@ -142,3 +142,16 @@ def test_help_is_fast_and_does_not_import_numba():
     code = "import sys, geodem.cli; geodem.cli.build_parser(); print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("name", ["packing_coordination", "packing_standard"])
+def test_example_packing_scenes_run_shortened(name):
+    from geodem.scene import load_scene, parse_set
+
+    from .helpers import ROOT
+    sc = load_scene(ROOT / "examples" / f"{name}.toml",
+                    parse_set(["packing.n_particles=300", 'packing.size=["8 mm","8 mm","8 mm"]']))
+    res = pack(sc, progress=False)
+    assert res.statistics["n_particles"] == 300
+    assert res.statistics["mean_coordination_interior"] > 5.5
+    assert res.specimen.info["growth"] == sc.packing.growth
