@@ -3,21 +3,23 @@
 Same packing, bonds, clusters, progressive failure, Cundall damping and time
 step. Criteria (issue 4): E within 1 %, curves within 2 % of the peak up to
 80 % of the peak, peak within 5 %, bonds broken by mode at the peak within
-10 % (or one bond, for counts below ten).
+10 % (or one bond, for counts below ten), counted in both runs at the
+reference's peak strain.
 
 Two kinds of specimen:
 
 - lattice specimens (rigid, bond coordination ~12): the two engines agree to
   roundoff on the whole curve, and the criteria are asserted as they stand;
-- the granite examples shrunk to ~500 particles (bond coordination ~5.4,
-  below the rigidity threshold of 6): their response is chaotic at the
-  roundoff level. Perturbing the positions by 1e-15 (relative) moves the
-  reference solver's own E by ~0.8 %, its peak by ~3 % and its curve by ~2.6
-  % of the peak (measured). Two engines that sum forces in a different
-  order cannot agree better than that, so each criterion is asserted as
-  ``max(criterion, 1.5 x the reference's own spread)``, and both numbers are
-  printed. The curves are compared after the running median the peak is
-  taken from (a break sets off an elastic transient of a few records).
+- the granite examples shrunk to ~500 particles, at their own loading rate.
+  Failure is an avalanche, so the answer is sensitive to roundoff: two
+  engines that sum forces in a different order cannot agree better than the
+  reference solver agrees with itself after a 1e-15 (relative) perturbation
+  of the positions. That spread is measured in the test too, each criterion
+  is asserted as ``max(criterion, 1.5 x that spread)``, and both numbers are
+  printed (``pytest -s``). (With an earlier, sub-isostatic packing, bond
+  coordination 5.4, the spread alone was 0.8 % on E and 3 % on the peak.)
+  The curves are compared after the running median the peak is taken from
+  (a break sets off an elastic transient of a few records).
 """
 from pathlib import Path
 
@@ -41,7 +43,7 @@ def _summary(cmp):
            if m[k]["rel_diff"] is not None}
     out["curve"] = cmp["curve_max_diff_over_peak_smoothed"]
     for mode in ("tension", "compression"):
-        row = m[f"bonds_broken_{mode}_at_peak"]
+        row = m[f"bonds_broken_{mode}_at_peak_strain_of_a"]
         out[f"{mode}_at_peak"] = (row["a"], row["b"])
     return out
 
@@ -49,7 +51,7 @@ def _summary(cmp):
 def _assert(cmp, spread=None, with_modulus=True):
     got = _summary(cmp)
     own = _summary(spread) if spread is not None else {}
-    print("\nYADE vs reference:", got, "\nreference vs perturbed reference:", own)
+    print("\nYADE vs reference (breaks by mode at A's peak strain):", got, "\nreference vs perturbed reference:", own)
     for k, tol in CRITERIA.items():
         if k == "youngs_modulus_Pa" and not with_modulus:
             continue
@@ -105,19 +107,15 @@ def test_lattice_tension_agrees(tmp_path):
 
 
 def test_granite_ucs_agrees(tmp_path):
-    # 4x the example's rate keeps YADE near a minute; the frame's start-up
-    # transient then reaches ~25 % of the peak, so E is fitted on 30-70 %.
-    sp, lc, params = _example("granite_ucs.toml", ["packing.n_particles=500",
-                                                   "test.strain_rate=40",
-                                                   "test.modulus_window=[0.3, 0.7]"])
+    # The example at its own loading rate, shrunk to ~500 particles.
+    sp, lc, params = _example("granite_ucs.toml", ["packing.n_particles=500"])
     assert 400 <= len(sp.particles) <= 600
     cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=True)
     _assert(cmp, spread)
 
 
 def test_granite_brazilian_agrees(tmp_path):
-    sp, lc, params = _example("granite_brazilian.toml", ["packing.n_particles=500",
-                                                         "test.strain_rate=100"])
+    sp, lc, params = _example("granite_brazilian.toml", ["packing.n_particles=500"])
     assert 300 <= len(sp.particles) <= 600
     cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=True)
     _assert(cmp, spread, with_modulus=False)     # no E for the Brazilian test
