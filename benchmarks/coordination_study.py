@@ -3,8 +3,11 @@
 Packs the same scene with Eq. 4 (c_hat = 8) and Eq. 3 under several protocols
 (growth rate, wall contacts counted in c_n, wall stiffness, start density) and
 compares the three coordination conventions at equal mean overlap, read off
-the growth histories, plus the relaxed end state. Prints JSON and draws
-benchmarks/coordination_study.png (coordination against mean overlap).
+the growth histories, plus the relaxed end state. A sweep of growth targets
+then gives relaxed (at rest) packings of both laws over a range of overlaps,
+to compare them at rest at equal overlap. Prints JSON and draws
+benchmarks/coordination_study.png (coordination against mean overlap: lines
+during growth, markers at rest).
 
     python benchmarks/coordination_study.py [--n 2000] [--variants base fast ...]
 """
@@ -60,6 +63,8 @@ def main():
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS))
+    ap.add_argument("--sweep", type=float, nargs="*", default=[1e-3, 2e-3, 5e-3, 1e-2, 2e-2],
+                    help="growth targets of the relaxed sweep (base settings)")
     ap.add_argument("--plot", default=str(HERE / "coordination_study.png"))
     args = ap.parse_args()
     results = {}
@@ -83,12 +88,22 @@ def main():
                 gain[key] = {c: a[c] - b[c] for c in CONVENTIONS}
         row["eq4_minus_eq3_at_equal_overlap"] = gain
         results[name] = {"settings": VARIANTS[name], **row}
-    _plot(args.plot, histories)
+    sweep = {"coordination": [], "standard": []}
+    for target in args.sweep:
+        for growth in sweep:
+            res = pack(scene(args.n, growth, {"target_overlap": target}, args.seed),
+                       progress=False)
+            row = {k: res.statistics[k] for k in CONVENTIONS + ["mean_overlap_over_radius",
+                                                               "rattler_fraction",
+                                                               "mean_pressure_Pa"]}
+            row["growth_target"] = target
+            sweep[growth].append(row)
+    _plot(args.plot, histories, sweep)
     print(json.dumps({"benchmark": "coordination_study", "n_particles": args.n,
-                      "results": results}, indent=2))
+                      "results": results, "relaxed_sweep": sweep}, indent=2))
 
 
-def _plot(path, histories):
+def _plot(path, histories, sweep):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -101,8 +116,13 @@ def _plot(path, histories):
                 g = h[(h.phase == "grow") & (h.mean_overlap_over_radius > 0)]
                 ax.plot(g.mean_overlap_over_radius, g[c], ls, color=f"C{n}",
                         label=f"{name}, {'Eq. 4' if growth == 'coordination' else 'Eq. 3'}")
+        for growth, marker in (("coordination", "o"), ("standard", "s")):
+            pts = sweep.get(growth, [])
+            ax.plot([p["mean_overlap_over_radius"] for p in pts], [p[c] for p in pts], marker,
+                    color="k", mfc="none" if growth == "standard" else "k",
+                    label=f"at rest, {'Eq. 4' if growth == 'coordination' else 'Eq. 3'}")
         ax.set_xscale("log")
-        ax.set_xlim(1e-4, 2e-2)
+        ax.set_xlim(1e-4, 3e-2)
         ax.set_ylim(3, 8)
         ax.set_title(c)
         ax.set_xlabel("mean overlap / radius (during growth)")

@@ -155,3 +155,14 @@ def test_example_packing_scenes_run_shortened(name):
     assert res.statistics["n_particles"] == 300
     assert res.statistics["mean_coordination_interior"] > 5.5
     assert res.specimen.info["growth"] == sc.packing.growth
+
+
+def test_fast_growth_still_ends_jammed(small_packing_scene):
+    # At this rate the overlap target is met in collisions long before the
+    # packing jams; relaxed, it would be a gas without the jamming check.
+    res = pack(_scene(small_packing_scene, growth="standard", growth_rate=2e-3,
+                      target_overlap=1e-2), progress=False)
+    assert res.statistics["rattler_fraction"] < 0.5
+    assert res.statistics["mean_coordination"] > 4.0
+    phases = res.history.phase.tolist()
+    assert phases.index("relax") < len(phases) - 1 - phases[::-1].index("grow")

@@ -3,7 +3,9 @@
 The particles start dilute on a randomly disturbed cubic lattice inside the
 domain and grow, with dynamics (damped DEM), until a target mean overlap,
 pressure or porosity; growth then stops and the packing relaxes until the
-unbalanced force ratio falls below a tolerance.
+unbalanced force ratio falls below a tolerance. If the relaxed packing is not
+jammed (most particles rattlers: a fast growth met the target in collisions),
+growth resumes.
 
 The growth rate is given normalised by the contact time of a mean particle,
 ``t_c = sqrt(m(r_mean) / k(r_mean)) = r_mean sqrt(8 rho / (3 E))``, so that a
@@ -24,6 +26,10 @@ from ..solver.measure import contact_pairs
 from ..solver.simulation import Simulation
 from .domain import domain_walls
 from .sizes import relative_radii
+
+# A relaxed packing in which more than half of the particles are rattlers is
+# not jammed (jammed frictionless packings have a few per cent).
+UNJAMMED_RATTLER_FRACTION = 0.5
 
 HISTORY_COLUMNS = [
     "step", "time_s", "phase", "mean_radius_m", "mean_pressure_Pa", "pressure_over_E",
@@ -157,6 +163,12 @@ def pack(scene, progress=True, history_path=None):
             if phase == "grow" and _target_reached(p, cs, row):
                 phase = "relax"
             elif phase == "relax" and ubf < p.relax_tolerance:
+                if st["rattler_fraction"] > UNJAMMED_RATTLER_FRACTION:
+                    # Fast growth can reach the overlap target in collisions
+                    # before the packing jams; at rest it is then a gas.
+                    # Grow on until the target holds in a jammed packing.
+                    phase = "grow"
+                    continue
                 relaxed = True
                 break
     finally:
