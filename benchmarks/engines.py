@@ -19,7 +19,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 from geodem.build.lattice import E, lattice_specimen
 from geodem.engines import base, reference, yade

@@ -191,8 +191,9 @@ def main(args):
     out = Path(args.output) if args.output else Path("runs") / (Path(args.scene).stem + "_batch")
     if args.export_yade_table:
         path = export_yade_table(args.scene, args.table, out)
-        print(f"yade-batch table: {path}\n  yade-batch {path} {path.parent / 'yade_batch_driver.py'}"
-              "\n  (yade-batch opens ports 9080 (HTTP), 9000+ and 21000+ per job)")
+        driver = path.parent / "yade_batch_driver.py"
+        print(f"yade-batch table: {path}\n  yade-batch {path} {driver}\n"
+              "  (yade-batch opens ports 9080 (HTTP), 9000+ and 21000+ per job)")
         return 0
     rows = run_batch(args.scene, args.table, out, args.engine, args.jobs, args.quiet)
     failed = [r for r in rows if r["status"].startswith("failed")]

@@ -51,7 +51,8 @@ def _summary(cmp):
 def _assert(cmp, spread=None, with_modulus=True):
     got = _summary(cmp)
     own = _summary(spread) if spread is not None else {}
-    print("\nYADE vs reference (breaks by mode at A's peak strain):", got, "\nreference vs perturbed reference:", own)
+    print("\nYADE vs reference (breaks by mode at A's peak strain):", got,
+          "\nreference vs perturbed reference:", own)
     for k, tol in CRITERIA.items():
         if k == "youngs_modulus_Pa" and not with_modulus:
             continue

@@ -1,5 +1,4 @@
 """The YADE engine against the specimen and the reference solver (runs YADE for real)."""
-import json
 import subprocess
 
 import numpy as np

@@ -1,7 +1,6 @@
 """Shared pieces of the YADE engine tests: lattice specimens, load-case settings, params."""
 from types import SimpleNamespace
 
-import numpy as np
 import pytest
 
 from geodem.build.lattice import E, R_MC, R_MT, disc_specimen, lattice_specimen  # noqa: F401

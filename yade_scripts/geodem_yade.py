@@ -38,7 +38,7 @@ from yade import (O, CohFrictMat, ForceResetter, InsertionSortCollider, Bo1_Sphe
                   Law2_ScGeom_FrictPhys_CundallStrack, MatchMaker, NewtonIntegrator, PyRunner,
                   utils)
 
-from geodem_yade_breakage import MODE_COMPRESSION, MODE_NAMES, MODE_TENSION, BreakageEngine
+from geodem_yade_breakage import MODE_NAMES, BreakageEngine
 
 HISTORY_COLUMNS = ["step", "time_s", "axial_strain", "lateral_strain", "axial_force_N",
                    "axial_stress_Pa", "bonds_broken_tension", "bonds_broken_compression",
@@ -92,6 +92,11 @@ class Run:
         mat = self.params["material"]
         self.E = float(mat["youngs_modulus"])
         self.friction = float(mat.get("friction", 0.0))
+        if self.friction != 0.0:
+            # YADE's Coulomb contact has an elastic shear spring; the
+            # reference's is viscously regularised: they would not agree.
+            raise InputError("material.friction > 0 is not reproduced in YADE (the reference "
+                             "solver's friction is viscously regularised); use friction = 0")
         self.n = len(self.spec["radius"])
         self.cluster = self.spec["cluster"].astype(np.int64)
         self.radius = self.spec["radius"].astype(np.float64)
@@ -111,7 +116,7 @@ class Run:
         # One material for all spheres: bonds are set per interaction, new
         # contacts take young = pi/2 E (set after the bonds exist).
         mid = O.materials.append(CohFrictMat(
-            young=self.E, poisson=1.0, frictionAngle=math.atan(self.friction),
+            young=self.E, poisson=1.0, frictionAngle=0.0,
             density=density, isCohesive=True, momentRotationLaw=False, label="spheres"))
         pos = self.spec["pos"]
         bodies = [utils.sphere((float(p[0]), float(p[1]), float(p[2])), float(r), material=mid)
