@@ -8,7 +8,7 @@ from geodem.engines import reference, yade
 from geodem.errors import RunFailed
 from geodem.model import Bonds, Particles, Specimen
 
-from yade_support import E, lattice_specimen, needs_yade, params_for
+from .yade_support import E, lattice_specimen, needs_yade, params_for
 
 pytestmark = [pytest.mark.engine, needs_yade]
 
@@ -30,7 +30,7 @@ np.savez(os.path.join(HERE, "network.npz"), i=i, j=j, kn=kn, rest=rest,
 
 def _uniaxial(specimen):
     from geodem.loadcases import uniaxial_compression
-    from yade_support import loading_section
+    from .yade_support import loading_section
     return uniaxial_compression(specimen, loading_section())
 
 
