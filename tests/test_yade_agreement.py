@@ -14,9 +14,13 @@ Two kinds of specimen:
   Failure is an avalanche, so the answer is sensitive to roundoff: two
   engines that sum forces in a different order cannot agree better than the
   reference solver agrees with itself after a 1e-15 (relative) perturbation
-  of the positions. That spread is measured in the test too, each criterion
-  is asserted as ``max(criterion, 1.5 x that spread)``, and both numbers are
-  printed (``pytest -s``). (With an earlier, sub-isostatic packing, bond
+  of the positions. The test runs three such perturbed reference runs; each
+  criterion is asserted as ``max(criterion, 1.5 x the largest difference
+  within that ensemble)``, and both numbers are printed (``pytest -s``). On
+  the Brazilian disc the seating phase is chaotic: one bond near a platen
+  broke 1800 steps earlier in YADE than in the reference once, which halved
+  the platen force for a while (38 % of the peak on the curve criterion)
+  with the peak itself equal to 2e-4. (With an earlier, sub-isostatic packing, bond
   coordination 5.4, the spread alone was 0.8 % on E and 3 % on the peak.)
   The curves are compared after the running median the peak is taken from
   (a break sets off an elastic transient of a few records).
@@ -29,7 +33,7 @@ import pytest
 from geodem.analysis.compare import compare_results
 from geodem.engines import base, reference, yade
 
-from yade_support import disc_specimen, lattice_specimen, loading_section, needs_yade, params_for
+from .yade_support import disc_specimen, lattice_specimen, loading_section, needs_yade, params_for
 
 pytestmark = [pytest.mark.engine, pytest.mark.slow, needs_yade]
 
@@ -48,11 +52,19 @@ def _summary(cmp):
     return out
 
 
-def _assert(cmp, spread=None, with_modulus=True):
+def _assert(cmp, spread=(), with_modulus=True):
     got = _summary(cmp)
-    own = _summary(spread) if spread is not None else {}
+    own = {}
+    for sp in spread:              # the largest difference within the ensemble
+        for k, v in _summary(sp).items():
+            if k.endswith("_at_peak"):
+                a, b = v
+                if k not in own or abs(b - a) > abs(own[k][1] - own[k][0]):
+                    own[k] = v
+            else:
+                own[k] = max(own.get(k, 0.0), v)
     print("\nYADE vs reference (breaks by mode at A's peak strain):", got,
-          "\nreference vs perturbed reference:", own)
+          "\nlargest within the reference ensemble:", own)
     for k, tol in CRITERIA.items():
         if k == "youngs_modulus_Pa" and not with_modulus:
             continue
@@ -67,17 +79,20 @@ def _assert(cmp, spread=None, with_modulus=True):
         assert abs(b - a) <= slack, (mode, got, own)
 
 
-def _run_all(tmp_path, sp, lc, params, perturb=False):
+def _run_all(tmp_path, sp, lc, params, perturb=0):
     a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
     b = yade.run(yade.write(sp, lc, params, tmp_path / "yade"))
-    spread = None
-    if perturb:
+    spread = []
+    for k in range(perturb):
+        # An ensemble of reference runs that differ only by roundoff-sized
+        # position noise: YADE should look like one more member of it.
         sp2 = base.read_inputs(tmp_path / "reference")[0]
-        rng = np.random.default_rng(0)
+        rng = np.random.default_rng(k)
         sp2.particles.pos = sp2.particles.pos * (1 + 1e-15 * rng.standard_normal(
             sp2.particles.pos.shape))
-        c = reference.run(reference.write(sp2, lc, params, tmp_path / "perturbed"), vtk=False)
-        spread = compare_results(a, c)
+        c = reference.run(reference.write(sp2, lc, params, tmp_path / f"perturbed_{k}"),
+                          vtk=False)
+        spread.append(compare_results(a, c))
     return compare_results(a, b), spread
 
 
@@ -95,7 +110,7 @@ def test_lattice_brazilian_agrees(tmp_path):
     from geodem.loadcases import brazilian
     sp = disc_specimen((2, 8, 8), cluster_every=3)
     lc = brazilian(sp, loading_section(max_strain=0.03, strain_rate=20.0))
-    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc))
+    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc), perturb=0)
     _assert(cmp, with_modulus=False)
 
 
@@ -103,7 +118,7 @@ def test_lattice_tension_agrees(tmp_path):
     from geodem.loadcases import direct_tension
     sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
     lc = direct_tension(sp, loading_section(strain_rate=20.0))
-    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc))
+    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc), perturb=0)
     _assert(cmp)
 
 
@@ -111,12 +126,12 @@ def test_granite_ucs_agrees(tmp_path):
     # The example at its own loading rate, shrunk to ~500 particles.
     sp, lc, params = _example("granite_ucs.toml", ["packing.n_particles=500"])
     assert 400 <= len(sp.particles) <= 600
-    cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=True)
+    cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
     _assert(cmp, spread)
 
 
 def test_granite_brazilian_agrees(tmp_path):
     sp, lc, params = _example("granite_brazilian.toml", ["packing.n_particles=500"])
     assert 300 <= len(sp.particles) <= 600
-    cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=True)
+    cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
     _assert(cmp, spread, with_modulus=False)     # no E for the Brazilian test
