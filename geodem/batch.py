@@ -12,6 +12,7 @@ directory and the equivalent ``yade-batch`` table (see :func:`export_yade_table`
 """
 import csv
 import math
+import multiprocessing
 import re
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -121,7 +122,10 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
         print(f"batch: {len(table_jobs)} jobs, {len(rows)} finished, {len(todo)} to run "
               f"on {engine} with {jobs} processes")
     if todo:
-        with ProcessPoolExecutor(max_workers=max(1, int(jobs))) as pool:
+        # spawn, not fork: a parent that has run numba's OpenMP kernels
+        # cannot fork safely (the workers die with a broken pool).
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=max(1, int(jobs)), mp_context=ctx) as pool:
             futs = {pool.submit(run_job, str(scene_path), ov, str(out_dir / name), engine):
                     (name, ov) for name, ov in todo}
             for fut in as_completed(futs):
