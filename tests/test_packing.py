@@ -73,18 +73,19 @@ def test_packing_radii_only_grow_and_reach_target(small_packing_scene):
     assert 0.3 < st["porosity"] < 0.5
 
 
-@pytest.mark.parametrize("stop,key,value", [("pressure", "target_pressure", "2 MPa"),
+@pytest.mark.parametrize("stop,key,value", [("pressure", "target_pressure", "5 MPa"),
                                             ("porosity", "target_porosity", 0.42)])
 def test_other_stop_criteria(small_packing_scene, stop, key, value):
     sc = _scene(small_packing_scene, stop=stop, **{key: value})
     res = pack(sc, progress=False)
-    grow = res.history[res.history.phase == "grow"]
-    last = grow.iloc[-1]
+    h = res.history
+    k = h.phase.tolist().index("relax")  # growth first stops at row k - 1
+    last, before = h.iloc[k - 1], h.iloc[k - 2]
     if stop == "pressure":
-        assert last.mean_pressure_Pa >= 2e6
-        assert grow.iloc[-2].mean_pressure_Pa < 2e6
+        assert last.mean_pressure_Pa >= 5e6 > before.mean_pressure_Pa
+        assert res.statistics["mean_pressure_Pa"] >= 0.1 * 5e6  # jammed at rest
     else:
-        assert last.porosity <= 0.42 < grow.iloc[-2].porosity
+        assert last.porosity <= 0.42 < before.porosity
 
 
 def test_cylinder_domain(small_packing_scene):

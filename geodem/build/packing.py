@@ -30,6 +30,9 @@ from .sizes import relative_radii
 # A relaxed packing in which more than half of the particles are rattlers is
 # not jammed (jammed frictionless packings have a few per cent).
 UNJAMMED_RATTLER_FRACTION = 0.5
+# ... nor is one that lost 90 % of the target overlap or pressure on relaxing
+# (small wall-dominated packings keep few rattlers while they unjam).
+UNJAMMED_TARGET_FRACTION = 0.1
 
 HISTORY_COLUMNS = [
     "step", "time_s", "phase", "mean_radius_m", "mean_pressure_Pa", "pressure_over_E",
@@ -162,15 +165,16 @@ def pack(scene, progress=True, history_path=None):
                                 ov=f"{cs['mean_overlap_over_radius']:.1e}")
             if phase == "grow" and _target_reached(p, cs, row):
                 phase = "relax"
-            elif phase == "relax" and ubf < p.relax_tolerance:
-                if st["rattler_fraction"] > UNJAMMED_RATTLER_FRACTION:
-                    # Fast growth can reach the overlap target in collisions
-                    # before the packing jams; at rest it is then a gas.
-                    # Grow on until the target holds in a jammed packing.
+            elif phase == "relax":
+                if st["rattler_fraction"] > UNJAMMED_RATTLER_FRACTION or \
+                        _target_measure(p, cs, row) < UNJAMMED_TARGET_FRACTION:
+                    # Fast growth can reach the target in collisions before
+                    # the packing jams; relaxed, it would be a gas. Grow on
+                    # until the target holds in a jammed packing.
                     phase = "grow"
-                    continue
-                relaxed = True
-                break
+                elif ubf < p.relax_tolerance:
+                    relaxed = True
+                    break
     finally:
         if fh is not None:
             fh.close()
@@ -198,9 +202,14 @@ def pack(scene, progress=True, history_path=None):
                          time.perf_counter() - t_start)
 
 
-def _target_reached(p, cs, row):
+def _target_measure(p, cs, row):
+    """The stop criterion's measure as a fraction of its target (1 = reached)."""
     if p.stop == "overlap":
-        return cs["mean_overlap_over_radius"] >= p.target_overlap
+        return cs["mean_overlap_over_radius"] / p.target_overlap
     if p.stop == "pressure":
-        return row["mean_pressure_Pa"] >= p.target_pressure
-    return row["porosity"] <= p.target_porosity
+        return row["mean_pressure_Pa"] / p.target_pressure
+    return (1.0 - row["porosity"]) / (1.0 - p.target_porosity)
+
+
+def _target_reached(p, cs, row):
+    return _target_measure(p, cs, row) >= 1.0
