@@ -226,8 +226,10 @@ def wall_contacts(pos, vel, radius, mass, E, zeta, pw_i, pw_w, wtype, wpoint, wn
         wall_force[w, 0] = 0.0
         wall_force[w, 1] = 0.0
         wall_force[w, 2] = 0.0
-    for i in range(wall_contacts_count.shape[0]):
-        wall_contacts_count[i] = 0
+    # Only particles on the wall list can touch a wall; the rest were zeroed
+    # at the last rebuild.
+    for q in range(pw_i.shape[0]):
+        wall_contacts_count[pw_i[q]] = 0
     for q in range(pw_i.shape[0]):
         i = pw_i[q]
         w = pw_w[q]

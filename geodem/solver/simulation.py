@@ -169,7 +169,7 @@ class Simulation:
         self.wall_travel = np.zeros(1)
         self._set_bonds(bonds, progressive)
         self.contacts = np.zeros(n, np.int32)
-        self.wall_contacts = np.zeros(n, np.int32)
+        self.wall_contacts = np.zeros(n, np.int32)  # zeroed again at each rebuild
         self.max_ov = np.zeros(n)
         self.virial = np.zeros(n)
         self.step = 0
@@ -248,6 +248,7 @@ class Simulation:
                                                      w.point, w.normal, w.radius)
         else:
             self.pw_i = self.pw_w = np.zeros(0, np.int64)
+        self.wall_contacts[:] = 0
         self.pos_ref = self.pos.copy()
         self.radius_ref = self.radius.copy()
         self.wall_travel[0] = 0.0
