@@ -77,7 +77,11 @@ class PackingSection:
     target_pressure: float = param(10e6, "target mean pressure", kind="pressure", low=0,
                                    low_open=True)
     target_porosity: float = param(0.36, "target porosity", low=0, low_open=True, high=1.0)
-    relax_tolerance: float = param(1e-3, "relaxed when the unbalanced force ratio is below this",
+    # Frictionless packings at rest creep in avalanches: on 2000 particles the
+    # ratio hovered between 2e-3 and 3e-2 for 40 000 steps before touching
+    # 1e-3 by chance; 1e-2 is reached a few thousand steps after growth.
+    relax_tolerance: float = param(1e-2, "relaxed when the unbalanced force ratio (mean net "
+                                         "force / mean contact force) is below this",
                                    low=0, low_open=True)
     max_steps: int = param(2_000_000, "step budget of growth plus relaxation", type=int, low=1)
     record_interval: int = param(200, "steps between history rows", type=int, low=1)
