@@ -13,7 +13,8 @@ from geodem.scene import dump_scene, scene_from_dict
 SMALL = {
     "run": {"name": "small_rock", "seed": 2},
     "solver": {"threads": 1},
-    "packing": {"n_particles": 250, "size": ["6 mm", "6 mm", "12 mm"], "record_interval": 500},
+    "packing": {"n_particles": 250, "size": ["6 mm", "6 mm", "12 mm"], "record_interval": 500,
+                "relax_tolerance": 1e-3},
     "test": {"strain_rate": 50.0, "max_strain": 0.012, "record_interval": 100,
              "settle_steps": 500},
 }
