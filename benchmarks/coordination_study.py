@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from geodem.build.packing import pack
+from geodem.errors import GeodemError
 from geodem.scene import scene_from_dict
 
 HERE = Path(__file__).resolve().parent
@@ -91,8 +92,12 @@ def main():
     sweep = {"coordination": [], "standard": []}
     for target in args.sweep:
         for growth in sweep:
-            res = pack(scene(args.n, growth, {"target_overlap": target}, args.seed),
-                       progress=False)
+            try:
+                res = pack(scene(args.n, growth, {"target_overlap": target}, args.seed),
+                           progress=False)
+            except GeodemError as exc:  # e.g. no rest within the step budget
+                sweep[growth].append({"growth_target": target, "error": str(exc)})
+                continue
             row = {k: res.statistics[k] for k in CONVENTIONS + ["mean_overlap_over_radius",
                                                                "rattler_fraction",
                                                                "mean_pressure_Pa"]}
@@ -117,7 +122,7 @@ def _plot(path, histories, sweep):
                 ax.plot(g.mean_overlap_over_radius, g[c], ls, color=f"C{n}",
                         label=f"{name}, {'Eq. 4' if growth == 'coordination' else 'Eq. 3'}")
         for growth, marker in (("coordination", "o"), ("standard", "s")):
-            pts = sweep.get(growth, [])
+            pts = [p for p in sweep.get(growth, []) if "error" not in p]
             ax.plot([p["mean_overlap_over_radius"] for p in pts], [p[c] for p in pts], marker,
                     color="k", mfc="none" if growth == "standard" else "k",
                     label=f"at rest, {'Eq. 4' if growth == 'coordination' else 'Eq. 3'}")
