@@ -55,10 +55,8 @@ def cmd_pack(args):
     plot_size_distribution(paths["fig1a"], res.radii_before, sp.particles.radius,
                            f"{scene.run.name}: size distribution ({label})")
     plot_coordination(paths["fig1b"], {label: res.history}, f"{scene.run.name}: coordination")
-    from .analysis.packing import packing_statistics
-    deg = packing_statistics(sp.particles.pos, sp.particles.radius, sp.geometry,
-                             scene.material.youngs_modulus)["coordination_per_particle"]
-    write_spheres(paths["vtk"], sp.particles.pos, sp.particles.radius, coordination=deg)
+    write_spheres(paths["vtk"], sp.particles.pos, sp.particles.radius,
+                  coordination=res.coordination)
     # The specimen is written last and atomically: its presence means "finished".
     tmp = paths["specimen"].with_name(paths["specimen"].name + ".part.npz")
     sp.save(tmp)

@@ -50,6 +50,7 @@ class PackingResult:
     radii_before: np.ndarray    # radii of the start lattice, scaled to the final mean
     statistics: dict
     wall_time_s: float
+    coordination: np.ndarray    # particle-particle contacts of each particle at the end
 
 
 def contact_time(radius, density, youngs_modulus):
@@ -187,7 +188,7 @@ def pack(scene, progress=True, history_path=None):
     import pandas as pd
     history = pd.DataFrame(rows, columns=HISTORY_COLUMNS)
     stats = _statistics(sim, geometry)
-    stats.pop("coordination_per_particle")
+    coordination = stats.pop("coordination_per_particle")
     stats["mean_pressure_Pa"] = sim.mean_pressure(vol)
     info = {
         "kind": "packing", "scene": scene.run.name, "seed": scene.run.seed,
@@ -199,7 +200,7 @@ def pack(scene, progress=True, history_path=None):
                         geometry=geometry, info=info)
     scale = sim.radius.mean() / radii_start.mean()
     return PackingResult(specimen, history, radii_start * scale, stats,
-                         time.perf_counter() - t_start)
+                         time.perf_counter() - t_start, coordination)
 
 
 def _target_measure(p, cs, row):
