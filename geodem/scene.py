@@ -152,11 +152,6 @@ class Scene:
         return {name: section_to_dict(obj) for name, obj in self._sections.items()}
 
 
-def register_section(name, cls):
-    """Add a section type (used by modules that bring their own sections)."""
-    SECTIONS[name] = cls
-
-
 def parse_set(assignments):
     """Turn ``["section.key=value", ...]`` into a nested dict of overrides.
 

@@ -136,9 +136,6 @@ def test_time_step_follows_stiffest_contact_and_lightest_particle():
 
 
 def test_friction_spins_a_sliding_sphere():
-    w = Walls()
-    w.add("floor", PLANE, [0, 0, 0], [0, 0, 1])
-    a, b = np.array([[0.0, 0, 0.999 * R]]), np.array([[0.0, 0, 3 * R]])
     # two spheres in contact, one sliding over the other (no gravity: pressed
     # together by an initial overlap); friction must create spin and torque
     pos = np.array([[0.0, 0, 0], [0.0, 0, 1.99 * R]])
@@ -147,4 +144,3 @@ def test_friction_spins_a_sliding_sphere():
     sim.advance(5)
     assert abs(sim.omega[1, 1]) > 0 and abs(sim.omega[0, 1]) > 0
     assert sim.vel[1, 0] < 0.1
-    del a, b
