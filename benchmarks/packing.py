@@ -8,8 +8,11 @@ of wall times is printed. Prints JSON; draws benchmarks/packing.png.
 
     python benchmarks/packing.py [--sizes 10000 100000] [--no-yade] [--growth coordination]
 
-10^6 particles is left out by default: extrapolated from the fitted exponent
-it does not fit in 20 minutes on a 2-core machine; pass it in --sizes to try.
+10^6 particles is left out by default: extrapolated from 10^5 (119 s) with
+the fitted exponent (1.1) it takes ~25 minutes on this 2-core machine, over
+the 20-minute budget; pass it in --sizes to try. YADE gets --yade-timeout
+seconds per size; if it does not finish, the JSON gives a lower bound of the
+ratio instead.
 """
 import argparse
 import json
@@ -64,12 +67,17 @@ def yade_py():
     return None
 
 
-def run_yade(n, target, path):
+def run_yade(n, target, path, timeout):
+    """YADE's route on one core; {"timed_out_after_s": T} if it takes longer than T."""
     with tempfile.TemporaryDirectory() as tmp:
         dest = Path(tmp) / "yade.json"
         env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=path)
-        subprocess.run(["/usr/bin/python3", str(HERE / "yade_pack.py"), str(n), str(target),
-                        str(dest)], env=env, check=True, capture_output=True, cwd=tmp)
+        try:
+            subprocess.run(["/usr/bin/python3", str(HERE / "yade_pack.py"), str(n), str(target),
+                            str(dest), "1e-2"], env=env, check=True, capture_output=True,
+                           cwd=tmp, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return {"timed_out_after_s": timeout}
         return json.loads(dest.read_text())
 
 
@@ -78,6 +86,8 @@ def main():
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000])
     ap.add_argument("--growth", default="coordination", choices=["coordination", "standard"])
     ap.add_argument("--no-yade", action="store_true")
+    ap.add_argument("--yade-timeout", type=float, default=900.0,
+                    help="seconds YADE may take per size; beyond, the ratio is a lower bound")
     ap.add_argument("--plot", default=str(HERE / "packing.png"))
     args = ap.parse_args()
     rows = []
@@ -86,8 +96,12 @@ def main():
         row = {"n_particles": n, "geodem": run_geodem(n, args.growth)}
         if ypath:
             try:
-                row["yade"] = run_yade(n, 5e-3, ypath)
-                row["yade_over_geodem_time"] = row["yade"]["wall_time_s"] / row["geodem"]["wall_time_s"]
+                y = row["yade"] = run_yade(n, 5e-3, ypath, args.yade_timeout)
+                t = row["geodem"]["wall_time_s"]
+                if "wall_time_s" in y:
+                    row["yade_over_geodem_time"] = y["wall_time_s"] / t
+                else:
+                    row["yade_over_geodem_time_at_least"] = y["timed_out_after_s"] / t
             except subprocess.CalledProcessError as exc:
                 row["yade"] = {"error": exc.stderr[-500:]}
         rows.append(row)

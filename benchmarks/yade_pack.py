@@ -1,10 +1,11 @@
 """YADE's own route to a dense packing (makeCloud + growParticles), timed.
 
 Runs inside YADE through the port-free module import (see ENGINES.md):
-    OMP_NUM_THREADS=1 PYTHONPATH=$YADE_PY python3 benchmarks/yade_pack.py N TARGET_OVERLAP OUT.json
+    OMP_NUM_THREADS=1 PYTHONPATH=$YADE_PY python3 benchmarks/yade_pack.py N TARGET_OVERLAP OUT.json [TOL]
 Grows the cloud in multiplicative steps until the mean overlap / radius of the
-contacts reaches TARGET_OVERLAP, then relaxes until YADE's unbalancedForce()
-is below 1e-3, like geodem's packing; prints nothing, writes JSON.
+contacts reaches TARGET_OVERLAP in a packing that holds together, then relaxes until YADE's unbalancedForce()
+(the same ratio as geodem's) is below TOL (default 1e-2, geodem's example
+tolerance); prints nothing, writes JSON.
 """
 import json
 import math
@@ -33,10 +34,24 @@ def mean_overlap():
     return s / c if c else 0.0
 
 
+def coordination():
+    """2 x sphere-sphere contacts / spheres."""
+    c, n = 0, 0
+    for b in O.bodies:
+        if hasattr(b.shape, "radius"):
+            n += 1
+    for i in O.interactions:
+        if i.isReal and hasattr(O.bodies[i.id1].shape, "radius") and \
+                hasattr(O.bodies[i.id2].shape, "radius"):
+            c += 1
+    return 2.0 * c / n if n else 0.0
+
+
 def main():
     n = int(sys.argv[1])
     target = float(sys.argv[2])
     out = sys.argv[3]
+    tol = float(sys.argv[4]) if len(sys.argv) > 4 else 1e-2
     t0 = time.perf_counter()
     E = 350e9
     O.materials.append(FrictMat(young=math.pi / 2 * E, poisson=0.5, frictionAngle=0,
@@ -57,22 +72,28 @@ def main():
     ]
     O.dt = 0.2 * utils.PWaveTimeStep()
     steps = 0
-    while mean_overlap() < target:
-        utils.growParticles(1.002)
-        O.dt = 0.2 * utils.PWaveTimeStep()
-        O.run(200, True)
-        steps += 200
-        if steps > 2_000_000:
+    # As in geodem: a growing gas meets the overlap target in collisions, so
+    # growth stops only once the packing holds together (4 contacts a
+    # sphere), and grows on if it comes apart while relaxing.
+    for _ in range(20):
+        while mean_overlap() < target or coordination() < 4.0:
+            utils.growParticles(1.002)
+            O.dt = 0.2 * utils.PWaveTimeStep()
+            O.run(200, True)
+            steps += 200
+            if steps > 2_000_000:
+                break
+        while utils.unbalancedForce() > tol and steps < 4_000_000:
+            O.run(500, True)
+            steps += 500
+        if coordination() >= 4.0:
             break
-    while utils.unbalancedForce() > 1e-3 and steps < 4_000_000:
-        O.run(500, True)
-        steps += 500
     nc = sum(1 for i in O.interactions if i.isReal)
     with open(out, "w") as fh:
         json.dump({"n_particles": n, "wall_time_s": time.perf_counter() - t0, "steps": steps,
                    "mean_overlap_over_radius": mean_overlap(),
                    "unbalanced_force": utils.unbalancedForce(),
-                   "real_interactions": nc}, fh)
+                   "real_interactions": nc, "mean_coordination": coordination()}, fh)
 
 
 main()

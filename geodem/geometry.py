@@ -1,6 +1,9 @@
 """Geometry of packing domains (box, cylinder): volume, wall gaps, lattice sites.
 
-Pure numpy, so that analysis can use it without the solver.
+Specimen geometries (see :mod:`geodem.build.shapes`) are read too: a prism
+as a box, a cylinder or disc as a cylinder along its ``axis`` (a disc's
+origin is its centre, a cylinder's its base). Pure numpy, so that analysis
+can use it without the solver.
 """
 import numpy as np
 
@@ -14,8 +17,20 @@ def domain_geometry(domain, size):
             "origin": [0.5 * d, 0.5 * d, 0.0]}
 
 
+BOXES = ("box", "prism")
+
+
+def _cylinder_axial(geometry, rel):
+    """Axial coordinate from the base of a cylinder or disc."""
+    ax = geometry.get("axis", 2)
+    z = rel[:, ax]
+    if geometry["shape"] == "disc":
+        z = z + 0.5 * geometry["size"][1]
+    return z
+
+
 def domain_volume(geometry):
-    if geometry["shape"] == "box":
+    if geometry["shape"] in BOXES:
         return float(np.prod(geometry["size"]))
     d, h = geometry["size"]
     return float(np.pi * 0.25 * d * d * h)
@@ -26,7 +41,7 @@ def wall_gaps(geometry, pos):
     cylinder: mantle, bottom, top); positive inside."""
     o = np.asarray(geometry["origin"], float)
     rel = pos - o
-    if geometry["shape"] == "box":
+    if geometry["shape"] in BOXES:
         size = np.asarray(geometry["size"], float)
         cols = []
         for k in range(3):
@@ -34,7 +49,7 @@ def wall_gaps(geometry, pos):
         return np.stack(cols, axis=1)
     d, h = geometry["size"]
     ax = geometry.get("axis", 2)
-    z = rel[:, ax]
+    z = _cylinder_axial(geometry, rel)
     rho = np.linalg.norm(np.delete(rel, ax, axis=1), axis=1)
     return np.stack([0.5 * d - rho, z, h - z], axis=1)
 

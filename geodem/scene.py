@@ -77,9 +77,18 @@ class PackingSection:
     target_pressure: float = param(10e6, "target mean pressure", kind="pressure", low=0,
                                    low_open=True)
     target_porosity: float = param(0.36, "target porosity", low=0, low_open=True, high=1.0)
-    # Frictionless packings at rest creep in avalanches: on 2000 particles the
-    # ratio hovered between 2e-3 and 3e-2 for 40 000 steps before touching
-    # 1e-3 by chance; 1e-2 is reached a few thousand steps after growth.
+    target_at_rest: bool = param(True, "the target must hold in the relaxed packing: while it "
+                                       "falls short, the radii take one quasi-static growth "
+                                       "increment (Eq. 4 or 3) and relax again", type=bool)
+    target_tolerance: float = param(0.05, "relative shortfall of the relaxed packing accepted "
+                                          "as meeting the target", low=0, low_open=True,
+                                    high=0.5)
+    relax_method: str = param("fire", "how the grown packing relaxes to rest: FIRE energy "
+                                      "minimisation (frictionless only) or the solver's damped "
+                                      "dynamics", choices=("fire", "damped"))
+    # With damped dynamics a frictionless packing at rest creeps in
+    # avalanches: on 2000 particles the ratio hovered between 2e-3 and 3e-2
+    # for 40 000 steps; FIRE goes below 1e-3 in a few thousand steps.
     relax_tolerance: float = param(1e-2, "relaxed when the unbalanced force ratio (mean net "
                                          "force / mean contact force) is below this",
                                    low=0, low_open=True)

@@ -43,3 +43,18 @@ def test_inconsistent_arrays_are_rejected():
         Particles(np.zeros((3, 3)), np.ones(2), 1.0)
     with pytest.raises(ValueError, match="rest_length"):
         Bonds([0], [1], [1.0, 2.0], [1.0], [1.0], [1.0], [True])
+
+
+def test_wall_gaps_read_specimen_geometries():
+    # `geodem info` on a bonded specimen measured its walls from the
+    # packing's shapes only and failed on a prism or disc.
+    from geodem.analysis.packing import packing_statistics
+    from geodem.build.lattice import disc_specimen, lattice_specimen
+    from geodem.geometry import domain_volume, wall_gaps
+    for sp in (lattice_specimen((3, 3, 6), 1e-3, 0.005, 1), disc_specimen()):
+        g = sp.geometry
+        gaps = wall_gaps(g, sp.particles.pos)
+        assert gaps.shape[1] == (6 if g["shape"] == "prism" else 3)
+        assert (gaps > 0).all(), g["shape"]
+        st = packing_statistics(sp.particles.pos, sp.particles.radius, g, 1e9)
+        assert 0.0 < st["porosity"] < 1.0 and domain_volume(g) > 0

@@ -167,3 +167,38 @@ def test_fast_growth_still_ends_jammed(small_packing_scene):
     assert res.statistics["mean_coordination"] > 4.0
     phases = res.history.phase.tolist()
     assert phases.index("relax") < len(phases) - 1 - phases[::-1].index("grow")
+
+
+def test_target_holds_at_rest(small_packing_scene):
+    # Relaxing takes back a large part of the overlap reached while growing;
+    # by default quasi-static increments bring the packing at rest back to
+    # its target.
+    sc = _scene(small_packing_scene, target_overlap=5e-3)
+    res = pack(sc, progress=False)
+    ov = res.statistics["mean_overlap_over_radius"]
+    assert ov >= (1.0 - sc.packing.target_tolerance) * 5e-3
+    assert ov < 2.0 * 5e-3
+    assert res.history.unbalanced_force_ratio.iloc[-1] < sc.packing.relax_tolerance
+    loose = pack(_scene(small_packing_scene, target_overlap=5e-3, target_at_rest=False),
+                 progress=False)
+    assert loose.specimen.info["quasi_static_increments"] == 0
+    assert loose.statistics["mean_overlap_over_radius"] < 0.9 * 5e-3
+    assert res.specimen.info["quasi_static_increments"] > 0
+
+
+def test_fast_growth_stops_near_the_target(small_packing_scene):
+    # Checking the target only at history rows let a fast growth overshoot it
+    # several times over; the check now comes before a quarter of the
+    # remaining room can be used up.
+    sc = _scene(small_packing_scene, growth_rate=1e-3, target_overlap=5e-3,
+                target_at_rest=False, record_interval=2000)
+    h = pack(sc, progress=False).history
+    k = h.phase.tolist().index("relax")
+    assert 5e-3 <= h.mean_overlap_over_radius.iloc[k - 1] < 6.5e-3
+
+
+def test_damped_relaxation_reaches_rest_too(small_packing_scene):
+    sc = _scene(small_packing_scene, relax_method="damped")
+    res = pack(sc, progress=False)
+    assert res.history.unbalanced_force_ratio.iloc[-1] < sc.packing.relax_tolerance
+    assert res.statistics["mean_overlap_over_radius"] >= 0.95 * sc.packing.target_overlap

@@ -60,7 +60,7 @@ def disc_specimen(cells=(3, 9, 9), r=1e-3, jitter=0.005, seed=2, cluster_every=0
     m[idx] = np.arange(len(idx))
     sel = keep[full.bonds.i] & keep[full.bonds.j]
     bonds = full.bonds.subset(sel, particle_map=m)
-    pos = p.pos[idx] - np.array([lo[0], c[1], c[2]])
+    pos = p.pos[idx] - c  # origin at the disc centre, as shapes.to_disc
     parts = Particles(pos, p.radius[idx], p.density, p.cluster[idx])
     geometry = {"shape": "disc", "size": [2 * R, float(size[0])], "axis": 0, "load_axis": 2,
                 "origin": [0.0, 0.0, 0.0]}

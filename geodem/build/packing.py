@@ -19,10 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis.packing import packing_statistics
-from ..errors import GeodemError
+from ..errors import GeodemError, SceneError
 from ..geometry import domain_geometry, domain_volume, lattice_sites
 from ..model import Particles, Specimen
 from ..solver.measure import contact_pairs
+from ..solver.integrate import grow
 from ..solver.simulation import Simulation
 from .domain import domain_walls
 from .sizes import relative_radii
@@ -33,6 +34,15 @@ UNJAMMED_RATTLER_FRACTION = 0.5
 # ... nor is one that lost 90 % of the target overlap or pressure on relaxing
 # (small wall-dominated packings keep few rattlers while they unjam).
 UNJAMMED_TARGET_FRACTION = 0.1
+
+MIN_CONTACTS_TO_STOP = 4.0
+# A relaxing packing short of its target takes its next quasi-static
+# increment once it has roughly settled (ratio below this many tolerances),
+# not only at full rest: near jamming, rest is approached slowly.
+SETTLED_TOLERANCES = 10.0
+# Steps between checks of a relaxing packing (rest, target): cheap, so more
+# often than history rows, which measure coordination and rattlers.
+RELAX_CHECK_STEPS = 200
 
 HISTORY_COLUMNS = [
     "step", "time_s", "phase", "mean_radius_m", "mean_pressure_Pa", "pressure_over_E",
@@ -115,70 +125,80 @@ def pack(scene, progress=True, history_path=None):
                      viscous_damping=s.viscous_damping, timestep_safety=s.timestep_safety,
                      skin=s.skin, check_interval=s.check_interval, max_overlap=s.max_overlap,
                      threads=s.threads)
+    if p.relax_method == "fire" and mat.friction > 0:
+        raise SceneError("packing.relax_method", "'fire' relaxes frictionless packings only; "
+                         f"material.friction is {mat.friction}: use 'damped'")
     sim.c_hat = p.c_hat if p.growth == "coordination" else np.inf
     sim.count_wall_contacts = p.count_wall_contacts
     vol = domain_volume(geometry)
 
-    rows = []
-    writer = None
-    fh = open(history_path, "w", newline="") if history_path else None
+    history = _History(history_path, geometry, vol, mat.youngs_modulus)
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=p.max_steps, unit="step", desc=f"pack {scene.run.name}", leave=False)
     phase = "grow"
     relaxed = False
+    next_record = p.record_interval
+    n_increments = 0
     try:
         while sim.step < p.max_steps:
-            rmean = float(sim.radius.mean())
             if phase == "grow":
+                rmean = float(sim.radius.mean())
                 sim.growth_rate = p.growth_rate / contact_time(rmean, mat.density,
                                                                mat.youngs_modulus)
+                sim.dt = s.timestep_safety * sim.critical_timestep()
+                n = _growth_chunk(p, sim, sim.contact_stats(), vol, next_record - sim.step)
             else:
                 sim.growth_rate = 0.0
-            sim.dt = s.timestep_safety * sim.critical_timestep()
-            sim.advance(p.record_interval)
+                n = min(RELAX_CHECK_STEPS, next_record - sim.step)
+            sim.advance(n)
             if bar is not None:
-                bar.update(p.record_interval)
+                bar.update(n)
             cs = sim.contact_stats()
-            st = _statistics(sim, geometry)
+            measures = _measures(sim, vol)
             ubf = float(np.linalg.norm(sim.force, axis=1).mean() / cs["mean_contact_force"]) \
                 if cs["mean_contact_force"] > 0 else float("inf")
-            row = {
-                "step": sim.step, "time_s": sim.time, "phase": phase,
-                "mean_radius_m": float(sim.radius.mean()),
-                "mean_pressure_Pa": sim.mean_pressure(vol),
-                "pressure_over_E": sim.mean_pressure(vol) / mat.youngs_modulus,
-                "unbalanced_force_ratio": ubf, "kinetic_energy_J": sim.kinetic_energy(),
-            }
-            for key in HISTORY_COLUMNS:
-                if key not in row:
-                    row[key] = st[key]
-            rows.append(row)
-            if fh is not None:
-                if writer is None:
-                    writer = csv.DictWriter(fh, fieldnames=HISTORY_COLUMNS)
-                    writer.writeheader()
-                writer.writerow(row)
-                fh.flush()
-            if bar is not None:
-                bar.set_postfix(phase=phase, c=f"{st['mean_coordination_interior']:.2f}",
-                                ov=f"{cs['mean_overlap_over_radius']:.1e}")
-            if phase == "grow" and _target_reached(p, cs, row):
+            # A fast growth meets an overlap target in collisions of a gas;
+            # only a packing that holds together (four contacts a particle,
+            # walls included) has reached it.
+            switch = phase == "grow" and _target_reached(p, cs, measures) and \
+                float(np.mean(sim.contacts + sim.wall_contacts)) >= MIN_CONTACTS_TO_STOP
+            st = None
+            if sim.step >= next_record or switch:
+                next_record = sim.step + p.record_interval
+                st = history.record(sim, phase, cs, ubf)
+                if bar is not None:
+                    bar.set_postfix(phase=phase, c=f"{st['mean_coordination_interior']:.2f}",
+                                    ov=f"{cs['mean_overlap_over_radius']:.1e}")
+            if switch:
                 phase = "relax"
+                if p.relax_method == "fire":
+                    sim.start_fire()
             elif phase == "relax":
-                if st["rattler_fraction"] > UNJAMMED_RATTLER_FRACTION or \
-                        _target_measure(p, cs, row) < UNJAMMED_TARGET_FRACTION:
+                if st is not None and (st["rattler_fraction"] > UNJAMMED_RATTLER_FRACTION or
+                                       _target_measure(p, cs, measures) <
+                                       UNJAMMED_TARGET_FRACTION):
                     # Fast growth can reach the target in collisions before
                     # the packing jams; relaxed, it would be a gas. Grow on
                     # until the target holds in a jammed packing.
                     phase = "grow"
+                    sim.stop_fire()
+                    continue
+                short = 1.0 - _target_measure(p, cs, measures)
+                if p.target_at_rest and short > p.target_tolerance:
+                    if ubf < SETTLED_TOLERANCES * p.relax_tolerance:
+                        _increment(p, sim, cs, measures)
+                        n_increments += 1
+                        if p.relax_method == "fire":
+                            sim.start_fire()
                 elif ubf < p.relax_tolerance:
+                    if st is None:
+                        history.record(sim, phase, cs, ubf)
                     relaxed = True
                     break
     finally:
-        if fh is not None:
-            fh.close()
+        history.close()
         if bar is not None:
             bar.close()
     if not relaxed:
@@ -186,7 +206,7 @@ def pack(scene, progress=True, history_path=None):
         raise GeodemError(f"packing.max_steps: the packing did not {what} within "
                           f"{p.max_steps} steps; raise max_steps or growth_rate")
     import pandas as pd
-    history = pd.DataFrame(rows, columns=HISTORY_COLUMNS)
+    history = pd.DataFrame(history.rows, columns=HISTORY_COLUMNS)
     stats = _statistics(sim, geometry)
     coordination = stats.pop("coordination_per_particle")
     stats["mean_pressure_Pa"] = sim.mean_pressure(vol)
@@ -194,7 +214,7 @@ def pack(scene, progress=True, history_path=None):
         "kind": "packing", "scene": scene.run.name, "seed": scene.run.seed,
         "growth": p.growth, "c_hat": p.c_hat if p.growth == "coordination" else None,
         "youngs_modulus_Pa": mat.youngs_modulus, "wall_stiffness": p.wall_stiffness,
-        "steps": int(sim.step), "statistics": stats,
+        "steps": int(sim.step), "quasi_static_increments": n_increments, "statistics": stats,
     }
     specimen = Specimen(Particles(sim.pos.copy(), sim.radius.copy(), mat.density),
                         geometry=geometry, info=info)
@@ -203,14 +223,106 @@ def pack(scene, progress=True, history_path=None):
                          time.perf_counter() - t_start, coordination)
 
 
-def _target_measure(p, cs, row):
+class _History:
+    """History rows of a packing, appended to a CSV as they come (kept if interrupted)."""
+
+    def __init__(self, path, geometry, volume, youngs_modulus):
+        self.rows = []
+        self.geometry, self.volume, self.E = geometry, volume, youngs_modulus
+        self._fh = open(path, "w", newline="") if path else None
+        self._writer = None
+
+    def record(self, sim, phase, cs, ubf):
+        """Measure, append and write one row; return the packing statistics."""
+        st = _statistics(sim, self.geometry)
+        pressure = sim.mean_pressure(self.volume)
+        row = {
+            "step": sim.step, "time_s": sim.time, "phase": phase,
+            "mean_radius_m": float(sim.radius.mean()), "mean_pressure_Pa": pressure,
+            "pressure_over_E": pressure / self.E, "unbalanced_force_ratio": ubf,
+            "kinetic_energy_J": sim.kinetic_energy(),
+        }
+        for key in HISTORY_COLUMNS:
+            if key not in row:
+                row[key] = st[key]
+        self.rows.append(row)
+        if self._fh is not None:
+            if self._writer is None:
+                self._writer = csv.DictWriter(self._fh, fieldnames=HISTORY_COLUMNS)
+                self._writer.writeheader()
+            self._writer.writerow(row)
+            self._fh.flush()
+        return st
+
+    def close(self):
+        if self._fh is not None:
+            self._fh.close()
+
+
+def _measures(sim, vol):
+    """The stop criteria's measures that are cheap to take between records."""
+    solid = (4.0 / 3.0) * np.pi * float(np.sum(sim.radius ** 3))
+    return {"mean_pressure_Pa": sim.mean_pressure(vol), "porosity": 1.0 - solid / vol}
+
+
+def _growth_chunk(p, sim, cs, vol, until_record):
+    """Steps to grow before the stop criterion is checked again.
+
+    The radii grow by ``rate dt`` per step; a mean overlap rises by about
+    twice that once the packing is jammed. Checking only at record rows let a
+    fast growth overshoot the target several times over, so the check comes
+    when a quarter of what is left to the target may have been used up.
+    """
+    per_step = sim.growth_rate * sim.dt
+    if per_step <= 0.0:
+        return until_record
+    if p.stop == "overlap":
+        room = 0.5 * max(p.target_overlap - cs["mean_overlap_over_radius"], 0.0)
+    elif p.stop == "porosity":
+        room = (p.target_porosity - 1.0) / 3.0 + (1.0 - _measures(sim, vol)["porosity"]) / 3.0
+        room = abs(room)
+    else:
+        room = 1e-3  # the pressure follows the overlap: about 1e-3 of radius per check
+    n = int(0.25 * room / per_step)
+    return max(1, min(n, until_record))
+
+
+def _increment(p, sim, cs, measures):
+    """One quasi-static growth increment of a relaxed packing towards its target.
+
+    Eq. 4 (or 3) integrated over one large step with the contacts held: each
+    radius grows by ``g (1 - c_n / c_hat)`` scaled so that the mean relative
+    growth is ``g``: the overlap still missing (see below) or, for a porosity
+    target, the radius ratio that closes the gap. Particles never shrink.
+    """
+    m = _target_measure(p, cs, measures)
+    if p.stop == "porosity":
+        g = m ** (-1.0 / 3.0) - 1.0
+    else:
+        # The pressure grows in proportion to the mean overlap. A contact's
+        # overlap grows by two radius increments if nothing moves; relaxing
+        # takes part back, and the packing may still be settling: growing
+        # the radii by the missing overlap itself undershoots a little and
+        # never overshoots by more than the shortfall.
+        g = cs["mean_overlap_over_radius"] * (1.0 / max(m, 1e-12) - 1.0)
+    c = sim.contacts + (sim.wall_contacts if p.count_wall_contacts else 0)
+    weight = np.maximum(1.0 - c / sim.c_hat, 0.0)
+    if weight.mean() <= 0.0:
+        raise GeodemError(f"packing.c_hat: every particle has {sim.c_hat:g} or more contacts; "
+                          "Eq. 4 cannot grow the packing to its target")
+    grow(sim.radius, sim.mass, sim.density, sim.contacts, sim.wall_contacts,
+         p.count_wall_contacts, g / weight.mean(), sim.c_hat, 1.0, sim.radius_ref)
+    sim.dt = sim.safety * sim.critical_timestep()
+
+
+def _target_measure(p, cs, measures):
     """The stop criterion's measure as a fraction of its target (1 = reached)."""
     if p.stop == "overlap":
         return cs["mean_overlap_over_radius"] / p.target_overlap
     if p.stop == "pressure":
-        return row["mean_pressure_Pa"] / p.target_pressure
-    return (1.0 - row["porosity"]) / (1.0 - p.target_porosity)
+        return measures["mean_pressure_Pa"] / p.target_pressure
+    return (1.0 - measures["porosity"]) / (1.0 - p.target_porosity)
 
 
-def _target_reached(p, cs, row):
-    return _target_measure(p, cs, row) >= 1.0
+def _target_reached(p, cs, measures):
+    return _target_measure(p, cs, measures) >= 1.0

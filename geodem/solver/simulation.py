@@ -12,7 +12,7 @@ import numba as nb
 import numpy as np
 
 from ..errors import UnstableRun
-from . import forces, integrate
+from . import fire, forces, integrate
 from .measure import contact_statistics
 from .neighbors import bond_csr, build_neighbors
 from .walls import Walls
@@ -34,8 +34,11 @@ def _advance(nsteps, step0, dt, pos, vel, omega, force, torque, radius, mass, de
              pw_i, pw_w, wtype, wpoint, wnormal, wvel, wkscale, wradius, wt1, wt2, whalf,
              wmass, wfext, wall_force, wall_travel,
              contacts, wcontacts, max_ov, virial,
-             grow_rate, c_hat, count_walls, check_every, max_overlap):
-    """Run up to ``nsteps`` steps; return (steps done, status code, detail value)."""
+             grow_rate, c_hat, count_walls, check_every, max_overlap, fire_on, fire_st, clock):
+    """Run up to ``nsteps`` steps; return (steps done, status code, detail value).
+
+    ``clock[0]`` accumulates the simulated time (FIRE varies the step).
+    """
     n_bonds_total = bi.shape[0]
     # Carried over from earlier calls: the criterion is relative to the rebuild.
     maxd2, maxdr = integrate.moved_since_rebuild(pos, pos_ref, radius, radius_ref)
@@ -78,8 +81,12 @@ def _advance(nsteps, step0, dt, pos, vel, omega, force, torque, radius, mass, de
         if grow_rate > 0.0:
             maxdr = integrate.grow(radius, mass, density, contacts, wcontacts, count_walls,
                                    grow_rate, c_hat, dt, radius_ref)
-        maxd2 = integrate.leapfrog(pos, vel, omega, force, torque, mass, radius, group,
-                                   group_vel, damping, lam, use_rotation, dt, pos_ref)
+        if fire_on:
+            dt, maxd2 = fire.step(pos, vel, force, mass, group, group_vel, fire_st, pos_ref)
+        else:
+            maxd2 = integrate.leapfrog(pos, vel, omega, force, torque, mass, radius, group,
+                                       group_vel, damping, lam, use_rotation, dt, pos_ref)
+        clock[0] += dt
         if wtype.shape[0] > 0:
             vmax = 0.0
             for w in range(wtype.shape[0]):
@@ -101,6 +108,9 @@ def _advance(nsteps, step0, dt, pos, vel, omega, force, torque, radius, mass, de
             if mv > 0.1:
                 return s + 1, SPEED, mv
     return nsteps, DONE, 0.0
+
+
+_NO_FIRE = np.zeros(5)
 
 
 class Simulation:
@@ -179,6 +189,7 @@ class Simulation:
         self.c_hat = np.inf
         self.count_wall_contacts = False
         self.dt = self.critical_timestep() * self.safety
+        self._fire = None
         # size of the system at the start, to tell a blow-up from motion
         self._extent0 = float(np.ptp(self.pos, axis=0).max() + 2.0 * self.radius.max()) if n else 1.0
         self.rebuild()
@@ -255,6 +266,27 @@ class Simulation:
         self.n_rebuilds += 1
 
     # -- running ----------------------------------------------------------
+    def start_fire(self):
+        """Relax by FIRE minimisation from now on (see :mod:`geodem.solver.fire`).
+
+        FIRE moves frictionless particles only; it starts at the current
+        ``dt`` and may grow the step to 0.4 sqrt(m_min / k_max), below the
+        stability limit of a light particle with 12 stiff contacts.
+        """
+        if self.mu > 0.0:
+            raise ValueError("FIRE relaxation needs frictionless contacts (friction = 0)")
+        self._fire = fire.fire_state(self.dt, max(self.dt, 0.4 * self.critical_timestep()))
+
+    def stop_fire(self):
+        """Back to damped dynamics with the fixed step ``dt``."""
+        if self._fire is not None:
+            self._fire = None
+            self.vel[:] = 0.0  # FIRE's velocities are not physical
+
+    def relax_time_step(self):
+        """The step FIRE uses now (``dt`` when FIRE is off)."""
+        return float(self._fire[fire.DT]) if self._fire is not None else self.dt
+
     def advance(self, nsteps):
         """Advance ``nsteps`` steps.
 
@@ -264,9 +296,13 @@ class Simulation:
             On non-finite values, an overlap above ``max_overlap`` of a radius,
             or a particle moving more than a tenth of its radius in one step.
         """
+        if self._fire is not None and self.growth_rate > 0.0:
+            raise ValueError("particles cannot grow during FIRE relaxation")
         done = 0
         w = self.walls
         use_rot = self.mu > 0.0
+        fire_st = self._fire if self._fire is not None else _NO_FIRE
+        clock = np.zeros(1)
         while done < nsteps:
             k, code, value = _advance(
                 nsteps - done, self.step, self.dt, self.pos, self.vel, self.omega, self.force,
@@ -282,10 +318,11 @@ class Simulation:
                 w.mass, w.external_force, self.wall_force, self.wall_travel,
                 self.contacts, self.wall_contacts, self.max_ov, self.virial,
                 self.growth_rate, self.c_hat, self.count_wall_contacts, self.check_interval,
-                self.max_overlap)
+                self.max_overlap, self._fire is not None, fire_st, clock)
             done += k
             self.step += k
-            self.time += k * self.dt
+            self.time += clock[0]
+            clock[0] = 0.0
             if code == REBUILD:
                 # A blow-up between two stability checks makes positions
                 # non-finite and sends the list rebuild here first: report it
