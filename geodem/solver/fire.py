@@ -17,6 +17,8 @@ chunks of steps run inside :func:`geodem.solver.simulation._advance`:
 import numba as nb
 import numpy as np
 
+from .integrate import drift_one
+
 # FIRE 2.0 parameters (Guénolé et al. 2020, Table 1)
 N_DELAY = 20
 F_INC = 1.1
@@ -98,12 +100,7 @@ def drift(pos, vel, force, group, group_vel, dt, alpha, v_norm, f_norm, pos_ref)
                 vel[i, k] = group_vel[g, k]
             else:
                 vel[i, k] = (1.0 - alpha) * vel[i, k] + mix * force[i, k]
-        d2 = 0.0
-        for k in range(3):
-            pos[i, k] += vel[i, k] * dt
-            e = pos[i, k] - pos_ref[i, k]
-            d2 += e * e
-        maxd2 = max(maxd2, d2)
+        maxd2 = max(maxd2, drift_one(pos, vel, pos_ref, i, dt))
     return maxd2
 
 

@@ -52,13 +52,19 @@ def leapfrog(pos, vel, omega, force, torque, mass, radius, group, group_vel, dam
                         elif s < 0.0:
                             t *= 1.0 + lam
                     omega[i, k] += t * iinv * dt
-        d2 = 0.0
-        for k in range(3):
-            pos[i, k] += vel[i, k] * dt
-            e = pos[i, k] - pos_ref[i, k]
-            d2 += e * e
-        maxd2 = max(maxd2, d2)
+        maxd2 = max(maxd2, drift_one(pos, vel, pos_ref, i, dt))
     return maxd2
+
+
+@nb.njit(inline="always", cache=True)
+def drift_one(pos, vel, pos_ref, i, dt):
+    """Move particle ``i`` by ``vel dt``; return its displacement^2 since the rebuild."""
+    d2 = 0.0
+    for k in range(3):
+        pos[i, k] += vel[i, k] * dt
+        e = pos[i, k] - pos_ref[i, k]
+        d2 += e * e
+    return d2
 
 
 @nb.njit(parallel=True, cache=True)
