@@ -10,7 +10,8 @@ of wall times is printed. Prints JSON; draws benchmarks/packing.png.
 
 10^6 particles is left out by default: extrapolated from 10^5 (119 s) with
 the fitted exponent (1.1) it takes ~25 minutes on this 2-core machine, over
-the 20-minute budget; pass it in --sizes to try. YADE gets --yade-timeout
+the 20-minute budget (a run stopped after 21 minutes had not finished); pass
+it in --sizes to try. YADE gets --yade-timeout
 seconds per size; if it does not finish, the JSON gives a lower bound of the
 ratio instead.
 """
