@@ -282,7 +282,11 @@ def _growth_chunk(p, sim, cs, vol, until_record):
         room = (p.target_porosity - 1.0) / 3.0 + (1.0 - _measures(sim, vol)["porosity"]) / 3.0
         room = abs(room)
     else:
-        room = 1e-3  # the pressure follows the overlap: about 1e-3 of radius per check
+        # The pressure follows the overlap; before the packing carries a
+        # twentieth of the target there is no overlap to scale from.
+        m = sim.mean_pressure(vol) / p.target_pressure
+        room = 0.5 * cs["mean_overlap_over_radius"] * (1.0 / m - 1.0) if m > 0.05 else 1e-3
+        room = max(room, 0.0)
     n = int(0.25 * room / per_step)
     return max(1, min(n, until_record))
 
