@@ -36,19 +36,20 @@ def fire_state(dt, dt_max):
 
 @nb.njit(parallel=True, cache=True)
 def power(vel, force, group):
-    """(F . v, |v|^2, |F|^2) over the free particles' translations."""
+    """(F . v, |F|^2) over the free particles' translations.
+
+    |v| is not needed here: the mixing uses the velocities after the kick.
+    """
     # Written out per component: numba 0.68 drops reductions accumulated in
     # an inner loop of a prange body (they come back as 0).
     p = 0.0
-    v2 = 0.0
     f2 = 0.0
     for i in nb.prange(vel.shape[0]):
         if group[i] == 0:
             p += force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1] + force[i, 2] * vel[i, 2]
-            v2 += vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] + vel[i, 2] * vel[i, 2]
             f2 += force[i, 0] * force[i, 0] + force[i, 1] * force[i, 1] + \
                 force[i, 2] * force[i, 2]
-    return p, v2, f2
+    return p, f2
 
 
 @nb.njit(cache=True)
@@ -107,7 +108,7 @@ def drift(pos, vel, force, group, group_vel, dt, alpha, v_norm, f_norm, pos_ref)
 @nb.njit(cache=True)
 def step(pos, vel, force, mass, group, group_vel, state, pos_ref):
     """One FIRE step from the forces at the current positions; return (dt used, max d^2)."""
-    p, v2, f2 = power(vel, force, group)
+    p, f2 = power(vel, force, group)
     stop = adapt(state, p)
     dt = state[DT]
     v2 = kick(pos, vel, force, mass, group, dt, stop)
