@@ -4,6 +4,7 @@ import pytest
 
 from geodem.errors import SceneError
 from geodem.solver import fire
+from geodem.solver.integrate import unbalanced_force_ratio
 from geodem.solver.simulation import Simulation
 
 E = 1e9
@@ -54,7 +55,7 @@ def _steps_to_rest(sim, tol, chunk=100, budget=200_000):
     while sim.step < budget:
         sim.advance(chunk)
         cs = sim.contact_stats()
-        ubf = np.linalg.norm(sim.force, axis=1).mean() / cs["mean_contact_force"]
+        ubf = unbalanced_force_ratio(sim.force, sim.group, cs["mean_contact_force"])
         if ubf < tol:
             return sim.step
     return None

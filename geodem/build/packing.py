@@ -23,7 +23,7 @@ from ..errors import GeodemError, SceneError
 from ..geometry import domain_geometry, domain_volume, lattice_sites
 from ..model import Particles, Specimen
 from ..solver.measure import contact_pairs
-from ..solver.integrate import grow
+from ..solver.integrate import grow, unbalanced_force_ratio
 from ..solver.simulation import Simulation
 from .domain import domain_walls
 from .sizes import relative_radii
@@ -141,6 +141,10 @@ def pack(scene, progress=True, history_path=None):
     relaxed = False
     next_record = p.record_interval
     n_increments = 0
+    # Measured at the end of each chunk; nothing moves before the next one
+    # (an increment grows the radii, but only while relaxing, where the
+    # chunk does not depend on them).
+    cs, measures = sim.contact_stats(), _measures(sim, vol)
     try:
         while sim.step < p.max_steps:
             if phase == "grow":
@@ -148,7 +152,7 @@ def pack(scene, progress=True, history_path=None):
                 sim.growth_rate = p.growth_rate / contact_time(rmean, mat.density,
                                                                mat.youngs_modulus)
                 sim.dt = s.timestep_safety * sim.critical_timestep()
-                n = _growth_chunk(p, sim, sim.contact_stats(), vol, next_record - sim.step)
+                n = _growth_chunk(p, sim, cs, measures, next_record - sim.step)
             else:
                 sim.growth_rate = 0.0
                 n = min(RELAX_CHECK_STEPS, next_record - sim.step)
@@ -157,8 +161,7 @@ def pack(scene, progress=True, history_path=None):
                 bar.update(n)
             cs = sim.contact_stats()
             measures = _measures(sim, vol)
-            ubf = float(np.linalg.norm(sim.force, axis=1).mean() / cs["mean_contact_force"]) \
-                if cs["mean_contact_force"] > 0 else float("inf")
+            ubf = unbalanced_force_ratio(sim.force, sim.group, cs["mean_contact_force"])
             # A fast growth meets an overlap target in collisions of a gas;
             # only a packing that holds together (four contacts a particle,
             # walls included) has reached it.
@@ -173,8 +176,7 @@ def pack(scene, progress=True, history_path=None):
                                     ov=f"{cs['mean_overlap_over_radius']:.1e}")
             if switch:
                 phase = "relax"
-                if p.relax_method == "fire":
-                    sim.start_fire()
+                _start_relaxing(p, sim)
             elif phase == "relax":
                 if st is not None and (st["rattler_fraction"] > UNJAMMED_RATTLER_FRACTION or
                                        _target_measure(p, cs, measures) <
@@ -190,8 +192,7 @@ def pack(scene, progress=True, history_path=None):
                     if ubf < SETTLED_TOLERANCES * p.relax_tolerance:
                         _increment(p, sim, cs, measures)
                         n_increments += 1
-                        if p.relax_method == "fire":
-                            sim.start_fire()
+                        _start_relaxing(p, sim)
                 elif ubf < p.relax_tolerance:
                     if st is None:
                         history.record(sim, phase, cs, ubf)
@@ -265,7 +266,13 @@ def _measures(sim, vol):
     return {"mean_pressure_Pa": sim.mean_pressure(vol), "porosity": 1.0 - solid / vol}
 
 
-def _growth_chunk(p, sim, cs, vol, until_record):
+def _start_relaxing(p, sim):
+    """Start (or restart, after an increment) the relaxation the scene asks for."""
+    if p.relax_method == "fire":
+        sim.start_fire()
+
+
+def _growth_chunk(p, sim, cs, measures, until_record):
     """Steps to grow before the stop criterion is checked again.
 
     The radii grow by ``rate dt`` per step; a mean overlap rises by about
@@ -279,12 +286,12 @@ def _growth_chunk(p, sim, cs, vol, until_record):
     if p.stop == "overlap":
         room = 0.5 * max(p.target_overlap - cs["mean_overlap_over_radius"], 0.0)
     elif p.stop == "porosity":
-        room = (p.target_porosity - 1.0) / 3.0 + (1.0 - _measures(sim, vol)["porosity"]) / 3.0
-        room = abs(room)
+        # the solid fraction grows by three radius increments
+        room = abs(measures["porosity"] - p.target_porosity) / 3.0
     else:
         # The pressure follows the overlap; before the packing carries a
         # twentieth of the target there is no overlap to scale from.
-        m = sim.mean_pressure(vol) / p.target_pressure
+        m = measures["mean_pressure_Pa"] / p.target_pressure
         room = 0.5 * cs["mean_overlap_over_radius"] * (1.0 / m - 1.0) if m > 0.05 else 1e-3
         room = max(room, 0.0)
     n = int(0.25 * room / per_step)

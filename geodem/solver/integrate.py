@@ -131,8 +131,13 @@ def stability_scan(pos, vel, radius, max_overlap_ratio, dt):
 
 
 def unbalanced_force_ratio(force, group, contact_force_scale):
-    """Mean |net force| on free particles over the mean contact force (YADE's measure)."""
+    """Mean |net force| on free particles over the mean contact force (YADE's measure).
+
+    Without contacts nothing balances the forces: inf, never "at rest".
+    """
     free = group == 0
-    if not np.any(free) or contact_force_scale <= 0:
+    if not np.any(free):
         return 0.0
+    if contact_force_scale <= 0:
+        return float("inf")
     return float(np.linalg.norm(force[free], axis=1).mean() / contact_force_scale)
