@@ -32,7 +32,8 @@ def section(steps):
     return SimpleNamespace(axis=2, end_layer=0.6, strain_rate=1.0, record_interval=steps,
                            max_strain=1.0, drop_fraction=0.0, min_strain_after_peak=1.0,
                            max_steps=steps, modulus_window=(0.1, 0.5),
-                           crack_initiation_fraction=0.05, peak_window=5e-5, vtk_strains=[],
+                           crack_initiation_fraction=0.05, dynamic_ratio=1e-2,
+                           quasi_static_limit=1e-3, vtk_strains=[],
                            settle_steps=0)
 
 

@@ -15,7 +15,6 @@ import math
 import multiprocessing
 import re
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from .errors import GeodemError, SceneError
@@ -66,11 +65,93 @@ def run_job(scene_path, overrides, run_dir, engine):
         scene = _scene(scene_path, overrides)
         _, metrics = run_scene(scene, Path(scene_path).resolve().parent, run_dir, engine,
                                progress=False)
-        return "done", metrics, time.perf_counter() - t0
+        st = metrics.get("status", "ok")
+        return ("done" if st == "ok" else f"done ({st})"), metrics, time.perf_counter() - t0
     except Exception as exc:  # noqa: BLE001 - one failed job must not stop the batch
         kind = type(exc).__name__ if isinstance(exc, GeodemError) else f"bug {type(exc).__name__}"
         first = (str(exc).splitlines() or [""])[0]
         return f"failed: {kind}: {first}", {}, time.perf_counter() - t0
+
+
+def _die_with_parent(parent_pid):
+    """Make this worker end when the batch process ends, however it ends.
+
+    Linux delivers SIGTERM at the parent's death (prctl PR_SET_PDEATHSIG);
+    elsewhere, and as a backstop, a thread notices the parent is gone.
+    """
+    import ctypes
+    import os
+    import signal
+    import threading
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent_pid:   # the parent died before prctl took effect
+        os._exit(1)
+
+    def watch():
+        while os.getppid() == parent_pid:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _worker(queue, parent_pid, name, scene_path, overrides, run_dir, engine):
+    """Process body of one job: the parent decides about interrupts, not the worker."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent(parent_pid)
+    queue.put((name,) + run_job(scene_path, overrides, run_dir, engine))
+
+
+def run_parallel(jobs, out_dir, scene_path, engine, n_proc, on_done):
+    """Run ``jobs`` [(name, overrides)] in at most ``n_proc`` worker processes.
+
+    ``on_done(name, status, metrics, wall)`` is called as each job ends. On
+    Ctrl-C (SIGINT to the batch process or its process group) the running
+    workers are terminated at once and queued jobs never start; their run
+    directories keep what was written (no result.json), so a re-run redoes
+    exactly them. A worker also ends when the batch process is killed.
+    """
+    import os
+    import queue as queue_mod
+    # spawn, not fork: a parent that has run numba's OpenMP kernels
+    # cannot fork safely (the workers die with a broken pool).
+    ctx = multiprocessing.get_context("spawn")
+    results = ctx.Queue()
+    pending = list(jobs)
+    running = {}
+    try:
+        while pending or running:
+            while pending and len(running) < max(1, int(n_proc)):
+                name, ov = pending.pop(0)
+                proc = ctx.Process(target=_worker, args=(results, os.getpid(), name,
+                                                         str(scene_path), ov,
+                                                         str(Path(out_dir) / name), engine),
+                                   daemon=True)
+                proc.start()
+                running[name] = proc
+            try:
+                name, status, metrics, wall = results.get(timeout=0.5)
+            except queue_mod.Empty:
+                for name, proc in list(running.items()):
+                    if not proc.is_alive() and results.empty():
+                        proc.join()
+                        del running[name]
+                        on_done(name, f"failed: worker exited with code {proc.exitcode}",
+                                {}, None)
+                continue
+            running.pop(name).join()
+            on_done(name, status, metrics, wall)
+    finally:
+        for proc in running.values():
+            proc.terminate()
+        for proc in running.values():
+            proc.join(timeout=10)
+            if proc.is_alive():
+                proc.kill()
 
 
 def _scalar(v):
@@ -121,20 +202,24 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
     if not quiet:
         print(f"batch: {len(table_jobs)} jobs, {len(rows)} finished, {len(todo)} to run "
               f"on {engine} with {jobs} processes")
-    if todo:
-        # spawn, not fork: a parent that has run numba's OpenMP kernels
-        # cannot fork safely (the workers die with a broken pool).
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=max(1, int(jobs)), mp_context=ctx) as pool:
-            futs = {pool.submit(run_job, str(scene_path), ov, str(out_dir / name), engine):
-                    (name, ov) for name, ov in todo}
-            for fut in as_completed(futs):
-                name, ov = futs[fut]
-                status, metrics, wall = fut.result()
-                rows[name] = {"job": name, "params": ov, "status": status,
-                              "metrics": metrics, "wall": wall}
-                if not quiet:
-                    print(f"  {name}: {status} ({wall:.1f} s)")
+    params = dict(todo)
+
+    def done(name, status, metrics, wall):
+        rows[name] = {"job": name, "params": params[name], "status": status,
+                      "metrics": metrics, "wall": wall}
+        if not quiet:
+            print(f"  {name}: {status}" + ("" if wall is None else f" ({wall:.1f} s)"),
+                  flush=True)
+
+    try:
+        run_parallel(todo, out_dir, scene_path, engine, jobs, done)
+    except KeyboardInterrupt:
+        # What finished is in the summary; the rest reruns on the next call.
+        for name, ov in table_jobs:
+            rows.setdefault(name, {"job": name, "params": ov, "status": "interrupted",
+                                   "metrics": {}, "wall": None})
+        write_summary(out_dir, keys, [rows[name] for name, _ in table_jobs])
+        raise
     ordered = [rows[name] for name, _ in table_jobs]
     write_summary(out_dir, keys, ordered)
     return ordered

@@ -7,6 +7,10 @@ from pathlib import Path
 from . import __version__
 from .errors import GeodemError
 
+#: Exit code of a run that finished but has no result (the specimen did not
+#: fail, or failed before the loading); 2 is bad input, 130 an interrupt.
+EXIT_NO_RESULT = 3
+
 
 def _add_scene_args(p):
     p.add_argument("scene", help="scene file (TOML)")
@@ -18,6 +22,37 @@ def _add_scene_args(p):
 def _load(args):
     from .scene import load_scene, parse_set
     return load_scene(args.scene, parse_set(args.overrides))
+
+
+def writable_dir(path, what):
+    """Create ``path`` if needed and check, before any work, that files can be written there.
+
+    A probe file is written and removed: permissions, a read-only file system
+    and a full disk all show up now rather than after a long packing.
+    """
+    import tempfile
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise GeodemError(f"{what}: {path} is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise GeodemError(f"{what}: cannot write in {path}: {exc.strerror or exc}") from None
+    return path
+
+
+def writable_file(path, what, suffix):
+    """Check that ``path`` names a file (not a folder) with ``suffix`` in a writable folder."""
+    path = Path(path)
+    if path.is_dir():
+        raise GeodemError(f"{what}: {path} is a folder; name the {suffix} file to write, "
+                          f"e.g. {path / ('packing' + suffix)}")
+    if path.suffix != suffix:
+        raise GeodemError(f"{what}: {path} must end in {suffix}")
+    writable_dir(path.parent, what)
+    return path
 
 
 def packing_outputs(out):
@@ -44,7 +79,7 @@ def cmd_pack(args):
     from .report.vtk import write_spheres
 
     scene = _load(args)
-    paths = packing_outputs(args.output)
+    paths = packing_outputs(writable_file(args.output, "-o", ".npz"))
     paths["specimen"].parent.mkdir(parents=True, exist_ok=True)
     res = pack(scene, progress=not args.quiet, history_path=paths["history"])
     sp = res.specimen
@@ -117,15 +152,29 @@ mean_pressure_Pa = sum F d / (3 V) over particle contacts."""
 def cmd_run(args):
     import json as _json
 
-    from .run_job import format_table, run_scene
+    from .run_job import format_table, run_scene, status_message
 
     scene = _load(args)
-    res, m = run_scene(scene, Path(args.scene).resolve().parent, args.output, args.engine,
+    out = writable_dir(args.output or Path("runs") / scene.run.name, "-o")
+    res, m = run_scene(scene, Path(args.scene).resolve().parent, out, args.engine,
                        progress=not args.quiet)
     print(f"run directory: {res.run_dir}")
-    print(format_table(m))
     if args.json:
         print(_json.dumps(m, indent=2))
+    problem = status_message(m)
+    if problem:
+        # A finished run without the asked-for quantity: no table of numbers
+        # that could be read as a result.
+        print(f"geodem: no result: {problem}", file=sys.stderr)
+        return EXIT_NO_RESULT
+    print(format_table(m))
+    if not m["quasi_static"]["ok"]:
+        q = m["quasi_static"]
+        ratio = q["kinetic_over_work_before_peak"]
+        ratio = "unknown" if ratio is None else f"{ratio:.2g}"
+        print(f"geodem: warning: not quasi-static: kinetic energy {ratio} of the frame's work "
+              f"before the peak (limit {q['limit']:g}); the peak depends on the loading "
+              "rate: lower test.strain_rate", file=sys.stderr)
     return 0
 
 
@@ -186,6 +235,12 @@ def main(argv=None):
         return args.func(args)
     except GeodemError as exc:
         print(f"geodem: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        # A file the run needs could not be written or read (disk full, a
+        # folder removed under it): one line, not a traceback.
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"geodem: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("geodem: interrupted; files written so far are kept", file=sys.stderr)

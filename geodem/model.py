@@ -10,6 +10,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 FORMAT_VERSION = 1
+#: Arrays every specimen file holds (besides ``format_version``).
+SPECIMEN_KEYS = ("pos", "radius", "density", "cluster", "bond_i", "bond_j", "bond_rest_length",
+                 "bond_stiffness", "bond_f_tension", "bond_f_compression", "bond_breakable",
+                 "geometry", "info")
 
 
 @dataclass
@@ -138,16 +142,41 @@ class Specimen:
 
     @classmethod
     def load(cls, path):
-        """Read a file written by :meth:`save`."""
+        """Read a file written by :meth:`save`.
+
+        Raises
+        ------
+        ParseError
+            The file is missing, truncated, corrupted, of an unknown version
+            or lacks a key (named); never a partly read specimen.
+        """
+        import zipfile
+        import zlib
+
         from .errors import ParseError
         try:
-            d = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            raise ParseError(f"{path}: not a geodem specimen file ({exc})") from None
-        with d:
-            if "format_version" not in d or int(d["format_version"]) > FORMAT_VERSION:
-                raise ParseError(f"{path}: not a geodem specimen file of a known version")
-            particles = Particles(d["pos"], d["radius"], float(d["density"]), d["cluster"])
-            bonds = Bonds(d["bond_i"], d["bond_j"], d["bond_rest_length"], d["bond_stiffness"],
-                          d["bond_f_tension"], d["bond_f_compression"], d["bond_breakable"])
-            return cls(particles, bonds, json.loads(str(d["geometry"])), json.loads(str(d["info"])))
+            with np.load(path, allow_pickle=False) as d:
+                if "format_version" not in d.files or int(d["format_version"]) > FORMAT_VERSION:
+                    raise ParseError(f"{path}: not a geodem specimen file of a known version")
+                missing = [k for k in SPECIMEN_KEYS if k not in d.files]
+                if missing:
+                    raise ParseError(f"{path}: not a complete specimen file: missing "
+                                     f"{', '.join(missing)}")
+                particles = Particles(d["pos"], d["radius"], float(d["density"]), d["cluster"])
+                bonds = Bonds(d["bond_i"], d["bond_j"], d["bond_rest_length"],
+                              d["bond_stiffness"], d["bond_f_tension"],
+                              d["bond_f_compression"], d["bond_breakable"])
+                geometry, info = json.loads(str(d["geometry"])), json.loads(str(d["info"]))
+        except ParseError:
+            raise
+        except FileNotFoundError:
+            raise ParseError(f"{path}: file not found") from None
+        except IsADirectoryError:
+            raise ParseError(f"{path}: is a folder, not a specimen file") from None
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+            if "pickle" in str(exc):  # numpy's guess for a file that is no archive
+                raise ParseError(f"{path}: not a geodem specimen file (not an .npz "
+                                 "archive)") from None
+            raise ParseError(f"{path}: not a readable geodem specimen file "
+                             f"({type(exc).__name__}: {exc})") from None
+        return cls(particles, bonds, geometry, info)

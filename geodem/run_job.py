@@ -2,13 +2,21 @@
 
 Kept out of cli.py so that the command stays thin and ``geodem --help`` fast.
 """
+import dataclasses
 import hashlib
 from pathlib import Path
 
+from .errors import GeodemError
 from .scene import dump_scene
 
-#: Sections that determine the bonded specimen (the cache key).
-BUILD_SECTIONS = ("run", "material", "packing", "specimen", "bonds", "clusters")
+#: Sections that determine the bonded specimen (the cache key). The packing
+#: is integrated with ``[solver]``'s time step, damping and skin, so those
+#: shape it too; ``solver.threads`` does not (the solver is bit-identical for
+#: any thread count, see tests/test_determinism.py).
+BUILD_SECTIONS = ("run", "material", "solver", "packing", "specimen", "bonds", "clusters")
+#: The code that builds a specimen: a change in it changes the specimen.
+_BUILD_CODE = ("build", "solver", "geometry.py", "model.py", "analysis/packing.py")
+
 
 PAPER = {
     "youngs_modulus_Pa": (65e9, "E [GPa]", 1e-9),
@@ -20,31 +28,50 @@ PAPER = {
 }
 
 
+def _code_hash():
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parent
+    for part in _BUILD_CODE:
+        p = root / part
+        for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
+            h.update(f.read_bytes())
+    return h.hexdigest()
+
+
 def build_key(scene, scene_dir):
-    """Hash of everything that shapes the specimen (a source by path and mtime)."""
-    parts = [f"{name}={getattr(scene, name)!r}" for name in BUILD_SECTIONS]
+    """Hash of everything that shapes the specimen: scene sections, source file, code."""
+    solver = dataclasses.replace(scene.solver, threads=0)
+    parts = [f"{name}={solver if name == 'solver' else getattr(scene, name)!r}"
+             for name in BUILD_SECTIONS]
     src = scene.specimen.source
     if src:
         p = Path(src) if Path(src).is_absolute() else Path(scene_dir) / src
         parts.append(f"{p.resolve()}:{p.stat().st_mtime_ns if p.exists() else 0}")
+    parts.append(_code_hash())
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
 
 
 def get_specimen(scene, scene_dir, run_dir, progress=True):
-    """The bonded specimen, reused from ``run_dir/specimen.npz`` when built from the same inputs."""
+    """The bonded specimen, reused from ``run_dir/specimen.npz`` when built from the same inputs.
+
+    Returns (specimen, reused); ``specimen.info["reused"]`` says the same, so
+    that it reaches result.json.
+    """
     from .build.specimen import build_specimen
     from .model import Specimen
     key = build_key(scene, scene_dir)
     cached = Path(run_dir) / "specimen.npz"
-    if cached.exists():
+    if cached.is_file():
         try:
             sp = Specimen.load(cached)
-            if sp.info.get("build_key") == key:
-                return sp, True
-        except Exception:  # noqa: BLE001 - an unreadable cache is rebuilt
-            pass
+        except GeodemError:  # an unreadable cache is rebuilt
+            sp = None
+        if sp is not None and sp.info.get("build_key") == key:
+            sp.info["reused"] = True
+            return sp, True
     sp = build_specimen(scene, scene_dir, progress=progress)
     sp.info["build_key"] = key
+    sp.info["reused"] = False
     return sp, False
 
 
@@ -85,17 +112,76 @@ def format_table(metrics):
     return "\n".join(lines)
 
 
+STATUS_MESSAGES = {
+    "no_failure": "the specimen did not fail: the stress never fell below test.drop_fraction "
+                  "of its maximum up to the end of the run (max {max:.4g} MPa at strain "
+                  "{strain:.4g} %, stop: {stop}); no peak strength exists. Raise "
+                  "test.max_strain or the bond strength ratio",
+    "failed_before_loading": "the specimen failed before the loading started: "
+                             "{before} of {breakable} breakable bonds broke while it settled "
+                             "(bonds beyond their strength at t = 0?)",
+    "no_data": "the run recorded no usable history (fewer than two rows, or every row "
+               "dynamic)",
+}
+
+
+def status_message(metrics):
+    """One line that says why a finished run has no result, or None when it has one."""
+    st = metrics.get("status")
+    if st == "ok":
+        return None
+    mx = metrics.get("max_stress_Pa")
+    return STATUS_MESSAGES[st].format(
+        max=(mx or 0.0) / 1e6, strain=100 * (metrics.get("final_strain") or 0.0),
+        stop=metrics.get("stop_reason"), before=metrics.get("bonds_broken_before_loading"),
+        breakable=metrics.get("n_breakable_bonds"))
+
+
+def scene_as_used(scene, specimen):
+    """TOML of the scene as the run used it.
+
+    With ``specimen.source`` the packing is the source's, not one made from
+    ``[packing]``: that section is replaced by the one the source records,
+    so that the run directory never shows a value that was not used.
+    """
+    from .params import build_section
+    from .scene import SECTIONS
+    if not scene.specimen.source:
+        return dump_scene(scene)
+    recorded = specimen.info.get("scene_sections", {}).get("packing")
+    head = (f"# The specimen comes from specimen.source = {scene.specimen.source!r}; "
+            "[packing] is what made that source")
+    if recorded is None:
+        head += " -- not recorded in the source: the values below were NOT used"
+    else:
+        scene = scene.replace(packing=build_section(SECTIONS["packing"], "packing", recorded))
+    return head + "\n" + dump_scene(scene)
+
+
 def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True):
-    """Build, write, run and evaluate one scene; return (Result, metrics)."""
+    """Build, write, run and evaluate one scene; return (Result, metrics).
+
+    Warnings about the specimen (bonds beyond their strength at t = 0, a
+    reused specimen) are printed on stderr when ``progress`` is on and are
+    in result.json either way.
+    """
+    import sys
+
     from .engines import base, get_engine
     from .loadcases import loadcase_from_scene
     from .report.tests import write_figures
     eng = get_engine(engine)
     run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
+    if progress:
+        if cached:
+            print(f"geodem: reusing the specimen in {run_dir / 'specimen.npz'} "
+                  "(built from the same scene, source and code)", file=sys.stderr)
+        for w in specimen.info.get("warnings", []):
+            print(f"geodem: warning: {w}", file=sys.stderr)
     loadcase = loadcase_from_scene(scene, specimen)
     params = base.params_from_scene(scene, specimen, loadcase)
-    eng.write(specimen, loadcase, params, run_dir, scene_text=dump_scene(scene))
+    eng.write(specimen, loadcase, params, run_dir, scene_text=scene_as_used(scene, specimen))
 
     def figures(rd, metrics):
         write_figures(rd, metrics)

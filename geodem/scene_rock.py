@@ -44,6 +44,14 @@ class BondsSection:
     compressive_strength: float = param(2600e6, "R_mC of Eq. 6", kind="pressure", low=0,
                                         low_open=True)
 
+    def check(self, name):
+        if self.rest_length == "IL1" and self.tolerance > 0:
+            # IL1 stores r_i + r_j as rest length: a pair bonded across a gap
+            # g starts in tension k g, beyond R_mT for any g above ~1e-3 r.
+            raise SceneError(f"{name}.tolerance", f"must be 0 with rest_length = 'IL1' (got "
+                             f"{self.tolerance}): IL1 bonds across a gap start in tension "
+                             "beyond their strength; bond overlapping pairs only")
+
 
 @dataclass(frozen=True)
 class ClustersSection:
@@ -101,8 +109,14 @@ class LabTestSection:
     crack_initiation_fraction: float = param(0.005, "crack initiation: stress when the broken "
                                              "bonds first reach this fraction of the breakable "
                                              "bonds", low=0, low_open=True, high=1.0)
-    peak_window: float = param(5e-5, "strain width of the running median the peak is read "
-                                     "from (removes the impact spike of the collapse)", low=0.0)
+    dynamic_ratio: float = param(1e-2, "the peak is the largest stress among the rows whose "
+                                       "kinetic energy is at most this fraction of the frame's "
+                                       "work (leaves out the impact spike of a collapse)",
+                                 low=0, low_open=True)
+    quasi_static_limit: float = param(1e-3, "a run is quasi-static when, before the peak, the "
+                                            "kinetic energy is below this fraction of the "
+                                            "frame's work (median over the rows above half the "
+                                            "peak)", low=0, low_open=True)
 
     def check(self, name):
         lo, hi = (self.modulus_window + (None, None))[:2]

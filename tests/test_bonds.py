@@ -262,7 +262,7 @@ def test_il1_gives_the_internal_stress_it_should():
 def test_modulus_of_a_bonded_cubic_lattice_matches_closed_form():
     """Simple cubic lattice, bonds along the axes: columns of springs in series,
     E = k / a (no lateral coupling), k = pi/2 E_b r, a ~ 2r -> E = pi/4 E_b."""
-    from geodem.analysis.stress_strain import stress_strain_metrics
+    from geodem.analysis.stress_strain import Analysis, stress_strain_metrics
     import pandas as pd
     n, r = 5, 1e-3
     a = 2 * r * (1 - 0.002)
@@ -282,8 +282,11 @@ def test_modulus_of_a_bonded_cubic_lattice_matches_closed_form():
         strain = -v * sim.time / length
         rows.append({"axial_strain": strain,
                      "axial_stress_Pa": _frame_force(sim, top) / (n * n * a * a),
-                     "bonds_broken_tension": 0, "bonds_broken_compression": 0})
-    m = stress_strain_metrics(pd.DataFrame(rows), "uniaxial_compression", (0.1, 0.9))
+                     "bonds_broken_tension": 0, "bonds_broken_compression": 0,
+                     "kinetic_energy_J": sim.kinetic_energy()})
+    settings = Analysis((0.1, 0.9), 0.005, 1e-2, 1e-3, (), 0.5)
+    m = stress_strain_metrics(pd.DataFrame(rows), "uniaxial_compression", settings, 0,
+                              n * n * a * a * length)
     k = b.stiffness[0]
     assert m["youngs_modulus_Pa"] == pytest.approx(k / a, rel=0.01)
     assert k / a == pytest.approx(math.pi / 4 * E, rel=0.01)

@@ -7,7 +7,7 @@ import pytest
 from geodem.cli import main
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-SHORT = ["packing.n_particles=200", "test.strain_rate=50", "test.max_steps=15000",
+SHORT = ["packing.n_particles=200", "test.strain_rate=50", "test.max_steps=40000",
          "test.settle_steps=500", "solver.threads=1"]
 SIZES = {"granite_brazilian": 'packing.size=["8 mm", "3 mm"]'}
 

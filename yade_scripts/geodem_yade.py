@@ -38,13 +38,9 @@ from yade import (O, CohFrictMat, ForceResetter, InsertionSortCollider, Bo1_Sphe
                   Law2_ScGeom_FrictPhys_CundallStrack, MatchMaker, NewtonIntegrator, PyRunner,
                   utils)
 
+from geodem_signals import BREAKS_COLUMNS as BREAK_COLUMNS, HISTORY_COLUMNS, MiddleStrain
 from geodem_yade_breakage import MODE_NAMES, BreakageEngine
 
-HISTORY_COLUMNS = ["step", "time_s", "axial_strain", "lateral_strain", "axial_force_N",
-                   "axial_stress_Pa", "bonds_broken_tension", "bonds_broken_compression",
-                   "bonds_broken_cluster", "kinetic_energy_J"]
-BREAK_COLUMNS = ["step", "time_s", "axial_strain", "bond", "i", "j", "mode", "x", "y", "z",
-                 "cluster_bond"]
 EXIT_UNSTABLE = 3
 EXIT_INPUT = 4
 
@@ -255,16 +251,9 @@ class Run:
         self.length = float(m.get("length_m", self.gap0))
         # The load case chooses area_m2 (pi D t / 2 for the Brazilian test).
         self.stress_factor = 1.0 / float(m["area_m2"])
-        # Lateral strain as the reference engine measures it: mean distance
-        # from the axis of the free particles in the middle third of the
-        # length, relative to its start value.
-        z = pos[:, a]
-        lo, hi = z.min(), z.max()
-        mid = (z > lo + (hi - lo) / 3) & (z < hi - (hi - lo) / 3) & ~self.group_mask
-        self.mid = np.nonzero(mid)[0]
-        self.lat = [int(k) for k in m.get("lateral_axes", [k for k in range(3) if k != a])]
-        self.lat_centre = pos[self.mid][:, self.lat].mean(axis=0) if len(self.mid) else None
-        self.rho0 = self._rho(pos)
+        # Strains of the middle third, measured as the reference engine does.
+        self.middle = MiddleStrain(pos, ~self.group_mask, a,
+                                   m.get("lateral_axes", [k for k in range(3) if k != a]))
         self.sign = -1.0 if self.lc.get("kind") == "direct_tension" else 1.0
 
     # -- measuring ---------------------------------------------------------
@@ -272,12 +261,6 @@ class Run:
         """(N, 3) particle centres; coordsAndDisplacements is ~30x faster than b.state.pos."""
         cols = [np.asarray(utils.coordsAndDisplacements(k)[0][:self.n]) for k in range(3)]
         return np.column_stack(cols)
-
-    def _rho(self, pos):
-        if self.lat_centre is None:
-            return 0.0
-        rel = pos[self.mid][:, self.lat] - self.lat_centre
-        return float(np.linalg.norm(rel, axis=1).mean())
 
     def kinetic_energy(self):
         """Translational kinetic energy of the free particles (the reference's measure)."""
@@ -305,10 +288,10 @@ class Run:
         force = self.axial_force()
         stress = force * self.stress_factor
         strain = self.strain(step)
-        lat = self._rho(pos) / self.rho0 - 1.0 if self.rho0 > 0 else 0.0
+        mid_axial, lat = self.middle.strains(pos)
         ke = self.kinetic_energy()
         c = self.broken_counts
-        row = [step, step * self.dt, strain, lat, force, stress, c["tension"],
+        row = [step, step * self.dt, strain, mid_axial, lat, force, stress, c["tension"],
                c["compression"], c["cluster"], ke]
         self.history_fh.write(",".join(_fmt(v) for v in row) + "\n")
         self.history_fh.flush()
@@ -385,6 +368,7 @@ class Run:
             for _ in range(self.settle):
                 O.step()
             self._set_frame_velocity(True)
+            self.middle.reset(self.positions())
             print(f"geodem_yade: settled {self.settle} steps: kinetic energy "
                   f"{self.kinetic_energy():.3e} J", flush=True)
         step = O.iter

@@ -18,6 +18,12 @@ METRICS = ("youngs_modulus_Pa", "peak_stress_Pa", "peak_strain", "crack_initiati
            "wall_time_s")
 
 
+#: Strain window of the running median that the smoothed curve distance uses:
+#: about 1 % of a granite peak strain, longer than the elastic transient of
+#: one break, so a break one record apart in two engines is no difference.
+CURVE_SMOOTHING = 5e-5
+
+
 def relative_difference(a, b):
     """(b - a) / |a|, None when either is missing or a is 0."""
     if a is None or b is None:
@@ -63,9 +69,9 @@ def curve_difference(a, b, up_to=0.8, window=None):
     eb = sg * hb["axial_strain"].to_numpy(float)
     sb = sg * hb["axial_stress_Pa"].to_numpy(float)
     if window:
-        from .stress_strain import _running_median
-        sa = _running_median(ea, sa, window)
-        sb = _running_median(eb, sb, window)
+        from .stress_strain import running_median
+        sa = running_median(ea, sa, window)
+        sb = running_median(eb, sb, window)
     ipa, ipb = peak_row(a), peak_row(b)
     peak = float((a.metrics or {}).get("peak_stress_Pa") or sa[ipa])
     over = np.nonzero(sa[: ipa + 1] > up_to * peak)[0]
@@ -118,7 +124,7 @@ def compare_results(a, b, up_to=0.8, metrics=METRICS):
             "metrics": rows,
             "curve_max_diff_over_peak": curve_difference(a, b, up_to),
             "curve_max_diff_over_peak_smoothed": curve_difference(
-                a, b, up_to, (a.metrics or {}).get("peak_window", 5e-5)),
+                a, b, up_to, CURVE_SMOOTHING),
             "curve_up_to_fraction_of_peak": up_to}
 
 

@@ -6,43 +6,108 @@ tests, both negated for direct tension, so a peak is always a maximum.
 
 How each number is measured
 ---------------------------
+- **Dynamic ratio** of a row: the kinetic energy of the free particles over
+  the work the loading frame has done on the specimen so far,
+  ``W = V * integral(s de)`` (``V = area_m2 * length_m``). While the
+  specimen is loaded quasi-statically it is 1e-5-1e-3 (the particles only
+  follow the frame); when a brittle specimen collapses, the energy released
+  by the breaking bonds turns into motion and the ratio jumps to 0.1-1
+  within a record or two.
+- **Peak stress** (C0 in compression, T in tension, T_B for the Brazilian
+  test) and **peak strain**: the largest stress among the rows whose dynamic
+  ratio is at most ``dynamic_ratio`` (default 1e-2), i.e. the largest
+  stress the specimen carried in (near) equilibrium. During the collapse the
+  frame force is an impact of released particles on the rigid frame (up to
+  three times the strength, growing with the loading rate and the time
+  step), not a stress the specimen sustains; those rows are left out. The
+  unfiltered maximum is ``peak_stress_raw_Pa``. (A running median over the
+  strain, used before, only hid the spike where it was shorter than the
+  window: at twice the default rate it reported 226 MPa for a 185 MPa
+  specimen.)
+- **Quasi-static check** (``quasi_static``): the median dynamic ratio of the
+  pre-peak rows above half the peak stress, against ``quasi_static_limit``
+  (default 1e-3). Above it, inertia carries part of the load and the peak
+  depends on the loading rate and damping: ``quasi_static.ok`` is false and
+  the figure says by how much.
+- **Failure**: the specimen failed when, after the peak, the stress falls
+  below ``drop_fraction`` (the stop rule's) times the peak. A run that
+  never does (it reached ``max_strain`` still carrying its load) has no
+  peak: ``status = "no_failure"``, the peak, breakage strain and crack
+  initiation are None and ``max_stress_Pa`` is a lower bound of the
+  strength. A specimen that lost more than ``SETTLE_FAILURE_FRACTION`` of
+  its breakable bonds before the loading started (an IL1 specimen whose
+  bonds start beyond their strength) has ``status = "failed_before_loading"``
+  and no figures at all.
 - **Young's modulus E**: least-squares line ``s = E e + c`` through the
   pre-peak rows whose stress lies in the window
   ``s_first + [lo, hi] x (peak - s_first)`` (``modulus_window``, default
   [0.1, 0.5]; ``s_first`` is the first recorded stress, so an IL1 preload
   does not shift the window). It is a tangent modulus of the linear part, as
   read off a curve like the paper's Fig. 2a. Not reported for the Brazilian
-  test (its "strain" is platen travel over D, not a material strain).
+  test (its "strain" is platen travel over D, not a material strain). In a
+  run without failure the window is taken below the largest stress reached.
+- **Poisson's ratio**: ``-d(lateral strain) / d(axial strain)`` with both
+  strains in the loading sense (extension positive), fitted over the same
+  window as E, with the lateral strain of the middle third of the specimen
+  (see the engines) against the axial strain of the same particles
+  (``axial_strain_mid``), so that the glued end layers, which hold the ends
+  of the specimen laterally, bias neither. None for the Brazilian test.
 - **Initial stress** ``s0``: the stress of the first history row
   (``record_interval`` steps into the loading, strain ~ 0): the IL1 preload.
-- **Peak stress** (C0 in compression, T in tension, T_B for the Brazilian
-  test) and **peak strain**: the maximum of the stress after a centred
-  running median over a strain window ``peak_window`` (default 5e-5, ~1 %
-  of the peak strain). The brittle collapse is dynamic: for a few hundred
-  steps, shorter than one elastic wave transit, particles released by the
-  breaking bonds hit the rigid loading frame and the frame force spikes (by
-  20-60 %, and more at higher rates). That spike is an impact, not the
-  strength; the median removes it and leaves every feature that lasts
-  longer than the window. The unfiltered maximum is ``peak_stress_raw_Pa``.
 - **Breakage strain**: ``peak_strain + s0 / E``, the strain at peak counted
   from the unstressed state (the paper's "true breakage strain", which puts
   IL0 and IL1 on one footing); for IL0, s0 ~ 0 and it equals the peak strain.
 - **Crack initiation stress**: the stress of the first row where the
-  cumulative number of broken bonds reaches ``crack_initiation_fraction``
-  (default 0.5 %) of the specimen's breakable bonds (at least one bond):
-  the onset of sustained cracking rather than the first isolated break.
-  (A fraction of the bonds broken *at the peak* was tried and rejected: the
-  peak may fall just before or inside the collapse, which changes that
-  count tenfold.)
+  number of bonds broken during the loading reaches
+  ``crack_initiation_fraction`` (default 0.5 %) of the specimen's breakable
+  bonds (at least one bond): the onset of sustained cracking rather than the
+  first isolated break. Where that row is dynamic (cracking starts as the
+  collapse), the stress of the last quasi-static row before it.
 - **Break counts** at the end of the run and at the peak, and the fraction
   of compressive breaks among all breaks (``compression_break_fraction``, end
   of run; ``..._at_peak`` too).
 """
 import math
+from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..errors import ParseError
+
 TENSION_KINDS = ("direct_tension",)
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """How the metrics are read: ``loadcase.json``'s ``analysis`` plus the stop rule's drop.
+
+    The defaults live in the scene (``[test]``); here every key is required.
+    """
+    modulus_window: tuple
+    crack_initiation_fraction: float
+    dynamic_ratio: float
+    quasi_static_limit: float
+    vtk_strains: tuple
+    drop_fraction: float
+
+    @classmethod
+    def from_loadcase(cls, loadcase, where="loadcase.json"):
+        """From a load case dict; a missing or unknown key is a :class:`ParseError`."""
+        d = dict(loadcase.get("analysis") or {})
+        stop = loadcase.get("stop") or {}
+        if "drop_fraction" not in stop:
+            raise ParseError(f"{where}: stop.drop_fraction is missing")
+        d["drop_fraction"] = stop["drop_fraction"]
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        missing = sorted(names - set(d))
+        if unknown or missing:
+            raise ParseError(f"{where}: analysis keys " + "; ".join(
+                x for x in (f"missing {missing}" if missing else "",
+                            f"unknown {unknown}" if unknown else "") if x))
+        d["modulus_window"] = tuple(float(x) for x in d["modulus_window"])
+        d["vtk_strains"] = tuple(float(x) for x in d["vtk_strains"])
+        return cls(**d)
 
 
 def loading_sign(kind):
@@ -64,8 +129,12 @@ def _num(x):
     return x if math.isfinite(x) else None
 
 
-def _running_median(e, s, width):
-    """Centred running median of ``s`` over a strain window ``width`` (rows evenly spaced)."""
+def running_median(e, s, width):
+    """Centred running median of ``s`` over a strain window ``width`` (rows evenly spaced).
+
+    Used to compare curves of two engines, whose elastic transients after a
+    break may sit a record apart; not for the peak (see the module doc).
+    """
     if width <= 0 or len(s) < 3:
         return s
     de = np.median(np.abs(np.diff(e))) if len(e) > 1 else 0.0
@@ -78,9 +147,43 @@ def _running_median(e, s, width):
     return pd.Series(s).rolling(n, center=True, min_periods=1).median().to_numpy()
 
 
-def stress_strain_metrics(history, kind, modulus_window=(0.1, 0.5),
-                          crack_initiation_fraction=0.005, peak_window=5e-5,
-                          n_breakable=None):
+#: A specimen that loses more than this fraction of its breakable bonds
+#: before the loading starts has failed before the test (no figures).
+SETTLE_FAILURE_FRACTION = 0.05
+
+#: Status values of result.json.
+STATUS_OK = "ok"
+STATUS_NO_FAILURE = "no_failure"
+STATUS_FAILED_BEFORE_LOADING = "failed_before_loading"
+STATUS_NO_DATA = "no_data"
+
+
+def dynamic_ratio(e, s, kinetic, volume):
+    """Kinetic energy over the work the frame has done, per row (inf where no work yet)."""
+    w = np.zeros(len(s))
+    if len(s) > 1:
+        w[1:] = volume * np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(e))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(w > 0, kinetic / np.where(w > 0, w, 1.0), np.inf)
+
+
+def _empty(status, n_settle=0):
+    keys = ("youngs_modulus_Pa", "initial_stress_Pa", "peak_stress_Pa", "peak_stress_raw_Pa",
+            "peak_strain", "breakage_strain", "crack_initiation_stress_Pa", "poisson_ratio",
+            "max_stress_Pa", "compression_break_fraction", "compression_break_fraction_at_peak",
+            "quasi_static", "final_strain", "final_stress_Pa")
+    out = {k: None for k in keys}
+    out.update({"status": status, "bonds_broken_before_loading": int(n_settle),
+                "bonds_broken_tension": 0, "bonds_broken_compression": 0,
+                "bonds_broken_cluster": 0, "bonds_broken_at_peak": 0})
+    return out
+
+
+def _slope(x, y, sel):
+    return _fit_line(x[sel], y[sel])[0] if len(sel) else math.nan
+
+
+def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     """Metrics of one test from its history (pandas DataFrame of history.csv rows).
 
     Parameters
@@ -89,74 +192,82 @@ def stress_strain_metrics(history, kind, modulus_window=(0.1, 0.5),
         Columns of docs/run_directory.md.
     kind : str
         The load case kind.
-    modulus_window : (lo, hi)
-        See module doc.
-    crack_initiation_fraction : float
-        See module doc.
-    peak_window : float
-        Strain width of the running median the peak is taken from.
-    n_breakable : int, optional
-        Number of breakable bonds of the specimen (crack initiation).
+    settings : Analysis
+        ``modulus_window``, ``crack_initiation_fraction``, ``dynamic_ratio``,
+        ``quasi_static_limit`` and ``drop_fraction`` (see the module doc).
+    n_breakable : int
+        Number of breakable bonds of the specimen.
+    volume : float
+        ``area_m2 * length_m`` of the load case: the frame's work is
+        ``volume * integral(s de)``.
 
     Returns
     -------
     dict
-        ``youngs_modulus_Pa``, ``initial_stress_Pa``, ``peak_stress_Pa``,
-        ``peak_strain``, ``breakage_strain``, ``crack_initiation_stress_Pa``,
-        ``poisson_ratio``, break counts and fractions, and
-        ``tensile_strength_Pa`` for tension and Brazilian tests. Values that
-        cannot be measured (no breaks, too few rows) are None.
+        ``status``, ``youngs_modulus_Pa``, ``initial_stress_Pa``,
+        ``peak_stress_Pa``, ``peak_strain``, ``breakage_strain``,
+        ``crack_initiation_stress_Pa``, ``poisson_ratio``, ``quasi_static``,
+        break counts and fractions, and ``tensile_strength_Pa`` for tension
+        and Brazilian tests. Values that do not exist for this run are None.
     """
-    out = {}
-    if history is None or len(history) == 0:
-        return {"youngs_modulus_Pa": None, "peak_stress_Pa": None, "peak_strain": None,
-                "crack_initiation_stress_Pa": None, "breakage_strain": None,
-                "bonds_broken_tension": 0, "bonds_broken_compression": 0,
-                "compression_break_fraction": None}
+    if history is None or len(history) < 2:
+        return _empty(STATUS_NO_DATA)
     sg = loading_sign(kind)
     e = sg * history["axial_strain"].to_numpy(float)
     s = sg * history["axial_stress_Pa"].to_numpy(float)
-    raw_peak = float(np.max(s))
-    sm = _running_median(e, s, peak_window)
-    ip = int(np.argmax(sm))
-    peak, e_peak = float(sm[ip]), float(e[ip])
-    s_first = float(s[0])
-    lo, hi = modulus_window
-    pre = np.arange(ip + 1)
-    span = peak - s_first
-    sel = pre[(s[pre] >= s_first + lo * span) & (s[pre] <= s_first + hi * span)]
-    E, _ = _fit_line(e[sel], s[sel])
-    s0 = s_first
-    if "lateral_strain" in history:
-        lat = history["lateral_strain"].to_numpy(float)
-        nu, _ = _fit_line(e[sel], lat[sel])
-    else:
-        nu = math.nan
     bt = history["bonds_broken_tension"].to_numpy(np.int64)
     bc = history["bonds_broken_compression"].to_numpy(np.int64)
     total = bt + bc
-    # Bonds broken before the loading (IL1 settling) are no cracks of the test.
+    if total[0] > SETTLE_FAILURE_FRACTION * max(n_breakable, 1):
+        return _empty(STATUS_FAILED_BEFORE_LOADING, total[0])
+    ratio = dynamic_ratio(e, s, history["kinetic_energy_J"].to_numpy(float), volume)
+    calm = np.nonzero(ratio <= settings.dynamic_ratio)[0]
+    if len(calm) == 0:
+        return _empty(STATUS_NO_DATA, total[0])
+    ip = int(calm[np.argmax(s[calm])])
+    peak, e_peak = float(s[ip]), float(e[ip])
+    failed = bool(np.any(s[ip + 1:] < settings.drop_fraction * peak))
+    s_first = s0 = float(s[0])
+    lo, hi = settings.modulus_window
+    span = peak - s_first
+    pre = np.arange(ip + 1)
+    sel = pre[(s[pre] >= s_first + lo * span) & (s[pre] <= s_first + hi * span)]
+    E = _slope(e, s, sel)
+    nu = math.nan
+    if kind != "brazilian" and "axial_strain_mid" in history:
+        # Loading sense for both strains: lateral expansion is positive in
+        # compression, contraction in tension reads negative after the sign.
+        nu = _slope(sg * history["axial_strain_mid"].to_numpy(float),
+                    sg * history["lateral_strain"].to_numpy(float), sel)
+    upper = pre[(s[pre] >= s_first + 0.5 * span) & np.isfinite(ratio[pre])]
+    q = float(np.median(ratio[upper])) if len(upper) else math.nan
+    quasi = {"kinetic_over_work_before_peak": _num(q),
+             "limit": float(settings.quasi_static_limit),
+             "ok": bool(math.isfinite(q) and q <= settings.quasi_static_limit)}
     loading = total - total[0]
-    n_peak = int(total[ip])
+    need = max(1, int(math.ceil(settings.crack_initiation_fraction * n_breakable)))
     sci = math.nan
-    if n_breakable is None:
-        n_breakable = max(int(total[-1]), 1)
-    need = max(1, int(math.ceil(crack_initiation_fraction * n_breakable)))
     if loading[-1] >= need:
         k = int(np.argmax(loading >= need))
-        sci = float(sm[k])
+        before = calm[calm <= k]
+        sci = float(s[before[-1]]) if len(before) else math.nan
+    n_peak = int(total[ip])
     t_end, c_end = int(bt[-1]), int(bc[-1])
     brazil = kind == "brazilian"
-    out.update({
+    out = {
+        "status": STATUS_OK if failed else STATUS_NO_FAILURE,
         "youngs_modulus_Pa": None if brazil else _num(E),
         "initial_stress_Pa": None if brazil else _num(s0),
-        "peak_stress_Pa": peak,
-        "peak_stress_raw_Pa": raw_peak,
-        "peak_strain": e_peak,
-        "breakage_strain": None if brazil or not math.isfinite(E) or E <= 0
+        "peak_stress_Pa": peak if failed else None,
+        "peak_stress_raw_Pa": float(np.max(s)),
+        "max_stress_Pa": peak,
+        "peak_strain": e_peak if failed else None,
+        "breakage_strain": None if brazil or not failed or not math.isfinite(E) or E <= 0
         else float(e_peak + s0 / E),
-        "crack_initiation_stress_Pa": _num(sci),
+        "crack_initiation_stress_Pa": _num(sci) if failed else None,
         "poisson_ratio": None if brazil else _num(nu),
+        "quasi_static": quasi,
+        "bonds_broken_before_loading": int(total[0]),
         "bonds_broken_tension": t_end,
         "bonds_broken_compression": c_end,
         "bonds_broken_cluster": int(history["bonds_broken_cluster"].iloc[-1])
@@ -167,11 +278,11 @@ def stress_strain_metrics(history, kind, modulus_window=(0.1, 0.5),
         "final_strain": float(e[-1]),
         "final_stress_Pa": float(s[-1]),
         "modulus_window": [float(lo), float(hi)],
-        "crack_initiation_fraction": float(crack_initiation_fraction),
-        "peak_window": float(peak_window),
-    })
+        "crack_initiation_fraction": float(settings.crack_initiation_fraction),
+        "dynamic_ratio": float(settings.dynamic_ratio),
+    }
     if kind != "uniaxial_compression":
-        out["tensile_strength_Pa"] = peak
+        out["tensile_strength_Pa"] = out["peak_stress_Pa"]
     return out
 
 

@@ -22,6 +22,7 @@ from ..analysis.packing import packing_statistics
 from ..errors import GeodemError, SceneError
 from ..geometry import domain_geometry, domain_volume, lattice_sites
 from ..model import Particles, Specimen
+from ..params import section_to_dict
 from ..solver.measure import contact_pairs
 from ..solver.integrate import grow, unbalanced_force_ratio
 from ..solver.simulation import Simulation
@@ -216,6 +217,8 @@ def pack(scene, progress=True, history_path=None):
         "growth": p.growth, "c_hat": p.c_hat if p.growth == "coordination" else None,
         "youngs_modulus_Pa": mat.youngs_modulus, "wall_stiffness": p.wall_stiffness,
         "steps": int(sim.step), "quasi_static_increments": n_increments, "statistics": stats,
+        "scene_sections": {name: section_to_dict(getattr(scene, name))
+                           for name in ("run", "material", "solver", "packing")},
     }
     specimen = Specimen(Particles(sim.pos.copy(), sim.radius.copy(), mat.density),
                         geometry=geometry, info=info)

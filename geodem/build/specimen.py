@@ -9,11 +9,20 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError
+from ..errors import ParseError, SceneError
 from ..model import Particles, Specimen
+from ..params import section_to_dict
 from .bonding import bond_statistics, make_bonds
 from .clusters import stamp_clusters
 from .shapes import cut_shape, domain_shape, to_disc
+
+#: Keys that decide which pairs are bonded and which particles form clusters:
+#: a bonded source keeps its own network, so the scene may not ask for another.
+NETWORK_KEYS = {"bonds": ("tolerance",),
+                "clusters": ("enabled", "stamp_radius", "free_fraction", "max_attempts")}
+SPECIMEN_SHAPES = ("prism", "cylinder", "disc")
+#: Particles per loaded volume above which the paper finds the UCS size-independent.
+SIZE_INDEPENDENT_PARTICLES = 700
 
 # Sub-stream of the scene's seed for the stamps, so that the packing's own
 # draws (seeded by the same scene seed) and the clusters never share numbers.
@@ -27,15 +36,28 @@ def load_source(scene, scene_dir=None):
         src = Path(scene_dir) / src
     if not src.exists():
         raise SceneError("specimen.source", f"file not found: {src}")
-    return Specimen.load(src)
+    try:
+        return Specimen.load(src)
+    except ParseError as exc:
+        raise SceneError("specimen.source", str(exc)) from None
 
 
 def shaped_particles(scene, packing):
-    """(Particles, geometry) of the specimen shape from a packed Specimen."""
+    """(Particles, geometry) of the specimen shape from a packed Specimen.
+
+    A source that already is a specimen (rebonded) keeps its shape unless it
+    is cut.
+    """
     sp = scene.specimen
     p = packing.particles
     geometry = packing.geometry
     shape = sp.shape
+    if packing.info.get("kind") == "bonded_specimen" and not sp.cut:
+        if shape not in ("auto", geometry["shape"]):
+            raise SceneError("specimen.shape", f"the source is a {geometry['shape']} specimen, "
+                             f"not a {shape}; use shape = 'auto' or cut = true")
+        return Particles(p.pos.copy(), p.radius.copy(), p.density, p.cluster.copy()), \
+            dict(geometry)
     if sp.cut:
         mask, g = cut_shape(p.pos, p.radius, shape, sp.cut_size, geometry)
         parts = p.subset(mask)
@@ -46,6 +68,29 @@ def shaped_particles(scene, packing):
         new, g = to_disc(parts.pos, g)
         parts = Particles(new, parts.radius, parts.density, parts.cluster)
     return parts, g
+
+
+def _bonds_of(scene, particles, cluster, pairs=None):
+    """Eq. 2/5/6 bonds of ``scene`` on ``particles`` (on ``pairs`` if given)."""
+    cl, bo = scene.clusters, scene.bonds
+    return make_bonds(particles.pos, particles.radius, scene.material.youngs_modulus,
+                      bo.tensile_strength, bo.compressive_strength, bo.rest_length,
+                      bo.tolerance, cluster, cl.stiffness_factor, cl.breakable, pairs=pairs)
+
+
+def _over_strength_warning(bonds, particles):
+    """A warning when bonds start beyond their strength (IL1 with large overlaps)."""
+    if not len(bonds):
+        return None
+    d = np.linalg.norm(particles.pos[bonds.j] - particles.pos[bonds.i], axis=1)
+    f = bonds.stiffness * (bonds.rest_length - d)
+    over = bonds.breakable & ((-f >= bonds.f_tension) | (f >= bonds.f_compression))
+    n = int(over.sum())
+    if n == 0:
+        return None
+    return (f"{n} of {int(bonds.breakable.sum())} breakable bonds start beyond their strength "
+            "and break at once (IL1: pairs overlapping more than 2 R_mC / E_b of r_ij; "
+            "pack to a smaller packing.target_overlap)")
 
 
 def bond_specimen(scene, particles, geometry, info=None):
@@ -59,19 +104,75 @@ def bond_specimen(scene, particles, geometry, info=None):
     else:
         cluster = np.full(len(particles), -1, np.int32)
         cinfo = {"n_stamps": 0, "free_fraction": 1.0, "n_clusters": 0}
-    bonds = make_bonds(particles.pos, particles.radius, scene.material.youngs_modulus,
-                       bo.tensile_strength, bo.compressive_strength, bo.rest_length,
-                       bo.tolerance, cluster, cl.stiffness_factor, cl.breakable)
+    bonds = _bonds_of(scene, particles, cluster)
     parts = Particles(particles.pos, particles.radius, particles.density, cluster)
+    return _specimen(scene, parts, bonds, geometry, info, cinfo)
+
+
+def _specimen(scene, parts, bonds, geometry, info, cinfo):
+    bo = scene.bonds
+    sections = dict(info.pop("scene_sections", {}))
+    sections.update({"bonds": section_to_dict(bo), "clusters": section_to_dict(scene.clusters),
+                     "material": section_to_dict(scene.material)})
     info.update({
         "kind": "bonded_specimen",
         "rest_length": bo.rest_length,
         "bond_tolerance": bo.tolerance,
         "youngs_modulus_Pa": scene.material.youngs_modulus,
         "clusters": cinfo,
-        "bonds": bond_statistics(bonds, len(parts), cluster),
+        "bonds": bond_statistics(bonds, len(parts), parts.cluster),
+        "scene_sections": sections,
     })
+    warnings = [_over_strength_warning(bonds, parts)]
+    if len(parts) < SIZE_INDEPENDENT_PARTICLES:
+        warnings.append(f"{len(parts)} particles: below about {SIZE_INDEPENDENT_PARTICLES} the "
+                        "paper finds the strength size-dependent (section 3.1)")
+    info["warnings"] = [w for w in warnings if w]
     return Specimen(parts, bonds, geometry, info)
+
+
+def check_network_keys(scene, source):
+    """Refuse scene values that would need another bond network than the source's."""
+    recorded = source.info.get("scene_sections", {})
+    if "bonds" not in recorded and "bond_tolerance" in source.info:
+        recorded = {**recorded, "bonds": {"tolerance": source.info["bond_tolerance"]}}
+    for section, keys in NETWORK_KEYS.items():
+        mine = section_to_dict(getattr(scene, section))
+        theirs = recorded.get(section, {})
+        for key in keys:
+            if key in theirs and _differs(mine[key], theirs[key]):
+                raise SceneError(f"{section}.{key}", f"is {mine[key]!r}, but the bond network "
+                                 f"comes from specimen.source, built with {theirs[key]!r}; "
+                                 "set specimen.rebond = true to bond it again, or leave "
+                                 "the key at the source's value")
+
+
+def _differs(a, b):
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) != len(b) or any(_differs(x, y) for x, y in zip(a, b))
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and \
+            not isinstance(a, bool) and not isinstance(b, bool):
+        return not np.isclose(float(a), float(b), rtol=1e-12, atol=0.0)
+    return a != b
+
+
+def rebond_properties(scene, source):
+    """The source's network (pairs, clusters) with the scene's bond properties.
+
+    Stiffness (``material.youngs_modulus``, ``clusters.stiffness_factor``),
+    rest length (``bonds.rest_length``), strengths and breakability are
+    derived from the scene on the source's pairs, so that every value the
+    run records is the one it used.
+    """
+    check_network_keys(scene, source)
+    b = source.bonds
+    p = source.particles
+    parts = Particles(p.pos, p.radius, scene.material.density, p.cluster)
+    bonds = _bonds_of(scene, parts, p.cluster, pairs=(b.i, b.j))
+    info = {k: v for k, v in source.info.items() if k not in ("warnings", "reused")}
+    info["source"] = str(scene.specimen.source)
+    return _specimen(scene, parts, bonds, dict(source.geometry), info,
+                     source.info.get("clusters", {}))
 
 
 def build_specimen(scene, scene_dir=None, progress=False):
@@ -94,10 +195,10 @@ def build_specimen(scene, scene_dir=None, progress=False):
     if scene.specimen.source:
         src = load_source(scene, scene_dir)
         if len(src.bonds) and not scene.specimen.rebond:
-            if src.geometry.get("shape") not in ("prism", "cylinder", "disc"):
+            if src.geometry.get("shape") not in SPECIMEN_SHAPES:
                 raise SceneError("specimen.source", "a bonded source must have a specimen "
                                  "shape (prism, cylinder or disc) in its geometry")
-            return src
+            return rebond_properties(scene, src)
         packing = src
         pinfo = {"source": str(scene.specimen.source), "packing": src.info}
     else:
@@ -110,4 +211,7 @@ def build_specimen(scene, scene_dir=None, progress=False):
         raise SceneError("specimen.cut_size", "the specimen holds fewer than two particles")
     pinfo["scene"] = scene.run.name
     pinfo["seed"] = scene.run.seed
+    # What made the packing, as recorded by the packing itself.
+    pinfo["scene_sections"] = {k: v for k, v in packing.info.get("scene_sections", {}).items()
+                               if k not in NETWORK_KEYS}
     return bond_specimen(scene, particles, geometry, pinfo)

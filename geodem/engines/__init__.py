@@ -5,11 +5,16 @@ import importlib
 
 from ..errors import EngineNotFound
 
-ENGINES = ("reference", "yade", "liggghts")
+ENGINES = ("reference", "yade")
+#: Engines that are planned but not built yet, with what to say about them.
+PLANNED = {"liggghts": "the LIGGGHTS engine is not built yet (LIGGGHTS is installed by "
+                       "`make test` for it); use --engine reference or --engine yade"}
 
 
 def get_engine(name):
     """The engine module ``name`` (imported lazily)."""
+    if name in PLANNED:
+        raise EngineNotFound(PLANNED[name])
     if name not in ENGINES:
         raise EngineNotFound(f"unknown engine {name!r} (known: {', '.join(ENGINES)})")
     try:

@@ -18,12 +18,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParseError
+from ..runtime import signals
 
-HISTORY_COLUMNS = ["step", "time_s", "axial_strain", "lateral_strain", "axial_force_N",
-                   "axial_stress_Pa", "bonds_broken_tension", "bonds_broken_compression",
-                   "bonds_broken_cluster", "kinetic_energy_J"]
-BREAKS_COLUMNS = ["step", "time_s", "axial_strain", "bond", "i", "j", "mode", "x", "y", "z",
-                  "cluster_bond"]
+#: The columns of history.csv and breaks.csv (one definition for every engine).
+HISTORY_COLUMNS = signals.HISTORY_COLUMNS
+BREAKS_COLUMNS = signals.BREAKS_COLUMNS
 INPUT_FILES = ("scene.toml", "specimen.npz", "loadcase.json", "params.json")
 OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", "final_state.npz", "log.txt")
 #: Optional final state an engine may leave: ``pos`` (N, 3) and ``intact`` (M,) bool.
@@ -179,20 +178,22 @@ def compute_metrics(run_dir, extra=None):
 
     ``extra`` (wall time, steps, engine name, stop reason) is merged in.
     """
-    from ..analysis.stress_strain import stress_strain_metrics
+    from ..analysis.stress_strain import Analysis, stress_strain_metrics
     from ..build.bonding import bond_statistics
     res = parse_run_dir(run_dir)
     lc = res.loadcase
-    an = lc.get("analysis", {})
     sp = res.specimen()
-    m = stress_strain_metrics(res.history, lc["kind"], an.get("modulus_window", (0.1, 0.5)),
-                              an.get("crack_initiation_fraction", 0.005),
-                              an.get("peak_window", 5e-5), int(sp.bonds.breakable.sum()))
+    ms = lc["measure"]
+    m = stress_strain_metrics(res.history, lc["kind"], Analysis.from_loadcase(lc, run_dir),
+                              int(sp.bonds.breakable.sum()),
+                              float(ms["area_m2"]) * float(ms["length_m"]))
     st = bond_statistics(sp.bonds, len(sp.particles), sp.particles.cluster)
     m.update({k: st[k] for k in ("n_particles", "n_bonds", "mean_bond_coordination",
                                  "n_breakable_bonds", "n_cluster_bonds", "n_clusters",
                                  "free_fraction")})
     m["rest_length"] = sp.info.get("rest_length")
+    m["specimen"] = {k: sp.info[k] for k in ("reused", "source", "build_key") if k in sp.info}
+    m["warnings"] = list(sp.info.get("warnings", []))
     m["kind"] = lc["kind"]
     m["steps"] = int(res.history["step"].iloc[-1]) if len(res.history) else 0
     m.update(extra or {})

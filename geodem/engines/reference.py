@@ -11,6 +11,7 @@ import numpy as np
 
 from ..analysis.stress_strain import broken_fraction
 from ..errors import SceneError, UnstableRun
+from ..runtime.signals import MiddleStrain
 from . import base
 
 NAME = "reference"
@@ -50,16 +51,13 @@ class _Probe:
             self.w = sim.walls.index(ms["name"])
             self.w_other = [k for k in range(len(sim.walls)) if k != self.w][0]
         self.d0 = self._distance()
-        # Lateral strain: mean distance from the axis of the free particles
-        # in the middle third of the length, relative to its start value.
-        pos = sim.pos
-        z = pos[:, ax]
-        lo, hi = z.min(), z.max()
-        mid = (z > lo + (hi - lo) / 3) & (z < hi - (hi - lo) / 3) & (sim.group == 0)
-        self.mid = np.nonzero(mid)[0]
-        self.lat = [int(k) for k in ms.get("lateral_axes", [k for k in range(3) if k != ax])]
-        self.centre = pos[self.mid][:, self.lat].mean(axis=0) if len(self.mid) else None
-        self.rho0 = self._rho()
+        lat = ms.get("lateral_axes", [k for k in range(3) if k != ax])
+        self.middle = MiddleStrain(sim.pos, sim.group == 0, ax, lat)
+
+    def reset(self):
+        """The current state is the undeformed one (after the settle phase)."""
+        self.d0 = self._distance()
+        self.middle.reset(self.sim.pos)
 
     def _distance(self):
         ax = self.axis
@@ -68,12 +66,6 @@ class _Probe:
         w = self.sim.walls
         n = w.normal[self.w_other]
         return float(np.dot(w.point[self.w] - w.point[self.w_other], n))
-
-    def _rho(self):
-        if self.centre is None:
-            return 0.0
-        rel = self.sim.pos[self.mid][:, self.lat] - self.centre
-        return float(np.linalg.norm(rel, axis=1).mean())
 
     def force(self):
         if self.source == "group":
@@ -84,8 +76,9 @@ class _Probe:
     def strain(self):
         return (self.d0 - self._distance()) / self.length
 
-    def lateral(self):
-        return self._rho() / self.rho0 - 1.0 if self.rho0 > 0 else 0.0
+    def middle_strains(self):
+        """(axial, lateral) strain of the middle third (:class:`MiddleStrain`)."""
+        return self.middle.strains(self.sim.pos)
 
 
 def make_simulation(specimen, loadcase, params):
@@ -186,7 +179,8 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
         from tqdm import tqdm
         bar = tqdm(total=1000, desc=f"{lc['kind']} ({NAME})", unit="‰ε_max", leave=False,
                    mininterval=1.0)
-    log = open(run_dir / "log.txt", "a")
+    # Line-buffered: a killed run keeps its log up to the last line.
+    log = open(run_dir / "log.txt", "a", buffering=1)
     log.write(f"reference engine: {sim.n} particles, {len(sim.bi)} bonds, dt = {sim.dt:.4e} s\n")
     hist = base.CsvAppender(run_dir / "history.csv", base.HISTORY_COLUMNS)
     brk = base.CsvAppender(run_dir / "breaks.csv", base.BREAKS_COLUMNS)
@@ -218,7 +212,7 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
             sim.advance(settle)
             sim.group_vel[:] = gv
             sim.walls.velocity[:] = wv
-            probe.d0 = probe._distance()
+            probe.reset()
             prev_step = sim.step
             log_breaks(0.0)
             log.write(f"settled {settle} steps: kinetic energy {sim.kinetic_energy():.3e} J\n")
@@ -230,8 +224,10 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
             strain = probe.strain()
             log_breaks(strain)
             force = probe.force()
+            mid_axial, lateral = probe.middle_strains()
             row = {"step": sim.step, "time_s": sim.time, "axial_strain": strain,
-                   "lateral_strain": probe.lateral(), "axial_force_N": force,
+                   "axial_strain_mid": mid_axial, "lateral_strain": lateral,
+                   "axial_force_N": force,
                    "axial_stress_Pa": force / probe.area,
                    "bonds_broken_tension": int(counts[0]),
                    "bonds_broken_compression": int(counts[1]),

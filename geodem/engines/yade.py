@@ -32,6 +32,8 @@ from . import base
 NAME = "yade"
 INSTALL_HINT = "install it with `apt-get update && apt-get install -y yade`"
 RUNTIME_FILES = ("geodem_yade.py", "geodem_yade_breakage.py")
+#: Modules of :mod:`geodem.runtime` the YADE runtime imports, copied as geodem_<name>.py.
+SHARED_MODULES = ("signals",)
 STATUS_FILE = "yade_status.json"
 EXIT_UNSTABLE = 3
 EXIT_INPUT = 4
@@ -117,6 +119,9 @@ def write(specimen, loadcase, params, run_dir, scene_text=None):
     src = _data_dir("yade_scripts")
     for name in RUNTIME_FILES:
         shutil.copyfile(src / name, run_dir / name)
+    shared = Path(__file__).resolve().parent.parent / "runtime"
+    for name in SHARED_MODULES:
+        shutil.copyfile(shared / f"{name}.py", run_dir / f"geodem_{name}.py")
     return run_dir
 
 
@@ -161,7 +166,7 @@ def run(run_dir, progress=False, before_result=None, timeout=None):
     """
     run_dir = Path(run_dir).resolve()
     prof = profile()
-    for name in ("driver.py",) + RUNTIME_FILES:
+    for name in ("driver.py",) + RUNTIME_FILES + tuple(f"geodem_{m}.py" for m in SHARED_MODULES):
         if not (run_dir / name).exists():
             raise ParseError(f"{run_dir}: no {name}; write the run directory with "
                              "geodem.engines.yade.write first")

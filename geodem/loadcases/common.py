@@ -11,6 +11,7 @@ def stop_and_analysis(test):
             "require_breaks": True}
     analysis = {"modulus_window": [float(x) for x in test.modulus_window],
                 "crack_initiation_fraction": float(test.crack_initiation_fraction),
-                "peak_window": float(test.peak_window),
+                "dynamic_ratio": float(test.dynamic_ratio),
+                "quasi_static_limit": float(test.quasi_static_limit),
                 "vtk_strains": [float(x) for x in test.vtk_strains]}
     return stop, analysis

@@ -14,6 +14,10 @@ from ..build.shapes import cross_section
 from ..errors import SceneError
 from .common import stop_and_analysis
 
+#: Free particles (outside the glued layers) a uniaxial specimen needs for its
+#: middle third to hold enough particles to measure strains at all.
+MIN_FREE_PARTICLES = 30
+
 
 def end_layers(specimen, axis, thickness):
     """Indices of particles whose centre lies within ``thickness`` of each end face."""
@@ -33,6 +37,11 @@ def end_layers(specimen, axis, thickness):
     top = np.nonzero(hi - z < thickness)[0]
     if len(bottom) == 0 or len(top) == 0 or np.intersect1d(bottom, top).size:
         raise SceneError("test.end_layer", "the end layers are empty or overlap")
+    free = len(pos) - len(bottom) - len(top)
+    if free < MIN_FREE_PARTICLES:
+        raise SceneError("test.end_layer", f"the glued end layers hold {len(pos) - free} of "
+                         f"the {len(pos)} particles, leaving {free} free to deform (at least "
+                         f"{MIN_FREE_PARTICLES} needed): use more particles or thinner layers")
     return bottom, top
 
 

@@ -17,7 +17,7 @@ chunks of steps run inside :func:`geodem.solver.simulation._advance`:
 import numba as nb
 import numpy as np
 
-from .integrate import drift_one
+from .integrate import BLOCK, drift_one
 
 # FIRE 2.0 parameters (Guénolé et al. 2020, Table 1)
 N_DELAY = 20
@@ -39,16 +39,27 @@ def power(vel, force, group):
     """(F . v, |F|^2) over the free particles' translations.
 
     |v| is not needed here: the mixing uses the velocities after the kick.
+    Summed in fixed blocks (:data:`~geodem.solver.integrate.BLOCK`), so the
+    result, and with it FIRE's path, is the same for any thread count.
     """
-    # Written out per component: numba 0.68 drops reductions accumulated in
-    # an inner loop of a prange body (they come back as 0).
+    n = vel.shape[0]
+    nblk = (n + BLOCK - 1) // BLOCK
+    part = np.zeros((nblk, 2))
+    for blk in nb.prange(nblk):
+        p = 0.0
+        f2 = 0.0
+        for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
+            if group[i] == 0:
+                p += force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1] + force[i, 2] * vel[i, 2]
+                f2 += force[i, 0] * force[i, 0] + force[i, 1] * force[i, 1] + \
+                    force[i, 2] * force[i, 2]
+        part[blk, 0] = p
+        part[blk, 1] = f2
     p = 0.0
     f2 = 0.0
-    for i in nb.prange(vel.shape[0]):
-        if group[i] == 0:
-            p += force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1] + force[i, 2] * vel[i, 2]
-            f2 += force[i, 0] * force[i, 0] + force[i, 1] * force[i, 1] + \
-                force[i, 2] * force[i, 2]
+    for blk in range(nblk):
+        p += part[blk, 0]
+        f2 += part[blk, 1]
     return p, f2
 
 
@@ -73,19 +84,28 @@ def kick(pos, vel, force, mass, group, dt, stop):
 
     On ``stop`` the positions first go back half a step (FIRE 2.0's
     correction, so that the system does not keep the overshoot past the point
-    where it started to climb) and the velocities are zeroed.
+    where it started to climb) and the velocities are zeroed. |v|^2 is summed
+    in fixed blocks, as in :func:`power`.
     """
-    v2 = 0.0
-    for i in nb.prange(pos.shape[0]):
-        if group[i] == 0:
-            im = 1.0 / mass[i]
-            if stop:
+    n = pos.shape[0]
+    nblk = (n + BLOCK - 1) // BLOCK
+    part = np.zeros(nblk)
+    for blk in nb.prange(nblk):
+        v2 = 0.0
+        for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
+            if group[i] == 0:
+                im = 1.0 / mass[i]
+                if stop:
+                    for k in range(3):
+                        pos[i, k] -= 0.5 * dt * vel[i, k]
+                        vel[i, k] = 0.0
                 for k in range(3):
-                    pos[i, k] -= 0.5 * dt * vel[i, k]
-                    vel[i, k] = 0.0
-            for k in range(3):
-                vel[i, k] += dt * force[i, k] * im
-            v2 += vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] + vel[i, 2] * vel[i, 2]
+                    vel[i, k] += dt * force[i, k] * im
+                v2 += vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] + vel[i, 2] * vel[i, 2]
+        part[blk] = v2
+    v2 = 0.0
+    for blk in range(nblk):
+        v2 += part[blk]
     return v2
 
 

@@ -8,6 +8,12 @@ DAMP_NONE = 0
 DAMP_LOCAL = 1
 DAMP_VISCOUS = 2
 
+#: Particles per block of a deterministic reduction: a float sum over a
+#: ``prange`` is split among threads in a thread-count dependent way, and
+#: float addition is not associative; partial sums over fixed blocks, added
+#: serially in block order, give the same bits for any thread count.
+BLOCK = 256
+
 
 @nb.njit(parallel=True, cache=True)
 def leapfrog(pos, vel, omega, force, torque, mass, radius, group, group_vel, damping, lam,
@@ -106,10 +112,19 @@ def moved_since_rebuild(pos, pos_ref, radius, radius_ref):
 
 @nb.njit(parallel=True, cache=True)
 def kinetic_energy(vel, mass, group):
+    """Translational kinetic energy of the free particles, summed in fixed blocks."""
+    n = vel.shape[0]
+    nblk = (n + BLOCK - 1) // BLOCK
+    part = np.zeros(nblk)
+    for blk in nb.prange(nblk):
+        e = 0.0
+        for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
+            if group[i] == 0:
+                e += 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+        part[blk] = e
     e = 0.0
-    for i in nb.prange(vel.shape[0]):
-        if group[i] == 0:
-            e += 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+    for blk in range(nblk):
+        e += part[blk]
     return e
 
 

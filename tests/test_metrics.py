@@ -1,0 +1,125 @@
+"""Stress-strain metrics on synthetic histories: the peak, the quasi-static check, the status,
+Poisson's ratio, and the analysis settings contract (no solver needed)."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from geodem.analysis.stress_strain import (SETTLE_FAILURE_FRACTION, Analysis, dynamic_ratio,
+                                           stress_strain_metrics)
+from geodem.errors import ParseError
+
+E = 60e9
+VOLUME = 2e-6
+SETTINGS = Analysis((0.1, 0.5), 0.005, 1e-2, 1e-3, (), 0.5)
+
+
+def history(strain, stress, kinetic, breaks=None, lateral=None, mid=None, sign=1.0):
+    n = len(strain)
+    breaks = np.zeros(n, int) if breaks is None else np.asarray(breaks)
+    return pd.DataFrame({
+        "step": np.arange(n) * 100, "time_s": np.arange(n) * 1e-6,
+        "axial_strain": sign * np.asarray(strain),
+        "axial_strain_mid": sign * np.asarray(strain if mid is None else mid),
+        "lateral_strain": np.zeros(n) if lateral is None else np.asarray(lateral),
+        "axial_force_N": sign * np.asarray(stress) * 1e-4,
+        "axial_stress_Pa": sign * np.asarray(stress),
+        "bonds_broken_tension": breaks, "bonds_broken_compression": np.zeros(n, int),
+        "bonds_broken_cluster": np.zeros(n, int), "kinetic_energy_J": np.asarray(kinetic)})
+
+
+def brittle(spike=3.0, quasi=1e-5):
+    """Linear to 180 MPa at 0.3 %, then a collapse whose frame force spikes to ``spike`` x peak."""
+    e = np.linspace(0, 0.003, 301)
+    s = E * e
+    w = VOLUME * 0.5 * E * e ** 2
+    ke = quasi * w
+    breaks = np.zeros(301, int)
+    tail_e = 0.003 + 1e-5 * np.arange(1, 11)
+    tail_s = E * 0.003 * np.array([1.1, spike, 2.0, 1.0, 0.4, 0.2, 0.1, 0.1, 0.1, 0.1])
+    tail_ke = VOLUME * 0.5 * E * 0.003 ** 2 * np.array([0.3, 0.9, 1.2, 1.0, 0.8, 0.7, 0.6,
+                                                         0.5, 0.5, 0.5])
+    return (np.concatenate([e, tail_e]), np.concatenate([s, tail_s]),
+            np.concatenate([ke, tail_ke]), np.concatenate([breaks, np.full(10, 500)]))
+
+
+def test_dynamic_ratio_is_kinetic_over_the_frames_work():
+    e = np.array([0.0, 1e-3, 2e-3])
+    s = np.array([0.0, 1e8, 2e8])
+    r = dynamic_ratio(e, s, np.array([1.0, 2.0, 3.0]), 1e-6)
+    assert np.isinf(r[0])
+    assert r[1] == pytest.approx(2.0 / (1e-6 * 0.5 * 1e8 * 1e-3))
+    assert r[2] == pytest.approx(3.0 / (1e-6 * 2e8 * 2e-3 / 2))
+
+
+@pytest.mark.parametrize("spike", [1.5, 3.0, 10.0])  # frame force over the strength
+def test_the_peak_ignores_the_impact_spike_of_the_collapse(spike):
+    e, s, ke, br = brittle(spike)
+    m = stress_strain_metrics(history(e, s, ke, br), "uniaxial_compression", SETTINGS, 1000,
+                              VOLUME)
+    assert m["status"] == "ok"
+    assert m["peak_stress_Pa"] == pytest.approx(E * 0.003)
+    assert m["peak_strain"] == pytest.approx(0.003)
+    assert m["peak_stress_raw_Pa"] == pytest.approx(max(spike, 2.0) * E * 0.003)
+    assert m["youngs_modulus_Pa"] == pytest.approx(E, rel=1e-9)
+    assert m["quasi_static"]["ok"] is True
+    # crack initiation falls in the collapse: the last quasi-static stress before it
+    assert m["crack_initiation_stress_Pa"] == pytest.approx(E * 0.003)
+
+
+def test_a_dynamic_loading_is_flagged():
+    e, s, ke, br = brittle(quasi=5e-3)
+    m = stress_strain_metrics(history(e, s, ke, br), "uniaxial_compression", SETTINGS, 1000,
+                              VOLUME)
+    q = m["quasi_static"]
+    assert q["ok"] is False and q["kinetic_over_work_before_peak"] == pytest.approx(5e-3)
+
+
+def test_a_specimen_that_never_fails_has_no_peak():
+    e = np.linspace(0, 0.003, 301)
+    s = E * e
+    m = stress_strain_metrics(history(e, s, 1e-5 * VOLUME * 0.5 * E * e ** 2),
+                              "uniaxial_compression", SETTINGS, 1000, VOLUME)
+    assert m["status"] == "no_failure"
+    assert m["peak_stress_Pa"] is None and m["breakage_strain"] is None
+    assert m["crack_initiation_stress_Pa"] is None
+    assert m["max_stress_Pa"] == pytest.approx(E * 0.003)
+    assert m["youngs_modulus_Pa"] == pytest.approx(E, rel=1e-9)
+
+
+def test_a_specimen_broken_before_loading_has_no_figures():
+    e, s, ke, br = brittle()
+    br = br + int(SETTLE_FAILURE_FRACTION * 1000) + 1
+    m = stress_strain_metrics(history(e, s, ke, br), "uniaxial_compression", SETTINGS, 1000,
+                              VOLUME)
+    assert m["status"] == "failed_before_loading"
+    assert m["peak_stress_Pa"] is None and m["youngs_modulus_Pa"] is None
+    assert m["bonds_broken_before_loading"] == br[0]
+
+
+@pytest.mark.parametrize("kind,sign", [("uniaxial_compression", 1.0), ("direct_tension", -1.0)])
+def test_poisson_ratio_is_positive_in_compression_and_tension(kind, sign):
+    """nu = 0.2: the specimen widens when compressed and narrows when pulled."""
+    e, s, ke, br = brittle()
+    mid = 1.3 * e   # the middle strains more than the frame says (glued ends)
+    lateral = sign * 0.2 * mid   # expansion in compression, contraction in tension
+    h = history(e, s, ke, br, lateral=lateral, mid=mid, sign=sign)
+    m = stress_strain_metrics(h, kind, SETTINGS, 1000, VOLUME)
+    assert m["poisson_ratio"] == pytest.approx(0.2, rel=1e-9)
+    if kind == "direct_tension":
+        assert m["tensile_strength_Pa"] == pytest.approx(E * 0.003)
+
+
+def test_analysis_settings_fail_loudly():
+    lc = {"analysis": {"modulus_window": [0.1, 0.5], "crack_initiation_fraction": 0.005,
+                       "dynamic_ratio": 1e-2, "quasi_static_limit": 1e-3, "vtk_strains": []},
+          "stop": {"drop_fraction": 0.5}}
+    assert Analysis.from_loadcase(lc) == SETTINGS
+    bad = {"analysis": dict(lc["analysis"], peak_window=5e-5), "stop": lc["stop"]}
+    with pytest.raises(ParseError, match="unknown.*peak_window"):
+        Analysis.from_loadcase(bad)
+    missing = {"analysis": {k: v for k, v in lc["analysis"].items() if k != "dynamic_ratio"},
+               "stop": lc["stop"]}
+    with pytest.raises(ParseError, match="missing.*dynamic_ratio"):
+        Analysis.from_loadcase(missing)
+    with pytest.raises(ParseError, match="drop_fraction"):
+        Analysis.from_loadcase({"analysis": lc["analysis"], "stop": {}})
