@@ -19,3 +19,16 @@ def small_packing_scene():
         "packing": {"n_particles": 300, "size": ["8 mm", "8 mm", "8 mm"],
                     "record_interval": 500, "max_steps": 200000},
     }
+
+
+@pytest.fixture
+def small_rock_scene(tmp_path):
+    """The granite UCS example shrunk to a few seconds per run (a scene file)."""
+    text = (EXAMPLES / "granite_ucs.toml").read_text()
+    text = text.replace("n_particles = 1000", "n_particles = 150")
+    text = text.replace('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]')
+    text = text.replace("vtk_strains = [0.003, 0.006]", "vtk_strains = []")
+    text = text.replace('strain_rate = "10 1/s"', 'strain_rate = "50 1/s"')
+    p = tmp_path / "scene.toml"
+    p.write_text(text)
+    return p

@@ -8,19 +8,11 @@ import pytest
 from geodem.batch import read_table, run_batch
 from geodem.errors import SceneError
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 @pytest.fixture
-def scene(tmp_path):
-    """The granite UCS example shrunk to a few seconds per job."""
-    text = (EXAMPLES / "granite_ucs.toml").read_text()
-    text = text.replace("n_particles = 1000", "n_particles = 150")
-    text = text.replace('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]')
-    text = text.replace("max_strain = 0.012", "max_strain = 0.0015")
-    text = text.replace("vtk_strains = [0.003, 0.006]", "vtk_strains = []")
-    p = tmp_path / "scene.toml"
-    p.write_text(text)
-    return p
+def scene(small_rock_scene):
+    """The shrunk granite UCS (tests/conftest.py)."""
+    return small_rock_scene
 
 
 def test_interrupted_batch_does_not_repeat_finished_jobs(tmp_path, scene):

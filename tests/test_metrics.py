@@ -123,3 +123,10 @@ def test_analysis_settings_fail_loudly():
         Analysis.from_loadcase(missing)
     with pytest.raises(ParseError, match="drop_fraction"):
         Analysis.from_loadcase({"analysis": lc["analysis"], "stop": {}})
+
+
+def test_the_run_directory_doc_lists_the_history_columns():
+    from geodem.engines.base import HISTORY_COLUMNS
+    from .conftest import ROOT
+    doc = (ROOT / "docs" / "run_directory.md").read_text()
+    assert f"columns: `{', '.join(HISTORY_COLUMNS)}`" in doc

@@ -40,8 +40,8 @@ def relative_difference(a, b):
 def peak_row(result):
     """Index of the history row of the run's peak (result.json's ``peak_strain``).
 
-    The metrics define the peak (a running median that ignores the impact
-    spike of a brittle collapse); this finds the same row again.
+    The metrics define the peak (the largest quasi-static stress, which
+    ignores the impact spike of a brittle collapse); this finds the same row.
     """
     h = result.history
     sg = loading_sign(result.loadcase["kind"])
@@ -57,9 +57,9 @@ def curve_difference(a, b, up_to=0.8, window=None):
 
     ``a`` and ``b`` are Results; B is interpolated at A's strains on its own
     branch up to its peak, so that B's post-peak rows never pair with A's.
-    ``window`` (strain) smooths both curves with the running median that
-    the metrics take the peak from: a break sets off an elastic transient of
-    a few records, and a break one record earlier in one engine would
+    ``window`` (strain) smooths both curves with a running median: a break
+    sets off an elastic transient of a few records, and a break one record
+    earlier in one engine would
     otherwise count as a difference of the curves. ``None`` compares raw rows.
     """
     sg = loading_sign(a.loadcase["kind"])

@@ -30,7 +30,8 @@ How each number is measured
   depends on the loading rate and damping: ``quasi_static.ok`` is false and
   the figure says by how much.
 - **Failure**: the specimen failed when, after the peak, the stress falls
-  below ``drop_fraction`` (the stop rule's) times the peak. A run that
+  below ``drop_fraction`` (the stop rule's) times the peak, and bonds broke
+  during the loading (a drop without breaks is a seating transient). A run that
   never does (it reached ``max_strain`` still carrying its load) has no
   peak: ``status = "no_failure"``, the peak, breakage strain and crack
   initiation are None and ``max_stress_Pa`` is a lower bound of the
@@ -226,7 +227,9 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         return _empty(STATUS_NO_DATA, total[0])
     ip = int(calm[np.argmax(s[calm])])
     peak, e_peak = float(s[ip]), float(e[ip])
-    failed = bool(np.any(s[ip + 1:] < settings.drop_fraction * peak))
+    loading = total - total[0]
+    # A stress drop without a broken bond is a seating or settling transient.
+    failed = bool(np.any(s[ip + 1:] < settings.drop_fraction * peak)) and loading[-1] > 0
     s_first = s0 = float(s[0])
     lo, hi = settings.modulus_window
     span = peak - s_first
@@ -244,7 +247,6 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     quasi = {"kinetic_over_work_before_peak": _num(q),
              "limit": float(settings.quasi_static_limit),
              "ok": bool(math.isfinite(q) and q <= settings.quasi_static_limit)}
-    loading = total - total[0]
     need = max(1, int(math.ceil(settings.crack_initiation_fraction * n_breakable)))
     sci = math.nan
     if loading[-1] >= need:

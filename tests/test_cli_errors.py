@@ -1,0 +1,155 @@
+"""Bad files and paths give one line and exit 2, never a traceback; killed runs keep their log."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from geodem.cli import main
+
+from .conftest import EXAMPLES, ROOT
+
+
+@pytest.fixture
+def specimen_file(tmp_path):
+    from geodem.model import Particles, Specimen
+    p = tmp_path / "good.npz"
+    Specimen(Particles(np.zeros((2, 3)) + [[0, 0, 0], [1, 0, 0]], np.ones(2), 2650.0),
+             geometry={"shape": "box", "size": [2, 1, 1], "origin": [0, 0, 0]},
+             info={"youngs_modulus_Pa": 1e9}).save(p)
+    return p
+
+
+def _one_line_error(capsys, code, rc=2):
+    assert code == rc
+    err = capsys.readouterr().err
+    assert err.startswith("geodem: error:") and "Traceback" not in err
+    return err
+
+
+def test_damaged_specimen_files_are_one_line_errors(tmp_path, specimen_file, capsys):
+    data = specimen_file.read_bytes()
+    (tmp_path / "truncated.npz").write_bytes(data[: len(data) // 2])
+    (tmp_path / "garbage.npz").write_bytes(b"not a zip\n" * 10)
+    np.savez(tmp_path / "partial.npz", format_version=1, pos=np.zeros((2, 3)))
+    for name, what in (("truncated.npz", "not a readable"), ("garbage.npz", "not"),
+                       ("partial.npz", "missing radius"), ("absent.npz", "not found")):
+        err = _one_line_error(capsys, main(["info", str(tmp_path / name)]))
+        assert what in err and name in err
+    _one_line_error(capsys, main(["info", str(tmp_path)]))
+    assert main(["info", str(specimen_file)]) == 0
+
+
+def test_a_damaged_source_names_the_key(tmp_path, specimen_file, capsys):
+    data = specimen_file.read_bytes()
+    (tmp_path / "t.npz").write_bytes(data[:100])
+    err = _one_line_error(capsys, main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o",
+                                        str(tmp_path / "run"), "--quiet", "--set",
+                                        f'specimen.source="{tmp_path / "t.npz"}"']))
+    assert "specimen.source" in err
+
+
+def test_output_paths_are_checked_before_any_work(tmp_path, capsys):
+    scene = str(EXAMPLES / "packing_standard.toml")
+    (tmp_path / "afile").write_text("x")
+    t0 = time.perf_counter()
+    err = _one_line_error(capsys, main(["pack", scene, "-o", str(tmp_path), "--quiet"]))
+    assert "is a folder" in err
+    _one_line_error(capsys, main(["pack", scene, "-o", str(tmp_path / "x.txt"), "--quiet"]))
+    err = _one_line_error(capsys, main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o",
+                                        str(tmp_path / "afile"), "--quiet"]))
+    assert "is a file" in err
+    # a folder nobody can write in (a read-only file system also for root)
+    _one_line_error(capsys, main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o",
+                                  "/proc/geodem_test_run", "--quiet"]))
+    assert time.perf_counter() - t0 < 30      # nothing was packed
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_liggghts_says_not_yet(tmp_path, capsys):
+    err = _one_line_error(capsys, main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o",
+                                        str(tmp_path / "r"), "--engine", "liggghts",
+                                        "--quiet", "--set", "packing.n_particles=150"]))
+    assert "not built yet" in err
+
+
+def _wait_for(path, timeout=120):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if path.exists() and path.read_text().count("\n") >= 3:
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"{path} did not fill within {timeout} s")
+
+
+def test_a_killed_run_keeps_its_log(tmp_path, small_rock_scene):
+    rd = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
+                             "-o", str(rd), "--quiet", "--set", "test.strain_rate=1"],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        _wait_for(rd / "history.csv")
+    finally:
+        proc.kill()
+        proc.wait()
+    assert "reference engine:" in (rd / "log.txt").read_text()
+    assert not (rd / "result.json").exists()
+
+
+def _children(pid):
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as fh:
+            return [int(x) for x in fh.read().split()]
+    except OSError:
+        return []
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as fh:   # a zombie is gone for our purpose
+        return fh.read().split(")")[-1].split()[0] != "Z"
+
+
+def _batch(tmp_path, scene, jobs=3):
+    table = tmp_path / "table.csv"
+    table.write_text("name,test.strain_rate\n" + "".join(f"j{k},1\n" for k in range(jobs)))
+    return subprocess.Popen([sys.executable, "-m", "geodem", "batch", str(scene), "--table",
+                             str(table), "-o", str(tmp_path / "b"), "-j", "1", "--quiet"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_ctrl_c_stops_a_batch_within_seconds(tmp_path, small_rock_scene):
+    proc = _batch(tmp_path, small_rock_scene)
+    _wait_for(tmp_path / "b" / "j0" / "history.csv")
+    workers = [c for c in _children(proc.pid)]
+    os.killpg(proc.pid, signal.SIGINT)       # what Ctrl-C in a terminal does
+    t0 = time.time()
+    out, err = proc.communicate(timeout=30)
+    assert time.time() - t0 < 15
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err
+    time.sleep(0.5)
+    assert workers and not any(_alive(w) for w in workers)
+    assert not any((tmp_path / "b" / f"j{k}" / "result.json").exists() for k in range(3))
+    assert not (tmp_path / "b" / "j2").exists()          # queued jobs never started
+    assert "interrupted" in (tmp_path / "b" / "summary.csv").read_text()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_killed_batch_leaves_no_worker(tmp_path, small_rock_scene):
+    proc = _batch(tmp_path, small_rock_scene, jobs=1)
+    _wait_for(tmp_path / "b" / "j0" / "history.csv")
+    workers = _children(proc.pid)
+    proc.kill()
+    proc.communicate()
+    t0 = time.time()
+    while any(_alive(w) for w in workers) and time.time() - t0 < 10:
+        time.sleep(0.2)
+    assert workers and not any(_alive(w) for w in workers)

@@ -1,0 +1,158 @@
+"""No silently wrong numbers: what a run reuses, applies, refuses and reports (issue 8).
+
+Each test reproduces a run that used to exit 0 with a confident, wrong
+result, on a 150-particle version of the granite UCS example.
+"""
+import json
+
+import numpy as np
+import pytest
+
+from geodem.cli import EXIT_NO_RESULT, main
+from geodem.errors import SceneError
+from geodem.model import Specimen
+from geodem.run_job import build_key
+from geodem.scene import load_scene, parse_set
+
+
+def _run(scene, out, *sets, expect=0):
+    args = ["run", str(scene), "-o", str(out), "--quiet"]
+    for s in sets:
+        args += ["--set", s]
+    code = main(args)
+    assert expect is None or code == expect
+    return json.loads((out / "result.json").read_text()) if (out / "result.json").exists() \
+        else None
+
+
+@pytest.fixture(scope="module")
+def bonded(tmp_path_factory):
+    """(scene file, run directory) of one finished small run: its specimen.npz is a source."""
+    from geodem.cli import main as cli
+    from tests.conftest import EXAMPLES
+    d = tmp_path_factory.mktemp("bonded")
+    text = (EXAMPLES / "granite_ucs.toml").read_text()
+    text = text.replace("n_particles = 1000", "n_particles = 150")
+    text = text.replace('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]')
+    text = text.replace("vtk_strains = [0.003, 0.006]", "vtk_strains = []")
+    text = text.replace('strain_rate = "10 1/s"', 'strain_rate = "50 1/s"')
+    scene = d / "scene.toml"
+    scene.write_text(text)
+    assert cli(["run", str(scene), "-o", str(d / "run"), "--quiet"]) == 0
+    return scene, d / "run"
+
+
+def test_the_cache_key_covers_the_solver_but_not_the_thread_count(small_rock_scene):
+    key = lambda *s: build_key(load_scene(small_rock_scene, parse_set(list(s))),  # noqa: E731
+                               small_rock_scene.parent)
+    assert key() != key("solver.timestep_safety=0.9")
+    assert key() != key("solver.local_damping=0.5")
+    assert key() == key("solver.threads=2")
+
+
+def test_a_reused_specimen_is_said_so(small_rock_scene, tmp_path, capsys):
+    out = tmp_path / "run"
+    m1 = _run(small_rock_scene, out)
+    assert m1["specimen"]["reused"] is False
+    main(["run", str(small_rock_scene), "-o", str(out)])
+    m2 = json.loads((out / "result.json").read_text())
+    assert m2["specimen"]["reused"] is True
+    assert "reusing the specimen" in capsys.readouterr().err
+    # another time step packs another specimen: not reused
+    m3 = _run(small_rock_scene, out, "solver.timestep_safety=0.3", expect=None)
+    assert m3["specimen"]["reused"] is False
+    assert m3["specimen"]["build_key"] != m1["specimen"]["build_key"]
+
+
+def test_a_bonded_source_takes_the_scenes_bond_properties(bonded, tmp_path):
+    scene, run = bonded
+    src = f'specimen.source="{run / "specimen.npz"}"'
+    base = json.loads((run / "result.json").read_text())
+    weak = _run(scene, tmp_path / "weak", src, 'bonds.tensile_strength="300 MPa"')
+    assert weak["peak_stress_Pa"] < 0.8 * base["peak_stress_Pa"]
+    sp = Specimen.load(tmp_path / "weak" / "specimen.npz")
+    orig = Specimen.load(run / "specimen.npz")
+    assert np.array_equal(sp.bonds.i, orig.bonds.i)
+    rij = 0.5 * (sp.particles.radius[sp.bonds.i] + sp.particles.radius[sp.bonds.j])
+    assert np.allclose(sp.bonds.f_tension, 300e6 * np.pi * rij ** 2, rtol=1e-12)
+    stiff = _run(scene, tmp_path / "stiff", src, 'material.youngs_modulus="700 GPa"',
+                 expect=None)
+    assert stiff["youngs_modulus_Pa"] > 1.2 * base["youngs_modulus_Pa"]
+    sp2 = Specimen.load(tmp_path / "stiff" / "specimen.npz")
+    assert np.allclose(sp2.bonds.stiffness, 2 * orig.bonds.stiffness, rtol=1e-12)
+    # the run directory records the packing that made the source, not [packing] of the scene
+    text = (tmp_path / "weak" / "scene.toml").read_text()
+    assert "specimen.source" in text.splitlines()[0]
+
+
+def test_a_bonded_source_refuses_another_network(bonded, tmp_path):
+    scene, run = bonded
+    src = f'specimen.source="{run / "specimen.npz"}"'
+    for key in ("bonds.tolerance=0.05", "clusters.free_fraction=0.5", "clusters.enabled=false"):
+        with pytest.raises(SceneError, match=key.split("=")[0]):
+            from geodem.build.specimen import build_specimen
+            build_specimen(load_scene(scene, parse_set([src, key])), scene.parent)
+    # ... and through the command: one line, exit 2, no run directory contents
+    assert main(["run", str(scene), "-o", str(tmp_path / "x"), "--quiet", "--set", src,
+                 "--set", "bonds.tolerance=0.05"]) == 2
+    assert not (tmp_path / "x" / "result.json").exists()
+
+
+def test_rebond_keeps_the_sources_shape(bonded, tmp_path):
+    scene, run = bonded
+    m = _run(scene, tmp_path / "rb", f'specimen.source="{run / "specimen.npz"}"',
+             "specimen.rebond=true", "bonds.tolerance=0.0")
+    assert m["status"] == "ok" and m["n_bonds"] < json.loads(
+        (run / "result.json").read_text())["n_bonds"]
+
+
+def test_il1_with_gap_bonds_is_refused():
+    from geodem.scene import scene_from_dict
+    with pytest.raises(SceneError, match="bonds.tolerance"):
+        scene_from_dict({"bonds": {"rest_length": "IL1", "tolerance": 0.03}})
+
+
+def test_bonds_beyond_their_strength_at_t0_are_counted():
+    from geodem.build.specimen import _over_strength_warning
+    from geodem.build.bonding import make_bonds
+    from geodem.model import Particles
+    pos = np.array([[0, 0, 0], [1.9e-3, 0, 0], [0, 1.995e-3, 0]])
+    parts = Particles(pos, np.full(3, 1e-3), 2650.0)
+    b = make_bonds(pos, parts.radius, 350e9, 845e6, 2600e6, "IL1",
+                   pairs=(np.array([0, 0]), np.array([1, 2])))
+    w = _over_strength_warning(b, parts)   # 5 % overlap > 2 R_mC / E_b = 1.5 %; 0.25 % is not
+    assert w.startswith("1 of 2 breakable bonds")
+
+
+def test_a_specimen_that_does_not_fail_is_no_result(bonded, tmp_path, capsys):
+    scene, run = bonded
+    m = _run(scene, tmp_path / "r", f'specimen.source="{run / "specimen.npz"}"',
+             'bonds.tensile_strength="20 GPa"', 'bonds.compressive_strength="60 GPa"',
+             "test.max_strain=0.002", "test.strain_rate=5", expect=EXIT_NO_RESULT)
+    assert m["status"] == "no_failure" and m["peak_stress_Pa"] is None
+    assert m["breakage_strain"] is None and m["max_stress_Pa"] > 0
+    assert m["bonds_broken_tension"] + m["bonds_broken_compression"] == 0
+    captured = capsys.readouterr()
+    assert "did not fail" in captured.err and "C0 [MPa]" not in captured.out
+
+
+def test_a_specimen_failed_before_loading_is_no_result(bonded, tmp_path, capsys):
+    scene, run = bonded
+    # bonds too weak to carry the contact forces frozen into the packing:
+    # they break while the specimen settles, before the frame moves
+    m = _run(scene, tmp_path / "r", f'specimen.source="{run / "specimen.npz"}"',
+             'material.youngs_modulus="350 GPa"', 'bonds.tensile_strength="0.001 MPa"',
+             'bonds.compressive_strength="0.001 MPa"', "clusters.stiffness_factor=5",
+             expect=EXIT_NO_RESULT)
+    assert m["status"] == "failed_before_loading"
+    assert m["peak_stress_Pa"] is None and m["youngs_modulus_Pa"] is None
+    assert m["bonds_broken_before_loading"] > 0.05 * m["n_breakable_bonds"]
+    assert "before the loading" in capsys.readouterr().err
+
+
+def test_two_particles_are_no_specimen(tmp_path, capsys):
+    from tests.conftest import EXAMPLES
+    assert main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o", str(tmp_path / "r"),
+                 "--quiet", "--set", "packing.n_particles=2"]) == 2
+    assert "test.end_layer" in capsys.readouterr().err
+    assert not (tmp_path / "r" / "result.json").exists()
