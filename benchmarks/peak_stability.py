@@ -20,7 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-RATES = (5.0, 10.0, 20.0, 40.0)
+RATES = (5.0, 10.0, 20.0, 40.0, 80.0, 160.0)
 SAFETIES = (0.1, 0.2, 0.5)
 
 

@@ -113,10 +113,10 @@ class LabTestSection:
                                        "kinetic energy is at most this fraction of the frame's "
                                        "work (leaves out the impact spike of a collapse)",
                                  low=0, low_open=True)
-    quasi_static_limit: float = param(1e-3, "a run is quasi-static when, before the peak, the "
-                                            "kinetic energy is below this fraction of the "
-                                            "frame's work (median over the rows above half the "
-                                            "peak)", low=0, low_open=True)
+    quasi_static_limit: float = param(1e-3, "a run is quasi-static when, in its elastic "
+                                            "loading (the rows E is fitted on), the kinetic "
+                                            "energy is below this fraction of the frame's work "
+                                            "(median)", low=0, low_open=True)
 
     def check(self, name):
         lo, hi = (self.modulus_window + (None, None))[:2]

@@ -24,7 +24,8 @@ def history(strain, stress, kinetic, breaks=None, lateral=None, mid=None, sign=1
         "axial_force_N": sign * np.asarray(stress) * 1e-4,
         "axial_stress_Pa": sign * np.asarray(stress),
         "bonds_broken_tension": breaks, "bonds_broken_compression": np.zeros(n, int),
-        "bonds_broken_cluster": np.zeros(n, int), "kinetic_energy_J": np.asarray(kinetic)})
+        "bonds_broken_cluster": np.zeros(n, int), "kinetic_energy_J": 2 * np.asarray(kinetic),
+        "kinetic_energy_nonaffine_J": np.asarray(kinetic)})
 
 
 def brittle(spike=3.0, quasi=1e-5):
@@ -130,3 +131,17 @@ def test_the_run_directory_doc_lists_the_history_columns():
     from .conftest import ROOT
     doc = (ROOT / "docs" / "run_directory.md").read_text()
     assert f"columns: `{', '.join(HISTORY_COLUMNS)}`" in doc
+
+
+def test_the_stop_rule_ignores_the_impact_spike():
+    """It stops once the stress falls below drop x the quasi-static peak, not the spike's."""
+    from geodem.runtime.stop import StopRule
+    e, s, ke, br = brittle(spike=3.0)
+    rule = StopRule({"max_strain": 0.01, "drop_fraction": 0.5, "min_strain_after_peak": 0.0,
+                     "max_steps": 10 ** 6, "require_breaks": True}, 1e-2, VOLUME)
+    reasons = [rule.update(*row) for row in zip(e, s, ke, br)]
+    k = next(i for i, r in enumerate(reasons) if r)
+    assert reasons[k] == "stress_drop" and rule.peak == pytest.approx(E * 0.003)
+    assert s[k] < 0.5 * E * 0.003 and s[k - 1] >= 0.5 * E * 0.003
+    with pytest.raises(KeyError, match="require_breaks"):
+        StopRule({"max_strain": 1.0}, 1e-2, VOLUME)

@@ -75,7 +75,9 @@ def _pair(rd_parent, v, alpha=0.0):
           "measure": {"source": "group", "name": "top", "area_m2": np.pi * rij ** 2,
                       "length_m": L, "lateral_axes": [0, 1]},
           "stop": {"max_strain": 0.02, "drop_fraction": 0.5, "min_strain_after_peak": 0.0,
-                   "max_steps": 20000},
+                   "max_steps": 20000, "require_breaks": False},
+          "analysis": {"modulus_window": [0.1, 0.5], "crack_initiation_fraction": 0.005,
+                       "dynamic_ratio": 1e-2, "quasi_static_limit": 1e-3, "vtk_strains": []},
           "record_interval": 10}
     params = params_for(sp, lc, alpha=alpha)
     return sp, lc, params, k, L

@@ -38,7 +38,9 @@ from yade import (O, CohFrictMat, ForceResetter, InsertionSortCollider, Bo1_Sphe
                   Law2_ScGeom_FrictPhys_CundallStrack, MatchMaker, NewtonIntegrator, PyRunner,
                   utils)
 
-from geodem_signals import BREAKS_COLUMNS as BREAK_COLUMNS, HISTORY_COLUMNS, MiddleStrain
+from geodem_signals import (BREAKS_COLUMNS as BREAK_COLUMNS, HISTORY_COLUMNS, FrameMotion,
+                            MiddleStrain, frame_boundaries)
+from geodem_stop import StopRule
 from geodem_yade_breakage import MODE_NAMES, BreakageEngine
 
 EXIT_UNSTABLE = 3
@@ -252,6 +254,7 @@ class Run:
         # The load case chooses area_m2 (pi D t / 2 for the Brazilian test).
         self.stress_factor = 1.0 / float(m["area_m2"])
         # Strains of the middle third, measured as the reference engine does.
+        self.frame = FrameMotion(pos[~self.group_mask, a], frame_boundaries(self.lc, pos))
         self.middle = MiddleStrain(pos, ~self.group_mask, a,
                                    m.get("lateral_axes", [k for k in range(3) if k != a]))
         self.sign = -1.0 if self.lc.get("kind") == "direct_tension" else 1.0
@@ -262,10 +265,16 @@ class Run:
         cols = [np.asarray(utils.coordsAndDisplacements(k)[0][:self.n]) for k in range(3)]
         return np.column_stack(cols)
 
-    def kinetic_energy(self):
-        """Translational kinetic energy of the free particles (the reference's measure)."""
+    def kinetic_energy(self, nonaffine=False):
+        """Translational kinetic energy of the free particles (the reference's measures).
+
+        ``nonaffine``: also the energy relative to the frame-following motion.
+        """
         v = np.array([O.bodies[i].state.vel for i in self.free_ids], dtype=float).reshape(-1, 3)
-        return float(0.5 * (self.free_mass * (v * v).sum(axis=1)).sum())
+        total = float(0.5 * (self.free_mass * (v * v).sum(axis=1)).sum())
+        if not nonaffine:
+            return total
+        return total, self.frame.nonaffine_energy(v, self.free_mass)
 
     def strain(self, step):
         """Axial strain after ``step`` steps: the frame moves only after the settle phase."""
@@ -289,10 +298,10 @@ class Run:
         stress = force * self.stress_factor
         strain = self.strain(step)
         mid_axial, lat = self.middle.strains(pos)
-        ke = self.kinetic_energy()
+        ke, ke_rel = self.kinetic_energy(nonaffine=True)
         c = self.broken_counts
         row = [step, step * self.dt, strain, mid_axial, lat, force, stress, c["tension"],
-               c["compression"], c["cluster"], ke]
+               c["compression"], c["cluster"], ke, ke_rel]
         self.history_fh.write(",".join(_fmt(v) for v in row) + "\n")
         self.history_fh.flush()
         self.last_row = row
@@ -353,13 +362,11 @@ class Run:
 
     def run(self):
         """Advance in chunks of ``record_interval`` steps until the stop rule holds."""
-        stop = self.lc.get("stop", {})
-        max_strain = float(stop.get("max_strain", np.inf))
-        drop = float(stop.get("drop_fraction", 0.0))
-        after = float(stop.get("min_strain_after_peak", 0.0))
-        max_steps = int(stop.get("max_steps", 10 ** 9))
+        m = self.lc["measure"]
+        rule = StopRule(self.lc["stop"], self.lc["analysis"]["dynamic_ratio"],
+                        float(m["area_m2"]) * float(m["length_m"]))
+        max_steps = rule.max_steps
         rec = max(1, int(self.lc.get("record_interval", 100)))
-        need_breaks = bool(stop.get("require_breaks", False))
         t0 = time.perf_counter()
         if self.settle > 0:
             # Frame and platens at rest, as the reference engine does: an IL1
@@ -388,14 +395,10 @@ class Run:
             s, e = self.sign * stress, self.sign * strain
             if s > self.peak[0]:
                 self.peak = (s, e, step)
-            if e > max_strain:
-                self.stop_reason = "max_strain"
-                break
-            broke = (self.broken_counts["tension"] + self.broken_counts["compression"] > 0
-                     or not need_breaks)
-            if (self.peak[0] > 0 and broke and e - self.peak[1] >= after
-                    and s < drop * self.peak[0]):
-                self.stop_reason = "stress_drop"
+            broken = self.broken_counts["tension"] + self.broken_counts["compression"]
+            done = rule.update(e, s, self.last_row[-1], broken)
+            if done:
+                self.stop_reason = done
                 break
         self.loop_time = time.perf_counter() - t0
         self.history_fh.close()

@@ -6,13 +6,17 @@ tests, both negated for direct tension, so a peak is always a maximum.
 
 How each number is measured
 ---------------------------
-- **Dynamic ratio** of a row: the kinetic energy of the free particles over
-  the work the loading frame has done on the specimen so far,
-  ``W = V * integral(s de)`` (``V = area_m2 * length_m``). While the
-  specimen is loaded quasi-statically it is 1e-5-1e-3 (the particles only
-  follow the frame); when a brittle specimen collapses, the energy released
-  by the breaking bonds turns into motion and the ratio jumps to 0.1-1
-  within a record or two.
+- **Dynamic ratio** of a row: the kinetic energy of the free particles
+  relative to the frame-following motion (``kinetic_energy_nonaffine_J``:
+  velocities minus the field interpolated linearly between the two loading
+  boundaries, :class:`geodem.runtime.signals.FrameMotion`) over the work the
+  loading frame has done on the specimen so far, ``W = V * integral(s de)``
+  (``V = area_m2 * length_m``). While the specimen is loaded
+  quasi-statically it is 1e-5-1e-3; when a brittle specimen collapses, the
+  energy released by the breaking bonds turns into motion and the ratio
+  jumps to 0.1-1 within a record or two. (The total kinetic energy would
+  count the harmless motion with the frame, which grows with the rate
+  squared.)
 - **Peak stress** (C0 in compression, T in tension, T_B for the Brazilian
   test) and **peak strain**: the largest stress among the rows whose dynamic
   ratio is at most ``dynamic_ratio`` (default 1e-2), i.e. the largest
@@ -25,10 +29,13 @@ How each number is measured
   window: at twice the default rate it reported 226 MPa for a 185 MPa
   specimen.)
 - **Quasi-static check** (``quasi_static``): the median dynamic ratio of the
-  pre-peak rows above half the peak stress, against ``quasi_static_limit``
-  (default 1e-3). Above it, inertia carries part of the load and the peak
-  depends on the loading rate and damping: ``quasi_static.ok`` is false and
-  the figure says by how much.
+  rows E is fitted on (the elastic loading, before cracking), against
+  ``quasi_static_limit`` (default 1e-3). Above it, inertia carries part of
+  the load and the peak depends on the loading rate: ``quasi_static.ok`` is
+  false and the figure says by how much. (Rows after the first breaks are
+  not used: a particle freed by its broken bonds flies undamped -- local
+  damping acts on forces -- and holds the ratio at ~3e-3 for thousands of
+  steps whatever the loading rate.)
 - **Failure**: the specimen failed when, after the peak, the stress falls
   below ``drop_fraction`` (the stop rule's) times the peak, and bonds broke
   during the loading (a drop without breaks is a seating transient). A run that
@@ -221,7 +228,7 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     total = bt + bc
     if total[0] > SETTLE_FAILURE_FRACTION * max(n_breakable, 1):
         return _empty(STATUS_FAILED_BEFORE_LOADING, total[0])
-    ratio = dynamic_ratio(e, s, history["kinetic_energy_J"].to_numpy(float), volume)
+    ratio = dynamic_ratio(e, s, history["kinetic_energy_nonaffine_J"].to_numpy(float), volume)
     calm = np.nonzero(ratio <= settings.dynamic_ratio)[0]
     if len(calm) == 0:
         return _empty(STATUS_NO_DATA, total[0])
@@ -242,8 +249,8 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         # compression, contraction in tension reads negative after the sign.
         nu = _slope(sg * history["axial_strain_mid"].to_numpy(float),
                     sg * history["lateral_strain"].to_numpy(float), sel)
-    upper = pre[(s[pre] >= s_first + 0.5 * span) & np.isfinite(ratio[pre])]
-    q = float(np.median(ratio[upper])) if len(upper) else math.nan
+    elastic = sel[np.isfinite(ratio[sel])]
+    q = float(np.median(ratio[elastic])) if len(elastic) else math.nan
     quasi = {"kinetic_over_work_before_peak": _num(q),
              "limit": float(settings.quasi_static_limit),
              "ok": bool(math.isfinite(q) and q <= settings.quasi_static_limit)}

@@ -11,7 +11,8 @@ import numpy as np
 
 from ..analysis.stress_strain import broken_fraction
 from ..errors import SceneError, UnstableRun
-from ..runtime.signals import MiddleStrain
+from ..runtime.signals import FrameMotion, MiddleStrain, frame_boundaries
+from ..runtime.stop import StopRule
 from . import base
 
 NAME = "reference"
@@ -53,6 +54,8 @@ class _Probe:
         self.d0 = self._distance()
         lat = ms.get("lateral_axes", [k for k in range(3) if k != ax])
         self.middle = MiddleStrain(sim.pos, sim.group == 0, ax, lat)
+        self.free = np.nonzero(sim.group == 0)[0]
+        self.frame = FrameMotion(sim.pos[self.free, ax], frame_boundaries(loadcase, sim.pos))
 
     def reset(self):
         """The current state is the undeformed one (after the settle phase)."""
@@ -75,6 +78,11 @@ class _Probe:
 
     def strain(self):
         return (self.d0 - self._distance()) / self.length
+
+    def nonaffine_energy(self):
+        """Kinetic energy relative to the frame-following motion (:class:`FrameMotion`)."""
+        f = self.free
+        return self.frame.nonaffine_energy(self.sim.vel[f], self.sim.mass[f])
 
     def middle_strains(self):
         """(axial, lateral) strain of the middle third (:class:`MiddleStrain`)."""
@@ -171,7 +179,9 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
     cl_bond = (cluster[sim.bi] >= 0) & (cluster[sim.bi] == cluster[sim.bj])
     counts = np.zeros(3, np.int64)   # tension, compression, cluster
     n_logged = 0
-    peak, e_peak = -np.inf, 0.0
+    ms = lc["measure"]
+    rule = StopRule(stop, lc["analysis"]["dynamic_ratio"],
+                    float(ms["area_m2"]) * float(ms["length_m"]))
     reason = "max_steps"
     prev_step, prev_strain = 0, 0.0
     bar = None
@@ -232,26 +242,21 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
                    "bonds_broken_tension": int(counts[0]),
                    "bonds_broken_compression": int(counts[1]),
                    "bonds_broken_cluster": int(counts[2]),
-                   "kinetic_energy_J": sim.kinetic_energy()}
+                   "kinetic_energy_J": sim.kinetic_energy(),
+                   "kinetic_energy_nonaffine_J": probe.nonaffine_energy()}
             hist.write(row)
             prev_step, prev_strain = sim.step, strain
             if callback is not None:
                 callback(sim, row)
             e, s = sign * strain, sign * row["axial_stress_Pa"]
-            if s > peak:
-                peak, e_peak = s, e
             while vtk and vtk_strains and e >= vtk_strains[0]:
                 write_state_vtk(run_dir, f"strain_{vtk_strains.pop(0):.5f}", sim, cluster)
             if bar is not None:
                 bar.n = min(1000, int(1000 * e / stop["max_strain"]))
                 bar.set_postfix(stress=f"{s / 1e6:.1f} MPa", breaks=int(counts[:2].sum()))
-            if e > stop["max_strain"]:
-                reason = "max_strain"
-                break
-            broke = counts[:2].sum() > 0 or not stop.get("require_breaks", False)
-            if peak > 0 and broke and e - e_peak >= stop["min_strain_after_peak"] \
-                    and s < stop["drop_fraction"] * peak:
-                reason = "stress_drop"
+            done = rule.update(e, s, row["kinetic_energy_nonaffine_J"], int(counts[:2].sum()))
+            if done:
+                reason = done
                 break
     except UnstableRun as exc:
         log.write(f"UNSTABLE: {exc}\n")

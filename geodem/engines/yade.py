@@ -33,7 +33,7 @@ NAME = "yade"
 INSTALL_HINT = "install it with `apt-get update && apt-get install -y yade`"
 RUNTIME_FILES = ("geodem_yade.py", "geodem_yade_breakage.py")
 #: Modules of :mod:`geodem.runtime` the YADE runtime imports, copied as geodem_<name>.py.
-SHARED_MODULES = ("signals",)
+SHARED_MODULES = ("signals", "stop")
 STATUS_FILE = "yade_status.json"
 EXIT_UNSTABLE = 3
 EXIT_INPUT = 4

@@ -14,9 +14,10 @@ from ..build.shapes import cross_section
 from ..errors import SceneError
 from .common import stop_and_analysis
 
-#: Free particles (outside the glued layers) a uniaxial specimen needs for its
-#: middle third to hold enough particles to measure strains at all.
-MIN_FREE_PARTICLES = 30
+#: Free particles (outside the glued layers) a uniaxial specimen needs: with
+#: none, the "specimen" is the frame itself (two particles gave E = 1440 GPa).
+#: Small specimens are warned about (geodem.build.specimen), not refused.
+MIN_FREE_PARTICLES = 1
 
 
 def end_layers(specimen, axis, thickness):

@@ -7,7 +7,8 @@ import numpy as np
 
 HISTORY_COLUMNS = ["step", "time_s", "axial_strain", "axial_strain_mid", "lateral_strain",
                    "axial_force_N", "axial_stress_Pa", "bonds_broken_tension",
-                   "bonds_broken_compression", "bonds_broken_cluster", "kinetic_energy_J"]
+                   "bonds_broken_compression", "bonds_broken_cluster", "kinetic_energy_J",
+                   "kinetic_energy_nonaffine_J"]
 BREAKS_COLUMNS = ["step", "time_s", "axial_strain", "bond", "i", "j", "mode", "x", "y", "z",
                   "cluster_bond"]
 
@@ -62,3 +63,45 @@ class MiddleStrain:
         axial = -self._eps(pos, self.axis)
         lat = [self._eps(pos, k) for k in self.lateral_axes]
         return axial, (float(np.mean(lat)) if lat else 0.0)
+
+
+def frame_boundaries(loadcase, pos):
+    """((coord, velocity), (coord, velocity)) of the two loading boundaries along the axis.
+
+    The glued groups (centroid of their particles) or, without groups, the
+    platens (their point), as ``loadcase.json`` gives them.
+    """
+    ax = int(loadcase["axis"])
+    if loadcase["groups"]:
+        return [(float(pos[np.asarray(g["particles"], np.int64), ax].mean()),
+                 np.asarray(g["velocity"], float)) for g in loadcase["groups"][:2]]
+    return [(float(p["point"][ax]), np.asarray(p["velocity"], float))
+            for p in loadcase["platens"][:2]]
+
+
+class FrameMotion:
+    """The velocity field that follows the loading frame, and the energy of what does not.
+
+    A quasi-statically loaded specimen moves with the frame: each particle's
+    velocity is interpolated linearly along the axis between the two loading
+    boundaries. That motion is no inertia effect (it grows with the rate
+    squared and is harmless); the kinetic energy of the velocities *relative
+    to it* is what elastic waves, seating transients and collapses carry.
+
+    Parameters
+    ----------
+    coords : (M,) array
+        Positions along the axis of the free particles at the start.
+    boundaries : see :func:`frame_boundaries`.
+    """
+
+    def __init__(self, coords, boundaries):
+        (za, va), (zb, vb) = boundaries
+        self.frac = (np.asarray(coords, float) - za) / (zb - za) if zb != za \
+            else np.zeros(len(coords))
+        self.va, self.dv = va, vb - va
+
+    def nonaffine_energy(self, vel, mass):
+        """0.5 sum m |v - v_frame|^2 of the free particles' velocities ``vel`` (M, 3)."""
+        rel = vel - self.va - self.frac[:, None] * self.dv
+        return float(0.5 * np.sum(mass * np.sum(rel * rel, axis=1)))

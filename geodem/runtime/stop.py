@@ -1,0 +1,62 @@
+"""When a test stops: one rule for every engine.
+
+numpy-free and stdlib only: this file is also copied into YADE run
+directories as ``geodem_stop.py`` and used there by the YADE runtime.
+"""
+
+
+class StopRule:
+    """The stop rule of ``loadcase.json``'s ``stop``, fed one history row at a time.
+
+    Strain and stress are in the loading sense (tension negated). The peak it
+    tracks is the analysis's: the largest stress among rows whose kinetic
+    energy is at most ``dynamic_ratio`` of the frame's work so far, so that
+    the impact spike of a collapse (up to three times the strength) neither
+    counts as the peak nor lets the run stop while the specimen still
+    carries more than its strength.
+
+    Parameters
+    ----------
+    stop : dict
+        ``max_strain``, ``drop_fraction``, ``min_strain_after_peak``,
+        ``max_steps``, ``require_breaks``; every key is required.
+    dynamic_ratio : float
+        ``analysis.dynamic_ratio``.
+    volume : float
+        ``area_m2 * length_m``: the frame's work is ``volume * integral(s de)``.
+    """
+
+    KEYS = ("max_strain", "drop_fraction", "min_strain_after_peak", "max_steps",
+            "require_breaks")
+
+    def __init__(self, stop, dynamic_ratio, volume):
+        missing = [k for k in self.KEYS if k not in stop]
+        unknown = [k for k in stop if k not in self.KEYS]
+        if missing or unknown:
+            raise KeyError(f"stop: missing {missing}, unknown {unknown}")
+        self.max_strain = float(stop["max_strain"])
+        self.drop = float(stop["drop_fraction"])
+        self.after = float(stop["min_strain_after_peak"])
+        self.max_steps = int(stop["max_steps"])
+        self.require_breaks = bool(stop["require_breaks"])
+        self.dynamic_ratio = float(dynamic_ratio)
+        self.volume = float(volume)
+        self.work = 0.0
+        self.last = None
+        self.peak = float("-inf")
+        self.peak_strain = 0.0
+
+    def update(self, strain, stress, kinetic, broken):
+        """Take one row; return the stop reason (``max_strain``, ``stress_drop``) or None."""
+        if self.last is not None:
+            e0, s0 = self.last
+            self.work += self.volume * 0.5 * (stress + s0) * (strain - e0)
+        self.last = (strain, stress)
+        if self.work > 0 and kinetic <= self.dynamic_ratio * self.work and stress > self.peak:
+            self.peak, self.peak_strain = stress, strain
+        if strain > self.max_strain:
+            return "max_strain"
+        if (self.peak > 0 and (broken > 0 or not self.require_breaks)
+                and strain - self.peak_strain >= self.after and stress < self.drop * self.peak):
+            return "stress_drop"
+        return None
