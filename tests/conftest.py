@@ -21,14 +21,21 @@ def small_packing_scene():
     }
 
 
+def small_rock_text():
+    """The granite UCS example shrunk to a few seconds per run (scene text)."""
+    text = (EXAMPLES / "granite_ucs.toml").read_text()
+    for a, b in (("n_particles = 1000", "n_particles = 150"),
+                 ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
+                 ("vtk_strains = [0.003, 0.006]", "vtk_strains = []"),
+                 ('strain_rate = "10 1/s"', 'strain_rate = "50 1/s"')):
+        assert a in text, a
+        text = text.replace(a, b)
+    return text
+
+
 @pytest.fixture
 def small_rock_scene(tmp_path):
-    """The granite UCS example shrunk to a few seconds per run (a scene file)."""
-    text = (EXAMPLES / "granite_ucs.toml").read_text()
-    text = text.replace("n_particles = 1000", "n_particles = 150")
-    text = text.replace('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]')
-    text = text.replace("vtk_strains = [0.003, 0.006]", "vtk_strains = []")
-    text = text.replace('strain_rate = "10 1/s"', 'strain_rate = "50 1/s"')
+    """:func:`small_rock_text` as a scene file."""
     p = tmp_path / "scene.toml"
-    p.write_text(text)
+    p.write_text(small_rock_text())
     return p

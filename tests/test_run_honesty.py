@@ -29,15 +29,10 @@ def _run(scene, out, *sets, expect=0):
 def bonded(tmp_path_factory):
     """(scene file, run directory) of one finished small run: its specimen.npz is a source."""
     from geodem.cli import main as cli
-    from tests.conftest import EXAMPLES
+    from tests.conftest import small_rock_text
     d = tmp_path_factory.mktemp("bonded")
-    text = (EXAMPLES / "granite_ucs.toml").read_text()
-    text = text.replace("n_particles = 1000", "n_particles = 150")
-    text = text.replace('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]')
-    text = text.replace("vtk_strains = [0.003, 0.006]", "vtk_strains = []")
-    text = text.replace('strain_rate = "10 1/s"', 'strain_rate = "50 1/s"')
     scene = d / "scene.toml"
-    scene.write_text(text)
+    scene.write_text(small_rock_text())
     assert cli(["run", str(scene), "-o", str(d / "run"), "--quiet"]) == 0
     return scene, d / "run"
 

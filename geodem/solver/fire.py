@@ -17,7 +17,7 @@ chunks of steps run inside :func:`geodem.solver.simulation._advance`:
 import numba as nb
 import numpy as np
 
-from .integrate import BLOCK, drift_one
+from .integrate import BLOCK, drift_one, sum_blocks
 
 # FIRE 2.0 parameters (Guénolé et al. 2020, Table 1)
 N_DELAY = 20
@@ -44,7 +44,8 @@ def power(vel, force, group):
     """
     n = vel.shape[0]
     nblk = (n + BLOCK - 1) // BLOCK
-    part = np.zeros((nblk, 2))
+    part_p = np.zeros(nblk)
+    part_f2 = np.zeros(nblk)
     for blk in nb.prange(nblk):
         p = 0.0
         f2 = 0.0
@@ -53,14 +54,9 @@ def power(vel, force, group):
                 p += force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1] + force[i, 2] * vel[i, 2]
                 f2 += force[i, 0] * force[i, 0] + force[i, 1] * force[i, 1] + \
                     force[i, 2] * force[i, 2]
-        part[blk, 0] = p
-        part[blk, 1] = f2
-    p = 0.0
-    f2 = 0.0
-    for blk in range(nblk):
-        p += part[blk, 0]
-        f2 += part[blk, 1]
-    return p, f2
+        part_p[blk] = p
+        part_f2[blk] = f2
+    return sum_blocks(part_p), sum_blocks(part_f2)
 
 
 @nb.njit(cache=True)
@@ -103,10 +99,7 @@ def kick(pos, vel, force, mass, group, dt, stop):
                     vel[i, k] += dt * force[i, k] * im
                 v2 += vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] + vel[i, 2] * vel[i, 2]
         part[blk] = v2
-    v2 = 0.0
-    for blk in range(nblk):
-        v2 += part[blk]
-    return v2
+    return sum_blocks(part)
 
 
 @nb.njit(parallel=True, cache=True)

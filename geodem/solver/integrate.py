@@ -15,6 +15,15 @@ DAMP_VISCOUS = 2
 BLOCK = 256
 
 
+@nb.njit(inline="always", cache=True)
+def sum_blocks(part):
+    """Serial sum of per-block partial sums, in block order (see :data:`BLOCK`)."""
+    total = 0.0
+    for blk in range(part.shape[0]):
+        total += part[blk]
+    return total
+
+
 @nb.njit(parallel=True, cache=True)
 def leapfrog(pos, vel, omega, force, torque, mass, radius, group, group_vel, damping, lam,
              use_rotation, dt, pos_ref):
@@ -122,10 +131,7 @@ def kinetic_energy(vel, mass, group):
             if group[i] == 0:
                 e += 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
         part[blk] = e
-    e = 0.0
-    for blk in range(nblk):
-        e += part[blk]
-    return e
+    return sum_blocks(part)
 
 
 @nb.njit(parallel=True, cache=True)
