@@ -165,7 +165,8 @@ def write_summary(out_dir, keys, rows):
         for k, v in r["metrics"].items():
             if _scalar(v) and k not in metric_keys:
                 metric_keys.append(k)
-    cols = ["job"] + keys + ["status", "batch_wall_time_s"] + metric_keys
+    # "job_status" (done, failed, not run) beside result.json's own "status".
+    cols = ["job"] + keys + ["job_status", "batch_wall_time_s"] + metric_keys
     path = Path(out_dir) / SUMMARY
     tmp = path.with_name(SUMMARY + ".part")
     with open(tmp, "w", newline="") as fh:
@@ -211,15 +212,24 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
             print(f"  {name}: {status}" + ("" if wall is None else f" ({wall:.1f} s)"),
                   flush=True)
 
+    import signal
+
+    def terminate(signum, frame):
+        raise KeyboardInterrupt   # SIGTERM ends a batch as Ctrl-C does, summary included
+
+    old_term = signal.signal(signal.SIGTERM, terminate)
     try:
         run_parallel(todo, out_dir, scene_path, engine, jobs, done)
     except KeyboardInterrupt:
         # What finished is in the summary; the rest reruns on the next call.
         for name, ov in table_jobs:
-            rows.setdefault(name, {"job": name, "params": ov, "status": "interrupted",
+            rows.setdefault(name, {"job": name, "params": ov,
+                                   "status": "not finished (interrupted)",
                                    "metrics": {}, "wall": None})
         write_summary(out_dir, keys, [rows[name] for name, _ in table_jobs])
         raise
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
     ordered = [rows[name] for name, _ in table_jobs]
     write_summary(out_dir, keys, ordered)
     return ordered
@@ -277,7 +287,9 @@ def export_yade_table(scene_path, table, out_dir):
 
 def main(args):
     """``geodem batch`` (called by cli.py)."""
-    out = Path(args.output) if args.output else Path("runs") / (Path(args.scene).stem + "_batch")
+    from .cli import writable_dir
+    out = writable_dir(Path(args.output) if args.output
+                       else Path("runs") / (Path(args.scene).stem + "_batch"), "-o")
     if args.export_yade_table:
         path = export_yade_table(args.scene, args.table, out)
         driver = path.parent / "yade_batch_driver.py"

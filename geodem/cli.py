@@ -25,21 +25,27 @@ def _load(args):
 
 
 def writable_dir(path, what):
-    """Create ``path`` if needed and check, before any work, that files can be written there.
+    """Check, before any work, that files can be written in folder ``path``.
 
-    A probe file is written and removed: permissions, a read-only file system
-    and a full disk all show up now rather than after a long packing.
+    The folder is not created here (a refused run leaves nothing behind); a
+    probe file is written in it or in its nearest existing parent, so that
+    permissions and a read-only file system show up now rather than after a
+    long packing.
     """
     import tempfile
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise GeodemError(f"{what}: {path} is a file, not a folder")
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise GeodemError(f"{what}: cannot create {path}: {probe} is a file")
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=path):
+        with tempfile.TemporaryFile(dir=probe):
             pass
     except OSError as exc:
-        raise GeodemError(f"{what}: cannot write in {path}: {exc.strerror or exc}") from None
+        raise GeodemError(f"{what}: cannot write in {probe}: {exc.strerror or exc}") from None
     return path
 
 
@@ -149,6 +155,10 @@ overlaps are over the pair's mean radius (mean) and the smaller radius (max);
 mean_pressure_Pa = sum F d / (3 V) over particle contacts."""
 
 
+def _notify(message):
+    print(f"geodem: {message}", file=sys.stderr)
+
+
 def cmd_run(args):
     import json as _json
 
@@ -157,24 +167,24 @@ def cmd_run(args):
     scene = _load(args)
     out = writable_dir(args.output or Path("runs") / scene.run.name, "-o")
     res, m = run_scene(scene, Path(args.scene).resolve().parent, out, args.engine,
-                       progress=not args.quiet)
-    print(f"run directory: {res.run_dir}")
-    if args.json:
-        print(_json.dumps(m, indent=2))
+                       progress=not args.quiet, notify=_notify)
+    before = set(res.specimen().info.get("warnings", []))
+    for w in m["warnings"]:
+        if w not in before:
+            _notify(f"warning: {w}")
     problem = status_message(m)
+    if args.json:
+        # stdout holds the JSON alone, so that it can be piped into a parser.
+        print(_json.dumps(m, indent=2))
+    else:
+        print(f"run directory: {res.run_dir}")
+        if not problem:
+            print(format_table(m))
     if problem:
         # A finished run without the asked-for quantity: no table of numbers
         # that could be read as a result.
-        print(f"geodem: no result: {problem}", file=sys.stderr)
+        _notify(f"no result: {problem}")
         return EXIT_NO_RESULT
-    print(format_table(m))
-    if not m["quasi_static"]["ok"]:
-        q = m["quasi_static"]
-        ratio = q["kinetic_over_work_before_peak"]
-        ratio = "unknown" if ratio is None else f"{ratio:.2g}"
-        print(f"geodem: warning: not quasi-static: kinetic energy {ratio} of the frame's work "
-              f"before the peak (limit {q['limit']:g}); the peak depends on the loading "
-              "rate: lower test.strain_rate", file=sys.stderr)
     return 0
 
 

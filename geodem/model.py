@@ -179,4 +179,33 @@ class Specimen:
                                  "archive)") from None
             raise ParseError(f"{path}: not a readable geodem specimen file "
                              f"({type(exc).__name__}: {exc})") from None
-        return cls(particles, bonds, geometry, info)
+        sp = cls(particles, bonds, geometry, info)
+        problem = sp.problem()
+        if problem:
+            raise ParseError(f"{path}: not a valid specimen: {problem}")
+        return sp
+
+    def problem(self):
+        """What makes this specimen unusable (a sentence), or None.
+
+        Checked on every load, so that a damaged or hand-edited file fails
+        with its reason instead of deep inside a solver.
+        """
+        p, b = self.particles, self.bonds
+        n = len(p)
+        if not np.isfinite(p.pos).all():
+            return "non-finite particle positions"
+        if not (np.isfinite(p.radius).all() and (p.radius > 0).all()):
+            return "radii must be finite and positive"
+        if not (np.isfinite(p.density) and p.density > 0):
+            return f"density must be finite and positive, got {p.density}"
+        if len(b):
+            if b.i.min() < 0 or b.j.min() < 0 or max(b.i.max(), b.j.max()) >= n:
+                return f"bond particle indices outside 0..{n - 1}"
+            if (b.i == b.j).any():
+                return "a bond joins a particle to itself"
+            for name in ("rest_length", "stiffness", "f_tension", "f_compression"):
+                v = getattr(b, name)
+                if not (np.isfinite(v).all() and (v > 0).all()):
+                    return f"bond {name} must be finite and positive"
+        return None

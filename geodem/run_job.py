@@ -113,13 +113,14 @@ def format_table(metrics):
 
 
 STATUS_MESSAGES = {
-    "no_failure": "the specimen did not fail: the stress never fell below test.drop_fraction "
-                  "of its maximum up to the end of the run (max {max:.4g} MPa at strain "
-                  "{strain:.4g} %, stop: {stop}); no peak strength exists. Raise "
-                  "test.max_strain or the bond strength ratio",
+    "no_failure": "the specimen did not fail: up to the end of the run (strain {strain:.4g} "
+                  "%, stop: {stop}) the stress never fell below test.drop_fraction of its "
+                  "maximum ({max:.4g} MPa, a lower bound of the strength) with bonds "
+                  "breaking; no peak strength exists. Load it further (test.max_strain, "
+                  "test.max_steps) or check that the bonds can break at these strains",
     "failed_before_loading": "the specimen failed before the loading started: "
                              "{before} of {breakable} breakable bonds broke while it settled "
-                             "(bonds beyond their strength at t = 0?)",
+                             "(bonds beyond their strength at t = 0?); the run stopped there",
     "no_data": "the run recorded no usable history (fewer than two rows, or every row "
                "dynamic)",
 }
@@ -158,28 +159,26 @@ def scene_as_used(scene, specimen):
     return head + "\n" + dump_scene(scene)
 
 
-def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True):
+def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True, notify=None):
     """Build, write, run and evaluate one scene; return (Result, metrics).
 
-    Warnings about the specimen (bonds beyond their strength at t = 0, a
-    reused specimen) are printed on stderr when ``progress`` is on and are
-    in result.json either way.
+    ``notify(message)``, when given, hears before the run starts that the
+    specimen is reused and what is wrong with it (bonds beyond their
+    strength at t = 0, too few particles); result.json holds the same.
     """
-    import sys
-
     from .engines import base, get_engine
     from .loadcases import loadcase_from_scene
     from .report.tests import write_figures
     eng = get_engine(engine)
     run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
-    if progress:
-        if cached:
-            print(f"geodem: reusing the specimen in {run_dir / 'specimen.npz'} "
-                  "(built from the same scene, source and code)", file=sys.stderr)
-        for w in specimen.info.get("warnings", []):
-            print(f"geodem: warning: {w}", file=sys.stderr)
     loadcase = loadcase_from_scene(scene, specimen)
+    if notify is not None:
+        if cached:
+            notify(f"reusing the specimen in {run_dir / 'specimen.npz'} (built from the same "
+                   "scene, source and code)")
+        for w in specimen.info.get("warnings", []):
+            notify(f"warning: {w}")
     params = base.params_from_scene(scene, specimen, loadcase)
     eng.write(specimen, loadcase, params, run_dir, scene_text=scene_as_used(scene, specimen))
 

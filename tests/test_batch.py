@@ -21,13 +21,14 @@ def test_interrupted_batch_does_not_repeat_finished_jobs(tmp_path, scene):
                      "weak,600 MPa,0\nstrong,900 MPa,1.5\n")
     out = tmp_path / "batch"
     rows = run_batch(scene, table, out, "reference", jobs=2, quiet=True)
-    assert [r["status"] for r in rows] == ["done", "done"]
+    # "done" or "done (no_failure)": finished either way (150 floppy particles)
+    assert all(r["status"].startswith("done") for r in rows)
     first = {n: (out / n / "result.json").stat().st_mtime_ns for n in ("weak", "strong")}
     # Interrupt "strong": an unfinished job has no result.json.
     (out / "strong" / "result.json").unlink()
     rows = run_batch(scene, table, out, "reference", jobs=1, quiet=True)
     assert rows[0]["status"].startswith("done (skipped")
-    assert rows[1]["status"] == "done"
+    assert rows[1]["status"].startswith("done") and "skipped" not in rows[1]["status"]
     assert (out / "weak" / "result.json").stat().st_mtime_ns == first["weak"]
     assert (out / "strong" / "result.json").exists()
     with open(out / "summary.csv") as fh:
@@ -35,7 +36,8 @@ def test_interrupted_batch_does_not_repeat_finished_jobs(tmp_path, scene):
     assert [s["job"] for s in summary] == ["weak", "strong"]
     assert summary[0]["bonds.tensile_strength"] == "600 MPa"
     for s in summary:
-        assert float(s["peak_stress_Pa"]) > 0 and s["engine"] == "reference"
+        assert float(s["max_stress_Pa"]) > 0 and s["engine"] == "reference"
+        assert s["job_status"].startswith("done") and s["status"] in ("ok", "no_failure")
         assert "wall_time_s" in s and "batch_wall_time_s" in s
 
 

@@ -283,6 +283,7 @@ def test_modulus_of_a_bonded_cubic_lattice_matches_closed_form():
         rows.append({"axial_strain": strain,
                      "axial_stress_Pa": _frame_force(sim, top) / (n * n * a * a),
                      "bonds_broken_tension": 0, "bonds_broken_compression": 0,
+                     "bonds_broken_cluster": 0,
                      "kinetic_energy_J": sim.kinetic_energy(),
                      "kinetic_energy_nonaffine_J": sim.kinetic_energy()})
     settings = Analysis((0.1, 0.9), 0.005, 1e-2, 1e-3, (), 0.5)

@@ -43,6 +43,23 @@ def test_damaged_specimen_files_are_one_line_errors(tmp_path, specimen_file, cap
     assert main(["info", str(specimen_file)]) == 0
 
 
+@pytest.mark.parametrize("damage,reason", [
+    ("bond_index", "bond particle indices"), ("nan_radius", "radii must be finite")])
+def test_inconsistent_specimen_files_are_refused(tmp_path, damage, reason, capsys):
+    from geodem.model import Bonds, Particles, Specimen
+    pos = np.array([[0.0, 0, 0], [1.9e-3, 0, 0], [0, 1.9e-3, 0]])
+    r = np.full(3, 1e-3)
+    if damage == "nan_radius":
+        r[1] = np.nan
+    i = np.array([0, 0]) if damage != "bond_index" else np.array([0, 99999])
+    b = Bonds(i, np.array([1, 2]), np.ones(2), np.ones(2), np.ones(2), np.ones(2),
+              np.ones(2, bool))
+    Specimen(Particles(pos, r, 2650.0), b, {"shape": "prism", "size": [1, 1, 1],
+                                             "origin": [0, 0, 0]}, {}).save(tmp_path / "s.npz")
+    err = _one_line_error(capsys, main(["info", str(tmp_path / "s.npz")]))
+    assert reason in err
+
+
 def test_a_damaged_source_names_the_key(tmp_path, specimen_file, capsys):
     data = specimen_file.read_bytes()
     (tmp_path / "t.npz").write_bytes(data[:100])
@@ -65,6 +82,9 @@ def test_output_paths_are_checked_before_any_work(tmp_path, capsys):
     # a folder nobody can write in (a read-only file system also for root)
     _one_line_error(capsys, main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o",
                                   "/proc/geodem_test_run", "--quiet"]))
+    # a refused run leaves no empty run directory behind
+    _one_line_error(capsys, main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o",
+                                  str(tmp_path / "new"), "--quiet", "--engine", "nosuch"]))
     assert time.perf_counter() - t0 < 30      # nothing was packed
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
 

@@ -4,12 +4,15 @@ from pathlib import Path
 
 import pytest
 
-from geodem.cli import main
+from geodem.cli import EXIT_NO_RESULT, main
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SHORT = ["packing.n_particles=200", "test.strain_rate=50", "test.max_steps=40000",
          "test.settle_steps=500", "solver.threads=1"]
 SIZES = {"granite_brazilian": 'packing.size=["8 mm", "3 mm"]'}
+# Shortened to 40 000 steps, these need not reach failure (the IL1 specimen of
+# 200 particles is weakened by its preload, the disc seats for ~1 % travel).
+MAY_NOT_FAIL = ("granite_ucs_il1", "granite_brazilian")
 
 
 @pytest.mark.parametrize("name", ["granite_ucs", "granite_ucs_il1", "granite_tension",
@@ -20,11 +23,16 @@ def test_example_runs(name, tmp_path, capsys):
     args = ["run", str(scene), "-o", str(tmp_path / name), "--quiet", "--set", size]
     for s in SHORT:
         args += ["--set", s]
-    assert main(args) == 0
-    out = capsys.readouterr().out
-    assert "paper" in out and "mean bond coordination" in out
+    code = main(args)
     rd = tmp_path / name
     m = json.loads((rd / "result.json").read_text())
+    captured = capsys.readouterr()
+    if name in MAY_NOT_FAIL and code == EXIT_NO_RESULT:
+        # Shortened, the run may end before the specimen fails: it says so.
+        assert m["status"] == "no_failure" and "did not fail" in captured.err
+    else:
+        assert code == 0 and m["status"] == "ok"
+        assert "paper" in captured.out and "mean bond coordination" in captured.out
     assert m["n_particles"] > 0 and m["steps"] > 0
     assert (rd / "stress_strain.png").exists() and (rd / "failure.png").exists()
     assert (rd / "particles_final.vtu").exists()

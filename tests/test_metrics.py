@@ -138,10 +138,48 @@ def test_the_stop_rule_ignores_the_impact_spike():
     from geodem.runtime.stop import StopRule
     e, s, ke, br = brittle(spike=3.0)
     rule = StopRule({"max_strain": 0.01, "drop_fraction": 0.5, "min_strain_after_peak": 0.0,
-                     "max_steps": 10 ** 6, "require_breaks": True}, 1e-2, VOLUME)
+                     "max_steps": 10 ** 6, "require_breaks": True}, 1e-2, VOLUME, 5)
     reasons = [rule.update(*row) for row in zip(e, s, ke, br)]
     k = next(i for i, r in enumerate(reasons) if r)
     assert reasons[k] == "stress_drop" and rule.peak == pytest.approx(E * 0.003)
     assert s[k] < 0.5 * E * 0.003 and s[k - 1] >= 0.5 * E * 0.003
     with pytest.raises(KeyError, match="require_breaks"):
-        StopRule({"max_strain": 1.0}, 1e-2, VOLUME)
+        StopRule({"max_strain": 1.0}, 1e-2, VOLUME, 1)
+
+
+def test_the_frames_start_jolt_shifts_neither_e_nor_the_breakage_strain():
+    """The first rows carry the frame's start (a stress growing with the rate): left out."""
+    e, s, ke, br = brittle()
+    s = s.copy()
+    ke = ke.copy()
+    s[1:4] += 30e6
+    ke[1:4] = 1.0          # dynamic rows
+    m = stress_strain_metrics(history(e, s, ke, br), "uniaxial_compression", SETTINGS, 1000,
+                              VOLUME)
+    assert m["youngs_modulus_Pa"] == pytest.approx(E, rel=1e-9)
+    assert m["initial_stress_Pa"] == pytest.approx(0.0, abs=1e-6 * E * 0.003)
+    assert m["breakage_strain"] == pytest.approx(m["peak_strain"], rel=1e-9)
+
+
+def test_an_il1_preload_is_the_intercept_and_counts_in_the_breakage_strain():
+    e, s, ke, br = brittle()
+    pre = 50e6
+    m = stress_strain_metrics(history(e, s + pre, ke, br), "uniaxial_compression", SETTINGS,
+                              1000, VOLUME)
+    assert m["initial_stress_Pa"] == pytest.approx(pre, rel=1e-6)
+    assert m["breakage_strain"] == pytest.approx(0.003 + pre / E, rel=1e-6)
+
+
+def test_an_impossible_poisson_ratio_is_not_reported():
+    e, s, ke, br = brittle()
+    h = history(e, s, ke, br, lateral=2.0 * e, mid=e)
+    m = stress_strain_metrics(h, "uniaxial_compression", SETTINGS, 1000, VOLUME)
+    assert m["poisson_ratio"] is None
+    assert any("Poisson" in w for w in m["warnings"])
+
+
+def test_a_drop_with_fewer_breaks_than_crack_initiation_is_no_failure():
+    e, s, ke, br = brittle()
+    m = stress_strain_metrics(history(e, s, ke, np.minimum(br, 2)), "uniaxial_compression",
+                              SETTINGS, 1000, VOLUME)   # 0.5 % of 1000 = 5 bonds needed
+    assert m["status"] == "no_failure"

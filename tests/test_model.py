@@ -10,8 +10,10 @@ def test_specimen_npz_round_trip_is_lossless(tmp_path):
     n, m = 50, 120
     p = Particles(rng.random((n, 3)), rng.random(n) + 0.1, 2650.0,
                   rng.integers(-1, 5, n).astype(np.int32))
-    b = Bonds(rng.integers(0, n, m), rng.integers(0, n, m), rng.random(m), rng.random(m) * 1e9,
-              rng.random(m), rng.random(m), rng.random(m) > 0.5)
+    i = rng.integers(0, n, m)
+    j = (i + rng.integers(1, n, m)) % n        # never a particle with itself
+    b = Bonds(i, j, rng.random(m) + 0.1, rng.random(m) * 1e9 + 1.0, rng.random(m) + 0.1,
+              rng.random(m) + 0.1, rng.random(m) > 0.5)
     sp = Specimen(p, b, {"shape": "box", "size": [1.0, 2.0, 3.0], "origin": [0, 0, 0]},
                   {"seed": 4, "note": "x"})
     path = tmp_path / "s.npz"

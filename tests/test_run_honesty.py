@@ -96,8 +96,9 @@ def test_a_bonded_source_refuses_another_network(bonded, tmp_path):
 def test_rebond_keeps_the_sources_shape(bonded, tmp_path):
     scene, run = bonded
     m = _run(scene, tmp_path / "rb", f'specimen.source="{run / "specimen.npz"}"',
-             "specimen.rebond=true", "bonds.tolerance=0.0")
-    assert m["status"] == "ok" and m["n_bonds"] < json.loads(
+             "specimen.rebond=true", "bonds.tolerance=0.0", expect=None)
+    # overlapping pairs only: fewer bonds (150 particles then make a floppy network)
+    assert m["status"] in ("ok", "no_failure") and m["n_bonds"] < json.loads(
         (run / "result.json").read_text())["n_bonds"]
 
 
@@ -131,17 +132,16 @@ def test_a_specimen_that_does_not_fail_is_no_result(bonded, tmp_path, capsys):
     assert "did not fail" in captured.err and "C0 [MPa]" not in captured.out
 
 
-def test_a_specimen_failed_before_loading_is_no_result(bonded, tmp_path, capsys):
-    scene, run = bonded
-    # bonds too weak to carry the contact forces frozen into the packing:
-    # they break while the specimen settles, before the frame moves
-    m = _run(scene, tmp_path / "r", f'specimen.source="{run / "specimen.npz"}"',
-             'material.youngs_modulus="350 GPa"', 'bonds.tensile_strength="0.001 MPa"',
-             'bonds.compressive_strength="0.001 MPa"', "clusters.stiffness_factor=5",
+def test_a_specimen_failed_before_loading_is_no_result(small_rock_scene, tmp_path, capsys):
+    # IL1 on a packing relaxed at a mean overlap of 5e-3: pairs overlapping
+    # more than 2 R_mC / E_b = 1.5 % of r start beyond their strength.
+    m = _run(small_rock_scene, tmp_path / "r", "bonds.rest_length=IL1", "bonds.tolerance=0",
              expect=EXIT_NO_RESULT)
-    assert m["status"] == "failed_before_loading"
+    assert m["status"] == "failed_before_loading" and m["stop_reason"] == m["status"]
     assert m["peak_stress_Pa"] is None and m["youngs_modulus_Pa"] is None
+    assert m["steps"] == 5000        # stopped after settling, without loading
     assert m["bonds_broken_before_loading"] > 0.05 * m["n_breakable_bonds"]
+    assert any("beyond their strength" in w for w in m["warnings"])
     assert "before the loading" in capsys.readouterr().err
 
 

@@ -10,7 +10,8 @@ Two kinds of specimen:
 
 - lattice specimens (rigid, bond coordination ~12): the two engines agree to
   roundoff on the whole curve, and the criteria are asserted as they stand;
-- the granite examples shrunk to ~500 particles, at their own loading rate.
+- the granite examples shrunk to ~500 particles (the Brazilian disc to
+  300), at their own loading rate.
   Failure is an avalanche, so the answer is sensitive to roundoff: two
   engines that sum forces in a different order cannot agree better than the
   reference solver agrees with itself after a 1e-15 (relative) perturbation
@@ -131,7 +132,9 @@ def test_granite_ucs_agrees(tmp_path):
 
 
 def test_granite_brazilian_agrees(tmp_path):
-    sp, lc, params = _example("granite_brazilian.toml", ["packing.n_particles=500"])
-    assert 300 <= len(sp.particles) <= 600
+    # 300 particles: the disc seats for ~1.5 % of platen travel before it
+    # cracks, and YADE takes ~1 ms a step at 500 (8 minutes of the suite).
+    sp, lc, params = _example("granite_brazilian.toml", ["packing.n_particles=300"])
+    assert 250 <= len(sp.particles) <= 350
     cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
     _assert(cmp, spread, with_modulus=False)     # no E for the Brazilian test

@@ -40,7 +40,7 @@ from yade import (O, CohFrictMat, ForceResetter, InsertionSortCollider, Bo1_Sphe
 
 from geodem_signals import (BREAKS_COLUMNS as BREAK_COLUMNS, HISTORY_COLUMNS, FrameMotion,
                             MiddleStrain, frame_boundaries)
-from geodem_stop import StopRule
+from geodem_stop import StopRule, breaks_needed, settle_failed
 from geodem_yade_breakage import MODE_NAMES, BreakageEngine
 
 EXIT_UNSTABLE = 3
@@ -363,8 +363,11 @@ class Run:
     def run(self):
         """Advance in chunks of ``record_interval`` steps until the stop rule holds."""
         m = self.lc["measure"]
-        rule = StopRule(self.lc["stop"], self.lc["analysis"]["dynamic_ratio"],
-                        float(m["area_m2"]) * float(m["length_m"]))
+        an = self.lc["analysis"]
+        n_breakable = int(np.sum(self.spec["bond_breakable"]))
+        rule = StopRule(self.lc["stop"], an["dynamic_ratio"],
+                        float(m["area_m2"]) * float(m["length_m"]),
+                        breaks_needed(an["crack_initiation_fraction"], n_breakable))
         max_steps = rule.max_steps
         rec = max(1, int(self.lc.get("record_interval", 100)))
         t0 = time.perf_counter()
@@ -378,9 +381,15 @@ class Run:
             self.middle.reset(self.positions())
             print(f"geodem_yade: settled {self.settle} steps: kinetic energy "
                   f"{self.kinetic_energy():.3e} J", flush=True)
+            # The settled state is the first history row (strain 0), as the reference's.
+            strain, stress = self.record(O.iter)
+            broken = self.broken_counts["tension"] + self.broken_counts["compression"]
+            rule.update(0.0, self.sign * stress, self.last_row[-1], broken)
+            if settle_failed(broken, n_breakable):
+                self.stop_reason = "failed_before_loading"
         step = O.iter
         max_steps += self.settle
-        while True:
+        while self.stop_reason != "failed_before_loading":
             k = min(rec, max_steps - step)
             if k <= 0:
                 self.stop_reason = "max_steps"

@@ -29,50 +29,60 @@ How each number is measured
   window: at twice the default rate it reported 226 MPa for a 185 MPa
   specimen.)
 - **Quasi-static check** (``quasi_static``): the median dynamic ratio of the
-  rows E is fitted on (the elastic loading, before cracking), against
-  ``quasi_static_limit`` (default 1e-3). Above it, inertia carries part of
-  the load and the peak depends on the loading rate: ``quasi_static.ok`` is
-  false and the figure says by how much. (Rows after the first breaks are
-  not used: a particle freed by its broken bonds flies undamped -- local
-  damping acts on forces -- and holds the ratio at ~3e-3 for thousands of
-  steps whatever the loading rate.)
+  pre-peak rows above half the peak and before the first break of the
+  loading (or, where cracking starts earlier, of the rows E is fitted on),
+  against ``quasi_static_limit`` (default 1e-3). Above it, inertia carries
+  part of the load and the peak depends on the loading rate:
+  ``quasi_static.ok`` is false, the figure says by how much, and a warning
+  says so. (Rows after breaks are not used: a particle freed by its broken
+  bonds flies undamped -- local damping acts on forces -- and holds the
+  ratio at ~3e-3 for thousands of steps whatever the loading rate; the rows
+  of the frame's start carry its jolt.)
 - **Failure**: the specimen failed when, after the peak, the stress falls
-  below ``drop_fraction`` (the stop rule's) times the peak, and bonds broke
-  during the loading (a drop without breaks is a seating transient). A run that
-  never does (it reached ``max_strain`` still carrying its load) has no
-  peak: ``status = "no_failure"``, the peak, breakage strain and crack
-  initiation are None and ``max_stress_Pa`` is a lower bound of the
-  strength. A specimen that lost more than ``SETTLE_FAILURE_FRACTION`` of
-  its breakable bonds before the loading started (an IL1 specimen whose
-  bonds start beyond their strength) has ``status = "failed_before_loading"``
-  and no figures at all.
+  below ``drop_fraction`` (the stop rule's) times the peak, and at least the
+  crack-initiation number of bonds broke during the loading (a drop with
+  fewer is a seating transient or one weak link). A run that never does
+  (it reached ``max_strain`` still carrying its load) has no peak:
+  ``status = "no_failure"``, the peak, breakage strain and crack initiation
+  are None and ``max_stress_Pa`` is a lower bound of the strength. A
+  specimen that lost more than ``SETTLE_FAILURE_FRACTION`` (5 %) of its
+  breakable bonds while it settled (an IL1 specimen whose bonds start
+  beyond their strength) stops there, with ``status =
+  "failed_before_loading"`` and no figures at all.
 - **Young's modulus E**: least-squares line ``s = E e + c`` through the
-  pre-peak rows whose stress lies in the window
-  ``s_first + [lo, hi] x (peak - s_first)`` (``modulus_window``, default
-  [0.1, 0.5]; ``s_first`` is the first recorded stress, so an IL1 preload
-  does not shift the window). It is a tangent modulus of the linear part, as
-  read off a curve like the paper's Fig. 2a. Not reported for the Brazilian
-  test (its "strain" is platen travel over D, not a material strain). In a
-  run without failure the window is taken below the largest stress reached.
+  pre-peak quasi-static rows whose stress lies in the window
+  ``s_base + [lo, hi] x (peak - s_base)`` (``modulus_window``, default
+  [0.1, 0.5]; ``s_base`` is the stress of the first quasi-static row: the
+  first rows carry the jolt of the frame's start, which grows with the
+  rate, and an IL1 preload must not shift the window). It is a tangent
+  modulus of the linear part, as read off a curve like the paper's Fig. 2a.
+  Not reported for the Brazilian test (its "strain" is platen travel over
+  D, not a material strain). In a run without failure the window is taken
+  below the largest stress reached.
 - **Poisson's ratio**: ``-d(lateral strain) / d(axial strain)`` with both
   strains in the loading sense (extension positive), fitted over the same
   window as E, with the lateral strain of the middle third of the specimen
   (see the engines) against the axial strain of the same particles
   (``axial_strain_mid``), so that the glued end layers, which hold the ends
   of the specimen laterally, bias neither. None for the Brazilian test.
-- **Initial stress** ``s0``: the stress of the first history row
-  (``record_interval`` steps into the loading, strain ~ 0): the IL1 preload.
-- **Breakage strain**: ``peak_strain + s0 / E``, the strain at peak counted
-  from the unstressed state (the paper's "true breakage strain", which puts
-  IL0 and IL1 on one footing); for IL0, s0 ~ 0 and it equals the peak strain.
+- **Initial stress** ``c``: the elastic line at zero strain, i.e. the
+  stress the specimen carried before the loading: the IL1 preload, ~0 for
+  IL0 (the first history row would read the frame's start-up jolt).
+- **Breakage strain**: ``peak_strain + c / E``, the strain at peak counted
+  from the line's zero-stress intercept (the paper's "true breakage strain",
+  which puts IL0 and IL1 on one footing).
+- **Poisson's ratio** outside [-1, 0.5] is not reported (None, with a
+  warning): a stable isotropic solid has none, and a middle third that does
+  not deform as one body (a sub-isostatic or damaged network) gives any.
 - **Crack initiation stress**: the stress of the first row where the
   number of bonds broken during the loading reaches
   ``crack_initiation_fraction`` (default 0.5 %) of the specimen's breakable
   bonds (at least one bond): the onset of sustained cracking rather than the
   first isolated break. Where that row is dynamic (cracking starts as the
   collapse), the stress of the last quasi-static row before it.
-- **Break counts** at the end of the run and at the peak, and the fraction
-  of compressive breaks among all breaks (``compression_break_fraction``, end
+- **Break counts** at the end of the run and at the peak (bonds broken
+  while settling, ``bonds_broken_before_loading``, included), and the
+  fraction of compressive breaks among all breaks (``compression_break_fraction``, end
   of run; ``..._at_peak`` too).
 """
 import math
@@ -81,6 +91,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..errors import ParseError
+from ..runtime.stop import SETTLE_FAILURE_FRACTION, breaks_needed, settle_failed  # noqa: F401
 
 TENSION_KINDS = ("direct_tension",)
 
@@ -155,9 +166,6 @@ def running_median(e, s, width):
     return pd.Series(s).rolling(n, center=True, min_periods=1).median().to_numpy()
 
 
-#: A specimen that loses more than this fraction of its breakable bonds
-#: before the loading starts has failed before the test (no figures).
-SETTLE_FAILURE_FRACTION = 0.05
 
 #: Status values of result.json.
 STATUS_OK = "ok"
@@ -175,20 +183,54 @@ def dynamic_ratio(e, s, kinetic, volume):
         return np.where(w > 0, kinetic / np.where(w > 0, w, 1.0), np.inf)
 
 
-def _empty(status, n_settle=0):
+def _empty(status, counts=(0, 0, 0, 0)):
     keys = ("youngs_modulus_Pa", "initial_stress_Pa", "peak_stress_Pa", "peak_stress_raw_Pa",
             "peak_strain", "breakage_strain", "crack_initiation_stress_Pa", "poisson_ratio",
             "max_stress_Pa", "compression_break_fraction", "compression_break_fraction_at_peak",
             "quasi_static", "final_strain", "final_stress_Pa")
     out = {k: None for k in keys}
-    out.update({"status": status, "bonds_broken_before_loading": int(n_settle),
-                "bonds_broken_tension": 0, "bonds_broken_compression": 0,
-                "bonds_broken_cluster": 0, "bonds_broken_at_peak": 0})
+    before, tension, compression, cluster = (int(c) for c in counts)
+    out.update({"status": status, "bonds_broken_before_loading": before,
+                "bonds_broken_tension": tension, "bonds_broken_compression": compression,
+                "bonds_broken_cluster": cluster, "bonds_broken_at_peak": 0, "warnings": []})
     return out
 
 
 def _slope(x, y, sel):
-    return _fit_line(x[sel], y[sel])[0] if len(sel) else math.nan
+    return _fit_line(x[sel], y[sel]) if len(sel) else (math.nan, math.nan)
+
+
+def _quasi_static(ratio, s, sel, ip, s_base, span, loading, limit):
+    """The quasi-static check (see the module doc) and the rows it read."""
+    pre = np.arange(ip + 1)
+    rows = pre[(s[pre] >= s_base + 0.5 * span) & (loading[pre] == 0) & np.isfinite(ratio[pre])]
+    if len(rows) < 3:      # cracking from early on: the elastic window instead
+        rows = sel[np.isfinite(ratio[sel])]
+    q = float(np.median(ratio[rows])) if len(rows) else math.nan
+    return {"kinetic_over_work_before_peak": _num(q), "limit": float(limit),
+            "ok": bool(math.isfinite(q) and q <= limit)}
+
+
+def _crack_initiation(s, calm, loading, need):
+    if loading[-1] < need:
+        return math.nan
+    k = int(np.argmax(loading >= need))
+    before = calm[calm <= k]
+    return float(s[before[-1]]) if len(before) else math.nan
+
+
+def _warnings(nu, quasi):
+    out = []
+    if nu is not None and not -1.0 <= nu <= 0.5:
+        out.append(f"Poisson's ratio {nu:.3g} is outside [-1, 0.5], the bounds of a stable "
+                   "isotropic solid: the middle third does not deform as one (a "
+                   "sub-isostatic or damaged network?); not reported")
+    if not quasi["ok"]:
+        q = quasi["kinetic_over_work_before_peak"]
+        out.append(f"not quasi-static: kinetic energy {'unknown' if q is None else f'{q:.3g}'} "
+                   f"of the frame's work before the peak (limit {quasi['limit']:g}); the "
+                   "peak depends on the loading rate: lower test.strain_rate")
+    return out
 
 
 def stress_strain_metrics(history, kind, settings, n_breakable, volume):
@@ -215,75 +257,78 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         ``status``, ``youngs_modulus_Pa``, ``initial_stress_Pa``,
         ``peak_stress_Pa``, ``peak_strain``, ``breakage_strain``,
         ``crack_initiation_stress_Pa``, ``poisson_ratio``, ``quasi_static``,
-        break counts and fractions, and ``tensile_strength_Pa`` for tension
-        and Brazilian tests. Values that do not exist for this run are None.
+        break counts and fractions, ``warnings``, and ``tensile_strength_Pa``
+        for tension and Brazilian tests. Values that do not exist for this run
+        are None.
     """
-    if history is None or len(history) < 2:
+    if history is None or len(history) == 0:
         return _empty(STATUS_NO_DATA)
     sg = loading_sign(kind)
     e = sg * history["axial_strain"].to_numpy(float)
     s = sg * history["axial_stress_Pa"].to_numpy(float)
     bt = history["bonds_broken_tension"].to_numpy(np.int64)
     bc = history["bonds_broken_compression"].to_numpy(np.int64)
+    bcl = history["bonds_broken_cluster"].to_numpy(np.int64)
     total = bt + bc
-    if total[0] > SETTLE_FAILURE_FRACTION * max(n_breakable, 1):
-        return _empty(STATUS_FAILED_BEFORE_LOADING, total[0])
+    counts = (total[0], bt[-1], bc[-1], bcl[-1])
+    if settle_failed(int(total[0]), n_breakable):
+        return _empty(STATUS_FAILED_BEFORE_LOADING, counts)
+    if len(history) < 2:
+        return _empty(STATUS_NO_DATA, counts)
     ratio = dynamic_ratio(e, s, history["kinetic_energy_nonaffine_J"].to_numpy(float), volume)
     calm = np.nonzero(ratio <= settings.dynamic_ratio)[0]
     if len(calm) == 0:
-        return _empty(STATUS_NO_DATA, total[0])
+        return _empty(STATUS_NO_DATA, counts)
     ip = int(calm[np.argmax(s[calm])])
     peak, e_peak = float(s[ip]), float(e[ip])
     loading = total - total[0]
-    # A stress drop without a broken bond is a seating or settling transient.
-    failed = bool(np.any(s[ip + 1:] < settings.drop_fraction * peak)) and loading[-1] > 0
-    s_first = s0 = float(s[0])
+    need = breaks_needed(settings.crack_initiation_fraction, n_breakable)
+    # A drop with fewer breaks than crack initiation needs is a seating or
+    # settling transient (or one weak link), not the failure of the specimen.
+    failed = bool(np.any(s[ip + 1:] < settings.drop_fraction * peak)) and loading[-1] >= need
+    # The frame's start jolts the first rows (a stress that grows with the
+    # rate): the window starts from the first quasi-static row.
+    s_base = float(s[calm[0]])
     lo, hi = settings.modulus_window
-    span = peak - s_first
-    pre = np.arange(ip + 1)
-    sel = pre[(s[pre] >= s_first + lo * span) & (s[pre] <= s_first + hi * span)]
-    E = _slope(e, s, sel)
+    span = peak - s_base
+    pre = calm[calm <= ip]
+    sel = pre[(s[pre] >= s_base + lo * span) & (s[pre] <= s_base + hi * span)]
+    E, c = _slope(e, s, sel)
     nu = math.nan
     if kind != "brazilian" and "axial_strain_mid" in history:
         # Loading sense for both strains: lateral expansion is positive in
         # compression, contraction in tension reads negative after the sign.
         nu = _slope(sg * history["axial_strain_mid"].to_numpy(float),
-                    sg * history["lateral_strain"].to_numpy(float), sel)
-    elastic = sel[np.isfinite(ratio[sel])]
-    q = float(np.median(ratio[elastic])) if len(elastic) else math.nan
-    quasi = {"kinetic_over_work_before_peak": _num(q),
-             "limit": float(settings.quasi_static_limit),
-             "ok": bool(math.isfinite(q) and q <= settings.quasi_static_limit)}
-    need = max(1, int(math.ceil(settings.crack_initiation_fraction * n_breakable)))
-    sci = math.nan
-    if loading[-1] >= need:
-        k = int(np.argmax(loading >= need))
-        before = calm[calm <= k]
-        sci = float(s[before[-1]]) if len(before) else math.nan
-    n_peak = int(total[ip])
-    t_end, c_end = int(bt[-1]), int(bc[-1])
+                    sg * history["lateral_strain"].to_numpy(float), sel)[0]
+    quasi = _quasi_static(ratio, s, sel, ip, s_base, span, loading, settings.quasi_static_limit)
+    nu = _num(nu)
+    warnings = _warnings(nu, quasi)
+    if nu is not None and not -1.0 <= nu <= 0.5:
+        nu = None
     brazil = kind == "brazilian"
+    ok = math.isfinite(E) and E > 0
     out = {
         "status": STATUS_OK if failed else STATUS_NO_FAILURE,
         "youngs_modulus_Pa": None if brazil else _num(E),
-        "initial_stress_Pa": None if brazil else _num(s0),
+        # The elastic line at zero strain: the IL1 preload, ~0 for IL0.
+        "initial_stress_Pa": None if brazil or not ok else _num(c),
         "peak_stress_Pa": peak if failed else None,
-        "peak_stress_raw_Pa": float(np.max(s)),
+        "peak_stress_raw_Pa": float(np.max(s)) if failed else None,
         "max_stress_Pa": peak,
         "peak_strain": e_peak if failed else None,
-        "breakage_strain": None if brazil or not failed or not math.isfinite(E) or E <= 0
-        else float(e_peak + s0 / E),
-        "crack_initiation_stress_Pa": _num(sci) if failed else None,
-        "poisson_ratio": None if brazil else _num(nu),
+        "breakage_strain": float(e_peak + c / E) if failed and ok and not brazil else None,
+        "crack_initiation_stress_Pa": _num(_crack_initiation(s, calm, loading, need))
+        if failed else None,
+        "poisson_ratio": None if brazil else nu,
         "quasi_static": quasi,
+        "warnings": warnings,
         "bonds_broken_before_loading": int(total[0]),
-        "bonds_broken_tension": t_end,
-        "bonds_broken_compression": c_end,
-        "bonds_broken_cluster": int(history["bonds_broken_cluster"].iloc[-1])
-        if "bonds_broken_cluster" in history else 0,
-        "compression_break_fraction": (c_end / (t_end + c_end)) if t_end + c_end else None,
-        "bonds_broken_at_peak": n_peak,
-        "compression_break_fraction_at_peak": (int(bc[ip]) / n_peak) if n_peak else None,
+        "bonds_broken_tension": int(bt[-1]),
+        "bonds_broken_compression": int(bc[-1]),
+        "bonds_broken_cluster": int(bcl[-1]),
+        "compression_break_fraction": float(bc[-1] / total[-1]) if total[-1] else None,
+        "bonds_broken_at_peak": int(total[ip]),
+        "compression_break_fraction_at_peak": float(bc[ip] / total[ip]) if total[ip] else None,
         "final_strain": float(e[-1]),
         "final_stress_Pa": float(s[-1]),
         "modulus_window": [float(lo), float(hi)],

@@ -137,7 +137,8 @@ def pack(scene, progress=True, history_path=None):
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=p.max_steps, unit="step", desc=f"pack {scene.run.name}", leave=False)
+        bar = tqdm(total=p.max_steps, unit="step", desc=f"pack {scene.run.name}", leave=False,
+                   disable=None)  # None: off when stderr is no terminal
     phase = "grow"
     relaxed = False
     next_record = p.record_interval

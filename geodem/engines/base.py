@@ -163,6 +163,8 @@ def _read_csv(path, columns):
 def parse_run_dir(run_dir):
     """Read a run directory (finished or not) into a :class:`Result`."""
     run_dir = Path(run_dir)
+    if not (run_dir / "loadcase.json").is_file():
+        raise ParseError(f"{run_dir}: not a run directory (no loadcase.json)")
     loadcase = read_json(run_dir / "loadcase.json")
     params = read_json(run_dir / "params.json")
     history = _read_csv(run_dir / "history.csv", HISTORY_COLUMNS)
@@ -193,7 +195,7 @@ def compute_metrics(run_dir, extra=None):
                                  "free_fraction")})
     m["rest_length"] = sp.info.get("rest_length")
     m["specimen"] = {k: sp.info[k] for k in ("reused", "source", "build_key") if k in sp.info}
-    m["warnings"] = list(sp.info.get("warnings", []))
+    m["warnings"] = list(sp.info.get("warnings", [])) + m["warnings"]
     m["kind"] = lc["kind"]
     m["steps"] = int(res.history["step"].iloc[-1]) if len(res.history) else 0
     m.update(extra or {})

@@ -12,7 +12,7 @@ import numpy as np
 from ..analysis.stress_strain import broken_fraction
 from ..errors import SceneError, UnstableRun
 from ..runtime.signals import FrameMotion, MiddleStrain, frame_boundaries
-from ..runtime.stop import StopRule
+from ..runtime.stop import StopRule, breaks_needed, settle_failed
 from . import base
 
 NAME = "reference"
@@ -128,6 +128,66 @@ def make_simulation(specimen, loadcase, params):
     return sim
 
 
+class BreakLog:
+    """Appends the solver's break events to breaks.csv and counts them by mode."""
+
+    def __init__(self, path, sim, cluster):
+        self.sim = sim
+        self.cl_bond = (cluster[sim.bi] >= 0) & (cluster[sim.bi] == cluster[sim.bj])
+        self.counts = np.zeros(3, np.int64)   # tension, compression, cluster
+        self.n_logged = 0
+        self.out = base.CsvAppender(path, base.BREAKS_COLUMNS)
+
+    def log(self, prev_step, prev_strain, strain):
+        """Write the breaks since the last call; the strain is interpolated by step."""
+        sim = self.sim
+        b, st, mode = sim.breaks_since(self.n_logged)
+        self.n_logged += len(b)
+        if not len(b):
+            return
+        i, j = sim.bi[b], sim.bj[b]
+        c = 0.5 * (sim.pos[i] + sim.pos[j])
+        # Constant frame speed: strain is linear in the step within a chunk.
+        es = prev_strain + (strain - prev_strain) * (st - prev_step) / max(sim.step - prev_step, 1)
+        self.out.write([[int(st[k]), st[k] * sim.dt, es[k], int(b[k]), int(i[k]), int(j[k]),
+                         MODE_NAMES[int(mode[k])], c[k, 0], c[k, 1], c[k, 2],
+                         int(self.cl_bond[b[k]])] for k in range(len(b))])
+        self.counts[0] += int(np.sum(mode == 1))
+        self.counts[1] += int(np.sum(mode == 2))
+        self.counts[2] += int(np.sum(self.cl_bond[b]))
+
+    def close(self):
+        self.out.close()
+
+
+def settle_frame_at_rest(sim, steps):
+    """Advance ``steps`` with the frame and platens at rest, then give them their velocities back.
+
+    An IL1 specimen releases its internal stress into its preloaded
+    equilibrium before the loading starts.
+    """
+    gv, wv = sim.group_vel.copy(), sim.walls.velocity.copy()
+    sim.group_vel[:] = 0.0
+    sim.walls.velocity[:] = 0.0
+    sim.advance(steps)
+    sim.group_vel[:] = gv
+    sim.walls.velocity[:] = wv
+
+
+def history_row(sim, probe, strain, counts):
+    """One history.csv row (dict of :data:`~geodem.engines.base.HISTORY_COLUMNS`)."""
+    force = probe.force()
+    mid_axial, lateral = probe.middle_strains()
+    return {"step": sim.step, "time_s": sim.time, "axial_strain": strain,
+            "axial_strain_mid": mid_axial, "lateral_strain": lateral,
+            "axial_force_N": force, "axial_stress_Pa": force / probe.area,
+            "bonds_broken_tension": int(counts[0]),
+            "bonds_broken_compression": int(counts[1]),
+            "bonds_broken_cluster": int(counts[2]),
+            "kinetic_energy_J": sim.kinetic_energy(),
+            "kinetic_energy_nonaffine_J": probe.nonaffine_energy()}
+
+
 def write_state_vtk(run_dir, tag, sim, cluster):
     """Particles (coloured by broken-bond fraction) and intact bonds at this moment."""
     from ..report.vtk import write_bonds, write_spheres
@@ -176,78 +236,54 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
     every = int(lc.get("record_interval", 100))
     vtk_strains = sorted(lc.get("analysis", {}).get("vtk_strains", []))
     cluster = specimen.particles.cluster
-    cl_bond = (cluster[sim.bi] >= 0) & (cluster[sim.bi] == cluster[sim.bj])
-    counts = np.zeros(3, np.int64)   # tension, compression, cluster
-    n_logged = 0
     ms = lc["measure"]
-    rule = StopRule(stop, lc["analysis"]["dynamic_ratio"],
-                    float(ms["area_m2"]) * float(ms["length_m"]))
+    an = lc["analysis"]
+    rule = StopRule(stop, an["dynamic_ratio"], float(ms["area_m2"]) * float(ms["length_m"]),
+                    breaks_needed(an["crack_initiation_fraction"], int(sim.breakable.sum())))
     reason = "max_steps"
     prev_step, prev_strain = 0, 0.0
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=1000, desc=f"{lc['kind']} ({NAME})", unit="‰ε_max", leave=False,
-                   mininterval=1.0)
+                   mininterval=1.0, disable=None)  # None: off when stderr is no terminal
     # Line-buffered: a killed run keeps its log up to the last line.
     log = open(run_dir / "log.txt", "a", buffering=1)
     log.write(f"reference engine: {sim.n} particles, {len(sim.bi)} bonds, dt = {sim.dt:.4e} s\n")
     hist = base.CsvAppender(run_dir / "history.csv", base.HISTORY_COLUMNS)
-    brk = base.CsvAppender(run_dir / "breaks.csv", base.BREAKS_COLUMNS)
-    def log_breaks(strain):
-        nonlocal n_logged
-        b, st, mode = sim.breaks_since(n_logged)
-        n_logged += len(b)
-        if len(b):
-            i, j = sim.bi[b], sim.bj[b]
-            c = 0.5 * (sim.pos[i] + sim.pos[j])
-            # Constant frame speed: strain is linear in the step within a chunk.
-            es = prev_strain + (strain - prev_strain) * (st - prev_step) / max(sim.step - prev_step, 1)
-            rows = [[int(st[k]), st[k] * sim.dt, es[k], int(b[k]), int(i[k]), int(j[k]),
-                     MODE_NAMES[int(mode[k])], c[k, 0], c[k, 1], c[k, 2],
-                     int(cl_bond[b[k]])] for k in range(len(b))]
-            brk.write(rows)
-            counts[0] += int(np.sum(mode == 1))
-            counts[1] += int(np.sum(mode == 2))
-            counts[2] += int(np.sum(cl_bond[b]))
+    breaks = BreakLog(run_dir / "breaks.csv", sim, cluster)
+    counts = breaks.counts
+
+    def record(strain):
+        breaks.log(prev_step, prev_strain, strain)
+        row = history_row(sim, probe, strain, counts)
+        hist.write(row)
+        if callback is not None:
+            callback(sim, row)
+        return row
 
     try:
         settle = int(lc.get("settle_steps", 0))
         if settle > 0:
-            # Frame and platens at rest: an IL1 specimen releases its internal
-            # stress into its preloaded equilibrium before the loading starts.
-            gv, wv = sim.group_vel.copy(), sim.walls.velocity.copy()
-            sim.group_vel[:] = 0.0
-            sim.walls.velocity[:] = 0.0
-            sim.advance(settle)
-            sim.group_vel[:] = gv
-            sim.walls.velocity[:] = wv
+            settle_frame_at_rest(sim, settle)
             probe.reset()
-            prev_step = sim.step
-            log_breaks(0.0)
             log.write(f"settled {settle} steps: kinetic energy {sim.kinetic_energy():.3e} J\n")
-        while True:
+            # The settled state is the history's first row (strain 0): the
+            # preload, and the bonds lost before the loading.
+            row = record(0.0)
+            prev_step = sim.step
+            rule.update(0.0, sign * row["axial_stress_Pa"], row["kinetic_energy_nonaffine_J"],
+                        int(counts[:2].sum()))
+            if settle_failed(int(counts[:2].sum()), int(sim.breakable.sum())):
+                reason = "failed_before_loading"
+        while reason != "failed_before_loading":
             n = min(every, stop["max_steps"] + settle - sim.step)
             if n <= 0:
                 break
             sim.advance(n)
             strain = probe.strain()
-            log_breaks(strain)
-            force = probe.force()
-            mid_axial, lateral = probe.middle_strains()
-            row = {"step": sim.step, "time_s": sim.time, "axial_strain": strain,
-                   "axial_strain_mid": mid_axial, "lateral_strain": lateral,
-                   "axial_force_N": force,
-                   "axial_stress_Pa": force / probe.area,
-                   "bonds_broken_tension": int(counts[0]),
-                   "bonds_broken_compression": int(counts[1]),
-                   "bonds_broken_cluster": int(counts[2]),
-                   "kinetic_energy_J": sim.kinetic_energy(),
-                   "kinetic_energy_nonaffine_J": probe.nonaffine_energy()}
-            hist.write(row)
+            row = record(strain)
             prev_step, prev_strain = sim.step, strain
-            if callback is not None:
-                callback(sim, row)
             e, s = sign * strain, sign * row["axial_stress_Pa"]
             while vtk and vtk_strains and e >= vtk_strains[0]:
                 write_state_vtk(run_dir, f"strain_{vtk_strains.pop(0):.5f}", sim, cluster)
@@ -263,7 +299,7 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
         raise
     finally:
         hist.close()
-        brk.close()
+        breaks.close()
         if bar is not None:
             bar.close()
         log.close()

@@ -3,6 +3,23 @@
 numpy-free and stdlib only: this file is also copied into YADE run
 directories as ``geodem_stop.py`` and used there by the YADE runtime.
 """
+import math
+
+
+#: A specimen that loses more than this fraction of its breakable bonds while
+#: it settles, before the frame moves, has failed before the test: the run
+#: stops there and reports no figures.
+SETTLE_FAILURE_FRACTION = 0.05
+
+
+def settle_failed(broken, n_breakable):
+    """True when ``broken`` bonds lost while settling mean the specimen failed before loading."""
+    return broken > SETTLE_FAILURE_FRACTION * max(n_breakable, 1)
+
+
+def breaks_needed(crack_initiation_fraction, n_breakable):
+    """Bonds that must break during the loading for cracking (and failure) to count."""
+    return max(1, int(math.ceil(crack_initiation_fraction * n_breakable)))
 
 
 class StopRule:
@@ -24,12 +41,15 @@ class StopRule:
         ``analysis.dynamic_ratio``.
     volume : float
         ``area_m2 * length_m``: the frame's work is ``volume * integral(s de)``.
+    min_breaks : int
+        With ``require_breaks``, a stress drop counts only once this many bonds
+        broke after the first row (:func:`breaks_needed`, as the analysis).
     """
 
     KEYS = ("max_strain", "drop_fraction", "min_strain_after_peak", "max_steps",
             "require_breaks")
 
-    def __init__(self, stop, dynamic_ratio, volume):
+    def __init__(self, stop, dynamic_ratio, volume, min_breaks):
         missing = [k for k in self.KEYS if k not in stop]
         unknown = [k for k in stop if k not in self.KEYS]
         if missing or unknown:
@@ -45,6 +65,8 @@ class StopRule:
         self.last = None
         self.peak = float("-inf")
         self.peak_strain = 0.0
+        self.min_breaks = int(min_breaks) if self.require_breaks else 0
+        self.broken0 = None
 
     def update(self, strain, stress, kinetic, broken):
         """Take one row; return the stop reason (``max_strain``, ``stress_drop``) or None."""
@@ -52,11 +74,13 @@ class StopRule:
             e0, s0 = self.last
             self.work += self.volume * 0.5 * (stress + s0) * (strain - e0)
         self.last = (strain, stress)
+        if self.broken0 is None:
+            self.broken0 = broken        # bonds lost while settling are no failure
         if self.work > 0 and kinetic <= self.dynamic_ratio * self.work and stress > self.peak:
             self.peak, self.peak_strain = stress, strain
         if strain > self.max_strain:
             return "max_strain"
-        if (self.peak > 0 and (broken > 0 or not self.require_breaks)
+        if (self.peak > 0 and broken - self.broken0 >= self.min_breaks
                 and strain - self.peak_strain >= self.after and stress < self.drop * self.peak):
             return "stress_drop"
         return None
