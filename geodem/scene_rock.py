@@ -113,9 +113,13 @@ class LabTestSection:
                                        "kinetic energy is at most this fraction of the frame's "
                                        "work (leaves out the impact spike of a collapse)",
                                  low=0, low_open=True)
-    quasi_static_limit: float = param(1e-3, "a run is quasi-static when, in its elastic "
-                                            "loading (the rows E is fitted on), the kinetic "
-                                            "energy is below this fraction of the frame's work "
+    # benchmarks/peak_stability.py, granite UCS at 1000 particles: the ratio
+    # grows as the rate squared; 3.4e-4 at 40 1/s (peak +2.2 %, E -1.3 %
+    # against 5 1/s), 7.4e-4 at 80 1/s (peak +5.9 %, E -9 %).
+    quasi_static_limit: float = param(5e-4, "a run is quasi-static when, before the peak "
+                                            "(rows above half of it, before the first break), "
+                                            "the kinetic energy relative to the frame's motion "
+                                            "is below this fraction of the frame's work "
                                             "(median)", low=0, low_open=True)
 
     def check(self, name):

@@ -265,7 +265,7 @@ class Run:
         cols = [np.asarray(utils.coordsAndDisplacements(k)[0][:self.n]) for k in range(3)]
         return np.column_stack(cols)
 
-    def kinetic_energy(self, nonaffine=False):
+    def kinetic_energy(self, nonaffine=False, moving=True):
         """Translational kinetic energy of the free particles (the reference's measures).
 
         ``nonaffine``: also the energy relative to the frame-following motion.
@@ -274,7 +274,7 @@ class Run:
         total = float(0.5 * (self.free_mass * (v * v).sum(axis=1)).sum())
         if not nonaffine:
             return total
-        return total, self.frame.nonaffine_energy(v, self.free_mass)
+        return total, self.frame.nonaffine_energy(v, self.free_mass, moving)
 
     def strain(self, step):
         """Axial strain after ``step`` steps: the frame moves only after the settle phase."""
@@ -289,7 +289,7 @@ class Run:
         f = O.forces.f(b.ids)
         return -float(np.dot(np.asarray(f), b.inward))
 
-    def record(self, step, pos=None):
+    def record(self, step, pos=None, moving=True):
         if pos is None:
             pos = self.positions()
         if not np.isfinite(pos).all():
@@ -298,7 +298,7 @@ class Run:
         stress = force * self.stress_factor
         strain = self.strain(step)
         mid_axial, lat = self.middle.strains(pos)
-        ke, ke_rel = self.kinetic_energy(nonaffine=True)
+        ke, ke_rel = self.kinetic_energy(nonaffine=True, moving=moving)
         c = self.broken_counts
         row = [step, step * self.dt, strain, mid_axial, lat, force, stress, c["tension"],
                c["compression"], c["cluster"], ke, ke_rel]
@@ -382,7 +382,7 @@ class Run:
             print(f"geodem_yade: settled {self.settle} steps: kinetic energy "
                   f"{self.kinetic_energy():.3e} J", flush=True)
             # The settled state is the first history row (strain 0), as the reference's.
-            strain, stress = self.record(O.iter)
+            strain, stress = self.record(O.iter, moving=False)
             broken = self.broken_counts["tension"] + self.broken_counts["compression"]
             rule.update(0.0, self.sign * stress, self.last_row[-1], broken)
             if settle_failed(broken, n_breakable):

@@ -11,7 +11,10 @@ How each number is measured
   velocities minus the field interpolated linearly between the two loading
   boundaries, :class:`geodem.runtime.signals.FrameMotion`) over the work the
   loading frame has done on the specimen so far, ``W = V * integral(s de)``
-  (``V = area_m2 * length_m``). While the specimen is loaded
+  (``V = area_m2 * length_m``), less the kinetic energy of the settled
+  first row (particles freed while settling fly undamped through the whole
+  test: no inertia of the loading; :func:`geodem.runtime.stop.settled_kinetic`).
+  While the specimen is loaded
   quasi-statically it is 1e-5-1e-3; when a brittle specimen collapses, the
   energy released by the breaking bonds turns into motion and the ratio
   jumps to 0.1-1 within a record or two. (The total kinetic energy would
@@ -31,7 +34,7 @@ How each number is measured
 - **Quasi-static check** (``quasi_static``): the median dynamic ratio of the
   pre-peak rows above half the peak and before the first break of the
   loading (or, where cracking starts earlier, of the rows E is fitted on),
-  against ``quasi_static_limit`` (default 1e-3). Above it, inertia carries
+  against ``quasi_static_limit`` (default 5e-4). Above it, inertia carries
   part of the load and the peak depends on the loading rate:
   ``quasi_static.ok`` is false, the figure says by how much, and a warning
   says so. (Rows after breaks are not used: a particle freed by its broken
@@ -91,7 +94,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..errors import ParseError
-from ..runtime.stop import SETTLE_FAILURE_FRACTION, breaks_needed, settle_failed  # noqa: F401
+from ..runtime.stop import (SETTLE_FAILURE_FRACTION, breaks_needed,  # noqa: F401
+                            settle_failed, settled_kinetic)
 
 TENSION_KINDS = ("direct_tension",)
 
@@ -219,6 +223,20 @@ def _crack_initiation(s, calm, loading, need):
     return float(s[before[-1]]) if len(before) else math.nan
 
 
+def _break_counts(bt, bc, bcl, ip):
+    """Bonds broken by mode (settling included), at the end and at the peak row ``ip``."""
+    total = bt + bc
+    return {
+        "bonds_broken_before_loading": int(total[0]),
+        "bonds_broken_tension": int(bt[-1]),
+        "bonds_broken_compression": int(bc[-1]),
+        "bonds_broken_cluster": int(bcl[-1]),
+        "compression_break_fraction": float(bc[-1] / total[-1]) if total[-1] else None,
+        "bonds_broken_at_peak": int(total[ip]),
+        "compression_break_fraction_at_peak": float(bc[ip] / total[ip]) if total[ip] else None,
+    }
+
+
 def _warnings(nu, quasi):
     out = []
     if nu is not None and not -1.0 <= nu <= 0.5:
@@ -275,7 +293,9 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         return _empty(STATUS_FAILED_BEFORE_LOADING, counts)
     if len(history) < 2:
         return _empty(STATUS_NO_DATA, counts)
-    ratio = dynamic_ratio(e, s, history["kinetic_energy_nonaffine_J"].to_numpy(float), volume)
+    ke = history["kinetic_energy_nonaffine_J"].to_numpy(float)
+    ke = np.maximum(ke - settled_kinetic(e[0], ke[0]), 0.0)
+    ratio = dynamic_ratio(e, s, ke, volume)
     calm = np.nonzero(ratio <= settings.dynamic_ratio)[0]
     if len(calm) == 0:
         return _empty(STATUS_NO_DATA, counts)
@@ -303,8 +323,7 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     quasi = _quasi_static(ratio, s, sel, ip, s_base, span, loading, settings.quasi_static_limit)
     nu = _num(nu)
     warnings = _warnings(nu, quasi)
-    if nu is not None and not -1.0 <= nu <= 0.5:
-        nu = None
+    nu = nu if nu is not None and -1.0 <= nu <= 0.5 else None
     brazil = kind == "brazilian"
     ok = math.isfinite(E) and E > 0
     out = {
@@ -322,15 +341,9 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         "poisson_ratio": None if brazil else nu,
         "quasi_static": quasi,
         "warnings": warnings,
-        "bonds_broken_before_loading": int(total[0]),
-        "bonds_broken_tension": int(bt[-1]),
-        "bonds_broken_compression": int(bc[-1]),
-        "bonds_broken_cluster": int(bcl[-1]),
-        "compression_break_fraction": float(bc[-1] / total[-1]) if total[-1] else None,
-        "bonds_broken_at_peak": int(total[ip]),
-        "compression_break_fraction_at_peak": float(bc[ip] / total[ip]) if total[ip] else None,
         "final_strain": float(e[-1]),
         "final_stress_Pa": float(s[-1]),
+        **_break_counts(bt, bc, bcl, ip),
         "modulus_window": [float(lo), float(hi)],
         "crack_initiation_fraction": float(settings.crack_initiation_fraction),
         "dynamic_ratio": float(settings.dynamic_ratio),

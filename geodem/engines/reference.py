@@ -79,10 +79,10 @@ class _Probe:
     def strain(self):
         return (self.d0 - self._distance()) / self.length
 
-    def nonaffine_energy(self):
+    def nonaffine_energy(self, moving=True):
         """Kinetic energy relative to the frame-following motion (:class:`FrameMotion`)."""
         f = self.free
-        return self.frame.nonaffine_energy(self.sim.vel[f], self.sim.mass[f])
+        return self.frame.nonaffine_energy(self.sim.vel[f], self.sim.mass[f], moving)
 
     def middle_strains(self):
         """(axial, lateral) strain of the middle third (:class:`MiddleStrain`)."""
@@ -174,8 +174,11 @@ def settle_frame_at_rest(sim, steps):
     sim.walls.velocity[:] = wv
 
 
-def history_row(sim, probe, strain, counts):
-    """One history.csv row (dict of :data:`~geodem.engines.base.HISTORY_COLUMNS`)."""
+def history_row(sim, probe, strain, counts, moving=True):
+    """One history.csv row (dict of :data:`~geodem.engines.base.HISTORY_COLUMNS`).
+
+    ``moving = False`` for the settled state: the frame has not moved yet.
+    """
     force = probe.force()
     mid_axial, lateral = probe.middle_strains()
     return {"step": sim.step, "time_s": sim.time, "axial_strain": strain,
@@ -185,7 +188,7 @@ def history_row(sim, probe, strain, counts):
             "bonds_broken_compression": int(counts[1]),
             "bonds_broken_cluster": int(counts[2]),
             "kinetic_energy_J": sim.kinetic_energy(),
-            "kinetic_energy_nonaffine_J": probe.nonaffine_energy()}
+            "kinetic_energy_nonaffine_J": probe.nonaffine_energy(moving)}
 
 
 def write_state_vtk(run_dir, tag, sim, cluster):
@@ -254,9 +257,9 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
     breaks = BreakLog(run_dir / "breaks.csv", sim, cluster)
     counts = breaks.counts
 
-    def record(strain):
+    def record(strain, moving=True):
         breaks.log(prev_step, prev_strain, strain)
-        row = history_row(sim, probe, strain, counts)
+        row = history_row(sim, probe, strain, counts, moving)
         hist.write(row)
         if callback is not None:
             callback(sim, row)
@@ -270,7 +273,7 @@ def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
             log.write(f"settled {settle} steps: kinetic energy {sim.kinetic_energy():.3e} J\n")
             # The settled state is the history's first row (strain 0): the
             # preload, and the bonds lost before the loading.
-            row = record(0.0)
+            row = record(0.0, moving=False)
             prev_step = sim.step
             rule.update(0.0, sign * row["axial_stress_Pa"], row["kinetic_energy_nonaffine_J"],
                         int(counts[:2].sum()))

@@ -101,7 +101,11 @@ class FrameMotion:
             else np.zeros(len(coords))
         self.va, self.dv = va, vb - va
 
-    def nonaffine_energy(self, vel, mass):
-        """0.5 sum m |v - v_frame|^2 of the free particles' velocities ``vel`` (M, 3)."""
-        rel = vel - self.va - self.frac[:, None] * self.dv
+    def nonaffine_energy(self, vel, mass, moving=True):
+        """0.5 sum m |v - v_frame|^2 of the free particles' velocities ``vel`` (M, 3).
+
+        ``moving = False``: the frame is at rest (the settled state), so the
+        energy is taken relative to rest.
+        """
+        rel = vel - self.va - self.frac[:, None] * self.dv if moving else vel
         return float(0.5 * np.sum(mass * np.sum(rel * rel, axis=1)))

@@ -17,6 +17,17 @@ def settle_failed(broken, n_breakable):
     return broken > SETTLE_FAILURE_FRACTION * max(n_breakable, 1)
 
 
+def settled_kinetic(first_strain, first_kinetic):
+    """Kinetic energy the loading did not put in: that of the settled first row (strain 0).
+
+    Particles freed by bonds that broke while settling fly undamped (local
+    damping acts on forces) and keep their energy for the whole test; it is
+    no inertia of the loading, so the dynamic ratio counts the kinetic
+    energy above it. Without a settled row (``settle_steps = 0``): none.
+    """
+    return float(first_kinetic) if first_strain == 0.0 else 0.0
+
+
 def breaks_needed(crack_initiation_fraction, n_breakable):
     """Bonds that must break during the loading for cracking (and failure) to count."""
     return max(1, int(math.ceil(crack_initiation_fraction * n_breakable)))
@@ -67,6 +78,7 @@ class StopRule:
         self.peak_strain = 0.0
         self.min_breaks = int(min_breaks) if self.require_breaks else 0
         self.broken0 = None
+        self.kinetic0 = 0.0
 
     def update(self, strain, stress, kinetic, broken):
         """Take one row; return the stop reason (``max_strain``, ``stress_drop``) or None."""
@@ -76,6 +88,8 @@ class StopRule:
         self.last = (strain, stress)
         if self.broken0 is None:
             self.broken0 = broken        # bonds lost while settling are no failure
+            self.kinetic0 = settled_kinetic(strain, kinetic)
+        kinetic = max(kinetic - self.kinetic0, 0.0)
         if self.work > 0 and kinetic <= self.dynamic_ratio * self.work and stress > self.peak:
             self.peak, self.peak_strain = stress, strain
         if strain > self.max_strain:
