@@ -65,7 +65,7 @@ def run_job(scene_path, overrides, run_dir, engine):
         scene = _scene(scene_path, overrides)
         _, metrics = run_scene(scene, Path(scene_path).resolve().parent, run_dir, engine,
                                progress=False)
-        st = metrics.get("status", "ok")
+        st = metrics["status"]
         return ("done" if st == "ok" else f"done ({st})"), metrics, time.perf_counter() - t0
     except Exception as exc:  # noqa: BLE001 - one failed job must not stop the batch
         kind = type(exc).__name__ if isinstance(exc, GeodemError) else f"bug {type(exc).__name__}"

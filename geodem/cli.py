@@ -166,11 +166,17 @@ def cmd_run(args):
 
     scene = _load(args)
     out = writable_dir(args.output or Path("runs") / scene.run.name, "-o")
+    told = []
+
+    def notify(message):
+        told.append(message)
+        _notify(message)
+
     res, m = run_scene(scene, Path(args.scene).resolve().parent, out, args.engine,
-                       progress=not args.quiet, notify=_notify)
-    before = set(res.specimen().info.get("warnings", []))
+                       progress=not args.quiet, notify=notify)
+    # The specimen's warnings were told before the run; the analysis's come now.
     for w in m["warnings"]:
-        if w not in before:
+        if f"warning: {w}" not in told:
             _notify(f"warning: {w}")
     problem = status_message(m)
     if args.json:
