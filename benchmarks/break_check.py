@@ -29,7 +29,7 @@ def main(argv=None):
     ap.add_argument("--only", nargs="+", default=list(SETTINGS))
     ap.add_argument("-o", "--output", default="runs/bench_break_check")
     args = ap.parse_args(argv)
-    from geodem.build.specimen import build_specimen
+    from geodem.construct.specimen import build_specimen
     from geodem.loadcases import loadcase_from_scene
     from geodem.scene import load_scene, parse_set
     overrides = args.overrides or ["packing.n_particles=500"]

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from geodem.build.packing import pack
+from geodem.construct.packing import pack
 from geodem.errors import GeodemError
 from geodem.scene import scene_from_dict
 

@@ -1,6 +1,6 @@
 """Speed of the reference solver and YADE on the same bonded specimen.
 
-Same FCC-lattice specimen (geodem.build.lattice, ~1000 / 5000 / 20000
+Same FCC-lattice specimen (geodem.construct.lattice, ~1000 / 5000 / 20000
 particles), uniaxial compression in its elastic phase, a fixed number of
 steps, one thread each, with the breakage check on (every step) and off.
 Prints one JSON object: particle-steps per second per engine and setting,
@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 
-from geodem.build.lattice import E, lattice_specimen
+from geodem.construct.lattice import E, lattice_specimen
 from geodem.engines import base, reference, yade
 from geodem.loadcases import uniaxial_compression
 

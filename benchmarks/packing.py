@@ -33,7 +33,7 @@ ROOT = HERE.parent
 CHILD = r"""
 import json, sys, time
 from geodem.scene import load_scene, parse_set
-from geodem.build.packing import pack
+from geodem.construct.packing import pack
 n, growth = int(sys.argv[1]), sys.argv[2]
 side = 25e-3 * (n / 1e4) ** (1 / 3)
 sc = load_scene(sys.argv[3], parse_set([f"packing.n_particles={n}", f"packing.growth={growth}",

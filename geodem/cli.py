@@ -80,7 +80,7 @@ def cmd_pack(args):
 
     import pandas as pd
 
-    from .build.packing import pack
+    from .construct.packing import pack
     from .report.packing import plot_coordination, plot_size_distribution
     from .report.vtk import write_spheres
 

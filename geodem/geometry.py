@@ -1,6 +1,6 @@
 """Geometry of packing domains (box, cylinder): volume, wall gaps, lattice sites.
 
-Specimen geometries (see :mod:`geodem.build.shapes`) are read too: a prism
+Specimen geometries (see :mod:`geodem.construct.shapes`) are read too: a prism
 as a box, a cylinder or disc as a cylinder along its ``axis`` (a disc's
 origin is its centre, a cylinder's its base). Pure numpy, so that analysis
 can use it without the solver.

@@ -15,7 +15,7 @@ from .scene import dump_scene
 #: any thread count, see tests/test_determinism.py).
 BUILD_SECTIONS = ("run", "material", "solver", "packing", "specimen", "bonds", "clusters")
 #: The code that builds a specimen: a change in it changes the specimen.
-_BUILD_CODE = ("build", "solver", "geometry.py", "model.py", "analysis/packing.py")
+_BUILD_CODE = ("construct", "solver", "geometry.py", "model.py", "analysis/packing.py")
 
 
 PAPER = {
@@ -57,7 +57,7 @@ def get_specimen(scene, scene_dir, run_dir, progress=True):
     Returns (specimen, reused); ``specimen.info["reused"]`` says the same, so
     that it reaches result.json.
     """
-    from .build.specimen import build_specimen
+    from .construct.specimen import build_specimen
     from .model import Specimen
     key = build_key(scene, scene_dir)
     cached = Path(run_dir) / "specimen.npz"

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from geodem.build.bonding import bond_statistics, bonded_pairs, make_bonds
-from geodem.build.clusters import stamp_clusters
+from geodem.construct.bonding import bond_statistics, bonded_pairs, make_bonds
+from geodem.construct.clusters import stamp_clusters
 from geodem.model import Bonds
 from geodem.solver import forces
 from geodem.solver.simulation import Simulation

@@ -8,7 +8,7 @@ import numba
 import numpy as np
 import pytest
 
-from geodem.build.packing import pack
+from geodem.construct.packing import pack
 from geodem.scene import scene_from_dict
 from geodem.solver import fire, integrate
 
@@ -50,7 +50,7 @@ def test_packing_is_bit_identical_for_one_and_two_threads(small_packing_scene):
 
 
 def test_a_bonded_run_is_bit_identical_for_one_and_two_threads(tmp_path):
-    from geodem.build.specimen import build_specimen
+    from geodem.construct.specimen import build_specimen
     from geodem.engines import base, reference
     from geodem.loadcases import loadcase_from_scene
     from geodem.scene import dump_scene

@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from geodem.build.specimen import build_specimen
+from geodem.construct.specimen import build_specimen
 from geodem.engines import base, reference
 from geodem.errors import SceneError, UnstableRun
 from geodem.loadcases import loadcase_from_scene

@@ -51,7 +51,7 @@ def test_wall_gaps_read_specimen_geometries():
     # `geodem info` on a bonded specimen measured its walls from the
     # packing's shapes only and failed on a prism or disc.
     from geodem.analysis.packing import packing_statistics
-    from geodem.build.lattice import disc_specimen, lattice_specimen
+    from geodem.construct.lattice import disc_specimen, lattice_specimen
     from geodem.geometry import domain_volume, wall_gaps
     for sp in (lattice_specimen((3, 3, 6), 1e-3, 0.005, 1), disc_specimen()):
         g = sp.geometry

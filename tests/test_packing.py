@@ -3,7 +3,7 @@ import json
 import numpy as np
 import pytest
 
-from geodem.build.packing import initial_state, pack
+from geodem.construct.packing import initial_state, pack
 from geodem.errors import GeodemError, UnstableRun
 from geodem.scene import scene_from_dict
 from geodem.solver import integrate

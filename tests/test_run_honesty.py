@@ -85,7 +85,7 @@ def test_a_bonded_source_refuses_another_network(bonded, tmp_path):
     src = f'specimen.source="{run / "specimen.npz"}"'
     for key in ("bonds.tolerance=0.05", "clusters.free_fraction=0.5", "clusters.enabled=false"):
         with pytest.raises(SceneError, match=key.split("=")[0]):
-            from geodem.build.specimen import build_specimen
+            from geodem.construct.specimen import build_specimen
             build_specimen(load_scene(scene, parse_set([src, key])), scene.parent)
     # ... and through the command: one line, exit 2, no run directory contents
     assert main(["run", str(scene), "-o", str(tmp_path / "x"), "--quiet", "--set", src,
@@ -109,8 +109,8 @@ def test_il1_with_gap_bonds_is_refused():
 
 
 def test_bonds_beyond_their_strength_at_t0_are_counted():
-    from geodem.build.specimen import _over_strength_warning
-    from geodem.build.bonding import make_bonds
+    from geodem.construct.specimen import _over_strength_warning
+    from geodem.construct.bonding import make_bonds
     from geodem.model import Particles
     pos = np.array([[0, 0, 0], [1.9e-3, 0, 0], [0, 1.995e-3, 0]])
     parts = Particles(pos, np.full(3, 1e-3), 2650.0)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from geodem.build.sizes import eq9, relative_radii
+from geodem.construct.sizes import eq9, relative_radii
 
 
 def test_eq9_endpoints_and_symmetry():

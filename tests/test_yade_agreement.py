@@ -98,7 +98,7 @@ def _run_all(tmp_path, sp, lc, params, perturb=0):
 
 
 def _example(example, overrides):
-    from geodem.build.specimen import build_specimen
+    from geodem.construct.specimen import build_specimen
     from geodem.loadcases import loadcase_from_scene
     from geodem.scene import load_scene, parse_set
     scene = load_scene(EXAMPLES / example, parse_set(overrides))

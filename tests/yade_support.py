@@ -3,7 +3,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from geodem.build.lattice import E, R_MC, R_MT, disc_specimen, lattice_specimen  # noqa: F401
+from geodem.construct.lattice import E, R_MC, R_MT, disc_specimen, lattice_specimen  # noqa: F401
 from geodem.engines import yade as yade_engine
 
 needs_yade = pytest.mark.skipif(not yade_engine.available(),

@@ -51,7 +51,7 @@ def packing_statistics(pos, radius, geometry, youngs_modulus, pairs=None, wall_c
     ----------
     pos, radius : arrays
     geometry : dict
-        Domain geometry (see :func:`geodem.build.domain.domain_geometry`).
+        Domain geometry (see :func:`geodem.construct.domain.domain_geometry`).
     youngs_modulus : float
         E of the contact law, for the pressure.
     pairs : (i, j), optional

@@ -181,7 +181,7 @@ def compute_metrics(run_dir, extra=None):
     ``extra`` (wall time, steps, engine name, stop reason) is merged in.
     """
     from ..analysis.stress_strain import Analysis, stress_strain_metrics
-    from ..build.bonding import bond_statistics
+    from ..construct.bonding import bond_statistics
     res = parse_run_dir(run_dir)
     lc = res.loadcase
     sp = res.specimen()

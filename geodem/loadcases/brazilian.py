@@ -1,6 +1,6 @@
 """Brazilian test: a disc compressed along a diameter between two rigid platens.
 
-The disc (see :func:`geodem.build.shapes.to_disc`) has its axis along x and
+The disc (see :func:`geodem.construct.shapes.to_disc`) has its axis along x and
 is loaded along z. The platens are infinite planes touching the outermost
 particles; the top one moves down at ``strain_rate * D``. ``area_m2`` is set
 to ``pi D t / 2`` so that the contract's ``axial_stress_Pa = F / area_m2`` is

@@ -10,13 +10,13 @@ specimen that deforms, so that strain is not diluted by the rigid layers.
 """
 import numpy as np
 
-from ..build.shapes import cross_section
+from ..construct.shapes import cross_section
 from ..errors import SceneError
 from .common import stop_and_analysis
 
 #: Free particles (outside the glued layers) a uniaxial specimen needs: with
 #: none, the "specimen" is the frame itself (two particles gave E = 1440 GPa).
-#: Small specimens are warned about (geodem.build.specimen), not refused.
+#: Small specimens are warned about (geodem.construct.specimen), not refused.
 MIN_FREE_PARTICLES = 1
 
 

@@ -2,7 +2,7 @@
 
 For engine tests and benchmarks, where the time should go into the engines
 and the specimen must be exactly reproducible at any size; not a model of
-rock (use :mod:`geodem.build.specimen` for that).
+rock (use :mod:`geodem.construct.specimen` for that).
 """
 import numpy as np
 
