@@ -147,6 +147,12 @@ def cmd_scene(args):
     return 0
 
 
+def cmd_materials(args):
+    from .materials import materials_doc
+    print("\n".join(materials_doc()))
+    return 0
+
+
 INFO_HELP = """Conventions: mean_coordination = 2 x particle-particle contacts / N;
 mean_coordination_with_walls adds wall contacts; mean_coordination_interior
 counts particles more than 3 mean radii from every wall that are not rattlers
@@ -162,7 +168,8 @@ def _notify(message):
 def cmd_run(args):
     import json as _json
 
-    from .run_job import format_table, run_scene, status_message
+    from .report.paper import format_table
+    from .run_job import run_scene, status_message
 
     scene = _load(args)
     out = writable_dir(args.output or Path("runs") / scene.run.name, "-o")
@@ -239,8 +246,18 @@ def build_parser():
     p = sub.add_parser("scene", help="validate a scene and print it resolved, or --doc")
     p.add_argument("scene", nargs="?", help="scene file")
     p.add_argument("--set", dest="overrides", action="append", default=[])
-    p.add_argument("--doc", action="store_true", help="document every scene key")
+    p.add_argument("--doc", action="store_true",
+                   help="document every scene key, the material presets and the test kinds")
     p.set_defaults(func=cmd_scene)
+
+    p = sub.add_parser("materials", help="the material presets a scene can name, with sources")
+    p.set_defaults(func=cmd_materials)
+
+    p = sub.add_parser("finish", help="write result.json of a run directory an engine ran by "
+                                      "hand (python3 driver.py)")
+    p.add_argument("run_dir", type=Path)
+    p.set_defaults(func=cmd_finish)
+
     return parser
 
 

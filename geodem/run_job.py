@@ -18,16 +18,6 @@ BUILD_SECTIONS = ("run", "material", "solver", "packing", "specimen", "bonds", "
 _BUILD_CODE = ("construct", "solver", "geometry.py", "model.py", "analysis/packing.py")
 
 
-PAPER = {
-    "youngs_modulus_Pa": (65e9, "E [GPa]", 1e-9),
-    "peak_stress_Pa": (200e6, "C0 [MPa]", 1e-6),
-    "breakage_strain": (0.003, "breakage strain [%]", 100),
-    "crack_initiation_stress_Pa": (None, "crack initiation [MPa]", 1e-6),
-    "compression_break_fraction": (0.40, "compression breaks [%]", 100),
-    "mean_bond_coordination": (6.6, "mean bond coordination", 1),
-}
-
-
 def _code_hash():
     h = hashlib.sha256()
     root = Path(__file__).resolve().parent
@@ -73,43 +63,6 @@ def get_specimen(scene, scene_dir, run_dir, progress=True):
     sp.info["build_key"] = key
     sp.info["reused"] = False
     return sp, False
-
-
-def paper_rows(metrics):
-    """(label, ours, paper) rows for the comparison table."""
-    kind = metrics.get("kind")
-    rows = []
-    if kind == "uniaxial_compression":
-        keys = list(PAPER)
-    elif kind == "direct_tension":
-        keys = ["youngs_modulus_Pa", "compression_break_fraction", "mean_bond_coordination"]
-    else:
-        keys = ["compression_break_fraction", "mean_bond_coordination"]
-    for k in keys:
-        ref, label, scale = PAPER[k]
-        if kind == "direct_tension" and k == "compression_break_fraction":
-            ref = 0.20
-        if kind == "brazilian" and k == "compression_break_fraction":
-            ref = None
-        v = metrics.get(k)
-        rows.append((label, None if v is None else v * scale, None if ref is None else ref * scale))
-    if kind in ("direct_tension", "brazilian"):
-        v = metrics.get("tensile_strength_Pa")
-        label = "T_B [MPa]" if kind == "brazilian" else "tensile strength [MPa]"
-        rows.insert(0, (label, None if v is None else v * 1e-6, 20.0 if kind == "brazilian" else None))
-    rows.append(("peak strain [%]", 100 * metrics["peak_strain"]
-                 if metrics.get("peak_strain") is not None else None, None))
-    rows.append(("wall time [s]", metrics.get("wall_time_s"), None))
-    return rows
-
-
-def format_table(metrics):
-    lines = [f"{'':28s} {'geodem':>10s} {'paper':>10s}"]
-    for label, ours, ref in paper_rows(metrics):
-        a = "-" if ours is None else f"{ours:10.3g}"
-        b = "-" if ref is None else f"{ref:10.3g}"
-        lines.append(f"{label:28s} {a:>10s} {b:>10s}")
-    return "\n".join(lines)
 
 
 STATUS_MESSAGES = {

@@ -7,6 +7,7 @@ import pytest
 from geodem.analysis.stress_strain import (SETTLE_FAILURE_FRACTION, Analysis, dynamic_ratio,
                                            stress_strain_metrics)
 from geodem.errors import ParseError
+from geodem.kinds import KINDS
 
 E = 60e9
 VOLUME = 2e-6
@@ -108,6 +109,27 @@ def test_poisson_ratio_is_positive_in_compression_and_tension(kind, sign):
     assert m["poisson_ratio"] == pytest.approx(0.2, rel=1e-9)
     if kind == "direct_tension":
         assert m["tensile_strength_Pa"] == pytest.approx(E * 0.003)
+
+
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_each_kind_gets_the_metrics_it_declares(kind):
+    """Extra metrics (the tensile strength) and the material strain follow geodem.kinds."""
+    spec = KINDS[kind]
+    e, s, ke, br = brittle()
+    h = history(e, s, ke, br, lateral=0.2 * e * spec.loading_sign, sign=spec.loading_sign)
+    m = stress_strain_metrics(h, kind, SETTINGS, 1000, VOLUME)
+    assert m["peak_stress_Pa"] == pytest.approx(E * 0.003)
+    extra = set(m) - set(stress_strain_metrics(h, "uniaxial_compression", SETTINGS, 1000,
+                                               VOLUME))
+    assert extra == set(spec.metrics)
+    for name in spec.metrics:
+        assert m[name] == m["peak_stress_Pa"]
+    if spec.strain_is_material:
+        assert m["youngs_modulus_Pa"] == pytest.approx(E, rel=1e-6)
+        assert m["poisson_ratio"] == pytest.approx(0.2, rel=1e-6)
+    else:   # platen travel: no modulus, Poisson's ratio or breakage strain
+        assert m["youngs_modulus_Pa"] is None and m["poisson_ratio"] is None
+        assert m["breakage_strain"] is None and m["initial_stress_Pa"] is None
 
 
 def test_analysis_settings_fail_loudly():

@@ -44,7 +44,7 @@ def peak_row(result):
     ignores the impact spike of a brittle collapse); this finds the same row.
     """
     h = result.history
-    sg = loading_sign(result.loadcase["kind"])
+    sg = loading_sign(result.loadcase.kind)
     e = sg * h["axial_strain"].to_numpy(float)
     m = result.metrics or {}
     if m.get("peak_strain") is None:
@@ -62,7 +62,7 @@ def curve_difference(a, b, up_to=0.8, window=None):
     earlier in one engine would
     otherwise count as a difference of the curves. ``None`` compares raw rows.
     """
-    sg = loading_sign(a.loadcase["kind"])
+    sg = loading_sign(a.loadcase.kind)
     ha, hb = a.history, b.history
     ea = sg * ha["axial_strain"].to_numpy(float)
     sa = sg * ha["axial_stress_Pa"].to_numpy(float)
@@ -93,7 +93,7 @@ def breaks_at_peak_by_mode(result):
 def breaks_at_strain(result, strain):
     """{tension, compression}: bonds broken by the row nearest ``strain`` (loading sense)."""
     h = result.history
-    sg = loading_sign(result.loadcase["kind"])
+    sg = loading_sign(result.loadcase.kind)
     k = int(np.argmin(np.abs(sg * h["axial_strain"].to_numpy(float) - strain)))
     return {"tension": int(h["bonds_broken_tension"].iloc[k]),
             "compression": int(h["bonds_broken_compression"].iloc[k])}
@@ -135,7 +135,7 @@ def plot_overlay(path, a, b, label_a="A", label_b="B"):
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6, 4))
     for res, lab, style in ((a, label_a, "-"), (b, label_b, "--")):
-        sg = loading_sign(res.loadcase["kind"])
+        sg = loading_sign(res.loadcase.kind)
         h = res.history
         ax.plot(100 * sg * h["axial_strain"], sg * h["axial_stress_Pa"] / 1e6, style, label=lab)
     ax.set_xlabel("axial strain [%]")

@@ -94,10 +94,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..errors import ParseError
+from ..kinds import get_kind
 from ..runtime.stop import (SETTLE_FAILURE_FRACTION, breaks_needed,  # noqa: F401
                             settle_failed, settled_kinetic)
-
-TENSION_KINDS = ("direct_tension",)
 
 
 @dataclass(frozen=True)
@@ -134,7 +133,16 @@ class Analysis:
 
 
 def loading_sign(kind):
-    return -1.0 if kind in TENSION_KINDS else 1.0
+    """+1 or -1: the sign that turns ``kind``'s history into the loading sense (geodem.kinds)."""
+    return get_kind(kind).loading_sign
+
+
+#: Metrics a test kind may add (``geodem.kinds.TestKind.metrics``), each
+#: from the common ones.
+EXTRA_METRICS = {
+    # The strength of a tension or Brazilian test is its peak, under its name.
+    "tensile_strength_Pa": lambda m: m["peak_stress_Pa"],
+}
 
 
 def _fit_line(x, y):
@@ -281,7 +289,8 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     """
     if history is None or len(history) == 0:
         return _empty(STATUS_NO_DATA)
-    sg = loading_sign(kind)
+    spec = get_kind(kind)
+    sg = spec.loading_sign
     e = sg * history["axial_strain"].to_numpy(float)
     s = sg * history["axial_stress_Pa"].to_numpy(float)
     bt = history["bonds_broken_tension"].to_numpy(np.int64)
@@ -315,7 +324,7 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     sel = pre[(s[pre] >= s_base + lo * span) & (s[pre] <= s_base + hi * span)]
     E, c = _slope(e, s, sel)
     nu = math.nan
-    if kind != "brazilian" and "axial_strain_mid" in history:
+    if spec.strain_is_material and "axial_strain_mid" in history:
         # Loading sense for both strains: lateral expansion is positive in
         # compression, contraction in tension reads negative after the sign.
         nu = _slope(sg * history["axial_strain_mid"].to_numpy(float),
@@ -324,21 +333,21 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     nu = _num(nu)
     warnings = _warnings(nu, quasi)
     nu = nu if nu is not None and -1.0 <= nu <= 0.5 else None
-    brazil = kind == "brazilian"
+    travel = not spec.strain_is_material   # platen travel (Brazilian): no material strain
     ok = math.isfinite(E) and E > 0
     out = {
         "status": STATUS_OK if failed else STATUS_NO_FAILURE,
-        "youngs_modulus_Pa": None if brazil else _num(E),
+        "youngs_modulus_Pa": None if travel else _num(E),
         # The elastic line at zero strain: the IL1 preload, ~0 for IL0.
-        "initial_stress_Pa": None if brazil or not ok else _num(c),
+        "initial_stress_Pa": None if travel or not ok else _num(c),
         "peak_stress_Pa": peak if failed else None,
         "peak_stress_raw_Pa": float(np.max(s)) if failed else None,
         "max_stress_Pa": peak,
         "peak_strain": e_peak if failed else None,
-        "breakage_strain": float(e_peak + c / E) if failed and ok and not brazil else None,
+        "breakage_strain": float(e_peak + c / E) if failed and ok and not travel else None,
         "crack_initiation_stress_Pa": _num(_crack_initiation(s, calm, loading, need))
         if failed else None,
-        "poisson_ratio": None if brazil else nu,
+        "poisson_ratio": None if travel else nu,
         "quasi_static": quasi,
         "warnings": warnings,
         "final_strain": float(e[-1]),
@@ -348,8 +357,8 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         "crack_initiation_fraction": float(settings.crack_initiation_fraction),
         "dynamic_ratio": float(settings.dynamic_ratio),
     }
-    if kind != "uniaxial_compression":
-        out["tensile_strength_Pa"] = out["peak_stress_Pa"]
+    for name in spec.metrics:
+        out[name] = EXTRA_METRICS[name](out)
     return out
 
 

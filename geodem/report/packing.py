@@ -2,6 +2,11 @@
 after inflation) and Fig. 1b (mean coordination against pressure and overlap)."""
 import numpy as np
 
+from ..paper import paper_value
+
+#: The paper's final coordination numbers drawn on Fig. 1b (paper.toml keys).
+PAPER_FINALS = (("packing.mean_coordination_eq4", "paper, Eq. 4", ":"),
+                ("packing.mean_coordination_eq3", "paper, Eq. 3", "-."))
 
 def _plt():
     import matplotlib
@@ -49,6 +54,12 @@ def plot_coordination(path, histories, title=""):
             axes[0].plot(h["mean_pressure_Pa"][ok] / 1e6, h[col][ok], ls, color=color,
                          label=f"{label}: {conv}")
             axes[1].plot(h["mean_overlap_over_radius"][ok], h[col][ok], ls, color=color)
+    for key, label, ls in PAPER_FINALS:
+        # The paper does not say how it counts (walls, rattlers): a level to
+        # read the three conventions against, not one of them.
+        for ax in axes:
+            ax.axhline(paper_value(key).value, color="0.5", ls=ls, lw=1,
+                       label=f"{label}: final" if ax is axes[0] else None)
     axes[0].set_xscale("log")
     axes[1].set_xscale("log")
     axes[0].set_xlabel("mean pressure [MPa]")

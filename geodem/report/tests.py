@@ -2,11 +2,7 @@
 and the failed specimen (Fig. 3b style). matplotlib with the Agg backend."""
 import numpy as np
 
-from ..analysis.stress_strain import loading_sign
-
-_LABEL = {"uniaxial_compression": ("axial strain [%]", "axial stress [MPa]"),
-          "direct_tension": ("axial tensile strain [%]", "axial tensile stress [MPa]"),
-          "brazilian": ("platen travel / D [%]", "2F / (pi D t) [MPa]")}
+from ..kinds import get_kind
 
 
 def _plt():
@@ -22,10 +18,11 @@ def plot_stress_strain(path, curves, kind, title=""):
     Parameters
     ----------
     curves : dict label -> history DataFrame (history.csv columns)
-    kind : load case kind (sets the sign and the axis labels)
+    kind : load case kind (its sign and axis labels: geodem.kinds)
     """
     plt = _plt()
-    sg = loading_sign(kind)
+    spec = get_kind(kind)
+    sg = spec.loading_sign
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     ax2 = ax.twinx()
     styles = ["-", "--", ":", "-."]
@@ -38,7 +35,7 @@ def plot_stress_strain(path, curves, kind, title=""):
                  label=f"tension breaks {label}".strip())
         ax2.plot(e, h["bonds_broken_compression"], color="tab:red", ls=ls, lw=1,
                  label=f"compression breaks {label}".strip())
-    xl, yl = _LABEL.get(kind, ("strain [%]", "stress [MPa]"))
+    xl, yl = spec.axis_labels
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
     ax2.set_ylabel("broken bonds (cumulative)")
@@ -103,9 +100,9 @@ def write_figures(run_dir, metrics=None):
     from ..analysis.stress_strain import broken_fraction
     run_dir = Path(run_dir)
     res = parse_run_dir(run_dir)
-    kind = res.loadcase["kind"]
+    kind = res.loadcase.kind
     m = metrics or res.metrics or {}
-    title = f"{run_dir.name}: {kind}"
+    title = f"{run_dir.name}: {get_kind(kind).label}"
     if m.get("mean_bond_coordination") is not None:
         title += f", bond coordination {m['mean_bond_coordination']:.2f}"
     plot_stress_strain(run_dir / "stress_strain.png", {"": res.history}, kind, title)
@@ -116,4 +113,4 @@ def write_figures(run_dir, metrics=None):
             frac = broken_fraction(len(sp.particles), sp.bonds.i, sp.bonds.j, d["intact"])
             pos = d["pos"]
         plot_failure(run_dir / "failure.png", pos, sp.particles.radius, frac,
-                     int(res.loadcase["axis"]), title)
+                     int(res.loadcase.axis), title)

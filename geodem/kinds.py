@@ -1,0 +1,175 @@
+"""The laboratory test kinds: each declared once, by one :func:`register` call.
+
+A kind says how its load case is built (a builder in :mod:`geodem.loadcases`,
+imported only when a load case is built), in which sense it loads, which
+metrics its analysis adds, what its report table compares with the paper
+(entries of ``geodem/data/paper.toml``), how its figure's axes read and what
+it is called. ``[test] kind``'s choices are :data:`KINDS`; the load cases,
+the analysis, the figures and the report look a kind up here instead of
+branching on its name, so a new kind (triaxial, crushing) is one more
+registration.
+
+Stdlib only (no numpy, numba or engines): ``geodem --help`` and the scene
+schema import it.
+"""
+import importlib
+from dataclasses import dataclass
+
+from .errors import GeodemError
+
+
+@dataclass(frozen=True)
+class ReportRow:
+    """One row of a test's table: ``metric`` (a result.json key) times ``scale``.
+
+    ``paper`` is the key of the paper.toml value it is compared with (read
+    through :mod:`geodem.paper`, scaled alike), or None where the paper
+    reports none.
+    """
+    label: str
+    metric: str
+    scale: float
+    paper: str | None = None
+
+
+@dataclass(frozen=True)
+class TestKind:
+    """Everything geodem knows about one kind of laboratory test.
+
+    Attributes
+    ----------
+    name : str
+        ``[test] kind`` and ``loadcase.json``'s ``kind``.
+    label : str
+        Human name (figure titles, ``geodem scene --doc``).
+    builder : str
+        ``"module:function"`` building the load case dict from
+        ``(specimen, scene.test)``.
+    loading_sign : float
+        +1 where the test loads in the contract's "positive in compression"
+        sense, -1 where it pulls: the analysis, the stop rule and the
+        figures negate stress and strain by it, so a peak is a maximum.
+    strain_is_material : bool
+        The history's strain is a strain of the material (not platen travel
+        over a diameter): E, Poisson's ratio, the initial stress and the
+        breakage strain exist.
+    metrics : tuple of str
+        Metrics the analysis adds for this kind (names of
+        :data:`geodem.analysis.stress_strain.EXTRA_METRICS`).
+    report_rows : tuple of ReportRow
+        The kind's rows of ``geodem run``'s table, before :data:`COMMON_ROWS`.
+    axis_labels : (str, str)
+        Strain and stress axis labels of the stress-strain figure.
+    """
+    __test__ = False   # a name pytest would otherwise try to collect
+
+    name: str
+    label: str
+    builder: str
+    loading_sign: float
+    strain_is_material: bool
+    metrics: tuple
+    report_rows: tuple
+    axis_labels: tuple
+
+    def build(self, specimen, test):
+        """The load case of ``test`` (a ``[test]`` section) for ``specimen``."""
+        module, func = self.builder.split(":")
+        return getattr(importlib.import_module(module), func)(specimen, test)
+
+    def table_rows(self):
+        """Every row of this kind's table: its own, then the common ones."""
+        return self.report_rows + COMMON_ROWS
+
+
+#: Rows every test's table ends with.
+COMMON_ROWS = (
+    # The bonds join the packing's contacts (section 2.2): the paper's bond
+    # coordination is its packing's coordination.
+    ReportRow("mean bond coordination", "mean_bond_coordination", 1,
+              "packing.mean_coordination_eq4"),
+    ReportRow("peak strain [%]", "peak_strain", 100),
+    ReportRow("wall time [s]", "wall_time_s", 1),
+)
+
+#: name -> TestKind, in registration order.
+KINDS = {}
+
+
+def register(kind):
+    """Add ``kind`` to :data:`KINDS`; a name registered twice is an error."""
+    if kind.name in KINDS:
+        raise GeodemError(f"test kind {kind.name!r} is registered twice")
+    KINDS[kind.name] = kind
+    return kind
+
+
+def get_kind(name):
+    """The registered kind ``name``; an unknown one is an error naming the known kinds."""
+    try:
+        return KINDS[name]
+    except KeyError:
+        raise GeodemError(f"unknown test kind {name!r} (known: {', '.join(KINDS)})") from None
+
+
+_E_PAPER = "uniaxial_compression.youngs_modulus"
+
+register(TestKind(
+    name="uniaxial_compression",
+    label="uniaxial compression",
+    builder="geodem.loadcases.uniaxial:uniaxial_compression",
+    loading_sign=1.0,
+    strain_is_material=True,
+    metrics=(),
+    report_rows=(
+        ReportRow("E [GPa]", "youngs_modulus_Pa", 1e-9, _E_PAPER),
+        ReportRow("C0 [MPa]", "peak_stress_Pa", 1e-6, "uniaxial_compression.peak_stress"),
+        ReportRow("breakage strain [%]", "breakage_strain", 100,
+                  "uniaxial_compression.breakage_strain"),
+        ReportRow("crack initiation [MPa]", "crack_initiation_stress_Pa", 1e-6),
+        ReportRow("compression breaks [%]", "compression_break_fraction", 100,
+                  "uniaxial_compression.compression_break_fraction"),
+    ),
+    axis_labels=("axial strain [%]", "axial stress [MPa]"),
+))
+
+register(TestKind(
+    name="direct_tension",
+    label="direct tension",
+    builder="geodem.loadcases.uniaxial:direct_tension",
+    loading_sign=-1.0,
+    strain_is_material=True,
+    metrics=("tensile_strength_Pa",),
+    report_rows=(
+        ReportRow("tensile strength [MPa]", "tensile_strength_Pa", 1e-6),
+        # The paper reports E in compression only; normal springs are as
+        # stiff in tension, so the same E is expected.
+        ReportRow("E [GPa]", "youngs_modulus_Pa", 1e-9, _E_PAPER),
+        ReportRow("compression breaks [%]", "compression_break_fraction", 100,
+                  "direct_tension.compression_break_fraction"),
+    ),
+    axis_labels=("axial tensile strain [%]", "axial tensile stress [MPa]"),
+))
+
+register(TestKind(
+    name="brazilian",
+    label="Brazilian test",
+    builder="geodem.loadcases.brazilian:brazilian",
+    loading_sign=1.0,
+    strain_is_material=False,
+    metrics=("tensile_strength_Pa",),
+    report_rows=(
+        ReportRow("T_B [MPa]", "tensile_strength_Pa", 1e-6, "brazilian.tensile_strength"),
+        ReportRow("compression breaks [%]", "compression_break_fraction", 100),
+    ),
+    axis_labels=("platen travel / D [%]", "2F / (pi D t) [MPa]"),
+))
+
+
+def kinds_doc():
+    """Lines listing the registered kinds (``geodem scene --doc``)."""
+    lines = ["# Test kinds ([test] kind = NAME)"]
+    width = max(len(k) for k in KINDS)
+    for k in KINDS.values():
+        lines.append(f"{k.name:<{width}}  {k.label}")
+    return lines
