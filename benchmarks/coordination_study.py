@@ -46,7 +46,7 @@ def scene(n, growth, extra, seed):
                "max_steps": 1_000_000}
     packing.update(extra)
     return scene_from_dict({"run": {"name": growth, "seed": seed},
-                            "material": {"youngs_modulus": "10 GPa"}, "packing": packing})
+                            "material": {"preset": "granite", "youngs_modulus": "10 GPa"}, "packing": packing})
 
 
 def at_overlaps(history):

@@ -94,11 +94,22 @@ def convert_value(full, value, m):
 
 
 def build_section(cls, name, table):
-    """Build the dataclass ``cls`` of section ``name`` from a TOML table."""
+    """Build the dataclass ``cls`` of section ``name`` from a TOML table.
+
+    Optional hooks of ``cls``: ``prepare(name, table)`` returns the table to
+    read (filled in from elsewhere, e.g. a material preset) before any check;
+    ``explain_required(name)`` adds to the error of a missing required key;
+    ``check(name)`` on the built section checks values against each other.
+    """
     if table is None:
         table = {}
     if not isinstance(table, dict):
         raise SceneError(name, f"must be a table, got {type(table).__name__}")
+    # A section may fill in values from elsewhere before they are checked
+    # (the material presets: geodem.scene.MaterialSection.prepare).
+    prepare = getattr(cls, "prepare", None)
+    if prepare is not None:
+        table = prepare(name, table)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     kwargs = {}
     for key, value in table.items():
@@ -110,7 +121,10 @@ def build_section(cls, name, table):
     for f in fields.values():
         if f.name not in kwargs and f.default is dataclasses.MISSING \
                 and f.default_factory is dataclasses.MISSING:
-            raise SceneError(f"{name}.{f.name}", "is required")
+            # A section may say where a required value can come from.
+            explain = getattr(cls, "explain_required", None)
+            raise SceneError(f"{name}.{f.name}", "is required"
+                             + (f": {explain(name)}" if explain is not None else ""))
     obj = cls(**kwargs)
     check = getattr(obj, "check", None)
     if check is not None:
@@ -141,8 +155,12 @@ def section_doc(cls, name):
             extra.append(f"unit: {m['kind']}")
         if m.get("choices"):
             extra.append("one of " + "/".join(m["choices"]))
-        default = f.default if f.default is not dataclasses.MISSING else (
-            f.default_factory() if f.default_factory is not dataclasses.MISSING else "required")
-        lines.append(f"  {f.name} = {default!r}   # {m.get('doc', '')}"
+        if f.default is not dataclasses.MISSING:
+            default = repr(f.default)
+        elif f.default_factory is not dataclasses.MISSING:
+            default = repr(f.default_factory())
+        else:
+            default = "(required)"
+        lines.append(f"  {f.name} = {default}   # {m.get('doc', '')}"
                      + (f" ({'; '.join(extra)})" if extra else ""))
     return lines

@@ -4,10 +4,12 @@ A scene file is TOML with one table per section. Every key is declared below
 with its unit and meaning; ``geodem scene --doc`` prints them all. Unknown
 keys, wrong units and impossible values raise :class:`SceneError` naming the
 key. Quantities may carry units (``"10 MPa"``, ``"2.5 mm"``); plain numbers are
-SI.
+SI. ``[material]`` names a preset of ``geodem/data/materials.toml``
+(``preset = "granite"``) or gives every value: material values have no
+defaults.
 """
 import math
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass
 
 try:
     import tomllib
@@ -15,6 +17,8 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from .errors import SceneError
+from .kinds import kinds_doc
+from .materials import materials_doc, required_material_hint, resolve_material
 from .params import build_section, param, section_doc, section_to_dict
 
 
@@ -24,13 +28,32 @@ class RunSection:
     seed: int = param(1, "seed of the one random generator of the scene", type=int, low=0)
 
 
-@dataclass(frozen=True)
+# No material value has a default: a scene names a preset (materials.toml)
+# or gives every value, so that a ballast scene that forgets R_mT is refused
+# instead of silently getting granite's.
+@dataclass(frozen=True, kw_only=True)
 class MaterialSection:
-    density: float = param(2650.0, "particle density", kind="density", low=0, low_open=True)
-    youngs_modulus: float = param(350e9, "E of Eq. 2 (bond and contact stiffness k = pi/2 E r_ij)",
-                                  kind="pressure", low=0, low_open=True)
-    friction: float = param(0.0, "Coulomb friction coefficient of unbonded contacts (0 = off)",
-                            low=0.0)
+    preset: str = param("", "a named material (geodem materials) that gives every key below "
+                            "the scene does not give itself; '' = none: give them all", type=str)
+    density: float = param(MISSING, "particle density", kind="density", low=0, low_open=True)
+    youngs_modulus: float = param(MISSING, "E of Eq. 2 (bond and contact stiffness "
+                                           "k = pi/2 E r_ij)", kind="pressure", low=0,
+                                  low_open=True)
+    tensile_strength: float = param(MISSING, "R_mT of Eq. 6 (tensile bond strength)",
+                                    kind="pressure", low=0, low_open=True)
+    compressive_strength: float = param(MISSING, "R_mC of Eq. 6 (compressive bond strength)",
+                                        kind="pressure", low=0, low_open=True)
+    friction: float = param(MISSING, "Coulomb friction coefficient of unbonded contacts "
+                                     "(0 = off, the paper's normal-only contacts)", low=0.0)
+
+    @classmethod
+    def prepare(cls, name, table):
+        """The scene's table with its preset's values where it gives none (see materials.py)."""
+        return resolve_material(name, table)
+
+    @classmethod
+    def explain_required(cls, name):
+        return required_material_hint(name)
 
 
 @dataclass(frozen=True)
@@ -197,7 +220,8 @@ def scene_from_dict(data, overrides=None):
             raise SceneError(name, f"unknown section (known: {', '.join(SECTIONS)})")
         kwargs[name] = build_section(SECTIONS[name], name, table)
     for name, cls in SECTIONS.items():
-        kwargs.setdefault(name, build_section(cls, name, {}))
+        if name not in kwargs:   # a section the scene leaves out: its defaults
+            kwargs[name] = build_section(cls, name, {})
     return Scene({name: kwargs[name] for name in SECTIONS})
 
 
@@ -250,8 +274,9 @@ def dump_scene(scene):
 
 
 def scene_doc():
-    """Documentation of every section and key."""
+    """Documentation of every section and key, the material presets and the test kinds."""
     lines = []
     for name, cls in SECTIONS.items():
         lines += section_doc(cls, name) + [""]
+    lines += materials_doc() + [""] + kinds_doc()
     return "\n".join(lines)

@@ -2,13 +2,24 @@
 
 Registered into :data:`geodem.scene.SECTIONS` by ``scene.py``; kept here so
 that the packing sections and the rock sections can grow independently.
+
+What is a material and what is the model: the values of the rock (density,
+E_b, the bond strengths R_mT and R_mC, friction) are ``[material]``'s and
+have no defaults (a scene names a preset or gives them). The values below
+that default to the paper's (clusters five times stiffer and unbreakable,
+a quarter of the particles free, progressive failure alpha = 1.5, b = 4;
+section 2.3) define the paper's *model* of a bonded rock: the paper keeps
+them for both of its materials and calibrates E_b, R_mT and R_mC on top of
+them, so they are defaults of the model, not of a material.
 """
 from dataclasses import dataclass
 
 from .errors import SceneError
+from .kinds import KINDS
 from .params import param
 
-TEST_KINDS = ("uniaxial_compression", "direct_tension", "brazilian")
+#: [bonds] keys of earlier scene files that are [material] keys now.
+MOVED_TO_MATERIAL = ("tensile_strength", "compressive_strength")
 
 
 @dataclass(frozen=True)
@@ -39,10 +50,16 @@ class BondsSection:
                                     "(internal stress)", choices=("IL0", "IL1"))
     tolerance: float = param(0.0, "bond pairs with gap < tolerance * r_ij (0: overlapping only)",
                              low=0.0, high=1.0)
-    tensile_strength: float = param(845e6, "R_mT of Eq. 6", kind="pressure", low=0,
-                                    low_open=True)
-    compressive_strength: float = param(2600e6, "R_mC of Eq. 6", kind="pressure", low=0,
-                                        low_open=True)
+
+    @classmethod
+    def prepare(cls, name, table):
+        """Refuse the bond strengths here: they are material values (``[material]``)."""
+        for key in MOVED_TO_MATERIAL:
+            if key in table:
+                raise SceneError(f"{name}.{key}", f"is a material value: give it as "
+                                 f"material.{key}, or name a material preset "
+                                 "(geodem materials lists them)")
+        return table
 
     def check(self, name):
         if self.rest_length == "IL1" and self.tolerance > 0:
@@ -58,11 +75,13 @@ class ClustersSection:
     enabled: bool = param(True, "build clusters by the 3-D stamp logic", type=bool)
     stamp_radius: tuple = param((1.5, 3.0), "[min, max] stamp radius over the mean particle "
                                 "radius (uniform)", low=0, low_open=True)
-    free_fraction: float = param(0.25, "target fraction of particles outside every cluster",
+    free_fraction: float = param(0.25, "target fraction of particles outside every cluster "
+                                       "(paper: about 1/4, section 2.3)",
                                  low=0.0, high=1.0, high_open=True)
-    stiffness_factor: float = param(5.0, "stiffness of intra-cluster bonds over Eq. 2",
-                                    low=0, low_open=True)
-    breakable: bool = param(False, "intra-cluster bonds may break (paper: no)", type=bool)
+    stiffness_factor: float = param(5.0, "stiffness of intra-cluster bonds over Eq. 2 "
+                                         "(paper: 5, section 2.3)", low=0, low_open=True)
+    breakable: bool = param(False, "intra-cluster bonds may break (paper: no, section 2.3)",
+                            type=bool)
     max_attempts: int = param(20000, "random stamp placements tried", type=int, low=1)
 
     def check(self, name):
@@ -72,15 +91,18 @@ class ClustersSection:
 
 @dataclass(frozen=True)
 class ProgressiveSection:
-    alpha: float = param(1.5, "alpha of Eq. 8 (0 = no progressive failure)", low=0.0)
-    b: float = param(4.0, "maximal exponent b of Eq. 8", low=0.0)
+    alpha: float = param(1.5, "alpha of Eq. 8 (0 = no progressive failure; paper: 1.5 with "
+                              "clusters, section 2.3)", low=0.0)
+    b: float = param(4.0, "maximal exponent b of Eq. 8 (paper: 4 with clusters, section 2.3)",
+                     low=0.0)
     variant: str = param("product", "Eq. 7 with the product or the (weaker) sum of bond counts",
                          choices=("product", "sum"))
 
 
 @dataclass(frozen=True)
 class LabTestSection:
-    kind: str = param("uniaxial_compression", "laboratory test", choices=TEST_KINDS)
+    kind: str = param("uniaxial_compression", "laboratory test (see the test kinds below)",
+                      choices=tuple(KINDS))
     axis: int = param(2, "loading axis (0, 1, 2) of prism/cylinder tests", type=int, low=0,
                       high=2)
     strain_rate: float = param(10.0, "axial strain rate (platen or frame speed / length)",

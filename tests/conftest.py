@@ -15,7 +15,7 @@ def small_packing_scene():
     """A scene dict for a quick packing (a few hundred particles)."""
     return {
         "run": {"name": "small", "seed": 3},
-        "material": {"youngs_modulus": "10 GPa"},
+        "material": {"preset": "granite", "youngs_modulus": "10 GPa"},
         "packing": {"n_particles": 300, "size": ["8 mm", "8 mm", "8 mm"],
                     "record_interval": 500, "max_steps": 200000},
     }

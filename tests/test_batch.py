@@ -17,7 +17,7 @@ def scene(small_rock_scene):
 
 def test_interrupted_batch_does_not_repeat_finished_jobs(tmp_path, scene):
     table = tmp_path / "table.csv"
-    table.write_text("name,bonds.tensile_strength,progressive.alpha\n"
+    table.write_text("name,material.tensile_strength,progressive.alpha\n"
                      "weak,600 MPa,0\nstrong,900 MPa,1.5\n")
     out = tmp_path / "batch"
     rows = run_batch(scene, table, out, "reference", jobs=2, quiet=True)
@@ -34,7 +34,7 @@ def test_interrupted_batch_does_not_repeat_finished_jobs(tmp_path, scene):
     with open(out / "summary.csv") as fh:
         summary = list(csv.DictReader(fh))
     assert [s["job"] for s in summary] == ["weak", "strong"]
-    assert summary[0]["bonds.tensile_strength"] == "600 MPa"
+    assert summary[0]["material.tensile_strength"] == "600 MPa"
     for s in summary:
         assert float(s["max_stress_Pa"]) > 0 and s["engine"] == "reference"
         assert s["job_status"].startswith("done") and s["status"] in ("ok", "no_failure")
@@ -43,7 +43,7 @@ def test_interrupted_batch_does_not_repeat_finished_jobs(tmp_path, scene):
 
 def test_table_names_are_checked(tmp_path):
     t = tmp_path / "t.csv"
-    t.write_text("name,bonds.tensile_strength\n../evil,1 MPa\n")
+    t.write_text("name,material.tensile_strength\n../evil,1 MPa\n")
     with pytest.raises(SceneError):
         read_table(t)
     t.write_text("bad_column\n1\n")
@@ -54,7 +54,7 @@ def test_table_names_are_checked(tmp_path):
 def test_export_yade_table(tmp_path, scene):
     from geodem.batch import export_yade_table
     table = tmp_path / "table.csv"
-    table.write_text("name,bonds.tensile_strength\na,600 MPa\n")
+    table.write_text("name,material.tensile_strength\na,600 MPa\n")
     path = export_yade_table(scene, table, tmp_path / "yb")
     lines = path.read_text().splitlines()
     assert lines[0] == "description runDir"

@@ -58,11 +58,12 @@ def test_a_bonded_run_is_bit_identical_for_one_and_two_threads(tmp_path):
     def scene(threads):
         return scene_from_dict({
             "run": {"name": "det", "seed": 5}, "solver": {"threads": threads},
+            # weak bonds, so that the short run breaks some of them
+            "material": {"preset": "granite", "tensile_strength": "150 MPa",
+                         "compressive_strength": "450 MPa"},
             "packing": {"n_particles": 300, "size": ["6 mm", "6 mm", "12 mm"],
                         "record_interval": 500, "relax_tolerance": 1e-3},
-            # weak bonds, so that the short run breaks some of them
-            "bonds": {"tolerance": 0.03, "tensile_strength": "150 MPa",
-                      "compressive_strength": "450 MPa"},
+            "bonds": {"tolerance": 0.03},
             "test": {"strain_rate": 50.0, "max_strain": 0.004, "record_interval": 100,
                      "settle_steps": 0, "vtk_strains": []}})
 

@@ -30,7 +30,8 @@ def _grown_box(n=300, seed=0):
     from geodem.construct.domain import domain_walls
     from geodem.construct.packing import contact_time, initial_state
     from geodem.scene import scene_from_dict
-    sc = scene_from_dict({"run": {"seed": seed}, "material": {"youngs_modulus": "10 GPa"},
+    sc = scene_from_dict({"run": {"seed": seed},
+                          "material": {"preset": "granite", "youngs_modulus": "10 GPa"},
                           "packing": {"n_particles": n, "size": ["8 mm", "8 mm", "8 mm"]}})
     geometry, pos, rad = initial_state(sc, np.random.default_rng(seed))
     sim = Simulation(pos, rad, RHO, 10e9, walls=domain_walls(geometry, 0.1), damping="local",
@@ -93,7 +94,8 @@ def test_fire_refuses_friction_and_growth():
 def test_pack_with_friction_and_fire_names_the_field(small_packing_scene):
     from geodem.construct.packing import pack
     from geodem.scene import scene_from_dict
-    d = dict(small_packing_scene, material={"youngs_modulus": "10 GPa", "friction": 0.3})
+    d = dict(small_packing_scene, material={"preset": "granite", "youngs_modulus": "10 GPa",
+                                            "friction": 0.3})
     sc = scene_from_dict(d)
     with pytest.raises(SceneError, match="packing.relax_method"):
         pack(sc, progress=False)

@@ -12,6 +12,7 @@ from geodem.scene import dump_scene, scene_from_dict
 
 SMALL = {
     "run": {"name": "small_rock", "seed": 2},
+    "material": {"preset": "granite"},
     "solver": {"threads": 1},
     "packing": {"n_particles": 250, "size": ["6 mm", "6 mm", "12 mm"], "record_interval": 500,
                 "relax_tolerance": 1e-3},

@@ -110,7 +110,8 @@ def test_unstable_time_step_raises(small_packing_scene):
 
 def test_cli_pack_and_info(tmp_path, small_packing_scene):
     scene = tmp_path / "s.toml"
-    scene.write_text('[material]\nyoungs_modulus = "10 GPa"\n[packing]\nn_particles = 300\n'
+    scene.write_text('[material]\npreset = "granite"\nyoungs_modulus = "10 GPa"\n'
+                     '[packing]\nn_particles = 300\n'
                      'size = ["8 mm", "8 mm", "8 mm"]\nrecord_interval = 500\n')
     out = tmp_path / "out" / "p.npz"
     r = run_cli("pack", scene, "-o", out, "--quiet", "--set", "packing.growth=standard")

@@ -63,7 +63,7 @@ def test_a_bonded_source_takes_the_scenes_bond_properties(bonded, tmp_path):
     scene, run = bonded
     src = f'specimen.source="{run / "specimen.npz"}"'
     base = json.loads((run / "result.json").read_text())
-    weak = _run(scene, tmp_path / "weak", src, 'bonds.tensile_strength="300 MPa"')
+    weak = _run(scene, tmp_path / "weak", src, 'material.tensile_strength="300 MPa"')
     assert weak["peak_stress_Pa"] < 0.8 * base["peak_stress_Pa"]
     sp = Specimen.load(tmp_path / "weak" / "specimen.npz")
     orig = Specimen.load(run / "specimen.npz")
@@ -105,7 +105,8 @@ def test_rebond_keeps_the_sources_shape(bonded, tmp_path):
 def test_il1_with_gap_bonds_is_refused():
     from geodem.scene import scene_from_dict
     with pytest.raises(SceneError, match="bonds.tolerance"):
-        scene_from_dict({"bonds": {"rest_length": "IL1", "tolerance": 0.03}})
+        scene_from_dict({"material": {"preset": "granite"},
+                         "bonds": {"rest_length": "IL1", "tolerance": 0.03}})
 
 
 def test_bonds_beyond_their_strength_at_t0_are_counted():
@@ -123,7 +124,7 @@ def test_bonds_beyond_their_strength_at_t0_are_counted():
 def test_a_specimen_that_does_not_fail_is_no_result(bonded, tmp_path, capsys):
     scene, run = bonded
     m = _run(scene, tmp_path / "r", f'specimen.source="{run / "specimen.npz"}"',
-             'bonds.tensile_strength="20 GPa"', 'bonds.compressive_strength="60 GPa"',
+             'material.tensile_strength="20 GPa"', 'material.compressive_strength="60 GPa"',
              "test.max_strain=0.002", "test.strain_rate=5", expect=EXIT_NO_RESULT)
     assert m["status"] == "no_failure" and m["peak_stress_Pa"] is None
     assert m["breakage_strain"] is None and m["max_stress_Pa"] > 0

@@ -4,6 +4,9 @@ from geodem.errors import SceneError
 from geodem.scene import dump_scene, load_scene, parse_set, scene_from_dict
 from geodem.units import parse_quantity
 
+#: The [material] every scene needs (no material value has a default).
+GRANITE = {"material": {"preset": "granite"}}
+
 
 @pytest.mark.parametrize("section,key,value,fragment", [
     ("packing", "half_width", 0.5, "< 0.5"),
@@ -41,7 +44,7 @@ def test_unreachable_porosity_target():
     with pytest.raises(SceneError, match="cannot be met"):
         scene_from_dict({"packing": {"stop": "porosity", "target_porosity": 0.8,
                                      "start_fraction": 0.3}})
-    scene_from_dict({"packing": {"stop": "porosity", "target_porosity": 0.38}})
+    scene_from_dict({**GRANITE, "packing": {"stop": "porosity", "target_porosity": 0.38}})
 
 
 def test_table_distribution_needs_a_valid_table():
@@ -58,7 +61,8 @@ def test_unknown_section():
 
 
 def test_units_convert_once_to_si():
-    s = scene_from_dict({"material": {"youngs_modulus": "350 GPa", "density": "2.65 g/cm^3"},
+    s = scene_from_dict({"material": {"preset": "ballast", "youngs_modulus": "350 GPa",
+                                      "density": "2.65 g/cm^3"},
                          "packing": {"size": ["20 mm", "2 cm", 0.04],
                                      "target_pressure": "10 MPa"}})
     assert s.material.youngs_modulus == pytest.approx(350e9)
@@ -72,7 +76,7 @@ def test_units_convert_once_to_si():
 def test_set_overrides_any_value():
     o = parse_set(["packing.c_hat=6", "packing.growth=standard", "material.youngs_modulus=10 GPa",
                    'packing.size=["1 cm", "1 cm", "2 cm"]'])
-    s = scene_from_dict({"packing": {"c_hat": 8}}, o)
+    s = scene_from_dict({**GRANITE, "packing": {"c_hat": 8}}, o)
     assert s.packing.c_hat == 6
     assert s.packing.growth == "standard"
     assert s.material.youngs_modulus == 10e9
@@ -80,11 +84,12 @@ def test_set_overrides_any_value():
     with pytest.raises(SceneError, match="section.key=value"):
         parse_set(["packing.c_hat"])
     with pytest.raises(SceneError, match="packing.bogus"):
-        scene_from_dict({}, parse_set(["packing.bogus=1"]))
+        scene_from_dict(GRANITE, parse_set(["packing.bogus=1"]))
 
 
 def test_dump_and_load_round_trip(tmp_path):
-    s = scene_from_dict({"packing": {"c_hat": 7.5, "growth": "standard",
+    s = scene_from_dict({**GRANITE,
+                         "packing": {"c_hat": 7.5, "growth": "standard",
                                      "size": ["10 mm", "10 mm", "20 mm"]},
                          "run": {"name": 'quote " and \\ backslash'}})
     p = tmp_path / "s.toml"

@@ -72,9 +72,9 @@ def shaped_particles(scene, packing):
 
 def _bonds_of(scene, particles, cluster, pairs=None):
     """Eq. 2/5/6 bonds of ``scene`` on ``particles`` (on ``pairs`` if given)."""
-    cl, bo = scene.clusters, scene.bonds
-    return make_bonds(particles.pos, particles.radius, scene.material.youngs_modulus,
-                      bo.tensile_strength, bo.compressive_strength, bo.rest_length,
+    cl, bo, mat = scene.clusters, scene.bonds, scene.material
+    return make_bonds(particles.pos, particles.radius, mat.youngs_modulus,
+                      mat.tensile_strength, mat.compressive_strength, bo.rest_length,
                       bo.tolerance, cluster, cl.stiffness_factor, cl.breakable, pairs=pairs)
 
 

@@ -1,0 +1,125 @@
+"""Material presets: named, cited, overridable; no material value is a silent default."""
+import dataclasses
+import re
+
+import pytest
+
+from geodem.cli import main
+from geodem.errors import SceneError
+from geodem.materials import material_presets
+from geodem.scene import MaterialSection, dump_scene, load_scene, parse_set, scene_from_dict
+
+from tests.conftest import EXAMPLES
+
+MATERIAL_KEYS = [f.name for f in dataclasses.fields(MaterialSection) if f.name != "preset"]
+#: Every value of the paper must say where in it: a section, table, figure or equation.
+CITATION = re.compile(r"\b(section \d|Table \d|Fig\. \d|Eq\. \d)")
+
+
+def full_granite(**over):
+    """Every material value given, without a preset."""
+    return {"density": "2650 kg/m^3", "youngs_modulus": "350 GPa",
+            "tensile_strength": "845 MPa", "compressive_strength": "2600 MPa",
+            "friction": 0.0, **over}
+
+
+@pytest.mark.parametrize("name,E,rmt,rmc", [("granite", 350e9, 845e6, 2600e6),
+                                            ("ballast", 700e9, 1300e6, 4000e6)])
+def test_presets_load_with_the_papers_values(name, E, rmt, rmc):
+    m = scene_from_dict({"material": {"preset": name}}).material
+    assert (m.preset, m.youngs_modulus, m.tensile_strength, m.compressive_strength) == \
+        (name, E, rmt, rmc)
+    assert m.density == 2650.0 and m.friction == 0.0
+
+
+def test_every_preset_gives_every_material_value_and_cites_it():
+    presets = material_presets()
+    assert list(presets) == ["granite", "ballast"]
+    for p in presets.values():
+        assert sorted(p.values) == sorted(MATERIAL_KEYS), p.name
+        assert p.description.strip()
+        for key, pv in p.values.items():
+            if pv.own_choice:
+                assert len(pv.cite) > 20, (p.name, key)   # says why
+            else:
+                assert CITATION.search(pv.cite), (p.name, key, pv.cite)
+
+
+def test_no_material_value_has_a_schema_default():
+    for f in dataclasses.fields(MaterialSection):
+        if f.name != "preset":
+            assert f.default is dataclasses.MISSING, f.name
+            assert f.default_factory is dataclasses.MISSING, f.name
+
+
+def test_a_scene_overrides_one_value_of_its_preset():
+    m = scene_from_dict({"material": {"preset": "granite", "youngs_modulus": "300 GPa"}}).material
+    assert m.youngs_modulus == 300e9
+    assert (m.tensile_strength, m.compressive_strength, m.density) == (845e6, 2600e6, 2650.0)
+    # --set the preset of a scene file: the new preset's values, the file's overrides kept
+    s = load_scene(EXAMPLES / "granite_ucs.toml", parse_set(["material.preset=ballast",
+                                                             "material.friction=0.2"]))
+    assert (s.material.youngs_modulus, s.material.friction) == (700e9, 0.2)
+
+
+def test_all_values_without_a_preset_are_accepted():
+    m = scene_from_dict({"material": full_granite()}).material
+    assert m.preset == "" and m.tensile_strength == 845e6
+
+
+@pytest.mark.parametrize("missing", MATERIAL_KEYS)
+def test_without_a_preset_a_missing_value_is_named_with_the_presets(missing):
+    table = {k: v for k, v in full_granite().items() if k != missing}
+    with pytest.raises(SceneError) as err:
+        scene_from_dict({"material": table})
+    assert err.value.key == f"material.{missing}"
+    assert "is required" in str(err.value)
+    assert "granite" in str(err.value) and "ballast" in str(err.value)
+
+
+def test_a_scene_without_material_is_refused_not_granite():
+    with pytest.raises(SceneError, match=r"material\.density: is required.*granite, ballast"):
+        scene_from_dict({"packing": {"n_particles": 100}})
+
+
+def test_an_unknown_preset_lists_the_presets():
+    with pytest.raises(SceneError) as err:
+        scene_from_dict({"material": {"preset": "basalt"}})
+    assert err.value.key == "material.preset"
+    assert "'basalt'" in str(err.value) and "granite, ballast" in str(err.value)
+
+
+def test_a_bad_value_is_named_before_missing_ones():
+    with pytest.raises(SceneError, match=r"material\.youngs_modulus: unit 'mm'"):
+        scene_from_dict({"material": {"youngs_modulus": "3 mm"}})
+
+
+@pytest.mark.parametrize("key", ["tensile_strength", "compressive_strength"])
+def test_bond_strengths_under_bonds_point_to_material(key):
+    with pytest.raises(SceneError) as err:
+        scene_from_dict({"material": {"preset": "granite"}, "bonds": {key: "1 MPa"}})
+    assert err.value.key == f"bonds.{key}" and f"material.{key}" in str(err.value)
+
+
+def test_dumped_scene_reloads_to_the_same_material(tmp_path):
+    s = scene_from_dict({"material": {"preset": "ballast", "tensile_strength": "1 GPa"}})
+    p = tmp_path / "s.toml"
+    p.write_text(dump_scene(s))
+    assert load_scene(p) == s and "preset = \"ballast\"" in p.read_text()
+
+
+def test_every_example_names_the_granite_preset():
+    granite = scene_from_dict({"material": {"preset": "granite"}}).material
+    for path in sorted(EXAMPLES.glob("*.toml")):
+        assert load_scene(path).material == granite, path.name
+
+
+def test_cli_lists_the_presets(capsys):
+    assert main(["materials"]) == 0
+    out = capsys.readouterr().out
+    assert "granite:" in out and "ballast:" in out and '"700 GPa"' in out
+    assert "section 4.2" in out and "geodem's own choice" in out
+    assert main(["scene", "--doc"]) == 0
+    doc = capsys.readouterr().out
+    assert "Material presets" in doc and '"1300 MPa"' in doc
+    assert "density = (required)" in doc and "uniaxial_compression" in doc
