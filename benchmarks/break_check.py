@@ -9,15 +9,17 @@ steps, break checks done, and YADE loop time per setting.
     python benchmarks/break_check.py [--scene examples/granite_ucs.toml] [--set KEY=VALUE ...] [-o DIR]
 """
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
 
 from geodem.engines import base, reference, yade
+from geodem.runtime import contract as C
 
-SETTINGS = {"every_1": {"mode": "every", "interval": 1},
-            "every_10": {"mode": "every", "interval": 10},
-            "every_100": {"mode": "every", "interval": 100},
+SETTINGS = {"every_1": {"mode": "every", "interval": 1, "near_fraction": 0.9},
+            "every_10": {"mode": "every", "interval": 10, "near_fraction": 0.9},
+            "every_100": {"mode": "every", "interval": 100, "near_fraction": 0.9},
             "adaptive_10": {"mode": "adaptive", "interval": 10, "near_fraction": 0.9}}
 
 
@@ -46,12 +48,12 @@ def main(argv=None):
     out["runs"]["reference_every_1"] = {k: res.metrics.get(k) for k in keys}
     out["runs"]["reference_every_1"]["wall_time_s"] = res.metrics["wall_time_s"]
     for name in args.only:
-        pr = dict(params, break_check=SETTINGS[name])
+        pr = dataclasses.replace(params, break_check=C.BreakCheck(**SETTINGS[name]))
         rd = yade.write(sp, lc, pr, Path(args.output) / f"yade_{name}")
         r = yade.run(rd)
-        st = r.extra["status"]
         row = {k: r.metrics.get(k) for k in keys}
-        row.update(break_checks=st["break_checks"], loop_wall_time_s=st["loop_wall_time_s"])
+        row.update(break_checks=r.status.break_checks,
+                   loop_wall_time_s=r.status.loop_wall_time_s)
         out["runs"][f"yade_{name}"] = row
         print(name, json.dumps(row), file=sys.stderr)
     print(json.dumps(out, indent=2))

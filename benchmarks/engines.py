@@ -23,6 +23,7 @@ from pathlib import Path
 from geodem.construct.lattice import E, lattice_specimen
 from geodem.engines import base, reference, yade
 from geodem.loadcases import uniaxial_compression
+from geodem.runtime import contract as C
 
 CELLS = {1000: (5, 5, 10), 5000: (10, 10, 12), 20000: (14, 14, 25)}
 
@@ -38,12 +39,15 @@ def section(steps):
 
 
 def params(sp, breakage):
-    return {"material": {"density": 2650.0, "youngs_modulus": E, "friction": 0.0},
-            "damping": {"kind": "local", "coefficient": 0.7},
-            "timestep_s": base.stable_timestep(sp, E, 1.0, 0.2),
-            "progressive": {"alpha": 1.5, "b": 4.0, "variant": "product"},
-            "break_check": breakage,
-            "solver": {"threads": 1}}
+    return C.Params(
+        schema=C.SCHEMA_VERSION,
+        material=C.Material(density=2650.0, youngs_modulus=E, friction=0.0),
+        damping=C.Damping(kind="local", coefficient=0.7),
+        timestep_s=base.stable_timestep(sp, E, 1.0, 0.2),
+        progressive=C.Progressive(alpha=1.5, b=4.0, variant="product"),
+        break_check=C.BreakCheck(**breakage),
+        solver=C.SolverSettings(timestep_safety=0.2, skin=0.3, check_interval=100,
+                                max_overlap=0.5, threads=1))
 
 
 def time_reference(sp, lc, pr, steps):
@@ -56,8 +60,7 @@ def time_reference(sp, lc, pr, steps):
 
 def time_yade(sp, lc, pr, steps, run_dir):
     yade.write(sp, lc, pr, run_dir)
-    yade.run(run_dir)
-    return base.read_json(Path(run_dir) / yade.STATUS_FILE)["loop_wall_time_s"]
+    return yade.run(run_dir).status.loop_wall_time_s
 
 
 def main(argv=None):
@@ -68,8 +71,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     out = {"steps": args.steps, "threads": 1, "machine_cpus": os.cpu_count(), "sizes": {}}
-    settings = {"off": {"mode": "none", "interval": 0},
-                "every_1": {"mode": "every", "interval": 1},
+    settings = {"off": {"mode": "none", "interval": 1, "near_fraction": 0.9},
+                "every_1": {"mode": "every", "interval": 1, "near_fraction": 0.9},
                 "adaptive_10": {"mode": "adaptive", "interval": 10, "near_fraction": 0.9}}
     for n in args.sizes:
         cells = CELLS.get(n) or (max(2, round((n / 4) ** (1 / 3))),) * 3
@@ -79,7 +82,7 @@ def main(argv=None):
         N = len(sp.particles)
         for name, bc in settings.items():
             pr = params(sp, bc)
-            ref_bc = dict(bc, mode="every") if bc["mode"] != "every" else bc
+            ref_bc = dict(bc, mode="every") if bc["mode"] == "adaptive" else bc
             if name == "adaptive_10":
                 t_ref = None            # the reference checks at a fixed period only
             else:

@@ -260,8 +260,9 @@ def export_yade_table(scene_path, table, out_dir):
     Returns the path of ``yade_batch_table.txt``. The table has the columns
     ``description`` and ``runDir`` (a repr()-quoted string: yade-batch
     evals table values); ``yade_batch_driver.py`` beside it runs one row.
-    A directory run this way ends with ``yade_status.json``;
-    :func:`geodem.engines.yade.finish` then writes its result.json.
+    A directory run this way ends with ``status.json``; ``geodem finish
+    RUN_DIR`` (:func:`geodem.engines.interface.finish_executed`) then writes
+    its result.json.
     """
     from .engines import base, yade
     from .loadcases import loadcase_from_scene

@@ -153,6 +153,29 @@ def cmd_materials(args):
     return 0
 
 
+def cmd_engines(args):
+    import json as _json
+
+    from .engines import engine_table
+    rows = engine_table()
+    if args.json:
+        print(_json.dumps(rows, indent=2))
+        return 0
+    for r in rows:
+        state = f"available, {r['version']}" if r["available"] else "not available"
+        print(f"{r['engine']:10s} {state}")
+        print(f"{'':10s} {r['details']}" + (f" ({r['executable']})" if r["executable"] else ""))
+    return 0
+
+
+def cmd_finish(args):
+    from .engines.interface import finish_executed
+    from .report.tests import write_figures
+    res = finish_executed(args.run_dir, before_result=write_figures)
+    print(f"result: {Path(args.run_dir) / 'result.json'} ({res.metrics['status']})")
+    return 0
+
+
 INFO_HELP = """Conventions: mean_coordination = 2 x particle-particle contacts / N;
 mean_coordination_with_walls adds wall contacts; mean_coordination_interior
 counts particles more than 3 mean radii from every wall that are not rattlers
@@ -258,6 +281,9 @@ def build_parser():
     p.add_argument("run_dir", type=Path)
     p.set_defaults(func=cmd_finish)
 
+    p = sub.add_parser("engines", help="each engine: available here, its version, or why not")
+    p.add_argument("--json", action="store_true", help="print the table as JSON")
+    p.set_defaults(func=cmd_engines)
     return parser
 
 

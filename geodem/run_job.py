@@ -15,7 +15,7 @@ from .scene import dump_scene
 #: any thread count, see tests/test_determinism.py).
 BUILD_SECTIONS = ("run", "material", "solver", "packing", "specimen", "bonds", "clusters")
 #: The code that builds a specimen: a change in it changes the specimen.
-_BUILD_CODE = ("construct", "solver", "geometry.py", "model.py", "analysis/packing.py")
+_BUILD_CODE = ("construct", "solver", "geometry", "model.py", "analysis/packing.py")
 
 
 def _code_hash():
@@ -120,6 +120,7 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
     strength at t = 0, too few particles); result.json holds the same.
     """
     from .engines import base, get_engine
+    from .engines.interface import run_engine
     from .loadcases import loadcase_from_scene
     from .report.tests import write_figures
     eng = get_engine(engine)
@@ -133,11 +134,8 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
         for w in specimen.info.get("warnings", []):
             notify(f"warning: {w}")
     params = base.params_from_scene(scene, specimen, loadcase)
-    eng.write(specimen, loadcase, params, run_dir, scene_text=scene_as_used(scene, specimen))
-
-    def figures(rd, metrics):
-        write_figures(rd, metrics)
-
-    res = eng.run(run_dir, progress=progress, before_result=figures)
+    res = run_engine(eng, specimen, loadcase, params, run_dir,
+                     scene_text=scene_as_used(scene, specimen), progress=progress,
+                     before_result=write_figures)
     res.extra["specimen_cached"] = cached
     return res, res.metrics

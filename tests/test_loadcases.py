@@ -1,4 +1,5 @@
 """Load cases, the run directory contract and the reference engine on a small specimen."""
+import dataclasses
 import json
 
 import numpy as np
@@ -6,8 +7,10 @@ import pytest
 
 from geodem.construct.specimen import build_specimen
 from geodem.engines import base, reference
-from geodem.errors import SceneError, UnstableRun
+from geodem.errors import ParseError, SceneError, UnstableRun
+from geodem.geometry import Cylinder, Disc
 from geodem.loadcases import loadcase_from_scene
+from geodem.runtime import contract
 from geodem.scene import dump_scene, scene_from_dict
 
 SMALL = {
@@ -55,31 +58,31 @@ def test_specimen_reports_bonds_and_clusters(specimen):
 def test_uniaxial_loadcase_follows_the_contract(specimen):
     sc = _scene()
     lc = loadcase_from_scene(sc, specimen)
-    assert lc["kind"] == "uniaxial_compression" and lc["axis"] == 2
-    bottom, top = (np.array(g["particles"]) for g in lc["groups"])
+    assert lc.kind == "uniaxial_compression" and lc.axis == 2 and lc.sign == 1.0
+    bottom, top = (np.array(g.particles) for g in lc.groups)
     z = specimen.particles.pos[:, 2]
     d = 2 * specimen.particles.radius.mean()
     assert z[bottom].max() < d and z[top].min() > 12e-3 - d
-    v = lc["groups"][1]["velocity"]
-    assert v[2] == pytest.approx(-50.0 * lc["measure"]["length_m"])
-    assert lc["measure"]["area_m2"] == pytest.approx(36e-6)
+    v = lc.groups[1].velocity
+    assert v[2] == pytest.approx(-50.0 * lc.measure.length_m)
+    assert lc.measure.area_m2 == pytest.approx(36e-6)
     t = loadcase_from_scene(_scene(test={"kind": "direct_tension"}), specimen)
-    assert t["groups"][1]["velocity"][2] == pytest.approx(-v[2])
-    json.dumps(lc)
+    assert t.groups[1].velocity[2] == pytest.approx(-v[2]) and t.sign == -1.0
+    assert type(lc).from_dict(json.loads(json.dumps(lc.to_dict()))) == lc
 
 
 def test_brazilian_needs_a_disc_and_sets_tb_area():
     sc = _scene(packing={"domain": "cylinder", "size": ["10 mm", "4 mm"]},
                 specimen={"shape": "disc"}, test={"kind": "brazilian"})
     sp = build_specimen(sc)
-    assert sp.geometry["shape"] == "disc"
+    assert isinstance(sp.geometry, Disc)
     # turned: the disc axis is x, so the x extent is the thickness
     assert np.ptp(sp.particles.pos[:, 0]) < 4e-3 < np.ptp(sp.particles.pos[:, 2])
     lc = loadcase_from_scene(sc, sp)
-    assert lc["measure"]["area_m2"] == pytest.approx(np.pi * 10e-3 * 4e-3 / 2)
-    lo, hi = lc["platens"]
-    assert lo["normal"] == [0, 0, 1.0] and hi["normal"] == [0, 0, -1.0]
-    assert hi["velocity"][2] < 0
+    assert lc.measure.area_m2 == pytest.approx(np.pi * 10e-3 * 4e-3 / 2)
+    lo, hi = lc.plates
+    assert lo.normal == (0, 0, 1.0) and hi.normal == (0, 0, -1.0)
+    assert hi.velocity[2] < 0 and lc.measure.lateral_axes == (1,)
     with pytest.raises(SceneError, match="specimen.shape"):
         loadcase_from_scene(_scene(test={"kind": "brazilian"}), build_specimen(_scene()))
 
@@ -88,8 +91,8 @@ def test_cut_from_a_larger_packing():
     sc = _scene(specimen={"shape": "cylinder", "cut": True, "cut_size": ["5 mm", "10 mm"]})
     sp = build_specimen(sc)
     g = sp.geometry
-    assert g["shape"] == "cylinder"
-    rel = sp.particles.pos - np.asarray(g["origin"])
+    assert isinstance(g, Cylinder) and g.axis == 2
+    rel = sp.particles.pos - np.asarray(g.base_centre)
     assert np.all(np.hypot(rel[:, 0], rel[:, 1]) <= 2.5e-3 + 1e-12)
     assert 0 < len(sp.particles) < 250
     with pytest.raises(SceneError, match="specimen.cut_size"):
@@ -127,15 +130,17 @@ def test_interrupted_run_leaves_history_and_no_result(tmp_path, specimen):
     _write(tmp_path, specimen)
     rows = []
 
-    def stop_after_three(sim, row):
+    def stop_after_three(row, strain):
         rows.append(row)
         if len(rows) == 3:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        reference.run(tmp_path, callback=stop_after_three)
+        reference.run(tmp_path, on_row=stop_after_three)
     assert not (tmp_path / "result.json").exists()
-    res = reference.parse(tmp_path)
+    with pytest.raises(ParseError, match="did not finish"):
+        reference.parse(tmp_path)
+    res = base.parse_run_dir(tmp_path)
     assert not res.finished and res.metrics is None
     assert len(res.history) == 3
     assert res.history["step"].tolist() == [r["step"] for r in rows]
@@ -143,8 +148,7 @@ def test_interrupted_run_leaves_history_and_no_result(tmp_path, specimen):
 
 def test_unstable_run_raises_and_writes_no_result(tmp_path, specimen):
     lc, pr = _write(tmp_path, specimen)
-    pr["timestep_s"] *= 30.0
-    base.write_json(tmp_path / "params.json", pr)
+    contract.write(str(tmp_path), dataclasses.replace(pr, timestep_s=pr.timestep_s * 30.0))
     with pytest.raises(UnstableRun):
         reference.run(tmp_path, vtk=False)
     assert not (tmp_path / "result.json").exists()

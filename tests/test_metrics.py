@@ -1,5 +1,7 @@
 """Stress-strain metrics on synthetic histories: the peak, the quasi-static check, the status,
 Poisson's ratio, and the analysis settings contract (no solver needed)."""
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -132,41 +134,32 @@ def test_each_kind_gets_the_metrics_it_declares(kind):
         assert m["breakage_strain"] is None and m["initial_stress_Pa"] is None
 
 
-def test_analysis_settings_fail_loudly():
-    lc = {"analysis": {"modulus_window": [0.1, 0.5], "crack_initiation_fraction": 0.005,
-                       "dynamic_ratio": 1e-2, "quasi_static_limit": 1e-3, "vtk_strains": []},
-          "stop": {"drop_fraction": 0.5}}
+def test_analysis_settings_come_from_the_typed_load_case():
+    from .test_contract import loadcase
+    lc = loadcase()
+    lc = dataclasses.replace(lc, analysis=dataclasses.replace(lc.analysis,
+                                                              quasi_static_limit=1e-3))
     assert Analysis.from_loadcase(lc) == SETTINGS
-    bad = {"analysis": dict(lc["analysis"], peak_window=5e-5), "stop": lc["stop"]}
-    with pytest.raises(ParseError, match="unknown.*peak_window"):
-        Analysis.from_loadcase(bad)
-    missing = {"analysis": {k: v for k, v in lc["analysis"].items() if k != "dynamic_ratio"},
-               "stop": lc["stop"]}
-    with pytest.raises(ParseError, match="missing.*dynamic_ratio"):
-        Analysis.from_loadcase(missing)
-    with pytest.raises(ParseError, match="drop_fraction"):
-        Analysis.from_loadcase({"analysis": lc["analysis"], "stop": {}})
 
 
 def test_the_run_directory_doc_lists_the_history_columns():
     from geodem.engines.base import HISTORY_COLUMNS
     from .conftest import ROOT
     doc = (ROOT / "docs" / "run_directory.md").read_text()
-    assert f"columns: `{', '.join(HISTORY_COLUMNS)}`" in doc
+    assert all(f"`{c}" in doc for c in HISTORY_COLUMNS)
 
 
 def test_the_stop_rule_ignores_the_impact_spike():
     """It stops once the stress falls below drop x the quasi-static peak, not the spike's."""
     from geodem.runtime.stop import StopRule
     e, s, ke, br = brittle(spike=3.0)
-    rule = StopRule({"max_strain": 0.01, "drop_fraction": 0.5, "min_strain_after_peak": 0.0,
-                     "max_steps": 10 ** 6, "require_breaks": True}, 1e-2, VOLUME, 5)
+    from geodem.runtime.contract import Stop
+    rule = StopRule(Stop(max_strain=0.01, drop_fraction=0.5, min_strain_after_peak=0.0,
+                         max_steps=10 ** 6, require_breaks=True), 1e-2, VOLUME, 5)
     reasons = [rule.update(*row) for row in zip(e, s, ke, br)]
     k = next(i for i, r in enumerate(reasons) if r)
     assert reasons[k] == "stress_drop" and rule.peak == pytest.approx(E * 0.003)
     assert s[k] < 0.5 * E * 0.003 and s[k - 1] >= 0.5 * E * 0.003
-    with pytest.raises(KeyError, match="require_breaks"):
-        StopRule({"max_strain": 1.0}, 1e-2, VOLUME, 1)
 
 
 def test_the_frames_start_jolt_shifts_neither_e_nor_the_breakage_strain():

@@ -1,4 +1,5 @@
 """The YADE engine against the specimen and the reference solver (runs YADE for real)."""
+import dataclasses
 import subprocess
 
 import numpy as np
@@ -6,9 +7,9 @@ import pytest
 
 from geodem.engines import reference, yade
 from geodem.errors import RunFailed
-from geodem.model import Bonds, Particles, Specimen
 
-from .yade_support import E, lattice_specimen, needs_yade, params_for
+from .engine_cases import pair_case
+from .yade_support import lattice_specimen, needs_yade, params_for
 
 pytestmark = [pytest.mark.engine, needs_yade]
 
@@ -19,8 +20,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 from yade import *
 import geodem_yade
-run = geodem_yade.Run(HERE)
-run.build()
+from geodem_runtime import contract, loop
+lc, params = contract.read_inputs(HERE)
+run = geodem_yade.YadeBackend(loop.load_specimen(HERE), lc, params)
 O.step()
 i, j, kn, rest = geodem_yade.bond_network()
 np.savez(os.path.join(HERE, "network.npz"), i=i, j=j, kn=kn, rest=rest,
@@ -40,8 +42,8 @@ def test_bond_network_equals_specimen(tmp_path, rest_length):
     lc = _uniaxial(sp)
     rd = yade.write(sp, lc, params_for(sp, lc), tmp_path / "run")
     (rd / "network.py").write_text(NETWORK_SCRIPT)
-    prof = yade.profile()
-    proc = subprocess.run([prof.python, str(rd / "network.py")], cwd=rd, env=prof.env(),
+    setup = yade.find_yade()
+    proc = subprocess.run([setup.python, str(rd / "network.py")], cwd=rd, env=setup.env(),
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     net = np.load(rd / "network.npz")
@@ -58,34 +60,9 @@ def test_bond_network_equals_specimen(tmp_path, rest_length):
         assert np.abs(net["f0"]).max() < 1e-6 * b.f_tension.min()
 
 
-def _pair(rd_parent, v, alpha=0.0):
-    """Two particles, one bond, pulled (v > 0) or pushed (v < 0) along z."""
-    r = np.array([1e-3, 1.1e-3])
-    pos = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 2.05e-3]])
-    rij = r.mean()
-    k = 0.5 * np.pi * E * rij
-    L = 2.05e-3
-    bonds = Bonds([0], [1], [L], [k], [845e6 * np.pi * rij ** 2],
-                  [2600e6 * np.pi * rij ** 2], [True])
-    sp = Specimen(Particles(pos, r, 2650.0), bonds, {"shape": "prism"}, {})
-    lc = {"kind": "direct_tension" if v > 0 else "uniaxial_compression", "axis": 2,
-          "groups": [{"name": "bottom", "particles": [0], "velocity": [0, 0, 0]},
-                     {"name": "top", "particles": [1], "velocity": [0, 0, v]}],
-          "platens": [],
-          "measure": {"source": "group", "name": "top", "area_m2": np.pi * rij ** 2,
-                      "length_m": L, "lateral_axes": [0, 1]},
-          "stop": {"max_strain": 0.02, "drop_fraction": 0.5, "min_strain_after_peak": 0.0,
-                   "max_steps": 20000, "require_breaks": False},
-          "analysis": {"modulus_window": [0.1, 0.5], "crack_initiation_fraction": 0.005,
-                       "dynamic_ratio": 1e-2, "quasi_static_limit": 1e-3, "vtk_strains": []},
-          "record_interval": 10}
-    params = params_for(sp, lc, alpha=alpha)
-    return sp, lc, params, k, L
-
-
 @pytest.mark.parametrize("v,mode", [(0.5, "tension"), (-0.5, "compression")])
 def test_single_bond_breaks_at_same_force(tmp_path, v, mode):
-    sp, lc, params, k, L = _pair(tmp_path, v)
+    sp, lc, params, k, L = pair_case(v)
     out = {}
     for name, eng in (("reference", reference), ("yade", yade)):
         rd = eng.write(sp, lc, params, tmp_path / name)
@@ -100,7 +77,7 @@ def test_single_bond_breaks_at_same_force(tmp_path, v, mode):
     assert br_ref["step"][0] == br_y["step"][0]
     # The force at the break, from the prescribed motion: just past the strength.
     step = int(br_y["step"][0])
-    dt = params["timestep_s"]
+    dt = params.timestep_s
     f = k * (L - (L + v * step * dt))
     strength = sp.bonds.f_tension[0] if mode == "tension" else sp.bonds.f_compression[0]
     assert strength <= abs(f) <= strength + k * abs(v) * dt * 1.000001
@@ -115,22 +92,31 @@ def test_text_fields_do_not_execute(tmp_path):
     marker = tmp_path / "PWNED"
     payload = f"x'); import os; os.system('touch {marker}'); ('"
     code = f"__import__('os').system('touch {marker}')"
-    sp, lc, params, k, L = _pair(tmp_path, 0.5)
-    lc["groups"][1]["name"] = payload
-    lc["measure"]["name"] = payload
-    lc["groups"][0]["name"] = code + "\n" + "{{ 7*7 }}"
-    params["note"] = code
+    sp, lc, params, k, L = pair_case(0.5, names=(code + "\n" + "{{ 7*7 }}", payload))
     scene = f'[run]\nname = "{payload}"\n# {code}\n'
     rd = yade.write(sp, lc, params, tmp_path / "run", scene_text=scene)
     text = (rd / "driver.py").read_text()
     assert "touch" not in text and "49" not in text
     res = yade.run(rd)
-    assert res.finished
+    assert res.finished and res.loadcase.measure.name == payload
     assert not marker.exists()
 
 
+def test_unknown_params_key_is_refused_by_the_runtime(tmp_path):
+    import json
+    sp, lc, params, k, L = pair_case(0.5)
+    rd = yade.write(sp, lc, params, tmp_path / "run")
+    d = json.loads((rd / "params.json").read_text())
+    d["note"] = "__import__('os')"
+    (rd / "params.json").write_text(json.dumps(d))
+    with pytest.raises(RunFailed) as info:
+        yade.run(rd)
+    assert info.value.returncode == yade.EXIT_INPUT
+    assert "params.json.note" in info.value.log_tail
+
+
 def test_failing_run_raises_run_failed_with_log(tmp_path):
-    sp, lc, params, k, L = _pair(tmp_path, 0.5)
+    sp, lc, params, k, L = pair_case(0.5)
     rd = yade.write(sp, lc, params, tmp_path / "run")
     (rd / "specimen.npz").write_bytes(b"not an npz file")
     with pytest.raises(RunFailed) as info:
@@ -143,10 +129,27 @@ def test_failing_run_raises_run_failed_with_log(tmp_path):
 
 
 def test_input_error_raises_run_failed(tmp_path):
-    sp, lc, params, k, L = _pair(tmp_path, 0.5)
-    lc["measure"]["name"] = "no such group"
+    sp, lc, params, k, L = pair_case(0.5)
+    lc = dataclasses.replace(lc, measure=dataclasses.replace(lc.measure, name="no such group"))
     rd = yade.write(sp, lc, params, tmp_path / "run")
     with pytest.raises(RunFailed) as info:
         yade.run(rd)
     assert info.value.returncode == yade.EXIT_INPUT
     assert "no such group" in info.value.log_tail
+
+
+def test_hand_run_then_geodem_finish(tmp_path):
+    """The README's hand route: python3 driver.py, then geodem finish writes result.json."""
+    import sys
+    sp, lc, params, k, L = pair_case(0.5)
+    rd = yade.write(sp, lc, params, tmp_path / "run")
+    setup = yade.find_yade()
+    proc = subprocess.run(yade.command(rd, setup), cwd=rd, env=setup.env(),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert (rd / "status.json").exists() and not (rd / "result.json").exists()
+    out = subprocess.run([sys.executable, "-m", "geodem", "finish", str(rd)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    res = yade.parse(rd)
+    assert res.metrics["bonds_broken_tension"] == 1 and res.metrics["engine"] == "yade"

@@ -19,7 +19,7 @@ def run_dir(tmp_path):
 
 def test_recorded_run_parses(run_dir):
     res = yade.parse(run_dir)
-    assert res.finished and res.extra["engine"] == "yade"
+    assert res.finished and res.status.engine == "yade"
     assert len(res.breaks) == 1 and res.breaks["mode"][0] == "tension"
     assert res.metrics["engine"] == "yade"
     assert res.metrics["bonds_broken_tension"] == 1
@@ -49,7 +49,7 @@ def test_truncated_breaks_raises(run_dir):
         yade.parse(run_dir)
 
 
-@pytest.mark.parametrize("name", ["result.json", "yade_status.json", "history.csv"])
+@pytest.mark.parametrize("name", ["result.json", "status.json", "history.csv"])
 def test_missing_output_raises(run_dir, name):
     (run_dir / name).unlink()
     with pytest.raises(ParseError):

@@ -23,12 +23,7 @@ def loading_section(**kw):
 
 def params_for(specimen, loadcase, alpha=1.5, variant="product", damping=0.7, mode="every",
                interval=1):
-    from geodem.engines.base import stable_timestep
-    return {
-        "material": {"density": 2650.0, "youngs_modulus": E, "friction": 0.0},
-        "damping": {"kind": "local", "coefficient": damping},
-        "timestep_s": stable_timestep(specimen, E, 1.0, 0.2),
-        "progressive": {"alpha": alpha, "b": 4.0, "variant": variant},
-        "break_check": {"mode": mode, "interval": interval, "near_fraction": 0.9},
-        "solver": {"threads": 1},
-    }
+    """The contract Params of the lattice material (the load case is not needed)."""
+    from .engine_cases import params_for as contract_params
+    return contract_params(specimen, alpha=alpha, variant=variant, damping=damping, mode=mode,
+                           interval=interval)

@@ -89,11 +89,10 @@ How each number is measured
   of run; ``..._at_peak`` too).
 """
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParseError
 from ..kinds import get_kind
 from ..runtime.stop import (SETTLE_FAILURE_FRACTION, breaks_needed,  # noqa: F401
                             settle_failed, settled_kinetic)
@@ -113,23 +112,13 @@ class Analysis:
     drop_fraction: float
 
     @classmethod
-    def from_loadcase(cls, loadcase, where="loadcase.json"):
-        """From a load case dict; a missing or unknown key is a :class:`ParseError`."""
-        d = dict(loadcase.get("analysis") or {})
-        stop = loadcase.get("stop") or {}
-        if "drop_fraction" not in stop:
-            raise ParseError(f"{where}: stop.drop_fraction is missing")
-        d["drop_fraction"] = stop["drop_fraction"]
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - names)
-        missing = sorted(names - set(d))
-        if unknown or missing:
-            raise ParseError(f"{where}: analysis keys " + "; ".join(
-                x for x in (f"missing {missing}" if missing else "",
-                            f"unknown {unknown}" if unknown else "") if x))
-        d["modulus_window"] = tuple(float(x) for x in d["modulus_window"])
-        d["vtk_strains"] = tuple(float(x) for x in d["vtk_strains"])
-        return cls(**d)
+    def from_loadcase(cls, loadcase):
+        """From a :class:`~geodem.runtime.contract.LoadCase` (already checked on read)."""
+        an = loadcase.analysis
+        return cls(modulus_window=tuple(an.modulus_window),
+                   crack_initiation_fraction=an.crack_initiation_fraction,
+                   dynamic_ratio=an.dynamic_ratio, quasi_static_limit=an.quasi_static_limit,
+                   vtk_strains=tuple(an.vtk_strains), drop_fraction=loadcase.stop.drop_fraction)
 
 
 def loading_sign(kind):

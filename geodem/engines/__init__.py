@@ -1,25 +1,39 @@
-"""Engines: each module offers ``write(specimen, loadcase, params, run_dir)``,
-``run(run_dir)`` and ``parse(run_dir) -> Result``; shared run-directory code is
-in :mod:`geodem.engines.base`."""
+"""Engines: each module defines one :class:`~geodem.engines.interface.Engine` as ``ENGINE``.
+
+Engines are imported lazily (``geodem --help`` stays fast, and YADE's
+module is only read when asked for). Run any of them with
+:func:`geodem.engines.interface.run_engine`.
+"""
 import importlib
 
 from ..errors import EngineNotFound
 
-ENGINES = ("reference", "yade")
+#: Registered engines: name -> module defining ``ENGINE``.
+ENGINES = {"reference": "geodem.engines.reference", "yade": "geodem.engines.yade"}
 #: Engines that are planned but not built yet, with what to say about them.
 PLANNED = {"liggghts": "the LIGGGHTS engine is not built yet (LIGGGHTS is installed by "
                        "`make test` for it); use --engine reference or --engine yade"}
 
 
 def get_engine(name):
-    """The engine module ``name`` (imported lazily)."""
+    """The :class:`~geodem.engines.interface.Engine` ``name`` (imported lazily)."""
     if name in PLANNED:
         raise EngineNotFound(PLANNED[name])
     if name not in ENGINES:
         raise EngineNotFound(f"unknown engine {name!r} (known: {', '.join(ENGINES)})")
-    try:
-        return importlib.import_module(f"{__name__}.{name}")
-    except ModuleNotFoundError as exc:
-        if exc.name and exc.name.endswith(f"engines.{name}"):
-            raise EngineNotFound(f"engine {name!r} is not available in this geodem") from None
-        raise
+    return importlib.import_module(ENGINES[name]).ENGINE
+
+
+def engine_table():
+    """One row per engine, registered or planned: name, available, version, details/reason."""
+    rows = []
+    for name in ENGINES:
+        ok, info = get_engine(name).available()
+        rows.append({"engine": name, "available": ok,
+                     "version": info.version if ok else None,
+                     "executable": info.executable if ok else None,
+                     "details": info.details if ok else info})
+    for name, why in PLANNED.items():
+        rows.append({"engine": name, "available": False, "version": None, "executable": None,
+                     "details": why})
+    return rows

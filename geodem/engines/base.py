@@ -1,14 +1,15 @@
-"""What every engine shares: the run directory of docs/run_directory.md.
+"""What every engine shares on the host: the run directory of docs/run_directory.md.
 
-Inputs (``scene.toml``, ``specimen.npz``, ``loadcase.json``, ``params.json``)
-are written by :func:`write_inputs`; outputs are appended while the engine
-runs through :class:`CsvAppender` with :data:`HISTORY_COLUMNS` and
-:data:`BREAKS_COLUMNS`; :func:`finish` computes the metrics from what was
-recorded and writes ``result.json`` last (atomically), so a run directory
-without ``result.json`` is an unfinished run. :func:`parse_run_dir` reads
-any of them back into a :class:`Result`. Nothing here knows an engine.
+Inputs are written by :func:`write_inputs` (``specimen.npz``, the typed
+``loadcase.json`` / ``params.json`` of :mod:`geodem.runtime.contract` and
+``scene.toml``); every engine's runtime then writes the same outputs through
+:mod:`geodem.runtime.loop` (history.csv, breaks.csv, final_state.npz,
+status.json). :func:`check_outputs` refuses a truncated run, :func:`finish`
+computes the metrics from what was recorded and writes ``result.json`` last
+(atomically), so a run directory without it is an unfinished run.
+:func:`parse_run_dir` reads any of them back into a :class:`Result`.
+Nothing here knows an engine.
 """
-import csv
 import json
 import math
 import os
@@ -18,27 +19,27 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParseError
-from ..runtime import signals
+from ..runtime import contract, signals
+from ..runtime.loop import FINAL_STATE
 
-#: The columns of history.csv and breaks.csv (one definition for every engine).
 HISTORY_COLUMNS = signals.HISTORY_COLUMNS
 BREAKS_COLUMNS = signals.BREAKS_COLUMNS
 INPUT_FILES = ("scene.toml", "specimen.npz", "loadcase.json", "params.json")
-OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", "final_state.npz", "log.txt")
-#: Optional final state an engine may leave: ``pos`` (N, 3) and ``intact`` (M,) bool.
-FINAL_STATE = "final_state.npz"
+OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, "log.txt",
+                contract.STATUS_FILE)
 
 
 @dataclass
 class Result:
     """A run directory read back: inputs, recorded outputs and metrics."""
     run_dir: Path
-    loadcase: dict
-    params: dict
-    history: "object"                # pandas DataFrame (HISTORY_COLUMNS)
+    loadcase: contract.LoadCase
+    params: contract.Params
+    history: "object"                # pandas DataFrame (history_columns(loadcase.signals))
     breaks: "object"                 # pandas DataFrame (BREAKS_COLUMNS)
     metrics: dict = None             # result.json, None for an unfinished run
     finished: bool = False
+    status: contract.RunStatus = None   # status.json, None while the engine runs
     extra: dict = field(default_factory=dict)
 
     def specimen(self):
@@ -78,12 +79,22 @@ def read_json(path):
         raise ParseError(f"{path}: not valid JSON ({exc})") from None
 
 
+def _contract(call, *args):
+    """Run a contract read, raising geodem's ParseError (the runtime has its own class)."""
+    try:
+        return call(*args)
+    except contract.ParseError as exc:
+        raise ParseError(str(exc)) from None
+
+
 def write_inputs(specimen, loadcase, params, run_dir, scene_text=None):
     """Write the input files of a run directory and clear old outputs.
 
     Old outputs are removed so that a re-used directory never mixes a new
     specimen with an old history or a stale result.json.
     """
+    if not isinstance(loadcase, contract.LoadCase) or not isinstance(params, contract.Params):
+        raise TypeError("write_inputs takes a contract.LoadCase and a contract.Params")
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     for name in OUTPUT_FILES:
@@ -95,55 +106,26 @@ def write_inputs(specimen, loadcase, params, run_dir, scene_text=None):
     tmp = run_dir / "specimen.part.npz"
     specimen.save(tmp)
     os.replace(tmp, run_dir / "specimen.npz")
-    write_json(run_dir / "loadcase.json", loadcase)
-    write_json(run_dir / "params.json", params)
+    contract.write(str(run_dir), loadcase, params)
     return run_dir
 
 
 def read_inputs(run_dir):
-    """(Specimen, loadcase, params) of a run directory."""
+    """(Specimen, LoadCase, Params) of a run directory."""
     from ..model import Specimen
     run_dir = Path(run_dir)
     if not (run_dir / "specimen.npz").exists():
         raise ParseError(f"{run_dir}: no specimen.npz (not a run directory?)")
-    return (Specimen.load(run_dir / "specimen.npz"), read_json(run_dir / "loadcase.json"),
-            read_json(run_dir / "params.json"))
+    lc, params = _contract(contract.read_inputs, str(run_dir))
+    return Specimen.load(run_dir / "specimen.npz"), lc, params
 
 
-class CsvAppender:
-    """Append rows to a CSV file, header first, flushed row by row.
-
-    Flushing each row is what lets an interrupted run keep a readable file.
-    """
-
-    def __init__(self, path, columns):
-        self.path = Path(path)
-        self.columns = list(columns)
-        new = not self.path.exists() or self.path.stat().st_size == 0
-        self._fh = open(self.path, "a", newline="")
-        self._w = csv.writer(self._fh)
-        if new:
-            self._w.writerow(self.columns)
-            self._fh.flush()
-
-    def write(self, rows):
-        """Write one row (dict or sequence) or a list of them."""
-        if isinstance(rows, dict) or (rows and not isinstance(rows[0], (list, tuple, dict))):
-            rows = [rows]
-        for r in rows:
-            if isinstance(r, dict):
-                r = [r[c] for c in self.columns]
-            self._w.writerow(r)
-        self._fh.flush()
-
-    def close(self):
-        self._fh.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
+def read_status(run_dir):
+    """The RunStatus of status.json; ParseError when the engine has not finished."""
+    path = Path(run_dir) / contract.STATUS_FILE
+    if not path.exists():
+        raise ParseError(f"{run_dir}: no {contract.STATUS_FILE} (the run did not finish)")
+    return _contract(contract.read, str(run_dir), contract.STATUS_FILE)
 
 
 def _read_csv(path, columns):
@@ -165,30 +147,53 @@ def parse_run_dir(run_dir):
     run_dir = Path(run_dir)
     if not (run_dir / "loadcase.json").is_file():
         raise ParseError(f"{run_dir}: not a run directory (no loadcase.json)")
-    loadcase = read_json(run_dir / "loadcase.json")
-    params = read_json(run_dir / "params.json")
-    history = _read_csv(run_dir / "history.csv", HISTORY_COLUMNS)
+    lc, params = _contract(contract.read_inputs, str(run_dir))
+    history = _read_csv(run_dir / "history.csv", signals.history_columns(lc.signals))
     breaks = _read_csv(run_dir / "breaks.csv", BREAKS_COLUMNS)
     metrics = None
     if (run_dir / "result.json").exists():
         metrics = read_json(run_dir / "result.json")
-    return Result(run_dir, loadcase, params, history, breaks, metrics, metrics is not None)
+    status = read_status(run_dir) if (run_dir / contract.STATUS_FILE).exists() else None
+    return Result(run_dir, lc, params, history, breaks, metrics, metrics is not None, status)
 
 
-def compute_metrics(run_dir, extra=None):
-    """Metrics of a run directory from its recorded history and specimen.
+def check_outputs(run_dir, status):
+    """Raise ParseError unless history.csv and breaks.csv are whole and agree with ``status``."""
+    import pandas as pd
+    res = parse_run_dir(run_dir)
+    h, b = res.history, res.breaks
+    if len(h) == 0:
+        raise ParseError(f"{run_dir}/history.csv: no rows")
+    num = h.apply(pd.to_numeric, errors="coerce")
+    if not np.isfinite(num.to_numpy(dtype=float)).all():
+        raise ParseError(f"{run_dir}/history.csv: truncated or non-numeric rows")
+    if int(h["step"].iloc[-1]) != status.steps:
+        raise ParseError(f"{run_dir}/history.csv ends at step {int(h['step'].iloc[-1])}, "
+                         f"the run at step {status.steps} (truncated)")
+    if b[["step", "bond", "i", "j"]].isna().any().any() or not b["mode"].isin(
+            ["tension", "compression"]).all():
+        raise ParseError(f"{run_dir}/breaks.csv: truncated or malformed rows")
+    for mode in ("tension", "compression"):
+        n_log = int((b["mode"] == mode).sum())
+        n_hist = int(h[f"bonds_broken_{mode}"].iloc[-1])
+        if n_log != n_hist or n_log != getattr(status, f"bonds_broken_{mode}"):
+            raise ParseError(f"{run_dir}: {n_log} {mode} breaks in breaks.csv, {n_hist} in "
+                             "history.csv (truncated output)")
 
-    ``extra`` (wall time, steps, engine name, stop reason) is merged in.
+
+def compute_metrics(run_dir, status, extra=None):
+    """Metrics of a run directory from its recorded history, specimen and ``status``.
+
+    ``extra`` (e.g. the host's wall time) is merged in last.
     """
     from ..analysis.stress_strain import Analysis, stress_strain_metrics
     from ..construct.bonding import bond_statistics
     res = parse_run_dir(run_dir)
     lc = res.loadcase
     sp = res.specimen()
-    ms = lc["measure"]
-    m = stress_strain_metrics(res.history, lc["kind"], Analysis.from_loadcase(lc, run_dir),
-                              int(sp.bonds.breakable.sum()),
-                              float(ms["area_m2"]) * float(ms["length_m"]))
+    ms = lc.measure
+    m = stress_strain_metrics(res.history, lc.kind, Analysis.from_loadcase(lc),
+                              int(sp.bonds.breakable.sum()), ms.area_m2 * ms.length_m)
     st = bond_statistics(sp.bonds, len(sp.particles), sp.particles.cluster)
     m.update({k: st[k] for k in ("n_particles", "n_bonds", "mean_bond_coordination",
                                  "n_breakable_bonds", "n_cluster_bonds", "n_clusters",
@@ -196,21 +201,27 @@ def compute_metrics(run_dir, extra=None):
     m["rest_length"] = sp.info.get("rest_length")
     m["specimen"] = {k: sp.info[k] for k in ("reused", "source", "build_key") if k in sp.info}
     m["warnings"] = list(sp.info.get("warnings", [])) + m["warnings"]
-    m["kind"] = lc["kind"]
-    m["steps"] = int(res.history["step"].iloc[-1]) if len(res.history) else 0
+    m["kind"] = lc.kind
+    m.update({"engine": status.engine, "wall_time_s": status.wall_time_s,
+              "stop_reason": status.stop_reason, "timestep_s": status.timestep_s,
+              "steps": status.steps, "break_checks": status.break_checks,
+              "mean_bond_coordination": 2.0 * status.n_bonds / max(status.n_particles, 1)})
     m.update(extra or {})
     return m
 
 
-def finish(run_dir, extra=None, before_result=None):
-    """Compute the metrics and write ``result.json`` -- the last file of a run.
+def finish(run_dir, status, before_result=None, extra=None):
+    """Check the outputs, compute the metrics and write ``result.json`` -- the last file.
 
     Parameters
     ----------
+    status : contract.RunStatus
+        What the engine reported (status.json).
     before_result : callable(run_dir, metrics), optional
         Called first (e.g. to draw figures), so that result.json really is last.
     """
-    m = compute_metrics(run_dir, extra)
+    check_outputs(run_dir, status)
+    m = compute_metrics(run_dir, status, extra)
     if before_result is not None:
         before_result(Path(run_dir), m)
     write_json(Path(run_dir) / "result.json", m)
@@ -239,21 +250,21 @@ def stable_timestep(specimen, youngs_modulus, platen_scale=0.0, safety=0.2):
 
 
 def params_from_scene(scene, specimen, loadcase):
-    """The ``params.json`` dict of a scene."""
+    """The :class:`~geodem.runtime.contract.Params` of a scene."""
     s, mat, pr, t = scene.solver, scene.material, scene.progressive, scene.test
-    scale = max([pl.get("stiffness_scale", 1.0) for pl in loadcase.get("platens", [])],
-                default=0.0)
+    scale = max([pl.stiffness_scale for pl in loadcase.plates], default=0.0)
     coeff = s.local_damping if s.damping == "local" else (
         s.viscous_damping if s.damping == "viscous" else 0.0)
-    return {
-        "material": {"density": mat.density, "youngs_modulus": mat.youngs_modulus,
-                     "friction": mat.friction},
-        "damping": {"kind": s.damping, "coefficient": coeff},
-        "timestep_s": stable_timestep(specimen, mat.youngs_modulus, scale, s.timestep_safety),
-        "progressive": {"alpha": pr.alpha, "b": pr.b, "variant": pr.variant},
-        "break_check": {"mode": "every", "interval": int(t.break_check_interval),
-                        "near_fraction": 0.9},
-        "solver": {"timestep_safety": s.timestep_safety, "skin": s.skin,
-                   "check_interval": s.check_interval, "max_overlap": s.max_overlap,
-                   "threads": s.threads},
-    }
+    C = contract
+    return C.Params(
+        schema=C.SCHEMA_VERSION,
+        material=C.Material(density=mat.density, youngs_modulus=mat.youngs_modulus,
+                            friction=mat.friction),
+        damping=C.Damping(kind=s.damping, coefficient=coeff),
+        timestep_s=stable_timestep(specimen, mat.youngs_modulus, scale, s.timestep_safety),
+        progressive=C.Progressive(alpha=pr.alpha, b=pr.b, variant=pr.variant),
+        break_check=C.BreakCheck(mode="every", interval=int(t.break_check_interval),
+                                 near_fraction=0.9),
+        solver=C.SolverSettings(timestep_safety=s.timestep_safety, skin=s.skin,
+                                check_interval=s.check_interval, max_overlap=s.max_overlap,
+                                threads=s.threads))

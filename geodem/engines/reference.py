@@ -1,92 +1,88 @@
-"""The reference engine: runs a run directory on geodem's own solver.
+"""The reference engine: runs a run directory on geodem's own solver, in-process.
 
-Three functions, as every engine: :func:`write` (the inputs), :func:`run`
-(appends history.csv and breaks.csv while it goes, leaves the final state and
-VTK files, writes result.json last) and :func:`parse`.
+What is its own is :class:`ReferenceBackend` (a
+:class:`~geodem.solver.simulation.Simulation` seen through the shared
+runtime's :class:`~geodem.runtime.loop.Backend`) and :func:`make_simulation`;
+the run loop, measurements, break log, stop rule and status file are the
+shared runtime's (:mod:`geodem.runtime.loop`), as in every engine.
 """
-import time
+import platform
 from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
 from ..analysis.stress_strain import broken_fraction
-from ..errors import SceneError, UnstableRun
-from ..runtime.signals import FrameMotion, MiddleStrain, frame_boundaries
-from ..runtime.stop import StopRule, breaks_needed, settle_failed
+from ..errors import EngineNotFound, SceneError, UnstableRun
+from ..runtime import loop
 from . import base
-
-NAME = "reference"
-MODE_NAMES = {1: "tension", 2: "compression"}
+from .interface import Engine, Profile
 
 
-def write(specimen, loadcase, params, run_dir, scene_text=None):
-    """Write the run directory's inputs (see :func:`geodem.engines.base.write_inputs`)."""
-    return base.write_inputs(specimen, loadcase, params, run_dir, scene_text)
+class ReferenceBackend(loop.Backend):
+    """A Simulation as the shared loop reads it (arrays are the solver's own, read only)."""
 
-
-def parse(run_dir):
-    """Read a run directory back (finished or not)."""
-    res = base.parse_run_dir(run_dir)
-    res.extra["engine"] = NAME
-    return res
-
-
-class _Probe:
-    """Axial force, strain and lateral strain of a running Simulation, as the contract says."""
-
-    def __init__(self, sim, loadcase, specimen):
+    def __init__(self, sim, loadcase):
         self.sim = sim
-        self.axis = ax = int(loadcase["axis"])
-        ms = loadcase["measure"]
-        self.area = float(ms["area_m2"])
-        self.length = float(ms["length_m"])
-        self.source = ms["source"]
-        if self.source == "group":
-            groups = {g["name"]: np.asarray(g["particles"], np.int64) for g in loadcase["groups"]}
-            self.mine = groups[ms["name"]]
-            self.other = [v for k, v in groups.items() if k != ms["name"]][0]
-            # The specimen pushes the measuring group away from the other one
-            # when compressed: that sense counts positive.
-            self.sense = np.sign(sim.pos[self.mine, ax].mean() - sim.pos[self.other, ax].mean())
-        else:
-            self.w = sim.walls.index(ms["name"])
-            self.w_other = [k for k in range(len(sim.walls)) if k != self.w][0]
-        self.d0 = self._distance()
-        lat = ms.get("lateral_axes", [k for k in range(3) if k != ax])
-        self.middle = MiddleStrain(sim.pos, sim.group == 0, ax, lat)
-        self.free = np.nonzero(sim.group == 0)[0]
-        self.frame = FrameMotion(sim.pos[self.free, ax], frame_boundaries(loadcase, sim.pos))
+        self.n = sim.n
+        self.dt = sim.dt
+        self.groups = {g.name: np.asarray(g.particles, np.int64) for g in loadcase.groups}
+        self._logged = 0
+        self._stopped = None
 
-    def reset(self):
-        """The current state is the undeformed one (after the settle phase)."""
-        self.d0 = self._distance()
-        self.middle.reset(self.sim.pos)
+    @property
+    def step(self):
+        return self.sim.step
 
-    def _distance(self):
-        ax = self.axis
-        if self.source == "group":
-            return abs(self.sim.pos[self.mine, ax].mean() - self.sim.pos[self.other, ax].mean())
-        w = self.sim.walls
-        n = w.normal[self.w_other]
-        return float(np.dot(w.point[self.w] - w.point[self.w_other], n))
+    @property
+    def time(self):
+        return self.sim.time
 
-    def force(self):
-        if self.source == "group":
-            return float(self.sense * self.sim.force[self.mine, self.axis].sum())
-        w = self.sim.walls
-        return float(-np.dot(self.sim.wall_force[self.w], w.normal[self.w]))
+    def advance(self, steps):
+        self.sim.advance(steps)
 
-    def strain(self):
-        return (self.d0 - self._distance()) / self.length
+    def positions(self):
+        return self.sim.pos
 
-    def nonaffine_energy(self, moving=True):
-        """Kinetic energy relative to the frame-following motion (:class:`FrameMotion`)."""
-        f = self.free
-        return self.frame.nonaffine_energy(self.sim.vel[f], self.sim.mass[f], moving)
+    def velocities(self, index):
+        return self.sim.vel[index]
 
-    def middle_strains(self):
-        """(axial, lateral) strain of the middle third (:class:`MiddleStrain`)."""
-        return self.middle.strains(self.sim.pos)
+    def masses(self):
+        return self.sim.mass
+
+    def group_force(self, name, axis):
+        return self.sim.force[self.groups[name], axis]
+
+    def plate_force(self, name):
+        return self.sim.wall_force[self.sim.walls.index(name)]
+
+    def plate_point(self, name):
+        return self.sim.walls.point[self.sim.walls.index(name)]
+
+    def set_frame_moving(self, moving):
+        sim = self.sim
+        if not moving:
+            self._stopped = sim.group_vel.copy(), sim.walls.velocity.copy()
+            sim.group_vel[:] = 0.0
+            sim.walls.velocity[:] = 0.0
+        elif self._stopped is not None:
+            sim.group_vel[:], sim.walls.velocity[:] = self._stopped
+            self._stopped = None
+
+    def take_breaks(self):
+        b, st, mode = self.sim.breaks_since(self._logged)
+        self._logged += len(b)
+        return b, st, mode
+
+    def kinetic_energy(self):
+        return self.sim.kinetic_energy()
+
+    def bond_state(self):
+        return self.sim.intact, self.sim.bond_f
+
+    def break_checks(self):
+        every = self.sim.break_check_interval
+        return -(-self.sim.step // every) if len(self.sim.bi) else 0
 
 
 def make_simulation(specimen, loadcase, params):
@@ -94,101 +90,38 @@ def make_simulation(specimen, loadcase, params):
     from ..solver.simulation import Simulation
     from ..solver.walls import PLANE, Walls
 
-    mat, dmp, pr, sv = params["material"], params["damping"], params["progressive"], \
-        params.get("solver", {})
+    mat, dmp, pr, sv, bc = (params.material, params.damping, params.progressive,
+                            params.solver, params.break_check)
     walls = Walls()
-    for pl in loadcase.get("platens", []):
-        walls.add(pl["name"], PLANE, pl["point"], pl["normal"], pl.get("stiffness_scale", 1.0),
-                  velocity=pl["velocity"])
-    kind = dmp["kind"]
-    bc = params.get("break_check", {"mode": "every", "interval": 1})
-    if bc.get("mode", "every") != "every":
+    for pl in loadcase.plates:
+        if pl.control != "velocity":
+            raise SceneError("loadcase.plates.control", "the reference engine drives plates "
+                             "by velocity only so far")
+        walls.add(pl.name, PLANE, pl.point, pl.normal, pl.stiffness_scale,
+                  velocity=pl.velocity)
+    if bc.mode not in ("every", "none"):
         raise SceneError("params.break_check.mode", "the reference engine checks breakage "
                          "every `interval` steps (mode 'every')")
     p = specimen.particles
-    sim = Simulation(p.pos, p.radius, mat["density"], mat["youngs_modulus"],
-                     bonds=specimen.bonds, walls=walls, friction=mat.get("friction", 0.0),
-                     damping=kind,
-                     local_damping=dmp["coefficient"] if kind == "local" else 0.0,
-                     viscous_damping=dmp["coefficient"] if kind == "viscous" else 0.0,
-                     timestep_safety=sv.get("timestep_safety", 0.2), skin=sv.get("skin", 0.3),
-                     progressive=(pr["alpha"], pr["b"], pr["variant"]),
-                     check_interval=sv.get("check_interval", 100),
-                     max_overlap=sv.get("max_overlap", 0.5), threads=sv.get("threads", 0),
-                     break_check_interval=int(bc.get("interval", 1)))
-    sim.dt = float(params["timestep_s"])
-    groups = loadcase.get("groups", [])
-    if groups:
+    sim = Simulation(p.pos, p.radius, mat.density, mat.youngs_modulus,
+                     bonds=specimen.bonds, walls=walls, friction=mat.friction,
+                     damping=dmp.kind,
+                     local_damping=dmp.coefficient if dmp.kind == "local" else 0.0,
+                     viscous_damping=dmp.coefficient if dmp.kind == "viscous" else 0.0,
+                     timestep_safety=sv.timestep_safety, skin=sv.skin,
+                     progressive=(pr.alpha, pr.b, pr.variant),
+                     check_interval=sv.check_interval, max_overlap=sv.max_overlap,
+                     threads=sv.threads,
+                     break_check_interval=bc.interval if bc.mode == "every" else 0)
+    sim.dt = params.timestep_s
+    if loadcase.groups:
         g = np.zeros(sim.n, np.int32)
-        gv = np.zeros((len(groups) + 1, 3))
-        for k, grp in enumerate(groups, start=1):
-            g[np.asarray(grp["particles"], np.int64)] = k
-            gv[k] = grp["velocity"]
+        gv = np.zeros((len(loadcase.groups) + 1, 3))
+        for k, grp in enumerate(loadcase.groups, start=1):
+            g[np.asarray(grp.particles, np.int64)] = k
+            gv[k] = grp.velocity
         sim.set_groups(g, gv)
     return sim
-
-
-class BreakLog:
-    """Appends the solver's break events to breaks.csv and counts them by mode."""
-
-    def __init__(self, path, sim, cluster):
-        self.sim = sim
-        self.cl_bond = (cluster[sim.bi] >= 0) & (cluster[sim.bi] == cluster[sim.bj])
-        self.counts = np.zeros(3, np.int64)   # tension, compression, cluster
-        self.n_logged = 0
-        self.out = base.CsvAppender(path, base.BREAKS_COLUMNS)
-
-    def log(self, prev_step, prev_strain, strain):
-        """Write the breaks since the last call; the strain is interpolated by step."""
-        sim = self.sim
-        b, st, mode = sim.breaks_since(self.n_logged)
-        self.n_logged += len(b)
-        if not len(b):
-            return
-        i, j = sim.bi[b], sim.bj[b]
-        c = 0.5 * (sim.pos[i] + sim.pos[j])
-        # Constant frame speed: strain is linear in the step within a chunk.
-        es = prev_strain + (strain - prev_strain) * (st - prev_step) / max(sim.step - prev_step, 1)
-        self.out.write([[int(st[k]), st[k] * sim.dt, es[k], int(b[k]), int(i[k]), int(j[k]),
-                         MODE_NAMES[int(mode[k])], c[k, 0], c[k, 1], c[k, 2],
-                         int(self.cl_bond[b[k]])] for k in range(len(b))])
-        self.counts[0] += int(np.sum(mode == 1))
-        self.counts[1] += int(np.sum(mode == 2))
-        self.counts[2] += int(np.sum(self.cl_bond[b]))
-
-    def close(self):
-        self.out.close()
-
-
-def settle_frame_at_rest(sim, steps):
-    """Advance ``steps`` with the frame and platens at rest, then give them their velocities back.
-
-    An IL1 specimen releases its internal stress into its preloaded
-    equilibrium before the loading starts.
-    """
-    gv, wv = sim.group_vel.copy(), sim.walls.velocity.copy()
-    sim.group_vel[:] = 0.0
-    sim.walls.velocity[:] = 0.0
-    sim.advance(steps)
-    sim.group_vel[:] = gv
-    sim.walls.velocity[:] = wv
-
-
-def history_row(sim, probe, strain, counts, moving=True):
-    """One history.csv row (dict of :data:`~geodem.engines.base.HISTORY_COLUMNS`).
-
-    ``moving = False`` for the settled state: the frame has not moved yet.
-    """
-    force = probe.force()
-    mid_axial, lateral = probe.middle_strains()
-    return {"step": sim.step, "time_s": sim.time, "axial_strain": strain,
-            "axial_strain_mid": mid_axial, "lateral_strain": lateral,
-            "axial_force_N": force, "axial_stress_Pa": force / probe.area,
-            "bonds_broken_tension": int(counts[0]),
-            "bonds_broken_compression": int(counts[1]),
-            "bonds_broken_cluster": int(counts[2]),
-            "kinetic_energy_J": sim.kinetic_energy(),
-            "kinetic_energy_nonaffine_J": probe.nonaffine_energy(moving)}
 
 
 def write_state_vtk(run_dir, tag, sim, cluster):
@@ -203,116 +136,88 @@ def write_state_vtk(run_dir, tag, sim, cluster):
                 force=sim.bond_f[keep], breakable=sim.breakable[keep].astype(np.int8))
 
 
-def run(run_dir, progress=False, callback=None, before_result=None, vtk=True):
-    """Run a written run directory to its stop criterion.
+class _Extras:
+    """The reference engine's own per-row extras: progress bar and VTK snapshots."""
 
-    Parameters
-    ----------
-    run_dir : path
-    progress : bool
-        Show a progress bar (strain in the loading sense).
-    callback : callable(sim, row), optional
-        Called after every history row (tests use it to interrupt).
-    before_result : callable(run_dir, metrics), optional
-        Called before result.json is written (figures).
-    vtk : bool
-        Write VTK files at ``analysis.vtk_strains`` and at the end.
+    def __init__(self, run_dir, sim, lc, cluster, progress, vtk, on_row):
+        self.run_dir, self.sim, self.cluster = run_dir, sim, cluster
+        self.vtk = sorted(lc.analysis.vtk_strains) if vtk else []
+        self.max_strain = lc.stop.max_strain
+        self.on_row = on_row
+        self.bar = None
+        if progress:
+            from tqdm import tqdm
+            self.bar = tqdm(total=1000, desc=f"{lc.kind} (reference)", unit="‰ε_max",
+                            leave=False, mininterval=1.0, disable=None)  # None: no tty, no bar
 
-    Returns
-    -------
-    Result
+    def __call__(self, row, e):
+        if self.on_row is not None:
+            self.on_row(row, e)
+        while self.vtk and e >= self.vtk[0]:
+            write_state_vtk(self.run_dir, f"strain_{self.vtk.pop(0):.5f}", self.sim,
+                            self.cluster)
+        if self.bar is not None:
+            self.bar.n = min(1000, int(1000 * e / self.max_strain))
+            self.bar.set_postfix(stress=f"{row['axial_stress_Pa'] / 1e6:.1f} MPa",
+                                 breaks=row["bonds_broken_tension"]
+                                 + row["bonds_broken_compression"])
 
-    Raises
-    ------
-    UnstableRun
-        The integration blew up; history.csv keeps what was recorded and no
-        result.json is written.
-    """
-    from ..analysis.stress_strain import loading_sign
-    run_dir = Path(run_dir)
-    specimen, lc, params = base.read_inputs(run_dir)
-    t0 = time.perf_counter()
-    sim = make_simulation(specimen, lc, params)
-    probe = _Probe(sim, lc, specimen)
-    sign = loading_sign(lc["kind"])
-    stop = lc["stop"]
-    every = int(lc.get("record_interval", 100))
-    vtk_strains = sorted(lc.get("analysis", {}).get("vtk_strains", []))
-    cluster = specimen.particles.cluster
-    ms = lc["measure"]
-    an = lc["analysis"]
-    rule = StopRule(stop, an["dynamic_ratio"], float(ms["area_m2"]) * float(ms["length_m"]),
-                    breaks_needed(an["crack_initiation_fraction"], int(sim.breakable.sum())))
-    reason = "max_steps"
-    prev_step, prev_strain = 0, 0.0
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=1000, desc=f"{lc['kind']} ({NAME})", unit="‰ε_max", leave=False,
-                   mininterval=1.0, disable=None)  # None: off when stderr is no terminal
-    # Line-buffered: a killed run keeps its log up to the last line.
-    log = open(run_dir / "log.txt", "a", buffering=1)
-    log.write(f"reference engine: {sim.n} particles, {len(sim.bi)} bonds, dt = {sim.dt:.4e} s\n")
-    hist = base.CsvAppender(run_dir / "history.csv", base.HISTORY_COLUMNS)
-    breaks = BreakLog(run_dir / "breaks.csv", sim, cluster)
-    counts = breaks.counts
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
 
-    def record(strain, moving=True):
-        breaks.log(prev_step, prev_strain, strain)
-        row = history_row(sim, probe, strain, counts, moving)
-        hist.write(row)
-        if callback is not None:
-            callback(sim, row)
-        return row
 
-    try:
-        settle = int(lc.get("settle_steps", 0))
-        if settle > 0:
-            settle_frame_at_rest(sim, settle)
-            probe.reset()
-            log.write(f"settled {settle} steps: kinetic energy {sim.kinetic_energy():.3e} J\n")
-            # The settled state is the history's first row (strain 0): the
-            # preload, and the bonds lost before the loading.
-            row = record(0.0, moving=False)
-            prev_step = sim.step
-            rule.update(0.0, sign * row["axial_stress_Pa"], row["kinetic_energy_nonaffine_J"],
-                        int(counts[:2].sum()))
-            if settle_failed(int(counts[:2].sum()), int(sim.breakable.sum())):
-                reason = "failed_before_loading"
-        while reason != "failed_before_loading":
-            n = min(every, stop["max_steps"] + settle - sim.step)
-            if n <= 0:
-                break
-            sim.advance(n)
-            strain = probe.strain()
-            row = record(strain)
-            prev_step, prev_strain = sim.step, strain
-            e, s = sign * strain, sign * row["axial_stress_Pa"]
-            while vtk and vtk_strains and e >= vtk_strains[0]:
-                write_state_vtk(run_dir, f"strain_{vtk_strains.pop(0):.5f}", sim, cluster)
-            if bar is not None:
-                bar.n = min(1000, int(1000 * e / stop["max_strain"]))
-                bar.set_postfix(stress=f"{s / 1e6:.1f} MPa", breaks=int(counts[:2].sum()))
-            done = rule.update(e, s, row["kinetic_energy_nonaffine_J"], int(counts[:2].sum()))
-            if done:
-                reason = done
-                break
-    except UnstableRun as exc:
-        log.write(f"UNSTABLE: {exc}\n")
-        raise
-    finally:
-        hist.close()
-        breaks.close()
-        if bar is not None:
-            bar.close()
-        log.close()
-    wall = time.perf_counter() - t0
-    np.savez_compressed(run_dir / base.FINAL_STATE, pos=sim.pos, intact=sim.intact,
-                        bond_force=sim.bond_f)
-    if vtk:
-        write_state_vtk(run_dir, "final", sim, cluster)
-    extra = {"engine": NAME, "wall_time_s": wall, "stop_reason": reason,
-             "timestep_s": sim.dt, "steps": int(sim.step),
-             "mean_bond_coordination": 2.0 * len(sim.bi) / sim.n}
-    base.finish(run_dir, extra, before_result)
-    return parse(run_dir)
+class ReferenceEngine(Engine):
+    """geodem's numba solver, in this process."""
+
+    name = "reference"
+
+    def profile(self):
+        import importlib.metadata as md
+        try:
+            numba = md.version("numba")
+        except md.PackageNotFoundError:
+            raise EngineNotFound("numba is not installed (pip install numba)") from None
+        return Profile(self.name, f"geodem {__version__}", "in-process",
+                       f"numba {numba}, Python {platform.python_version()}")
+
+    def write(self, specimen, loadcase, params, run_dir, scene_text=None):
+        return base.write_inputs(specimen, loadcase, params, run_dir, scene_text)
+
+    def execute(self, run_dir, progress=False, timeout=None, on_row=None, vtk=True):
+        """Run in this process (``timeout`` is not supported and must be None).
+
+        ``vtk``: write VTK files at ``analysis.vtk_strains`` and at the end.
+        """
+        if timeout is not None:
+            raise ValueError("the reference engine runs in-process: no timeout")
+        run_dir = Path(run_dir)
+        loop.clear_outputs(str(run_dir))
+        specimen, lc, params = base.read_inputs(run_dir)
+        sim = make_simulation(specimen, lc, params)
+        spec = loop.load_specimen(str(run_dir))
+        cluster = specimen.particles.cluster
+        extras = _Extras(run_dir, sim, lc, cluster, progress, vtk, on_row)
+        # Line-buffered: a killed run keeps its log up to the last line.
+        with open(run_dir / "log.txt", "a", buffering=1) as log:
+            log.write(f"reference engine: {sim.n} particles, {len(sim.bi)} bonds, "
+                      f"dt = {sim.dt:.4e} s\n")
+            run = loop.Loop(ReferenceBackend(sim, lc), lc, spec, str(run_dir), self.name,
+                            on_row=extras, say=lambda msg: log.write(msg + "\n"))
+            try:
+                run.run()
+            except (UnstableRun, loop.Unstable) as exc:
+                log.write(f"UNSTABLE: {exc}\n")
+                if isinstance(exc, loop.Unstable):
+                    raise UnstableRun(exc.step, str(exc)) from None
+                raise
+            finally:
+                extras.close()
+        if vtk:
+            write_state_vtk(run_dir, "final", sim, cluster)
+        run.finish()
+
+
+ENGINE = ReferenceEngine()
+#: Module-level shortcuts (scripts, tests): the engine's own methods.
+write, run, parse = ENGINE.write, ENGINE.run, ENGINE.parse

@@ -9,15 +9,17 @@ the Brazilian tensile stress ``2 F / (pi D t)`` directly.
 import numpy as np
 
 from ..errors import SceneError
-from .common import stop_and_analysis
+from ..geometry import Disc
+from ..runtime import contract as C
+from .common import loadcase
 
 
 def brazilian(specimen, test):
     g = specimen.geometry
-    if g.get("shape") != "disc":
+    if not isinstance(g, Disc):
         raise SceneError("specimen.shape", "the Brazilian test needs shape = 'disc'")
-    d, t = g["size"]
-    ax = int(g.get("load_axis", 2))
+    d, t = g.diameter, g.thickness
+    ax = g.load_axis
     p = specimen.particles
     lo = float((p.pos[:, ax] - p.radius).min())
     hi = float((p.pos[:, ax] + p.radius).max())
@@ -28,23 +30,19 @@ def brazilian(specimen, test):
     point_lo[ax] = lo
     point_hi = np.zeros(3)
     point_hi[ax] = hi
-    stop, analysis = stop_and_analysis(test)
-    return {
-        "kind": "brazilian",
-        "axis": ax,
-        "groups": [],
-        "platens": [
-            {"name": "bottom", "point": point_lo.tolist(), "normal": n.tolist(),
-             "velocity": [0.0, 0.0, 0.0], "stiffness_scale": float(test.platen_stiffness)},
-            {"name": "top", "point": point_hi.tolist(), "normal": (-n).tolist(),
-             "velocity": v.tolist(), "stiffness_scale": float(test.platen_stiffness)},
-        ],
-        "measure": {"source": "platen", "name": "top", "area_m2": float(np.pi * d * t / 2.0),
-                    "length_m": float(d), "diameter_m": float(d), "thickness_m": float(t),
-                    "lateral_axes": [k for k in range(3) if k not in (ax, int(g.get("axis", 0)))]},
-        "stop": stop,
-        "record_interval": int(test.record_interval),
-        "settle_steps": int(test.settle_steps),
-        "strain_rate_per_s": float(test.strain_rate),
-        "analysis": analysis,
-    }
+    scale = float(test.platen_stiffness)
+
+    def platen(name, point, normal, velocity):
+        return C.Plate(name=name, point=tuple(float(x) for x in point),
+                       normal=tuple(float(x) for x in normal),
+                       velocity=tuple(float(x) for x in velocity), stiffness_scale=scale,
+                       control="velocity", pressure_Pa=0.0, area_m2=0.0, mass_kg=0.0)
+
+    return loadcase(
+        test, kind="brazilian", axis=ax, sign=1.0, groups=(),
+        plates=(platen("bottom", point_lo, n, (0.0, 0.0, 0.0)),
+                platen("top", point_hi, -n, v)),
+        measure=C.Measure(source="plate", name="top", opposite="bottom",
+                          area_m2=float(np.pi * d * t / 2.0), length_m=float(d),
+                          lateral_axes=tuple(k for k in range(3)
+                                             if k not in (ax, g.axis))))

@@ -1,17 +1,24 @@
 """Pieces shared by the load cases."""
+from ..runtime import contract as C
+from ..runtime.signals import AXIAL_SIGNALS
 
 
-def stop_and_analysis(test):
-    """The ``stop`` and ``analysis`` entries from a ``[test]`` section."""
-    stop = {"max_strain": float(test.max_strain), "drop_fraction": float(test.drop_fraction),
-            "min_strain_after_peak": float(test.min_strain_after_peak),
-            "max_steps": int(test.max_steps),
-            # a stress drop without any broken bond is a seating or settling
-            # transient, not failure
-            "require_breaks": True}
-    analysis = {"modulus_window": [float(x) for x in test.modulus_window],
-                "crack_initiation_fraction": float(test.crack_initiation_fraction),
-                "dynamic_ratio": float(test.dynamic_ratio),
-                "quasi_static_limit": float(test.quasi_static_limit),
-                "vtk_strains": [float(x) for x in test.vtk_strains]}
-    return stop, analysis
+def loadcase(test, **parts):
+    """The :class:`~geodem.runtime.contract.LoadCase` of ``parts`` with the ``[test]``
+    section's stop rule, analysis settings, record interval and settle phase."""
+    stop = C.Stop(max_strain=float(test.max_strain), drop_fraction=float(test.drop_fraction),
+                  min_strain_after_peak=float(test.min_strain_after_peak),
+                  max_steps=int(test.max_steps),
+                  # a stress drop without any broken bond is a seating or
+                  # settling transient, not failure
+                  require_breaks=True)
+    analysis = C.AnalysisSettings(
+        modulus_window=tuple(float(x) for x in test.modulus_window),
+        crack_initiation_fraction=float(test.crack_initiation_fraction),
+        dynamic_ratio=float(test.dynamic_ratio),
+        quasi_static_limit=float(test.quasi_static_limit),
+        vtk_strains=tuple(float(x) for x in test.vtk_strains))
+    return C.LoadCase(schema=C.SCHEMA_VERSION, signals=AXIAL_SIGNALS, stop=stop,
+                      analysis=analysis, record_interval=int(test.record_interval),
+                      settle_steps=int(test.settle_steps),
+                      strain_rate_per_s=float(test.strain_rate), **parts)

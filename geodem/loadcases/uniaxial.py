@@ -10,9 +10,10 @@ specimen that deforms, so that strain is not diluted by the rigid layers.
 """
 import numpy as np
 
-from ..construct.shapes import cross_section
 from ..errors import SceneError
-from .common import stop_and_analysis
+from ..geometry import Box, Cylinder
+from ..runtime import contract as C
+from .common import loadcase
 
 #: Free particles (outside the glued layers) a uniaxial specimen needs: with
 #: none, the "specimen" is the frame itself (two particles gave E = 1440 GPa).
@@ -24,15 +25,10 @@ def end_layers(specimen, axis, thickness):
     """Indices of particles whose centre lies within ``thickness`` of each end face."""
     g = specimen.geometry
     pos = specimen.particles.pos
-    if g.get("shape") == "prism":
-        lo = g["origin"][axis]
-        hi = lo + g["size"][axis]
-    elif g.get("shape") == "cylinder":
-        lo = g["origin"][2]
-        hi = lo + g["size"][1]
-    else:
-        raise SceneError("test.kind", f"uniaxial tests need a prism or cylinder, not "
-                         f"{g.get('shape')!r}")
+    if not isinstance(g, (Box, Cylinder)):
+        raise SceneError("test.kind", f"uniaxial tests need a prism or cylinder, not a "
+                         f"{g.shape}")
+    lo, hi = g.extent(axis)
     z = pos[:, axis]
     bottom = np.nonzero(z - lo < thickness)[0]
     top = np.nonzero(hi - z < thickness)[0]
@@ -47,34 +43,29 @@ def end_layers(specimen, axis, thickness):
 
 
 def uniaxial(specimen, test, direction):
-    """Load case dict; ``direction`` = -1 compression, +1 tension (top's sense along axis)."""
+    """The LoadCase; ``direction`` = -1 compression, +1 tension (top's sense along axis)."""
     axis = int(test.axis)
     p = specimen.particles
     thick = test.end_layer * 2.0 * float(p.radius.mean())
     bottom, top = end_layers(specimen, axis, thick)
-    area, height, width = cross_section(specimen.geometry, axis)
+    try:
+        area, height, width = specimen.geometry.cross_section(axis)
+    except ValueError:
+        raise SceneError("test.axis", f"a {specimen.geometry.shape} is loaded along its "
+                         "own axis") from None
     length = float(p.pos[top, axis].mean() - p.pos[bottom, axis].mean())
     v = np.zeros(3)
     v[axis] = direction * test.strain_rate * length
-    stop, analysis = stop_and_analysis(test)
     kind = "uniaxial_compression" if direction < 0 else "direct_tension"
-    return {
-        "kind": kind,
-        "axis": axis,
-        "groups": [
-            {"name": "bottom", "particles": bottom.tolist(), "velocity": [0.0, 0.0, 0.0]},
-            {"name": "top", "particles": top.tolist(), "velocity": v.tolist()},
-        ],
-        "platens": [],
-        "measure": {"source": "group", "name": "top", "area_m2": area, "length_m": length,
-                    "lateral_width_m": width, "specimen_height_m": height,
-                    "lateral_axes": [k for k in range(3) if k != axis]},
-        "stop": stop,
-        "record_interval": int(test.record_interval),
-        "settle_steps": int(test.settle_steps),
-        "strain_rate_per_s": float(test.strain_rate),
-        "analysis": analysis,
-    }
+    return loadcase(
+        test, kind=kind, axis=axis, sign=-direction,
+        groups=(C.Group(name="bottom", particles=tuple(int(i) for i in bottom),
+                        velocity=(0.0, 0.0, 0.0)),
+                C.Group(name="top", particles=tuple(int(i) for i in top),
+                        velocity=tuple(float(x) for x in v))),
+        plates=(),
+        measure=C.Measure(source="group", name="top", opposite="bottom", area_m2=float(area),
+                          length_m=length, lateral_axes=tuple(k for k in range(3) if k != axis)))
 
 
 def uniaxial_compression(specimen, test):

@@ -1,14 +1,45 @@
 """What a running test records, for every engine: the history columns and the strains.
 
-numpy only: this file is also copied into YADE run directories as
-``geodem_signals.py`` and imported there by the YADE runtime.
+numpy only: this file is part of the runtime copied into every engine's run
+directory (see :mod:`geodem.runtime`).
+
+A load case names the *signals* it records (``LoadCase.signals``): the
+history columns between ``step, time_s`` and the bond counts. Each is
+defined once in :data:`SIGNALS` and measured by
+:class:`geodem.runtime.loop.Probe`; a new load case (confining stress,
+volumetric strain, platen displacement) adds its signals here.
 """
 import numpy as np
 
-HISTORY_COLUMNS = ["step", "time_s", "axial_strain", "axial_strain_mid", "lateral_strain",
-                   "axial_force_N", "axial_stress_Pa", "bonds_broken_tension",
-                   "bonds_broken_compression", "bonds_broken_cluster", "kinetic_energy_J",
-                   "kinetic_energy_nonaffine_J"]
+#: Every signal a load case may record: history column -> what it is.
+SIGNALS = {
+    "axial_strain": "change of the distance between the measured boundaries over "
+                    "measure.length_m, positive in compression",
+    "axial_strain_mid": "axial strain of the free particles in the middle third "
+                        "(affine fit, MiddleStrain), positive in compression",
+    "lateral_strain": "mean lateral strain of the same particles over measure.lateral_axes, "
+                      "positive when the specimen widens",
+    "axial_force_N": "force on the measuring boundary along the axis, positive when the "
+                     "specimen pushes it outward (compression)",
+    "axial_stress_Pa": "axial_force_N / measure.area_m2",
+}
+#: The signals of the uniaxial and Brazilian tests, in their history order.
+AXIAL_SIGNALS = ("axial_strain", "axial_strain_mid", "lateral_strain", "axial_force_N",
+                 "axial_stress_Pa")
+COUNT_COLUMNS = ["bonds_broken_tension", "bonds_broken_compression", "bonds_broken_cluster"]
+ENERGY_COLUMNS = ["kinetic_energy_J", "kinetic_energy_nonaffine_J"]
+
+
+def history_columns(signals):
+    """The columns of history.csv for a load case recording ``signals``."""
+    unknown = [s for s in signals if s not in SIGNALS]
+    if unknown:
+        raise KeyError(f"unknown signal(s) {unknown} (known: {', '.join(SIGNALS)})")
+    return ["step", "time_s"] + list(signals) + COUNT_COLUMNS + ENERGY_COLUMNS
+
+
+#: The columns of history.csv of the uniaxial and Brazilian tests.
+HISTORY_COLUMNS = history_columns(AXIAL_SIGNALS)
 BREAKS_COLUMNS = ["step", "time_s", "axial_strain", "bond", "i", "j", "mode", "x", "y", "z",
                   "cluster_bond"]
 
@@ -68,15 +99,21 @@ class MiddleStrain:
 def frame_boundaries(loadcase, pos):
     """((coord, velocity), (coord, velocity)) of the two loading boundaries along the axis.
 
-    The glued groups (centroid of their particles) or, without groups, the
-    platens (their point), as ``loadcase.json`` gives them.
+    The measured pair of ``loadcase.measure`` (a :class:`~geodem.runtime.contract.LoadCase`):
+    the centroid of a glued group's particles, or a plate's point.
     """
-    ax = int(loadcase["axis"])
-    if loadcase["groups"]:
-        return [(float(pos[np.asarray(g["particles"], np.int64), ax].mean()),
-                 np.asarray(g["velocity"], float)) for g in loadcase["groups"][:2]]
-    return [(float(p["point"][ax]), np.asarray(p["velocity"], float))
-            for p in loadcase["platens"][:2]]
+    ax = loadcase.axis
+    ms = loadcase.measure
+    out = []
+    for name in (ms.opposite, ms.name):
+        if ms.source == "group":
+            g = loadcase.group(name)
+            out.append((float(pos[np.asarray(g.particles, np.int64), ax].mean()),
+                        np.asarray(g.velocity, float)))
+        else:
+            p = loadcase.plate(name)
+            out.append((float(p.point[ax]), np.asarray(p.velocity, float)))
+    return out
 
 
 class FrameMotion:

@@ -1,7 +1,7 @@
 """When a test stops: one rule for every engine.
 
-numpy-free and stdlib only: this file is also copied into YADE run
-directories as ``geodem_stop.py`` and used there by the YADE runtime.
+numpy-free and stdlib only: part of the runtime copied into every engine's
+run directory (:mod:`geodem.runtime.loop` uses it).
 """
 import math
 
@@ -45,9 +45,7 @@ class StopRule:
 
     Parameters
     ----------
-    stop : dict
-        ``max_strain``, ``drop_fraction``, ``min_strain_after_peak``,
-        ``max_steps``, ``require_breaks``; every key is required.
+    stop : geodem.runtime.contract.Stop
     dynamic_ratio : float
         ``analysis.dynamic_ratio``.
     volume : float
@@ -57,19 +55,12 @@ class StopRule:
         broke after the first row (:func:`breaks_needed`, as the analysis).
     """
 
-    KEYS = ("max_strain", "drop_fraction", "min_strain_after_peak", "max_steps",
-            "require_breaks")
-
     def __init__(self, stop, dynamic_ratio, volume, min_breaks):
-        missing = [k for k in self.KEYS if k not in stop]
-        unknown = [k for k in stop if k not in self.KEYS]
-        if missing or unknown:
-            raise KeyError(f"stop: missing {missing}, unknown {unknown}")
-        self.max_strain = float(stop["max_strain"])
-        self.drop = float(stop["drop_fraction"])
-        self.after = float(stop["min_strain_after_peak"])
-        self.max_steps = int(stop["max_steps"])
-        self.require_breaks = bool(stop["require_breaks"])
+        self.max_strain = stop.max_strain
+        self.drop = stop.drop_fraction
+        self.after = stop.min_strain_after_peak
+        self.max_steps = stop.max_steps
+        self.require_breaks = stop.require_breaks
         self.dynamic_ratio = float(dynamic_ratio)
         self.volume = float(volume)
         self.work = 0.0

@@ -1,10 +1,11 @@
 """Bond breakage and progressive failure (SPEC Eq. 6-8) as one vectorised check.
 
-Runs inside YADE (Debian's python3 with yade + numpy only) but touches YADE
-only through two callables handed in by :mod:`geodem_yade`: one that returns
-the particle positions, one that turns a bond into a plain contact. That keeps
-the arithmetic identical to the reference solver's ``bond_breakage_check`` and
-testable without YADE.
+numpy only, for the engines whose own bond laws cannot break a bond by
+Eq. 6-8 (YADE; LIGGGHTS): the engine hands in positions and turns the bonds
+this engine flags into plain contacts. The reference solver does the same
+arithmetic inside its numba kernel (``geodem.solver.forces``);
+``tests/test_breakage_equivalence.py`` checks that both flag the same bonds
+with the same modes.
 
 The order of operations follows the reference solver: at the start of step
 ``n`` (positions after ``n`` steps) every intact breakable bond is compared
@@ -44,6 +45,18 @@ class BreakageEngine:
     interval : int
     near_fraction : float
     """
+
+    @classmethod
+    def from_inputs(cls, spec, params):
+        """The engine of a run directory: ``spec`` the specimen.npz arrays, ``params`` a
+        :class:`~geodem.runtime.contract.Params`."""
+        pr, chk = params.progressive, params.break_check
+        mode = "every" if chk.mode == "none" else chk.mode   # built but never called
+        return cls(spec["bond_i"], spec["bond_j"], spec["bond_rest_length"],
+                   spec["bond_stiffness"], spec["bond_f_tension"], spec["bond_f_compression"],
+                   spec["bond_breakable"], len(spec["radius"]), alpha=pr.alpha, bmax=pr.b,
+                   sum_variant=pr.variant == "sum", mode=mode, interval=chk.interval,
+                   near_fraction=chk.near_fraction)
 
     def __init__(self, bi, bj, rest, stiffness, f_tension, f_compression, breakable,
                  n_particles, alpha=0.0, bmax=4.0, sum_variant=False, mode="adaptive",

@@ -1,0 +1,405 @@
+"""The run-directory contract: ``loadcase.json`` and ``params.json`` as typed, versioned data.
+
+Every engine runtime reads its inputs through these frozen dataclasses
+instead of re-reading dicts with defaults of its own: ``from_dict`` raises
+:class:`ParseError` naming every missing or unknown key and every value of
+the wrong type, and refuses a file of another schema version. The module is
+stdlib only: it is copied into every YADE (and LIGGGHTS) run directory with
+the rest of :mod:`geodem.runtime` and imported there.
+
+``docs/run_directory.md`` is generated from the field documentation here
+(:func:`markdown`; ``tests/test_contract.py`` checks it is up to date).
+"""
+import dataclasses
+import json
+import math
+import os
+
+#: Version of loadcase.json and params.json. 1: the unversioned dicts of
+#: geodem 0.1 (before issue 9); 2: this module.
+SCHEMA_VERSION = 2
+
+PLATE_CONTROLS = ("velocity", "pressure")
+MEASURE_SOURCES = ("group", "plate")
+DAMPING_KINDS = ("local", "viscous", "none")
+PROGRESSIVE_VARIANTS = ("product", "sum")
+BREAK_CHECK_MODES = ("every", "adaptive", "none")
+
+
+class ParseError(ValueError):
+    """A run-directory file does not follow the contract (the host maps it to its own)."""
+
+
+def _field(kind, doc, choices=None):
+    """A contract field: ``kind`` is float/int/bool/str/vec3/floats/ints, a class or (class,)."""
+    return dataclasses.field(metadata={"kind": kind, "doc": doc, "choices": choices})
+
+
+def _convert(value, kind, where, choices):
+    if isinstance(kind, tuple):                       # a list of nested records
+        if not isinstance(value, list):
+            raise ParseError(f"{where}: must be a list, got {type(value).__name__}")
+        return tuple(kind[0].from_dict(v, f"{where}[{i}]") for i, v in enumerate(value))
+    if isinstance(kind, type):
+        return kind.from_dict(value, where)
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ParseError(f"{where}: must be true or false, got {value!r}")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ParseError(f"{where}: must be a string, got {value!r}")
+        if choices is not None and value not in choices:
+            raise ParseError(f"{where}: must be one of {', '.join(choices)}; got {value!r}")
+        return value
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParseError(f"{where}: must be an integer, got {value!r}")
+        return value
+    if kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value is None:
+            raise ParseError(f"{where}: must be a number, got {value!r}")
+        x = float(value)
+        if math.isnan(x):
+            raise ParseError(f"{where}: must be a number, got NaN")
+        return x
+    item = {"vec3": "float", "floats": "float", "ints": "int", "strs": "str"}[kind]
+    if not isinstance(value, list):
+        raise ParseError(f"{where}: must be a list, got {value!r}")
+    if kind == "vec3" and len(value) != 3:
+        raise ParseError(f"{where}: must have 3 components, got {len(value)}")
+    return tuple(_convert(v, item, f"{where}[{i}]", None) for i, v in enumerate(value))
+
+
+class Record:
+    """Base of the contract's records: strict ``from_dict`` and a plain ``to_dict``."""
+
+    @classmethod
+    def from_dict(cls, data, where=None):
+        """The record of ``data``; :class:`ParseError` names missing, unknown and bad keys."""
+        where = where or cls.__name__
+        if not isinstance(data, dict):
+            raise ParseError(f"{where}: must be a table/object, got {type(data).__name__}")
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        missing = [k for k in fields if k not in data]
+        unknown = sorted(k for k in data if k not in fields)
+        if missing or unknown:
+            parts = ([f"missing key(s) {', '.join(where + '.' + k for k in missing)}"]
+                     if missing else [])
+            parts += ([f"unknown key(s) {', '.join(where + '.' + k for k in unknown)}"]
+                      if unknown else [])
+            raise ParseError(f"{where}: " + "; ".join(parts))
+        kw = {k: _convert(data[k], f.metadata["kind"], f"{where}.{k}", f.metadata["choices"])
+              for k, f in fields.items()}
+        obj = cls(**kw)
+        obj.check(where)
+        return obj
+
+    def check(self, where):
+        """Cross-field consistency (overridden where a record has some)."""
+
+    def to_dict(self):
+        """JSON-ready dict (tuples become lists when dumped)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, Record):
+                v = v.to_dict()
+            elif isinstance(v, tuple) and v and isinstance(v[0], Record):
+                v = [x.to_dict() for x in v]
+            elif isinstance(v, tuple):
+                v = list(v)
+            out[f.name] = v
+        return out
+
+
+def record(cls):
+    """Decorator: a frozen dataclass that is a :class:`Record`."""
+    return dataclasses.dataclass(frozen=True)(cls)
+
+
+# -- loadcase.json ----------------------------------------------------------
+@record
+class Group(Record):
+    """Particles glued to the loading frame: all translational DOFs prescribed, no rotation."""
+    name: str = _field("str", "name (the measure and the frame refer to it)")
+    particles: tuple = _field("ints", "particle indices")
+    velocity: tuple = _field("vec3", "prescribed velocity [m/s] once the loading starts")
+
+
+@record
+class Plate(Record):
+    """A rigid plane (normal into the specimen); repulsive contact ``stiffness_scale k``.
+
+    ``control = "velocity"``: it moves at ``velocity``. ``"pressure"``: a
+    point mass ``mass_kg`` pushed into the specimen by ``pressure_Pa *
+    area_m2`` and by its contacts (a membrane plate).
+    """
+    name: str = _field("str", "name")
+    point: tuple = _field("vec3", "a point of the plane at the start [m]")
+    normal: tuple = _field("vec3", "unit normal pointing into the specimen")
+    velocity: tuple = _field("vec3", "prescribed velocity [m/s] (velocity control; the "
+                                     "start velocity under pressure control)")
+    stiffness_scale: float = _field("float", "contact stiffness over pi/2 E r_i")
+    control: str = _field("str", "velocity or pressure", PLATE_CONTROLS)
+    pressure_Pa: float = _field("float", "pressure on the plate (pressure control; 0 "
+                                         "otherwise)")
+    area_m2: float = _field("float", "area the pressure acts on (pressure control; 0 "
+                                     "otherwise)")
+    mass_kg: float = _field("float", "the plate's mass (pressure control; 0 otherwise)")
+
+    def check(self, where):
+        if self.control == "pressure" and (self.mass_kg <= 0 or self.area_m2 <= 0):
+            raise ParseError(f"{where}: a pressure-controlled plate needs mass_kg > 0 and "
+                             f"area_m2 > 0 (got {self.mass_kg}, {self.area_m2})")
+        n = math.sqrt(sum(x * x for x in self.normal))
+        if abs(n - 1.0) > 1e-9:
+            raise ParseError(f"{where}.normal: must be a unit vector (|n| = {n:.6g})")
+
+
+@record
+class Measure(Record):
+    """How force and strain are read: the measuring boundary against the opposite one."""
+    source: str = _field("str", "group or plate: what the two boundaries are",
+                         MEASURE_SOURCES)
+    name: str = _field("str", "the measuring boundary (force is read on it)")
+    opposite: str = _field("str", "the opposite boundary (strain is the change of the "
+                                  "distance between the two)")
+    area_m2: float = _field("float", "stress = force / area_m2 (pi D t / 2 for the "
+                                     "Brazilian test: its tensile stress directly)")
+    length_m: float = _field("float", "strain = change of distance / length_m")
+    lateral_axes: tuple = _field("ints", "axes the lateral strain is averaged over")
+
+
+@record
+class Stop(Record):
+    """When a run stops (:class:`geodem.runtime.stop.StopRule`)."""
+    max_strain: float = _field("float", "stop beyond this strain (loading sense)")
+    drop_fraction: float = _field("float", "after the peak, stop once stress < this x peak")
+    min_strain_after_peak: float = _field("float", "... and the strain is this far past it")
+    max_steps: int = _field("int", "step budget of the loading (the settle steps come on top)")
+    require_breaks: bool = _field("bool", "a drop counts only with the crack-initiation "
+                                          "number of bonds broken during the loading")
+
+
+@record
+class AnalysisSettings(Record):
+    """How the metrics are read (``geodem/analysis/stress_strain.py``)."""
+    modulus_window: tuple = _field("floats", "[lo, hi] stress window of the E fit")
+    crack_initiation_fraction: float = _field("float", "crack initiation: broken fraction "
+                                                       "of the breakable bonds")
+    dynamic_ratio: float = _field("float", "rows above this kinetic/work ratio are dynamic")
+    quasi_static_limit: float = _field("float", "limit of the pre-peak kinetic/work ratio")
+    vtk_strains: tuple = _field("floats", "strains (loading sense) with VTK snapshots")
+
+
+@record
+class LoadCase(Record):
+    """``loadcase.json``: which particles and plates load the specimen, what is measured."""
+    schema: int = _field("int", f"contract version ({SCHEMA_VERSION})")
+    kind: str = _field("str", "test kind (geodem's registry of test kinds)")
+    axis: int = _field("int", "loading axis (0, 1, 2)")
+    sign: float = _field("float", "+1 where the test loads in compression (the contract's "
+                                  "positive sense), -1 in tension")
+    groups: tuple = _field((Group,), "glued particle groups")
+    plates: tuple = _field((Plate,), "rigid plates")
+    measure: Measure = _field(Measure, "the measured boundary pair")
+    signals: tuple = _field("strs", "history.csv columns measured (geodem.runtime.signals)")
+    stop: Stop = _field(Stop, "stop rule")
+    analysis: AnalysisSettings = _field(AnalysisSettings, "how the metrics are read")
+    record_interval: int = _field("int", "steps between history rows")
+    settle_steps: int = _field("int", "steps with the frame at rest before the loading")
+    strain_rate_per_s: float = _field("float", "nominal strain rate [1/s]")
+
+    def check(self, where):
+        _check_schema(self.schema, where)
+        names = [g.name for g in self.groups] + [p.name for p in self.plates]
+        if len(set(names)) != len(names):
+            raise ParseError(f"{where}: group and plate names must be unique ({names})")
+        pool = [g.name for g in self.groups] if self.measure.source == "group" \
+            else [p.name for p in self.plates]
+        for key in ("name", "opposite"):
+            v = getattr(self.measure, key)
+            if v not in pool:
+                raise ParseError(f"{where}.measure.{key}: no {self.measure.source} {v!r} "
+                                 f"(have {pool})")
+        if self.measure.name == self.measure.opposite:
+            raise ParseError(f"{where}.measure: name and opposite are the same boundary")
+        if self.axis not in (0, 1, 2):
+            raise ParseError(f"{where}.axis: must be 0, 1 or 2, got {self.axis}")
+        if self.sign not in (1.0, -1.0):
+            raise ParseError(f"{where}.sign: must be +1 or -1, got {self.sign}")
+        if self.record_interval < 1:
+            raise ParseError(f"{where}.record_interval: must be >= 1")
+
+    def group(self, name):
+        return next(g for g in self.groups if g.name == name)
+
+    def plate(self, name):
+        return next(p for p in self.plates if p.name == name)
+
+
+# -- params.json ------------------------------------------------------------
+@record
+class Material(Record):
+    """The material of contacts and plates (bonds carry their own stiffness and strengths)."""
+    density: float = _field("float", "particle density [kg/m^3]")
+    youngs_modulus: float = _field("float", "E of Eq. 2 for contacts and plates [Pa]")
+    friction: float = _field("float", "Coulomb coefficient of unbonded contacts")
+
+
+@record
+class Damping(Record):
+    """How motion is damped (YADE reproduces local and none only)."""
+    kind: str = _field("str", "local (Cundall), viscous or none", DAMPING_KINDS)
+    coefficient: float = _field("float", "Cundall coefficient or critical damping ratio")
+
+
+@record
+class Progressive(Record):
+    """Eq. 7/8; ``alpha = 0``: no damage."""
+    alpha: float = _field("float", "alpha of Eq. 8")
+    b: float = _field("float", "maximal exponent b of Eq. 8")
+    variant: str = _field("str", "product or sum of the bond counts in Eq. 7",
+                          PROGRESSIVE_VARIANTS)
+
+
+@record
+class BreakCheck(Record):
+    """When bonds are checked against Eq. 6-8 (:mod:`geodem.runtime.breakage`)."""
+    mode: str = _field("str", "every: each interval steps; adaptive: every step while a "
+                              "bond is near its strength, else each interval; none: never",
+                       BREAK_CHECK_MODES)
+    interval: int = _field("int", "steps between checks")
+    near_fraction: float = _field("float", "adaptive: 'near' means above this fraction of "
+                                           "the strength")
+
+
+@record
+class SolverSettings(Record):
+    """The reference solver's numerics (other engines ignore what they have no use for)."""
+    timestep_safety: float = _field("float", "dt = safety sqrt(m_min / k_max)")
+    skin: float = _field("float", "Verlet skin over the mean radius")
+    check_interval: int = _field("int", "steps between stability checks")
+    max_overlap: float = _field("float", "overlap over radius reported as unstable")
+    threads: int = _field("int", "numba threads (0 = all)")
+
+
+@record
+class Params(Record):
+    """``params.json``: material, damping, time step, progressive failure, numerics."""
+    schema: int = _field("int", f"contract version ({SCHEMA_VERSION})")
+    material: Material = _field(Material, "material of the contacts")
+    damping: Damping = _field(Damping, "damping")
+    timestep_s: float = _field("float", "time step [s]")
+    progressive: Progressive = _field(Progressive, "progressive failure")
+    break_check: BreakCheck = _field(BreakCheck, "breakage check period")
+    solver: SolverSettings = _field(SolverSettings, "reference solver numerics")
+
+    def check(self, where):
+        _check_schema(self.schema, where)
+        if not self.timestep_s > 0:
+            raise ParseError(f"{where}.timestep_s: must be > 0, got {self.timestep_s}")
+
+
+@record
+class RunStatus(Record):
+    """``status.json``: what an engine runtime reports when its run ends (its presence marks
+    a finished simulation; ``result.json`` is computed from the recorded files after it)."""
+    schema: int = _field("int", f"contract version ({SCHEMA_VERSION})")
+    engine: str = _field("str", "engine name")
+    stop_reason: str = _field("str", "max_strain, stress_drop, max_steps or "
+                                     "failed_before_loading")
+    steps: int = _field("int", "steps run, settle steps included")
+    timestep_s: float = _field("float", "time step used [s]")
+    wall_time_s: float = _field("float", "wall time of the whole runtime [s]")
+    loop_wall_time_s: float = _field("float", "wall time of settle and loading [s]")
+    n_particles: int = _field("int", "particles")
+    n_bonds: int = _field("int", "bonds at the start")
+    bonds_broken_tension: int = _field("int", "bonds broken in tension")
+    bonds_broken_compression: int = _field("int", "bonds broken in compression")
+    bonds_broken_cluster: int = _field("int", "cluster bonds broken (of those above)")
+    break_checks: int = _field("int", "breakage checks run")
+
+    def check(self, where):
+        _check_schema(self.schema, where)
+
+
+def _check_schema(version, where):
+    if version != SCHEMA_VERSION:
+        raise ParseError(f"{where}: schema {version}, but this geodem reads schema "
+                         f"{SCHEMA_VERSION}; rewrite the run directory with this geodem "
+                         "(geodem run)")
+
+
+# -- files ------------------------------------------------------------------
+FILES = {"loadcase.json": LoadCase, "params.json": Params, "status.json": RunStatus}
+STATUS_FILE = "status.json"
+
+
+def write(run_dir, *records):
+    """Write each record (LoadCase, Params, RunStatus) to its file, atomically."""
+    names = {cls: name for name, cls in FILES.items()}
+    for obj in records:
+        path = os.path.join(run_dir, names[type(obj)])
+        with open(path + ".part", "w") as fh:
+            json.dump(obj.to_dict(), fh, indent=1)
+            fh.write("\n")
+        os.replace(path + ".part", path)
+
+
+def read(run_dir, name):
+    """The record of ``name`` (loadcase.json or params.json) in ``run_dir``.
+
+    A file without ``schema`` was written by geodem before the contract was
+    versioned (schema 1): refused, with what to do.
+    """
+    path = os.path.join(run_dir, name)
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+    except FileNotFoundError:
+        raise ParseError(f"{path}: missing") from None
+    except json.JSONDecodeError as exc:
+        raise ParseError(f"{path}: not valid JSON ({exc})") from None
+    if isinstance(data, dict) and "schema" not in data:
+        raise ParseError(f"{path}: no schema version: written by geodem before the contract "
+                         f"was versioned (schema 1); this geodem reads schema "
+                         f"{SCHEMA_VERSION}; rewrite the run directory (geodem run)")
+    return FILES[name].from_dict(data, name)
+
+
+def read_inputs(run_dir):
+    """(LoadCase, Params) of a run directory."""
+    return read(run_dir, "loadcase.json"), read(run_dir, "params.json")
+
+
+# -- documentation ------------------------------------------------------------
+def _kind_name(kind):
+    if isinstance(kind, tuple):
+        return f"list of {kind[0].__name__}"
+    if isinstance(kind, type):
+        return kind.__name__
+    return {"vec3": "[x, y, z]", "floats": "list of numbers", "ints": "list of integers",
+            "strs": "list of strings", "float": "number", "int": "integer", "bool": "bool",
+            "str": "string"}[kind]
+
+
+def markdown():
+    """The contract's tables for docs/run_directory.md (one per record)."""
+    out = []
+    for cls in (LoadCase, Group, Plate, Measure, Stop, AnalysisSettings,
+                Params, Material, Damping, Progressive, BreakCheck, SolverSettings, RunStatus):
+        out.append(f"#### `{cls.__name__}`\n")
+        out.append((cls.__doc__ or "").strip().splitlines()[0] + "\n")
+        out.append("| key | type | meaning |\n|---|---|---|")
+        for f in dataclasses.fields(cls):
+            m = f.metadata
+            doc = m["doc"] + (f" (one of {', '.join(m['choices'])})" if m["choices"] else "")
+            out.append(f"| `{f.name}` | {_kind_name(m['kind'])} | {doc} |")
+        out.append("")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":          # python -m geodem.runtime.contract: the docs' tables
+    print(markdown())

@@ -1,0 +1,365 @@
+"""The run loop every engine shares: settle, load, measure, log breaks, stop, report.
+
+numpy only (part of the runtime copied into every engine's run directory).
+An engine supplies a :class:`Backend` -- its simulation seen through a few
+reads and one ``advance`` -- and :func:`run` does the rest exactly as for
+every other engine: the settle phase with the frame at rest, the history
+rows of the load case's signals, the break log, the stop rule, the final
+state and ``status.json``. What stays in an engine is only what is its own
+(creating bodies and bonds, stepping, reading positions and forces).
+"""
+import abc
+import csv
+import os
+import time
+
+import numpy as np
+
+from . import contract
+from .signals import FrameMotion, MiddleStrain, frame_boundaries, history_columns
+from .signals import BREAKS_COLUMNS
+from .stop import StopRule, breaks_needed, settle_failed
+
+#: Exit codes of an engine runtime process (the host maps them to errors).
+EXIT_OK = 0
+EXIT_UNSTABLE = 3
+EXIT_INPUT = 4
+MODE_NAMES = {1: "tension", 2: "compression"}
+FINAL_STATE = "final_state.npz"
+
+
+class Unstable(Exception):
+    """The integration blew up at ``step``; what was recorded stays, no result is written."""
+
+    def __init__(self, step, message):
+        super().__init__(f"step {step}: {message}")
+        self.step = step
+
+
+class Backend(abc.ABC):
+    """An engine's running simulation, as the shared loop sees it.
+
+    Attributes ``n`` (particles) and ``dt`` [s]; the arrays returned may be
+    views of the engine's state and are only read.
+    """
+
+    @property
+    @abc.abstractmethod
+    def step(self):
+        """Steps done so far (int)."""
+
+    @property
+    @abc.abstractmethod
+    def time(self):
+        """Simulated time so far [s]."""
+
+    @abc.abstractmethod
+    def advance(self, steps):
+        """Run ``steps`` steps (raises :class:`Unstable` or the engine's own error)."""
+
+    @abc.abstractmethod
+    def positions(self):
+        """(N, 3) particle centres."""
+
+    @abc.abstractmethod
+    def velocities(self, index):
+        """(k, 3) translational velocities of particles ``index``."""
+
+    @abc.abstractmethod
+    def masses(self):
+        """(N,) particle masses."""
+
+    @abc.abstractmethod
+    def group_force(self, name, axis):
+        """(k,) components along ``axis`` of the forces on group ``name``'s particles."""
+
+    @abc.abstractmethod
+    def plate_force(self, name):
+        """(3,) contact force of the particles on plate ``name``."""
+
+    @abc.abstractmethod
+    def plate_point(self, name):
+        """(3,) current point of plate ``name``."""
+
+    @abc.abstractmethod
+    def set_frame_moving(self, moving):
+        """Give the groups and velocity-controlled plates their velocities, or stop them."""
+
+    @abc.abstractmethod
+    def take_breaks(self):
+        """(bond, step, mode) int arrays of the bonds broken since the last call."""
+
+    @abc.abstractmethod
+    def kinetic_energy(self):
+        """Translational kinetic energy of the free particles [J]."""
+
+    @abc.abstractmethod
+    def bond_state(self):
+        """(intact (M,) bool, bond force (M,)) for the final state."""
+
+    @abc.abstractmethod
+    def break_checks(self):
+        """Breakage checks run so far."""
+
+
+class Probe:
+    """The load case's signals of a running backend (:data:`~geodem.runtime.signals.SIGNALS`)."""
+
+    def __init__(self, backend, loadcase, free):
+        self.b = backend
+        self.lc = loadcase
+        ms = loadcase.measure
+        self.axis = ax = loadcase.axis
+        self.area, self.length = ms.area_m2, ms.length_m
+        pos = backend.positions()
+        if ms.source == "group":
+            self.mine = np.asarray(loadcase.group(ms.name).particles, np.int64)
+            self.other = np.asarray(loadcase.group(ms.opposite).particles, np.int64)
+            # The specimen pushes the measuring group away from the other one
+            # when compressed: that sense counts positive.
+            self.sense = np.sign(pos[self.mine, ax].mean() - pos[self.other, ax].mean())
+        else:
+            self.n_other = np.asarray(loadcase.plate(ms.opposite).normal, float)
+            self.n_mine = np.asarray(loadcase.plate(ms.name).normal, float)
+        self.free = free
+        self.middle = MiddleStrain(pos, self._free_mask(len(pos)), ax, ms.lateral_axes)
+        self.frame = FrameMotion(pos[free, ax], frame_boundaries(loadcase, pos))
+        self.d0 = self._distance()
+
+    def _free_mask(self, n):
+        m = np.zeros(n, bool)
+        m[self.free] = True
+        return m
+
+    def reset(self):
+        """The current state is the undeformed one (after the settle phase)."""
+        self.d0 = self._distance()
+        self.middle.reset(self.b.positions())
+
+    def _distance(self):
+        ax, ms = self.axis, self.lc.measure
+        if ms.source == "group":
+            pos = self.b.positions()
+            return abs(pos[self.mine, ax].mean() - pos[self.other, ax].mean())
+        return float(np.dot(self.b.plate_point(ms.name) - self.b.plate_point(ms.opposite),
+                            self.n_other))
+
+    def force(self):
+        ms = self.lc.measure
+        if ms.source == "group":
+            return float(self.sense * self.b.group_force(ms.name, self.axis).sum())
+        return float(-np.dot(self.b.plate_force(ms.name), self.n_mine))
+
+    def strain(self):
+        return (self.d0 - self._distance()) / self.length
+
+    def signals(self, strain):
+        """{signal: value} of every signal the load case records."""
+        force = self.force()
+        mid_axial, lateral = self.middle.strains(self.b.positions())
+        values = {"axial_strain": strain, "axial_strain_mid": mid_axial,
+                  "lateral_strain": lateral, "axial_force_N": force,
+                  "axial_stress_Pa": force / self.area}
+        return {s: values[s] for s in self.lc.signals}
+
+    def nonaffine_energy(self, moving=True):
+        """Kinetic energy relative to the frame-following motion (:class:`FrameMotion`)."""
+        f = self.free
+        return self.frame.nonaffine_energy(self.b.velocities(f), self.b.masses()[f], moving)
+
+
+class CsvWriter:
+    """A CSV file written row by row and flushed, so an interrupted run keeps what it had."""
+
+    def __init__(self, path, columns):
+        self.columns = list(columns)
+        self._fh = open(path, "w", newline="")
+        self._w = csv.writer(self._fh)
+        self._w.writerow(self.columns)
+        self._fh.flush()
+
+    def rows(self, rows):
+        self._w.writerows(rows)
+        self._fh.flush()
+
+    def row(self, values):
+        self.rows([[values[c] for c in self.columns]])
+
+    def close(self):
+        self._fh.close()
+
+
+class BreakLog:
+    """Writes the backend's break events to breaks.csv and counts them by mode.
+
+    A break's strain is interpolated by step between the two rows around it
+    (the frame moves at constant speed); its position is the bond centre at
+    the row that logs it.
+    """
+
+    def __init__(self, path, backend, spec):
+        self.b = backend
+        self.bi = np.asarray(spec["bond_i"], np.int64)
+        self.bj = np.asarray(spec["bond_j"], np.int64)
+        cl = np.asarray(spec["cluster"], np.int64)
+        self.cl_bond = (cl[self.bi] >= 0) & (cl[self.bi] == cl[self.bj])
+        self.counts = np.zeros(3, np.int64)   # tension, compression, cluster
+        self.out = CsvWriter(path, BREAKS_COLUMNS)
+
+    def log(self, prev_step, prev_strain, strain):
+        """Write the breaks since the last call."""
+        b, st, mode = self.b.take_breaks()
+        if not len(b):
+            return
+        i, j = self.bi[b], self.bj[b]
+        pos = self.b.positions()
+        c = 0.5 * (pos[i] + pos[j])
+        step, dt = self.b.step, self.b.dt
+        es = prev_strain + (strain - prev_strain) * (st - prev_step) / max(step - prev_step, 1)
+        self.out.rows([[int(st[k]), st[k] * dt, es[k], int(b[k]), int(i[k]), int(j[k]),
+                        MODE_NAMES[int(mode[k])], c[k, 0], c[k, 1], c[k, 2],
+                        int(self.cl_bond[b[k]])] for k in range(len(b))])
+        self.counts[0] += int(np.sum(mode == 1))
+        self.counts[1] += int(np.sum(mode == 2))
+        self.counts[2] += int(np.sum(self.cl_bond[b]))
+
+    def broken(self):
+        """Bonds broken in tension or compression so far."""
+        return int(self.counts[:2].sum())
+
+
+def load_specimen(run_dir):
+    """specimen.npz as plain arrays (no pickles)."""
+    path = os.path.join(run_dir, "specimen.npz")
+    if not os.path.exists(path):
+        raise contract.ParseError(f"{path}: missing")
+    with np.load(path, allow_pickle=False) as d:
+        return {k: d[k] for k in d.files}
+
+
+class Loop:
+    """One test run of a backend: settle, then load to the stop rule.
+
+    Parameters
+    ----------
+    backend : Backend
+    loadcase : contract.LoadCase
+    spec : dict
+        specimen.npz arrays (:func:`load_specimen`).
+    run_dir : str
+    engine : str
+        Name written to status.json.
+    on_row : callable(row, loading_strain), optional
+        Called after every history row (progress bars, VTK snapshots, tests).
+    say : callable(str), optional
+        Where progress lines go (log.txt or stdout).
+    """
+
+    def __init__(self, backend, loadcase, spec, run_dir, engine, on_row=None, say=None):
+        self.b, self.lc, self.spec = backend, loadcase, spec
+        self.run_dir, self.engine = run_dir, engine
+        self.on_row = on_row
+        self.say = say or (lambda msg: None)
+        self.group_mask = np.zeros(len(spec["radius"]), bool)
+        for g in loadcase.groups:
+            self.group_mask[np.asarray(g.particles, np.int64)] = True
+        self.free = np.nonzero(~self.group_mask)[0]
+        self.probe = Probe(backend, loadcase, self.free)
+        self.n_breakable = int(np.sum(spec["bond_breakable"]))
+        an, ms = loadcase.analysis, loadcase.measure
+        self.rule = StopRule(loadcase.stop, an.dynamic_ratio, ms.area_m2 * ms.length_m,
+                             breaks_needed(an.crack_initiation_fraction, self.n_breakable))
+        self.columns = history_columns(loadcase.signals)
+        self.reason = "max_steps"
+        self.prev = (0, 0.0)          # step and strain of the last row
+        self.t0 = time.perf_counter()
+        self.loop_time = 0.0
+
+    def record(self, strain, moving=True):
+        """Log the breaks, write one history row, tell ``on_row``; return the row."""
+        b = self.b
+        pos = b.positions()
+        if not np.isfinite(pos).all():
+            raise Unstable(b.step, "non-finite positions")
+        self.breaks.log(self.prev[0], self.prev[1], strain)
+        c = self.breaks.counts
+        row = {"step": b.step, "time_s": b.time}
+        row.update(self.probe.signals(strain))
+        row.update({"bonds_broken_tension": int(c[0]), "bonds_broken_compression": int(c[1]),
+                    "bonds_broken_cluster": int(c[2]), "kinetic_energy_J": b.kinetic_energy(),
+                    "kinetic_energy_nonaffine_J": self.probe.nonaffine_energy(moving)})
+        self.hist.row(row)
+        if self.on_row is not None:
+            self.on_row(row, self.lc.sign * strain)
+        return row
+
+    def _settle(self):
+        settle = self.lc.settle_steps
+        b = self.b
+        b.set_frame_moving(False)
+        b.advance(settle)
+        b.set_frame_moving(True)
+        self.probe.reset()
+        self.say(f"settled {settle} steps: kinetic energy {b.kinetic_energy():.3e} J")
+        # The settled state is the history's first row (strain 0): the
+        # preload, and the bonds lost before the loading.
+        row = self.record(0.0, moving=False)
+        self.prev = (b.step, 0.0)
+        self.rule.update(0.0, self.lc.sign * row["axial_stress_Pa"],
+                         row["kinetic_energy_nonaffine_J"], self.breaks.broken())
+        if settle_failed(self.breaks.broken(), self.n_breakable):
+            self.reason = "failed_before_loading"
+
+    def run(self):
+        """Run to the stop rule; write history.csv and breaks.csv as it goes."""
+        lc, b = self.lc, self.b
+        t_loop = time.perf_counter()
+        self.hist = CsvWriter(os.path.join(self.run_dir, "history.csv"), self.columns)
+        self.breaks = BreakLog(os.path.join(self.run_dir, "breaks.csv"), b, self.spec)
+        try:
+            if lc.settle_steps > 0:
+                self._settle()
+            end = lc.stop.max_steps + lc.settle_steps
+            while self.reason != "failed_before_loading":
+                n = min(lc.record_interval, end - b.step)
+                if n <= 0:
+                    break
+                b.advance(n)
+                strain = self.probe.strain()
+                row = self.record(strain)
+                self.prev = (b.step, strain)
+                done = self.rule.update(lc.sign * strain, lc.sign * row["axial_stress_Pa"],
+                                        row["kinetic_energy_nonaffine_J"], self.breaks.broken())
+                if done:
+                    self.reason = done
+                    break
+        finally:
+            self.hist.close()
+            self.breaks.out.close()
+            self.loop_time = time.perf_counter() - t_loop
+        return self.reason
+
+    def finish(self):
+        """final_state.npz and status.json (the last file the runtime writes)."""
+        intact, force = self.b.bond_state()
+        tmp = os.path.join(self.run_dir, "final_state.part.npz")
+        np.savez_compressed(tmp, pos=self.b.positions(), intact=intact, bond_force=force)
+        os.replace(tmp, os.path.join(self.run_dir, FINAL_STATE))
+        c = self.breaks.counts
+        status = contract.RunStatus(
+            schema=contract.SCHEMA_VERSION, engine=self.engine, stop_reason=self.reason,
+            steps=int(self.b.step), timestep_s=float(self.b.dt),
+            wall_time_s=time.perf_counter() - self.t0, loop_wall_time_s=self.loop_time,
+            n_particles=int(len(self.spec["radius"])), n_bonds=int(len(self.spec["bond_i"])),
+            bonds_broken_tension=int(c[0]), bonds_broken_compression=int(c[1]),
+            bonds_broken_cluster=int(c[2]), break_checks=int(self.b.break_checks()))
+        contract.write(self.run_dir, status)
+        return status
+
+
+def clear_outputs(run_dir):
+    """Remove status.json and result.json: a re-run is unfinished until it ends again."""
+    for name in (contract.STATUS_FILE, "result.json"):
+        path = os.path.join(run_dir, name)
+        if os.path.exists(path):
+            os.remove(path)

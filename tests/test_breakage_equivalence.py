@@ -1,0 +1,72 @@
+"""The numpy breakage engine (YADE's, LIGGGHTS's) and the numba kernel flag the same bonds.
+
+Random bonded networks whose bonds sit near their strength (Eq. 6), with and
+without progressive failure (Eq. 7/8, product and sum): step the reference
+solver one step at a time and feed the positions it checked to
+:class:`geodem.runtime.breakage.BreakageEngine`; every step both must break
+the same bonds with the same modes. No YADE needed.
+"""
+import numpy as np
+import pytest
+
+from geodem.model import Bonds
+from geodem.runtime.breakage import BreakageEngine
+
+
+def _network(seed, n_side=5):
+    """A jittered cubic network, bonded to its 6 (and some diagonal) neighbours, loaded
+    so that the bond forces lie around their strengths."""
+    rng = np.random.default_rng(seed)
+    r = 1e-3
+    g = np.stack(np.meshgrid(*[np.arange(n_side)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    rest_pos = g * 2.0 * r
+    n = len(rest_pos)
+    d = np.linalg.norm(rest_pos[:, None] - rest_pos[None], axis=2)
+    i, j = np.nonzero(np.triu((d > 0) & (d < 2.0 * r * 1.5)))
+    rest = d[i, j]
+    k = 0.5 * np.pi * 3.5e11 * r * np.ones(len(i))
+    # Displace the particles randomly: bond forces k (L - d) of both signs.
+    pos = rest_pos + rng.normal(0.0, 0.01 * r, rest_pos.shape)
+    f = k * (rest - np.linalg.norm(pos[j] - pos[i], axis=1))
+    scale = rng.uniform(0.7, 1.6, len(i))
+    ft = np.maximum(np.abs(f), 1e-9) * scale
+    fc = np.maximum(np.abs(f), 1e-9) * rng.uniform(0.7, 1.6, len(i))
+    breakable = rng.random(len(i)) > 0.1          # some cluster bonds
+    bonds = Bonds(i, j, rest, k, ft, fc, breakable)
+    return pos, np.full(n, r), bonds
+
+
+@pytest.mark.parametrize("alpha,variant,seed", [(0.0, "product", 1), (1.5, "product", 2),
+                                                (1.5, "sum", 3), (4.0, "product", 4)])
+def test_numpy_engine_breaks_what_the_kernel_breaks(alpha, variant, seed):
+    from geodem.solver.simulation import Simulation
+    pos, radius, bonds = _network(seed)
+    sim = Simulation(pos, radius, 2650.0, 3.5e11, bonds=bonds, damping="local",
+                     local_damping=0.7, progressive=(alpha, 4.0, variant), threads=1)
+    spec = {"bond_i": bonds.i, "bond_j": bonds.j, "bond_rest_length": bonds.rest_length,
+            "bond_stiffness": bonds.stiffness, "bond_f_tension": bonds.f_tension,
+            "bond_f_compression": bonds.f_compression, "bond_breakable": bonds.breakable,
+            "radius": radius}
+    eng = BreakageEngine(spec["bond_i"], spec["bond_j"], spec["bond_rest_length"],
+                         spec["bond_stiffness"], spec["bond_f_tension"],
+                         spec["bond_f_compression"], spec["bond_breakable"], len(radius),
+                         alpha=alpha, bmax=4.0, sum_variant=variant == "sum", mode="every",
+                         interval=1)
+    total = 0
+    logged = 0
+    for step in range(60):
+        before = sim.pos.copy()
+        sim.advance(1)
+        b, st, mode = sim.breaks_since(logged)
+        logged += len(b)
+        nb, nmode = eng.check(step, before)
+        assert np.array_equal(np.sort(b), np.sort(nb)), f"step {step}: bonds differ"
+        order = np.argsort(b)
+        assert np.array_equal(mode[order].astype(np.int64), nmode[np.argsort(nb)]), \
+            f"step {step}: modes differ"
+        assert np.all(st == step)
+        total += len(b)
+    # the networks are built near failure: the comparison is not vacuous
+    assert total > 20
+    assert np.array_equal(eng.intact, sim.intact)
+    assert not np.any(~eng.intact & ~bonds.breakable), "a cluster bond broke"
