@@ -9,7 +9,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-FORMAT_VERSION = 1
+from .geometry import Geometry, from_legacy_dict, geometry_from_dict
+
+#: 2: ``geometry`` is ``Geometry.to_dict``; 1: the old shape-keyed dict (read
+#: by :func:`geodem.geometry.from_legacy_dict`).
+FORMAT_VERSION = 2
 #: Arrays every specimen file holds (besides ``format_version``).
 SPECIMEN_KEYS = ("pos", "radius", "density", "cluster", "bond_i", "bond_j", "bond_rest_length",
                  "bond_stiffness", "bond_f_tension", "bond_f_compression", "bond_breakable",
@@ -119,15 +123,20 @@ class Bonds:
 class Specimen:
     """Particles, their bonds and the geometry the load case needs.
 
-    ``geometry`` is a JSON-able dict: ``{"shape": "box", "size": [...]}`` or
-    ``{"shape": "cylinder", "size": [diameter, height], "axis": 2}``, with the
-    centre of the domain's lower corner/base at the origin of ``"origin"``.
+    ``geometry`` is a :class:`geodem.geometry.Geometry`: the packing domain
+    of a packing, the specimen's shape (box, cylinder, disc, polyhedron) of a
+    bonded specimen; it is required (the default None is refused).
     ``info`` holds free-form provenance (scene name, seed, packing statistics).
     """
     particles: Particles
     bonds: Bonds = field(default_factory=Bonds.empty)
-    geometry: dict = field(default_factory=dict)
+    geometry: Geometry = None
     info: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not isinstance(self.geometry, Geometry):
+            raise TypeError("Specimen.geometry must be a geodem.geometry shape (Box, "
+                            f"Cylinder, Disc, ConvexPolyhedron), got {self.geometry!r}")
 
     def save(self, path):
         """Write a lossless ``.npz``."""
@@ -138,7 +147,7 @@ class Specimen:
             bond_i=b.i, bond_j=b.j, bond_rest_length=b.rest_length,
             bond_stiffness=b.stiffness, bond_f_tension=b.f_tension,
             bond_f_compression=b.f_compression, bond_breakable=b.breakable,
-            geometry=json.dumps(self.geometry), info=json.dumps(self.info))
+            geometry=json.dumps(self.geometry.to_dict()), info=json.dumps(self.info))
 
     @classmethod
     def load(cls, path):
@@ -158,6 +167,7 @@ class Specimen:
             with np.load(path, allow_pickle=False) as d:
                 if "format_version" not in d.files or int(d["format_version"]) > FORMAT_VERSION:
                     raise ParseError(f"{path}: not a geodem specimen file of a known version")
+                version = int(d["format_version"])
                 missing = [k for k in SPECIMEN_KEYS if k not in d.files]
                 if missing:
                     raise ParseError(f"{path}: not a complete specimen file: missing "
@@ -167,6 +177,10 @@ class Specimen:
                               d["bond_stiffness"], d["bond_f_tension"],
                               d["bond_f_compression"], d["bond_breakable"])
                 geometry, info = json.loads(str(d["geometry"])), json.loads(str(d["info"]))
+            try:
+                geometry = (from_legacy_dict if version == 1 else geometry_from_dict)(geometry)
+            except ParseError as exc:
+                raise ParseError(f"{path}: {exc}") from None
         except ParseError:
             raise
         except FileNotFoundError:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from geodem.cli import main
+from geodem.geometry import Box
 
 from .conftest import EXAMPLES, ROOT
 
@@ -18,7 +19,7 @@ def specimen_file(tmp_path):
     from geodem.model import Particles, Specimen
     p = tmp_path / "good.npz"
     Specimen(Particles(np.zeros((2, 3)) + [[0, 0, 0], [1, 0, 0]], np.ones(2), 2650.0),
-             geometry={"shape": "box", "size": [2, 1, 1], "origin": [0, 0, 0]},
+             geometry=Box(lower_corner=(0, 0, 0), size=(2, 1, 1)),
              info={"youngs_modulus_Pa": 1e9}).save(p)
     return p
 
@@ -54,8 +55,8 @@ def test_inconsistent_specimen_files_are_refused(tmp_path, damage, reason, capsy
     i = np.array([0, 0]) if damage != "bond_index" else np.array([0, 99999])
     b = Bonds(i, np.array([1, 2]), np.ones(2), np.ones(2), np.ones(2), np.ones(2),
               np.ones(2, bool))
-    Specimen(Particles(pos, r, 2650.0), b, {"shape": "prism", "size": [1, 1, 1],
-                                             "origin": [0, 0, 0]}, {}).save(tmp_path / "s.npz")
+    Specimen(Particles(pos, r, 2650.0), b, Box(lower_corner=(0, 0, 0), size=(1, 1, 1)),
+             {}).save(tmp_path / "s.npz")
     err = _one_line_error(capsys, main(["info", str(tmp_path / "s.npz")]))
     assert reason in err
 

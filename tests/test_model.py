@@ -1,7 +1,10 @@
+import json
+
 import numpy as np
 import pytest
 
 from geodem.errors import ParseError
+from geodem.geometry import Box
 from geodem.model import Bonds, Particles, Specimen
 
 
@@ -14,7 +17,7 @@ def test_specimen_npz_round_trip_is_lossless(tmp_path):
     j = (i + rng.integers(1, n, m)) % n        # never a particle with itself
     b = Bonds(i, j, rng.random(m) + 0.1, rng.random(m) * 1e9 + 1.0, rng.random(m) + 0.1,
               rng.random(m) + 0.1, rng.random(m) > 0.5)
-    sp = Specimen(p, b, {"shape": "box", "size": [1.0, 2.0, 3.0], "origin": [0, 0, 0]},
+    sp = Specimen(p, b, Box(lower_corner=(0, 0, 0), size=(1.0, 2.0, 3.0)),
                   {"seed": 4, "note": "x"})
     path = tmp_path / "s.npz"
     sp.save(path)
@@ -52,11 +55,56 @@ def test_wall_gaps_read_specimen_geometries():
     # packing's shapes only and failed on a prism or disc.
     from geodem.analysis.packing import packing_statistics
     from geodem.construct.lattice import disc_specimen, lattice_specimen
-    from geodem.geometry import domain_volume, wall_gaps
     for sp in (lattice_specimen((3, 3, 6), 1e-3, 0.005, 1), disc_specimen()):
         g = sp.geometry
-        gaps = wall_gaps(g, sp.particles.pos)
-        assert gaps.shape[1] == (6 if g["shape"] == "prism" else 3)
-        assert (gaps > 0).all(), g["shape"]
+        gaps = g.wall_gaps(sp.particles.pos)
+        assert gaps.shape[1] == (6 if g.shape == "box" else 3)
+        assert (gaps > 0).all(), g.shape
         st = packing_statistics(sp.particles.pos, sp.particles.radius, g, 1e9)
-        assert 0.0 < st["porosity"] < 1.0 and domain_volume(g) > 0
+        assert 0.0 < st["porosity"] < 1.0 and g.volume() > 0
+
+
+def test_a_specimen_needs_a_geometry_object():
+    with pytest.raises(TypeError, match="geometry"):
+        Specimen(Particles(np.zeros((1, 3)), np.ones(1), 1.0), Bonds.empty(),
+                 {"shape": "box", "size": [1, 1, 1], "origin": [0, 0, 0]})
+
+
+def _save_format_1(path, geometry):
+    """A specimen file as written before the geometry classes (format 1)."""
+    p, b = Particles(np.zeros((1, 3)) + 0.5, np.full(1, 0.1), 2650.0), Bonds.empty()
+    np.savez_compressed(
+        path, format_version=1, pos=p.pos, radius=p.radius, density=p.density,
+        cluster=p.cluster, bond_i=b.i, bond_j=b.j, bond_rest_length=b.rest_length,
+        bond_stiffness=b.stiffness, bond_f_tension=b.f_tension,
+        bond_f_compression=b.f_compression, bond_breakable=b.breakable,
+        geometry=json.dumps(geometry), info=json.dumps({}))
+
+
+def test_format_1_files_still_load(tmp_path):
+    from geodem.geometry import Cylinder, Disc
+    cases = [({"shape": "prism", "size": [1.0, 2.0, 3.0], "origin": [0.1, 0.2, 0.3]},
+              Box(lower_corner=(0.1, 0.2, 0.3), size=(1.0, 2.0, 3.0))),
+             ({"shape": "cylinder", "size": [1.0, 2.0], "axis": 2, "origin": [0.5, 0.5, 0.0]},
+              Cylinder(base_centre=(0.5, 0.5, 0.0), diameter=1.0, height=2.0, axis=2)),
+             ({"shape": "disc", "size": [1.0, 0.4], "axis": 0, "load_axis": 2,
+               "origin": [0.0, 0.0, 0.0]},
+              Disc(centre=(0.0, 0.0, 0.0), diameter=1.0, thickness=0.4, axis=0, load_axis=2))]
+    for k, (old, new) in enumerate(cases):
+        _save_format_1(tmp_path / f"{k}.npz", old)
+        assert Specimen.load(tmp_path / f"{k}.npz").geometry == new
+    _save_format_1(tmp_path / "bad.npz", {"shape": "prism", "size": [1, 1, 1]})
+    with pytest.raises(ParseError, match="bad.npz.*missing key 'origin'"):
+        Specimen.load(tmp_path / "bad.npz")
+
+
+def test_a_damaged_geometry_is_a_parse_error(tmp_path):
+    sp = Specimen(Particles(np.zeros((1, 3)), np.ones(1), 1.0), Bonds.empty(),
+                  Box(lower_corner=(0, 0, 0), size=(1, 1, 1)))
+    sp.save(tmp_path / "s.npz")
+    with np.load(tmp_path / "s.npz") as d:
+        arrays = {k: d[k] for k in d.files}
+    arrays["geometry"] = json.dumps({"shape": "box", "size": [1, 1, 1]})
+    np.savez(tmp_path / "t.npz", **arrays)
+    with pytest.raises(ParseError, match="t.npz.*missing key 'lower_corner'"):
+        Specimen.load(tmp_path / "t.npz")

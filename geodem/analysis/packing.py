@@ -20,7 +20,6 @@ Conventions (also printed by ``geodem info --help``):
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..geometry import distance_to_boundary, domain_volume, wall_gaps
 from ..solver.measure import non_rattlers
 
 INTERIOR_DEPTH = 3.0  # in mean radii
@@ -41,7 +40,7 @@ def touching_pairs(pos, radius):
 
 def wall_contact_counts(geometry, pos, radius):
     """Number of domain walls each particle overlaps."""
-    return (wall_gaps(geometry, pos) < radius[:, None]).sum(axis=1)
+    return (geometry.wall_gaps(pos) < radius[:, None]).sum(axis=1)
 
 
 def packing_statistics(pos, radius, geometry, youngs_modulus, pairs=None, wall_counts=None):
@@ -50,8 +49,8 @@ def packing_statistics(pos, radius, geometry, youngs_modulus, pairs=None, wall_c
     Parameters
     ----------
     pos, radius : arrays
-    geometry : dict
-        Domain geometry (see :func:`geodem.construct.domain.domain_geometry`).
+    geometry : geodem.geometry.Geometry
+        The packing domain (or the specimen's shape, for a bonded specimen).
     youngs_modulus : float
         E of the contact law, for the pressure.
     pairs : (i, j), optional
@@ -69,12 +68,12 @@ def packing_statistics(pos, radius, geometry, youngs_modulus, pairs=None, wall_c
     keep = alive[i] & alive[j]
     deg_alive = np.bincount(i[keep], minlength=n) + np.bincount(j[keep], minlength=n)
     rmean = float(radius.mean())
-    interior = distance_to_boundary(geometry, pos) > INTERIOR_DEPTH * rmean
+    interior = geometry.distance_to_boundary(pos) > INTERIOR_DEPTH * rmean
     sel = interior & alive
     d = np.linalg.norm(pos[j] - pos[i], axis=1)
     rs = radius[i] + radius[j]
     delta = rs - d
-    vol = domain_volume(geometry)
+    vol = geometry.volume()
     force = 0.5 * np.pi * youngs_modulus * 0.5 * rs * delta
     return {
         "n_particles": int(n),

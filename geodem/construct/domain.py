@@ -1,13 +1,29 @@
-"""Walls that bound a packing domain during inflation."""
+"""Walls that bound a packing domain during inflation.
+
+Kept out of :mod:`geodem.geometry`, which must not import the solver; one
+function per domain class, so that a new domain registers its walls here.
+"""
+from functools import singledispatch
+
 import numpy as np
 
+from ..geometry import Box, Cylinder
 from ..solver.walls import box_walls, cylinder_walls
 
 
-def domain_walls(geometry, stiffness_scale=1.0):
-    """Inward-facing walls of a box or cylinder domain geometry."""
-    if geometry["shape"] == "box":
-        lo = np.asarray(geometry["origin"], float)
-        return box_walls(lo, lo + np.asarray(geometry["size"]), stiffness_scale)
-    d, h = geometry["size"]
-    return cylinder_walls(geometry["origin"], d, h, geometry.get("axis", 2), stiffness_scale)
+@singledispatch
+def domain_walls(domain, stiffness_scale=1.0):
+    """Inward-facing solver walls of a packing domain (a Box or Cylinder)."""
+    raise TypeError(f"a {domain.shape} has no walls to bound a packing")
+
+
+@domain_walls.register
+def _box(domain: Box, stiffness_scale=1.0):
+    lo = np.asarray(domain.lower_corner, float)
+    return box_walls(lo, lo + np.asarray(domain.size), stiffness_scale)
+
+
+@domain_walls.register
+def _cylinder(domain: Cylinder, stiffness_scale=1.0):
+    return cylinder_walls(domain.base_centre, domain.diameter, domain.height, domain.axis,
+                          stiffness_scale)

@@ -6,6 +6,7 @@ rock (use :mod:`geodem.construct.specimen` for that).
 """
 import numpy as np
 
+from ..geometry import Box, Disc
 from ..model import Particles, Specimen
 from .bonding import make_bonds
 
@@ -41,7 +42,7 @@ def lattice_specimen(cells=(4, 4, 4), r=1e-3, jitter=0.005, seed=1, rest_length=
                        tolerance=0.02)
     lo = (pos - radius[:, None]).min(axis=0)
     hi = (pos + radius[:, None]).max(axis=0)
-    geometry = {"shape": "prism", "origin": lo.tolist(), "size": (hi - lo).tolist()}
+    geometry = Box(lower_corner=lo, size=hi - lo)
     return Specimen(Particles(pos, radius, 2650.0, cluster), bonds, geometry,
                     {"rest_length": rest_length})
 
@@ -50,8 +51,8 @@ def disc_specimen(cells=(3, 9, 9), r=1e-3, jitter=0.005, seed=2, cluster_every=0
     """A lattice disc, axis x, loaded along z (the Brazilian test's layout)."""
     full = lattice_specimen(cells, r, jitter, seed, cluster_every=cluster_every)
     p = full.particles
-    lo = np.array(full.geometry["origin"])
-    size = np.array(full.geometry["size"])
+    lo = np.array(full.geometry.lower_corner)
+    size = np.array(full.geometry.size)
     c = lo + 0.5 * size
     R = 0.5 * min(size[1], size[2])
     keep = (p.pos[:, 1] - c[1]) ** 2 + (p.pos[:, 2] - c[2]) ** 2 < (R - r) ** 2
@@ -62,6 +63,6 @@ def disc_specimen(cells=(3, 9, 9), r=1e-3, jitter=0.005, seed=2, cluster_every=0
     bonds = full.bonds.subset(sel, particle_map=m)
     pos = p.pos[idx] - c  # origin at the disc centre, as shapes.to_disc
     parts = Particles(pos, p.radius[idx], p.density, p.cluster[idx])
-    geometry = {"shape": "disc", "size": [2 * R, float(size[0])], "axis": 0, "load_axis": 2,
-                "origin": [0.0, 0.0, 0.0]}
+    geometry = Disc(centre=(0.0, 0.0, 0.0), diameter=2 * R, thickness=float(size[0]), axis=0,
+                    load_axis=2)
     return Specimen(parts, bonds, geometry, {"rest_length": "IL0"})

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..analysis.packing import packing_statistics
 from ..errors import GeodemError, SceneError
-from ..geometry import domain_geometry, domain_volume, lattice_sites
+from ..geometry import domain_geometry, lattice_sites
 from ..model import Particles, Specimen
 from ..params import section_to_dict
 from ..solver.measure import contact_pairs
@@ -77,7 +77,7 @@ def initial_state(scene, rng):
     sites, h = lattice_sites(geometry, p.n_particles)
     chosen = np.sort(rng.choice(len(sites), p.n_particles, replace=False))
     sites = sites[chosen]
-    vol = domain_volume(geometry)
+    vol = geometry.volume()
     r0 = (p.start_fraction * vol / (p.n_particles * 4.0 / 3.0 * np.pi * np.mean(rel ** 3))) ** (1 / 3)
     # every sphere must fit in its own cell so that the start has no overlap
     r0 = min(r0, 0.49 * h / rel.max())
@@ -131,7 +131,7 @@ def pack(scene, progress=True, history_path=None):
                          f"material.friction is {mat.friction}: use 'damped'")
     sim.c_hat = p.c_hat if p.growth == "coordination" else np.inf
     sim.count_wall_contacts = p.count_wall_contacts
-    vol = domain_volume(geometry)
+    vol = geometry.volume()
 
     history = _History(history_path, geometry, vol, mat.youngs_modulus)
     bar = None

@@ -1,113 +1,125 @@
-"""Specimen shapes: prism, cylinder, disc.
+"""Specimen shapes: prism, cylinder, disc, taken as the packing domain or cut out.
 
 A shape is either the packing domain itself (the packing was grown inside
-the prism or cylinder, so its surface is shaped by the walls) or cut out of a
+the box or cylinder, so its surface is shaped by the walls) or cut out of a
 larger packing (particles whose centre lies inside are kept, so the surface
-is rough, as in a sawn specimen).
-
-Geometry dicts (stored in ``Specimen.geometry``):
-
-- prism: ``{"shape": "prism", "size": [x, y, z], "origin": lower corner}``
-- cylinder: ``{"shape": "cylinder", "size": [d, h], "axis": 2, "origin": base centre}``
-- disc: ``{"shape": "disc", "size": [d, t], "axis": 0, "load_axis": 2,
-  "origin": disc centre}`` -- a cylinder turned so that its axis is x and the
-  Brazilian load acts along z.
+is rough, as in a sawn specimen). The shapes are :mod:`geodem.geometry`
+objects; a Brazilian disc is cut or taken as a cylinder and turned into its
+loading frame by :func:`to_disc`.
 """
 import numpy as np
 
 from ..errors import SceneError
+from ..geometry import Box, Cylinder, Disc
+from ..model import Particles, Specimen
+
+#: ``[specimen] shape`` -> the geometry class of that specimen.
+SPECIMEN_SHAPES = {"prism": Box, "cylinder": Cylinder, "disc": Disc}
+#: The shape each is cut or taken as before turning (a disc is a turned cylinder).
+_TAKEN_AS = {"prism": Box, "cylinder": Cylinder, "disc": Cylinder}
+#: The packing domain each class is, in the words of ``[packing] domain``.
+_DOMAIN_WORD = {Box: "box", Cylinder: "cylinder"}
 
 
-def domain_shape(geometry, shape="auto"):
-    """Geometry of the specimen that is the packing domain itself."""
-    dom = geometry["shape"]
-    if shape == "auto":
-        shape = "prism" if dom == "box" else "cylinder"
-    if shape == "prism":
-        if dom != "box":
-            raise SceneError("specimen.shape", "a prism specimen needs a box packing "
-                             "(or cut = true)")
-        return {"shape": "prism", "size": list(geometry["size"]),
-                "origin": list(geometry["origin"])}
-    if dom != "cylinder":
-        raise SceneError("specimen.shape", f"a {shape} specimen needs a cylinder packing "
-                         "(or cut = true)")
-    g = {"shape": "cylinder", "size": list(geometry["size"]), "axis": geometry.get("axis", 2),
-         "origin": list(geometry["origin"])}
-    return g
+def shape_word(geometry):
+    """The ``[specimen] shape`` word of a specimen geometry (its tag for other shapes)."""
+    for word, cls in SPECIMEN_SHAPES.items():
+        if type(geometry) is cls:
+            return word
+    return geometry.shape
 
 
-def inside(pos, geometry):
-    """Mask of centres inside a prism or cylinder geometry (axis z for cylinders)."""
-    o = np.asarray(geometry["origin"], float)
-    rel = np.asarray(pos, float) - o
-    if geometry["shape"] == "prism":
-        size = np.asarray(geometry["size"], float)
-        return np.all((rel >= 0) & (rel <= size), axis=1)
-    d, h = geometry["size"]
-    ax = geometry.get("axis", 2)
-    rho = np.linalg.norm(np.delete(rel, ax, axis=1), axis=1)
-    return (rho <= 0.5 * d) & (rel[:, ax] >= 0) & (rel[:, ax] <= h)
+def domain_shape(domain, shape="auto"):
+    """The packing domain as the specimen shape ``shape`` ("auto" or a SPECIMEN_SHAPES key).
+
+    A disc is taken as a cylinder (turned by :func:`to_disc` afterwards).
+
+    Raises SceneError when the domain is not of that shape.
+    """
+    if shape == "auto" or type(domain) is _TAKEN_AS[shape]:
+        return domain
+    need = _DOMAIN_WORD[_TAKEN_AS[shape]]
+    raise SceneError("specimen.shape", f"a {shape} specimen needs a {need} packing "
+                     "(or cut = true)")
 
 
-def cut_shape(pos, radius, shape, size, packing_geometry):
-    """Mask and geometry of a shape cut out of the centre of a larger packing.
+def cut_geometry(pos, shape, size, axis=2):
+    """The ``shape`` of ``size`` centred in the bounding box of the centres ``pos``.
 
     Parameters
     ----------
-    pos, radius : arrays
-        The large packing.
+    pos : (N, 3) array
+        Centres of the large packing.
     shape : {"prism", "cylinder", "disc"}
-        A disc is cut as a cylinder of [diameter, thickness] (axis z) and
-        turned by :func:`to_disc` afterwards.
+        A disc is cut as a cylinder of [diameter, thickness] and turned by
+        :func:`to_disc` afterwards.
     size : sequence
         prism [x, y, z]; cylinder/disc [d, h].
-    packing_geometry : dict
-        Geometry of the packing domain (its centre is the cut's centre).
+    axis : int
+        The cylinder's axis.
+
+    Raises
+    ------
+    SceneError
+        If the shape does not fit within the centres' bounding box.
     """
     pos = np.asarray(pos, float)
-    lo = pos.min(axis=0) - 0.0
+    lo = pos.min(axis=0)
     hi = pos.max(axis=0)
     centre = 0.5 * (lo + hi)
     extent = hi - lo
     size = [float(x) for x in size]
-    if shape == "prism":
+    if _TAKEN_AS[shape] is Box:
         need = np.asarray(size)
-        g = {"shape": "prism", "size": size, "origin": list(centre - 0.5 * need)}
+        g = Box(lower_corner=centre - 0.5 * need, size=size)
     else:
         d, h = size
-        need = np.array([d, d, h])
-        g = {"shape": "cylinder", "size": size, "axis": 2,
-             "origin": [centre[0], centre[1], centre[2] - 0.5 * h]}
+        need = np.full(3, d)
+        need[axis] = h
+        base = centre.copy()
+        base[axis] = centre[axis] - 0.5 * h
+        g = Cylinder(base_centre=base, diameter=d, height=h, axis=axis)
     if np.any(need > extent + 1e-12):
         raise SceneError("specimen.cut_size", f"the cut {size} does not fit in the packing "
                          f"(extent of its centres {extent.tolist()})")
-    return inside(pos, g), g
+    return g
 
 
-def to_disc(pos, geometry):
-    """Turn a cylinder (axis z) into a Brazilian disc: disc axis x, load along z.
+def cut(specimen, geometry):
+    """The part of ``specimen`` inside ``geometry``: a new Specimen.
 
-    Returns the new positions (disc centre at the origin) and the disc geometry.
+    Keeps the particles whose centre lies inside (or on the boundary) and
+    the bonds between two kept particles, renumbered; the new specimen's
+    geometry is ``geometry`` and its info a copy of the original's.
     """
-    d, t = geometry["size"]
-    o = np.asarray(geometry["origin"], float)
-    rel = np.asarray(pos, float) - (o + np.array([0.0, 0.0, 0.5 * t]))
-    # (x, y, z) -> (z, y, -x): a proper rotation about y by 90 degrees.
-    new = np.stack([rel[:, 2], rel[:, 1], -rel[:, 0]], axis=1)
-    g = {"shape": "disc", "size": [float(d), float(t)], "axis": 0, "load_axis": 2,
-         "origin": [0.0, 0.0, 0.0]}
-    return new, g
+    keep = geometry.contains(specimen.particles.pos)
+    index = np.full(len(keep), -1, np.int64)
+    index[keep] = np.arange(int(keep.sum()))
+    b = specimen.bonds
+    bonds = b.subset(keep[b.i] & keep[b.j], particle_map=index)
+    return Specimen(specimen.particles.subset(keep), bonds, geometry, dict(specimen.info))
 
 
-def cross_section(geometry, axis=2):
-    """Area normal to ``axis`` and length along it of a prism or cylinder."""
-    if geometry["shape"] == "prism":
-        size = np.asarray(geometry["size"], float)
-        others = [k for k in range(3) if k != axis]
-        return float(size[others[0]] * size[others[1]]), float(size[axis]), \
-            float(min(size[others[0]], size[others[1]]))
-    d, h = geometry["size"]
-    if axis != geometry.get("axis", 2):
-        raise SceneError("test.axis", "a cylinder is loaded along its own axis")
-    return float(np.pi * 0.25 * d * d), float(h), float(d)
+# A proper rotation for each cylinder axis that turns it onto x and leaves a
+# lateral axis on z: new[:, k] = sign[k] * rel[:, source[k]].
+_TO_DISC_FRAME = {
+    0: ((0, 1, 2), (1, 1, 1)),
+    1: ((1, 0, 2), (1, -1, 1)),     # (x, y, z) -> (y, -x, z): about z by -90 degrees
+    2: ((2, 1, 0), (1, 1, -1)),     # (x, y, z) -> (z, y, -x): about y by 90 degrees
+}
+
+
+def to_disc(particles, cylinder):
+    """Turn a cylinder into a Brazilian disc: disc axis x, load along z.
+
+    Returns the turned Particles (disc centre at the origin) and the Disc.
+    """
+    t = cylinder.height
+    shift = np.zeros(3)
+    shift[cylinder.axis] = 0.5 * t
+    rel = particles.pos - (np.asarray(cylinder.base_centre, float) + shift)
+    source, sign = _TO_DISC_FRAME[cylinder.axis]
+    new = np.stack([rel[:, k] if s > 0 else -rel[:, k] for k, s in zip(source, sign)], axis=1)
+    disc = Disc(centre=(0.0, 0.0, 0.0), diameter=cylinder.diameter, thickness=t, axis=0,
+                load_axis=2)
+    return Particles(new, particles.radius, particles.density, particles.cluster), disc

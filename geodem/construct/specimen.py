@@ -3,7 +3,8 @@
 The steps, in order: get a packing (pack it from ``[packing]`` or load
 ``[specimen] source``), take its shape (the packing domain, or a cut), turn a
 disc into its loading frame, draw clusters (``[clusters]``), bond (``[bonds]``).
-A source that already has bonds is used as it is unless ``rebond = true``.
+A source that already has bonds keeps its network (cut to the shape if
+``cut = true``) unless ``rebond = true``.
 """
 from pathlib import Path
 
@@ -14,13 +15,12 @@ from ..model import Particles, Specimen
 from ..params import section_to_dict
 from .bonding import bond_statistics, make_bonds
 from .clusters import stamp_clusters
-from .shapes import cut_shape, domain_shape, to_disc
+from .shapes import SPECIMEN_SHAPES, cut, cut_geometry, domain_shape, shape_word, to_disc
 
 #: Keys that decide which pairs are bonded and which particles form clusters:
 #: a bonded source keeps its own network, so the scene may not ask for another.
 NETWORK_KEYS = {"bonds": ("tolerance",),
                 "clusters": ("enabled", "stamp_radius", "free_fraction", "max_attempts")}
-SPECIMEN_SHAPES = ("prism", "cylinder", "disc")
 #: Particles per loaded volume above which the paper finds the UCS size-independent.
 SIZE_INDEPENDENT_PARTICLES = 700
 
@@ -42,32 +42,37 @@ def load_source(scene, scene_dir=None):
         raise SceneError("specimen.source", str(exc)) from None
 
 
-def shaped_particles(scene, packing):
-    """(Particles, geometry) of the specimen shape from a packed Specimen.
+def shaped_specimen(scene, packing):
+    """The specimen shape of ``[specimen]`` taken from a packing or bonded specimen.
 
-    A source that already is a specimen (rebonded) keeps its shape unless it
-    is cut.
+    The packing domain itself, or a cut (``cut = true``), turned into the
+    Brazilian frame for a disc. A bonded specimen keeps its shape unless it
+    is cut; a cut keeps the bonds among the particles it keeps.
     """
     sp = scene.specimen
-    p = packing.particles
-    geometry = packing.geometry
     shape = sp.shape
-    if packing.info.get("kind") == "bonded_specimen" and not sp.cut:
-        if shape not in ("auto", geometry["shape"]):
-            raise SceneError("specimen.shape", f"the source is a {geometry['shape']} specimen, "
-                             f"not a {shape}; use shape = 'auto' or cut = true")
-        return Particles(p.pos.copy(), p.radius.copy(), p.density, p.cluster.copy()), \
-            dict(geometry)
+    geometry = packing.geometry
     if sp.cut:
-        mask, g = cut_shape(p.pos, p.radius, shape, sp.cut_size, geometry)
-        parts = p.subset(mask)
+        shaped = cut(packing, cut_geometry(packing.particles.pos, shape, sp.cut_size))
+    elif packing.info.get("kind") == "bonded_specimen":
+        if shape != "auto" and type(geometry) is not SPECIMEN_SHAPES[shape]:
+            raise SceneError("specimen.shape", f"the source is a {shape_word(geometry)} "
+                             f"specimen, not a {shape}; use shape = 'auto' or cut = true")
+        return _copy(packing)
     else:
-        g = domain_shape(geometry, "cylinder" if shape == "disc" else shape)
-        parts = Particles(p.pos.copy(), p.radius.copy(), p.density, p.cluster.copy())
+        shaped = Specimen(packing.particles, packing.bonds,
+                          domain_shape(geometry, shape), packing.info)
     if shape == "disc":
-        new, g = to_disc(parts.pos, g)
-        parts = Particles(new, parts.radius, parts.density, parts.cluster)
-    return parts, g
+        parts, disc = to_disc(shaped.particles, shaped.geometry)
+        shaped = Specimen(parts, shaped.bonds, disc, shaped.info)
+    return _copy(shaped)
+
+
+def _copy(specimen):
+    """A specimen whose arrays are not shared with ``specimen``'s."""
+    p, b = specimen.particles, specimen.bonds
+    return Specimen(Particles(p.pos.copy(), p.radius.copy(), p.density, p.cluster.copy()),
+                    b.subset(np.arange(len(b))), specimen.geometry, dict(specimen.info))
 
 
 def _bonds_of(scene, particles, cluster, pairs=None):
@@ -171,7 +176,7 @@ def rebond_properties(scene, source):
     bonds = _bonds_of(scene, parts, p.cluster, pairs=(b.i, b.j))
     info = {k: v for k, v in source.info.items() if k not in ("warnings", "reused")}
     info["source"] = str(scene.specimen.source)
-    return _specimen(scene, parts, bonds, dict(source.geometry), info,
+    return _specimen(scene, parts, bonds, source.geometry, info,
                      source.info.get("clusters", {}))
 
 
@@ -195,10 +200,11 @@ def build_specimen(scene, scene_dir=None, progress=False):
     if scene.specimen.source:
         src = load_source(scene, scene_dir)
         if len(src.bonds) and not scene.specimen.rebond:
-            if src.geometry.get("shape") not in SPECIMEN_SHAPES:
+            if type(src.geometry) not in SPECIMEN_SHAPES.values():
                 raise SceneError("specimen.source", "a bonded source must have a specimen "
-                                 "shape (prism, cylinder or disc) in its geometry")
-            return rebond_properties(scene, src)
+                                 "shape (prism, cylinder or disc) in its geometry, not a "
+                                 f"{src.geometry.shape}")
+            return rebond_properties(scene, shaped_specimen(scene, src))
         packing = src
         pinfo = {"source": str(scene.specimen.source), "packing": src.info}
     else:
@@ -206,7 +212,8 @@ def build_specimen(scene, scene_dir=None, progress=False):
         res = pack(scene, progress=progress)
         packing = res.specimen
         pinfo = {"packing": packing.info}
-    particles, geometry = shaped_particles(scene, packing)
+    shaped = shaped_specimen(scene, packing)
+    particles, geometry = shaped.particles, shaped.geometry
     if len(particles) < 2:
         raise SceneError("specimen.cut_size", "the specimen holds fewer than two particles")
     pinfo["scene"] = scene.run.name
