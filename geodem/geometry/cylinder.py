@@ -18,13 +18,6 @@ def _radial(rel, axis):
     return np.linalg.norm(np.delete(rel, axis, axis=1), axis=1)
 
 
-def _round_cross_section(shape, own_axis, axis, diameter, length):
-    if axis_index("axis", axis) != own_axis:
-        raise ValueError(f"a {shape} has a cross-section along its own axis ({own_axis}) "
-                         f"only, not {axis}")
-    return float(np.pi * 0.25 * diameter * diameter), float(length), float(diameter)
-
-
 def _round_extent(centre, own_axis, axis, diameter, length):
     """Extent along ``axis`` of a round shape whose axial midpoint is ``centre``."""
     axis = axis_index("axis", axis)
@@ -32,8 +25,37 @@ def _round_extent(centre, own_axis, axis, diameter, length):
     return centre[axis] - half, centre[axis] + half
 
 
+class _Round:
+    """What a cylinder and a disc share, given ``_frame`` and ``_length``.
+
+    ``_frame(points)`` is (distance from the axis, axial coordinate from the
+    end face of lower coordinate); ``_length`` the extent along the axis.
+    """
+
+    def contains(self, points):
+        rho, z = self._frame(points)
+        return (rho <= 0.5 * self.diameter) & (z >= 0) & (z <= self._length)
+
+    def volume(self):
+        d = self.diameter
+        return float(np.pi * 0.25 * d * d * self._length)
+
+    def cross_section(self, axis):
+        """Circle area, length and diameter; ValueError for an axis other than its own."""
+        if axis_index("axis", axis) != self.axis:
+            raise ValueError(f"a {self.shape} has a cross-section along its own axis "
+                             f"({self.axis}) only, not {axis}")
+        d = self.diameter
+        return float(np.pi * 0.25 * d * d), float(self._length), float(d)
+
+    def wall_gaps(self, points):
+        """(N, 3) gaps from the mantle and the two end faces (positive inside)."""
+        rho, z = self._frame(points)
+        return np.stack([0.5 * self.diameter - rho, z, self._length - z], axis=1)
+
+
 @dataclass(frozen=True)
-class Cylinder(PackingDomain):
+class Cylinder(_Round, PackingDomain):
     """A circular cylinder standing on its base.
 
     Attributes
@@ -56,26 +78,13 @@ class Cylinder(PackingDomain):
                    diameter=positive("diameter", self.diameter),
                    height=positive("height", self.height), axis=axis_index("axis", self.axis))
 
-    def contains(self, points):
+    @property
+    def _length(self):
+        return self.height
+
+    def _frame(self, points):
         rel = as_points(points) - np.asarray(self.base_centre, float)
-        ax = self.axis
-        rho = _radial(rel, ax)
-        return (rho <= 0.5 * self.diameter) & (rel[:, ax] >= 0) & (rel[:, ax] <= self.height)
-
-    def volume(self):
-        d = self.diameter
-        return float(np.pi * 0.25 * d * d * self.height)
-
-    def cross_section(self, axis):
-        """Circle area, height and diameter; ValueError for an axis other than its own."""
-        return _round_cross_section(self.shape, self.axis, axis, self.diameter, self.height)
-
-    def wall_gaps(self, points):
-        """(N, 3) gaps from the mantle, the base and the top (positive inside)."""
-        rel = as_points(points) - np.asarray(self.base_centre, float)
-        z = rel[:, self.axis]
-        rho = _radial(rel, self.axis)
-        return np.stack([0.5 * self.diameter - rho, z, self.height - z], axis=1)
+        return _radial(rel, self.axis), rel[:, self.axis]
 
     def extent(self, axis):
         if axis_index("axis", axis) == self.axis:
@@ -101,7 +110,7 @@ class Cylinder(PackingDomain):
 
 
 @dataclass(frozen=True)
-class Disc(Geometry):
+class Disc(_Round, Geometry):
     """A Brazilian disc: a short cylinder placed by its centre, loaded along a diameter.
 
     Attributes
@@ -131,29 +140,13 @@ class Disc(Geometry):
         if self.load_axis == self.axis:
             raise ValueError(f"load_axis must differ from the disc's axis {self.axis}")
 
-    def _rel(self, points):
-        """(relative positions, axial coordinate from the face of lower coordinate)."""
+    @property
+    def _length(self):
+        return self.thickness
+
+    def _frame(self, points):
         rel = as_points(points) - np.asarray(self.centre, float)
-        return rel, rel[:, self.axis] + 0.5 * self.thickness
-
-    def contains(self, points):
-        rel, z = self._rel(points)
-        rho = _radial(rel, self.axis)
-        return (rho <= 0.5 * self.diameter) & (z >= 0) & (z <= self.thickness)
-
-    def volume(self):
-        d = self.diameter
-        return float(np.pi * 0.25 * d * d * self.thickness)
-
-    def cross_section(self, axis):
-        """Circle area, thickness and diameter; ValueError for an axis other than its own."""
-        return _round_cross_section(self.shape, self.axis, axis, self.diameter, self.thickness)
-
-    def wall_gaps(self, points):
-        """(N, 3) gaps from the mantle and the two faces (positive inside)."""
-        rel, z = self._rel(points)
-        rho = _radial(rel, self.axis)
-        return np.stack([0.5 * self.diameter - rho, z, self.thickness - z], axis=1)
+        return _radial(rel, self.axis), rel[:, self.axis] + 0.5 * self.thickness
 
     def extent(self, axis):
         return _round_extent(self.centre, self.axis, axis, self.diameter, self.thickness)
