@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..geometry import Disc
+from ..kinds import get_kind
 from ..runtime import contract as C
 from .common import loadcase
 
@@ -39,7 +40,7 @@ def brazilian(specimen, test):
                        control="velocity", pressure_Pa=0.0, area_m2=0.0, mass_kg=0.0)
 
     return loadcase(
-        test, kind="brazilian", axis=ax, sign=1.0, groups=(),
+        test, kind="brazilian", axis=ax, sign=get_kind("brazilian").loading_sign, groups=(),
         plates=(platen("bottom", point_lo, n, (0.0, 0.0, 0.0)),
                 platen("top", point_hi, -n, v)),
         measure=C.Measure(source="plate", name="top", opposite="bottom",

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..geometry import Box, Cylinder
+from ..kinds import get_kind
 from ..runtime import contract as C
 from .common import loadcase
 
@@ -58,7 +59,7 @@ def uniaxial(specimen, test, direction):
     v[axis] = direction * test.strain_rate * length
     kind = "uniaxial_compression" if direction < 0 else "direct_tension"
     return loadcase(
-        test, kind=kind, axis=axis, sign=-direction,
+        test, kind=kind, axis=axis, sign=get_kind(kind).loading_sign,
         groups=(C.Group(name="bottom", particles=tuple(int(i) for i in bottom),
                         velocity=(0.0, 0.0, 0.0)),
                 C.Group(name="top", particles=tuple(int(i) for i in top),
