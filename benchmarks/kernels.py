@@ -42,17 +42,15 @@ def measure(n, steps, threads):
     numba.set_num_threads(threads)
     sim = dense_system(n)
     sim.advance(2)
-    s = sim
+    st, law = sim.state, sim.law()
 
     def contact():
-        forces.particle_forces(s.pos, s.vel, s.omega, s.radius, s.mass, s.E, s.mu, s.zeta,
-                               s.nstart, s.nbr, s.nbond, s.intact, s.pb_start, s.pb_bond, s.bi,
-                               s.bond_f, s.bond_n, s.bond_fd, s.force, s.torque, s.contacts,
-                               s.max_ov, s.virial)
+        forces.particle_forces(st.particles, st.bonds, st.neighbours, law, st.stats)
 
     def integ():
-        integrate.leapfrog(s.pos, s.vel, s.omega, s.force * 0.0, s.torque, s.mass, s.radius,
-                           s.group, s.group_vel, 1, 0.7, False, 0.0, s.pos_ref)
+        # zero forces and a zero step: the same work every call, nothing moves
+        still = st.particles._replace(force=sim.force * 0.0)
+        integrate.leapfrog(still, st.neighbours, law, 0.0)
 
     t_c = timeit(contact, steps)
     t_i = timeit(integ, steps)

@@ -144,3 +144,101 @@ def test_friction_spins_a_sliding_sphere():
     sim.advance(5)
     assert abs(sim.omega[1, 1]) > 0 and abs(sim.omega[0, 1]) > 0
     assert sim.vel[1, 0] < 0.1
+
+
+# -- the grouped-state kernels reproduce the 77-argument kernel's trajectories ---------
+
+def _bonded_pull():
+    """A bonded block pulled apart by its end layers, with friction, progressive failure,
+    a side wall pressing in and a finite plate (local damping)."""
+    from geodem.construct.bonding import make_bonds
+    rng = np.random.default_rng(7)
+    g = np.stack(np.meshgrid(np.arange(4), np.arange(4), np.arange(6), indexing="ij"), -1)
+    pos = g.reshape(-1, 3) * 1.98 * R + rng.normal(0, 0.01 * R, (96, 3))
+    rad = R * (1 + 0.05 * (rng.random(96) - 0.5))
+    b = make_bonds(pos, rad, 5 * E, 2.5e6, 60e6, tolerance=0.05)
+    w = Walls()
+    w.add("side", PLANE, [-R * 1.02, 0, 0], [1, 0, 0], 0.5, velocity=(0.02, 0, 0))
+    w.add("plate", PLANE, [0, 3.99 * R * 1.98 + R * 1.01, 0], [0, -1, 0], 1.0,
+          half=(3 * R, 3 * R))
+    sim = Simulation(pos, rad, RHO, E, bonds=b, walls=w, friction=0.3, damping="local",
+                     local_damping=0.7, progressive=(1.5, 4.0, "product"))
+    z = pos[:, 2]
+    sim.set_groups(np.where(z < 0.5 * R, 1, np.where(z > 9.5 * R, 2, 0)),
+                   np.array([[0, 0, 0], [0, 0, 0], [0, 0, 0.1]]))
+    return sim
+
+
+def _growing_in_a_cylinder():
+    """Loose spheres growing by Eq. 4 (wall contacts counted) in a soft cylinder whose
+    lid comes down (viscous damping)."""
+    from geodem.solver.walls import CYLINDER
+    rng = np.random.default_rng(8)
+    g = np.stack(np.meshgrid(np.arange(-2, 3), np.arange(-2, 3), np.arange(1, 5), indexing="ij"),
+                 -1).reshape(-1, 3) * 2.0 * R
+    pos = g + rng.normal(0, 0.05 * R, g.shape)
+    rad = 0.8 * R * (1 + 0.1 * rng.random(len(pos)))
+    w = Walls()
+    w.add("mantle", CYLINDER, [0, 0, 0], [0, 0, 1], 0.5, radius=6 * R)
+    w.add("bottom", PLANE, [0, 0, 0.5 * R], [0, 0, 1], 0.5)
+    w.add("top", PLANE, [0, 0, 9.5 * R], [0, 0, -1], 0.5, velocity=(0, 0, -0.01))
+    sim = Simulation(pos, rad, RHO, E, walls=w, damping="viscous", viscous_damping=0.1)
+    sim.growth_rate = 100.0
+    sim.c_hat = 8.0
+    sim.count_wall_contacts = True
+    return sim
+
+
+def _summary(sim, pos0):
+    b, st, mode = sim.breaks_since(0)
+    return {"displacement": float(np.linalg.norm(sim.pos - pos0, axis=1).sum()),
+            "kinetic_energy": sim.kinetic_energy(), "radius_sum": float(sim.radius.sum()),
+            "wall_force": float(np.abs(sim.wall_force).sum()),
+            "wall_point": float(np.abs(sim.walls.point).sum()), "time": sim.time,
+            "contacts": int(sim.contacts.sum() + sim.wall_contacts.sum()), "n_breaks": len(b),
+            "first_breaks": [b[:6].tolist(), st[:6].tolist(), mode[:6].tolist()]}
+
+
+# Made by the solver of commit 0d8aee6 (one 77-argument kernel, walls moved inline)
+# with the systems above; the restructured solver gave the same bits on that machine.
+PINNED = {
+    "bonded": {"displacement": 0.0025427436037307235, "kinetic_energy": 0.009862950697035449,
+               "radius_sum": 0.09604971742232193, "wall_force": 187.94572824483802,
+               "wall_point": 0.00992900548880125, "time": 5.972555993651436e-05,
+               "contacts": 265, "n_breaks": 176,
+               "first_breaks": [[88, 197, 85, 91, 199, 82], [199, 199, 200, 200, 200, 201],
+                                [1, 1, 1, 1, 1, 1]]},
+    "growing": {"displacement": 0.20243770540992592, "kinetic_energy": 0.032982506275572795,
+                "radius_sum": 0.08669700984425692, "wall_force": 80.94768600184572,
+                "wall_point": 0.009996677056555983, "time": 0.0003322943443970414,
+                "contacts": 25, "n_breaks": 0, "first_breaks": [[], [], []]},
+    "fire": {"displacement": 0.2023536862372514, "kinetic_energy": 1.953629407568527e-20,
+             "radius_sum": 0.08669700984425692, "wall_force": 2.7595376459626024e-07,
+             "wall_point": 0.009996246393708632, "time": 0.0003753606291350044,
+             "contacts": 1, "n_breaks": 0, "first_breaks": [[], [], []]},
+}
+
+
+def _assert_pinned(got, want):
+    # Counts exactly; floats to 1e-9: libm's pow (Eq. 7) may differ in the last
+    # bit between machines, and a failing block amplifies it.
+    for key, value in want.items():
+        if isinstance(value, float):
+            assert got[key] == pytest.approx(value, rel=1e-9, abs=1e-30), key
+        else:
+            assert got[key] == value, key
+
+
+def test_trajectories_are_those_of_the_ungrouped_solver():
+    sim = _bonded_pull()
+    pos0 = sim.pos.copy()
+    sim.advance(260)
+    _assert_pinned(_summary(sim, pos0), PINNED["bonded"])
+    sim = _growing_in_a_cylinder()
+    pos0 = sim.pos.copy()
+    sim.advance(800)
+    _assert_pinned(_summary(sim, pos0), PINNED["growing"])
+    sim.growth_rate = 0.0
+    sim.start_fire()
+    sim.advance(300)
+    _assert_pinned(_summary(sim, pos0), PINNED["fire"])

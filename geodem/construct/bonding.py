@@ -8,6 +8,7 @@ in the solver) is exceeded, and then the pair becomes a repulsive contact.
 import numpy as np
 
 from ..model import Bonds
+from ..runtime.laws import contact_stiffness
 
 
 def bonded_pairs(pos, radius, tolerance=0.0):
@@ -82,7 +83,7 @@ def make_bonds(pos, radius, youngs_modulus, tensile_strength, compressive_streng
     rij = 0.5 * (radius[i] + radius[j])
     d = np.linalg.norm(pos[j] - pos[i], axis=1)
     rest = d.copy() if rest_length == "IL0" else radius[i] + radius[j]
-    k = 0.5 * np.pi * youngs_modulus * rij
+    k = contact_stiffness(youngs_modulus, rij)
     area = np.pi * rij ** 2
     ft = tensile_strength * area
     fc = compressive_strength * area

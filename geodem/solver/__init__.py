@@ -15,9 +15,11 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
 def _cache_dir():
     # numba invalidates a cached function only when its own file changes, not
     # when a kernel it calls from another file does; keying the cache folder by
-    # the hash of every solver source makes any kernel change recompile all.
+    # the hash of every solver source (and of the laws the kernels inline)
+    # makes any kernel change recompile all.
     h = hashlib.sha1()
-    for f in sorted(Path(__file__).parent.glob("*.py")):
+    here = Path(__file__).parent
+    for f in sorted(here.glob("*.py")) + [here.parent / "runtime" / "laws.py"]:
         h.update(f.read_bytes())
     base = os.environ.get("GEODEM_CACHE_DIR") or Path.home() / ".cache" / "geodem"
     return str(Path(base) / f"numba-{h.hexdigest()[:12]}")

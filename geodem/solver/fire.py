@@ -119,12 +119,16 @@ def drift(pos, vel, force, group, group_vel, dt, alpha, v_norm, f_norm, pos_ref)
 
 
 @nb.njit(cache=True)
-def step(pos, vel, force, mass, group, group_vel, state, pos_ref):
-    """One FIRE step from the forces at the current positions; return (dt used, max d^2)."""
-    p, f2 = power(vel, force, group)
-    stop = adapt(state, p)
+def step(p, state, nl):
+    """One FIRE step of the particles ``p`` from the forces at their positions.
+
+    Returns (dt used, max displacement^2 since the neighbour rebuild ``nl``).
+    """
+    pos, vel, force, mass, group = p.pos, p.vel, p.force, p.mass, p.group
+    pw, f2 = power(vel, force, group)
+    stop = adapt(state, pw)
     dt = state[DT]
     v2 = kick(pos, vel, force, mass, group, dt, stop)
-    maxd2 = drift(pos, vel, force, group, group_vel, dt, state[ALPHA], np.sqrt(v2),
-                  np.sqrt(f2), pos_ref)
+    maxd2 = drift(pos, vel, force, group, p.group_vel, dt, state[ALPHA], np.sqrt(v2),
+                  np.sqrt(f2), nl.pos_ref)
     return dt, maxd2

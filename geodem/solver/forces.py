@@ -9,28 +9,75 @@ import math
 import numba as nb
 import numpy as np
 
-PI_HALF = 0.5 * math.pi
+from ..runtime import laws
+from .walls import PLANE, UNBOUNDED
 
 MODE_NONE = 0
 MODE_TENSION = 1
 MODE_COMPRESSION = 2
 
+#: Eq. 2, the one definition (:func:`geodem.runtime.laws.contact_stiffness`).
+contact_stiffness = nb.njit(inline="always")(laws.contact_stiffness)
+
+
+@nb.njit(inline="always")
+def repulsive_force(k, delta, zeta, meff, vn):
+    """Eq. 1 for an unbonded contact: ``F = k delta - 2 zeta sqrt(k m) v_n``, never attractive.
+
+    ``v_n`` is the normal relative velocity, negative while the pair closes;
+    ``meff`` the effective mass of the pair (read only when ``zeta > 0``).
+    """
+    f = k * delta
+    if zeta > 0.0:
+        f -= 2.0 * zeta * math.sqrt(k * meff) * vn
+        if f < 0.0:
+            f = 0.0
+    return f
+
+
+@nb.njit(inline="always")
+def bond_elastic_force(k, rest, d):
+    """Eq. 1 and 5 for a bond: ``F = k (L - d)``, positive in compression."""
+    return k * (rest - d)
+
+
+@nb.njit(inline="always")
+def progressive_factor(n_i, n_j, n_i0, n_j0, alpha, bmax, sum_variant):
+    """Eq. 7/8: a bond's strength over its undamaged one, from its particles' intact bonds.
+
+    ``(n_i n_j / n_i0 n_j0)^a`` (or ``((n_i + n_j) / (n_i0 + n_j0))^a``) with
+    ``a = min(alpha (nb_i + nb_j), b)``, nb the broken bonds; 1 while none broke.
+    """
+    broken = (n_i0 - n_i) + (n_j0 - n_j)
+    if broken <= 0:
+        return 1.0
+    a = min(alpha * broken, bmax)
+    if sum_variant:
+        ratio = (n_i + n_j) / (n_i0 + n_j0)
+    else:
+        ratio = (n_i * n_j) / (n_i0 * n_j0)
+    return ratio ** a
+
 
 @nb.njit(parallel=True, cache=True, fastmath=False)
-def bond_spring_dashpot(pos, vel, bi, bj, rest, kb, cb, intact, f_out, n_out, fd_out):
+def bond_spring_dashpot(p, b):
     """Eq. 1 for bonds: F = k (L - d) + c d(delta)/dt, for every intact bond.
 
     Writes the scalar force (dashpot included), the unit normal and the product
-    F d (for the virial) of each bond. Broken bonds get F = 0.
+    F d (for the virial) of each bond (``b.force``, ``b.normal``,
+    ``b.force_dist``). Broken bonds get F = 0.
     """
+    pos, vel = p.pos, p.vel
+    bi, bj, rest, kb, cb, intact = b.i, b.j, b.rest, b.k, b.c, b.intact
+    f_out, n_out, fd_out = b.force, b.normal, b.force_dist
     m = bi.shape[0]
-    for b in nb.prange(m):
-        if not intact[b]:
-            f_out[b] = 0.0
-            fd_out[b] = 0.0
+    for q in nb.prange(m):
+        if not intact[q]:
+            f_out[q] = 0.0
+            fd_out[q] = 0.0
             continue
-        i = bi[b]
-        j = bj[b]
+        i = bi[q]
+        j = bj[q]
         d0 = pos[j, 0] - pos[i, 0]
         d1 = pos[j, 1] - pos[i, 1]
         d2 = pos[j, 2] - pos[i, 2]
@@ -39,16 +86,16 @@ def bond_spring_dashpot(pos, vel, bi, bj, rest, kb, cb, intact, f_out, n_out, fd
         n0 = d0 * inv
         n1 = d1 * inv
         n2 = d2 * inv
-        f = kb[b] * (rest[b] - d)
-        if cb[b] != 0.0:
+        f = bond_elastic_force(kb[q], rest[q], d)
+        if cb[q] != 0.0:
             vn = (vel[j, 0] - vel[i, 0]) * n0 + (vel[j, 1] - vel[i, 1]) * n1 \
                 + (vel[j, 2] - vel[i, 2]) * n2
-            f -= cb[b] * vn
-        f_out[b] = f
-        fd_out[b] = f * d
-        n_out[b, 0] = n0
-        n_out[b, 1] = n1
-        n_out[b, 2] = n2
+            f -= cb[q] * vn
+        f_out[q] = f
+        fd_out[q] = f * d
+        n_out[q, 0] = n0
+        n_out[q, 1] = n1
+        n_out[q, 2] = n2
 
 
 @nb.njit(parallel=True, cache=True)
@@ -56,11 +103,11 @@ def bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable, intact, n_bond
                         alpha, bmax, sum_variant, mode_out):
     """Flag bonds whose elastic force exceeds their strength (Eq. 6-8).
 
-    The strength of a bond is its undamaged force times the progressive
-    factor ``(n_i n_j / n_i0 n_j0)^a`` (or the sum variant) with
-    ``a = min(alpha (nb_i + nb_j), b)``. With ``alpha == 0`` the factor is 1
-    and no damage bookkeeping is read. Sets ``mode_out[b]`` to 1 (tension) or
-    2 (compression); returns the number of flagged bonds.
+    The strength of a bond is its undamaged force times
+    :func:`progressive_factor`; with ``alpha == 0`` the factor is 1 and no
+    damage bookkeeping is read. Sets ``mode_out[b]`` to ``MODE_TENSION`` or
+    ``MODE_COMPRESSION``; returns the number of flagged bonds. Over arrays,
+    so that a model's :class:`~geodem.model.Bonds` can be checked directly.
     """
     m = bi.shape[0]
     count = 0
@@ -74,17 +121,11 @@ def bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable, intact, n_bond
         d1 = pos[j, 1] - pos[i, 1]
         d2 = pos[j, 2] - pos[i, 2]
         d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        f = kb[b] * (rest[b] - d)
+        f = bond_elastic_force(kb[b], rest[b], d)
         factor = 1.0
         if alpha > 0.0:
-            broken = (n_bonds0[i] - n_bonds[i]) + (n_bonds0[j] - n_bonds[j])
-            if broken > 0:
-                a = min(alpha * broken, bmax)
-                if sum_variant:
-                    ratio = (n_bonds[i] + n_bonds[j]) / (n_bonds0[i] + n_bonds0[j])
-                else:
-                    ratio = (n_bonds[i] * n_bonds[j]) / (n_bonds0[i] * n_bonds0[j])
-                factor = ratio ** a
+            factor = progressive_factor(n_bonds[i], n_bonds[j], n_bonds0[i], n_bonds0[j], alpha,
+                                        bmax, sum_variant)
         if f < 0.0 and -f >= ft[b] * factor:
             mode_out[b] = MODE_TENSION
             count += 1
@@ -94,43 +135,111 @@ def bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable, intact, n_bond
     return count
 
 
+@nb.njit(cache=True)
+def break_bonds(pos, b, log, law, step):
+    """Check Eq. 6-8 at ``step``; break the flagged bonds and log them.
+
+    Serial and in bond order: deterministic, and every bond is judged by the
+    intact counts at the start of the step.
+    """
+    flagged = bond_breakage_check(pos, b.i, b.j, b.rest, b.k, b.f_tension, b.f_compression,
+                                  b.breakable, b.intact, b.count, b.count0, law.alpha,
+                                  law.b_max, law.sum_variant, b.mode)
+    if flagged == 0:
+        return
+    for q in range(b.i.shape[0]):
+        if b.mode[q] != MODE_NONE:
+            b.intact[q] = False
+            b.force[q] = 0.0
+            b.force_dist[q] = 0.0
+            b.count[b.i[q]] -= 1
+            b.count[b.j[q]] -= 1
+            k = log.count[0]
+            log.bond[k] = q
+            log.step[k] = step
+            log.mode[k] = b.mode[q]
+            log.count[0] = k + 1
+
+
+@nb.njit(inline="always")
+def bond_push(i, pb_start, pb_bond, intact, bi, bond_f, bond_n, bond_fd):
+    """Sum of the intact bonds' forces on particle ``i`` and half their ``F d``."""
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
+    vir = 0.0
+    for q in range(pb_start[i], pb_start[i + 1]):
+        bid = pb_bond[q]
+        if not intact[bid]:
+            continue
+        f = bond_f[bid]
+        vir += 0.5 * bond_fd[bid]
+        s = -f if bi[bid] == i else f
+        fx += s * bond_n[bid, 0]
+        fy += s * bond_n[bid, 1]
+        fz += s * bond_n[bid, 2]
+    return fx, fy, fz, vir
+
+
+@nb.njit(inline="always")
+def sliding_friction(f_max, c, ri, rj, omega, i, j, vr0, vr1, vr2, n0, n1, n2):
+    """History-free Coulomb friction, viscously regularised (Haff & Werner 1986).
+
+    The tangential force on i is ``min(f_max, c v_t)`` along the sliding
+    velocity ``v_t`` of j relative to i at the contact point (``c`` the
+    contact's critical dashpot, ``f_max = mu F_n``). Returns its components
+    and ``|v_t|``; the force is meaningless when ``|v_t| = 0``.
+    """
+    wx = ri * omega[i, 0] + rj * omega[j, 0]
+    wy = ri * omega[i, 1] + rj * omega[j, 1]
+    wz = ri * omega[i, 2] + rj * omega[j, 2]
+    # -(w x n) is the rotational part for both spheres combined.
+    vc0 = vr0 - (wy * n2 - wz * n1)
+    vc1 = vr1 - (wz * n0 - wx * n2)
+    vc2 = vr2 - (wx * n1 - wy * n0)
+    vcn = vc0 * n0 + vc1 * n1 + vc2 * n2
+    vt0 = vc0 - vcn * n0
+    vt1 = vc1 - vcn * n1
+    vt2 = vc2 - vcn * n2
+    vt = math.sqrt(vt0 * vt0 + vt1 * vt1 + vt2 * vt2)
+    if vt <= 0.0:
+        return 0.0, 0.0, 0.0, vt
+    ft = min(f_max, c * vt)
+    return ft * vt0 / vt, ft * vt1 / vt, ft * vt2 / vt, vt
+
+
 @nb.njit(parallel=True, cache=True)
-def particle_forces(pos, vel, omega, radius, mass, E, mu, zeta, nstart, nbr, nbond, intact,
-                    pb_start, pb_bond, bi, bond_f, bond_n, bond_fd, force, torque, contacts,
-                    max_overlap_ratio, virial):
+def particle_forces(p, b, nl, law, stats):
     """Sum bond and unbonded-contact forces on every particle (gather, no races).
 
     Unbonded contacts (pairs without an intact bond) follow Eq. 1-2: repulsive
-    linear spring ``k = pi/2 E r_ij`` with an optional dashpot of critical
-    damping ratio ``zeta``; friction ``mu > 0`` adds a history-free viscously
-    regularised Coulomb force (Haff & Werner 1986) and its torque.
+    linear spring :func:`contact_stiffness` with an optional dashpot of
+    critical damping ratio ``law.zeta`` (:func:`repulsive_force`); friction
+    ``law.friction > 0`` adds a history-free viscously regularised Coulomb
+    force (Haff & Werner 1986) and its torque. Bond forces are those
+    :func:`bond_spring_dashpot` wrote.
 
-    Also writes, per particle: the number of particle contacts (bonds are not
-    contacts), the largest overlap / smaller radius, and half the virial trace
-    ``sum F d`` of its contacts and bonds (for the mean pressure).
+    Writes ``p.force`` (and ``p.torque`` with friction) and, per particle
+    (``stats``): the number of particle contacts (bonds are not contacts), the
+    largest overlap / smaller radius, and half the virial trace ``sum F d`` of
+    its contacts and bonds (for the mean pressure).
     """
+    pos, vel, omega, radius, mass, force, torque = (p.pos, p.vel, p.omega, p.radius, p.mass,
+                                                    p.force, p.torque)
+    E, mu, zeta = law.youngs_modulus, law.friction, law.zeta
+    nstart, nbr, nbond = nl.start, nl.nbr, nl.bond
+    intact, pb_start, pb_bond, bi = b.intact, b.p_start, b.p_bond, b.i
+    bond_f, bond_n, bond_fd = b.force, b.normal, b.force_dist
+    contacts, max_overlap_ratio, virial = stats.contacts, stats.max_overlap, stats.virial
     n = pos.shape[0]
     use_friction = mu > 0.0
     for i in nb.prange(n):
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
+        fx, fy, fz, vir = bond_push(i, pb_start, pb_bond, intact, bi, bond_f, bond_n, bond_fd)
         tx = 0.0
         ty = 0.0
         tz = 0.0
-        vir = 0.0
         nc = 0
         mo = 0.0
-        for q in range(pb_start[i], pb_start[i + 1]):
-            b = pb_bond[q]
-            if not intact[b]:
-                continue
-            f = bond_f[b]
-            vir += 0.5 * bond_fd[b]
-            s = -f if bi[b] == i else f
-            fx += s * bond_n[b, 0]
-            fy += s * bond_n[b, 1]
-            fz += s * bond_n[b, 2]
         for q in range(nstart[i], nstart[i + 1]):
             bid = nbond[q]
             if bid >= 0 and intact[bid]:
@@ -149,8 +258,8 @@ def particle_forces(pos, vel, omega, radius, mass, E, mu, zeta, nstart, nbr, nbo
             n1 = d1 * inv
             n2 = d2 * inv
             delta = rs - d
-            k = PI_HALF * E * 0.5 * rs
-            f = k * delta
+            # 0.5 * rs is exact: r_ij costs no rounding.
+            k = contact_stiffness(E, 0.5 * rs)
             vr0 = vel[j, 0] - vel[i, 0]
             vr1 = vel[j, 1] - vel[i, 1]
             vr2 = vel[j, 2] - vel[i, 2]
@@ -158,10 +267,7 @@ def particle_forces(pos, vel, omega, radius, mass, E, mu, zeta, nstart, nbr, nbo
             meff = 0.0
             if zeta > 0.0 or use_friction:
                 meff = mass[i] * mass[j] / (mass[i] + mass[j])
-            if zeta > 0.0:
-                f -= 2.0 * zeta * math.sqrt(k * meff) * vn
-                if f < 0.0:
-                    f = 0.0
+            f = repulsive_force(k, delta, zeta, meff, vn)
             fx -= f * n0
             fy -= f * n1
             fz -= f * n2
@@ -171,26 +277,11 @@ def particle_forces(pos, vel, omega, radius, mass, E, mu, zeta, nstart, nbr, nbo
             if ratio > mo:
                 mo = ratio
             if use_friction and f > 0.0:
-                # Surface velocity of j relative to i at the contact point.
                 ri = radius[i]
-                rj = radius[j]
-                wx = ri * omega[i, 0] + rj * omega[j, 0]
-                wy = ri * omega[i, 1] + rj * omega[j, 1]
-                wz = ri * omega[i, 2] + rj * omega[j, 2]
-                # -(w x n) is the rotational part for both spheres combined.
-                vc0 = vr0 - (wy * n2 - wz * n1)
-                vc1 = vr1 - (wz * n0 - wx * n2)
-                vc2 = vr2 - (wx * n1 - wy * n0)
-                vcn = vc0 * n0 + vc1 * n1 + vc2 * n2
-                vt0 = vc0 - vcn * n0
-                vt1 = vc1 - vcn * n1
-                vt2 = vc2 - vcn * n2
-                vt = math.sqrt(vt0 * vt0 + vt1 * vt1 + vt2 * vt2)
+                g0, g1, g2, vt = sliding_friction(mu * f, 2.0 * math.sqrt(k * meff), ri,
+                                                  radius[j], omega, i, j, vr0, vr1, vr2, n0,
+                                                  n1, n2)
                 if vt > 0.0:
-                    ft = min(mu * f, 2.0 * math.sqrt(k * meff) * vt)
-                    g0 = ft * vt0 / vt
-                    g1 = ft * vt1 / vt
-                    g2 = ft * vt2 / vt
                     fx += g0
                     fy += g1
                     fz += g2
@@ -211,17 +302,25 @@ def particle_forces(pos, vel, omega, radius, mass, E, mu, zeta, nstart, nbr, nbo
 
 
 @nb.njit(cache=True)
-def wall_contacts(pos, vel, radius, mass, E, zeta, pw_i, pw_w, wtype, wpoint, wnormal, wvel,
-                  wkscale, wradius, wt1, wt2, whalf, force, wall_force, wall_contacts_count,
-                  max_overlap_ratio):
+def wall_contacts(p, walls, nl, law, stats):
     """Repulsive particle-wall contacts for the (particle, wall) pairs near walls.
 
-    Plane walls (type 0) push along their inward normal; a finite plate (half
-    extents ``whalf`` along ``wt1``/``wt2`` finite) only touches particles whose
-    centre projects inside it. Cylinder walls (type 1, axis ``wnormal`` through
-    ``wpoint``, radius ``wradius``) push inward. Stiffness is
-    ``wkscale * pi/2 E r_i``. Accumulates the reaction on each wall.
+    ``PLANE`` walls push along their inward normal; a finite plate (half
+    extents along ``t1``/``t2`` below ``UNBOUNDED``) only touches particles
+    whose centre projects inside it. ``CYLINDER`` walls (axis ``normal``
+    through ``point``, radius ``radius``) push inward. The law is Eq. 1-2 with
+    ``r_ij = r_i`` scaled by the wall's ``stiffness_scale``, the dashpot with
+    the particle's mass. Adds to ``p.force``, writes the push on each wall
+    (``walls.force``) and the wall contacts of each particle.
     """
+    pos, vel, radius, mass, force = p.pos, p.vel, p.radius, p.mass, p.force
+    E, zeta = law.youngs_modulus, law.zeta
+    wtype, wpoint, wnormal, wvel, wkscale = (walls.kind, walls.point, walls.normal,
+                                             walls.velocity, walls.stiffness_scale)
+    wradius, wt1, wt2, whalf, wall_force = (walls.radius, walls.t1, walls.t2, walls.half,
+                                            walls.force)
+    pw_i, pw_w = nl.wall_i, nl.wall_w
+    wall_contacts_count, max_overlap_ratio = stats.wall_contacts, stats.max_overlap
     for w in range(wall_force.shape[0]):
         wall_force[w, 0] = 0.0
         wall_force[w, 1] = 0.0
@@ -239,12 +338,12 @@ def wall_contacts(pos, vel, radius, mass, E, zeta, pw_i, pw_w, wtype, wpoint, wn
         a0 = wnormal[w, 0]
         a1 = wnormal[w, 1]
         a2 = wnormal[w, 2]
-        if wtype[w] == 0:
+        if wtype[w] == PLANE:
             gap = r0 * a0 + r1 * a1 + r2 * a2
             delta = radius[i] - gap
             if delta <= 0.0:
                 continue
-            if whalf[w, 0] < 1e300:
+            if whalf[w, 0] < UNBOUNDED:
                 s = r0 * wt1[w, 0] + r1 * wt1[w, 1] + r2 * wt1[w, 2]
                 t = r0 * wt2[w, 0] + r1 * wt2[w, 1] + r2 * wt2[w, 2]
                 if abs(s) > whalf[w, 0] or abs(t) > whalf[w, 1]:
@@ -264,14 +363,12 @@ def wall_contacts(pos, vel, radius, mass, E, zeta, pw_i, pw_w, wtype, wpoint, wn
             n0 = -p0 / rho
             n1 = -p1 / rho
             n2 = -p2 / rho
-        k = wkscale[w] * PI_HALF * E * radius[i]
-        f = k * delta
+        k = contact_stiffness(E, radius[i], wkscale[w])
+        vn = 0.0
         if zeta > 0.0:
             vn = (vel[i, 0] - wvel[w, 0]) * n0 + (vel[i, 1] - wvel[w, 1]) * n1 \
                 + (vel[i, 2] - wvel[w, 2]) * n2
-            f -= 2.0 * zeta * math.sqrt(k * mass[i]) * vn
-            if f < 0.0:
-                f = 0.0
+        f = repulsive_force(k, delta, zeta, mass[i], vn)
         force[i, 0] += f * n0
         force[i, 1] += f * n1
         force[i, 2] += f * n2
@@ -286,18 +383,18 @@ def wall_contacts(pos, vel, radius, mass, E, zeta, pw_i, pw_w, wtype, wpoint, wn
             max_overlap_ratio[i] = ratio
 
 
-def wall_pairs(pos, radius, skin, wtype, wpoint, wnormal, wradius):
+def wall_pairs(pos, radius, skin, walls):
     """(particle, wall) pairs within ``skin`` of contact (numpy; at each rebuild)."""
     pi_list, pw_list = [], []
-    for w in range(len(wtype)):
-        r = pos - wpoint[w]
-        a = wnormal[w]
-        if wtype[w] == 0:
+    for w in range(len(walls.kind)):
+        r = pos - walls.point[w]
+        a = walls.normal[w]
+        if walls.kind[w] == PLANE:
             gap = r @ a - radius
         else:
             ax = r @ a
             rho = np.linalg.norm(r - ax[:, None] * a, axis=1)
-            gap = wradius[w] - rho - radius
+            gap = walls.radius[w] - rho - radius
         idx = np.nonzero(gap < skin)[0]
         pi_list.append(idx)
         pw_list.append(np.full(len(idx), w))

@@ -1,8 +1,10 @@
-"""Time integration (leapfrog, as YADE's NewtonIntegrator) and particle growth."""
+"""Time integration (leapfrog, as YADE's NewtonIntegrator) of particles and walls, and growth."""
 import math
 
 import numba as nb
 import numpy as np
+
+from .walls import PRESSURE
 
 DAMP_NONE = 0
 DAMP_LOCAL = 1
@@ -24,16 +26,35 @@ def sum_blocks(part):
     return total
 
 
+@nb.njit(inline="always")
+def local_damping(f, v, im, dt, lam):
+    """Cundall's local damping of one force component, exactly as YADE's NewtonIntegrator.
+
+    The force ``f`` on a degree of freedom of velocity ``v`` and inverse mass
+    ``im`` is scaled by ``1 - lam sign(f (v + f im dt/2))``: reduced while it
+    accelerates the motion, increased while it brakes it.
+    """
+    s = f * (v + 0.5 * dt * f * im)
+    if s > 0.0:
+        return f * (1.0 - lam)
+    if s < 0.0:
+        return f * (1.0 + lam)
+    return f
+
+
 @nb.njit(parallel=True, cache=True)
-def leapfrog(pos, vel, omega, force, torque, mass, radius, group, group_vel, damping, lam,
-             use_rotation, dt, pos_ref):
+def leapfrog(p, nl, law, dt):
     """Advance velocities and positions by one step; return max displacement^2 since rebuild.
 
-    Cundall local damping (``damping == 1``) scales each force component by
-    ``1 - lam sign(f (v + f/m dt/2))``, exactly as YADE does, so both engines
-    dissipate alike. Particles of a group > 0 move with that group's
-    prescribed velocity (the loading frame) and ignore their forces.
+    With ``DAMP_LOCAL`` every force and torque component is damped by
+    :func:`local_damping`, so both engines dissipate alike. Particles of a
+    group > 0 move with that group's prescribed velocity (the loading frame)
+    and ignore their forces. Rotations are integrated when ``law.rotation``.
     """
+    pos, vel, omega, force, torque, mass, radius, group, group_vel = (
+        p.pos, p.vel, p.omega, p.force, p.torque, p.mass, p.radius, p.group, p.group_vel)
+    damped = law.damping == DAMP_LOCAL
+    lam, use_rotation, pos_ref = law.local_damping, law.rotation, nl.pos_ref
     n = pos.shape[0]
     maxd2 = 0.0
     for i in nb.prange(n):
@@ -47,28 +68,51 @@ def leapfrog(pos, vel, omega, force, torque, mass, radius, group, group_vel, dam
             im = 1.0 / mass[i]
             for k in range(3):
                 f = force[i, k]
-                if damping == 1:
-                    v_mid = vel[i, k] + 0.5 * dt * f * im
-                    s = f * v_mid
-                    if s > 0.0:
-                        f *= 1.0 - lam
-                    elif s < 0.0:
-                        f *= 1.0 + lam
+                if damped:
+                    f = local_damping(f, vel[i, k], im, dt, lam)
                 vel[i, k] += f * im * dt
             if use_rotation:
                 iinv = 1.0 / (0.4 * mass[i] * radius[i] * radius[i])
                 for k in range(3):
                     t = torque[i, k]
-                    if damping == 1:
-                        w_mid = omega[i, k] + 0.5 * dt * t * iinv
-                        s = t * w_mid
-                        if s > 0.0:
-                            t *= 1.0 - lam
-                        elif s < 0.0:
-                            t *= 1.0 + lam
+                    if damped:
+                        t = local_damping(t, omega[i, k], iinv, dt, lam)
                     omega[i, k] += t * iinv * dt
         maxd2 = max(maxd2, drift_one(pos, vel, pos_ref, i, dt))
     return maxd2
+
+
+@nb.njit(cache=True)
+def integrate_walls(w, law, dt):
+    """Move the walls by one step; return the largest wall speed.
+
+    A ``VELOCITY`` wall keeps its prescribed velocity. A ``PRESSURE`` plate is
+    a point mass: ``m dv/dt = F_contacts + F_ext`` with ``F_ext`` its
+    pressure x area along the inward normal, in the particles' semi-implicit
+    (leapfrog) form and with their Cundall damping under ``DAMP_LOCAL``: the
+    paper gives the plate a mass "for numerical reasons" and says nothing of
+    damping; YADE's NewtonIntegrator damps every dynamic body alike, an
+    undamped plate would ring on a damped specimen, and at rest the damping
+    acts on a zero net force, so the confining pressure is not biased. Under
+    viscous damping the plate's only damping is its contacts' dashpots.
+    """
+    damped = law.damping == DAMP_LOCAL
+    lam = law.local_damping
+    vmax = 0.0
+    for q in range(w.kind.shape[0]):
+        if w.control[q] == PRESSURE:
+            im = 1.0 / w.mass[q]
+            for k in range(3):
+                f = w.force[q, k] + w.force_ext[q, k]
+                if damped:
+                    f = local_damping(f, w.velocity[q, k], im, dt, lam)
+                w.velocity[q, k] += f * im * dt
+        sp = 0.0
+        for k in range(3):
+            w.point[q, k] += w.velocity[q, k] * dt
+            sp += w.velocity[q, k] * w.velocity[q, k]
+        vmax = max(vmax, math.sqrt(sp))
+    return vmax
 
 
 @nb.njit(inline="always", cache=True)

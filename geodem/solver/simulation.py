@@ -12,9 +12,11 @@ import numba as nb
 import numpy as np
 
 from ..errors import UnstableRun
+from ..runtime import laws
 from . import fire, forces, integrate
 from .measure import contact_statistics
 from .neighbors import bond_csr, build_neighbors
+from .state import BondState, BreakLog, Control, Law, Neighbours, ParticleState, State, Stats
 from .walls import Walls
 
 DONE = 0
@@ -25,96 +27,75 @@ SPEED = 4
 
 
 @nb.njit(cache=True)
-def _advance(nsteps, step0, dt, pos, vel, omega, force, torque, radius, mass, density, group,
-             group_vel, E, mu, zeta, damping, lam, use_rotation,
-             bi, bj, rest, kb, cb, ft, fc, breakable, intact, n_bonds, n_bonds0, alpha, bmax,
-             sum_variant, break_every, bond_f, bond_n, bond_fd, mode, log_bond, log_step,
-             log_mode, n_log,
-             nstart, nbr, nbond, pb_start, pb_bond, skin, pos_ref, radius_ref,
-             pw_i, pw_w, wtype, wpoint, wnormal, wvel, wkscale, wradius, wt1, wt2, whalf,
-             wmass, wfext, wall_force, wall_travel,
-             contacts, wcontacts, max_ov, virial,
-             grow_rate, c_hat, count_walls, check_every, max_overlap, fire_on, fire_st, clock):
-    """Run up to ``nsteps`` steps; return (steps done, status code, detail value).
+def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
+    """Run up to ``nsteps`` steps of the state ``s``; return (steps done, status, detail value).
 
-    ``clock[0]`` accumulates the simulated time (FIRE varies the step).
+    ``walls`` is a :data:`~geodem.solver.walls.WallState`, ``law`` and
+    ``ctl`` the :data:`~geodem.solver.state.Law` and
+    :data:`~geodem.solver.state.Control` of this call; ``fire_st`` the FIRE
+    state (read when ``ctl.fire``). ``clock[0]`` accumulates the simulated
+    time (FIRE varies the step).
     """
-    n_bonds_total = bi.shape[0]
+    p, b, nl, stats = s.particles, s.bonds, s.neighbours, s.stats
+    dt = ctl.dt
+    has_bonds = b.i.shape[0] > 0
+    has_walls = walls.kind.shape[0] > 0
     # Carried over from earlier calls: the criterion is relative to the rebuild.
-    maxd2, maxdr = integrate.moved_since_rebuild(pos, pos_ref, radius, radius_ref)
-    for s in range(nsteps):
+    maxd2, maxdr = integrate.moved_since_rebuild(p.pos, nl.pos_ref, p.radius, nl.radius_ref)
+    for k in range(nsteps):
         # Rebuild when some pair may have closed the skin: two particles
         # approach by at most 2 max|dx| + 2 max dr, a wall adds its travel.
         maxd = math.sqrt(maxd2)
-        if 2.0 * (maxd + maxdr) >= skin or maxd + maxdr + wall_travel[0] >= skin:
-            return s, REBUILD, 0.0
-        step = step0 + s
-        if n_bonds_total > 0:
-            forces.bond_spring_dashpot(pos, vel, bi, bj, rest, kb, cb, intact, bond_f, bond_n,
-                                       bond_fd)
-            if break_every > 0 and step % break_every == 0:
-                nb_new = forces.bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable,
-                                                    intact, n_bonds, n_bonds0, alpha, bmax,
-                                                    sum_variant, mode)
-                if nb_new > 0:
-                    # Serial and in bond order: deterministic, and the counts
-                    # used above are those at the start of the step.
-                    for b in range(n_bonds_total):
-                        if mode[b] != 0:
-                            intact[b] = False
-                            bond_f[b] = 0.0
-                            bond_fd[b] = 0.0
-                            n_bonds[bi[b]] -= 1
-                            n_bonds[bj[b]] -= 1
-                            k = n_log[0]
-                            log_bond[k] = b
-                            log_step[k] = step
-                            log_mode[k] = mode[b]
-                            n_log[0] = k + 1
-        forces.particle_forces(pos, vel, omega, radius, mass, E, mu, zeta, nstart, nbr, nbond,
-                               intact, pb_start, pb_bond, bi, bond_f, bond_n, bond_fd, force,
-                               torque, contacts, max_ov, virial)
-        if wtype.shape[0] > 0:
-            forces.wall_contacts(pos, vel, radius, mass, E, zeta, pw_i, pw_w, wtype, wpoint,
-                                 wnormal, wvel, wkscale, wradius, wt1, wt2, whalf, force,
-                                 wall_force, wcontacts, max_ov)
-        if grow_rate > 0.0:
-            maxdr = integrate.grow(radius, mass, density, contacts, wcontacts, count_walls,
-                                   grow_rate, c_hat, dt, radius_ref)
-        if fire_on:
-            dt, maxd2 = fire.step(pos, vel, force, mass, group, group_vel, fire_st, pos_ref)
+        if 2.0 * (maxd + maxdr) >= nl.skin or maxd + maxdr + nl.wall_travel[0] >= nl.skin:
+            return k, REBUILD, 0.0
+        step = ctl.step0 + k
+        if has_bonds:
+            forces.bond_spring_dashpot(p, b)
+            if ctl.break_every > 0 and step % ctl.break_every == 0:
+                forces.break_bonds(p.pos, b, s.breaks, law, step)
+        forces.particle_forces(p, b, nl, law, stats)
+        if has_walls:
+            forces.wall_contacts(p, walls, nl, law, stats)
+        if ctl.growth_rate > 0.0:
+            maxdr = integrate.grow(p.radius, p.mass, law.density, stats.contacts,
+                                   stats.wall_contacts, ctl.count_walls, ctl.growth_rate,
+                                   ctl.c_hat, dt, nl.radius_ref)
+        if ctl.fire:
+            dt, maxd2 = fire.step(p, fire_st, nl)
         else:
-            maxd2 = integrate.leapfrog(pos, vel, omega, force, torque, mass, radius, group,
-                                       group_vel, damping, lam, use_rotation, dt, pos_ref)
+            maxd2 = integrate.leapfrog(p, nl, law, dt)
         clock[0] += dt
-        if wtype.shape[0] > 0:
-            vmax = 0.0
-            for w in range(wtype.shape[0]):
-                if wmass[w] > 0.0:
-                    for k in range(3):
-                        wvel[w, k] += (wall_force[w, k] + wfext[w, k]) / wmass[w] * dt
-                sp = 0.0
-                for k in range(3):
-                    wpoint[w, k] += wvel[w, k] * dt
-                    sp += wvel[w, k] * wvel[w, k]
-                vmax = max(vmax, math.sqrt(sp))
-            wall_travel[0] += vmax * dt
-        if (step + 1) % check_every == 0:
-            bad, mo, mv = integrate.stability_scan(pos, vel, radius, max_ov, dt)
+        if has_walls:
+            nl.wall_travel[0] += integrate.integrate_walls(walls, law, dt) * dt
+        if (step + 1) % ctl.check_every == 0:
+            bad, mo, mv = integrate.stability_scan(p.pos, p.vel, p.radius, stats.max_overlap, dt)
             if bad > 0:
-                return s + 1, NONFINITE, bad
-            if mo > max_overlap:
-                return s + 1, OVERLAP, mo
+                return k + 1, NONFINITE, bad
+            if mo > ctl.max_overlap:
+                return k + 1, OVERLAP, mo
             if mv > 0.1:
-                return s + 1, SPEED, mv
+                return k + 1, SPEED, mv
     return nsteps, DONE, 0.0
 
 
 _NO_FIRE = np.zeros(5)
 
 
+def _view(group, name):
+    """A read-only attribute for one array of the grouped state: the array itself, not a copy."""
+    def get(self):
+        return getattr(getattr(self.state, group), name)
+    return property(get, doc=f"``state.{group}.{name}`` (callers may write into it)")
+
+
 class Simulation:
     """A DEM system on the reference solver.
+
+    The arrays live in :attr:`state` (a :data:`~geodem.solver.state.State`
+    of named tuples that the kernels take whole) and in :attr:`walls`; the
+    attributes ``pos``, ``vel``, ``bi``, ``intact``, ``nstart``, ... are
+    those same arrays. Scalars (``dt``, ``growth_rate``, ``c_hat``, ...) are
+    plain attributes, read at each :meth:`advance`.
 
     Parameters
     ----------
@@ -127,6 +108,7 @@ class Simulation:
     bonds : geodem.model.Bonds, optional
         The bond network (its stiffness and strengths are used as given).
     walls : Walls, optional
+        Complete before the Simulation is made (its arrays are used in place).
     friction : float
         Coulomb coefficient of unbonded contacts (0: no tangential force, no rotation).
     damping : {"local", "viscous", "none"}
@@ -143,7 +125,59 @@ class Simulation:
     check_interval, max_overlap : stability checks (see SolverSection).
     threads : int
         numba threads (0 = all).
+    break_check_interval : int
+        Steps between two breakage checks (0: never).
     """
+
+    pos = _view("particles", "pos")
+    vel = _view("particles", "vel")
+    omega = _view("particles", "omega")
+    force = _view("particles", "force")
+    torque = _view("particles", "torque")
+    radius = _view("particles", "radius")
+    mass = _view("particles", "mass")
+    group = _view("particles", "group")
+    group_vel = _view("particles", "group_vel")
+    bi = _view("bonds", "i")
+    bj = _view("bonds", "j")
+    rest = _view("bonds", "rest")
+    kb = _view("bonds", "k")
+    cb = _view("bonds", "c")
+    ft = _view("bonds", "f_tension")
+    fc = _view("bonds", "f_compression")
+    breakable = _view("bonds", "breakable")
+    intact = _view("bonds", "intact")
+    bond_f = _view("bonds", "force")
+    bond_n = _view("bonds", "normal")
+    bond_fd = _view("bonds", "force_dist")
+    mode = _view("bonds", "mode")
+    n_bonds = _view("bonds", "count")
+    n_bonds0 = _view("bonds", "count0")
+    pb_start = _view("bonds", "p_start")
+    pb_partner = _view("bonds", "p_partner")
+    pb_bond = _view("bonds", "p_bond")
+    log_bond = _view("breaks", "bond")
+    log_step = _view("breaks", "step")
+    log_mode = _view("breaks", "mode")
+    n_log = _view("breaks", "count")
+    nstart = _view("neighbours", "start")
+    nbr = _view("neighbours", "nbr")
+    nbond = _view("neighbours", "bond")
+    pw_i = _view("neighbours", "wall_i")
+    pw_w = _view("neighbours", "wall_w")
+    skin = _view("neighbours", "skin")
+    pos_ref = _view("neighbours", "pos_ref")
+    radius_ref = _view("neighbours", "radius_ref")
+    wall_travel = _view("neighbours", "wall_travel")
+    contacts = _view("stats", "contacts")
+    wall_contacts = _view("stats", "wall_contacts")
+    max_ov = _view("stats", "max_overlap")
+    virial = _view("stats", "virial")
+
+    @property
+    def wall_force(self):
+        """The particles' push on each wall at the last step (``walls.force``, (W, 3))."""
+        return self.walls.force
 
     def __init__(self, pos, radius, density, youngs_modulus, bonds=None, walls=None,
                  friction=0.0, damping="local", local_damping=0.7, viscous_damping=0.0,
@@ -151,22 +185,20 @@ class Simulation:
                  check_interval=100, max_overlap=0.5, threads=0, break_check_interval=1):
         if threads:
             nb.set_num_threads(min(int(threads), nb.config.NUMBA_NUM_THREADS))
-        self.pos = np.array(pos, dtype=np.float64, order="C")
-        self.radius = np.array(radius, dtype=np.float64)
-        n = len(self.radius)
+        pos = np.array(pos, dtype=np.float64, order="C")
+        radius = np.array(radius, dtype=np.float64)
+        n = len(radius)
         self.n = n
         self.density = float(density)
-        self.mass = self.density * (4.0 / 3.0) * np.pi * self.radius ** 3
-        self.vel = np.zeros((n, 3))
-        self.omega = np.zeros((n, 3))
-        self.force = np.zeros((n, 3))
-        self.torque = np.zeros((n, 3))
-        self.group = np.zeros(n, np.int32)
-        self.group_vel = np.zeros((1, 3))
+        mass = self.density * (4.0 / 3.0) * np.pi * radius ** 3
+        particles = ParticleState(pos, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)),
+                                  np.zeros((n, 3)), radius, mass, np.zeros(n, np.int32),
+                                  np.zeros((1, 3)))
         self.E = float(youngs_modulus)
         self.mu = float(friction)
         self.damping_name = damping
-        self.damping = {"none": 0, "local": 1, "viscous": 2}[damping]
+        self.damping = {"none": integrate.DAMP_NONE, "local": integrate.DAMP_LOCAL,
+                        "viscous": integrate.DAMP_VISCOUS}[damping]
         self.lam = float(local_damping) if damping == "local" else 0.0
         self.zeta = float(viscous_damping) if damping == "viscous" else 0.0
         self.safety = float(timestep_safety)
@@ -175,13 +207,10 @@ class Simulation:
         self.max_overlap = float(max_overlap)
         self.break_check_interval = int(break_check_interval)
         self.walls = walls if walls is not None else Walls()
-        self.wall_force = np.zeros((len(self.walls), 3))
-        self.wall_travel = np.zeros(1)
-        self._set_bonds(bonds, progressive)
-        self.contacts = np.zeros(n, np.int32)
-        self.wall_contacts = np.zeros(n, np.int32)  # zeroed again at each rebuild
-        self.max_ov = np.zeros(n)
-        self.virial = np.zeros(n)
+        bond_state, breaks = self._bond_state(bonds, progressive, mass)
+        # zeroed again at each rebuild
+        stats = Stats(np.zeros(n, np.int32), np.zeros(n, np.int32), np.zeros(n), np.zeros(n))
+        self.state = State(particles, bond_state, breaks, None, stats)
         self.step = 0
         self.time = 0.0
         self.n_rebuilds = 0
@@ -191,78 +220,77 @@ class Simulation:
         self.dt = self.critical_timestep() * self.safety
         self._fire = None
         # size of the system at the start, to tell a blow-up from motion
-        self._extent0 = float(np.ptp(self.pos, axis=0).max() + 2.0 * self.radius.max()) if n else 1.0
+        self._extent0 = float(np.ptp(pos, axis=0).max() + 2.0 * radius.max()) if n else 1.0
         self.rebuild()
 
     # -- set-up -----------------------------------------------------------
-    def _set_bonds(self, bonds, progressive):
+    def _bond_state(self, bonds, progressive, mass):
         from ..model import Bonds
         b = bonds if bonds is not None else Bonds.empty()
         self.bonds = b
-        self.bi, self.bj = b.i.copy(), b.j.copy()
-        self.rest = b.rest_length.copy()
-        self.kb = b.stiffness.copy()
-        self.ft, self.fc = b.f_tension.copy(), b.f_compression.copy()
-        self.breakable = b.breakable.copy()
-        self.intact = np.ones(len(b), bool)
+        bi, bj = b.i.copy(), b.j.copy()
+        kb = b.stiffness.copy()
         m = len(b)
         if self.zeta > 0 and m:
-            meff = self.mass[self.bi] * self.mass[self.bj] / (self.mass[self.bi] + self.mass[self.bj])
-            self.cb = 2.0 * self.zeta * np.sqrt(self.kb * meff)
+            meff = mass[bi] * mass[bj] / (mass[bi] + mass[bj])
+            cb = 2.0 * self.zeta * np.sqrt(kb * meff)
         else:
-            self.cb = np.zeros(m)
-        self.n_bonds0 = b.coordination(self.n).astype(np.int32)
-        self.n_bonds = self.n_bonds0.copy()
+            cb = np.zeros(m)
+        count0 = b.coordination(self.n).astype(np.int32)
         alpha, bmax, variant = progressive
         self.alpha, self.bmax = float(alpha), float(bmax)
         if variant not in ("product", "sum"):
             raise ValueError(f"progressive variant must be 'product' or 'sum', not {variant!r}")
         self.sum_variant = variant == "sum"
-        self.bond_f = np.zeros(m)
-        self.bond_fd = np.zeros(m)
-        self.bond_n = np.zeros((m, 3))
-        self.mode = np.zeros(m, np.int8)
-        self.log_bond = np.zeros(m, np.int64)
-        self.log_step = np.zeros(m, np.int64)
-        self.log_mode = np.zeros(m, np.int8)
-        self.n_log = np.zeros(1, np.int64)
-        self.pb_start, self.pb_partner, self.pb_bond = bond_csr(self.n, self.bi, self.bj)
+        p_start, p_partner, p_bond = bond_csr(self.n, bi, bj)
+        bond_state = BondState(bi, bj, b.rest_length.copy(), kb, cb, b.f_tension.copy(),
+                               b.f_compression.copy(), b.breakable.copy(), np.ones(m, bool),
+                               np.zeros(m), np.zeros((m, 3)), np.zeros(m), np.zeros(m, np.int8),
+                               count0.copy(), count0, p_start, p_partner, p_bond)
+        breaks = BreakLog(np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, np.int8),
+                          np.zeros(1, np.int64))
+        return bond_state, breaks
+
+    def law(self):
+        """Material, damping and Eq. 7/8 as the kernels take them (:data:`~.state.Law`)."""
+        return Law(self.E, self.mu, self.zeta, self.damping, self.lam, self.mu > 0.0,
+                   self.density, self.alpha, self.bmax, self.sum_variant)
 
     def critical_timestep(self):
         """sqrt(m / k) of the lightest particle against its stiffest possible contact."""
-        rmax = self.radius.max()
-        k_contact = 0.5 * np.pi * self.E * 0.5 * (self.radius + rmax)
-        k = k_contact
+        radius = self.radius
+        k = laws.contact_stiffness(self.E, 0.5 * (radius + radius.max()))
         if len(self.walls):
-            k = np.maximum(k, self.walls.stiffness_scale.max() * 0.5 * np.pi * self.E * self.radius)
+            k = np.maximum(k, laws.contact_stiffness(self.E, radius,
+                                                     self.walls.stiffness_scale.max()))
         if len(self.kb):
             kbmax = np.zeros(self.n)
             np.maximum.at(kbmax, self.bi, self.kb)
             np.maximum.at(kbmax, self.bj, self.kb)
             k = np.maximum(k, kbmax)
-        return float(np.sqrt(self.mass / k).min())
+        return float(laws.oscillation_time(self.mass, k).min())
 
     def set_groups(self, group, group_velocity):
         """Assign particles to kinematic groups (0 = free) with velocities (G+1, 3)."""
-        self.group = np.ascontiguousarray(group, np.int32)
-        self.group_vel = np.ascontiguousarray(group_velocity, np.float64).reshape(-1, 3)
+        p = self.state.particles._replace(
+            group=np.ascontiguousarray(group, np.int32),
+            group_vel=np.ascontiguousarray(group_velocity, np.float64).reshape(-1, 3))
+        self.state = self.state._replace(particles=p)
 
     def rebuild(self):
         """Rebuild the neighbour and wall-contact lists."""
-        skin = self.skin_fraction * float(self.radius.mean())
-        self.skin = skin
-        self.nstart, self.nbr, self.nbond = build_neighbors(
-            self.pos, self.radius, skin, self.pb_start, self.pb_partner, self.pb_bond)
-        w = self.walls
-        if len(w):
-            self.pw_i, self.pw_w = forces.wall_pairs(self.pos, self.radius, skin, w.kind,
-                                                     w.point, w.normal, w.radius)
+        pos, radius = self.pos, self.radius
+        skin = self.skin_fraction * float(radius.mean())
+        start, nbr, bond = build_neighbors(pos, radius, skin, self.pb_start, self.pb_partner,
+                                           self.pb_bond)
+        if len(self.walls):
+            wall_i, wall_w = forces.wall_pairs(pos, radius, skin, self.walls)
         else:
-            self.pw_i = self.pw_w = np.zeros(0, np.int64)
+            wall_i = wall_w = np.zeros(0, np.int64)
+        nl = Neighbours(start, nbr, bond, wall_i, wall_w, skin, pos.copy(), radius.copy(),
+                        np.zeros(1))
+        self.state = self.state._replace(neighbours=nl)
         self.wall_contacts[:] = 0
-        self.pos_ref = self.pos.copy()
-        self.radius_ref = self.radius.copy()
-        self.wall_travel[0] = 0.0
         self.n_rebuilds += 1
 
     # -- running ----------------------------------------------------------
@@ -299,26 +327,15 @@ class Simulation:
         if self._fire is not None and self.growth_rate > 0.0:
             raise ValueError("particles cannot grow during FIRE relaxation")
         done = 0
-        w = self.walls
-        use_rot = self.mu > 0.0
+        walls, law = self.walls.state(), self.law()
         fire_st = self._fire if self._fire is not None else _NO_FIRE
         clock = np.zeros(1)
         while done < nsteps:
-            k, code, value = _advance(
-                nsteps - done, self.step, self.dt, self.pos, self.vel, self.omega, self.force,
-                self.torque, self.radius, self.mass, self.density, self.group, self.group_vel,
-                self.E, self.mu, self.zeta, self.damping, self.lam, use_rot,
-                self.bi, self.bj, self.rest, self.kb, self.cb, self.ft, self.fc, self.breakable,
-                self.intact, self.n_bonds, self.n_bonds0, self.alpha, self.bmax,
-                self.sum_variant, self.break_check_interval, self.bond_f, self.bond_n,
-                self.bond_fd, self.mode, self.log_bond, self.log_step, self.log_mode,
-                self.n_log, self.nstart, self.nbr, self.nbond, self.pb_start, self.pb_bond,
-                self.skin, self.pos_ref, self.radius_ref, self.pw_i, self.pw_w, w.kind,
-                w.point, w.normal, w.velocity, w.stiffness_scale, w.radius, w.t1, w.t2, w.half,
-                w.mass, w.external_force, self.wall_force, self.wall_travel,
-                self.contacts, self.wall_contacts, self.max_ov, self.virial,
-                self.growth_rate, self.c_hat, self.count_wall_contacts, self.check_interval,
-                self.max_overlap, self._fire is not None, fire_st, clock)
+            ctl = Control(self.step, float(self.dt), self.break_check_interval,
+                          self.check_interval, self.max_overlap, float(self.growth_rate),
+                          float(self.c_hat), bool(self.count_wall_contacts),
+                          self._fire is not None)
+            k, code, value = _advance(self.state, walls, law, ctl, nsteps - done, fire_st, clock)
             done += k
             self.step += k
             self.time += clock[0]
@@ -362,7 +379,8 @@ class Simulation:
             "n_contacts": int(c),
             "mean_overlap_over_radius": s_ov / c if c else 0.0,
             "max_overlap_over_radius": float(m_ov),
-            "mean_contact_force": 0.5 * np.pi * self.E * s_f / c if c else 0.0,
+            # k is linear in r_ij: sum k delta = k(sum r_ij delta)
+            "mean_contact_force": laws.contact_stiffness(self.E, s_f) / c if c else 0.0,
         }
 
     def kinetic_energy(self):

@@ -1,9 +1,14 @@
 """Rigid walls: infinite planes, finite plates (platens, membrane plates) and cylinders.
 
-Walls are structure-of-arrays too. A wall with ``mass == 0`` is kinematic
-(moves with its prescribed velocity); with ``mass > 0`` it is a free rigid
-body in translation, pushed by ``external_force`` and by the particles.
+Walls are structure-of-arrays too, built with :meth:`Walls.add` before the
+Simulation and handed to the kernels as one :data:`WallState`. A wall is
+either driven (``control = "velocity"``: it moves at its prescribed velocity,
+whatever pushes it; a fixed wall has velocity 0) or loaded
+(``control = "pressure"``: a point mass in translation, pushed into the
+specimen by ``pressure * area`` and back by its contacts: a membrane plate,
+SPEC.md section 6). :func:`geodem.solver.integrate.integrate_walls` moves them.
 """
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -11,28 +16,91 @@ import numpy as np
 PLANE = 0
 CYLINDER = 1
 
+#: A half extent at or above this is infinite (a plane, not a plate).
+UNBOUNDED = 1e300
+
+VELOCITY = 0
+PRESSURE = 1
+CONTROLS = {"velocity": VELOCITY, "pressure": PRESSURE}
+
+#: What the kernels read and write of the walls: kind (``PLANE``,
+#: ``CYLINDER``), a point and the unit normal into the specimen (a
+#: cylinder's axis), velocity, contact stiffness over Eq. 2, cylinder radius,
+#: in-plane unit vectors ``t1, t2`` and half extents along them (at or above
+#: ``UNBOUNDED``: unbounded), control (``VELOCITY``, ``PRESSURE``), mass,
+#: the constant external force ``force_ext`` (N, 3; pressure x area along
+#: the normal) and ``force``, the particles' push on each wall of the last step.
+WallState = namedtuple("WallState", ["kind", "point", "normal", "velocity", "stiffness_scale",
+                                     "radius", "t1", "t2", "half", "control", "mass",
+                                     "force_ext", "force"])
+
+
+def _rows(n):
+    return field(default_factory=lambda: np.zeros((0,) + n))
+
 
 @dataclass
 class Walls:
+    """The walls of a system, one row each (see :data:`WallState` for the columns)."""
     kind: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    point: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    velocity: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    stiffness_scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    t1: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    t2: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    half: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    mass: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    external_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    point: np.ndarray = _rows((3,))
+    normal: np.ndarray = _rows((3,))
+    velocity: np.ndarray = _rows((3,))
+    stiffness_scale: np.ndarray = _rows(())
+    radius: np.ndarray = _rows(())
+    t1: np.ndarray = _rows((3,))
+    t2: np.ndarray = _rows((3,))
+    half: np.ndarray = _rows((2,))
+    control: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    mass: np.ndarray = _rows(())
+    force_ext: np.ndarray = _rows((3,))
+    force: np.ndarray = _rows((3,))
     names: list = field(default_factory=list)
 
     def __len__(self):
         return len(self.kind)
 
     def add(self, name, kind, point, normal, stiffness_scale=1.0, radius=0.0, velocity=(0, 0, 0),
-            half=(np.inf, np.inf), mass=0.0, external_force=(0, 0, 0)):
-        """Append one wall; return its index."""
+            half=(np.inf, np.inf), control="velocity", pressure=0.0, area=0.0, mass=0.0):
+        """Append one wall; return its index.
+
+        Parameters
+        ----------
+        name : str
+        kind : {PLANE, CYLINDER}
+        point, normal : 3-vectors
+            A point of the wall and its normal into the specimen (normalised
+            here); a cylinder's axis point and direction.
+        stiffness_scale : float
+            Contact stiffness over Eq. 2's ``pi/2 E r_i``.
+        radius : float
+            Cylinder radius [m].
+        velocity : 3-vector
+            Prescribed velocity (``"velocity"`` control), start velocity
+            (``"pressure"`` control) [m/s].
+        half : (float, float)
+            Half extents of a finite plate along ``t1``, ``t2`` [m].
+        control : {"velocity", "pressure"}
+        pressure, area, mass : float
+            ``"pressure"`` control only (a plane): the plate is a point mass
+            ``mass`` [kg] pushed into the specimen by ``pressure * area`` [N].
+
+        Raises
+        ------
+        ValueError
+            On an unknown control, a pressure-controlled cylinder or a
+            pressure-controlled plate without a positive mass and area, or a
+            velocity-controlled wall given a pressure, area or mass.
+        """
+        if control not in CONTROLS:
+            raise ValueError(f"wall {name!r}: control must be one of {sorted(CONTROLS)}, "
+                             f"not {control!r}")
+        if control == "pressure" and (kind != PLANE or not (mass > 0 and area > 0)):
+            raise ValueError(f"wall {name!r}: a pressure-controlled wall is a plane with "
+                             f"mass > 0 and area > 0 (got kind {kind}, mass {mass}, area {area})")
+        if control == "velocity" and (pressure or area or mass):
+            raise ValueError(f"wall {name!r}: pressure, area and mass are for "
+                             "control='pressure'; a velocity-controlled wall moves as prescribed")
         normal = np.asarray(normal, float)
         normal = normal / np.linalg.norm(normal)
         helper = np.array([1.0, 0, 0]) if abs(normal[0]) < 0.9 else np.array([0, 1.0, 0])
@@ -51,14 +119,22 @@ class Walls:
         self.radius = np.append(self.radius, radius)
         self.t1 = app(self.t1, t1)
         self.t2 = app(self.t2, t2)
-        self.half = app(self.half, np.minimum(np.asarray(half, float), 1e301))
+        self.half = app(self.half, np.minimum(np.asarray(half, float), 2.0 * UNBOUNDED))
+        self.control = np.append(self.control, CONTROLS[control]).astype(np.int64)
         self.mass = np.append(self.mass, mass)
-        self.external_force = app(self.external_force, external_force)
+        self.force_ext = app(self.force_ext, float(pressure) * float(area) * normal)
+        self.force = app(self.force, np.zeros(3))
         self.names.append(name)
         return len(self.kind) - 1
 
     def index(self, name):
         return self.names.index(name)
+
+    def state(self):
+        """The walls as the kernels take them (the same arrays: writes go through)."""
+        return WallState(self.kind, self.point, self.normal, self.velocity, self.stiffness_scale,
+                         self.radius, self.t1, self.t2, self.half, self.control, self.mass,
+                         self.force_ext, self.force)
 
 
 def box_walls(lo, hi, stiffness_scale=1.0):

@@ -1,0 +1,54 @@
+"""The contact law and the time-step rule, written once for every engine.
+
+Standard library only, and arithmetic only: each function works on floats
+and, element by element, on numpy arrays, and the reference solver compiles
+the same functions with numba (``numba.njit(inline="always")(contact_stiffness)``),
+so that the reference solver, the packing, the bond network and the YADE
+runtime (which gets a copy of this file) cannot drift apart.
+
+The order of the operations is part of the law: the solver's results are
+compared bit for bit between versions, and ``(s pi / 2) E r`` and
+``s (pi / 2 E r)`` may differ in the last bit.
+"""
+import math
+
+
+def contact_stiffness(youngs_modulus, r_ij, scale=1.0):
+    """Normal stiffness of a contact or bond, Eq. 2: ``k = scale pi/2 E r_ij``.
+
+    Eq. 2 of the paper (SPEC.md section 2): an elastic rod of section
+    ``pi r_ij^2`` and length ``2 r_ij`` has ``k_ij = pi/2 E r_ij``.
+
+    Parameters
+    ----------
+    youngs_modulus : float
+        E of the contact (or E_b of a bond) [Pa].
+    r_ij : float or array
+        The mean of the two radii, ``(r_i + r_j) / 2`` [m]; for a particle
+        against a wall, the particle's radius (the wall is a sphere of the
+        same radius). k is linear in r_ij, so a sum of ``r_ij delta`` over
+        contacts gives the sum of ``k delta / (pi/2 E)`` as well.
+    scale : float or array
+        Stiffness of a wall relative to Eq. 2 (soft walls while packing,
+        membrane plates); 1 for particle pairs. Multiplied first:
+        ``((scale * 0.5) * pi) * E * r_ij``, which for ``scale = 1`` is the
+        plain ``0.5 * pi * E * r_ij`` bit for bit.
+
+    Returns
+    -------
+    float or array
+        [N/m].
+    """
+    return scale * 0.5 * math.pi * youngs_modulus * r_ij
+
+
+def oscillation_time(mass, stiffness):
+    """``sqrt(m / k)``: the time scale of a mass on a spring [s].
+
+    A stable explicit step is a fraction of it (``safety sqrt(m / k)``) for
+    the lightest particle against its stiffest possible link. Written as
+    ``** 0.5``, which numpy evaluates as ``sqrt`` on arrays, so that the
+    result matches ``np.sqrt`` bit for bit there (on a Python float ``** 0.5``
+    is ``pow``, within one unit in the last place of ``math.sqrt``).
+    """
+    return (mass / stiffness) ** 0.5

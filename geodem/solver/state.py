@@ -1,0 +1,60 @@
+"""The reference solver's state, grouped: named tuples of arrays that numba kernels take whole.
+
+A kernel takes the groups it reads and writes (``particle_forces(p, b, nl,
+law, stats)``) instead of thirty loose arrays. The tuples are immutable
+(numba passes them by value) but their arrays are not: kernels write into the
+arrays, and a group whose arrays are replaced (new neighbour list, new
+loading groups) is rebuilt with ``_replace``. The walls' state
+(:data:`~geodem.solver.walls.WallState`) lives in :mod:`geodem.solver.walls`,
+next to the walls it is made of.
+"""
+from collections import namedtuple
+
+#: Per particle: positions, velocities, angular velocities, forces and
+#: torques (N, 3); radius, mass (N); kinematic group (N, 0 = free) and the
+#: groups' prescribed velocities (G + 1, 3).
+ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "torque", "radius",
+                                             "mass", "group", "group_vel"])
+
+#: Per bond (M): its two particles ``i, j``, ``rest`` length, stiffness
+#: ``k``, dashpot ``c``, breaking forces ``f_tension, f_compression``,
+#: ``breakable`` and ``intact`` flags; per step the scalar ``force`` (dashpot
+#: included), unit ``normal`` (M, 3), ``force_dist`` (F d, for the virial)
+#: and the breakage ``mode`` of the last check. Per particle (N): intact
+#: bonds ``count`` and at the start ``count0`` (Eq. 7/8), and the bonds of
+#: each particle in CSR form (``p_start`` (N + 1), ``p_partner``, ``p_bond``).
+BondState = namedtuple("BondState", ["i", "j", "rest", "k", "c", "f_tension", "f_compression",
+                                     "breakable", "intact", "force", "normal", "force_dist",
+                                     "mode", "count", "count0", "p_start", "p_partner", "p_bond"])
+
+#: Break events in the order they happened: bond, step, mode (M each, as a
+#: bond breaks once) and the number logged so far (1-element array).
+BreakLog = namedtuple("BreakLog", ["bond", "step", "mode", "count"])
+
+#: The Verlet lists and what they were built from: CSR particle list
+#: (``start`` (N + 1), ``nbr``, ``bond`` = bond id of the pair or -1),
+#: (particle, wall) pairs ``wall_i, wall_w``, the ``skin`` [m], positions and
+#: radii at the rebuild, and the largest wall travel since (1-element array).
+Neighbours = namedtuple("Neighbours", ["start", "nbr", "bond", "wall_i", "wall_w", "skin",
+                                       "pos_ref", "radius_ref", "wall_travel"])
+
+#: Written by the force kernels, per particle: particle contacts, wall
+#: contacts, largest overlap over the radius, half the virial trace.
+Stats = namedtuple("Stats", ["contacts", "wall_contacts", "max_overlap", "virial"])
+
+#: Material and damping, fixed for a Simulation: E of Eq. 2 [Pa], Coulomb
+#: friction, viscous damping ratio, damping kind (``integrate.DAMP_*``),
+#: Cundall coefficient, whether rotations are integrated, density [kg/m^3],
+#: and the progressive-failure law of Eq. 7/8 (alpha, b, sum variant).
+Law = namedtuple("Law", ["youngs_modulus", "friction", "zeta", "damping", "local_damping",
+                         "rotation", "density", "alpha", "b_max", "sum_variant"])
+
+#: What may change between two calls of the run loop: the step, time step,
+#: breakage check period (0 = never), stability check period and overlap
+#: limit, growth rate (0 = none) and c_hat of Eq. 4, whether wall contacts
+#: count for growth, and whether FIRE relaxes.
+Control = namedtuple("Control", ["step0", "dt", "break_every", "check_every", "max_overlap",
+                                 "growth_rate", "c_hat", "count_walls", "fire"])
+
+#: Everything a step reads and writes except the walls and the control.
+State = namedtuple("State", ["particles", "bonds", "breaks", "neighbours", "stats"])
