@@ -62,3 +62,39 @@ def test_geodem_engines_lists_every_engine():
     for r in rows:
         assert r["available"] == (r["version"] is not None)
         assert r["details"]
+
+
+def test_reference_engine_drives_a_pressure_plate_from_the_contract(tmp_path):
+    """A plate under pressure control, written in loadcase.json, settles on a sphere
+    that rests on a fixed plate: the force it reads is the pressure times its area."""
+    import dataclasses
+
+    import numpy as np
+
+    from geodem.geometry import Box
+    from geodem.model import Bonds, Particles, Specimen
+    from geodem.runtime import contract as C
+    r = 1e-3
+    sp = Specimen(Particles(np.zeros((1, 3)), np.array([r]), 2650.0), Bonds.empty(),
+                  Box(lower_corner=(-r, -r, -r), size=(2 * r, 2 * r, 2 * r)), {})
+    _, lc, params, _, _ = pair_case(0.5)
+    p, area = 2e6, 1e-6
+    mass = 5 * 2650.0 * 4 / 3 * np.pi * r ** 3
+    plates = (C.Plate(name="bottom", point=(0.0, 0.0, -r), normal=(0.0, 0.0, 1.0),
+                      velocity=(0.0, 0.0, 0.0), stiffness_scale=1.0, control="velocity",
+                      pressure_Pa=0.0, area_m2=0.0, mass_kg=0.0),
+              C.Plate(name="top", point=(0.0, 0.0, r), normal=(0.0, 0.0, -1.0),
+                      velocity=(0.0, 0.0, 0.0), stiffness_scale=1.0, control="pressure",
+                      pressure_Pa=p, area_m2=area, mass_kg=mass))
+    lc = dataclasses.replace(
+        lc, kind="uniaxial_compression", sign=1.0, groups=(), plates=plates,
+        measure=C.Measure(source="plate", name="top", opposite="bottom", area_m2=area,
+                          length_m=2 * r, lateral_axes=(0, 1)),
+        stop=dataclasses.replace(lc.stop, max_steps=20000), record_interval=200)
+    res = run_engine(get_engine("reference"), sp, lc, params, tmp_path / "run")
+    late = res.history["axial_force_N"].to_numpy()[-20:]
+    assert np.mean(late) == pytest.approx(p * area, rel=1e-2)
+    # compressed by the plate: the strain is the two overlaps over the height
+    k = 0.5 * np.pi * params.material.youngs_modulus * r
+    assert res.history["axial_strain"].iloc[-1] == pytest.approx(2 * p * area / k / (2 * r),
+                                                                 rel=0.05)

@@ -94,11 +94,10 @@ def make_simulation(specimen, loadcase, params):
                             params.solver, params.break_check)
     walls = Walls()
     for pl in loadcase.plates:
-        if pl.control != "velocity":
-            raise SceneError("loadcase.plates.control", "the reference engine drives plates "
-                             "by velocity only so far")
+        pressure = dict(pressure=pl.pressure_Pa, area=pl.area_m2, mass=pl.mass_kg) \
+            if pl.control == "pressure" else {}
         walls.add(pl.name, PLANE, pl.point, pl.normal, pl.stiffness_scale,
-                  velocity=pl.velocity)
+                  velocity=pl.velocity, control=pl.control, **pressure)
     if bc.mode not in ("every", "none"):
         raise SceneError("params.break_check.mode", "the reference engine checks breakage "
                          "every `interval` steps (mode 'every')")
