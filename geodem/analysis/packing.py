@@ -20,6 +20,7 @@ Conventions (also printed by ``geodem info --help``):
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..runtime.laws import contact_stiffness
 from ..solver.measure import non_rattlers
 
 INTERIOR_DEPTH = 3.0  # in mean radii
@@ -74,7 +75,7 @@ def packing_statistics(pos, radius, geometry, youngs_modulus, pairs=None, wall_c
     rs = radius[i] + radius[j]
     delta = rs - d
     vol = geometry.volume()
-    force = 0.5 * np.pi * youngs_modulus * 0.5 * rs * delta
+    force = contact_stiffness(youngs_modulus, 0.5 * rs) * delta
     return {
         "n_particles": int(n),
         "n_contacts": int(nc),

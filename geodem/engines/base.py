@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParseError
-from ..runtime import contract, signals
+from ..runtime import contract, laws, signals
 from ..runtime.loop import FINAL_STATE
 
 HISTORY_COLUMNS = signals.HISTORY_COLUMNS
@@ -231,22 +231,12 @@ def finish(run_dir, status, before_result=None, extra=None):
 def stable_timestep(specimen, youngs_modulus, platen_scale=0.0, safety=0.2):
     """``safety * min sqrt(m / k)`` over particles, k their stiffest possible link.
 
-    Same rule as the reference solver (contacts with the largest particle,
-    platens, bonds with their cluster factor), in numpy, so any engine can
-    write the same ``timestep_s``.
+    The reference solver's rule (:func:`geodem.runtime.laws.stiffest_links`),
+    so that every engine is given the same ``timestep_s``.
     """
     p, b = specimen.particles, specimen.bonds
-    r = p.radius
-    m = p.mass
-    k = 0.5 * np.pi * youngs_modulus * 0.5 * (r + r.max())
-    if platen_scale > 0:
-        k = np.maximum(k, platen_scale * 0.5 * np.pi * youngs_modulus * r)
-    if len(b):
-        kb = np.zeros(len(r))
-        np.maximum.at(kb, b.i, b.stiffness)
-        np.maximum.at(kb, b.j, b.stiffness)
-        k = np.maximum(k, kb)
-    return float(safety * np.sqrt(m / k).min())
+    k = laws.stiffest_links(p.radius, youngs_modulus, platen_scale, b.i, b.j, b.stiffness)
+    return float(safety * laws.oscillation_time(p.mass, k).min())
 
 
 def params_from_scene(scene, specimen, loadcase):

@@ -1,7 +1,7 @@
 """The contact law and the time-step rule, written once for every engine.
 
-Standard library only, and arithmetic only: each function works on floats
-and, element by element, on numpy arrays, and the reference solver compiles
+Arithmetic only (standard library; :func:`stiffest_links` takes numpy
+arrays): each law works on floats and, element by element, on numpy arrays, and the reference solver compiles
 the same functions with numba (``numba.njit(inline="always")(contact_stiffness)``),
 so that the reference solver, the packing, the bond network and the YADE
 runtime (which gets a copy of this file) cannot drift apart.
@@ -52,3 +52,25 @@ def oscillation_time(mass, stiffness):
     is ``pow``, within one unit in the last place of ``math.sqrt``).
     """
     return (mass / stiffness) ** 0.5
+
+
+def stiffest_links(radius, youngs_modulus, wall_scale, bond_i, bond_j, bond_k):
+    """Per particle, the stiffest link it may have: the rule behind every stable time step.
+
+    A contact with the largest particle (Eq. 2), a wall of stiffness scale
+    ``wall_scale`` (0: no walls), and its stiffest bond (cluster bonds
+    included). ``safety * min(oscillation_time(m, k))`` is the time step of
+    the reference solver and of the ``timestep_s`` every engine is given.
+    numpy arrays in and out (numpy imported here: the rest of this module
+    is arithmetic that numba compiles too).
+    """
+    import numpy as np
+    k = contact_stiffness(youngs_modulus, 0.5 * (radius + radius.max()))
+    if wall_scale > 0:
+        k = np.maximum(k, contact_stiffness(youngs_modulus, radius, wall_scale))
+    if len(bond_k):
+        kb = np.zeros(len(radius))
+        np.maximum.at(kb, bond_i, bond_k)
+        np.maximum.at(kb, bond_j, bond_k)
+        k = np.maximum(k, kb)
+    return k

@@ -258,16 +258,8 @@ class Simulation:
 
     def critical_timestep(self):
         """sqrt(m / k) of the lightest particle against its stiffest possible contact."""
-        radius = self.radius
-        k = laws.contact_stiffness(self.E, 0.5 * (radius + radius.max()))
-        if len(self.walls):
-            k = np.maximum(k, laws.contact_stiffness(self.E, radius,
-                                                     self.walls.stiffness_scale.max()))
-        if len(self.kb):
-            kbmax = np.zeros(self.n)
-            np.maximum.at(kbmax, self.bi, self.kb)
-            np.maximum.at(kbmax, self.bj, self.kb)
-            k = np.maximum(k, kbmax)
+        scale = float(self.walls.stiffness_scale.max()) if len(self.walls) else 0.0
+        k = laws.stiffest_links(self.radius, self.E, scale, self.bi, self.bj, self.kb)
         return float(laws.oscillation_time(self.mass, k).min())
 
     def set_groups(self, group, group_velocity):
