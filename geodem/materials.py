@@ -8,16 +8,11 @@ that it is geodem's own choice. Stdlib only.
 import functools
 import json
 from dataclasses import dataclass
-from pathlib import Path
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
-
+from .data import DATA_DIR, read_toml
 from .errors import GeodemError, SceneError
 
-MATERIALS_FILE = Path(__file__).resolve().parent / "data" / "materials.toml"
+MATERIALS_FILE = DATA_DIR / "materials.toml"
 
 
 @dataclass(frozen=True)
@@ -51,8 +46,7 @@ def _value(where, d):
 @functools.lru_cache(maxsize=None)
 def material_presets():
     """{name: Material} of materials.toml, in file order."""
-    with open(MATERIALS_FILE, "rb") as fh:
-        data = tomllib.load(fh)
+    data = read_toml(MATERIALS_FILE)
     out = {}
     for name, table in data.items():
         where = f"{MATERIALS_FILE.name}: [{name}]"

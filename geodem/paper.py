@@ -9,16 +9,11 @@ that ``geodem --help`` stays fast.
 import functools
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
-
+from .data import DATA_DIR, read_toml
 from .errors import GeodemError
 
-PAPER_FILE = Path(__file__).resolve().parent / "data" / "paper.toml"
+PAPER_FILE = DATA_DIR / "paper.toml"
 
 
 @dataclass(frozen=True)
@@ -101,8 +96,7 @@ def _walk(prefix, d, out):
 @functools.lru_cache(maxsize=None)
 def paper_entries():
     """Every entry of paper.toml: {dotted key: PaperValue or PaperTable}."""
-    with open(PAPER_FILE, "rb") as fh:
-        data = tomllib.load(fh)
+    data = read_toml(PAPER_FILE)
     out = {}
     _walk("", data, out)
     return out

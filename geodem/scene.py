@@ -11,11 +11,8 @@ defaults.
 import math
 from dataclasses import MISSING, dataclass
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
 
+from .data import tomllib
 from .errors import SceneError
 from .kinds import kinds_doc
 from .materials import materials_doc, required_material_hint, resolve_material
