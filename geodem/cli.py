@@ -1,6 +1,7 @@
 """The ``geodem`` command. Thin: heavy modules (numba, engines) load lazily."""
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -295,6 +296,10 @@ def main(argv=None):
     except GeodemError as exc:
         print(f"geodem: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader went away (geodem scene --doc | head): not an error.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:
         # A file the run needs could not be written or read (disk full, a
         # folder removed under it): one line, not a traceback.
