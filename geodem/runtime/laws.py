@@ -1,10 +1,11 @@
 """The contact law and the time-step rule, written once for every engine.
 
 Arithmetic only (standard library; :func:`stiffest_links` takes numpy
-arrays): each law works on floats and, element by element, on numpy arrays, and the reference solver compiles
-the same functions with numba (``numba.njit(inline="always")(contact_stiffness)``),
-so that the reference solver, the packing, the bond network and the YADE
-runtime (which gets a copy of this file) cannot drift apart.
+arrays): each law works on floats and, element by element, on numpy
+arrays, and the reference solver compiles the same functions with numba
+(``numba.njit(inline="always")(contact_stiffness)``), so that the reference
+solver, the packing, the bond network and the YADE runtime (which gets a
+copy of this file) cannot drift apart.
 
 The order of the operations is part of the law: the solver's results are
 compared bit for bit between versions, and ``(s pi / 2) E r`` and
