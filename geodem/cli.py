@@ -21,7 +21,11 @@ def _add_scene_args(p):
 
 
 def _load(args):
+    from .errors import SceneError
     from .scene import load_scene, parse_set
+    if Path(args.scene).is_dir():
+        raise SceneError("scene", f"{args.scene} is a directory: give a scene file (a run "
+                         "directory keeps the scene it ran as scene.toml)")
     return load_scene(args.scene, parse_set(args.overrides))
 
 
@@ -192,7 +196,7 @@ def _notify(message):
 def cmd_run(args):
     import json as _json
 
-    from .report.paper import format_table
+    from .report.paper import format_table, is_paper_material
     from .run_job import run_scene, status_message
 
     scene = _load(args)
@@ -203,8 +207,13 @@ def cmd_run(args):
         told.append(message)
         _notify(message)
 
-    res, m = run_scene(scene, Path(args.scene).resolve().parent, out, args.engine,
-                       progress=not args.quiet, notify=notify)
+    try:
+        res, m = run_scene(scene, Path(args.scene).resolve().parent, out, args.engine,
+                           progress=not args.quiet, notify=notify)
+    except KeyboardInterrupt:
+        print(f"geodem: interrupted; {out} keeps what was written so far (unfinished: no "
+              "result.json)", file=sys.stderr)
+        return 130
     # The specimen's warnings were told before the run; the analysis's come now.
     for w in m["warnings"]:
         if f"warning: {w}" not in told:
@@ -216,7 +225,7 @@ def cmd_run(args):
     else:
         print(f"run directory: {res.run_dir}")
         if not problem:
-            print(format_table(m))
+            print(format_table(m, paper_material=is_paper_material(scene.material)))
     if problem:
         # A finished run without the asked-for quantity: no table of numbers
         # that could be read as a result.
@@ -239,14 +248,17 @@ def build_parser():
     _add_scene_args(p)
     p.add_argument("-o", "--output", default=None, metavar="RUN_DIR",
                    help="run directory (default: runs/<scene name>)")
-    p.add_argument("--engine", default="reference", help="engine (default: reference)")
-    p.add_argument("--json", action="store_true", help="also print result.json")
+    p.add_argument("--engine", default="reference",
+                   help="reference (default) or yade; `geodem engines` says which are available")
+    p.add_argument("--json", action="store_true",
+                   help="print result.json alone on stdout (no table)")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("batch", help="one run per row of a parameter table (resumable)")
     p.add_argument("scene", help="scene file (TOML)")
     p.add_argument("--table", required=True, help="CSV: columns are --set keys, optional 'name'")
-    p.add_argument("--engine", default="reference", help="engine (default: reference)")
+    p.add_argument("--engine", default="reference",
+                   help="reference (default) or yade; `geodem engines` says which are available")
     p.add_argument("-j", "--jobs", type=int, default=1, help="parallel processes")
     p.add_argument("-o", "--output", default=None, help="batch folder (default: runs/<scene>_batch)")
     p.add_argument("--export-yade-table", action="store_true",

@@ -118,13 +118,15 @@ def build_section(cls, name, table):
             known = ", ".join(sorted(fields))
             raise SceneError(full, f"unknown key (known keys of [{name}]: {known})")
         kwargs[key] = convert_value(full, value, fields[key].metadata)
-    for f in fields.values():
-        if f.name not in kwargs and f.default is dataclasses.MISSING \
-                and f.default_factory is dataclasses.MISSING:
-            # A section may say where a required value can come from.
-            explain = getattr(cls, "explain_required", None)
-            raise SceneError(f"{name}.{f.name}", "is required"
-                             + (f": {explain(name)}" if explain is not None else ""))
+    missing = [f.name for f in fields.values() if f.name not in kwargs
+               and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+    if missing:
+        # A section may say where a required value can come from.
+        explain = getattr(cls, "explain_required", None)
+        others = (f" (and {', '.join(f'{name}.{k}' for k in missing[1:])})"
+                  if len(missing) > 1 else "")
+        raise SceneError(f"{name}.{missing[0]}", f"is required{others}"
+                         + (f": {explain(name)}" if explain is not None else ""))
     obj = cls(**kwargs)
     check = getattr(obj, "check", None)
     if check is not None:

@@ -82,11 +82,11 @@ def test_unknown_key_is_named(path):
 def test_params_missing_and_unknown_keys():
     d = params().to_dict()
     del d["break_check"]["mode"]
-    with pytest.raises(C.ParseError, match=r"break_check\.mode"):
+    with pytest.raises(C.ParseError, match=r"break_check: missing key\(s\) mode"):
         C.Params.from_dict(d, "params.json")
     d = params().to_dict()
     d["solver"]["threds"] = 2
-    with pytest.raises(C.ParseError, match=r"solver\.threds"):
+    with pytest.raises(C.ParseError, match=r"solver: unknown key\(s\) threds"):
         C.Params.from_dict(d, "params.json")
 
 
@@ -107,7 +107,7 @@ def test_old_schema_is_refused_with_a_clear_message(tmp_path):
     d = loadcase().to_dict()
     del d["schema"]                       # geodem 0.1 wrote no version
     (tmp_path / "loadcase.json").write_text(json.dumps(d))
-    with pytest.raises(C.ParseError, match="schema 1.*rewrite the run directory"):
+    with pytest.raises(C.ParseError, match="schema 1.*write the run directory again"):
         C.read(str(tmp_path), "loadcase.json")
     d["schema"] = C.SCHEMA_VERSION + 1
     (tmp_path / "loadcase.json").write_text(json.dumps(d))

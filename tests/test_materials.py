@@ -123,3 +123,20 @@ def test_cli_lists_the_presets(capsys):
     doc = capsys.readouterr().out
     assert "Material presets" in doc and '"1300 MPa"' in doc
     assert "density = (required)" in doc and "uniaxial_compression" in doc
+
+
+def test_the_paper_column_is_shown_for_the_papers_granite_only():
+    """A ballast (or modified granite) run is never printed beside the granite's numbers."""
+    from geodem.kinds import get_kind
+    from geodem.report.paper import format_table, is_paper_material
+    from geodem.scene import scene_from_dict
+    assert is_paper_material(scene_from_dict({"material": {"preset": "granite"}}).material)
+    for table in ({"preset": "ballast"}, {"preset": "granite", "youngs_modulus": "300 GPa"}):
+        assert not is_paper_material(scene_from_dict({"material": table}).material)
+    m = {"kind": "uniaxial_compression"}
+    m.update({row.metric: 1.0 for row in get_kind("uniaxial_compression").table_rows()})
+    shown = format_table(m, paper_material=True).splitlines()
+    hidden = format_table(m, paper_material=False).splitlines()
+    assert any(line.split()[-1] == "200" for line in shown)           # C0 of the paper
+    assert all(line.split()[-1] == "-" for line in hidden[1:-1])
+    assert "differs" in hidden[-1]

@@ -198,3 +198,15 @@ def test_a_drop_with_fewer_breaks_than_crack_initiation_is_no_failure():
     m = stress_strain_metrics(history(e, s, ke, np.minimum(br, 2)), "uniaxial_compression",
                               SETTINGS, 1000, VOLUME)   # 0.5 % of 1000 = 5 bonds needed
     assert m["status"] == "no_failure"
+
+
+def test_compare_warns_about_other_specimens_and_runs_without_a_result():
+    from types import SimpleNamespace as NS
+    from geodem.analysis.compare import comparison_warnings
+    a = NS(metrics={"n_particles": 300, "specimen": {"build_key": "k1"}, "status": "ok"})
+    same = NS(metrics={"n_particles": 300, "specimen": {"build_key": "k1"}, "status": "ok"})
+    other = NS(metrics={"n_particles": 200, "specimen": {"build_key": "k2"},
+                        "status": "no_failure"})
+    assert comparison_warnings(a, same) == []
+    w = comparison_warnings(a, other)
+    assert len(w) == 2 and "different specimens" in w[0] and "B has no result" in w[1]

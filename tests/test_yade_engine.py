@@ -112,7 +112,7 @@ def test_unknown_params_key_is_refused_by_the_runtime(tmp_path):
     with pytest.raises(RunFailed) as info:
         yade.run(rd)
     assert info.value.returncode == yade.EXIT_INPUT
-    assert "params.json.note" in info.value.log_tail
+    assert "params.json: unknown key(s) note" in info.value.log_tail
 
 
 def test_failing_run_raises_run_failed_with_log(tmp_path):

@@ -265,9 +265,7 @@ def main(run_dir):
     except loop.Unstable as exc:
         print(f"geodem_yade: UNSTABLE step={exc.step}: {exc}", file=sys.stderr, flush=True)
         return loop.EXIT_UNSTABLE
-    status = run.finish()
-    print(f"geodem_yade: finished ({status.stop_reason}) after {status.steps} steps, "
-          f"{status.wall_time_s:.2f} s", flush=True)
+    run.finish()
     return loop.EXIT_OK
 
 

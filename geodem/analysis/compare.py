@@ -7,6 +7,8 @@ A first reaches ``up_to`` of its peak is reported as a fraction of A's peak.
 """
 import math
 
+import sys
+
 import numpy as np
 
 from .stress_strain import loading_sign
@@ -148,6 +150,22 @@ def plot_overlay(path, a, b, label_a="A", label_b="B"):
     return path
 
 
+def comparison_warnings(a, b):
+    """What makes two runs' numbers not comparable: other specimens, a run without a peak."""
+    out = []
+    ma, mb = a.metrics, b.metrics
+    ka, kb = ma["specimen"].get("build_key"), mb["specimen"].get("build_key")
+    if ma["n_particles"] != mb["n_particles"] or (ka and kb and ka != kb):
+        out.append(f"A and B are different specimens ({ma['n_particles']} and "
+                   f"{mb['n_particles']} particles, build keys {ka} and {kb}): differences "
+                   "are not the engines' or the settings' alone")
+    for name, m in (("A", ma), ("B", mb)):
+        if m["status"] != "ok":
+            out.append(f"{name} has no result ({m['status']}): its peak and at-peak figures "
+                       "are missing or bounds")
+    return out
+
+
 def main(args):
     """``geodem compare RUN_A RUN_B [--json] [--png PATH]`` (called by cli.py)."""
     import json
@@ -163,6 +181,8 @@ def main(args):
         res.append(r)
     a, b = res
     out = compare_results(a, b)
+    out["status"] = {"a": a.metrics["status"], "b": b.metrics["status"]}
+    out["warnings"] = comparison_warnings(a, b)
     png = Path(args.png) if args.png else Path(args.run_b) / "compare_stress_strain.png"
     la = f"A: {(a.metrics or {}).get('engine', '?')} ({Path(args.run_a).name})"
     lb = f"B: {(b.metrics or {}).get('engine', '?')} ({Path(args.run_b).name})"
@@ -172,6 +192,9 @@ def main(args):
         print(json.dumps(out, indent=2))
         return 0
     print(f"A = {args.run_a}\nB = {args.run_b}")
+    print(f"status: A {out['status']['a']}, B {out['status']['b']}")
+    for w in out["warnings"]:
+        print(f"warning: {w}", file=sys.stderr)
     print(f"{'metric':40s} {'A':>14s} {'B':>14s} {'(B-A)/|A|':>10s}")
     for k, row in out["metrics"].items():
         def f(v):

@@ -123,8 +123,11 @@ def read_inputs(run_dir):
 def read_status(run_dir):
     """The RunStatus of status.json; ParseError when the engine has not finished."""
     path = Path(run_dir) / contract.STATUS_FILE
+    if not Path(run_dir).is_dir():
+        raise ParseError(f"{run_dir}: no such directory")
     if not path.exists():
-        raise ParseError(f"{run_dir}: no {contract.STATUS_FILE} (the run did not finish)")
+        raise ParseError(f"{run_dir}: no {contract.STATUS_FILE}: the engine did not finish "
+                         "(interrupted, refused its input or unstable: see log.txt)")
     return _contract(contract.read, str(run_dir), contract.STATUS_FILE)
 
 

@@ -84,10 +84,8 @@ class Record:
         missing = [k for k in fields if k not in data]
         unknown = sorted(k for k in data if k not in fields)
         if missing or unknown:
-            parts = ([f"missing key(s) {', '.join(where + '.' + k for k in missing)}"]
-                     if missing else [])
-            parts += ([f"unknown key(s) {', '.join(where + '.' + k for k in unknown)}"]
-                      if unknown else [])
+            parts = [f"missing key(s) {', '.join(missing)}"] if missing else []
+            parts += [f"unknown key(s) {', '.join(unknown)}"] if unknown else []
             raise ParseError(f"{where}: " + "; ".join(parts))
         kw = {k: _convert(data[k], f.metadata["kind"], f"{where}.{k}", f.metadata["choices"])
               for k, f in fields.items()}
@@ -304,8 +302,11 @@ class Params(Record):
 
 @record
 class RunStatus(Record):
-    """``status.json``: what an engine runtime reports when its run ends (its presence marks
-    a finished simulation; ``result.json`` is computed from the recorded files after it)."""
+    """``status.json``: what an engine's runtime reports when its simulation has ended.
+
+    Its presence marks a finished simulation; ``result.json`` is computed
+    from the recorded files after it.
+    """
     schema: int = _field("int", f"contract version ({SCHEMA_VERSION})")
     engine: str = _field("str", "engine name")
     stop_reason: str = _field("str", "max_strain, stress_drop, max_steps or "
@@ -328,8 +329,8 @@ class RunStatus(Record):
 def _check_schema(version, where):
     if version != SCHEMA_VERSION:
         raise ParseError(f"{where}: schema {version}, but this geodem reads schema "
-                         f"{SCHEMA_VERSION}; rewrite the run directory with this geodem "
-                         "(geodem run)")
+                         f"{SCHEMA_VERSION}; write the run directory again with this geodem "
+                         "(geodem run SCENE -o RUN_DIR; the run's scene is RUN_DIR/scene.toml)")
 
 
 # -- files ------------------------------------------------------------------
@@ -363,9 +364,10 @@ def read(run_dir, name):
     except json.JSONDecodeError as exc:
         raise ParseError(f"{path}: not valid JSON ({exc})") from None
     if isinstance(data, dict) and "schema" not in data:
-        raise ParseError(f"{path}: no schema version: written by geodem before the contract "
+        raise ParseError(f"{name}: no schema version: written by geodem before the contract "
                          f"was versioned (schema 1); this geodem reads schema "
-                         f"{SCHEMA_VERSION}; rewrite the run directory (geodem run)")
+                         f"{SCHEMA_VERSION}; write the run directory again (geodem run SCENE "
+                         "-o RUN_DIR; the run's scene is RUN_DIR/scene.toml)")
     return FILES[name].from_dict(data, name)
 
 

@@ -337,6 +337,7 @@ class Loop:
             self.hist.close()
             self.breaks.out.close()
             self.loop_time = time.perf_counter() - t_loop
+        self.say(f"finished ({self.reason}) after {b.step} steps, {self.loop_time:.2f} s")
         return self.reason
 
     def finish(self):
