@@ -17,10 +17,10 @@ from pathlib import Path
 from geodem.engines import base, reference, yade
 from geodem.runtime import contract as C
 
-SETTINGS = {"every_1": {"mode": "every", "interval": 1, "near_fraction": 0.9},
-            "every_10": {"mode": "every", "interval": 10, "near_fraction": 0.9},
-            "every_100": {"mode": "every", "interval": 100, "near_fraction": 0.9},
-            "adaptive_10": {"mode": "adaptive", "interval": 10, "near_fraction": 0.9}}
+SETTINGS = {"every_1": {"mode": "every", "interval": 1, "near_fraction": 0.9, "resolution": "all"},
+            "every_10": {"mode": "every", "interval": 10, "near_fraction": 0.9, "resolution": "all"},
+            "every_100": {"mode": "every", "interval": 100, "near_fraction": 0.9, "resolution": "all"},
+            "adaptive_10": {"mode": "adaptive", "interval": 10, "near_fraction": 0.9, "resolution": "all"}}
 
 
 def main(argv=None):

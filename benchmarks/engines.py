@@ -31,7 +31,8 @@ CELLS = {1000: (5, 5, 10), 5000: (10, 10, 12), 20000: (14, 14, 25)}
 def section(steps):
     from types import SimpleNamespace
     return SimpleNamespace(axis=2, end_layer=0.6, strain_rate=1.0, record_interval=steps,
-                           max_strain=1.0, drop_fraction=0.0, min_strain_after_peak=1.0,
+                           stop="max_strain", max_strain=1.0, drop_fraction=0.0,
+                           min_strain_after_peak=1.0,
                            max_steps=steps, modulus_window=(0.1, 0.5),
                            crack_initiation_fraction=0.05, dynamic_ratio=1e-2,
                            quasi_static_limit=1e-3, vtk_strains=[],
@@ -44,8 +45,9 @@ def params(sp, breakage):
         material=C.Material(density=2650.0, youngs_modulus=E, friction=0.0),
         damping=C.Damping(kind="local", coefficient=0.7),
         timestep_s=base.stable_timestep(sp, E, 1.0, 0.2),
-        progressive=C.Progressive(alpha=1.5, b=4.0, variant="product"),
-        break_check=C.BreakCheck(**breakage),
+        progressive=C.Progressive(alpha=1.5, b=4.0, variant="product", count="all"),
+        break_check=C.BreakCheck(**breakage, resolution="all"),
+        broken_contact="surface",
         solver=C.SolverSettings(timestep_safety=0.2, skin=0.3, check_interval=100,
                                 max_overlap=0.5, threads=1))
 

@@ -50,6 +50,16 @@ class BondsSection:
                                     "(internal stress)", choices=("IL0", "IL1"))
     tolerance: float = param(0.0, "bond pairs with gap < tolerance * r_ij (0: overlapping only)",
                              low=0.0, high=1.0)
+    broken_contact: str = param("surface", "the contact that replaces a broken bond pushes "
+                                           "from the sphere surfaces (surface) or from "
+                                           "min(L, r_i + r_j) (rest_length: an IL0 pair stays "
+                                           "relaxed)", choices=("surface", "rest_length"))
+    break_resolution: str = param("all", "bonds over strength at one check: all break (counts "
+                                         "of the step's start); cascade: re-checked with the "
+                                         "new counts at the same positions; worst: only the "
+                                         "most overloaded; worst_per_particle: the most "
+                                         "overloaded at each particle",
+                                  choices=("all", "cascade", "worst", "worst_per_particle"))
 
     @classmethod
     def prepare(cls, name, table):
@@ -97,6 +107,9 @@ class ProgressiveSection:
                      low=0.0)
     variant: str = param("product", "Eq. 7 with the product or the (weaker) sum of bond counts",
                          choices=("product", "sum"))
+    count: str = param("all", "n_c of Eq. 7/8: all bonds of a particle (its coordination "
+                              "number at t = 0, as the paper says) or its breakable ones only",
+                       choices=("all", "breakable"))
 
 
 @dataclass(frozen=True)
@@ -111,8 +124,12 @@ class LabTestSection:
                              low=0, low_open=True)
     max_strain: float = param(0.01, "stop at this axial strain (loading sense)", low=0,
                               low_open=True)
-    drop_fraction: float = param(0.5, "stop after the peak once stress < this x peak", low=0.0,
+    drop_fraction: float = param(0.5, "the specimen failed once, after the peak, stress < this "
+                                      "x peak (stop = stress_drop stops there)", low=0.0,
                                  high=1.0)
+    stop: str = param("stress_drop", "stress_drop: stop at the failure (or max_strain); "
+                                     "max_strain: always load to max_strain (post-peak curve)",
+                      choices=("stress_drop", "max_strain"))
     min_strain_after_peak: float = param(0.0005, "... and the strain is this far past the peak",
                                          low=0.0)
     max_steps: int = param(2_000_000, "step budget", type=int, low=1)

@@ -8,7 +8,7 @@ from geodem.runtime import contract as C
 
 
 def params_for(specimen, alpha=1.5, variant="product", damping=0.7, mode="every", interval=1,
-               timestep_safety=0.2):
+               timestep_safety=0.2, resolution="all", broken_contact="surface", count="all"):
     """Params of the lattice material (E of geodem.construct.lattice), local damping."""
     from geodem.engines.base import stable_timestep
     return C.Params(
@@ -16,8 +16,10 @@ def params_for(specimen, alpha=1.5, variant="product", damping=0.7, mode="every"
         material=C.Material(density=2650.0, youngs_modulus=E, friction=0.0),
         damping=C.Damping(kind="local", coefficient=damping),
         timestep_s=stable_timestep(specimen, E, 1.0, timestep_safety),
-        progressive=C.Progressive(alpha=alpha, b=4.0, variant=variant),
-        break_check=C.BreakCheck(mode=mode, interval=interval, near_fraction=0.9),
+        progressive=C.Progressive(alpha=alpha, b=4.0, variant=variant, count=count),
+        break_check=C.BreakCheck(mode=mode, interval=interval, near_fraction=0.9,
+                                 resolution=resolution),
+        broken_contact=broken_contact,
         solver=C.SolverSettings(timestep_safety=timestep_safety, skin=0.3, check_interval=100,
                                 max_overlap=0.5, threads=1))
 
@@ -46,7 +48,7 @@ def pair_case(v, alpha=0.0, names=("bottom", "top")):
                           area_m2=float(np.pi * rij ** 2), length_m=L, lateral_axes=(0, 1)),
         signals=("axial_strain", "axial_strain_mid", "lateral_strain", "axial_force_N",
                  "axial_stress_Pa"),
-        stop=C.Stop(max_strain=0.02, drop_fraction=0.5, min_strain_after_peak=0.0,
+        stop=C.Stop(rule="stress_drop", max_strain=0.02, drop_fraction=0.5, min_strain_after_peak=0.0,
                     max_steps=20000, require_breaks=False),
         analysis=C.AnalysisSettings(modulus_window=(0.1, 0.5), crack_initiation_fraction=0.005,
                                     dynamic_ratio=1e-2, quasi_static_limit=1e-3,

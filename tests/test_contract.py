@@ -27,7 +27,7 @@ def loadcase():
                           length_m=0.04, lateral_axes=(0, 1)),
         signals=("axial_strain", "axial_strain_mid", "lateral_strain", "axial_force_N",
                  "axial_stress_Pa"),
-        stop=C.Stop(max_strain=0.01, drop_fraction=0.5, min_strain_after_peak=5e-4,
+        stop=C.Stop(rule="stress_drop", max_strain=0.01, drop_fraction=0.5, min_strain_after_peak=5e-4,
                     max_steps=1000, require_breaks=True),
         analysis=C.AnalysisSettings(modulus_window=(0.1, 0.5), crack_initiation_fraction=5e-3,
                                     dynamic_ratio=1e-2, quasi_static_limit=5e-4,
@@ -40,8 +40,10 @@ def params():
         schema=C.SCHEMA_VERSION,
         material=C.Material(density=2650.0, youngs_modulus=3.5e11, friction=0.0),
         damping=C.Damping(kind="local", coefficient=0.7), timestep_s=1e-8,
-        progressive=C.Progressive(alpha=1.5, b=4.0, variant="product"),
-        break_check=C.BreakCheck(mode="every", interval=1, near_fraction=0.9),
+        progressive=C.Progressive(alpha=1.5, b=4.0, variant="product", count="all"),
+        break_check=C.BreakCheck(mode="every", interval=1, near_fraction=0.9,
+                                 resolution="all"),
+        broken_contact="surface",
         solver=C.SolverSettings(timestep_safety=0.2, skin=0.3, check_interval=100,
                                 max_overlap=0.5, threads=0))
 

@@ -154,7 +154,7 @@ def test_the_stop_rule_ignores_the_impact_spike():
     from geodem.runtime.stop import StopRule
     e, s, ke, br = brittle(spike=3.0)
     from geodem.runtime.contract import Stop
-    rule = StopRule(Stop(max_strain=0.01, drop_fraction=0.5, min_strain_after_peak=0.0,
+    rule = StopRule(Stop(rule="stress_drop", max_strain=0.01, drop_fraction=0.5, min_strain_after_peak=0.0,
                          max_steps=10 ** 6, require_breaks=True), 1e-2, VOLUME, 5)
     reasons = [rule.update(*row) for row in zip(e, s, ke, br)]
     k = next(i for i, r in enumerate(reasons) if r)

@@ -244,7 +244,7 @@ def stable_timestep(specimen, youngs_modulus, platen_scale=0.0, safety=0.2):
 
 def params_from_scene(scene, specimen, loadcase):
     """The :class:`~geodem.runtime.contract.Params` of a scene."""
-    s, mat, pr, t = scene.solver, scene.material, scene.progressive, scene.test
+    s, mat, pr, t, bo = scene.solver, scene.material, scene.progressive, scene.test, scene.bonds
     scale = max([pl.stiffness_scale for pl in loadcase.plates], default=0.0)
     coeff = s.local_damping if s.damping == "local" else (
         s.viscous_damping if s.damping == "viscous" else 0.0)
@@ -255,9 +255,10 @@ def params_from_scene(scene, specimen, loadcase):
                             friction=mat.friction),
         damping=C.Damping(kind=s.damping, coefficient=coeff),
         timestep_s=stable_timestep(specimen, mat.youngs_modulus, scale, s.timestep_safety),
-        progressive=C.Progressive(alpha=pr.alpha, b=pr.b, variant=pr.variant),
+        progressive=C.Progressive(alpha=pr.alpha, b=pr.b, variant=pr.variant, count=pr.count),
         break_check=C.BreakCheck(mode="every", interval=int(t.break_check_interval),
-                                 near_fraction=0.9),
+                                 near_fraction=0.9, resolution=bo.break_resolution),
+        broken_contact=bo.broken_contact,
         solver=C.SolverSettings(timestep_safety=s.timestep_safety, skin=s.skin,
                                 check_interval=s.check_interval, max_overlap=s.max_overlap,
                                 threads=s.threads))

@@ -111,7 +111,9 @@ def make_simulation(specimen, loadcase, params):
                      progressive=(pr.alpha, pr.b, pr.variant),
                      check_interval=sv.check_interval, max_overlap=sv.max_overlap,
                      threads=sv.threads,
-                     break_check_interval=bc.interval if bc.mode == "every" else 0)
+                     break_check_interval=bc.interval if bc.mode == "every" else 0,
+                     bond_count=pr.count, break_resolution=bc.resolution,
+                     broken_contact=params.broken_contact)
     sim.dt = params.timestep_s
     if loadcase.groups:
         g = np.zeros(sim.n, np.int32)

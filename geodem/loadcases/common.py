@@ -6,7 +6,7 @@ from ..runtime.signals import AXIAL_SIGNALS
 def loadcase(test, **parts):
     """The :class:`~geodem.runtime.contract.LoadCase` of ``parts`` with the ``[test]``
     section's stop rule, analysis settings, record interval and settle phase."""
-    stop = C.Stop(max_strain=float(test.max_strain), drop_fraction=float(test.drop_fraction),
+    stop = C.Stop(rule=str(test.stop), max_strain=float(test.max_strain), drop_fraction=float(test.drop_fraction),
                   min_strain_after_peak=float(test.min_strain_after_peak),
                   max_steps=int(test.max_steps),
                   # a stress drop without any broken bond is a seating or

@@ -16,14 +16,23 @@ import math
 import os
 
 #: Version of loadcase.json and params.json. 1: the unversioned dicts of
-#: geodem 0.1 (before issue 9); 2: this module.
-SCHEMA_VERSION = 2
+#: geodem 0.1 (before issue 9); 2: this module; 3: the failure-process
+#: readings (``stop.rule``, ``progressive.count``, ``break_check.resolution``,
+#: ``broken_contact``; issue 10).
+SCHEMA_VERSION = 3
 
 PLATE_CONTROLS = ("velocity", "pressure")
 MEASURE_SOURCES = ("group", "plate")
 DAMPING_KINDS = ("local", "viscous", "none")
 PROGRESSIVE_VARIANTS = ("product", "sum")
 BREAK_CHECK_MODES = ("every", "adaptive", "none")
+#: Which bonds of a particle are its ``n_c`` in Eq. 7/8.
+BOND_COUNTS = ("all", "breakable")
+#: How the bonds over strength at one check break (geodem.runtime.breakage).
+BREAK_RESOLUTIONS = ("all", "cascade", "worst", "worst_per_particle")
+#: Where the contact that replaces a broken bond starts pushing.
+BROKEN_CONTACTS = ("surface", "rest_length")
+STOP_RULES = ("stress_drop", "max_strain")
 
 
 class ParseError(ValueError):
@@ -172,6 +181,8 @@ class Measure(Record):
 @record
 class Stop(Record):
     """When a run stops (:class:`geodem.runtime.stop.StopRule`)."""
+    rule: str = _field("str", "stress_drop: stop at the drop below drop_fraction x peak (or at "
+                              "max_strain); max_strain: always run to max_strain", STOP_RULES)
     max_strain: float = _field("float", "stop beyond this strain (loading sense)")
     drop_fraction: float = _field("float", "after the peak, stop once stress < this x peak")
     min_strain_after_peak: float = _field("float", "... and the strain is this far past it")
@@ -260,6 +271,9 @@ class Progressive(Record):
     b: float = _field("float", "maximal exponent b of Eq. 8")
     variant: str = _field("str", "product or sum of the bond counts in Eq. 7",
                           PROGRESSIVE_VARIANTS)
+    count: str = _field("str", "n_c of Eq. 7/8 counts all of a particle's bonds (the "
+                               "coordination number at t = 0) or its breakable bonds only",
+                        BOND_COUNTS)
 
 
 @record
@@ -271,6 +285,12 @@ class BreakCheck(Record):
     interval: int = _field("int", "steps between checks")
     near_fraction: float = _field("float", "adaptive: 'near' means above this fraction of "
                                            "the strength")
+    resolution: str = _field("str", "all: every bond over strength breaks, judged by the "
+                                    "counts of the step's start; cascade: then re-checked at "
+                                    "the same positions with the new counts until none is; "
+                                    "worst: only the most overloaded bond; worst_per_particle: "
+                                    "a bond only where it is the most overloaded of both its "
+                                    "particles", BREAK_RESOLUTIONS)
 
 
 @record
@@ -292,6 +312,10 @@ class Params(Record):
     timestep_s: float = _field("float", "time step [s]")
     progressive: Progressive = _field(Progressive, "progressive failure")
     break_check: BreakCheck = _field(BreakCheck, "breakage check period")
+    broken_contact: str = _field("str", "surface: a broken bond's pair pushes where the "
+                                        "spheres overlap (delta = r_i + r_j - d); rest_length: "
+                                        "from min(L, r_i + r_j), so that an IL0 pair stays "
+                                        "relaxed where its bond left it", BROKEN_CONTACTS)
     solver: SolverSettings = _field(SolverSettings, "reference solver numerics")
 
     def check(self, where):

@@ -57,6 +57,8 @@ class StopRule:
 
     def __init__(self, stop, dynamic_ratio, volume, min_breaks):
         self.max_strain = stop.max_strain
+        # "max_strain": the post-peak curve is wanted, the drop ends nothing.
+        self.stops_at_drop = stop.rule == "stress_drop"
         self.drop = stop.drop_fraction
         self.after = stop.min_strain_after_peak
         self.max_steps = stop.max_steps
@@ -72,7 +74,11 @@ class StopRule:
         self.kinetic0 = 0.0
 
     def update(self, strain, stress, kinetic, broken):
-        """Take one row; return the stop reason (``max_strain``, ``stress_drop``) or None."""
+        """Take one row; return the stop reason (``max_strain``, ``stress_drop``) or None.
+
+        With ``stop.rule = "max_strain"`` only the strain (and the step
+        budget, the loop's) ends the run.
+        """
         if self.last is not None:
             e0, s0 = self.last
             self.work += self.volume * 0.5 * (stress + s0) * (strain - e0)
@@ -85,7 +91,7 @@ class StopRule:
             self.peak, self.peak_strain = stress, strain
         if strain > self.max_strain:
             return "max_strain"
-        if (self.peak > 0 and broken - self.broken0 >= self.min_breaks
+        if (self.stops_at_drop and self.peak > 0 and broken - self.broken0 >= self.min_breaks
                 and strain - self.peak_strain >= self.after and stress < self.drop * self.peak):
             return "stress_drop"
         return None

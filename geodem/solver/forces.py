@@ -16,6 +16,14 @@ MODE_NONE = 0
 MODE_TENSION = 1
 MODE_COMPRESSION = 2
 
+#: How the bonds over strength at one check break (contract.BREAK_RESOLUTIONS).
+RESOLVE_ALL = 0
+RESOLVE_CASCADE = 1
+RESOLVE_WORST = 2
+RESOLVE_WORST_PER_PARTICLE = 3
+RESOLUTIONS = {"all": RESOLVE_ALL, "cascade": RESOLVE_CASCADE, "worst": RESOLVE_WORST,
+               "worst_per_particle": RESOLVE_WORST_PER_PARTICLE}
+
 #: Eq. 2, the one definition (:func:`geodem.runtime.laws.contact_stiffness`).
 contact_stiffness = nb.njit(inline="always")(laws.contact_stiffness)
 
@@ -135,18 +143,65 @@ def bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable, intact, n_bond
     return count
 
 
-@nb.njit(cache=True)
-def break_bonds(pos, b, log, law, step):
-    """Check Eq. 6-8 at ``step``; break the flagged bonds and log them.
+@nb.njit(inline="always")
+def overload(pos, b, law, q):
+    """A flagged bond's force over its (damaged) strength in the mode it breaks (>= 1)."""
+    i = b.i[q]
+    j = b.j[q]
+    d0 = pos[j, 0] - pos[i, 0]
+    d1 = pos[j, 1] - pos[i, 1]
+    d2 = pos[j, 2] - pos[i, 2]
+    f = bond_elastic_force(b.k[q], b.rest[q], math.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
+    factor = 1.0
+    if law.alpha > 0.0:
+        factor = progressive_factor(b.count[i], b.count[j], b.count0[i], b.count0[j],
+                                    law.alpha, law.b_max, law.sum_variant)
+    if b.mode[q] == MODE_TENSION:
+        return -f / (b.f_tension[q] * factor)
+    return f / (b.f_compression[q] * factor)
 
-    Serial and in bond order: deterministic, and every bond is judged by the
-    intact counts at the start of the step.
-    """
-    flagged = bond_breakage_check(pos, b.i, b.j, b.rest, b.k, b.f_tension, b.f_compression,
-                                  b.breakable, b.intact, b.count, b.count0, law.alpha,
-                                  law.b_max, law.sum_variant, b.mode)
-    if flagged == 0:
-        return
+
+@nb.njit(cache=True)
+def keep_worst(pos, b, law):
+    """Leave flagged only the most overloaded bond (ties: the lowest index)."""
+    best = -1
+    worst = 0.0
+    for q in range(b.i.shape[0]):
+        if b.mode[q] != MODE_NONE:
+            u = overload(pos, b, law, q)
+            if u > worst:
+                worst = u
+                best = q
+    for q in range(b.i.shape[0]):
+        if q != best:
+            b.mode[q] = MODE_NONE
+
+
+@nb.njit(cache=True)
+def keep_worst_per_particle(pos, b, law):
+    """Leave flagged the bonds that are the most overloaded flagged bond of both particles."""
+    n = b.count.shape[0]
+    worst = np.zeros(n)
+    best = np.full(n, -1, np.int64)
+    m = b.i.shape[0]
+    util = np.zeros(m)
+    for q in range(m):
+        if b.mode[q] == MODE_NONE:
+            continue
+        u = overload(pos, b, law, q)
+        util[q] = u
+        for p in (b.i[q], b.j[q]):
+            if u > worst[p]:
+                worst[p] = u
+                best[p] = q
+    for q in range(m):
+        if b.mode[q] != MODE_NONE and (best[b.i[q]] != q or best[b.j[q]] != q):
+            b.mode[q] = MODE_NONE
+
+
+@nb.njit(cache=True)
+def _break_flagged(b, log, step):
+    """Break the flagged bonds in bond order, log them and lower their particles' counts."""
     for q in range(b.i.shape[0]):
         if b.mode[q] != MODE_NONE:
             b.intact[q] = False
@@ -159,6 +214,33 @@ def break_bonds(pos, b, log, law, step):
             log.step[k] = step
             log.mode[k] = b.mode[q]
             log.count[0] = k + 1
+
+
+@nb.njit(cache=True)
+def break_bonds(pos, b, log, law, step):
+    """Check Eq. 6-8 at ``step``; break the flagged bonds as ``law.resolution`` says; log them.
+
+    Serial and in bond order: deterministic. ``RESOLVE_ALL`` judges every
+    bond by the counts of the start of the step; ``RESOLVE_CASCADE`` then
+    checks again at the same positions with the lowered counts until no bond
+    is over its strength; ``RESOLVE_WORST`` breaks only the most overloaded
+    bond (force over strength) and ``RESOLVE_WORST_PER_PARTICLE`` only the
+    bonds that are the most overloaded of both their particles, the others
+    being judged again at the next check, after the particles have moved.
+    """
+    while True:
+        flagged = bond_breakage_check(pos, b.i, b.j, b.rest, b.k, b.f_tension,
+                                      b.f_compression, b.breakable, b.intact, b.count,
+                                      b.count0, law.alpha, law.b_max, law.sum_variant, b.mode)
+        if flagged == 0:
+            return
+        if law.resolution == RESOLVE_WORST and flagged > 1:
+            keep_worst(pos, b, law)
+        elif law.resolution == RESOLVE_WORST_PER_PARTICLE and flagged > 1:
+            keep_worst_per_particle(pos, b, law)
+        _break_flagged(b, log, step)
+        if law.resolution != RESOLVE_CASCADE or law.alpha == 0.0:
+            return
 
 
 @nb.njit(inline="always")
@@ -228,7 +310,8 @@ def particle_forces(p, b, nl, law, stats):
                                                     p.force, p.torque)
     E, mu, zeta = law.youngs_modulus, law.friction, law.zeta
     nstart, nbr, nbond = nl.start, nl.nbr, nl.bond
-    intact, pb_start, pb_bond, bi = b.intact, b.p_start, b.p_bond, b.i
+    intact, pb_start, pb_bond, bi, rest = b.intact, b.p_start, b.p_bond, b.i, b.rest
+    rest_contact = law.rest_contact
     bond_f, bond_n, bond_fd = b.force, b.normal, b.force_dist
     contacts, max_overlap_ratio, virial = stats.contacts, stats.max_overlap, stats.virial
     n = pos.shape[0]
@@ -249,15 +332,18 @@ def particle_forces(p, b, nl, law, stats):
             d1 = pos[j, 1] - pos[i, 1]
             d2 = pos[j, 2] - pos[i, 2]
             rs = radius[i] + radius[j]
+            # A broken bond's pair pushes from min(L, r_i + r_j) with
+            # rest_contact: an IL0 pair stays relaxed where its bond left it.
+            ref = rest[bid] if rest_contact and bid >= 0 and rest[bid] < rs else rs
             dd = d0 * d0 + d1 * d1 + d2 * d2
-            if dd >= rs * rs:
+            if dd >= ref * ref:
                 continue
             d = math.sqrt(dd)
             inv = 1.0 / d
             n0 = d0 * inv
             n1 = d1 * inv
             n2 = d2 * inv
-            delta = rs - d
+            delta = ref - d
             # 0.5 * rs is exact: r_ij costs no rounding.
             k = contact_stiffness(E, 0.5 * rs)
             vr0 = vel[j, 0] - vel[i, 0]

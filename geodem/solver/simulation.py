@@ -127,6 +127,13 @@ class Simulation:
         numba threads (0 = all).
     break_check_interval : int
         Steps between two breakage checks (0: never).
+    bond_count : {"all", "breakable"}
+        Which bonds are a particle's ``n_c`` in Eq. 7/8.
+    break_resolution : {"all", "cascade", "worst", "worst_per_particle"}
+        How the bonds over strength at one check break
+        (:data:`geodem.runtime.contract.BREAK_RESOLUTIONS`).
+    broken_contact : {"surface", "rest_length"}
+        Where the contact that replaces a broken bond starts pushing.
     """
 
     pos = _view("particles", "pos")
@@ -182,7 +189,8 @@ class Simulation:
     def __init__(self, pos, radius, density, youngs_modulus, bonds=None, walls=None,
                  friction=0.0, damping="local", local_damping=0.7, viscous_damping=0.0,
                  timestep_safety=0.2, skin=0.3, progressive=(0.0, 4.0, "product"),
-                 check_interval=100, max_overlap=0.5, threads=0, break_check_interval=1):
+                 check_interval=100, max_overlap=0.5, threads=0, break_check_interval=1,
+                 bond_count="all", break_resolution="all", broken_contact="surface"):
         if threads:
             nb.set_num_threads(min(int(threads), nb.config.NUMBA_NUM_THREADS))
         pos = np.array(pos, dtype=np.float64, order="C")
@@ -207,7 +215,9 @@ class Simulation:
         self.max_overlap = float(max_overlap)
         self.break_check_interval = int(break_check_interval)
         self.walls = walls if walls is not None else Walls()
-        bond_state, breaks = self._bond_state(bonds, progressive, mass)
+        self.resolution = forces.RESOLUTIONS[break_resolution]
+        self.rest_contact = {"surface": False, "rest_length": True}[broken_contact]
+        bond_state, breaks = self._bond_state(bonds, progressive, mass, bond_count)
         # zeroed again at each rebuild
         stats = Stats(np.zeros(n, np.int32), np.zeros(n, np.int32), np.zeros(n), np.zeros(n))
         self.state = State(particles, bond_state, breaks, None, stats)
@@ -224,7 +234,7 @@ class Simulation:
         self.rebuild()
 
     # -- set-up -----------------------------------------------------------
-    def _bond_state(self, bonds, progressive, mass):
+    def _bond_state(self, bonds, progressive, mass, bond_count):
         from ..model import Bonds
         b = bonds if bonds is not None else Bonds.empty()
         self.bonds = b
@@ -236,7 +246,11 @@ class Simulation:
             cb = 2.0 * self.zeta * np.sqrt(kb * meff)
         else:
             cb = np.zeros(m)
-        count0 = b.coordination(self.n).astype(np.int32)
+        if bond_count not in ("all", "breakable"):
+            raise ValueError(f"bond_count must be 'all' or 'breakable', not {bond_count!r}")
+        counted = b.breakable if bond_count == "breakable" else np.ones(m, bool)
+        count0 = (np.bincount(bi[counted], minlength=self.n)
+                  + np.bincount(bj[counted], minlength=self.n)).astype(np.int32)
         alpha, bmax, variant = progressive
         self.alpha, self.bmax = float(alpha), float(bmax)
         if variant not in ("product", "sum"):
@@ -254,7 +268,8 @@ class Simulation:
     def law(self):
         """Material, damping and Eq. 7/8 as the kernels take them (:data:`~.state.Law`)."""
         return Law(self.E, self.mu, self.zeta, self.damping, self.lam, self.mu > 0.0,
-                   self.density, self.alpha, self.bmax, self.sum_variant)
+                   self.density, self.alpha, self.bmax, self.sum_variant, self.resolution,
+                   self.rest_contact)
 
     def critical_timestep(self):
         """sqrt(m / k) of the lightest particle against its stiffest possible contact."""

@@ -45,9 +45,13 @@ Stats = namedtuple("Stats", ["contacts", "wall_contacts", "max_overlap", "virial
 #: Material and damping, fixed for a Simulation: E of Eq. 2 [Pa], Coulomb
 #: friction, viscous damping ratio, damping kind (``integrate.DAMP_*``),
 #: Cundall coefficient, whether rotations are integrated, density [kg/m^3],
-#: and the progressive-failure law of Eq. 7/8 (alpha, b, sum variant).
+#: the progressive-failure law of Eq. 7/8 (alpha, b, sum variant), how the
+#: bonds over strength at one check break (``forces.RESOLVE_*``) and whether
+#: a broken bond's contact pushes from ``min(L, r_i + r_j)`` (``rest_contact``)
+#: instead of the sphere surfaces.
 Law = namedtuple("Law", ["youngs_modulus", "friction", "zeta", "damping", "local_damping",
-                         "rotation", "density", "alpha", "b_max", "sum_variant"])
+                         "rotation", "density", "alpha", "b_max", "sum_variant", "resolution",
+                         "rest_contact"])
 
 #: What may change between two calls of the run loop: the step, time step,
 #: breakage check period (0 = never), stability check period and overlap
