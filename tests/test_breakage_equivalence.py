@@ -1,15 +1,20 @@
 """The numpy breakage engine (YADE's, LIGGGHTS's) and the numba kernel flag the same bonds.
 
 Random bonded networks whose bonds sit near their strength (Eq. 6), with and
-without progressive failure (Eq. 7/8, product and sum): step the reference
-solver one step at a time and feed the positions it checked to
-:class:`geodem.runtime.breakage.BreakageEngine`; every step both must break
-the same bonds with the same modes. No YADE needed.
+without progressive failure (Eq. 7/8, product and sum), for every
+``break_check.resolution`` and both ``progressive.count``: step the
+reference solver one step at a time and feed the positions it checked to
+:class:`geodem.runtime.breakage.BreakageEngine` (built by ``from_inputs``, as
+YADE builds it); every step both must break the same bonds, in the same
+order, with the same modes. No YADE needed.
 """
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from geodem.model import Bonds
+from geodem.runtime import contract as C
 from geodem.runtime.breakage import BreakageEngine
 
 
@@ -36,37 +41,48 @@ def _network(seed, n_side=5):
     return pos, np.full(n, r), bonds
 
 
+@pytest.mark.parametrize("count", C.BOND_COUNTS)
+@pytest.mark.parametrize("resolution", C.BREAK_RESOLUTIONS)
 @pytest.mark.parametrize("alpha,variant,seed", [(0.0, "product", 1), (1.5, "product", 2),
                                                 (1.5, "sum", 3), (4.0, "product", 4)])
-def test_numpy_engine_breaks_what_the_kernel_breaks(alpha, variant, seed):
+def test_numpy_engine_breaks_what_the_kernel_breaks(alpha, variant, seed, resolution, count):
     from geodem.solver.simulation import Simulation
     pos, radius, bonds = _network(seed)
     sim = Simulation(pos, radius, 2650.0, 3.5e11, bonds=bonds, damping="local",
-                     local_damping=0.7, progressive=(alpha, 4.0, variant), threads=1)
+                     local_damping=0.7, progressive=(alpha, 4.0, variant), threads=1,
+                     bond_count=count, break_resolution=resolution)
     spec = {"bond_i": bonds.i, "bond_j": bonds.j, "bond_rest_length": bonds.rest_length,
             "bond_stiffness": bonds.stiffness, "bond_f_tension": bonds.f_tension,
             "bond_f_compression": bonds.f_compression, "bond_breakable": bonds.breakable,
             "radius": radius}
-    eng = BreakageEngine(spec["bond_i"], spec["bond_j"], spec["bond_rest_length"],
-                         spec["bond_stiffness"], spec["bond_f_tension"],
-                         spec["bond_f_compression"], spec["bond_breakable"], len(radius),
-                         alpha=alpha, bmax=4.0, sum_variant=variant == "sum", mode="every",
-                         interval=1)
+    params = SimpleNamespace(
+        progressive=C.Progressive(alpha=alpha, b=4.0, variant=variant, count=count),
+        break_check=C.BreakCheck(mode="every", interval=1, near_fraction=0.9,
+                                 resolution=resolution))
+    eng = BreakageEngine.from_inputs(spec, params)
+    assert (eng.count, eng.resolution) == (count, resolution)
+    np.testing.assert_array_equal(eng.n0, sim.n_bonds0)
     total = 0
     logged = 0
+    several = 0                 # checks at which more than one bond broke
     for step in range(60):
         before = sim.pos.copy()
         sim.advance(1)
         b, st, mode = sim.breaks_since(logged)
         logged += len(b)
         nb, nmode = eng.check(step, before)
-        assert np.array_equal(np.sort(b), np.sort(nb)), f"step {step}: bonds differ"
-        order = np.argsort(b)
-        assert np.array_equal(mode[order].astype(np.int64), nmode[np.argsort(nb)]), \
-            f"step {step}: modes differ"
+        # the same bonds in the same order (cascade: pass by pass, bond order in each)
+        assert np.array_equal(b, nb), f"step {step}: bonds differ"
+        assert np.array_equal(mode.astype(np.int64), nmode), f"step {step}: modes differ"
         assert np.all(st == step)
+        if resolution == "worst":
+            assert len(b) <= 1
+        several += len(b) > 1
         total += len(b)
     # the networks are built near failure: the comparison is not vacuous
-    assert total > 20
+    assert total > (20 if resolution != "worst" else 10)
+    if resolution != "worst":
+        assert several > 0
     assert np.array_equal(eng.intact, sim.intact)
+    np.testing.assert_array_equal(eng.n, sim.n_bonds)
     assert not np.any(~eng.intact & ~bonds.breakable), "a cluster bond broke"

@@ -9,10 +9,25 @@ with the same modes.
 
 The order of operations follows the reference solver: at the start of step
 ``n`` (positions after ``n`` steps) every intact breakable bond is compared
-with its strength, using the bond counts of the start of that step; all
-flagged bonds break together, in bond order, and the counts drop afterwards.
+with its strength, using the bond counts of the start of that step. Which of
+the flagged bonds break is ``resolution`` (``params.break_check.resolution``,
+:func:`geodem.solver.forces.break_bonds`):
+
+- ``all``: every flagged bond, together, in bond order; the counts drop afterwards;
+- ``cascade``: then the check again at the same positions with the lowered
+  counts, until no bond is over its strength (a no-op without damage,
+  ``alpha == 0``); the bonds come back pass by pass, in bond order within a pass;
+- ``worst``: only the most overloaded flagged bond (force over its damaged
+  strength in its mode; ties: the lowest bond index);
+- ``worst_per_particle``: the flagged bonds that are the most overloaded
+  flagged bond of both their particles (ties: the lowest bond index).
+
+``count`` (``params.progressive.count``) says which bonds are a particle's
+``n_c`` of Eq. 7/8: ``all`` (cluster bonds included) or ``breakable`` only.
 """
 import numpy as np
+
+from .contract import BOND_COUNTS, BREAK_RESOLUTIONS
 
 MODE_NONE = 0
 MODE_TENSION = 1
@@ -44,6 +59,10 @@ class BreakageEngine:
         check, otherwise every ``interval`` steps.
     interval : int
     near_fraction : float
+    count : {"all", "breakable"}
+        Which bonds are a particle's ``n_c`` (Eq. 7/8): all, or breakable only.
+    resolution : {"all", "cascade", "worst", "worst_per_particle"}
+        Which of the bonds over strength at one check break (module docstring).
     """
 
     @classmethod
@@ -56,11 +75,11 @@ class BreakageEngine:
                    spec["bond_stiffness"], spec["bond_f_tension"], spec["bond_f_compression"],
                    spec["bond_breakable"], len(spec["radius"]), alpha=pr.alpha, bmax=pr.b,
                    sum_variant=pr.variant == "sum", mode=mode, interval=chk.interval,
-                   near_fraction=chk.near_fraction)
+                   near_fraction=chk.near_fraction, count=pr.count, resolution=chk.resolution)
 
     def __init__(self, bi, bj, rest, stiffness, f_tension, f_compression, breakable,
                  n_particles, alpha=0.0, bmax=4.0, sum_variant=False, mode="adaptive",
-                 interval=10, near_fraction=0.9):
+                 interval=10, near_fraction=0.9, count="all", resolution="all"):
         self.bi = np.asarray(bi, dtype=np.int64)
         self.bj = np.asarray(bj, dtype=np.int64)
         self.rest = np.asarray(rest, dtype=np.float64)
@@ -69,8 +88,16 @@ class BreakageEngine:
         self.fc = np.asarray(f_compression, dtype=np.float64)
         self.breakable = np.asarray(breakable, dtype=bool)
         self.intact = np.ones(len(self.bi), dtype=bool)
-        self.n0 = (np.bincount(self.bi, minlength=n_particles)
-                   + np.bincount(self.bj, minlength=n_particles)).astype(np.int64)
+        if count not in BOND_COUNTS:
+            raise ValueError(f"progressive.count must be 'all' or 'breakable', not {count!r}")
+        if resolution not in BREAK_RESOLUTIONS:
+            raise ValueError("break_check.resolution must be one of "
+                             f"{', '.join(BREAK_RESOLUTIONS)}, not {resolution!r}")
+        self.count = count
+        self.resolution = resolution
+        counted = self.breakable if count == "breakable" else np.ones(len(self.bi), bool)
+        self.n0 = (np.bincount(self.bi[counted], minlength=n_particles)
+                   + np.bincount(self.bj[counted], minlength=n_particles)).astype(np.int64)
         self.n = self.n0.copy()
         self.alpha = float(alpha)
         self.bmax = float(bmax)
@@ -96,9 +123,10 @@ class BreakageEngine:
 
         Returns
         -------
-        (bonds, modes) : int arrays of the bonds that break now (bond order)
-            and their modes (1 tension, 2 compression). The caller converts
-            them into contacts; this object has already updated its counts.
+        (bonds, modes) : int arrays of the bonds that break now and their
+            modes (1 tension, 2 compression), in bond order (``cascade``:
+            pass by pass). The caller converts them into contacts; this
+            object has already updated its counts.
         """
         self.n_checks += 1
         a = self.active
@@ -109,6 +137,43 @@ class BreakageEngine:
         j = self.bj[a]
         d = np.sqrt(((pos[j] - pos[i]) ** 2).sum(axis=1))
         f = self.k[a] * (self.rest[a] - d)
+        tens, comp, st, sc = self._judge(a, f)
+        hit = tens | comp
+        if self.mode == "adaptive":
+            # Utilisation of the most loaded bond decides the next check.
+            util = np.where(f < 0.0, -f / np.maximum(st, 1e-300), f / np.maximum(sc, 1e-300))
+            near = bool(hit.any()) or (util.max() >= self.near)
+            self.next_check = step + (1 if near else self.interval)
+        out_b, out_m = [], []
+        while hit.any():
+            idx = np.nonzero(hit)[0]
+            if len(idx) > 1 and self.resolution in ("worst", "worst_per_particle"):
+                idx = self._keep_worst(idx, f, tens, st, sc, i, j)
+            bonds = a[idx]
+            out_b.append(bonds)
+            out_m.append(np.where(tens[idx], MODE_TENSION, MODE_COMPRESSION).astype(np.int64))
+            self.intact[bonds] = False
+            np.subtract.at(self.n, self.bi[bonds], 1)
+            np.subtract.at(self.n, self.bj[bonds], 1)
+            if self.resolution != "cascade" or self.alpha == 0.0:
+                break
+            # Again at the same positions with the lowered counts.
+            keep = self.intact[a]
+            a, i, j, f = a[keep], i[keep], j[keep], f[keep]
+            tens, comp, st, sc = self._judge(a, f)
+            hit = tens | comp
+        if not out_b:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        self.active = np.nonzero(self.breakable & self.intact)[0]
+        if len(out_b) == 1:
+            return out_b[0], out_m[0]
+        return np.concatenate(out_b), np.concatenate(out_m)
+
+    def _judge(self, a, f):
+        """Bonds ``a`` with elastic forces ``f``: (tension, compression) flags, and
+        their damaged strengths (tension, compression) by the counts now."""
+        i = self.bi[a]
+        j = self.bj[a]
         factor = 1.0
         if self.alpha > 0.0:
             ni, nj = self.n[i], self.n[j]
@@ -125,19 +190,29 @@ class BreakageEngine:
         sc = self.fc[a] * factor
         tens = (f < 0.0) & (-f >= st)
         comp = (f > 0.0) & (f >= sc)
-        hit = tens | comp
-        if self.mode == "adaptive":
-            # Utilisation of the most loaded bond decides the next check.
-            util = np.where(f < 0.0, -f / np.maximum(st, 1e-300), f / np.maximum(sc, 1e-300))
-            near = bool(hit.any()) or (util.max() >= self.near)
-            self.next_check = step + (1 if near else self.interval)
-        if not hit.any():
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        idx = np.nonzero(hit)[0]
-        bonds = a[idx]
-        modes = np.where(tens[idx], MODE_TENSION, MODE_COMPRESSION).astype(np.int64)
-        self.intact[bonds] = False
-        np.subtract.at(self.n, self.bi[bonds], 1)
-        np.subtract.at(self.n, self.bj[bonds], 1)
-        self.active = np.nonzero(self.breakable & self.intact)[0]
-        return bonds, modes
+        return tens, comp, st, sc
+
+    def _keep_worst(self, idx, f, tens, st, sc, i, j):
+        """Of the flagged positions ``idx`` (into the checked bonds), those ``resolution``
+        breaks: the most overloaded one, or those most overloaded at both particles.
+
+        Overload = |F| / damaged strength in the bond's mode, as
+        :func:`geodem.solver.forces.overload`; ties go to the lowest bond
+        index (the checked bonds are in bond order).
+        """
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = np.where(tens[idx], -f[idx] / st[idx], f[idx] / sc[idx])
+        if self.resolution == "worst":
+            return idx[[int(np.argmax(u))]]         # argmax: the first of equal maxima
+        # The best flagged bond of every particle: sort the (particle, bond)
+        # ends by particle, overload down, position up; take each particle's first.
+        ends = np.concatenate([i[idx], j[idx]])
+        pos_ = np.concatenate([idx, idx])
+        uu = np.concatenate([u, u])
+        order = np.lexsort((pos_, -uu, ends))
+        e, q = ends[order], pos_[order]
+        first = np.ones(len(e), bool)
+        first[1:] = e[1:] != e[:-1]
+        best = np.full(len(self.n), -1, np.int64)
+        best[e[first]] = q[first]
+        return idx[(best[i[idx]] == idx) & (best[j[idx]] == idx)]
