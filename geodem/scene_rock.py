@@ -50,16 +50,6 @@ class BondsSection:
                                     "(internal stress)", choices=("IL0", "IL1"))
     tolerance: float = param(0.0, "bond pairs with gap < tolerance * r_ij (0: overlapping only)",
                              low=0.0, high=1.0)
-    broken_contact: str = param("surface", "the contact that replaces a broken bond pushes "
-                                           "from the sphere surfaces (surface) or from "
-                                           "min(L, r_i + r_j) (rest_length: an IL0 pair stays "
-                                           "relaxed)", choices=("surface", "rest_length"))
-    break_resolution: str = param("all", "bonds over strength at one check: all break (counts "
-                                         "of the step's start); cascade: re-checked with the "
-                                         "new counts at the same positions; worst: only the "
-                                         "most overloaded; worst_per_particle: the most "
-                                         "overloaded at each particle",
-                                  choices=("all", "cascade", "worst", "worst_per_particle"))
 
     @classmethod
     def prepare(cls, name, table):
@@ -110,6 +100,20 @@ class ProgressiveSection:
     count: str = param("all", "n_c of Eq. 7/8: all bonds of a particle (its coordination "
                               "number at t = 0, as the paper says) or its breakable ones only",
                        choices=("all", "breakable"))
+
+
+@dataclass(frozen=True)
+class BreakageSection:
+    """How a bond breaks and what it leaves (not part of the specimen: no rebuild)."""
+    broken_contact: str = param("surface", "the contact that replaces a broken bond pushes "
+                                           "from the sphere surfaces (surface) or from "
+                                           "min(L, r_i + r_j) (rest_length: an IL0 pair stays "
+                                           "relaxed)", choices=("surface", "rest_length"))
+    resolution: str = param("all", "bonds over strength at one check: all break (counts of "
+                                   "the step's start); cascade: re-checked with the new counts "
+                                   "at the same positions; worst: only the most overloaded; "
+                                   "worst_per_particle: the most overloaded at each particle",
+                            choices=("all", "cascade", "worst", "worst_per_particle"))
 
 
 @dataclass(frozen=True)
@@ -172,5 +176,6 @@ ROCK_SECTIONS = {
     "bonds": BondsSection,
     "clusters": ClustersSection,
     "progressive": ProgressiveSection,
+    "breakage": BreakageSection,
     "test": LabTestSection,
 }

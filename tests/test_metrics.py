@@ -154,12 +154,33 @@ def test_the_stop_rule_ignores_the_impact_spike():
     from geodem.runtime.stop import StopRule
     e, s, ke, br = brittle(spike=3.0)
     from geodem.runtime.contract import Stop
-    rule = StopRule(Stop(rule="stress_drop", max_strain=0.01, drop_fraction=0.5, min_strain_after_peak=0.0,
-                         max_steps=10 ** 6, require_breaks=True), 1e-2, VOLUME, 5)
+    rule = StopRule(stop_section("stress_drop"), 1e-2, VOLUME, 5)
     reasons = [rule.update(*row) for row in zip(e, s, ke, br)]
     k = next(i for i, r in enumerate(reasons) if r)
     assert reasons[k] == "stress_drop" and rule.peak == pytest.approx(E * 0.003)
     assert s[k] < 0.5 * E * 0.003 and s[k - 1] >= 0.5 * E * 0.003
+
+
+def stop_section(rule, max_strain=0.01):
+    from geodem.runtime.contract import Stop
+    return Stop(rule=rule, max_strain=max_strain, drop_fraction=0.5, min_strain_after_peak=0.0,
+                max_steps=10 ** 6, require_breaks=True)
+
+
+def test_the_max_strain_rule_loads_past_the_failure_to_the_stated_strain():
+    """stop.rule = max_strain: the post-peak curve is recorded up to max_strain, and the
+    analysis still finds the failure (the drop) in it."""
+    from geodem.runtime.stop import StopRule
+    e, s, ke, br = brittle()
+    limit = e[-2]                  # 4e-5 past the drop below half the peak
+    rule = StopRule(stop_section("max_strain", limit), 1e-2, VOLUME, 5)
+    reasons = [rule.update(*row) for row in zip(e, s, ke, br)]
+    k = next(i for i, r in enumerate(reasons) if r)
+    assert reasons[k] == "max_strain" and e[k] > limit >= e[k - 1]
+    assert min(s[:k]) < 0.5 * rule.peak          # it went through the drop without stopping
+    m = stress_strain_metrics(history(e[:k + 1], s[:k + 1], ke[:k + 1], br[:k + 1]),
+                              "uniaxial_compression", SETTINGS, 1000, VOLUME)
+    assert m["status"] == "ok" and m["peak_stress_Pa"] == pytest.approx(E * 0.003)
 
 
 def test_the_frames_start_jolt_shifts_neither_e_nor_the_breakage_strain():

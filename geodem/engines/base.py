@@ -189,6 +189,7 @@ def compute_metrics(run_dir, status, extra=None):
 
     ``extra`` (e.g. the host's wall time) is merged in last.
     """
+    from ..analysis.failure import run_failure_measures
     from ..analysis.stress_strain import Analysis, stress_strain_metrics
     from ..construct.bonding import bond_statistics
     res = parse_run_dir(run_dir)
@@ -204,6 +205,11 @@ def compute_metrics(run_dir, status, extra=None):
     m["rest_length"] = sp.info.get("rest_length")
     m["specimen"] = {k: sp.info[k] for k in ("reused", "source", "build_key") if k in sp.info}
     m["warnings"] = list(sp.info.get("warnings", [])) + m["warnings"]
+    try:   # how it failed (geodem/analysis/failure.py); None values where it did not
+        m["failure"] = run_failure_measures(res, sp, m)
+    except Exception as exc:  # noqa: BLE001 - a measure's bug must not cost the result
+        m["failure"] = None
+        m["warnings"].append(f"failure measures not computed ({type(exc).__name__}: {exc})")
     m["kind"] = lc.kind
     m.update({"engine": status.engine, "wall_time_s": status.wall_time_s,
               "stop_reason": status.stop_reason, "timestep_s": status.timestep_s,
@@ -244,7 +250,7 @@ def stable_timestep(specimen, youngs_modulus, platen_scale=0.0, safety=0.2):
 
 def params_from_scene(scene, specimen, loadcase):
     """The :class:`~geodem.runtime.contract.Params` of a scene."""
-    s, mat, pr, t, bo = scene.solver, scene.material, scene.progressive, scene.test, scene.bonds
+    s, mat, pr, t, bo = scene.solver, scene.material, scene.progressive, scene.test, scene.breakage
     scale = max([pl.stiffness_scale for pl in loadcase.plates], default=0.0)
     coeff = s.local_damping if s.damping == "local" else (
         s.viscous_damping if s.damping == "viscous" else 0.0)
@@ -257,7 +263,7 @@ def params_from_scene(scene, specimen, loadcase):
         timestep_s=stable_timestep(specimen, mat.youngs_modulus, scale, s.timestep_safety),
         progressive=C.Progressive(alpha=pr.alpha, b=pr.b, variant=pr.variant, count=pr.count),
         break_check=C.BreakCheck(mode="every", interval=int(t.break_check_interval),
-                                 near_fraction=0.9, resolution=bo.break_resolution),
+                                 near_fraction=0.9, resolution=bo.resolution),
         broken_contact=bo.broken_contact,
         solver=C.SolverSettings(timestep_safety=s.timestep_safety, skin=s.skin,
                                 check_interval=s.check_interval, max_overlap=s.max_overlap,

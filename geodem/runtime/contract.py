@@ -392,6 +392,9 @@ def read(run_dir, name):
                          f"was versioned (schema 1); this geodem reads schema "
                          f"{SCHEMA_VERSION}; write the run directory again (geodem run SCENE "
                          "-o RUN_DIR; the run's scene is RUN_DIR/scene.toml)")
+    if isinstance(data, dict):
+        # Another version's keys differ: say which version, not which keys.
+        _check_schema(data["schema"], name)
     return FILES[name].from_dict(data, name)
 
 

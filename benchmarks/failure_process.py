@@ -1,0 +1,232 @@
+#!/usr/bin/env python3
+"""How does the granite UCS fail? The candidate causes of issue 10, one at a time, over seeds.
+
+Runs ``examples/granite_ucs.toml`` (1000 particles, IL0, clusters, alpha =
+1.5, b = 4) to ``--max-strain`` (the post-peak curve, ``test.stop =
+max_strain``) for every candidate reading of the model and every seed, and
+prints JSON: per candidate the mean and spread over the seeds of crack
+initiation / peak, the broken fraction at the end and at 80 % post-peak
+stress, the localisation of the broken bonds (fraction inside the best
+planar band two mean diameters wide, its excess over a uniform cloud, its
+inclination), the stress drop at the first post-peak arrest, the peak C0
+and E. It draws ``benchmarks/failure_process.png`` (the curves of the first
+seed with the break rate) and writes ``benchmarks/results/failure_process.json``.
+
+Each candidate changes one thing against ``--base`` (the overrides that
+define the model under test, by default today's model):
+
+    python benchmarks/failure_process.py                     # all, 3 seeds, 2 at a time
+    python benchmarks/failure_process.py --only current rest_length --seeds 1 2 3
+    python benchmarks/failure_process.py --base breakage.broken_contact=rest_length
+
+A finished run directory (``--out/<candidate>/seed<k>`` with status.json and
+the same scene) is reused, so an interrupted study resumes where it stopped.
+Candidates that keep the packing reuse the packing of the ``current`` run of
+the same seed (``specimen.source``; ``rebond`` where the bonds change).
+"""
+import argparse
+import concurrent.futures as cf
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+SCENE = ROOT / "examples" / "granite_ucs.toml"
+
+#: name -> (what it changes, overrides, how it uses the seed's base specimen:
+#: "same" = the bonded specimen as is, "rebond" = its packing bonded again,
+#: None = a specimen of its own).
+CANDIDATES = {
+    "current": ("the model as built", [], None),
+    "rest_length": ("a broken bond's contact pushes from min(L, r_i + r_j)",
+                    ["breakage.broken_contact=rest_length"], "same"),
+    "surface": ("a broken bond's contact pushes from the sphere surfaces",
+                ["breakage.broken_contact=surface"], "same"),
+    "worst": ("one bond per step: the most overloaded", ["breakage.resolution=worst"], "same"),
+    "worst_per_particle": ("per particle, the most overloaded bond",
+                           ["breakage.resolution=worst_per_particle"], "same"),
+    "cascade": ("re-checked at the same positions until no bond is over strength",
+                ["breakage.resolution=cascade"], "same"),
+    "count_breakable": ("n_c of Eq. 7/8 counts breakable bonds only",
+                        ["progressive.count=breakable"], "same"),
+    "overlap_only": ("bonds between overlapping pairs only, of a packing twice as dense",
+                     ["bonds.tolerance=0", "packing.target_overlap=0.01"], None),
+    "small_clusters": ("stamps of 1-2 instead of 1.5-3 mean radii",
+                       ["clusters.stamp_radius=[1.0,2.0]"], "rebond"),
+    "free_half": ("half the particles outside clusters instead of a quarter",
+                  ["clusters.free_fraction=0.5"], "rebond"),
+    "no_clusters": ("no clusters", ["clusters.enabled=false"], "rebond"),
+    "dt_half": ("half the time step (timestep_safety 0.1): a cascade of one ring of bonds per "
+                "step runs twice as fast in time", ["solver.timestep_safety=0.1"], "same"),
+    "dt_double": ("twice the time step (timestep_safety 0.4)", ["solver.timestep_safety=0.4"],
+                  "same"),
+    "n4000": ("4000 particles (same particle size, box scaled by 4^(1/3))",
+              ["packing.n_particles=4000", "packing.size=[0.015874,0.015874,0.031748]"], None),
+}
+DEFAULT = [k for k in CANDIDATES if k not in ("n4000", "surface")]
+
+
+def _sets(items):
+    out = []
+    for s in items:
+        out += ["--set", s]
+    return out
+
+
+def run_one(name, seed, args):
+    """Run (or reuse) one candidate at one seed; return its row (or an error row)."""
+    _, overrides, reuse = CANDIDATES[name]
+    out = Path(args.out) / name / f"seed{seed}"
+    sets = [f"run.seed={seed}", "test.stop=max_strain", f"test.max_strain={args.max_strain}",
+            "test.vtk_strains=[]", f"solver.threads=1"] + list(args.base) + overrides
+    if reuse is not None:
+        sets.append(f"specimen.source={Path(args.out).resolve() / 'current' / f'seed{seed}'}"
+                    "/specimen.npz")
+        if reuse == "rebond":
+            sets.append("specimen.rebond=true")
+    cmd = [sys.executable, "-m", "geodem", "run", str(SCENE), "-o", str(out), "--quiet"] \
+        + _sets(sets)
+    marker = out / "study_command.json"
+    done = (out / "status.json").exists() and marker.exists() \
+        and json.loads(marker.read_text()) == cmd[3:]
+    if not done or args.force:
+        out.mkdir(parents=True, exist_ok=True)
+        env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
+        p = subprocess.run(cmd, capture_output=True, text=True, env=env)
+        if not (out / "status.json").exists():
+            return {"candidate": name, "seed": seed, "error": (p.stderr or p.stdout)[-400:]}
+        marker.write_text(json.dumps(cmd[3:]))
+    return summarise(name, seed, out)
+
+
+def summarise(name, seed, run_dir):
+    """The row of one finished run directory, from geodem's own metrics."""
+    from geodem.engines import base
+    m = base.compute_metrics(run_dir, base.read_status(run_dir))
+    f = m.get("failure") or {}
+    loc = (f.get("localisation") or {}).get("final_2d") or {}
+
+    def mpa(v):
+        return None if v is None else v / 1e6
+    return {
+        "candidate": name, "seed": seed, "run_dir": str(run_dir), "status": m.get("status"),
+        "youngs_modulus_GPa": None if m.get("youngs_modulus_Pa") is None
+        else m["youngs_modulus_Pa"] / 1e9,
+        "peak_MPa": mpa(m.get("peak_stress_Pa")), "max_MPa": mpa(m.get("max_stress_Pa")),
+        "peak_strain": m.get("peak_strain"),
+        "crack_initiation_MPa": mpa(m.get("crack_initiation_stress_Pa")),
+        "ci_over_peak": f.get("crack_initiation_over_peak"),
+        "broken_at_peak": f.get("broken_fraction_at_peak"),
+        "broken_at_80_post_peak": f.get("broken_fraction_at_80_post_peak"),
+        "broken_final": f.get("broken_fraction_final"),
+        "arrest_drop": f.get("stress_drop_at_arrest"),
+        "arrest_MPa": mpa(f.get("arrest_stress_Pa")),
+        "band_fraction": loc.get("fraction"), "band_excess": loc.get("excess"),
+        "band_inclination_deg": loc.get("inclination_deg"),
+        "first_break_mode": f.get("first_break_mode"),
+        "compression_share": f.get("compression_share"),
+        "wall_time_s": m.get("wall_time_s"),
+    }
+
+
+KEYS = ("youngs_modulus_GPa", "peak_MPa", "ci_over_peak", "broken_at_peak",
+        "broken_at_80_post_peak", "broken_final", "arrest_drop", "band_fraction",
+        "band_excess", "band_inclination_deg", "compression_share")
+
+
+def aggregate(rows):
+    """Per candidate: mean, standard deviation and count of every key over the seeds."""
+    table = {}
+    for name in dict.fromkeys(r["candidate"] for r in rows):
+        rs = [r for r in rows if r["candidate"] == name and "error" not in r]
+        entry = {"what": CANDIDATES[name][0], "seeds": [r["seed"] for r in rs]}
+        for k in KEYS:
+            v = np.array([r[k] for r in rs if r.get(k) is not None], float)
+            entry[k] = None if len(v) == 0 else {
+                "mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+                "n": int(len(v))}
+        table[name] = entry
+    return table
+
+
+def plot(rows, path):
+    """Stress-strain curves (first seed of each candidate) with the break rate below."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from geodem.engines import base
+    first = {}
+    for r in rows:
+        if "error" not in r and (r["candidate"] not in first
+                                 or r["seed"] < first[r["candidate"]]["seed"]):
+            first[r["candidate"]] = r
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8, 8), sharex=True,
+                                  gridspec_kw={"height_ratios": [2, 1]})
+    for name, r in first.items():
+        h = base.parse_run_dir(r["run_dir"]).history
+        e = h["axial_strain"].to_numpy() * 100
+        ax.plot(e, h["axial_stress_Pa"].to_numpy() / 1e6, lw=1, label=name)
+        nb = (h["bonds_broken_tension"] + h["bonds_broken_compression"]).to_numpy()
+        de = np.diff(e, prepend=e[0])
+        rate = np.where(de > 0, np.diff(nb, prepend=nb[0]) / np.maximum(de, 1e-12), 0.0)
+        k = 5
+        ax2.plot(e, np.convolve(rate, np.ones(k) / k, mode="same") / 100, lw=0.8)
+    ax.set_ylabel("axial stress [MPa]")
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(f"granite UCS, 1000 particles, seed {min(r['seed'] for r in first.values())}")
+    ax2.set_xlabel("axial strain [%]")
+    ax2.set_ylabel("bonds broken per 0.01 % strain")
+    ax2.set_yscale("symlog", linthresh=1)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="+", default=DEFAULT, choices=list(CANDIDATES))
+    ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
+    ap.add_argument("--base", nargs="*", default=[],
+                    help="section.key=value overrides that define the model under test")
+    ap.add_argument("--max-strain", type=float, default=0.012)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--force", action="store_true", help="run again even if finished")
+    ap.add_argument("--out", default="runs/failure_process")
+    ap.add_argument("--json", default=str(ROOT / "benchmarks/results/failure_process.json"))
+    ap.add_argument("--plot", default=str(ROOT / "benchmarks/failure_process.png"))
+    args = ap.parse_args(argv)
+    names = list(args.only)
+    rows = []
+    # The runs that build the seeds' specimens come first: the others reuse them.
+    first = [("current", s) for s in args.seeds
+             if any(CANDIDATES[n][2] for n in names) or "current" in names]
+    rest = [(n, s) for n in names for s in args.seeds if n != "current"]
+    with cf.ThreadPoolExecutor(args.jobs) as pool:
+        for batch in (first, rest):
+            for row in pool.map(lambda job: run_one(job[0], job[1], args), batch):
+                rows.append(row)
+                print(json.dumps({k: row.get(k) for k in ("candidate", "seed", "peak_MPa",
+                                                          "ci_over_peak", "broken_final",
+                                                          "band_excess", "error")}),
+                      file=sys.stderr, flush=True)
+    rows = [r for r in rows if r["candidate"] in names]
+    out = {"scene": str(SCENE.relative_to(ROOT)), "base": args.base,
+           "max_strain": args.max_strain, "seeds": args.seeds,
+           "paper": {"ci_over_peak": "about 0.4-0.5", "fracture": "localised, nearly complete",
+                     "arrest": "after about 20 % stress drop"},
+           "candidates": aggregate(rows), "runs": rows}
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(out, indent=1))
+    if args.plot:
+        plot(rows, args.plot)
+    print(json.dumps(out["candidates"], indent=1))
+
+
+if __name__ == "__main__":
+    main()
