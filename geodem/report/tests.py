@@ -12,8 +12,45 @@ def _plt():
     return plt
 
 
+def _break_rate_axis(ax, curves, kind, styles):
+    """Bonds broken per strain bin of each curve, as grey steps on a third y axis.
+
+    Drawn behind the curves (its own axis below ``ax``), on an offset right
+    spine; one bin width for all curves, so their bars compare. Logarithmic:
+    a brittle collapse breaks more bonds in one bin than the whole loading
+    before it, whose few breaks per bin a linear axis would flatten. Returns
+    the axis, or None when no curve has a strain range.
+    """
+    from ..analysis.failure import break_rate, nice_bin_width
+    spec = get_kind(kind)
+    spans = [np.ptp(h["axial_strain"].to_numpy(float)) for h in curves.values() if len(h) > 1]
+    width = nice_bin_width(max(spans, default=0.0))
+    if not width > 0:
+        return None
+    ax3 = ax.twinx()
+    ax3.spines["right"].set_position(("axes", 1.14))
+    ax3.set_zorder(ax.get_zorder() - 1)   # behind the stress curves ...
+    ax.patch.set_visible(False)          # ... which must not hide it
+    unit = "strain" if spec.strain_is_material else "travel / D"
+    floor, top = 0.5, 1.0   # empty bins sit on the floor of the log axis
+    for k, (label, h) in enumerate(curves.items()):
+        r = break_rate(h, kind, bin_width=width)
+        if r is None:
+            continue
+        top = max(top, float(r["counts"].max()))
+        ax3.stairs(np.maximum(r["counts"], floor), 100 * r["edges"], baseline=floor,
+                   fill=k == 0, color="0.82" if k == 0 else "0.5",
+                   ls=styles[k % len(styles)], lw=0.8,
+                   label=f"breaks per {100 * width:.2g} % {unit} {label}".strip())
+    ax3.set_yscale("log")
+    ax3.set_ylim(floor, 2.0 * top)
+    ax3.set_ylabel(f"bonds broken per {100 * width:.2g} % {unit}", color="0.4")
+    ax3.tick_params(axis="y", which="both", colors="0.4")
+    return ax3
+
+
 def plot_stress_strain(path, curves, kind, title=""):
-    """Stress-strain curves with cumulative breaks by mode on a second axis.
+    """Stress-strain curves with breaks by mode: cumulative, and per strain bin (the rate).
 
     Parameters
     ----------
@@ -23,9 +60,10 @@ def plot_stress_strain(path, curves, kind, title=""):
     plt = _plt()
     spec = get_kind(kind)
     sg = spec.loading_sign
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, ax = plt.subplots(figsize=(7.2, 4.4))
     ax2 = ax.twinx()
     styles = ["-", "--", ":", "-."]
+    ax3 = _break_rate_axis(ax, curves, kind, styles)
     for k, (label, h) in enumerate(curves.items()):
         e = 100 * sg * h["axial_strain"].to_numpy(float)
         s = sg * h["axial_stress_Pa"].to_numpy(float) / 1e6
@@ -41,9 +79,11 @@ def plot_stress_strain(path, curves, kind, title=""):
     ax2.set_ylabel("broken bonds (cumulative)")
     ax.set_ylim(bottom=0)
     ax2.set_ylim(bottom=0)
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, loc="upper left", fontsize=7, frameon=False)
+    handles, labels = [], []
+    for a in (ax, ax2) + ((ax3,) if ax3 is not None else ()):
+        h_, l_ = a.get_legend_handles_labels()
+        handles, labels = handles + h_, labels + l_
+    ax.legend(handles, labels, loc="upper left", fontsize=7, frameon=False)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
