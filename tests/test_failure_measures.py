@@ -8,7 +8,7 @@ from geodem.analysis.failure import (break_rate, failure_measures, first_arrest,
                                      hemisphere_directions, localisation, nice_bin_width)
 
 D = 1e-3                                 # particle diameter [m]
-FAST = dict(n_directions=400)            # where the band's orientation is not read
+FAST = dict(n_directions=400, chance_samples=1)   # where neither is read closely
 LO, HI = np.array([-5e-3, -5e-3, -10e-3]), np.array([5e-3, 5e-3, 10e-3])   # the prism
 
 
@@ -52,19 +52,20 @@ def test_inclined_plane_is_found_with_its_inclination():
     assert r["inclination_deg"] == pytest.approx(45.0, abs=2.0)
     assert abs(abs(np.dot(r["normal"], [s45, 0, s45])) - 1.0) < 2e-3
     assert r["normal"][2] >= 0
-    # a uniform cloud in the same box puts far fewer points in its best band
-    assert r["baseline_fraction"] < 0.4 and r["excess"] > 0.6
+    # a uniform cloud in the same box has far fewer points in that band
+    assert r["baseline_fraction"] < 0.15 and r["excess"] > 0.8
+    assert r["chance_excess"] < 0.1
     # the band reported is the one counted: offset and normal give that fraction
     inside = np.abs(pts @ np.array(r["normal"]) - r["offset_m"]) <= 0.5 * D + 1e-12
     assert inside.mean() == pytest.approx(r["fraction"])
     # a band much wider than the plane's scatter: many normals hold every point, the
     # plane fitted to them is the one (the first found of the ties was 6 degrees off)
-    wide = localisation(pts, 2 * D, axis=2, baseline_samples=1)
+    wide = localisation(pts, 2 * D, axis=2, chance_samples=1)
     assert wide["inclination_deg"] == pytest.approx(45.0, abs=0.5)
 
 
 def test_vertical_plane_is_axial_splitting_and_horizontal_plane_is_90_degrees():
-    one = dict(baseline_samples=1)     # the baseline is not read here
+    one = dict(chance_samples=1, n_directions=500)     # the chance excess is not read here
     vertical = localisation(plane_points([np.cos(0.5), np.sin(0.5), 0.0]), D, axis=2, **one)
     assert vertical["fraction"] > 0.98 and vertical["inclination_deg"] < 2.0
     horizontal = localisation(plane_points([0.0, 0.0, 1.0]), D, axis=2, **one)
@@ -75,21 +76,38 @@ def test_vertical_plane_is_axial_splitting_and_horizontal_plane_is_90_degrees():
 
 
 def test_a_uniform_cloud_is_no_better_than_chance():
-    r = localisation(uniform_points(400), D, axis=2)
+    r = localisation(uniform_points(400), D, axis=2, chance_samples=2)
     assert 0.05 < r["fraction"] < 0.4
-    assert abs(r["excess"]) < 0.04
-    # chance from reference points (breaks at random among "bonds") is the same verdict
+    assert r["fraction"] - r["baseline_fraction"] == pytest.approx(r["excess"])
+    # the best of many bands is a little denser than the box by chance, no more
+    assert 0 < r["excess"] < 0.1 and abs(r["excess"] - r["chance_excess"]) < 0.03
+    # chance from reference points (breaks at random among "bonds"): the same verdict
     ref = uniform_points(3000, seed=5)
-    r2 = localisation(ref[:400], 2 * D, axis=2, reference=ref)
-    assert abs(r2["excess"]) < 0.04 and r2["fraction"] > r["fraction"]
+    r2 = localisation(ref[:400], 2 * D, axis=2, reference=ref, chance_samples=2)
+    assert abs(r2["excess"] - r2["chance_excess"]) < 0.03
+
+
+def test_a_weak_transverse_zone_beats_the_prisms_long_chords():
+    # 1200 breaks all over the prism, 180 more in a thin horizontal zone: a vertical
+    # band along the diagonal holds more breaks (28 % of the prism against 10 %),
+    # the horizontal one holds them densest
+    rng = np.random.default_rng(4)
+    zone = np.column_stack([rng.uniform(LO[0], HI[0], 180), rng.uniform(LO[1], HI[1], 180),
+                            rng.normal(0.0, 0.1 * D, 180)])
+    pts = np.concatenate([uniform_points(1200), zone])
+    r = localisation(pts, 2 * D, axis=2, box=(LO, HI))
+    assert r["inclination_deg"] > 85.0
+    assert r["excess"] > r["chance_excess"] + 0.05
+    diagonal = np.abs(pts @ np.array([np.sqrt(0.5), -np.sqrt(0.5), 0.0])) <= D
+    assert diagonal.mean() > r["fraction"] + 0.03
 
 
 def test_the_baseline_is_seeded():
     pts = uniform_points(200)
-    kw = dict(baseline_samples=2, n_directions=400)
+    kw = dict(chance_samples=2, n_directions=400)
     a, b = localisation(pts, D, seed=3, **kw), localisation(pts, D, seed=3, **kw)
     assert a == b
-    assert localisation(pts, D, seed=4, **kw)["baseline_fraction"] != a["baseline_fraction"]
+    assert localisation(pts, D, seed=4, **kw)["chance_excess"] != a["chance_excess"]
 
 
 def test_too_few_points_define_no_band():
@@ -170,7 +188,8 @@ def synthetic_run(sign=1.0):
 @pytest.mark.parametrize("kind,sign", [("uniaxial_compression", 1.0), ("direct_tension", -1.0)])
 def test_fractions_arrest_and_localisation_of_a_synthetic_run(kind, sign):
     h, pts, metrics, (e, s, ip, k80) = synthetic_run(sign)
-    f = failure_measures(h, pts, metrics, axis=2, mean_diameter=D, n_breakable=200, kind=kind)
+    f = failure_measures(h, pts, metrics, axis=2, mean_diameter=D, n_breakable=200, kind=kind,
+                         **FAST)
     assert f["crack_initiation_over_peak"] == pytest.approx(0.4)
     assert f["broken_fraction_at_peak"] == pytest.approx(10 / 200)
     assert f["broken_fraction_at_80_post_peak"] == pytest.approx(60 / 200)

@@ -27,12 +27,15 @@ How each number is measured
   the running minimum). None when the stress never recovers (a clean brittle
   collapse, or a run that ends in the drop). ``stress_drop_at_arrest`` is
   ``1 - arrest / peak`` (the paper reads about 0.2).
-- **Localisation** of the broken bonds (:func:`localisation`): the fraction
-  of the breaks inside the best planar band of width 1 and 2 mean particle
-  diameters, the same fraction for as many breaks drawn at random among the
-  specimen's breakable bonds (the baseline: a fraction near it is chance),
-  their difference ``excess``, the band's normal and its inclination to the
-  loading axis (0 deg: the plane contains the axis, axial splitting; 90 deg:
+- **Localisation** of the broken bonds (:func:`localisation`): the planar
+  band, 1 and 2 mean particle diameters wide, where the breaks are most
+  concentrated relative to the specimen: the band maximising ``fraction``
+  (breaks inside) less ``baseline_fraction`` (the specimen's breakable
+  bonds inside the same band: where breaks at random bonds would be),
+  their difference ``excess``, the ``chance_excess`` the same search finds
+  for as many breaks at random bonds (a set is localised where ``excess``
+  is well above it), the band's normal and its inclination to the loading
+  axis (0 deg: the plane contains the axis, axial splitting; 90 deg:
   normal to the axis). Of all breaks at the end and of those up to the 80 %
   post-peak row. A break is at the bond's centre where ``breaks.csv`` logs
   it, else at the midpoint of the pair at the start.
@@ -87,156 +90,231 @@ def _cap_directions(pole, half_angle, n):
             + np.outer(z, pole))
 
 
-def _best_bands(x, normals, width, max_elements=4_000_000):
-    """For each normal, the most points of ``x`` in one band of ``width`` and its offset.
+#: Bins per band width of the coarse scan: a band there starts on a bin edge.
+_SUB = 8
+#: Points of the chance cloud: a seeded uniform sample of the box when no
+#: reference is given, a seeded subset of a larger reference (the fraction
+#: of the cloud in a band to about +-0.01; the cost grows with it).
+_N_REFERENCE = 2000
 
-    The best band along a direction starts at one of the sorted projections
-    (sliding it up to the next point only loses points), so the count is a
-    sliding window over the sorted projections, O(N log N) per direction.
-    All directions of a chunk are searched at once: each row is shifted
-    past the previous one's range, so a single ``searchsorted`` over the
-    flattened rows never counts across rows.
+
+def _project(normals, x):
+    """``normals @ x.T`` (einsum: a threaded matrix product of inner size 3 is slower)."""
+    return np.einsum("ik,jk->ij", normals, x)
+
+
+def _windows(idx, n_bins, weight):
+    """Points per band of ``_SUB`` consecutive bins, per row of bin indices, times ``weight``."""
+    m = len(idx)
+    rows = np.arange(m)[:, None] * n_bins
+    c = np.bincount((idx + rows).ravel(), minlength=m * n_bins).reshape(m, n_bins)
+    cs = np.concatenate([np.zeros((m, 1), np.int64), np.cumsum(c, axis=1)], axis=1)
+    return (cs[:, _SUB:] - cs[:, :-_SUB]) * weight
+
+
+class _Binned:
+    """The chance cloud binned along each of a set of normals, at ``width / _SUB``.
+
+    The bins start ``_SUB`` bins below the cloud's lowest projection and end
+    as far above its highest, so a band may reach past the specimen's
+    surface; breaks are binned on the same edges (clipped into them: a
+    break outside the specimen's own extent is on its surface). Binned
+    once, it serves the breaks and every chance set of a search.
+    """
+
+    def __init__(self, ref, normals, width):
+        self.normals, self.h = normals, width / _SUB
+        p = _project(normals, ref)
+        self.lo = p.min(axis=1) - _SUB * self.h
+        self.n_bins = int(np.ceil((p.max(axis=1) - self.lo).max() / self.h)) + _SUB + 1
+        self.windows = _windows(self.bins(p), self.n_bins, 1.0 / len(ref))
+
+    def bins(self, proj, rows=slice(None)):
+        """Bin indices of projections on the normals ``rows``."""
+        idx = ((proj - self.lo[rows, None]) / self.h).astype(np.int64)
+        return np.clip(idx, 0, self.n_bins - 1)
+
+    def best(self, x):
+        """Best band per normal on the bin grid: (score, centre) arrays.
+
+        ``score = breaks inside / N - reference inside / M``: counting is a
+        ``bincount`` and a cumulative sum, O(N) per direction instead of a
+        sort; the exact offset is found afterwards for the best direction
+        only (:func:`_exact_band`).
+        """
+        score, j = np.empty(len(self.normals)), np.empty(len(self.normals), np.int64)
+        step = max(1, 4_000_000 // len(x))        # a few tens of MB at a time
+        for a in range(0, len(self.normals), step):
+            b = slice(a, a + step)
+            sc = _windows(self.bins(_project(self.normals[b], x), b), self.n_bins, 1.0 / len(x))
+            sc -= self.windows[b]
+            j[b] = np.argmax(sc, axis=1)
+            score[b] = sc[np.arange(len(sc)), j[b]]
+        return score, self.lo + (j + 0.5 * _SUB) * self.h
+
+
+def _exact_band(x, ref, normal, width):
+    """The best band along one normal: (score, breaks inside, reference inside, centre).
+
+    Candidate bands have a break on one edge (moving a band until a break
+    touches an edge loses none; it may pass reference points, which only
+    the grid of :func:`_scan` would catch, to about one point in ``M``).
+    """
+    p, q = np.sort(x @ normal), np.sort(ref @ normal)
+    start = np.concatenate([p, p - width])          # band [start, start + width]
+    kb = np.searchsorted(p, start + width, side="right") - np.searchsorted(p, start, side="left")
+    kr = np.searchsorted(q, start + width, side="right") - np.searchsorted(q, start, side="left")
+    sc = kb / len(p) - kr / len(q)
+    i = int(np.argmax(sc))
+    return float(sc[i]), int(kb[i]), int(kr[i]), float(start[i] + 0.5 * width)
+
+
+def _search(x, ref, width, coarse, refine):
+    """The band of the largest excess of ``x`` over ``ref`` (both centred alike).
+
+    ``coarse`` is ``ref`` binned along the hemisphere's directions
+    (:class:`_Binned`), shared by the chance sets of the same search.
 
     Returns
     -------
-    counts : (M,) int ndarray
-    offsets : (M,) ndarray
-        Centre ``c`` of each best band, ``|n . x - c| <= width / 2``.
+    (score, breaks inside, reference inside, normal, centre)
     """
-    n = len(x)
-    counts = np.empty(len(normals), dtype=np.int64)
-    offsets = np.empty(len(normals))
-    step = max(1, max_elements // max(n, 1))
-    for a in range(0, len(normals), step):
-        p = np.sort(normals[a:a + step] @ x.T, axis=1)
-        m = len(p)
-        rel = p - p[:, :1]
-        shift = float(rel[:, -1].max()) + 2.0 * width + 1.0
-        flat = (rel + shift * np.arange(m)[:, None]).ravel()
-        hi = np.searchsorted(flat, flat + width, side="right")
-        cnt = (hi - np.arange(m * n)).reshape(m, n)
-        i = np.argmax(cnt, axis=1)
-        rows = np.arange(m)
-        counts[a:a + m] = cnt[rows, i]
-        offsets[a:a + m] = p[rows, i] + 0.5 * width
-    return counts, offsets
-
-
-def _search(x, width, n_directions, refine):
-    """The best band of ``x`` (centred points): (count, normal, offset)."""
-    normals = hemisphere_directions(n_directions)
-    counts, offsets = _best_bands(x, normals, width)
-    k = int(np.argmax(counts))
-    best = (int(counts[k]), normals[k], float(offsets[k]))
+    score, _ = coarse.best(x)
+    k = int(np.argmax(score))
+    best_score, normal = float(score[k]), coarse.normals[k]
     # Mean spacing of the lattice: each refinement searches a cap a few
     # spacings wide around the best normal, then a tighter one.
-    spacing = math.sqrt(2.0 * math.pi / n_directions)
+    spacing = math.sqrt(2.0 * math.pi / len(coarse.normals))
     for half in (2.5 * spacing, 0.5 * spacing)[:2 if refine else 0]:
-        cap = _cap_directions(best[1], half, 200)
-        c, o = _best_bands(x, cap, width)
-        k = int(np.argmax(c))
-        if c[k] > best[0]:
-            best = (int(c[k]), cap[k], float(o[k]))
-    return _polish(x, width, *best)
+        cap = _cap_directions(normal, half, 100)
+        sc, _ = _Binned(ref, cap, width).best(x)
+        k = int(np.argmax(sc))
+        if sc[k] > best_score:
+            best_score, normal = float(sc[k]), cap[k]
+    best = (*_exact_band(x, ref, normal, width), normal)
+    return _polish(x, ref, width, best)
 
 
-def _polish(x, width, count, normal, offset):
-    """The plane fitted to the band's points, where it keeps at least as many inside.
+def _polish(x, ref, width, best):
+    """The plane fitted to the band's breaks, where its band holds as many of them.
 
-    Many normals tie for the largest count when the points lie in a band
-    much thinner than ``width``; the first of them found can be several
-    degrees off. The total-least-squares plane of the points inside (the
-    normal of least variance) is the orientation they define.
+    Many bands hold every point of a set that lies in a plane much thinner
+    than ``width``; the search takes the one with the least of the chance
+    cloud, tilted towards the specimen's shortest chords (5 deg off at two
+    diameters on a test plane at 45 deg). The total-least-squares plane of
+    the breaks inside (the normal of least variance, through their centre)
+    is the orientation they define; it replaces the band's where it holds
+    at least as many breaks (a thin plane), not where the breaks are a
+    diffuse cloud (there the fit is the band's own orientation anyway).
     """
-    inside = np.abs(x @ normal - offset) <= 0.5 * width
+    score, kb, kr, centre, normal = best
+    inside = np.abs(x @ normal - centre) <= 0.5 * width
     if inside.sum() < 3:
-        return count, normal, offset
+        return score, kb, kr, normal, centre
     cand = np.linalg.eigh(np.cov(x[inside].T))[1][:, 0]
-    c, o = _best_bands(x, cand[None, :], width)
-    if c[0] >= count:
-        return int(c[0]), cand, float(o[0])
-    return count, normal, offset
+    c2 = float(np.mean(x[inside] @ cand))
+    kb2 = int(np.sum(np.abs(x @ cand - c2) <= 0.5 * width))
+    if kb2 < kb:
+        return score, kb, kr, normal, centre
+    kr2 = int(np.sum(np.abs(ref @ cand - c2) <= 0.5 * width))
+    return kb2 / len(x) - kr2 / len(ref), kb2, kr2, cand, c2
 
 
-def _baseline(points, width, box, reference, n_directions, refine, seed, samples):
-    """Mean best-band fraction of ``samples`` chance clouds of ``len(points)`` points."""
-    rng = np.random.default_rng(seed)
-    n = len(points)
+def _chance_excess(n, ref, width, box, coarse, refine, rng, samples):
+    """Mean excess the search finds in ``samples`` chance sets of ``n`` points."""
     out = []
     for _ in range(samples):
-        if reference is not None:
-            pick = rng.choice(len(reference), size=n, replace=n > len(reference))
-            cloud = reference[pick]
+        if box is None:      # breaks at random among the reference points
+            cloud = ref[rng.choice(len(ref), size=n, replace=n > len(ref))]
         else:
             cloud = rng.uniform(box[0], box[1], size=(n, 3))
-        cloud = cloud - cloud.mean(axis=0)
-        out.append(_search(cloud, width, n_directions, refine)[0] / n)
+        out.append(_search(cloud, ref, width, coarse, refine)[0])
     return float(np.mean(out))
 
 
 def localisation(points, band_width, axis=2, box=None, reference=None, n_directions=1000,
-                 refine=True, seed=0, baseline_samples=None, min_points=10):
-    """The planar band of ``band_width`` holding the most ``points``, against chance.
+                 refine=True, seed=0, chance_samples=None, min_points=10):
+    """The planar band of ``band_width`` where ``points`` are most concentrated, against chance.
+
+    The band maximises ``fraction - baseline_fraction``: the fraction of
+    the points inside ``|n . x - c| <= band_width / 2`` less the fraction of
+    a chance cloud inside the same band (a uniform cloud in the bounding
+    box, or the ``reference`` points). Counting the points alone would pick,
+    for any diffuse set, the band along the specimen's longest chords (2.6
+    mm wide, a vertical diagonal band holds 37 % of a 10 x 10 x 20 mm
+    prism, a horizontal one 13 %: the breaks of a direct tension test,
+    concentrated in a horizontal zone, were read as a vertical band): the
+    excess is where the points are denser than the specimen is. As any
+    maximum over many bands, it is positive in noise too:
+    ``chance_excess`` is what the same search finds in chance sets of as
+    many points; a set is localised where ``excess`` is well above it.
 
     Parameters
     ----------
     points : (N, 3) array_like
         Break positions [m].
     band_width : float
-        Full width of the band [m]: a point is inside when
-        ``|n . x - c| <= band_width / 2``.
+        Full width of the band [m].
     axis : int
         The loading axis (0, 1, 2), for the inclination.
     box : ((3,), (3,)), optional
         Bounds of the uniform chance cloud; default the points' bounding box.
     reference : (K, 3) array_like, optional
-        Draw the chance cloud from these points instead (e.g. the centres of
-        the specimen's breakable bonds: breaks at random bonds, in the
-        specimen's own shape, which a box misjudges for a cylinder or disc).
+        The chance cloud itself instead (e.g. the centres of the specimen's
+        breakable bonds: breaks at random bonds, in the specimen's own
+        shape, which a box misjudges for a cylinder or disc); a seeded
+        subset of ``_N_REFERENCE`` where it has more.
     n_directions : int
         Normals searched on the hemisphere (Fibonacci lattice), then, with
         ``refine``, two finer caps around the best one.
     seed : int
         Seed of the chance clouds: the same points give the same numbers.
-    baseline_samples : int, optional
-        Chance clouds averaged; default ``ceil(1000 / N)`` within [1, 8], so
-        that a small set, whose chance fraction scatters most, gets more.
+    chance_samples : int, optional
+        Chance sets averaged for ``chance_excess``; default ``ceil(1000 / N)``
+        within [1, 4] (a small set's chance excess scatters most).
     min_points : int
         Fewer points define no band: all values None.
 
     Returns
     -------
     dict
-        ``n_points``, ``band_width_m``, ``fraction`` (inside the best band),
-        ``baseline_fraction`` (the same search on the chance clouds, mean),
-        ``excess`` (``fraction - baseline_fraction``), ``normal`` (unit, its
-        component along the axis >= 0), ``offset_m`` (``c``),
+        ``n_points``, ``band_width_m``, ``fraction`` (inside the band),
+        ``baseline_fraction`` (the chance cloud inside the same band),
+        ``excess`` (their difference), ``chance_excess``, ``normal`` (unit,
+        its component along the axis >= 0), ``offset_m`` (``c``),
         ``inclination_deg`` (angle between the plane and the loading axis:
         0 the plane contains the axis, 90 it is normal to it).
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     out = {"n_points": int(len(pts)), "band_width_m": float(band_width), "fraction": None,
-           "baseline_fraction": None, "excess": None, "normal": None, "offset_m": None,
-           "inclination_deg": None}
+           "baseline_fraction": None, "excess": None, "chance_excess": None, "normal": None,
+           "offset_m": None, "inclination_deg": None}
     if len(pts) < max(min_points, 3) or not band_width > 0 or not np.isfinite(pts).all():
         return out
-    centre = pts.mean(axis=0)
-    count, normal, offset = _search(pts - centre, band_width, n_directions, refine)
+    rng = np.random.default_rng(seed)
+    if reference is None:
+        box = (pts.min(axis=0), pts.max(axis=0)) if box is None else box
+        ref = rng.uniform(box[0], box[1], size=(_N_REFERENCE, 3))
+    else:
+        box, ref = None, np.asarray(reference, dtype=float).reshape(-1, 3)
+        if len(ref) > _N_REFERENCE:
+            ref = ref[np.sort(rng.choice(len(ref), size=_N_REFERENCE, replace=False))]
+    centre = ref.mean(axis=0)       # one origin for both clouds: offsets compare
+    ref = ref - centre
+    coarse = _Binned(ref, hemisphere_directions(n_directions), band_width)
+    score, kb, kr, normal, c = _search(pts - centre, ref, band_width, coarse, refine)
+    if chance_samples is None:
+        chance_samples = int(np.clip(math.ceil(1000 / len(pts)), 1, 4))
+    box_c = None if box is None else (np.asarray(box[0]) - centre, np.asarray(box[1]) - centre)
+    chance = _chance_excess(len(pts), ref, band_width, box_c, coarse, refine, rng,
+                            chance_samples)
     # One orientation per plane: the normal points up the loading axis.
     if normal[axis] < 0 or (normal[axis] == 0 and normal[np.argmax(np.abs(normal))] < 0):
-        normal, offset = -normal, -offset
-    if box is None:
-        box = (pts.min(axis=0), pts.max(axis=0))
-    ref = None if reference is None else np.asarray(reference, dtype=float).reshape(-1, 3)
-    if baseline_samples is None:
-        baseline_samples = int(np.clip(math.ceil(1000 / len(pts)), 1, 8))
-    base = _baseline(pts, band_width, box, ref, n_directions, refine, seed, baseline_samples)
-    frac = count / len(pts)
-    cos = min(abs(float(normal[axis])), 1.0)
-    out.update({"fraction": frac, "baseline_fraction": base, "excess": frac - base,
-                "normal": [float(v) for v in normal],
-                "offset_m": float(offset + normal @ centre),
-                "inclination_deg": math.degrees(math.asin(cos))})
+        normal, c = -normal, -c
+    out.update({"fraction": kb / len(pts), "baseline_fraction": kr / len(ref),
+                "excess": float(score), "chance_excess": chance,
+                "normal": [float(v) for v in normal], "offset_m": float(c + normal @ centre),
+                "inclination_deg": math.degrees(math.asin(min(abs(float(normal[axis])), 1.0)))})
     return out
 
 
@@ -277,9 +355,7 @@ def break_rate(history, kind="uniaxial_compression", bin_width=None, n_bins=80):
     """
     if history is None or len(history) < 2:
         return None
-    e = loading_sign(kind) * history["axial_strain"].to_numpy(float)
-    total = (history["bonds_broken_tension"].to_numpy(np.int64)
-             + history["bonds_broken_compression"].to_numpy(np.int64))
+    e, _, total = _loading_curves(history, kind)
     lo, hi = float(np.min(e)), float(np.max(e))
     width = float(bin_width) if bin_width else nice_bin_width(hi - lo, n_bins)
     if not width > 0:
@@ -364,14 +440,29 @@ def _band_set(points, widths, diameter, axis, reference, **kw):
             for w in widths}
 
 
-def _empty_measures(broken_final):
+def _empty_measures(broken_final, settings):
     keys = ("crack_initiation_over_peak", "broken_fraction_at_peak",
             "broken_fraction_at_80_post_peak", "strain_at_80_post_peak", "arrest_stress_Pa",
             "arrest_strain", "stress_drop_at_arrest")
     out = {k: None for k in keys}
-    out["broken_fraction_final"] = broken_final
-    out["localisation"] = {"final": None, "at_80_post_peak": None}
+    out.update({"broken_fraction_final": broken_final,
+                "localisation": {"final": None, "at_80_post_peak": None}, "settings": settings})
     return out
+
+
+def _loading_curves(history, kind):
+    """Strain, stress (loading sense) and bonds broken (tension + compression) per row."""
+    sg = loading_sign(kind)
+    total = (history["bonds_broken_tension"].to_numpy(np.int64)
+             + history["bonds_broken_compression"].to_numpy(np.int64))
+    return (sg * history["axial_strain"].to_numpy(float),
+            sg * history["axial_stress_Pa"].to_numpy(float), total)
+
+
+def _first_below(s, row, level):
+    """The first row after ``row`` whose stress is below ``level``, or None."""
+    below = np.nonzero(s[row + 1:] < level)[0]
+    return row + 1 + int(below[0]) if len(below) else None
 
 
 def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_breakable,
@@ -401,13 +492,11 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     break_steps : (B,) array_like, optional
         Step of each break, to take the breaks up to a row; default the first
         ``bonds broken`` of that row (breaks.csv is written in order).
-    reference : (K, 3) array_like, optional
-        Points the chance baseline draws from (:func:`localisation`).
-    calm_rows : array_like of int, optional
-        Quasi-static rows (:func:`quasi_static_rows`), where the arrest is
-        read; default all rows.
+    reference, calm_rows : optional
+        The chance cloud (:func:`localisation`); the quasi-static rows
+        (:func:`quasi_static_rows`) the arrest is read on, default all.
     recovery_tolerance, post_peak_fraction, band_widths :
-        See the module doc.
+        See the module doc; ``localisation_kw`` go to :func:`localisation`.
 
     Returns
     -------
@@ -423,23 +512,17 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     settings = {"post_peak_fraction": float(post_peak_fraction),
                 "recovery_tolerance": float(recovery_tolerance),
                 "band_widths_diameters": [float(w) for w in band_widths],
-                "mean_diameter_m": float(mean_diameter),
-                "baseline": "uniform in the breaks' bounding box" if reference is None
-                else "as many breaks at random breakable bonds"}
+                "mean_diameter_m": float(mean_diameter), "baseline": "the breakable bonds"
+                if reference is not None else "uniform in the breaks' bounding box"}
     if history is None or len(history) == 0:
-        return {**_empty_measures(None), "settings": settings}
-    sg = loading_sign(kind)
-    e = sg * history["axial_strain"].to_numpy(float)
-    s = sg * history["axial_stress_Pa"].to_numpy(float)
-    total = (history["bonds_broken_tension"].to_numpy(np.int64)
-             + history["bonds_broken_compression"].to_numpy(np.int64))
+        return _empty_measures(None, settings)
+    e, s, total = _loading_curves(history, kind)
     nb = int(n_breakable)
 
     def fraction(row):
         return float(total[row] / nb) if nb > 0 else None
 
-    out = _empty_measures(fraction(-1))
-    out["settings"] = settings
+    out = _empty_measures(fraction(-1), settings)
     pts = np.asarray(breaks_positions, dtype=float).reshape(-1, 3)
     bands = dict(widths=band_widths, diameter=float(mean_diameter), axis=int(axis),
                  reference=reference, **localisation_kw)
@@ -451,9 +534,8 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     ci = metrics.get("crack_initiation_stress_Pa")
     out["crack_initiation_over_peak"] = float(ci / peak) if ci is not None else None
     out["broken_fraction_at_peak"] = fraction(ip)
-    below = np.nonzero(s[ip + 1:] < post_peak_fraction * peak)[0]
-    if len(below):
-        k = ip + 1 + int(below[0])
+    k = _first_below(s, ip, post_peak_fraction * peak)
+    if k is not None:
         out["broken_fraction_at_80_post_peak"] = fraction(k)
         out["strain_at_80_post_peak"] = float(e[k])
         if break_steps is not None:
@@ -466,9 +548,8 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
             out["localisation"]["final"] if upto.all() else _band_set(pts[upto], **bands))
     arrest = first_arrest(e, s, ip, peak, recovery_tolerance, calm_rows)
     if arrest is not None:
-        _, s_a, e_a = arrest
-        out.update({"arrest_stress_Pa": s_a, "arrest_strain": e_a,
-                    "stress_drop_at_arrest": float(1.0 - s_a / peak)})
+        out.update({"arrest_stress_Pa": arrest[1], "arrest_strain": arrest[2],
+                    "stress_drop_at_arrest": float(1.0 - arrest[1] / peak)})
     return out
 
 
