@@ -6,9 +6,10 @@ Runs ``examples/granite_ucs.toml`` (1000 particles, IL0, clusters, alpha =
 max_strain``) for every candidate reading of the model and every seed, and
 prints JSON: per candidate the mean and spread over the seeds of crack
 initiation / peak, the broken fraction at the end and at 80 % post-peak
-stress, the localisation of the broken bonds (fraction inside the best
-planar band two mean diameters wide, its excess over a uniform cloud, its
-inclination), the stress drop at the first post-peak arrest, the peak C0
+stress, the localisation of the broken bonds (fraction inside the planar
+band two mean diameters wide that holds the most breaks beyond the share
+of breakable bonds inside it: that excess, what the same search finds for
+as many random bonds, and the band's inclination to the axis), the stress drop at the first post-peak arrest, the peak C0
 and E. It draws ``benchmarks/failure_process.png`` (the curves of the first
 seed with the break rate) and writes ``benchmarks/results/failure_process.json``.
 
@@ -109,8 +110,14 @@ def summarise(name, seed, run_dir):
     """The row of one finished run directory, from geodem's own metrics."""
     from geodem.engines import base
     m = base.compute_metrics(run_dir, base.read_status(run_dir))
-    f = m.get("failure") or {}
-    loc = (f.get("localisation") or {}).get("final_2d") or {}
+    f = m["failure"]
+    loc = (f["localisation"]["final"] or {}).get("band_2d") or {}
+    res = base.parse_run_dir(run_dir)
+    modes = res.breaks["mode"].to_numpy()
+    h = res.history
+    nb = (h["bonds_broken_tension"] + h["bonds_broken_compression"]).to_numpy()
+    first = np.nonzero(nb > nb[0])[0]
+    s_first = float(h["axial_stress_Pa"].to_numpy()[first[0]]) if len(first) else None
 
     def mpa(v):
         return None if v is None else v / 1e6
@@ -122,22 +129,26 @@ def summarise(name, seed, run_dir):
         "peak_strain": m.get("peak_strain"),
         "crack_initiation_MPa": mpa(m.get("crack_initiation_stress_Pa")),
         "ci_over_peak": f.get("crack_initiation_over_peak"),
+        "first_break_over_peak": None if s_first is None or not m.get("peak_stress_Pa")
+        else s_first / m["peak_stress_Pa"],
         "broken_at_peak": f.get("broken_fraction_at_peak"),
         "broken_at_80_post_peak": f.get("broken_fraction_at_80_post_peak"),
         "broken_final": f.get("broken_fraction_final"),
         "arrest_drop": f.get("stress_drop_at_arrest"),
         "arrest_MPa": mpa(f.get("arrest_stress_Pa")),
         "band_fraction": loc.get("fraction"), "band_excess": loc.get("excess"),
+        "band_chance_excess": loc.get("chance_excess"),
         "band_inclination_deg": loc.get("inclination_deg"),
-        "first_break_mode": f.get("first_break_mode"),
-        "compression_share": f.get("compression_share"),
+        "first_break_mode": str(modes[0]) if len(modes) else None,
+        "compression_share": float((modes == "compression").mean()) if len(modes) else None,
         "wall_time_s": m.get("wall_time_s"),
     }
 
 
-KEYS = ("youngs_modulus_GPa", "peak_MPa", "ci_over_peak", "broken_at_peak",
+KEYS = ("youngs_modulus_GPa", "peak_MPa", "ci_over_peak", "first_break_over_peak",
+        "broken_at_peak",
         "broken_at_80_post_peak", "broken_final", "arrest_drop", "band_fraction",
-        "band_excess", "band_inclination_deg", "compression_share")
+        "band_excess", "band_chance_excess", "band_inclination_deg", "compression_share")
 
 
 def aggregate(rows):
