@@ -112,6 +112,7 @@ def summarise(name, seed, run_dir):
     m = base.compute_metrics(run_dir, base.read_status(run_dir))
     f = m["failure"]
     loc = (f["localisation"]["final"] or {}).get("band_2d") or {}
+    zone = (f["localisation"]["first"] or {}).get("band_2d") or {}
     res = base.parse_run_dir(run_dir)
     modes = res.breaks["mode"].to_numpy()
     h = res.history
@@ -138,6 +139,8 @@ def summarise(name, seed, run_dir):
         "arrest_MPa": mpa(f.get("arrest_stress_Pa")),
         "band_fraction": loc.get("fraction"), "band_excess": loc.get("excess"),
         "band_chance_excess": loc.get("chance_excess"),
+        "first_band_excess": zone.get("excess"),
+        "first_band_inclination_deg": zone.get("inclination_deg"),
         "band_inclination_deg": loc.get("inclination_deg"),
         "first_break_mode": str(modes[0]) if len(modes) else None,
         "compression_share": float((modes == "compression").mean()) if len(modes) else None,
@@ -148,7 +151,8 @@ def summarise(name, seed, run_dir):
 KEYS = ("youngs_modulus_GPa", "peak_MPa", "ci_over_peak", "first_break_over_peak",
         "broken_at_peak",
         "broken_at_80_post_peak", "broken_final", "arrest_drop", "band_fraction",
-        "band_excess", "band_chance_excess", "band_inclination_deg", "compression_share")
+        "band_excess", "band_chance_excess", "band_inclination_deg", "first_band_excess",
+        "first_band_inclination_deg", "compression_share")
 
 
 def aggregate(rows):

@@ -446,7 +446,8 @@ def _empty_measures(broken_final, settings):
             "arrest_strain", "stress_drop_at_arrest")
     out = {k: None for k in keys}
     out.update({"broken_fraction_final": broken_final,
-                "localisation": {"final": None, "at_80_post_peak": None}, "settings": settings})
+                "localisation": {"final": None, "at_80_post_peak": None, "first": None},
+                "settings": settings})
     return out
 
 
@@ -468,7 +469,7 @@ def _first_below(s, row, level):
 def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_breakable,
                      kind="uniaxial_compression", break_steps=None, reference=None,
                      calm_rows=None, recovery_tolerance=0.02, post_peak_fraction=0.8,
-                     band_widths=(1.0, 2.0), **localisation_kw):
+                     band_widths=(1.0, 2.0), first_fraction=0.1, **localisation_kw):
     """The failure-process measures of one run (``result.json``'s ``failure``).
 
     Parameters
@@ -497,6 +498,11 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
         (:func:`quasi_static_rows`) the arrest is read on, default all.
     recovery_tolerance, post_peak_fraction, band_widths :
         See the module doc; ``localisation_kw`` go to :func:`localisation`.
+    first_fraction : float
+        ``localisation["first"]`` is that of the first breaks, up to this
+        fraction of the breakable bonds: the process zone as it forms, before
+        the debris of a collapse (which breaks everything within a wave
+        transit) hides it.
 
     Returns
     -------
@@ -505,14 +511,15 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
         ``broken_fraction_at_80_post_peak``, ``strain_at_80_post_peak``,
         ``broken_fraction_final``, ``arrest_stress_Pa``, ``arrest_strain``,
         ``stress_drop_at_arrest``, ``localisation`` (``final`` and
-        ``at_80_post_peak``, each ``{"band_1d": ..., "band_2d": ...}`` of
+        ``at_80_post_peak`` and ``first``, each ``{"band_1d": ..., "band_2d": ...}`` of
         :func:`localisation` dicts, or None) and ``settings``. Values a run
         does not have (no failure, no breaks) are None.
     """
     settings = {"post_peak_fraction": float(post_peak_fraction),
                 "recovery_tolerance": float(recovery_tolerance),
                 "band_widths_diameters": [float(w) for w in band_widths],
-                "mean_diameter_m": float(mean_diameter), "baseline": "the breakable bonds"
+                "mean_diameter_m": float(mean_diameter), "first_fraction": float(first_fraction),
+                "baseline": "the breakable bonds"
                 if reference is not None else "uniform in the breaks' bounding box"}
     if history is None or len(history) == 0:
         return _empty_measures(None, settings)
@@ -527,6 +534,9 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     bands = dict(widths=band_widths, diameter=float(mean_diameter), axis=int(axis),
                  reference=reference, **localisation_kw)
     out["localisation"]["final"] = _band_set(pts, **bands)
+    n_first = int(math.ceil(first_fraction * nb))
+    if 0 < n_first < len(pts):
+        out["localisation"]["first"] = _band_set(pts[:n_first], **bands)
     peak, e_peak = metrics.get("peak_stress_Pa"), metrics.get("peak_strain")
     if peak is None or e_peak is None or not peak > 0:
         return out       # no failure: no peak to measure the process from
