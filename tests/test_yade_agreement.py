@@ -26,6 +26,7 @@ Two kinds of specimen:
   The curves are compared after the running median the peak is taken from
   (a break sets off an elastic transient of a few records).
 """
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -138,3 +139,45 @@ def test_granite_brazilian_agrees(tmp_path):
     assert 250 <= len(sp.particles) <= 350
     cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
     _assert(cmp, spread, with_modulus=False)     # no E for the Brazilian test
+
+
+def test_lattice_rest_length_contacts_agree(tmp_path):
+    """broken_contact = "rest_length" on an IL0 lattice pulled apart fast (76 % of its
+    bonds have L < r_i + r_j): YADE keeps those broken bonds as contacts whose kn it
+    switches on (d < L) and off every step. Same breaks (step, bond, mode) as the
+    reference, and the same force history to 1e-5 of the peak (the two engines'
+    roundoff grows through Cundall damping's sign(v) to ~1e-6 here); the pairs
+    switched after the step they broke in (they came back into contact or left it),
+    and the surface contact would have given another curve."""
+    import re
+    from geodem.loadcases import direct_tension
+    from .engine_cases import params_for as case_params
+    sp = lattice_specimen((2, 2, 3), jitter=0.01, cluster_every=3)
+    lc = direct_tension(sp, loading_section(strain_rate=200.0))
+    params = case_params(sp, broken_contact="rest_length")
+    a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
+    b = yade.run(yade.write(sp, lc, params, tmp_path / "yade"))
+    cols = ["step", "bond", "mode"]
+    assert len(a.breaks) > 50
+    assert b.breaks[cols].values.tolist() == a.breaks[cols].values.tolist()
+    np.testing.assert_array_equal(b.history["step"], a.history["step"])
+    fa, fb = a.history["axial_force_N"].to_numpy(), b.history["axial_force_N"].to_numpy()
+    peak = np.abs(fa).max()
+    diff = np.abs(fb - fa).max() / peak
+    print(f"\nrest_length lattice: max |F_yade - F_ref| / peak = {diff:.2e}")
+    assert diff < 1e-5
+    log = (tmp_path / "yade" / "log.txt").read_text()
+    kept, switches = map(int, re.search(r"(\d+) broken bonds push from their rest length; "
+                                        r"(\d+) switches", log).groups())
+    r, bd = sp.particles.radius, sp.bonds
+    rest = bd.rest_length < r[bd.i] + r[bd.j]
+    broken = a.breaks["bond"].to_numpy()
+    assert kept == rest[broken].sum() > 0
+    # a pair broken in compression starts on (one switch), in tension off (none)
+    on_at_break = (rest[broken] & (a.breaks["mode"].to_numpy() == "compression")).sum()
+    print(f"{kept} rest-length contacts, {on_at_break} on when they broke, {switches} kn switches")
+    assert switches > on_at_break
+    surface = dataclasses.replace(params, broken_contact="surface")
+    c = reference.run(reference.write(sp, lc, surface, tmp_path / "surface"), vtk=False)
+    n = min(len(c.history), len(a.history))
+    assert np.abs(c.history["axial_force_N"].to_numpy()[:n] - fa[:n]).max() > 1e-2 * peak

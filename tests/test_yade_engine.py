@@ -7,8 +7,11 @@ import pytest
 
 from geodem.engines import reference, yade
 from geodem.errors import RunFailed
+from geodem.geometry import Box
+from geodem.model import Bonds, Particles, Specimen
+from geodem.runtime.laws import contact_stiffness
 
-from .engine_cases import pair_case
+from .engine_cases import E, pair_case, params_for as case_params
 from .yade_support import lattice_specimen, needs_yade, params_for
 
 pytestmark = [pytest.mark.engine, needs_yade]
@@ -86,6 +89,119 @@ def test_single_bond_breaks_at_same_force(tmp_path, v, mode):
     pre = h_r["step"] < step
     np.testing.assert_allclose(h_y["axial_force_N"][pre], h_r["axial_force_N"][pre],
                                rtol=1e-9, atol=1e-9 * strength)
+
+
+def _both(tmp_path, sp, lc, params):
+    """The parsed results of the reference solver and of YADE on the same inputs."""
+    out = {}
+    for name, eng in (("reference", reference), ("yade", yade)):
+        rd = eng.write(sp, lc, params, tmp_path / name)
+        if name == "reference":
+            eng.run(rd, vtk=False)
+        else:
+            eng.run(rd)
+        out[name] = eng.parse(rd)
+    return out["reference"], out["yade"]
+
+
+def _same_breaks(a, b):
+    cols = ["step", "bond", "mode"]
+    assert a.breaks[cols].values.tolist() == b.breaks[cols].values.tolist()
+
+
+@pytest.mark.parametrize("broken_contact", ["surface", "rest_length"])
+@pytest.mark.parametrize("v", [0.5, -0.5])
+def test_broken_pair_contact_agrees(tmp_path, v, broken_contact):
+    """The IL0 pair (L < r_i + r_j) past its break: the contact that replaces the bond.
+
+    Every step is recorded. The row of step n + 1 holds the forces of step n;
+    the bond broke at the start of step ``brk``, and in both engines its pair
+    is a contact already in that step's forces: ``k_ij max(0, ref - d)`` with
+    ``ref = r_i + r_j`` (surface) or ``min(L, r_i + r_j)`` (rest_length).
+    Pulled: the rest-length contact is off at once (d > L), the surface one
+    pushes hard (d < r_i + r_j); pushed: the rest-length contact carries on
+    where the bond stopped, the surface one jumps.
+    """
+    sp, lc, params, k, L = pair_case(v)
+    params = dataclasses.replace(params, broken_contact=broken_contact)
+    lc = dataclasses.replace(lc, record_interval=1)
+    ref_res, y_res = _both(tmp_path, sp, lc, params)
+    _same_breaks(ref_res, y_res)
+    assert len(y_res.breaks) == 1
+    brk = int(y_res.breaks["step"][0])
+    h_r, h_y = ref_res.history, y_res.history
+    np.testing.assert_array_equal(h_y["step"], h_r["step"])
+    assert h_r["step"].iloc[-1] >= brk + 1             # the history goes past the break
+    strength = max(sp.bonds.f_tension[0], sp.bonds.f_compression[0])
+    np.testing.assert_allclose(h_y["axial_force_N"], h_r["axial_force_N"], rtol=1e-6,
+                               atol=1e-9 * strength)
+    rs = float(sp.particles.radius.sum())
+    d = L + v * brk * params.timestep_s                # the top particle moves at v
+    ref = min(L, rs) if broken_contact == "rest_length" else rs
+    expected = contact_stiffness(E, 0.5 * rs) * max(0.0, ref - d)
+    for h in (h_r, h_y):
+        f = h["axial_force_N"][h["step"] == brk + 1].iloc[0]
+        assert f == pytest.approx(expected, rel=1e-9, abs=1e-9 * strength)
+    if v > 0:
+        assert (expected == 0.0) == (broken_contact == "rest_length")
+
+
+def _chain_case(v, strength, interval, resolution, broken_contact, max_strain=0.005):
+    """Six IL0 particles in a line along z (radii 1 and 1.1 mm, L = 2.05 mm), the ends
+    moved as pair_case's; bond b has pair_case's strengths times ``strength[b]``."""
+    _, lc, _, _, _ = pair_case(v)
+    s = np.asarray(strength, float)
+    n = len(s) + 1
+    r = np.where(np.arange(n) % 2 == 0, 1e-3, 1.1e-3)
+    L = 2.05e-3
+    pos = np.zeros((n, 3))
+    pos[:, 2] = np.arange(n) * L
+    rij = 0.5 * (r[:-1] + r[1:])
+    area = np.pi * rij ** 2
+    bonds = Bonds(np.arange(n - 1), np.arange(1, n), np.full(n - 1, L), 0.5 * np.pi * E * rij,
+                  845e6 * area * s, 2600e6 * area * s, np.ones(n - 1, bool))
+    rm = r.max()
+    box = Box(lower_corner=(-rm,) * 3, size=(2 * rm, 2 * rm, (n - 1) * L + 2 * rm))
+    sp = Specimen(Particles(pos, r, 2650.0), bonds, box, {})
+    g0, g1 = lc.groups
+    lc = dataclasses.replace(
+        lc, groups=(dataclasses.replace(g0, particles=(0,)),
+                    dataclasses.replace(g1, particles=(n - 1,))),
+        measure=dataclasses.replace(lc.measure, length_m=(n - 1) * L),
+        stop=dataclasses.replace(lc.stop, rule="max_strain", max_strain=max_strain),
+        strain_rate_per_s=abs(v) / ((n - 1) * L))
+    params = case_params(sp, alpha=0.0, interval=interval, resolution=resolution,
+                         broken_contact=broken_contact)
+    return sp, lc, params
+
+
+@pytest.mark.parametrize("broken_contact", ["surface", "rest_length"])
+def test_worst_resolution_agrees(tmp_path, broken_contact):
+    """A chain pulled apart, checked every 50 steps: at the first check where bonds are
+    over strength, three are (bonds 1, 2, 3; bond 2 the weakest). "all" breaks the
+    three, "worst" only bond 2, after which the chain is unloaded and nothing else
+    breaks. YADE and the reference break the same bonds at the same steps and record
+    the same forces."""
+    strength = (1.0, 0.975, 0.96, 0.97, 1.0)
+    got = {}
+    for res in ("all", "worst"):
+        sp, lc, params = _chain_case(0.5, strength, 50, res, broken_contact)
+        ref_res, y_res = _both(tmp_path / res, sp, lc, params)
+        _same_breaks(ref_res, y_res)
+        h_r, h_y = ref_res.history, y_res.history
+        np.testing.assert_array_equal(h_y["step"], h_r["step"])
+        peak = np.abs(h_r["axial_force_N"]).max()
+        np.testing.assert_allclose(h_y["axial_force_N"], h_r["axial_force_N"], rtol=1e-6,
+                                   atol=1e-6 * peak)
+        got[res] = y_res.breaks
+    first = got["all"]["step"][0]
+    assert got["all"]["bond"][got["all"]["step"] == first].tolist() == [1, 2, 3]
+    assert got["worst"]["bond"].tolist() == [2] and got["worst"]["step"][0] == first
+    if broken_contact == "surface":
+        # the overlapping pairs left by the three breaks push their neighbours apart
+        assert len(got["all"]) == 5
+    else:
+        assert len(got["all"]) == 3
 
 
 def test_text_fields_do_not_execute(tmp_path):

@@ -21,8 +21,28 @@ Modelling choices (the reference solver's, so that both engines agree):
   ``F = k (L - d)``; ``normalAdhesion = 1e30`` so YADE never breaks it, the
   runtime's :class:`~geodem_runtime.breakage.BreakageEngine` does;
 - new contacts get ``FrictPhys`` with ``kn = avg(Y r_i, Y r_j)``, ``Y = pi/2 E``,
-  i.e. ``k = pi/2 E r_ij`` (Eq. 2, ``geodem_runtime.laws``); a broken bond
-  becomes such a contact;
+  i.e. ``k = pi/2 E r_ij`` (Eq. 2, ``geodem_runtime.laws``);
+- a broken bond becomes such a contact (``broken_contact = "surface"``, and
+  ``"rest_length"`` where ``L >= r_i + r_j``): its ``CohFrictPhys`` gets
+  ``cohesionBroken = True``, ``normalAdhesion = 0``, ``unp = 0``, ``kn = k_ij``,
+  so the law pushes with ``k_ij (r_i + r_j - d)`` and erases the interaction
+  once the spheres separate;
+- ``broken_contact = "rest_length"`` with ``L < r_i + r_j`` (IL0 pairs that
+  overlap): the reference pushes with ``k_ij max(0, L - d)``. YADE's law
+  cannot: with ``normalAdhesion = 0`` it would yield in tension and move
+  ``unp`` (the reference point would ratchet). So the interaction stays a
+  non-broken ``CohFrictPhys`` that never yields or breaks
+  (``normalAdhesion = 1e30``, ``unp = r_i + r_j - L``, i.e. ``F = kn (L - d)``,
+  marked ``fragile = False``), and the break hook switches ``kn`` between
+  ``k_ij`` (``d < L``) and 0 (``d >= L``, no tension) every step, on the
+  positions the law sees in that step (one ``positions()`` per step while such
+  pairs exist; only the pairs whose state changed are touched);
+- the break check runs at the start of a step (``PyRunner`` first among the
+  engines) on the positions after the previous step, as in the reference
+  solver, and a bond broken there is already a contact in that step's forces
+  (the reference breaks, then computes the contacts); ``progressive.count``
+  and ``break_check.resolution`` are the runtime's
+  :class:`~geodem_runtime.breakage.BreakageEngine`'s;
 - Cundall local damping is ``NewtonIntegrator.damping`` (the reference solver
   copies it); the time step is ``params.timestep_s``.
 """
@@ -67,6 +87,13 @@ class YadeBackend(loop.Backend):
         self.breakage = BreakageEngine.from_inputs(spec, params)
         r, bi, bj = self.radius, self.breakage.bi, self.breakage.bj
         self.k_contact = contact_stiffness(self.E, 0.5 * (r[bi] + r[bj]))
+        # Broken bonds that push from their rest length (module docstring),
+        # and whether their kn is on now.
+        self.keeps_rest = (np.asarray(self.breakage.rest < r[bi] + r[bj])
+                           & (params.broken_contact == "rest_length"))
+        self.rest_bonds = np.zeros(0, np.int64)
+        self.rest_on = np.zeros(0, bool)
+        self.n_toggles = 0          # kn switches of rest-length contacts (for checks)
         self.groups = {g.name: np.asarray(g.particles, np.int64) for g in lc.groups}
         glued = np.zeros(self.n, bool)
         for ids in self.groups.values():
@@ -227,23 +254,58 @@ class YadeBackend(loop.Backend):
 
     # -- breaking ----------------------------------------------------------
     def break_hook(self):
-        """PyRunner body: run the check when due, turn broken bonds into contacts."""
+        """PyRunner body, first in every step: the check when due, broken bonds into
+        contacts, and the rest-length contacts' kn for this step's positions."""
         step = O.iter
         eng = self.breakage
-        if not eng.due(step):
+        due = eng.due(step)
+        if not due and not len(self.rest_bonds):
             return
-        bonds, modes = eng.check(step, self.positions())
-        for b, m in zip(bonds, modes):
-            ph = O.interactions[int(eng.bi[b]), int(eng.bj[b])].phys
-            # As a contact: repulsive only, k = Y r_ij, erased by the law
-            # once the spheres separate.
-            ph.cohesionBroken = True
-            ph.normalAdhesion = 0.0
-            ph.shearAdhesion = 0.0
-            ph.unp = 0.0
-            ph.unpMax = 0.0
-            ph.kn = float(self.k_contact[b])
-            self._breaks.append((int(b), step, int(m)))
+        pos = self.positions()
+        if due:
+            bonds, modes = eng.check(step, pos)
+            for b, m in zip(bonds, modes):
+                self._to_contact(int(b))
+                self._breaks.append((int(b), step, int(m)))
+            kept = bonds[self.keeps_rest[bonds]]
+            if len(kept):
+                self.rest_bonds = np.concatenate([self.rest_bonds, kept])
+                self.rest_on = np.concatenate([self.rest_on, np.zeros(len(kept), bool)])
+        if len(self.rest_bonds):
+            self._switch_rest_contacts(pos)
+
+    def _to_contact(self, b):
+        eng = self.breakage
+        ph = O.interactions[int(eng.bi[b]), int(eng.bj[b])].phys
+        if self.keeps_rest[b]:
+            # Still the bond's CohFrictPhys (unp = r_i + r_j - L, adhesion
+            # 1e30), now with the contact's stiffness, switched on by
+            # _switch_rest_contacts while d < L.
+            ph.fragile = False
+            ph.kn = 0.0
+            return
+        # As a contact: repulsive only, k = Y r_ij, erased by the law once
+        # the spheres separate.
+        ph.cohesionBroken = True
+        ph.normalAdhesion = 0.0
+        ph.shearAdhesion = 0.0
+        ph.unp = 0.0
+        ph.unpMax = 0.0
+        ph.kn = float(self.k_contact[b])
+
+    def _switch_rest_contacts(self, pos):
+        """kn = k_ij where d < L, 0 elsewhere, for the rest-length contacts (vectorised;
+        only the pairs whose state changed are touched)."""
+        eng = self.breakage
+        rb = self.rest_bonds
+        i, j = eng.bi[rb], eng.bj[rb]
+        d = np.sqrt(((pos[j] - pos[i]) ** 2).sum(axis=1))
+        on = d < eng.rest[rb]
+        for q in np.nonzero(on != self.rest_on)[0]:
+            O.interactions[int(i[q]), int(j[q])].phys.kn = \
+                float(self.k_contact[rb[q]]) if on[q] else 0.0
+        self.n_toggles += int((on != self.rest_on).sum())
+        self.rest_on = on
 
 
 def main(run_dir):
@@ -266,6 +328,9 @@ def main(run_dir):
         print(f"geodem_yade: UNSTABLE step={exc.step}: {exc}", file=sys.stderr, flush=True)
         return loop.EXIT_UNSTABLE
     run.finish()
+    if backend.keeps_rest.any():
+        print(f"geodem_yade: {len(backend.rest_bonds)} broken bonds push from their rest "
+              f"length; {backend.n_toggles} switches of their kn", flush=True)
     return loop.EXIT_OK
 
 
@@ -273,11 +338,12 @@ def bond_network():
     """Arrays (i, j, kn, rest_length) of the intact bonds now in YADE (for checks).
 
     The rest length is read back from the law's own state: ``L = r_i + r_j - unp``.
+    Rest-length contacts of broken bonds (``fragile = False``) are not bonds.
     """
     rows = []
     for I in O.interactions:
         ph = I.phys
-        if type(ph).__name__ != "CohFrictPhys" or ph.cohesionBroken:
+        if type(ph).__name__ != "CohFrictPhys" or ph.cohesionBroken or not ph.fragile:
             continue
         i, j = sorted((I.id1, I.id2))
         ri, rj = O.bodies[i].shape.radius, O.bodies[j].shape.radius
