@@ -18,7 +18,8 @@ define the model under test, by default today's model):
 
     python benchmarks/failure_process.py                     # all, 3 seeds, 2 at a time
     python benchmarks/failure_process.py --only current rest_length --seeds 1 2 3
-    python benchmarks/failure_process.py --base breakage.broken_contact=rest_length
+    python benchmarks/failure_process.py --base breakage.broken_contact=surface \
+        --specimens runs/failure_process --out runs/failure_process_surface
 
 A finished run directory (``--out/<candidate>/seed<k>`` with status.json and
 the same scene) is reused, so an interrupted study resumes where it stopped.
@@ -86,9 +87,13 @@ def run_one(name, seed, args):
     out = Path(args.out) / name / f"seed{seed}"
     sets = [f"run.seed={seed}", "test.stop=max_strain", f"test.max_strain={args.max_strain}",
             "test.vtk_strains=[]", f"solver.threads=1"] + list(args.base) + overrides
-    if reuse is not None:
-        sets.append(f"specimen.source={Path(args.out).resolve() / 'current' / f'seed{seed}'}"
-                    "/specimen.npz")
+    own = Path(args.specimens or "") / name / f"seed{seed}" / "specimen.npz"
+    if args.specimens and reuse != "rebond" and own.is_file():
+        # The same candidate's bonded specimen from another study.
+        sets.append(f"specimen.source={own.resolve()}")
+    elif reuse is not None:
+        home = Path(args.specimens or args.out).resolve() / "current" / f"seed{seed}"
+        sets.append(f"specimen.source={home}/specimen.npz")
         if reuse == "rebond":
             sets.append("specimen.rebond=true")
     cmd = [sys.executable, "-m", "geodem", "run", str(SCENE), "-o", str(out), "--quiet"] \
@@ -211,6 +216,8 @@ def main(argv=None):
                     help="section.key=value overrides that define the model under test")
     ap.add_argument("--max-strain", type=float, default=0.012)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--specimens", help="a finished study's --out: reuse its specimens "
+                                        "(each candidate's own, else its current/seedK)")
     ap.add_argument("--force", action="store_true", help="run again even if finished")
     ap.add_argument("--out", default="runs/failure_process")
     ap.add_argument("--json", default=str(ROOT / "benchmarks/results/failure_process.json"))
@@ -219,8 +226,8 @@ def main(argv=None):
     names = list(args.only)
     rows = []
     # The runs that build the seeds' specimens come first: the others reuse them.
-    first = [("current", s) for s in args.seeds
-             if any(CANDIDATES[n][2] for n in names) or "current" in names]
+    first = [("current", s) for s in args.seeds if "current" in names or (
+        not args.specimens and any(CANDIDATES[n][2] for n in names))]
     rest = [(n, s) for n in names for s in args.seeds if n != "current"]
     with cf.ThreadPoolExecutor(args.jobs) as pool:
         for batch in (first, rest):

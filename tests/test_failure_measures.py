@@ -207,6 +207,20 @@ def test_fractions_arrest_and_localisation_of_a_synthetic_run(kind, sign):
     assert at80["band_1d"]["excess"] > final["band_1d"]["excess"] > 0
 
 
+def test_the_first_tenth_is_the_process_zone_before_the_debris():
+    """localisation["first"]: the first 10 % of the breakable bonds to break (here 20 of 200,
+    all in the band), localised where the whole set is diluted by the later uniform breaks."""
+    h, pts, metrics, _ = synthetic_run()
+    f = failure_measures(h, pts, metrics, 2, D, 200, **FAST)
+    first, final = f["localisation"]["first"]["band_2d"], f["localisation"]["final"]["band_2d"]
+    assert first["n_points"] == 20 and first["fraction"] == 1.0
+    assert first["inclination_deg"] == pytest.approx(45.0, abs=5.0)
+    assert first["excess"] > final["excess"] + 0.2
+    # fewer breaks than a tenth of the bonds: no first set
+    assert failure_measures(h, pts[:15], metrics, 2, D, 200, **FAST)["localisation"][
+        "first"] is None
+
+
 def test_break_steps_select_the_breaks_up_to_the_80_percent_row():
     h, pts, metrics, (e, s, ip, k80) = synthetic_run()
     steps = np.r_[np.full(60, h["step"][k80]), np.full(90, h["step"].iloc[-1])]
