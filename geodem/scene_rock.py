@@ -105,10 +105,14 @@ class ProgressiveSection:
 @dataclass(frozen=True)
 class BreakageSection:
     """How a bond breaks and what it leaves (not part of the specimen: no rebuild)."""
-    broken_contact: str = param("surface", "the contact that replaces a broken bond pushes "
-                                           "from the sphere surfaces (surface) or from "
-                                           "min(L, r_i + r_j) (rest_length: an IL0 pair stays "
-                                           "relaxed)", choices=("surface", "rest_length"))
+    # benchmarks/failure_process.py (README, "The failure process"): with
+    # "surface" every broken IL0 bond of the examples pushes with k delta_0,
+    # about a bond's tensile strength, and the UCS specimen disintegrates.
+    broken_contact: str = param("rest_length", "the contact that replaces a broken bond pushes "
+                                               "from min(L, r_i + r_j) (rest_length: an IL0 "
+                                               "pair stays as relaxed as its bond was) or from "
+                                               "the sphere surfaces (surface)",
+                                choices=("rest_length", "surface"))
     resolution: str = param("all", "bonds over strength at one check: all break (counts of "
                                    "the step's start); cascade: re-checked with the new counts "
                                    "at the same positions; worst: only the most overloaded; "

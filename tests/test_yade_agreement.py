@@ -126,7 +126,8 @@ def test_lattice_tension_agrees(tmp_path):
 
 def test_granite_ucs_agrees(tmp_path):
     # The example at its own loading rate, shrunk to ~500 particles.
-    sp, lc, params = _example("granite_ucs.toml", ["packing.n_particles=500"])
+    sp, lc, params = _example("granite_ucs.toml", ["packing.n_particles=500",
+                                                       "test.stop=stress_drop"])
     assert 400 <= len(sp.particles) <= 600
     cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
     _assert(cmp, spread)
