@@ -231,3 +231,17 @@ def test_compare_warns_about_other_specimens_and_runs_without_a_result():
     assert comparison_warnings(a, same) == []
     w = comparison_warnings(a, other)
     assert len(w) == 2 and "different specimens" in w[0] and "B has no result" in w[1]
+
+
+def test_crack_initiation_reached_after_the_peak_is_the_peak():
+    """Bonds that reach the crack-initiation count only on the (quasi-static) falling branch
+    started cracking as the failure: crack initiation is the peak, not a lower post-peak row."""
+    e = np.linspace(0, 0.004, 401)
+    s = np.where(e <= 0.003, E * e, E * 0.003 * (1.0 - 40.0 * (e - 0.003)))
+    s[-20:] = 0.1 * E * 0.003                  # the drop that makes it a failure
+    ke = 1e-5 * VOLUME * 0.5 * E * np.minimum(e, 0.003) ** 2
+    br = np.where(e > 0.0032, 50, 0)           # 5 % of 1000 bonds, 0.02 % past the peak
+    m = stress_strain_metrics(history(e, s, ke, br), "uniaxial_compression", SETTINGS, 1000,
+                              VOLUME)
+    assert m["status"] == "ok" and m["peak_stress_Pa"] == pytest.approx(E * 0.003)
+    assert m["crack_initiation_stress_Pa"] == m["peak_stress_Pa"]

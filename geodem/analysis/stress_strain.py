@@ -82,7 +82,8 @@ How each number is measured
   ``crack_initiation_fraction`` (default 0.5 %) of the specimen's breakable
   bonds (at least one bond): the onset of sustained cracking rather than the
   first isolated break. Where that row is dynamic (cracking starts as the
-  collapse), the stress of the last quasi-static row before it.
+  collapse), the stress of the last quasi-static row before it; where it
+  comes after the peak, the peak (a falling-branch stress is no initiation).
 - **Break counts** at the end of the run and at the peak (bonds broken
   while settling, ``bonds_broken_before_loading``, included), and the
   fraction of compressive breaks among all breaks (``compression_break_fraction``, end
@@ -212,10 +213,12 @@ def _quasi_static(ratio, s, sel, ip, s_base, span, loading, limit):
             "ok": bool(math.isfinite(q) and q <= limit)}
 
 
-def _crack_initiation(s, calm, loading, need):
+def _crack_initiation(s, calm, loading, need, ip):
     if loading[-1] < need:
         return math.nan
-    k = int(np.argmax(loading >= need))
+    # Cracking that reaches the threshold only after the peak started as
+    # the collapse: crack initiation is the peak, never a falling-branch row.
+    k = min(int(np.argmax(loading >= need)), ip)
     before = calm[calm <= k]
     return float(s[before[-1]]) if len(before) else math.nan
 
@@ -334,7 +337,7 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         "max_stress_Pa": peak,
         "peak_strain": e_peak if failed else None,
         "breakage_strain": float(e_peak + c / E) if failed and ok and not travel else None,
-        "crack_initiation_stress_Pa": _num(_crack_initiation(s, calm, loading, need))
+        "crack_initiation_stress_Pa": _num(_crack_initiation(s, calm, loading, need, ip))
         if failed else None,
         "poisson_ratio": None if travel else nu,
         "quasi_static": quasi,
