@@ -193,6 +193,15 @@ def _notify(message):
     print(f"geodem: {message}", file=sys.stderr)
 
 
+def _log_interrupt(run_dir):
+    """End log.txt with the interrupt, so that the log says why the run is unfinished."""
+    log = Path(run_dir) / "log.txt"
+    if log.is_file():
+        sep = "" if log.read_bytes().endswith(b"\n") else "\n"
+        with open(log, "a") as fh:
+            fh.write(f"{sep}interrupted (Ctrl-C / SIGINT): unfinished, no result.json\n")
+
+
 def cmd_run(args):
     import json as _json
 
@@ -211,6 +220,7 @@ def cmd_run(args):
         res, m = run_scene(scene, Path(args.scene).resolve().parent, out, args.engine,
                            progress=not args.quiet, notify=notify)
     except KeyboardInterrupt:
+        _log_interrupt(out)
         print(f"geodem: interrupted; {out} keeps what was written so far (unfinished: no "
               "result.json)", file=sys.stderr)
         return 130

@@ -120,6 +120,25 @@ def test_a_killed_run_keeps_its_log(tmp_path, small_rock_scene):
     assert not (rd / "result.json").exists()
 
 
+def test_ctrl_c_ends_the_log_with_the_interrupt(tmp_path, small_rock_scene):
+    """A Ctrl-C'd run exits with 130, keeps its history and says so at the end of log.txt."""
+    rd = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
+                             "-o", str(rd), "--quiet", "--set", "test.strain_rate=1"],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        _wait_for(rd / "history.csv")
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == 130 and "interrupted" in err
+    assert (rd / "log.txt").read_text().splitlines()[-1].startswith("interrupted")
+    assert (rd / "history.csv").exists() and not (rd / "result.json").exists()
+
+
 def _children(pid):
     try:
         with open(f"/proc/{pid}/task/{pid}/children") as fh:

@@ -123,6 +123,8 @@ def finish_executed(run_dir, before_result=None):
     The engine is the one status.json names; returns the Result.
     """
     from . import get_engine
+    # An older geodem's run directory: say its schema, not "no status.json".
+    base._contract(base.contract.read_inputs, str(run_dir))
     status = base.read_status(run_dir)
     engine = get_engine(status.engine)
     engine.read(run_dir)
