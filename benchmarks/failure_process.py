@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""How does the granite UCS fail? The candidate causes of issue 10, one at a time, over seeds.
+"""How does the granite UCS fail? Candidate readings of the model, one at a time, over seeds.
 
 Runs ``examples/granite_ucs.toml`` (1000 particles, IL0, clusters, alpha =
 1.5, b = 4) to ``--max-strain`` (the post-peak curve, ``test.stop =
@@ -14,7 +14,9 @@ and E. It draws ``benchmarks/failure_process.png`` (the curves of the first
 seed with the break rate) and writes ``benchmarks/results/failure_process.json``.
 
 Each candidate changes one thing against ``--base`` (the overrides that
-define the model under test, by default today's model):
+define the model under test, by default the scene's defaults; the study
+of the model before ``breakage.broken_contact = rest_length`` became the
+default is ``--base breakage.broken_contact=surface``):
 
     python benchmarks/failure_process.py                     # all, 3 seeds, 2 at a time
     python benchmarks/failure_process.py --only current rest_length --seeds 1 2 3
@@ -45,7 +47,7 @@ SCENE = ROOT / "examples" / "granite_ucs.toml"
 #: "same" = the bonded specimen as is, "rebond" = its packing bonded again,
 #: None = a specimen of its own).
 CANDIDATES = {
-    "current": ("the model as built", [], None),
+    "current": ("the scene's defaults (and --base)", [], None),
     "rest_length": ("a broken bond's contact pushes from min(L, r_i + r_j)",
                     ["breakage.broken_contact=rest_length"], "same"),
     "surface": ("a broken bond's contact pushes from the sphere surfaces",
@@ -71,7 +73,7 @@ CANDIDATES = {
     "n4000": ("4000 particles (same particle size, box scaled by 4^(1/3))",
               ["packing.n_particles=4000", "packing.size=[0.015874,0.015874,0.031748]"], None),
 }
-DEFAULT = [k for k in CANDIDATES if k not in ("n4000", "surface")]
+DEFAULT = [k for k in CANDIDATES if k not in ("n4000", "rest_length")]
 
 
 def _sets(items):
@@ -169,7 +171,7 @@ def aggregate(rows):
         for k in KEYS:
             v = np.array([r[k] for r in rs if r.get(k) is not None], float)
             entry[k] = None if len(v) == 0 else {
-                "mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+                "mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else None,
                 "n": int(len(v))}
         table[name] = entry
     return table
@@ -199,7 +201,8 @@ def plot(rows, path):
         ax2.plot(e, np.convolve(rate, np.ones(k) / k, mode="same") / 100, lw=0.8)
     ax.set_ylabel("axial stress [MPa]")
     ax.legend(fontsize=7, ncol=2)
-    ax.set_title(f"granite UCS, 1000 particles, seed {min(r['seed'] for r in first.values())}")
+    n = base.parse_run_dir(next(iter(first.values()))["run_dir"]).specimen().particles.pos.shape[0]
+    ax.set_title(f"granite UCS, {n} particles, seed {min(r['seed'] for r in first.values())}")
     ax2.set_xlabel("axial strain [%]")
     ax2.set_ylabel("bonds broken per 0.01 % strain")
     ax2.set_yscale("symlog", linthresh=1)
@@ -209,19 +212,29 @@ def plot(rows, path):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="+", default=DEFAULT, choices=list(CANDIDATES))
-    ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="candidates:\n" + "\n".join(f"  {k:19s} {v[0]}" for k, v in CANDIDATES.items()))
+    ap.add_argument("--only", nargs="+", default=DEFAULT, choices=list(CANDIDATES),
+                    metavar="CANDIDATE", help="candidates to run (default: all but "
+                    "n4000 and rest_length, today's default; see below)")
+    ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3],
+                    help="run.seed values (default 1 2 3)")
     ap.add_argument("--base", nargs="*", default=[],
                     help="section.key=value overrides that define the model under test")
-    ap.add_argument("--max-strain", type=float, default=0.012)
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--max-strain", type=float, default=0.012,
+                    help="strain every run loads to (default 0.012)")
+    ap.add_argument("--jobs", type=int, default=2,
+                    help="runs at a time, one thread each (default 2)")
     ap.add_argument("--specimens", help="a finished study's --out: reuse its specimens "
                                         "(each candidate's own, else its current/seedK)")
     ap.add_argument("--force", action="store_true", help="run again even if finished")
-    ap.add_argument("--out", default="runs/failure_process")
-    ap.add_argument("--json", default=str(ROOT / "benchmarks/results/failure_process.json"))
-    ap.add_argument("--plot", default=str(ROOT / "benchmarks/failure_process.png"))
+    ap.add_argument("--out", default="runs/failure_process",
+                    help="run directories (default runs/failure_process)")
+    ap.add_argument("--json", default=str(ROOT / "benchmarks/results/failure_process.json"),
+                    help="the table (default: the repository's benchmarks/results/)")
+    ap.add_argument("--plot", default=str(ROOT / "benchmarks/failure_process.png"),
+                    help="the curves (default: the repository's benchmarks/)")
     args = ap.parse_args(argv)
     names = list(args.only)
     rows = []
