@@ -177,37 +177,50 @@ def aggregate(rows):
     return table
 
 
-def plot(rows, path):
-    """Stress-strain curves (first seed of each candidate) with the break rate below."""
+def plot(rows, path, before=None):
+    """Stress-strain curves with the break rate below, one column per seed (up to three).
+
+    ``before``: a study's --out whose ``current`` runs are drawn too, dashed,
+    as "before" (the model a change is measured against). The stress axis
+    stops at 1.3 x the largest quasi-static peak: a collapse's impact spike
+    would squash the curves.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from geodem.engines import base
-    first = {}
-    for r in rows:
-        if "error" not in r and (r["candidate"] not in first
-                                 or r["seed"] < first[r["candidate"]]["seed"]):
-            first[r["candidate"]] = r
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8, 8), sharex=True,
-                                  gridspec_kw={"height_ratios": [2, 1]})
-    for name, r in first.items():
-        h = base.parse_run_dir(r["run_dir"]).history
-        e = h["axial_strain"].to_numpy() * 100
-        ax.plot(e, h["axial_stress_Pa"].to_numpy() / 1e6, lw=1, label=name)
-        nb = (h["bonds_broken_tension"] + h["bonds_broken_compression"]).to_numpy()
-        de = np.diff(e, prepend=e[0])
-        rate = np.where(de > 0, np.diff(nb, prepend=nb[0]) / np.maximum(de, 1e-12), 0.0)
-        k = 5
-        ax2.plot(e, np.convolve(rate, np.ones(k) / k, mode="same") / 100, lw=0.8)
-    ax.set_ylabel("axial stress [MPa]")
-    ax.legend(fontsize=7, ncol=2)
-    n = base.parse_run_dir(next(iter(first.values()))["run_dir"]).specimen().particles.pos.shape[0]
-    ax.set_title(f"granite UCS, {n} particles, seed {min(r['seed'] for r in first.values())}")
-    ax2.set_xlabel("axial strain [%]")
-    ax2.set_ylabel("bonds broken per 0.01 % strain")
-    ax2.set_yscale("symlog", linthresh=1)
+    ok = [r for r in rows if "error" not in r]
+    seeds = sorted({r["seed"] for r in ok})[:3]
+    if not seeds:
+        return
+    fig, axes = plt.subplots(2, len(seeds), figsize=(5 * len(seeds), 7), sharex=True,
+                             squeeze=False, gridspec_kw={"height_ratios": [2, 1]})
+    top = max((r["peak_MPa"] or r["max_MPa"] or 0.0) for r in ok)
+    n = base.parse_run_dir(ok[0]["run_dir"]).specimen().particles.pos.shape[0]
+    for col, seed in enumerate(seeds):
+        ax, ax2 = axes[0, col], axes[1, col]
+        curves = [(r["candidate"], r["run_dir"], "-") for r in ok if r["seed"] == seed]
+        if before and (Path(before) / "current" / f"seed{seed}" / "status.json").exists():
+            curves.append(("before", str(Path(before) / "current" / f"seed{seed}"), "--"))
+        for name, run_dir, style in curves:
+            h = base.parse_run_dir(run_dir).history
+            e = h["axial_strain"].to_numpy() * 100
+            ax.plot(e, h["axial_stress_Pa"].to_numpy() / 1e6, style, lw=1, label=name)
+            nb = (h["bonds_broken_tension"] + h["bonds_broken_compression"]).to_numpy()
+            de = np.diff(e, prepend=e[0])
+            rate = np.where(de > 0, np.diff(nb, prepend=nb[0]) / np.maximum(de, 1e-12), 0.0)
+            k = 5
+            ax2.plot(e, np.convolve(rate, np.ones(k) / k, mode="same") / 100, style, lw=0.8)
+        ax.set_ylim(-5, 1.3 * top)
+        ax.set_title(f"granite UCS, {n} particles, seed {seed}")
+        ax2.set_xlabel("axial strain [%]")
+        ax2.set_yscale("symlog", linthresh=1)
+        ax2.set_ylim(bottom=0)
+    axes[0, 0].set_ylabel("axial stress [MPa]")
+    axes[1, 0].set_ylabel("bonds broken per 0.01 % strain")
+    axes[0, 0].legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
@@ -228,6 +241,8 @@ def main(argv=None):
                     help="runs at a time, one thread each (default 2)")
     ap.add_argument("--specimens", help="a finished study's --out: reuse its specimens "
                                         "(each candidate's own, else its current/seedK)")
+    ap.add_argument("--before", help="a study's --out whose current runs the plot draws "
+                                     "too, dashed")
     ap.add_argument("--force", action="store_true", help="run again even if finished")
     ap.add_argument("--out", default="runs/failure_process",
                     help="run directories (default runs/failure_process)")
@@ -259,7 +274,7 @@ def main(argv=None):
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(out, indent=1))
     if args.plot:
-        plot(rows, args.plot)
+        plot(rows, args.plot, args.before)
     print(json.dumps(out["candidates"], indent=1))
 
 
