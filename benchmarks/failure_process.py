@@ -23,8 +23,8 @@ default is ``--base breakage.broken_contact=surface``):
     python benchmarks/failure_process.py --base breakage.broken_contact=surface \
         --specimens runs/failure_process --out runs/failure_process_surface
 
-A finished run directory (``--out/<candidate>/seed<k>`` with status.json and
-the same scene) is reused, so an interrupted study resumes where it stopped.
+A finished run directory (``--out/<candidate>/seed<k>`` with status.json,
+the same command and the same resolved scene) is reused, so an interrupted study resumes where it stopped.
 Candidates that keep the packing reuse the packing of the ``current`` run of
 the same seed (``specimen.source``; ``rebond`` where the bonds change).
 """
@@ -101,15 +101,18 @@ def run_one(name, seed, args):
     cmd = [sys.executable, "-m", "geodem", "run", str(SCENE), "-o", str(out), "--quiet"] \
         + _sets(sets)
     marker = out / "study_command.json"
+    # The resolved scene, not only the command: a changed default reruns.
+    from geodem.scene import dump_scene, load_scene, parse_set
+    stamp = {"command": cmd[3:], "scene": dump_scene(load_scene(SCENE, parse_set(sets)))}
     done = (out / "status.json").exists() and marker.exists() \
-        and json.loads(marker.read_text()) == cmd[3:]
+        and json.loads(marker.read_text()) == stamp
     if not done or args.force:
         out.mkdir(parents=True, exist_ok=True)
         env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
         p = subprocess.run(cmd, capture_output=True, text=True, env=env)
         if not (out / "status.json").exists():
             return {"candidate": name, "seed": seed, "error": (p.stderr or p.stdout)[-400:]}
-        marker.write_text(json.dumps(cmd[3:]))
+        marker.write_text(json.dumps(stamp))
     return summarise(name, seed, out)
 
 
