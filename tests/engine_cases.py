@@ -55,3 +55,20 @@ def pair_case(v, alpha=0.0, names=("bottom", "top")):
                                     vtk_strains=()),
         record_interval=10, settle_steps=0, strain_rate_per_s=abs(v) / L)
     return sp, lc, params_for(sp, alpha=alpha), k, L
+
+
+def numpy_breakage(bonds, radius, alpha, variant="product", count="all", resolution="all",
+                   interval=1):
+    """The runtime's BreakageEngine as YADE builds it (from specimen arrays and Params parts)."""
+    from types import SimpleNamespace
+
+    from geodem.runtime.breakage import BreakageEngine
+    spec = {"bond_i": bonds.i, "bond_j": bonds.j, "bond_rest_length": bonds.rest_length,
+            "bond_stiffness": bonds.stiffness, "bond_f_tension": bonds.f_tension,
+            "bond_f_compression": bonds.f_compression, "bond_breakable": bonds.breakable,
+            "radius": radius}
+    params = SimpleNamespace(
+        progressive=C.Progressive(alpha=alpha, b=4.0, variant=variant, count=count),
+        break_check=C.BreakCheck(mode="every", interval=interval, near_fraction=0.9,
+                                 resolution=resolution))
+    return BreakageEngine.from_inputs(spec, params)

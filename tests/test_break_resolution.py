@@ -16,16 +16,15 @@ bond carries exactly the same force and overloads compare exactly.
   chain recoils and the other overloaded bonds unload before the next check,
   so "worst" breaks fewer bonds in total than "all".
 """
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from geodem.model import Bonds
-from geodem.runtime import contract as C
-from geodem.runtime.breakage import BreakageEngine
 from geodem.solver import forces
 from geodem.solver.simulation import Simulation
+
+from .engine_cases import numpy_breakage
 
 E = 3.5e11
 R = 2.0 ** -10                 # radius [m] (~1 mm), exact in binary
@@ -60,15 +59,8 @@ def _engines(pos, radius, bonds, resolution, alpha=0.0, count="all", interval=1)
     sim = Simulation(pos, radius, 2650.0, E, bonds=bonds, damping="local", local_damping=0.7,
                      progressive=(alpha, 4.0, "product"), threads=1, bond_count=count,
                      break_resolution=resolution, break_check_interval=interval)
-    spec = {"bond_i": bonds.i, "bond_j": bonds.j, "bond_rest_length": bonds.rest_length,
-            "bond_stiffness": bonds.stiffness, "bond_f_tension": bonds.f_tension,
-            "bond_f_compression": bonds.f_compression, "bond_breakable": bonds.breakable,
-            "radius": radius}
-    params = SimpleNamespace(
-        progressive=C.Progressive(alpha=alpha, b=4.0, variant="product", count=count),
-        break_check=C.BreakCheck(mode="every", interval=interval, near_fraction=0.9,
-                                 resolution=resolution))
-    return sim, BreakageEngine.from_inputs(spec, params)
+    return sim, numpy_breakage(bonds, radius, alpha, count=count, resolution=resolution,
+                               interval=interval)
 
 
 def _static_checks(u, resolution, checks, alpha=0.0, count="all", cluster_at=None):

@@ -8,14 +8,14 @@ reference solver one step at a time and feed the positions it checked to
 YADE builds it); every step both must break the same bonds, in the same
 order, with the same modes. No YADE needed.
 """
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from geodem.model import Bonds
 from geodem.runtime import contract as C
-from geodem.runtime.breakage import BreakageEngine
+
+from .engine_cases import numpy_breakage
 
 
 def _network(seed, n_side=5):
@@ -51,15 +51,7 @@ def test_numpy_engine_breaks_what_the_kernel_breaks(alpha, variant, seed, resolu
     sim = Simulation(pos, radius, 2650.0, 3.5e11, bonds=bonds, damping="local",
                      local_damping=0.7, progressive=(alpha, 4.0, variant), threads=1,
                      bond_count=count, break_resolution=resolution)
-    spec = {"bond_i": bonds.i, "bond_j": bonds.j, "bond_rest_length": bonds.rest_length,
-            "bond_stiffness": bonds.stiffness, "bond_f_tension": bonds.f_tension,
-            "bond_f_compression": bonds.f_compression, "bond_breakable": bonds.breakable,
-            "radius": radius}
-    params = SimpleNamespace(
-        progressive=C.Progressive(alpha=alpha, b=4.0, variant=variant, count=count),
-        break_check=C.BreakCheck(mode="every", interval=1, near_fraction=0.9,
-                                 resolution=resolution))
-    eng = BreakageEngine.from_inputs(spec, params)
+    eng = numpy_breakage(bonds, radius, alpha, variant, count, resolution)
     assert (eng.count, eng.resolution) == (count, resolution)
     np.testing.assert_array_equal(eng.n0, sim.n_bonds0)
     total = 0

@@ -66,14 +66,7 @@ def test_bond_network_equals_specimen(tmp_path, rest_length):
 @pytest.mark.parametrize("v,mode", [(0.5, "tension"), (-0.5, "compression")])
 def test_single_bond_breaks_at_same_force(tmp_path, v, mode):
     sp, lc, params, k, L = pair_case(v)
-    out = {}
-    for name, eng in (("reference", reference), ("yade", yade)):
-        rd = eng.write(sp, lc, params, tmp_path / name)
-        if name == "reference":
-            eng.run(rd, vtk=False)
-        else:
-            eng.run(rd)
-        out[name] = eng.parse(rd)
+    out = dict(zip(("reference", "yade"), _both(tmp_path, sp, lc, params)))
     br_ref, br_y = out["reference"].breaks, out["yade"].breaks
     assert len(br_ref) == len(br_y) == 1
     assert br_ref["mode"][0] == br_y["mode"][0] == mode
