@@ -154,3 +154,20 @@ def test_a_missing_metric_is_an_error_not_a_blank():
     del m["tensile_strength_Pa"]
     with pytest.raises(KeyError):
         paper_rows(m)
+
+
+def test_the_table_says_how_the_specimen_failed():
+    """The failure block's crack initiation over the peak (beside the paper's 0.4 for a UCS),
+    the broken fraction and the band excess end the table; a run without it has no such rows."""
+    from geodem.report.paper import failure_rows
+    band = {"band_2d": {"excess": 0.21}}
+    m = {"kind": "uniaxial_compression", "failure": {
+        "crack_initiation_over_peak": 0.9, "broken_fraction_final": 0.43,
+        "localisation": {"final": band}}}
+    rows = {label: (ours, ref) for label, ours, ref in failure_rows(m)}
+    assert rows["crack initiation / peak"] == (0.9, 0.4)
+    assert rows["bonds broken at the end [%]"] == (43.0, None)
+    assert rows["damage band excess"] == (0.21, None)
+    m["kind"] = "direct_tension"
+    assert failure_rows(m)[0][2] is None
+    assert failure_rows({"kind": "uniaxial_compression", "failure": None}) == []

@@ -22,7 +22,22 @@ def paper_rows(metrics):
         ref = None if row.paper is None else paper_value(row.paper).value
         rows.append((row.label, None if v is None else v * row.scale,
                      None if ref is None else ref * row.scale))
-    return rows
+    return rows + failure_rows(metrics)
+
+
+def failure_rows(metrics):
+    """(label, ours, paper) rows of how the specimen failed (result.json's ``failure``)."""
+    f = metrics.get("failure")
+    if not f:
+        return []
+    # s_ci = 0.4 C0 + s_3 (section 3.2.2): 0.4 of the peak where s_3 = 0.
+    ci_ref = paper_value("triaxial.crack_initiation_deviator_over_ucs").value \
+        if metrics["kind"] == "uniaxial_compression" else None
+    final = (f["localisation"]["final"] or {}).get("band_2d") or {}
+    broken = f["broken_fraction_final"]
+    return [("crack initiation / peak", f["crack_initiation_over_peak"], ci_ref),
+            ("bonds broken at the end [%]", None if broken is None else 100 * broken, None),
+            ("damage band excess", final.get("excess"), None)]
 
 
 #: The material the paper's reported values belong to (sections 3.1-3.3).
