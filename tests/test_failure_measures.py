@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from geodem.analysis.failure import (break_rate, failure_measures, first_arrest,
-                                     hemisphere_directions, localisation, nice_bin_width)
+from geodem.analysis.failure import break_rate, failure_measures, first_arrest, nice_bin_width
+from geodem.analysis.localisation import hemisphere_directions, localisation
 
 D = 1e-3                                 # particle diameter [m]
 FAST = dict(n_directions=400, chance_samples=1)   # where neither is read closely
