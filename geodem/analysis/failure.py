@@ -27,8 +27,9 @@ How each number is measured
   the running minimum). None when the stress never recovers (a clean brittle
   collapse, or a run that ends in the drop). ``stress_drop_at_arrest`` is
   ``1 - arrest / peak`` (the paper reads about 0.2).
-- **Localisation** of the broken bonds (:func:`geodem.analysis.localisation.localisation`): the planar
-  band, 1 and 2 mean particle diameters wide, where the breaks are most
+- **Localisation** of the broken bonds
+  (:func:`geodem.analysis.localisation.localisation`): the planar band,
+  1 and 2 mean particle diameters wide, where the breaks are most
   concentrated relative to the specimen: the band maximising ``fraction``
   (breaks inside) less ``baseline_fraction`` (the specimen's breakable
   bonds inside the same band: where breaks at random bonds would be),
