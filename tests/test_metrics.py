@@ -245,3 +245,21 @@ def test_crack_initiation_reached_after_the_peak_is_the_peak():
                               VOLUME)
     assert m["status"] == "ok" and m["peak_stress_Pa"] == pytest.approx(E * 0.003)
     assert m["crack_initiation_stress_Pa"] == m["peak_stress_Pa"]
+
+
+def test_compare_names_the_failure_readings_that_differ_and_compares_the_failure_block():
+    from types import SimpleNamespace as NS
+    from geodem.analysis.compare import comparison_warnings, failure_value, model_differences
+    from tests.test_contract import params
+    pa = params()
+    pb = dataclasses.replace(pa, broken_contact="rest_length",
+                             progressive=dataclasses.replace(pa.progressive, count="breakable"))
+    assert model_differences(pa, pa) == []
+    assert model_differences(pa, pb) == ["broken_contact: surface vs rest_length",
+                                         "progressive.count: all vs breakable"]
+    m = {"n_particles": 300, "specimen": {"build_key": "k"}, "status": "ok"}
+    w = comparison_warnings(NS(metrics=m, params=pa), NS(metrics=m, params=pb))
+    assert len(w) == 1 and "different models" in w[0] and "broken_contact" in w[0]
+    f = {"failure": {"localisation": {"final": {"band_2d": {"excess": 0.2}}}}}
+    assert failure_value(f, ("localisation", "final", "band_2d", "excess")) == 0.2
+    assert failure_value({"failure": None}, ("localisation", "final")) is None

@@ -101,12 +101,31 @@ def breaks_at_strain(result, strain):
             "compression": int(h["bonds_broken_compression"].iloc[k])}
 
 
+#: How it failed (result.json's ``failure``), compared too: name -> path in it.
+FAILURE_METRICS = {"crack_initiation_over_peak": ("crack_initiation_over_peak",),
+                   "broken_fraction_final": ("broken_fraction_final",),
+                   "band_excess_2d": ("localisation", "final", "band_2d", "excess")}
+
+
+def failure_value(metrics, path):
+    """The value at ``path`` in ``metrics["failure"]``, None where any level is missing."""
+    v = (metrics or {}).get("failure")
+    for key in path:
+        if not isinstance(v, dict):
+            return None
+        v = v.get(key)
+    return v
+
+
 def compare_results(a, b, up_to=0.8, metrics=METRICS):
     """Dict: per metric (a, b, relative difference), curve distance, breaks by mode at peak."""
     ma, mb = a.metrics or {}, b.metrics or {}
     rows = {k: {"a": ma.get(k), "b": mb.get(k), "rel_diff": relative_difference(ma.get(k),
                                                                                 mb.get(k))}
             for k in metrics}
+    for name, path in FAILURE_METRICS.items():
+        va, vb = failure_value(ma, path), failure_value(mb, path)
+        rows[f"failure.{name}"] = {"a": va, "b": vb, "rel_diff": relative_difference(va, vb)}
     pa, pb = breaks_at_peak_by_mode(a), breaks_at_peak_by_mode(b)
     # Also at A's peak strain: a peak on a plateau, where breaks pile up
     # fast, can sit some records apart in two runs that agree.
@@ -163,7 +182,23 @@ def comparison_warnings(a, b):
         if m["status"] != "ok":
             out.append(f"{name} has no result ({m['status']}): its peak and at-peak figures "
                        "are missing or bounds")
+    differ = model_differences(getattr(a, "params", None), getattr(b, "params", None))
+    if differ:
+        out.append("A and B are different models: " + "; ".join(differ))
     return out
+
+
+def model_differences(pa, pb):
+    """The failure-model readings in which two runs' Params differ ("name: a vs b")."""
+    if pa is None or pb is None:
+        return []
+    pairs = {"broken_contact": (pa.broken_contact, pb.broken_contact),
+             "break_check.resolution": (pa.break_check.resolution, pb.break_check.resolution),
+             "progressive.count": (pa.progressive.count, pb.progressive.count),
+             "progressive.variant": (pa.progressive.variant, pb.progressive.variant),
+             "progressive.alpha": (pa.progressive.alpha, pb.progressive.alpha),
+             "progressive.b": (pa.progressive.b, pb.progressive.b)}
+    return [f"{k}: {x} vs {y}" for k, (x, y) in pairs.items() if x != y]
 
 
 def main(args):
