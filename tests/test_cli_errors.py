@@ -120,13 +120,20 @@ def test_a_killed_run_keeps_its_log(tmp_path, small_rock_scene):
     assert not (rd / "result.json").exists()
 
 
+def _interruptible():
+    """preexec_fn: the child takes SIGINT as a terminal's Ctrl-C, whatever this process
+    inherited (a parent that ignores or blocks SIGINT passes that on through exec)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def test_ctrl_c_ends_the_log_with_the_interrupt(tmp_path, small_rock_scene):
     """A Ctrl-C'd run exits with 130, keeps its history and says so at the end of log.txt."""
     rd = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
                              "-o", str(rd), "--quiet", "--set", "test.strain_rate=1"],
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=_interruptible)
     try:
         _wait_for(rd / "history.csv")
         proc.send_signal(signal.SIGINT)
@@ -162,7 +169,7 @@ def _batch(tmp_path, scene, jobs=3):
     return subprocess.Popen([sys.executable, "-m", "geodem", "batch", str(scene), "--table",
                              str(table), "-o", str(tmp_path / "b"), "-j", "1", "--quiet"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True, preexec_fn=_interruptible)
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
