@@ -35,6 +35,19 @@ MODE_COMPRESSION = 2
 MODE_NAMES = {MODE_TENSION: "tension", MODE_COMPRESSION: "compression"}
 
 
+def initial_bond_counts(bi, bj, breakable, n_particles, count):
+    """``n_c(0)`` of Eq. 7/8 per particle: its bonds, all or (``count = "breakable"``) the
+    breakable ones only; the one rule for this engine and the reference solver."""
+    if count not in BOND_COUNTS:
+        raise ValueError(f"progressive.count must be 'all' or 'breakable', not {count!r}")
+    bi, bj = np.asarray(bi), np.asarray(bj)
+    if count == "breakable":
+        keep = np.asarray(breakable, bool)
+        bi, bj = bi[keep], bj[keep]
+    return (np.bincount(bi, minlength=n_particles)
+            + np.bincount(bj, minlength=n_particles)).astype(np.int64)
+
+
 class BreakageEngine:
     """Vectorised Eq. 6-8 over every bond, with a fixed or adaptive period.
 
@@ -88,16 +101,12 @@ class BreakageEngine:
         self.fc = np.asarray(f_compression, dtype=np.float64)
         self.breakable = np.asarray(breakable, dtype=bool)
         self.intact = np.ones(len(self.bi), dtype=bool)
-        if count not in BOND_COUNTS:
-            raise ValueError(f"progressive.count must be 'all' or 'breakable', not {count!r}")
         if resolution not in BREAK_RESOLUTIONS:
             raise ValueError("break_check.resolution must be one of "
                              f"{', '.join(BREAK_RESOLUTIONS)}, not {resolution!r}")
         self.count = count
         self.resolution = resolution
-        counted = self.breakable if count == "breakable" else np.ones(len(self.bi), bool)
-        self.n0 = (np.bincount(self.bi[counted], minlength=n_particles)
-                   + np.bincount(self.bj[counted], minlength=n_particles)).astype(np.int64)
+        self.n0 = initial_bond_counts(self.bi, self.bj, self.breakable, n_particles, count)
         self.n = self.n0.copy()
         self.alpha = float(alpha)
         self.bmax = float(bmax)

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import UnstableRun
 from ..runtime import laws
+from ..runtime.breakage import initial_bond_counts
 from . import fire, forces, integrate
 from .measure import contact_statistics
 from .neighbors import bond_csr, build_neighbors
@@ -246,11 +247,7 @@ class Simulation:
             cb = 2.0 * self.zeta * np.sqrt(kb * meff)
         else:
             cb = np.zeros(m)
-        if bond_count not in ("all", "breakable"):
-            raise ValueError(f"bond_count must be 'all' or 'breakable', not {bond_count!r}")
-        counted = b.breakable if bond_count == "breakable" else np.ones(m, bool)
-        count0 = (np.bincount(bi[counted], minlength=self.n)
-                  + np.bincount(bj[counted], minlength=self.n)).astype(np.int32)
+        count0 = initial_bond_counts(bi, bj, b.breakable, self.n, bond_count).astype(np.int32)
         alpha, bmax, variant = progressive
         self.alpha, self.bmax = float(alpha), float(bmax)
         if variant not in ("product", "sum"):
