@@ -29,14 +29,16 @@ CELLS = {1000: (5, 5, 10), 5000: (10, 10, 12), 20000: (14, 14, 25)}
 
 
 def section(steps):
+    """The ``[test]`` section's defaults, loaded for ``steps`` steps without a stop."""
+    import dataclasses
     from types import SimpleNamespace
-    return SimpleNamespace(axis=2, end_layer=0.6, strain_rate=1.0, record_interval=steps,
-                           stop="max_strain", max_strain=1.0, drop_fraction=0.0,
-                           min_strain_after_peak=1.0,
-                           max_steps=steps, modulus_window=(0.1, 0.5),
-                           crack_initiation_fraction=0.05, dynamic_ratio=1e-2,
-                           quasi_static_limit=1e-3, vtk_strains=[],
-                           settle_steps=0)
+
+    from geodem.scene_rock import LabTestSection
+    return SimpleNamespace(**dataclasses.replace(
+        LabTestSection(), axis=2, end_layer=0.6, strain_rate=1.0, record_interval=steps,
+        stop="max_strain", max_strain=1.0, drop_fraction=0.0, min_strain_after_peak=1.0,
+        max_steps=steps, crack_initiation_fraction=0.05, quasi_static_limit=1e-3,
+        settle_steps=0).__dict__)
 
 
 def params(sp, breakage):

@@ -70,6 +70,10 @@ CANDIDATES = {
                 "step runs twice as fast in time", ["solver.timestep_safety=0.1"], "same"),
     "dt_double": ("twice the time step (timestep_safety 0.4)", ["solver.timestep_safety=0.4"],
                   "same"),
+    "platens": ("between seated platens with friction 0.5 instead of glued end layers",
+                ["test.frame=platens", "test.platen_friction=0.5"], "same"),
+    "platens_frictionless": ("between seated frictionless platens",
+                             ["test.frame=platens", "test.platen_friction=0"], "same"),
     "n4000": ("4000 particles (same particle size, box scaled by 4^(1/3))",
               ["packing.n_particles=4000", "packing.size=[0.015874,0.015874,0.031748]"], None),
 }

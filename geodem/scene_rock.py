@@ -128,6 +128,10 @@ class LabTestSection:
                       high=2)
     strain_rate: float = param(10.0, "axial strain rate (platen or frame speed / length)",
                                kind="rate", low=0, low_open=True)
+    frame: str = param("glued", "uniaxial loading frame: glued end layers (the paper) or two "
+                                "rigid platens at the packing box's faces, seated flat "
+                                "(compression only; see platen_friction)",
+                       choices=("glued", "platens"))
     end_layer: float = param(1.0, "thickness of the glued end layers in mean diameters",
                              low=0, low_open=True)
     max_strain: float = param(0.01, "stop at this axial strain (loading sense)", low=0,
@@ -145,8 +149,10 @@ class LabTestSection:
                                     "IL1 specimen reach its preloaded equilibrium)", type=int,
                               low=0)
     record_interval: int = param(100, "steps between history rows", type=int, low=1)
-    platen_stiffness: float = param(1.0, "platen stiffness scale (Brazilian)", low=0,
-                                    low_open=True)
+    platen_stiffness: float = param(1.0, "platen stiffness scale (Brazilian, frame = "
+                                         "'platens')", low=0, low_open=True)
+    platen_friction: float = param(0.0, "Coulomb coefficient of the platens' contacts "
+                                        "(Brazilian, frame = 'platens')", low=0.0)
     break_check_interval: int = param(1, "steps between breakage checks", type=int, low=1)
     vtk_strains: tuple = param((), "axial strains (loading sense) at which to write VTK "
                                    "(the final state is always written)", low=0)

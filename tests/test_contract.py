@@ -14,7 +14,7 @@ def _plate(name, z, nz, control="velocity"):
         else dict(pressure_Pa=0.0, area_m2=0.0, mass_kg=0.0)
     return C.Plate(name=name, point=(0.0, 0.0, z), normal=(0.0, 0.0, nz),
                    velocity=(0.0, 0.0, -0.1 * (nz < 0)), stiffness_scale=1.0,
-                   control=control, **extra)
+                   control=control, friction=0.0, seated=False, **extra)
 
 
 def loadcase():

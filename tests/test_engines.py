@@ -82,10 +82,10 @@ def test_reference_engine_drives_a_pressure_plate_from_the_contract(tmp_path):
     mass = 5 * 2650.0 * 4 / 3 * np.pi * r ** 3
     plates = (C.Plate(name="bottom", point=(0.0, 0.0, -r), normal=(0.0, 0.0, 1.0),
                       velocity=(0.0, 0.0, 0.0), stiffness_scale=1.0, control="velocity",
-                      pressure_Pa=0.0, area_m2=0.0, mass_kg=0.0),
+                      pressure_Pa=0.0, area_m2=0.0, mass_kg=0.0, friction=0.0, seated=False),
               C.Plate(name="top", point=(0.0, 0.0, r), normal=(0.0, 0.0, -1.0),
                       velocity=(0.0, 0.0, 0.0), stiffness_scale=1.0, control="pressure",
-                      pressure_Pa=p, area_m2=area, mass_kg=mass))
+                      pressure_Pa=p, area_m2=area, mass_kg=mass, friction=0.0, seated=False))
     lc = dataclasses.replace(
         lc, kind="uniaxial_compression", sign=1.0, groups=(), plates=plates,
         measure=C.Measure(source="plate", name="top", opposite="bottom", area_m2=area,

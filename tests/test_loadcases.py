@@ -71,6 +71,34 @@ def test_uniaxial_loadcase_follows_the_contract(specimen):
     assert type(lc).from_dict(json.loads(json.dumps(lc.to_dict()))) == lc
 
 
+def test_platens_frame_loads_between_seated_platens_at_the_box_faces(specimen):
+    """frame = "platens": no glued layers; two seated platens at the packing box's faces
+    (the packing's walls pressed the end particles: seating starts them at zero
+    force, unseated they are pushed at once), strain over the box height."""
+    lc = loadcase_from_scene(_scene(test={"frame": "platens", "platen_friction": 0.3}),
+                             specimen)
+    assert lc.groups == () and lc.measure.source == "plate"
+    bottom, top = lc.plates
+    assert bottom.point[2] == 0.0 and top.point[2] == pytest.approx(12e-3)
+    assert (bottom.seated, top.seated, top.friction) == (True, True, 0.3)
+    assert top.velocity[2] == pytest.approx(-50.0 * 12e-3) and lc.measure.length_m == 12e-3
+    p = specimen.particles
+    assert (p.pos[:, 2] - p.radius).min() < 0.0         # the ends do overlap the faces
+    pr = base.params_from_scene(_scene(), specimen, lc)
+    sim = reference.make_simulation(specimen, lc, pr)
+    sim.advance(1)
+    unseated = dataclasses.replace(lc, plates=tuple(dataclasses.replace(q, seated=False)
+                                                    for q in lc.plates))
+    pushed = reference.make_simulation(specimen, unseated, pr)
+    pushed.advance(1)
+    assert sim.wall_force[0, 2] == 0.0 and pushed.wall_force[0, 2] < -1.0
+    with pytest.raises(SceneError, match="test.frame"):
+        loadcase_from_scene(_scene(test={"kind": "direct_tension", "frame": "platens"}),
+                            specimen)
+    with pytest.raises(SceneError, match="test.frame"):
+        _scene(test={"frame": "machine"})
+
+
 def test_brazilian_needs_a_disc_and_sets_tb_area():
     sc = _scene(packing={"domain": "cylinder", "size": ["10 mm", "4 mm"]},
                 specimen={"shape": "disc"}, test={"kind": "brazilian"})

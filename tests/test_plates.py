@@ -87,3 +87,73 @@ def test_plates_fail_loudly_on_an_incomplete_or_mixed_control():
     with pytest.raises(ValueError, match="control must be one of"):
         w.add("c", PLANE, [0, 0, 0], [0, 0, 1], control="force")
     assert len(w) == 0
+
+
+def test_a_seated_plane_starts_at_zero_force_and_pushes_from_the_start_gap():
+    """Seated: the contact starts at min(r_i, gap_i) at the start; an unseated plane
+    pushes with k (r_i - gap) at once."""
+    over = 0.1 * R
+    forces = {}
+    for seated in (False, True):
+        w = Walls()
+        w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], seated=seated)
+        # the second sphere is clear of the floor: seating leaves it alone
+        sim = _plate_sim(w, pos=((0.0, 0.0, R - over), (5 * R, 0.0, 1.5 * R)))
+        sim.advance(1)
+        forces[seated] = sim.wall_force[0, 2]
+        if seated:
+            assert sim.walls.seat[0].tolist() == [R - over, R]
+    k = math.pi / 2 * E * R
+    assert forces[False] == pytest.approx(-k * over, rel=1e-12)
+    assert forces[True] == 0.0
+    # pushed 0.05 r further into the seated floor: k times that
+    w = Walls()
+    w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], seated=True)
+    sim = _plate_sim(w, pos=((0.0, 0.0, R - over),))
+    sim.pos[0, 2] -= 0.05 * R
+    sim.advance(1)
+    assert sim.wall_force[0, 2] == pytest.approx(-k * 0.05 * R, rel=1e-9)
+
+
+def test_a_particle_sliding_on_a_plane_feels_coulomb_friction():
+    """A glued sphere pressed into a fixed plane by 0.01 r, dragged along x: the plane
+    is pulled along x by mu F_n (sliding: the regularised force is saturated); and
+    below the saturation velocity by the dashpot c |v| (c = 2 sqrt(k m))."""
+    mu, over = 0.4, 0.01 * R
+    k = math.pi / 2 * E * R
+    m = RHO * 4 / 3 * math.pi * R ** 3
+    c = 2 * math.sqrt(k * m)
+    for v, expect in ((1.0, mu * k * over), (1e-3 * mu * k * over / c,
+                                             1e-3 * mu * k * over)):
+        w = Walls()
+        w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], friction=mu)
+        sim = _plate_sim(w, pos=((0.0, 0.0, R - over),))
+        sim.set_groups([1], [[0, 0, 0], [v, 0, 0]])
+        sim.advance(2)       # the frame's velocity is the particle's from the 2nd step
+        assert sim.wall_force[0, 2] == pytest.approx(-k * over, rel=1e-9)
+        assert sim.wall_force[0, 0] == pytest.approx(expect, rel=1e-9)
+        assert sim.wall_force[0, 1] == 0.0
+
+
+def test_wall_friction_spins_a_free_sphere_as_it_slides():
+    """A free sphere shot along +x on a frictional floor it is pressed into: friction
+    brakes it, and its torque ``(-r n) x F_t`` spins it towards rolling (omega_y > 0,
+    as ``v_x = r omega_y`` without slip)."""
+    w = Walls()
+    w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], friction=0.5, seated=True)
+    sim = _plate_sim(w, pos=((0.0, 0.0, R - 0.01 * R),))
+    sim.pos[0, 2] -= 0.01 * R          # pressed against the seated floor
+    sim.state.particles.vel[0] = [1.0, 0.0, 0.0]
+    sim.advance(20)
+    assert sim.vel[0, 0] < 1.0
+    assert sim.state.particles.omega[0, 1] > 0.0     # rolling: omega_y v_x > 0 on a floor
+    assert abs(sim.state.particles.omega[0, 0]) < 1e-12
+
+
+def test_seating_and_friction_are_checked():
+    w = Walls()
+    with pytest.raises(ValueError, match="friction must be >= 0"):
+        w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], friction=-0.1)
+    from geodem.solver.walls import CYLINDER
+    with pytest.raises(ValueError, match="only a plane can be seated"):
+        w.add("mantle", CYLINDER, [0, 0, 0], [0, 0, 1], radius=1.0, seated=True)

@@ -182,3 +182,23 @@ def test_lattice_rest_length_contacts_agree(tmp_path):
     c = reference.run(reference.write(sp, lc, surface, tmp_path / "surface"), vtk=False)
     n = min(len(c.history), len(a.history))
     assert np.abs(c.history["axial_force_N"].to_numpy()[:n] - fa[:n]).max() > 1e-2 * peak
+
+
+def test_lattice_between_seated_frictional_platens_agrees(tmp_path):
+    """frame = "platens": YADE's seated, frictional platens are a Python engine with the
+    reference's law (geodem_yade_platens). The box is cut 0.05 r into the end layers,
+    so the seated platens start on overlapping particles at zero force; friction 0.5
+    holds the end faces as the lattice bulges (torques, rotations). Same curves.
+    (Zero force at the start on a seated plane: tests/test_plates.py.)"""
+    from geodem.geometry import Box
+    from geodem.loadcases import uniaxial_compression
+    sp = lattice_specimen((3, 3, 5), jitter=0.01, cluster_every=3)
+    g, r = sp.geometry, float(sp.particles.radius.mean())
+    cut = np.array([0.0, 0.0, 0.05 * r])
+    sp.geometry = Box(lower_corner=np.asarray(g.lower_corner) + cut,
+                      size=np.asarray(g.size) - 2 * cut)
+    lc = uniaxial_compression(sp, loading_section(strain_rate=50.0, frame="platens",
+                                                  platen_friction=0.5))
+    assert [p.seated for p in lc.plates] == [True, True] and lc.groups == ()
+    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc), perturb=0)
+    _assert(cmp)

@@ -12,7 +12,12 @@ needs_yade = pytest.mark.skipif(not yade_engine.available(),
 
 
 def loading_section(**kw):
-    d = dict(axis=2, end_layer=0.6, strain_rate=20.0, record_interval=50, stop="stress_drop",
+    """A ``[test]`` section: the scene's defaults with these values (and ``kw``)."""
+    import dataclasses
+
+    from geodem.scene_rock import LabTestSection
+    d = dataclasses.asdict(LabTestSection())
+    d.update(axis=2, end_layer=0.6, strain_rate=20.0, record_interval=50, stop="stress_drop",
              max_strain=0.02,
              drop_fraction=0.6, min_strain_after_peak=0.0005, max_steps=200000,
              modulus_window=(0.1, 0.5), crack_initiation_fraction=0.05, vtk_strains=[],

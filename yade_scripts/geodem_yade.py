@@ -43,6 +43,8 @@ Modelling choices (the reference solver's, so that both engines agree):
   (the reference breaks, then computes the contacts); ``progressive.count``
   and ``break_check.resolution`` are the runtime's
   :class:`~geodem_runtime.breakage.BreakageEngine`'s;
+- plates that are seated or have friction are not YADE walls but a Python
+  engine with the reference's law (:mod:`geodem_yade_platens`);
 - Cundall local damping is ``NewtonIntegrator.damping`` (the reference solver
   copies it); the time step is ``params.timestep_s``.
 """
@@ -58,6 +60,7 @@ from yade import (O, CohFrictMat, ForceResetter, InsertionSortCollider, Bo1_Sphe
                   utils)
 
 from geodem_runtime import contract, loop
+from geodem_yade_platens import PythonPlates, handled_here
 from geodem_runtime.breakage import BreakageEngine
 from geodem_runtime.laws import contact_stiffness
 
@@ -130,12 +133,19 @@ class YadeBackend(loop.Backend):
         # The break check runs first in a step, on the positions after the
         # previous one, as in the reference solver.
         sys.modules["__main__"].__dict__["_geodem_break_hook"] = self.break_hook
+        sys.modules["__main__"].__dict__["_geodem_platens"] = \
+            lambda: self.py_plates.apply(self.positions())
         # mode "none" (benchmarks, purely elastic runs): no PyRunner at all.
         check = [] if self.params.break_check.mode == "none" else [
             PyRunner(command="_geodem_break_hook()", iterPeriod=1, label="geodemBreak")]
+        # Seated or frictional plates act after the interactions, before the
+        # integrator (geodem_yade_platens).
+        platens = [PyRunner(command="_geodem_platens()", iterPeriod=1, label="geodemPlatens")] \
+            if len(self.py_plates) else []
         O.engines = check + [ForceResetter(),
                              InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()]),
-                             iloop, NewtonIntegrator(damping=lam, gravity=(0, 0, 0))]
+                             iloop] + platens + [NewtonIntegrator(damping=lam,
+                                                                  gravity=(0, 0, 0))]
         self._bonds()
         self._glue_groups()
         # From now on new contacts are FrictPhys with k = Y r_ij.
@@ -161,9 +171,12 @@ class YadeBackend(loop.Backend):
             ph.tangensOfFrictionAngle = 0.0
 
     def _plates(self, y):
-        """Rigid planes (YADE ``Wall``) normal to a coordinate axis."""
+        """Rigid planes (YADE ``Wall``) normal to a coordinate axis; seated or
+        frictional ones in Python (:mod:`geodem_yade_platens`)."""
         self.plate_ids = {}
         for p in self.lc.plates:
+            if p.control == "velocity" and handled_here(p):
+                continue
             if p.control != "velocity":
                 raise InputError(f"plate {p.name!r}: only velocity-controlled plates are "
                                  "built in YADE so far")
@@ -180,6 +193,9 @@ class YadeBackend(loop.Backend):
             w = utils.wall(tuple(p.point), axis=ax, sense=int(np.sign(n[ax])), material=wm)
             w.state.vel = tuple(p.velocity)
             self.plate_ids[p.name] = O.bodies.append(w)
+        self.py_plates = PythonPlates([p for p in self.lc.plates if handled_here(p)],
+                                      np.asarray(self.spec["pos"], float), self.radius,
+                                      self.mass, self.E, self.dt)
 
     def _glue_groups(self):
         for g in self.lc.groups:
@@ -219,9 +235,13 @@ class YadeBackend(loop.Backend):
         return np.array([O.forces.f(int(i))[axis] for i in self.groups[name]], float)
 
     def plate_force(self, name):
+        if name in self.py_plates.names:
+            return self.py_plates.force[self.py_plates.names.index(name)].copy()
         return np.asarray(O.forces.f(self.plate_ids[name]), float)
 
     def plate_point(self, name):
+        if name in self.py_plates.names:
+            return self.py_plates.point[self.py_plates.names.index(name)].copy()
         return np.asarray(O.bodies[self.plate_ids[name]].state.pos, float)
 
     def set_frame_moving(self, moving):
@@ -230,8 +250,10 @@ class YadeBackend(loop.Backend):
             for i in g.particles:
                 O.bodies[int(i)].state.vel = v
         for p in self.lc.plates:
-            O.bodies[self.plate_ids[p.name]].state.vel = tuple(p.velocity) if moving \
-                else (0.0, 0.0, 0.0)
+            if p.name in self.plate_ids:
+                O.bodies[self.plate_ids[p.name]].state.vel = tuple(p.velocity) if moving \
+                    else (0.0, 0.0, 0.0)
+        self.py_plates.set_moving(moving)
 
     def take_breaks(self):
         rows = self._breaks

@@ -97,7 +97,8 @@ def make_simulation(specimen, loadcase, params):
         pressure = dict(pressure=pl.pressure_Pa, area=pl.area_m2, mass=pl.mass_kg) \
             if pl.control == "pressure" else {}
         walls.add(pl.name, PLANE, pl.point, pl.normal, pl.stiffness_scale,
-                  velocity=pl.velocity, control=pl.control, **pressure)
+                  velocity=pl.velocity, control=pl.control, friction=pl.friction,
+                  seated=pl.seated, **pressure)
     if bc.mode not in ("every", "none"):
         raise SceneError("params.break_check.mode", "the reference engine checks breakage "
                          "every `interval` steps (mode 'every')")

@@ -31,7 +31,7 @@ from .interface import Engine, Profile
 
 INSTALL_HINT = "install it with `apt-get update && apt-get install -y yade`"
 #: The YADE backend, copied beside driver.py.
-RUNTIME_FILES = ("geodem_yade.py",)
+RUNTIME_FILES = ("geodem_yade.py", "geodem_yade_platens.py")
 #: The shared runtime (geodem/runtime/) is copied as this package.
 RUNTIME_PACKAGE = "geodem_runtime"
 LOG_TAIL_LINES = 30

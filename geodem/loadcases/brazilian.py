@@ -12,7 +12,7 @@ from ..errors import SceneError
 from ..geometry import Disc
 from ..kinds import get_kind
 from ..runtime import contract as C
-from .common import loadcase
+from .common import loadcase, velocity_plate
 
 
 def brazilian(specimen, test):
@@ -31,18 +31,10 @@ def brazilian(specimen, test):
     point_lo[ax] = lo
     point_hi = np.zeros(3)
     point_hi[ax] = hi
-    scale = float(test.platen_stiffness)
-
-    def platen(name, point, normal, velocity):
-        return C.Plate(name=name, point=tuple(float(x) for x in point),
-                       normal=tuple(float(x) for x in normal),
-                       velocity=tuple(float(x) for x in velocity), stiffness_scale=scale,
-                       control="velocity", pressure_Pa=0.0, area_m2=0.0, mass_kg=0.0)
-
     return loadcase(
         test, kind="brazilian", axis=ax, sign=get_kind("brazilian").loading_sign, groups=(),
-        plates=(platen("bottom", point_lo, n, (0.0, 0.0, 0.0)),
-                platen("top", point_hi, -n, v)),
+        plates=(velocity_plate("bottom", point_lo, n, (0.0, 0.0, 0.0), test),
+                velocity_plate("top", point_hi, -n, v, test)),
         measure=C.Measure(source="plate", name="top", opposite="bottom",
                           area_m2=float(np.pi * d * t / 2.0), length_m=float(d),
                           lateral_axes=tuple(k for k in range(3)

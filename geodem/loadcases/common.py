@@ -3,6 +3,17 @@ from ..runtime import contract as C
 from ..runtime.signals import AXIAL_SIGNALS
 
 
+def velocity_plate(name, point, normal, velocity, test, seated=False):
+    """A rigid plane moved at ``velocity``, with the ``[test]`` section's platen
+    stiffness and friction (a platen of the Brazilian or uniaxial test)."""
+    return C.Plate(name=name, point=tuple(float(x) for x in point),
+                   normal=tuple(float(x) for x in normal),
+                   velocity=tuple(float(x) for x in velocity),
+                   stiffness_scale=float(test.platen_stiffness), control="velocity",
+                   pressure_Pa=0.0, area_m2=0.0, mass_kg=0.0,
+                   friction=float(test.platen_friction), seated=bool(seated))
+
+
 def loadcase(test, **parts):
     """The :class:`~geodem.runtime.contract.LoadCase` of ``parts`` with the ``[test]``
     section's stop rule, analysis settings, record interval and settle phase."""

@@ -7,6 +7,16 @@ layer stands still; the top layer moves at ``strain_rate * length`` towards
 (compression) or away from (tension) the bottom. ``length`` is the distance
 between the centroids of the two layers along the axis: the part of the
 specimen that deforms, so that strain is not diluted by the rigid layers.
+
+``frame = "platens"`` (compression only) loads the specimen instead between
+two rigid platens at the faces of the box it was packed in, with the
+``[test]`` section's ``platen_friction``. They are seated
+(:attr:`~geodem.runtime.contract.Plate.seated`): the end particles that the
+packing's walls pressed start at zero force, like ground-flat end faces;
+without that, the walls' packing overlaps push on the relaxed IL0 bonds and
+break nearly all of them before the loading starts (benchmarks/
+failure_process.py, README "The failure process"). ``length`` is then the
+platens' distance.
 """
 import numpy as np
 
@@ -14,7 +24,7 @@ from ..errors import SceneError
 from ..geometry import Box, Cylinder
 from ..kinds import get_kind
 from ..runtime import contract as C
-from .common import loadcase
+from .common import loadcase, velocity_plate
 
 #: Free particles (outside the glued layers) a uniaxial specimen needs: with
 #: none, the "specimen" is the frame itself (two particles gave E = 1440 GPa).
@@ -43,17 +53,48 @@ def end_layers(specimen, axis, thickness):
     return bottom, top
 
 
-def uniaxial(specimen, test, direction):
-    """The LoadCase; ``direction`` = -1 compression, +1 tension (top's sense along axis)."""
-    axis = int(test.axis)
-    p = specimen.particles
-    thick = test.end_layer * 2.0 * float(p.radius.mean())
-    bottom, top = end_layers(specimen, axis, thick)
+def _cross_section(specimen, axis):
     try:
-        area, height, width = specimen.geometry.cross_section(axis)
+        return specimen.geometry.cross_section(axis)[0]
     except ValueError:
         raise SceneError("test.axis", f"a {specimen.geometry.shape} is loaded along its "
                          "own axis") from None
+
+
+def between_platens(specimen, test):
+    """Uniaxial compression between two seated platens at the packing box's faces."""
+    axis = int(test.axis)
+    g = specimen.geometry
+    if not isinstance(g, (Box, Cylinder)):
+        raise SceneError("test.kind", f"uniaxial tests need a prism or cylinder, not a "
+                         f"{g.shape}")
+    area = _cross_section(specimen, axis)
+    lo, hi = (float(x) for x in g.extent(axis))
+    n = np.zeros(3)
+    n[axis] = 1.0
+    kind = "uniaxial_compression"
+    return loadcase(
+        test, kind=kind, axis=axis, sign=get_kind(kind).loading_sign, groups=(),
+        plates=(velocity_plate("bottom", lo * n, n, (0.0, 0.0, 0.0), test, seated=True),
+                velocity_plate("top", hi * n, -n, -test.strain_rate * (hi - lo) * n, test,
+                               seated=True)),
+        measure=C.Measure(source="plate", name="top", opposite="bottom", area_m2=float(area),
+                          length_m=hi - lo, lateral_axes=tuple(k for k in range(3)
+                                                               if k != axis)))
+
+
+def uniaxial(specimen, test, direction):
+    """The LoadCase; ``direction`` = -1 compression, +1 tension (top's sense along axis)."""
+    axis = int(test.axis)
+    if test.frame == "platens":
+        if direction > 0:
+            raise SceneError("test.frame", "platens only push: direct tension pulls through "
+                             "glued end layers (frame = 'glued')")
+        return between_platens(specimen, test)
+    p = specimen.particles
+    thick = test.end_layer * 2.0 * float(p.radius.mean())
+    bottom, top = end_layers(specimen, axis, thick)
+    area = _cross_section(specimen, axis)
     length = float(p.pos[top, axis].mean() - p.pos[bottom, axis].mean())
     v = np.zeros(3)
     v[axis] = direction * test.strain_rate * length

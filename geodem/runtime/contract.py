@@ -18,8 +18,9 @@ import os
 #: Version of loadcase.json and params.json. 1: the unversioned dicts of
 #: geodem 0.1 (before issue 9); 2: this module; 3: the failure-process
 #: readings (``stop.rule``, ``progressive.count``, ``break_check.resolution``,
-#: ``broken_contact``; issue 10).
-SCHEMA_VERSION = 3
+#: ``broken_contact``; issue 10); 4: ``Plate.friction`` and ``Plate.seated``
+#: (the loading frame of platens, issue 10).
+SCHEMA_VERSION = 4
 
 PLATE_CONTROLS = ("velocity", "pressure")
 MEASURE_SOURCES = ("group", "plate")
@@ -154,8 +155,15 @@ class Plate(Record):
     area_m2: float = _field("float", "area the pressure acts on (pressure control; 0 "
                                      "otherwise)")
     mass_kg: float = _field("float", "the plate's mass (pressure control; 0 otherwise)")
+    friction: float = _field("float", "Coulomb coefficient of its contacts (the law of the "
+                                      "particle contacts; 0: frictionless)")
+    seated: bool = _field("bool", "true: each particle's contact is measured from its gap at "
+                                  "the start, min(r_i, gap_i) (the end faces start flat and "
+                                  "relaxed against the plate); false: from r_i")
 
     def check(self, where):
+        if not self.friction >= 0.0:
+            raise ParseError(f"{where}.friction: must be >= 0 (got {self.friction})")
         if self.control == "pressure" and (self.mass_kg <= 0 or self.area_m2 <= 0):
             raise ParseError(f"{where}: a pressure-controlled plate needs mass_kg > 0 and "
                              f"area_m2 > 0 (got {self.mass_kg}, {self.area_m2})")

@@ -26,6 +26,7 @@ RESOLUTIONS = {"all": RESOLVE_ALL, "cascade": RESOLVE_CASCADE, "worst": RESOLVE_
 
 #: Eq. 2, the one definition (:func:`geodem.runtime.laws.contact_stiffness`).
 contact_stiffness = nb.njit(inline="always")(laws.contact_stiffness)
+wall_friction = nb.njit(inline="always")(laws.wall_friction)
 
 
 @nb.njit(inline="always")
@@ -316,6 +317,7 @@ def particle_forces(p, b, nl, law, stats):
     contacts, max_overlap_ratio, virial = stats.contacts, stats.max_overlap, stats.virial
     n = pos.shape[0]
     use_friction = mu > 0.0
+    rotation = law.rotation
     for i in nb.prange(n):
         fx, fy, fz, vir = bond_push(i, pb_start, pb_bond, intact, bi, bond_f, bond_n, bond_fd)
         tx = 0.0
@@ -378,7 +380,7 @@ def particle_forces(p, b, nl, law, stats):
         force[i, 0] = fx
         force[i, 1] = fy
         force[i, 2] = fz
-        if use_friction:
+        if rotation:
             torque[i, 0] = tx
             torque[i, 1] = ty
             torque[i, 2] = tz
@@ -396,10 +398,15 @@ def wall_contacts(p, walls, nl, law, stats):
     whose centre projects inside it. ``CYLINDER`` walls (axis ``normal``
     through ``point``, radius ``radius``) push inward. The law is Eq. 1-2 with
     ``r_ij = r_i`` scaled by the wall's ``stiffness_scale``, the dashpot with
-    the particle's mass. Adds to ``p.force``, writes the push on each wall
-    (``walls.force``) and the wall contacts of each particle.
+    the particle's mass. A seated plane pushes from its ``seat`` gap instead
+    of ``r_i`` (:meth:`geodem.solver.walls.Walls.seat_on`); a wall with
+    ``friction`` adds :func:`~geodem.runtime.laws.wall_friction` and its torque (into ``p.torque``,
+    which :func:`particle_forces` zeroed). Adds to ``p.force``, writes the
+    push on each wall (``walls.force``) and the wall contacts of each particle.
     """
     pos, vel, radius, mass, force = p.pos, p.vel, p.radius, p.mass, p.force
+    omega, torque = p.omega, p.torque
+    wfric, wseated, wseat = walls.friction, walls.seated, walls.seat
     E, zeta = law.youngs_modulus, law.zeta
     wtype, wpoint, wnormal, wvel, wkscale = (walls.kind, walls.point, walls.normal,
                                              walls.velocity, walls.stiffness_scale)
@@ -426,7 +433,7 @@ def wall_contacts(p, walls, nl, law, stats):
         a2 = wnormal[w, 2]
         if wtype[w] == PLANE:
             gap = r0 * a0 + r1 * a1 + r2 * a2
-            delta = radius[i] - gap
+            delta = (wseat[w, i] if wseated[w] else radius[i]) - gap
             if delta <= 0.0:
                 continue
             if whalf[w, 0] < UNBOUNDED:
@@ -455,12 +462,25 @@ def wall_contacts(p, walls, nl, law, stats):
             vn = (vel[i, 0] - wvel[w, 0]) * n0 + (vel[i, 1] - wvel[w, 1]) * n1 \
                 + (vel[i, 2] - wvel[w, 2]) * n2
         f = repulsive_force(k, delta, zeta, mass[i], vn)
-        force[i, 0] += f * n0
-        force[i, 1] += f * n1
-        force[i, 2] += f * n2
-        wall_force[w, 0] -= f * n0
-        wall_force[w, 1] -= f * n1
-        wall_force[w, 2] -= f * n2
+        g0 = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        if wfric[w] > 0.0 and f > 0.0:
+            ri = radius[i]
+            g0, g1, g2 = wall_friction(wfric[w] * f, 2.0 * math.sqrt(k * mass[i]), ri,
+                                       vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0],
+                                       omega[i, 1], omega[i, 2], wvel[w, 0], wvel[w, 1],
+                                       wvel[w, 2], n0, n1, n2)
+            # torque = (-r_i n) x F_t
+            torque[i, 0] -= ri * (n1 * g2 - n2 * g1)
+            torque[i, 1] -= ri * (n2 * g0 - n0 * g2)
+            torque[i, 2] -= ri * (n0 * g1 - n1 * g0)
+        force[i, 0] += f * n0 + g0
+        force[i, 1] += f * n1 + g1
+        force[i, 2] += f * n2 + g2
+        wall_force[w, 0] -= f * n0 + g0
+        wall_force[w, 1] -= f * n1 + g1
+        wall_force[w, 2] -= f * n2 + g2
         wall_contacts_count[i] += 1
         # Soft walls legitimately allow deep overlaps: judge stability by the
         # overlap a wall of particle stiffness would have under this force.

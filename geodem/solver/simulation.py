@@ -216,6 +216,9 @@ class Simulation:
         self.max_overlap = float(max_overlap)
         self.break_check_interval = int(break_check_interval)
         self.walls = walls if walls is not None else Walls()
+        if self.walls.seated.any():
+            # seated planes start relaxed against the particles as they are now
+            self.walls.seat_on(pos, radius)
         self.resolution = forces.RESOLUTIONS[break_resolution]
         self.rest_contact = {"surface": False, "rest_length": True}[broken_contact]
         bond_state, breaks = self._bond_state(bonds, progressive, mass, bond_count)
@@ -264,7 +267,8 @@ class Simulation:
 
     def law(self):
         """Material, damping and Eq. 7/8 as the kernels take them (:data:`~.state.Law`)."""
-        return Law(self.E, self.mu, self.zeta, self.damping, self.lam, self.mu > 0.0,
+        rotation = self.mu > 0.0 or bool((self.walls.friction > 0.0).any())
+        return Law(self.E, self.mu, self.zeta, self.damping, self.lam, rotation,
                    self.density, self.alpha, self.bmax, self.sum_variant, self.resolution,
                    self.rest_contact)
 

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..runtime import laws
+
 PLANE = 0
 CYLINDER = 1
 
@@ -29,10 +31,13 @@ CONTROLS = {"velocity": VELOCITY, "pressure": PRESSURE}
 #: in-plane unit vectors ``t1, t2`` and half extents along them (at or above
 #: ``UNBOUNDED``: unbounded), control (``VELOCITY``, ``PRESSURE``), mass,
 #: the constant external force ``force_ext`` (N, 3; pressure x area along
-#: the normal) and ``force``, the particles' push on each wall of the last step.
+#: the normal), ``force``, the particles' push on each wall of the last step,
+#: the Coulomb coefficient ``friction`` and ``seat`` (W, N or W, 0): a seated
+#: plane's contact with particle i pushes once the gap is below ``seat[w, i]``
+#: (:meth:`Walls.seat_on`), an unseated one's below ``r_i``.
 WallState = namedtuple("WallState", ["kind", "point", "normal", "velocity", "stiffness_scale",
                                      "radius", "t1", "t2", "half", "control", "mass",
-                                     "force_ext", "force"])
+                                     "force_ext", "force", "friction", "seated", "seat"])
 
 
 def _rows(n):
@@ -55,13 +60,17 @@ class Walls:
     mass: np.ndarray = _rows(())
     force_ext: np.ndarray = _rows((3,))
     force: np.ndarray = _rows((3,))
+    friction: np.ndarray = _rows(())
+    seated: np.ndarray = field(default_factory=lambda: np.zeros(0, np.bool_))
+    seat: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     names: list = field(default_factory=list)
 
     def __len__(self):
         return len(self.kind)
 
     def add(self, name, kind, point, normal, stiffness_scale=1.0, radius=0.0, velocity=(0, 0, 0),
-            half=(np.inf, np.inf), control="velocity", pressure=0.0, area=0.0, mass=0.0):
+            half=(np.inf, np.inf), control="velocity", pressure=0.0, area=0.0, mass=0.0,
+            friction=0.0, seated=False):
         """Append one wall; return its index.
 
         Parameters
@@ -84,6 +93,12 @@ class Walls:
         pressure, area, mass : float
             ``"pressure"`` control only (a plane): the plate is a point mass
             ``mass`` [kg] pushed into the specimen by ``pressure * area`` [N].
+        friction : float
+            Coulomb coefficient of the wall's contacts (the law of the
+            particle contacts, :func:`geodem.solver.forces.wall_friction`).
+        seated : bool
+            A plane whose contacts start relaxed: :meth:`seat_on` measures
+            each particle's contact from its gap at the start.
 
         Raises
         ------
@@ -98,6 +113,10 @@ class Walls:
         if control == "pressure" and (kind != PLANE or not (mass > 0 and area > 0)):
             raise ValueError(f"wall {name!r}: a pressure-controlled wall is a plane with "
                              f"mass > 0 and area > 0 (got kind {kind}, mass {mass}, area {area})")
+        if seated and kind != PLANE:
+            raise ValueError(f"wall {name!r}: only a plane can be seated")
+        if not friction >= 0.0:
+            raise ValueError(f"wall {name!r}: friction must be >= 0, not {friction}")
         if control == "velocity" and (pressure or area or mass):
             raise ValueError(f"wall {name!r}: pressure, area and mass are for "
                              "control='pressure'; a velocity-controlled wall moves as prescribed")
@@ -124,8 +143,23 @@ class Walls:
         self.mass = np.append(self.mass, mass)
         self.force_ext = app(self.force_ext, float(pressure) * float(area) * normal)
         self.force = app(self.force, np.zeros(3))
+        self.friction = np.append(self.friction, float(friction))
+        self.seated = np.append(self.seated, bool(seated))
+        self.seat = np.zeros((len(self.kind), 0))
         self.names.append(name)
         return len(self.kind) - 1
+
+    def seat_on(self, pos, radius):
+        """Measure each seated plane's contacts from the particles' positions now.
+
+        Particle i pushes on seated plane w once its gap is below
+        :func:`~geodem.runtime.laws.seated_gap` of its gap at this moment.
+        """
+        seat = np.zeros((len(self.kind), len(pos)) if self.seated.any() else (len(self.kind), 0))
+        for w in np.nonzero(self.seated)[0]:
+            gap = (np.asarray(pos) - self.point[w]) @ self.normal[w]
+            seat[w] = [laws.seated_gap(float(r), float(g)) for r, g in zip(radius, gap)]
+        self.seat = seat
 
     def index(self, name):
         return self.names.index(name)
@@ -134,7 +168,7 @@ class Walls:
         """The walls as the kernels take them (the same arrays: writes go through)."""
         return WallState(self.kind, self.point, self.normal, self.velocity, self.stiffness_scale,
                          self.radius, self.t1, self.t2, self.half, self.control, self.mass,
-                         self.force_ext, self.force)
+                         self.force_ext, self.force, self.friction, self.seated, self.seat)
 
 
 def box_walls(lo, hi, stiffness_scale=1.0):
