@@ -260,6 +260,15 @@ def test_compare_names_the_failure_readings_that_differ_and_compares_the_failure
     m = {"n_particles": 300, "specimen": {"build_key": "k"}, "status": "ok"}
     w = comparison_warnings(NS(metrics=m, params=pa), NS(metrics=m, params=pb))
     assert len(w) == 1 and "different models" in w[0] and "broken_contact" in w[0]
+    from tests.test_contract import _plate, loadcase
+    la = loadcase()
+    lb = dataclasses.replace(la, groups=(), plates=tuple(
+        dataclasses.replace(_plate(n, z, nz), seated=True, friction=0.5)
+        for n, z, nz in (("bottom", 0.0, 1.0), ("top", 0.04, -1.0))))
+    w = comparison_warnings(NS(metrics=m, params=pa, loadcase=la),
+                            NS(metrics=m, params=pa, loadcase=lb))
+    assert len(w) == 1 and "loading frame: glued end layers vs seated platens, friction 0.5" \
+        in w[0]
     f = {"failure": {"localisation": {"final": {"band_2d": {"excess": 0.2}}}}}
     assert failure_value(f, ("localisation", "final", "band_2d", "excess")) == 0.2
     assert failure_value({"failure": None}, ("localisation", "final")) is None

@@ -4,7 +4,8 @@ YADE's own ``Wall`` contact cannot start relaxed against a particle that the
 packing's walls pressed (a seated plane pushes from ``min(r_i, gap_i)``,
 :func:`geodem_runtime.laws.seated_gap`), and its Coulomb contact has an
 elastic shear spring where the reference's friction is viscously
-regularised (:func:`geodem_runtime.laws.wall_friction`). So these plates are
+regularised (:func:`geodem_runtime.laws.regularised_coulomb` of
+:func:`geodem_runtime.laws.wall_contact_velocity`). So these plates are
 not YADE bodies: a ``PyRunner`` after the ``InteractionLoop`` computes their
 contacts on the positions of the step, adds force and torque to the
 particles (``O.forces.addF/addT``, on top of the step's interaction forces)
@@ -16,7 +17,8 @@ import math
 import numpy as np
 from yade import O
 
-from geodem_runtime.laws import contact_stiffness, seated_gap, wall_friction
+from geodem_runtime.laws import (contact_stiffness, regularised_coulomb, seated_gap,
+                                 wall_contact_velocity)
 
 
 def handled_here(plate):
@@ -72,9 +74,10 @@ class PythonPlates:
                 st = O.bodies[i].state
                 v, om = st.vel, st.angVel
                 ri = float(self.radius[i])
-                g0, g1, g2 = wall_friction(mu * f, 2.0 * math.sqrt(k * float(self.mass[i])), ri,
-                                           v[0], v[1], v[2], om[0], om[1], om[2], u0, u1, u2,
-                                           n0, n1, n2)
+                vc0, vc1, vc2 = wall_contact_velocity(ri, v[0], v[1], v[2], om[0], om[1], om[2],
+                                                      u0, u1, u2, n0, n1, n2)
+                g0, g1, g2, _ = regularised_coulomb(mu * f, 2.0 * math.sqrt(k * float(
+                    self.mass[i])), -vc0, -vc1, -vc2, n0, n1, n2)
                 if g0 or g1 or g2:
                     # torque = (-r_i n) x F_t
                     O.forces.addT(i, (-ri * (n1 * g2 - n2 * g1), -ri * (n2 * g0 - n0 * g2),

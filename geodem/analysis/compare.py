@@ -183,9 +183,22 @@ def comparison_warnings(a, b):
             out.append(f"{name} has no result ({m['status']}): its peak and at-peak figures "
                        "are missing or bounds")
     differ = model_differences(getattr(a, "params", None), getattr(b, "params", None))
+    fa, fb = (loading_frame(getattr(r, "loadcase", None)) for r in (a, b))
+    if fa and fb and fa != fb:
+        differ.append(f"loading frame: {fa} vs {fb}")
     if differ:
         out.append("A and B are different models: " + "; ".join(differ))
     return out
+
+
+def loading_frame(lc):
+    """How a load case holds the specimen, in words (None without a load case)."""
+    if lc is None:
+        return None
+    parts = ["glued end layers"] if lc.groups else []
+    parts += [f"{'seated ' if p.seated else ''}platens, friction {p.friction:g}"
+              for p in [q for q in lc.plates if q.control == "velocity"][:1]]
+    return " + ".join(parts)
 
 
 def model_differences(pa, pb):

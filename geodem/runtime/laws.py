@@ -55,30 +55,36 @@ def seated_gap(radius, gap):
     return radius if radius < gap else gap
 
 
-def wall_friction(f_max, c, ri, v0, v1, v2, w0, w1, w2, u0, u1, u2, n0, n1, n2):
-    """Coulomb friction on a particle sliding on a wall, viscously regularised.
+def regularised_coulomb(f_max, c, vc0, vc1, vc2, n0, n1, n2):
+    """Coulomb friction viscously regularised (Haff & Werner 1986), along a sliding velocity.
 
-    The law of the particle contacts (Haff & Werner 1986): the force
-    ``min(f_max, c |v_t|)`` opposes the sliding velocity ``v_t`` of the
-    particle's contact point on the wall, ``f_max = mu F_n``, ``c`` the
-    contact's critical dashpot ``2 sqrt(k m_i)``. ``v`` and ``w`` are the
-    particle's velocity and angular velocity, ``u`` the wall's velocity,
-    ``n`` the wall's unit normal into the specimen (the contact point is at
-    ``-r_i n``). Returns the force on the particle (zero without sliding).
+    ``vc`` is the velocity of the contact point relative to the other body,
+    ``n`` the contact normal. Returns the force ``min(f_max, c |v_t|)`` along
+    the tangential part ``v_t`` of ``vc`` (``f_max = mu F_n``, ``c`` the
+    contact's critical dashpot) and ``|v_t|``; no force when ``|v_t| = 0``.
     """
-    # v_c = v + w x (-r_i n) - u
-    vc0 = v0 - ri * (w1 * n2 - w2 * n1) - u0
-    vc1 = v1 - ri * (w2 * n0 - w0 * n2) - u1
-    vc2 = v2 - ri * (w0 * n1 - w1 * n0) - u2
     vcn = vc0 * n0 + vc1 * n1 + vc2 * n2
     vt0 = vc0 - vcn * n0
     vt1 = vc1 - vcn * n1
     vt2 = vc2 - vcn * n2
     vt = math.sqrt(vt0 * vt0 + vt1 * vt1 + vt2 * vt2)
     if vt <= 0.0:
-        return 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, vt
     ft = min(f_max, c * vt)
-    return -ft * vt0 / vt, -ft * vt1 / vt, -ft * vt2 / vt
+    return ft * vt0 / vt, ft * vt1 / vt, ft * vt2 / vt, vt
+
+
+def wall_contact_velocity(ri, v0, v1, v2, w0, w1, w2, u0, u1, u2, n0, n1, n2):
+    """Velocity of a particle's contact point on a wall, relative to the wall.
+
+    ``v`` and ``w`` are the particle's velocity and angular velocity, ``u``
+    the wall's velocity, ``n`` the wall's unit normal into the specimen (the
+    contact point is at ``-r_i n``): ``v + w x (-r_i n) - u``. The friction
+    on the particle is minus :func:`regularised_coulomb` of it, with
+    ``c = 2 sqrt(k m_i)``.
+    """
+    return (v0 - ri * (w1 * n2 - w2 * n1) - u0, v1 - ri * (w2 * n0 - w0 * n2) - u1,
+            v2 - ri * (w0 * n1 - w1 * n0) - u2)
 
 
 def oscillation_time(mass, stiffness):

@@ -26,7 +26,8 @@ RESOLUTIONS = {"all": RESOLVE_ALL, "cascade": RESOLVE_CASCADE, "worst": RESOLVE_
 
 #: Eq. 2, the one definition (:func:`geodem.runtime.laws.contact_stiffness`).
 contact_stiffness = nb.njit(inline="always")(laws.contact_stiffness)
-wall_friction = nb.njit(inline="always")(laws.wall_friction)
+regularised_coulomb = nb.njit(inline="always")(laws.regularised_coulomb)
+wall_contact_velocity = nb.njit(inline="always")(laws.wall_contact_velocity)
 
 
 @nb.njit(inline="always")
@@ -280,15 +281,7 @@ def sliding_friction(f_max, c, ri, rj, omega, i, j, vr0, vr1, vr2, n0, n1, n2):
     vc0 = vr0 - (wy * n2 - wz * n1)
     vc1 = vr1 - (wz * n0 - wx * n2)
     vc2 = vr2 - (wx * n1 - wy * n0)
-    vcn = vc0 * n0 + vc1 * n1 + vc2 * n2
-    vt0 = vc0 - vcn * n0
-    vt1 = vc1 - vcn * n1
-    vt2 = vc2 - vcn * n2
-    vt = math.sqrt(vt0 * vt0 + vt1 * vt1 + vt2 * vt2)
-    if vt <= 0.0:
-        return 0.0, 0.0, 0.0, vt
-    ft = min(f_max, c * vt)
-    return ft * vt0 / vt, ft * vt1 / vt, ft * vt2 / vt, vt
+    return regularised_coulomb(f_max, c, vc0, vc1, vc2, n0, n1, n2)
 
 
 @nb.njit(parallel=True, cache=True)
@@ -400,7 +393,7 @@ def wall_contacts(p, walls, nl, law, stats):
     ``r_ij = r_i`` scaled by the wall's ``stiffness_scale``, the dashpot with
     the particle's mass. A seated plane pushes from its ``seat`` gap instead
     of ``r_i`` (:meth:`geodem.solver.walls.Walls.seat_on`); a wall with
-    ``friction`` adds :func:`~geodem.runtime.laws.wall_friction` and its torque (into ``p.torque``,
+    ``friction`` adds the friction of :func:`~geodem.runtime.laws.wall_contact_velocity` and its torque (into ``p.torque``,
     which :func:`particle_forces` zeroed). Adds to ``p.force``, writes the
     push on each wall (``walls.force``) and the wall contacts of each particle.
     """
@@ -467,10 +460,13 @@ def wall_contacts(p, walls, nl, law, stats):
         g2 = 0.0
         if wfric[w] > 0.0 and f > 0.0:
             ri = radius[i]
-            g0, g1, g2 = wall_friction(wfric[w] * f, 2.0 * math.sqrt(k * mass[i]), ri,
-                                       vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0],
-                                       omega[i, 1], omega[i, 2], wvel[w, 0], wvel[w, 1],
-                                       wvel[w, 2], n0, n1, n2)
+            vc0, vc1, vc2 = wall_contact_velocity(ri, vel[i, 0], vel[i, 1], vel[i, 2],
+                                                  omega[i, 0], omega[i, 1], omega[i, 2],
+                                                  wvel[w, 0], wvel[w, 1], wvel[w, 2], n0, n1,
+                                                  n2)
+            # the particle's friction opposes its contact point's sliding
+            g0, g1, g2, _ = regularised_coulomb(wfric[w] * f, 2.0 * math.sqrt(k * mass[i]),
+                                                -vc0, -vc1, -vc2, n0, n1, n2)
             # torque = (-r_i n) x F_t
             torque[i, 0] -= ri * (n1 * g2 - n2 * g1)
             torque[i, 1] -= ri * (n2 * g0 - n0 * g2)

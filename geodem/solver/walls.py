@@ -95,7 +95,7 @@ class Walls:
             ``mass`` [kg] pushed into the specimen by ``pressure * area`` [N].
         friction : float
             Coulomb coefficient of the wall's contacts (the law of the
-            particle contacts, :func:`geodem.solver.forces.wall_friction`).
+            particle contacts, :func:`geodem.runtime.laws.wall_contact_velocity`).
         seated : bool
             A plane whose contacts start relaxed: :meth:`seat_on` measures
             each particle's contact from its gap at the start.
