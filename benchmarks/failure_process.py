@@ -22,6 +22,10 @@ default is ``--base breakage.broken_contact=surface``):
     python benchmarks/failure_process.py --only current rest_length --seeds 1 2 3
     python benchmarks/failure_process.py --base breakage.broken_contact=surface \
         --specimens runs/failure_process --out runs/failure_process_surface
+    # the default model's table in the README (benchmarks/results/failure_process.json):
+    python benchmarks/failure_process.py --only current worst overlap_only no_clusters \
+        dt_double platens platens_frictionless n4000 --specimens runs/failure_process \
+        --out runs/failure_process_rest --before runs/failure_process
 
 A finished run directory (``--out/<candidate>/seed<k>`` with status.json,
 the same command and the same resolved scene) is reused, so an interrupted study resumes where it stopped.
