@@ -234,6 +234,8 @@ def cmd_run(args):
         print(_json.dumps(m, indent=2))
     else:
         print(f"run directory: {res.run_dir}")
+        if m.get("loading_frame"):
+            print(f"loading frame: {m['loading_frame']}")
         if not problem:
             print(format_table(m, paper_material=is_paper_material(scene.material)))
     if problem:

@@ -123,6 +123,7 @@ register(TestKind(
     metrics=(),
     report_rows=(
         ReportRow("E [GPa]", "youngs_modulus_Pa", 1e-9, _E_PAPER),
+        ReportRow("E, middle third [GPa]", "youngs_modulus_mid_Pa", 1e-9),
         ReportRow("C0 [MPa]", "peak_stress_Pa", 1e-6, "uniaxial_compression.peak_stress"),
         ReportRow("breakage strain [%]", "breakage_strain", 100,
                   "uniaxial_compression.breakage_strain"),

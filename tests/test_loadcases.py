@@ -99,6 +99,19 @@ def test_platens_frame_loads_between_seated_platens_at_the_box_faces(specimen):
         _scene(test={"frame": "machine"})
 
 
+def test_keys_the_test_does_not_read_are_warned_about():
+    from geodem.loadcases import ignored_settings
+    assert ignored_settings(_scene().test) == []
+    assert ignored_settings(_scene(test={"platen_friction": 0.5}).test) == [
+        "test.platen_friction = 0.5 is not read with test.frame = 'glued' (ignored)"]
+    assert ignored_settings(_scene(test={"frame": "platens", "end_layer": 2.0}).test) == [
+        "test.end_layer = 2.0 is not read with test.frame = 'platens' (ignored)"]
+    assert ignored_settings(_scene(test={"frame": "platens", "platen_friction": 0.5}).test) \
+        == []
+    assert ignored_settings(_scene(test={"kind": "brazilian", "end_layer": 2.0}).test) == [
+        "test.end_layer = 2.0 is not read with test.kind = 'brazilian' (ignored)"]
+
+
 def test_brazilian_needs_a_disc_and_sets_tb_area():
     sc = _scene(packing={"domain": "cylinder", "size": ["10 mm", "4 mm"]},
                 specimen={"shape": "disc"}, test={"kind": "brazilian"})

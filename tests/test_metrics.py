@@ -272,3 +272,32 @@ def test_compare_names_the_failure_readings_that_differ_and_compares_the_failure
     f = {"failure": {"localisation": {"final": {"band_2d": {"excess": 0.2}}}}}
     assert failure_value(f, ("localisation", "final", "band_2d", "excess")) == 0.2
     assert failure_value({"failure": None}, ("localisation", "final")) is None
+
+
+def test_the_middle_thirds_modulus_leaves_out_the_ends_compliance():
+    """youngs_modulus_mid_Pa: stress against the middle third's strain. Ends that take
+    half of the frame's strain (soft platen contacts) halve E, not E of the middle."""
+    e, s, ke, br = brittle()
+    m = stress_strain_metrics(history(e, s, ke, br, mid=0.5 * e), "uniaxial_compression",
+                              SETTINGS, 1000, VOLUME)
+    assert m["youngs_modulus_Pa"] == pytest.approx(E, rel=1e-9)
+    assert m["youngs_modulus_mid_Pa"] == pytest.approx(2 * E, rel=1e-9)
+    b = stress_strain_metrics(history(e, s, ke, br), "brazilian", SETTINGS, 1000, VOLUME)
+    assert b["youngs_modulus_mid_Pa"] is None
+
+
+def test_a_run_without_peak_is_compared_over_the_whole_curves():
+    """A that did not fail: the curves' difference over all rows, over A's largest
+    stress -- not over the rows before 80 % of a 'peak' that may be a start jolt."""
+    from types import SimpleNamespace as NS
+
+    from geodem.analysis.compare import curve_difference
+    e = np.linspace(0, 0.01, 101)
+    sa = 1e9 * e
+    sb = sa.copy()
+    sb[60:] *= 0.5                       # B drops half way
+    lc = NS(kind="uniaxial_compression")
+    a = NS(history=history(e, sa, 0 * e), loadcase=lc,
+           metrics={"peak_strain": None, "max_stress_Pa": float(sa.max())})
+    b = NS(history=history(e, sb, 0 * e), loadcase=lc, metrics={"peak_strain": None})
+    assert curve_difference(a, b) == pytest.approx(0.5, rel=1e-12)

@@ -57,6 +57,9 @@ def peak_row(result):
 def curve_difference(a, b, up_to=0.8, window=None):
     """Max |s_b(e) - s_a(e)| / peak_a over A's rows before it first exceeds ``up_to`` x peak_a.
 
+    Where A has no peak (it did not fail), over all of A's rows, divided by
+    A's largest quasi-static stress (``max_stress_Pa``).
+
     ``a`` and ``b`` are Results; B is interpolated at A's strains on its own
     branch up to its peak, so that B's post-peak rows never pair with A's.
     ``window`` (strain) smooths both curves with a running median: a break
@@ -74,8 +77,16 @@ def curve_difference(a, b, up_to=0.8, window=None):
         from .stress_strain import running_median
         sa = running_median(ea, sa, window)
         sb = running_median(eb, sb, window)
+    ma = a.metrics or {}
+    if ma.get("peak_strain") is None:
+        # No peak in A (it did not fail): the whole curves, over A's largest
+        # quasi-static stress (its first rows' jolt may be the raw maximum).
+        ref = float(ma.get("max_stress_Pa") or np.max(sa))
+        if ref <= 0:
+            return math.nan
+        return float(np.abs(np.interp(ea, eb, sb) - sa).max() / ref)
     ipa, ipb = peak_row(a), peak_row(b)
-    peak = float((a.metrics or {}).get("peak_stress_Pa") or sa[ipa])
+    peak = float(ma.get("peak_stress_Pa") or sa[ipa])
     over = np.nonzero(sa[: ipa + 1] > up_to * peak)[0]
     end = int(over[0]) if len(over) else ipa + 1
     if end == 0 or peak <= 0:
@@ -182,6 +193,7 @@ def comparison_warnings(a, b):
         if m["status"] != "ok":
             out.append(f"{name} has no result ({m['status']}): its peak and at-peak figures "
                        "are missing or bounds")
+    from ..loadcases.common import loading_frame
     differ = model_differences(getattr(a, "params", None), getattr(b, "params", None))
     fa, fb = (loading_frame(getattr(r, "loadcase", None)) for r in (a, b))
     if fa and fb and fa != fb:
@@ -189,16 +201,6 @@ def comparison_warnings(a, b):
     if differ:
         out.append("A and B are different models: " + "; ".join(differ))
     return out
-
-
-def loading_frame(lc):
-    """How a load case holds the specimen, in words (None without a load case)."""
-    if lc is None:
-        return None
-    parts = ["glued end layers"] if lc.groups else []
-    parts += [f"{'seated ' if p.seated else ''}platens, friction {p.friction:g}"
-              for p in [q for q in lc.plates if q.control == "velocity"][:1]]
-    return " + ".join(parts)
 
 
 def model_differences(pa, pb):
@@ -250,9 +252,14 @@ def main(args):
         rd = row["rel_diff"]
         print(f"{k:40s} {f(row['a']):>14s} {f(row['b']):>14s} "
               f"{'-' if rd is None else f'{100 * rd:+9.3f}%':>10s}")
+    no_peak = a.metrics.get("peak_strain") is None
     for k in ("curve_max_diff_over_peak", "curve_max_diff_over_peak_smoothed"):
         v = out[k]
-        print(f"{k} (up to {out['curve_up_to_fraction_of_peak']:.0%} of A's peak): "
-              f"{100 * v:.3f} % of A's peak")
+        if no_peak:
+            print(f"{k} (A has no peak: the whole curves): {100 * v:.3f} % of A's largest "
+                  "stress")
+        else:
+            print(f"{k} (up to {out['curve_up_to_fraction_of_peak']:.0%} of A's peak): "
+                  f"{100 * v:.3f} % of A's peak")
     print(f"overlay: {png}")
     return 0

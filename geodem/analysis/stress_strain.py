@@ -68,6 +68,10 @@ How each number is measured
   (see the engines) against the axial strain of the same particles
   (``axial_strain_mid``), so that the glued end layers, which hold the ends
   of the specimen laterally, bias neither. None for the Brazilian test.
+- **E of the middle third** (``youngs_modulus_mid_Pa``): the stress
+  against ``axial_strain_mid`` over the same window, as strain gauges on
+  the specimen read it: without the compliance of the loading frame's
+  contacts and of the ends (seated platens, ``test.frame = "platens"``).
 - **Initial stress** ``c``: the elastic line at zero strain, i.e. the
   stress the specimen carried before the loading: the IL1 preload, ~0 for
   IL0 (the first history row would read the frame's start-up jolt).
@@ -186,7 +190,7 @@ def dynamic_ratio(e, s, kinetic, volume):
 
 
 def _empty(status, counts=(0, 0, 0, 0)):
-    keys = ("youngs_modulus_Pa", "initial_stress_Pa", "peak_stress_Pa", "peak_stress_raw_Pa",
+    keys = ("youngs_modulus_Pa", "youngs_modulus_mid_Pa", "initial_stress_Pa", "peak_stress_Pa", "peak_stress_raw_Pa",
             "peak_strain", "breakage_strain", "crack_initiation_stress_Pa", "poisson_ratio",
             "max_stress_Pa", "compression_break_fraction", "compression_break_fraction_at_peak",
             "quasi_static", "final_strain", "final_stress_Pa")
@@ -315,12 +319,15 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     pre = calm[calm <= ip]
     sel = pre[(s[pre] >= s_base + lo * span) & (s[pre] <= s_base + hi * span)]
     E, c = _slope(e, s, sel)
-    nu = math.nan
+    nu = e_mid = math.nan
     if spec.strain_is_material and "axial_strain_mid" in history:
         # Loading sense for both strains: lateral expansion is positive in
         # compression, contraction in tension reads negative after the sign.
-        nu = _slope(sg * history["axial_strain_mid"].to_numpy(float),
-                    sg * history["lateral_strain"].to_numpy(float), sel)[0]
+        mid = sg * history["axial_strain_mid"].to_numpy(float)
+        nu = _slope(mid, sg * history["lateral_strain"].to_numpy(float), sel)[0]
+        # The middle third's own modulus, as strain gauges on the specimen
+        # read it: free of the frame's and the ends' compliance.
+        e_mid = _slope(mid, s, sel)[0]
     quasi = _quasi_static(ratio, s, sel, ip, s_base, span, loading, settings.quasi_static_limit)
     nu = _num(nu)
     warnings = _warnings(nu, quasi)
@@ -330,6 +337,7 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     out = {
         "status": STATUS_OK if failed else STATUS_NO_FAILURE,
         "youngs_modulus_Pa": None if travel else _num(E),
+        "youngs_modulus_mid_Pa": None if travel else _num(e_mid),
         # The elastic line at zero strain: the IL1 preload, ~0 for IL0.
         "initial_stress_Pa": None if travel or not ok else _num(c),
         "peak_stress_Pa": peak if failed else None,

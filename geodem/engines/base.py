@@ -192,6 +192,7 @@ def compute_metrics(run_dir, status, extra=None):
     from ..analysis.failure import run_failure_measures
     from ..analysis.stress_strain import Analysis, stress_strain_metrics
     from ..construct.bonding import bond_statistics
+    from ..loadcases.common import loading_frame
     res = parse_run_dir(run_dir)
     lc = res.loadcase
     sp = res.specimen()
@@ -211,6 +212,13 @@ def compute_metrics(run_dir, status, extra=None):
         m["failure"] = None
         m["warnings"].append(f"failure measures not computed ({type(exc).__name__}: {exc})")
     m["kind"] = lc.kind
+    m["loading_frame"] = loading_frame(lc)
+    if lc.kind == "uniaxial_compression" and not lc.groups and m["youngs_modulus_Pa"]:
+        mid = m["youngs_modulus_mid_Pa"]
+        m["warnings"].append(
+            f"E = {m['youngs_modulus_Pa'] / 1e9:.3g} GPa is read between the platens: it "
+            "includes the compliance of the platen contacts and of the ends' seating"
+            + ("" if mid is None else f" (the middle third's own modulus: {mid / 1e9:.3g} GPa)"))
     m.update({"engine": status.engine, "wall_time_s": status.wall_time_s,
               "stop_reason": status.stop_reason, "timestep_s": status.timestep_s,
               "steps": status.steps, "break_checks": status.break_checks,

@@ -24,5 +24,31 @@ def loadcase_from_scene(scene, specimen):
     return lc
 
 
-__all__ = ["brazilian", "direct_tension", "loadcase_from_scene", "uniaxial",
-           "uniaxial_compression"]
+#: The [test] keys each way of loading reads beyond the common ones; a key
+#: set away from its default where nothing reads it is warned about.
+_FRAME_KEYS = {"glued": ("end_layer",), "platens": ("platen_stiffness", "platen_friction")}
+_KIND_KEYS = {"brazilian": ("platen_stiffness", "platen_friction")}
+
+
+def ignored_settings(test):
+    """Warnings for the ``[test]`` keys set away from their defaults that this test
+    does not read (e.g. ``platen_friction`` with glued end layers)."""
+    import dataclasses
+
+    default = type(test)()
+    if test.kind in ("uniaxial_compression", "direct_tension"):
+        used = _FRAME_KEYS[test.frame] + ("frame",)
+        where = f"frame = {test.frame!r}"
+    else:
+        used = _KIND_KEYS.get(test.kind, ())
+        where = f"kind = {test.kind!r}"
+    own = {k for keys in list(_FRAME_KEYS.values()) + list(_KIND_KEYS.values()) for k in keys}
+    own.add("frame")
+    return [f"test.{f.name} = {getattr(test, f.name)!r} is not read with test.{where} "
+            "(ignored)" for f in dataclasses.fields(test)
+            if f.name in own and f.name not in used
+            and getattr(test, f.name) != getattr(default, f.name)]
+
+
+__all__ = ["brazilian", "direct_tension", "ignored_settings", "loadcase_from_scene",
+           "uniaxial", "uniaxial_compression"]

@@ -33,3 +33,13 @@ def loadcase(test, **parts):
                       analysis=analysis, record_interval=int(test.record_interval),
                       settle_steps=int(test.settle_steps),
                       strain_rate_per_s=float(test.strain_rate), **parts)
+
+
+def loading_frame(lc):
+    """How a load case holds the specimen, in words (None without a load case)."""
+    if lc is None:
+        return None
+    parts = ["glued end layers"] if lc.groups else []
+    parts += [f"{'seated ' if p.seated else ''}platens, friction {p.friction:g}"
+              for p in [q for q in lc.plates if q.control == "velocity"][:1]]
+    return " + ".join(parts)
