@@ -312,7 +312,24 @@ def build_parser():
     return parser
 
 
+def _listen_to_ctrl_c():
+    """Take SIGINT as Ctrl-C even where the parent blocked or ignored it.
+
+    A process inherits its signal mask and ignored signals through exec
+    (a whole pytest session blocked SIGINT for its children, so that
+    ``geodem`` never saw it); Ctrl-C must stop a run wherever it started.
+    """
+    import signal
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        return              # main() called from a thread: signals are the caller's
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def main(argv=None):
+    _listen_to_ctrl_c()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -127,13 +127,20 @@ def _interruptible():
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
+def _deaf():
+    """preexec_fn: SIGINT ignored and blocked, as a parent may pass them on through exec."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+
 def test_ctrl_c_ends_the_log_with_the_interrupt(tmp_path, small_rock_scene):
-    """A Ctrl-C'd run exits with 130, keeps its history and says so at the end of log.txt."""
+    """A Ctrl-C'd run exits with 130, keeps its history and says so at the end of log.txt
+    -- even started with SIGINT ignored and blocked (geodem listens to it itself)."""
     rd = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
                              "-o", str(rd), "--quiet", "--set", "test.strain_rate=1"],
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=_interruptible)
+                            text=True, preexec_fn=_deaf)
     try:
         _wait_for(rd / "history.csv")
         proc.send_signal(signal.SIGINT)
