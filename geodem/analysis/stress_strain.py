@@ -206,6 +206,34 @@ def _slope(x, y, sel):
     return _fit_line(x[sel], y[sel]) if len(sel) else (math.nan, math.nan)
 
 
+def _modulus_rows(s, calm, ip, window):
+    """Rows of the E window, the stress it starts from and the span it is a fraction of.
+
+    The frame's start jolts the first rows (a stress that grows with the
+    rate): the window counts from the first quasi-static row's stress.
+    """
+    s_base = float(s[calm[0]])
+    lo, hi = window
+    span = float(s[ip]) - s_base
+    pre = calm[calm <= ip]
+    return pre[(s[pre] >= s_base + lo * span) & (s[pre] <= s_base + hi * span)], s_base, span
+
+
+def _middle_third_fits(history, spec, s, sel):
+    """Poisson's ratio and the middle third's own modulus over the rows ``sel`` (nan
+    where the kind's strain is no material strain or the history lacks the columns)."""
+    if not (spec.strain_is_material and "axial_strain_mid" in history):
+        return math.nan, math.nan
+    # Loading sense for both strains: lateral expansion is positive in
+    # compression, contraction in tension reads negative after the sign.
+    sg = spec.loading_sign
+    mid = sg * history["axial_strain_mid"].to_numpy(float)
+    nu = _slope(mid, sg * history["lateral_strain"].to_numpy(float), sel)[0]
+    # The middle third's own modulus, as strain gauges on the specimen
+    # read it: free of the frame's and the ends' compliance.
+    return nu, _slope(mid, s, sel)[0]
+
+
 def _quasi_static(ratio, s, sel, ip, s_base, span, loading, limit):
     """The quasi-static check (see the module doc) and the rows it read."""
     pre = np.arange(ip + 1)
@@ -311,23 +339,10 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     # A drop with fewer breaks than crack initiation needs is a seating or
     # settling transient (or one weak link), not the failure of the specimen.
     failed = bool(np.any(s[ip + 1:] < settings.drop_fraction * peak)) and loading[-1] >= need
-    # The frame's start jolts the first rows (a stress that grows with the
-    # rate): the window starts from the first quasi-static row.
-    s_base = float(s[calm[0]])
+    sel, s_base, span = _modulus_rows(s, calm, ip, settings.modulus_window)
     lo, hi = settings.modulus_window
-    span = peak - s_base
-    pre = calm[calm <= ip]
-    sel = pre[(s[pre] >= s_base + lo * span) & (s[pre] <= s_base + hi * span)]
     E, c = _slope(e, s, sel)
-    nu = e_mid = math.nan
-    if spec.strain_is_material and "axial_strain_mid" in history:
-        # Loading sense for both strains: lateral expansion is positive in
-        # compression, contraction in tension reads negative after the sign.
-        mid = sg * history["axial_strain_mid"].to_numpy(float)
-        nu = _slope(mid, sg * history["lateral_strain"].to_numpy(float), sel)[0]
-        # The middle third's own modulus, as strain gauges on the specimen
-        # read it: free of the frame's and the ends' compliance.
-        e_mid = _slope(mid, s, sel)[0]
+    nu, e_mid = _middle_third_fits(history, spec, s, sel)
     quasi = _quasi_static(ratio, s, sel, ip, s_base, span, loading, settings.quasi_static_limit)
     nu = _num(nu)
     warnings = _warnings(nu, quasi)

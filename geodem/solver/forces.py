@@ -10,7 +10,6 @@ import numba as nb
 import numpy as np
 
 from ..runtime import laws
-from .walls import PLANE, UNBOUNDED
 
 MODE_NONE = 0
 MODE_TENSION = 1
@@ -27,7 +26,6 @@ RESOLUTIONS = {"all": RESOLVE_ALL, "cascade": RESOLVE_CASCADE, "worst": RESOLVE_
 #: Eq. 2, the one definition (:func:`geodem.runtime.laws.contact_stiffness`).
 contact_stiffness = nb.njit(inline="always")(laws.contact_stiffness)
 regularised_coulomb = nb.njit(inline="always")(laws.regularised_coulomb)
-wall_contact_velocity = nb.njit(inline="always")(laws.wall_contact_velocity)
 
 
 @nb.njit(inline="always")
@@ -380,126 +378,3 @@ def particle_forces(p, b, nl, law, stats):
         contacts[i] = nc
         max_overlap_ratio[i] = mo
         virial[i] = vir
-
-
-@nb.njit(cache=True)
-def wall_contacts(p, walls, nl, law, stats):
-    """Repulsive particle-wall contacts for the (particle, wall) pairs near walls.
-
-    ``PLANE`` walls push along their inward normal; a finite plate (half
-    extents along ``t1``/``t2`` below ``UNBOUNDED``) only touches particles
-    whose centre projects inside it. ``CYLINDER`` walls (axis ``normal``
-    through ``point``, radius ``radius``) push inward. The law is Eq. 1-2 with
-    ``r_ij = r_i`` scaled by the wall's ``stiffness_scale``, the dashpot with
-    the particle's mass. A seated plane pushes from its ``seat`` gap instead
-    of ``r_i`` (:meth:`geodem.solver.walls.Walls.seat_on`); a wall with
-    ``friction`` adds the friction of :func:`~geodem.runtime.laws.wall_contact_velocity` and its torque (into ``p.torque``,
-    which :func:`particle_forces` zeroed). Adds to ``p.force``, writes the
-    push on each wall (``walls.force``) and the wall contacts of each particle.
-    """
-    pos, vel, radius, mass, force = p.pos, p.vel, p.radius, p.mass, p.force
-    omega, torque = p.omega, p.torque
-    wfric, wseated, wseat = walls.friction, walls.seated, walls.seat
-    E, zeta = law.youngs_modulus, law.zeta
-    wtype, wpoint, wnormal, wvel, wkscale = (walls.kind, walls.point, walls.normal,
-                                             walls.velocity, walls.stiffness_scale)
-    wradius, wt1, wt2, whalf, wall_force = (walls.radius, walls.t1, walls.t2, walls.half,
-                                            walls.force)
-    pw_i, pw_w = nl.wall_i, nl.wall_w
-    wall_contacts_count, max_overlap_ratio = stats.wall_contacts, stats.max_overlap
-    for w in range(wall_force.shape[0]):
-        wall_force[w, 0] = 0.0
-        wall_force[w, 1] = 0.0
-        wall_force[w, 2] = 0.0
-    # Only particles on the wall list can touch a wall; the rest were zeroed
-    # at the last rebuild.
-    for q in range(pw_i.shape[0]):
-        wall_contacts_count[pw_i[q]] = 0
-    for q in range(pw_i.shape[0]):
-        i = pw_i[q]
-        w = pw_w[q]
-        r0 = pos[i, 0] - wpoint[w, 0]
-        r1 = pos[i, 1] - wpoint[w, 1]
-        r2 = pos[i, 2] - wpoint[w, 2]
-        a0 = wnormal[w, 0]
-        a1 = wnormal[w, 1]
-        a2 = wnormal[w, 2]
-        if wtype[w] == PLANE:
-            gap = r0 * a0 + r1 * a1 + r2 * a2
-            delta = (wseat[w, i] if wseated[w] else radius[i]) - gap
-            if delta <= 0.0:
-                continue
-            if whalf[w, 0] < UNBOUNDED:
-                s = r0 * wt1[w, 0] + r1 * wt1[w, 1] + r2 * wt1[w, 2]
-                t = r0 * wt2[w, 0] + r1 * wt2[w, 1] + r2 * wt2[w, 2]
-                if abs(s) > whalf[w, 0] or abs(t) > whalf[w, 1]:
-                    continue
-            n0 = a0
-            n1 = a1
-            n2 = a2
-        else:
-            ax = r0 * a0 + r1 * a1 + r2 * a2
-            p0 = r0 - ax * a0
-            p1 = r1 - ax * a1
-            p2 = r2 - ax * a2
-            rho = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-            delta = radius[i] - (wradius[w] - rho)
-            if delta <= 0.0 or rho == 0.0:
-                continue
-            n0 = -p0 / rho
-            n1 = -p1 / rho
-            n2 = -p2 / rho
-        k = contact_stiffness(E, radius[i], wkscale[w])
-        vn = 0.0
-        if zeta > 0.0:
-            vn = (vel[i, 0] - wvel[w, 0]) * n0 + (vel[i, 1] - wvel[w, 1]) * n1 \
-                + (vel[i, 2] - wvel[w, 2]) * n2
-        f = repulsive_force(k, delta, zeta, mass[i], vn)
-        g0 = 0.0
-        g1 = 0.0
-        g2 = 0.0
-        if wfric[w] > 0.0 and f > 0.0:
-            ri = radius[i]
-            vc0, vc1, vc2 = wall_contact_velocity(ri, vel[i, 0], vel[i, 1], vel[i, 2],
-                                                  omega[i, 0], omega[i, 1], omega[i, 2],
-                                                  wvel[w, 0], wvel[w, 1], wvel[w, 2], n0, n1,
-                                                  n2)
-            # the particle's friction opposes its contact point's sliding
-            g0, g1, g2, _ = regularised_coulomb(wfric[w] * f, 2.0 * math.sqrt(k * mass[i]),
-                                                -vc0, -vc1, -vc2, n0, n1, n2)
-            # torque = (-r_i n) x F_t
-            torque[i, 0] -= ri * (n1 * g2 - n2 * g1)
-            torque[i, 1] -= ri * (n2 * g0 - n0 * g2)
-            torque[i, 2] -= ri * (n0 * g1 - n1 * g0)
-        force[i, 0] += f * n0 + g0
-        force[i, 1] += f * n1 + g1
-        force[i, 2] += f * n2 + g2
-        wall_force[w, 0] -= f * n0 + g0
-        wall_force[w, 1] -= f * n1 + g1
-        wall_force[w, 2] -= f * n2 + g2
-        wall_contacts_count[i] += 1
-        # Soft walls legitimately allow deep overlaps: judge stability by the
-        # overlap a wall of particle stiffness would have under this force.
-        ratio = delta * min(1.0, wkscale[w]) / radius[i]
-        if ratio > max_overlap_ratio[i]:
-            max_overlap_ratio[i] = ratio
-
-
-def wall_pairs(pos, radius, skin, walls):
-    """(particle, wall) pairs within ``skin`` of contact (numpy; at each rebuild)."""
-    pi_list, pw_list = [], []
-    for w in range(len(walls.kind)):
-        r = pos - walls.point[w]
-        a = walls.normal[w]
-        if walls.kind[w] == PLANE:
-            gap = r @ a - radius
-        else:
-            ax = r @ a
-            rho = np.linalg.norm(r - ax[:, None] * a, axis=1)
-            gap = walls.radius[w] - rho - radius
-        idx = np.nonzero(gap < skin)[0]
-        pi_list.append(idx)
-        pw_list.append(np.full(len(idx), w))
-    if not pi_list:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    return np.concatenate(pi_list).astype(np.int64), np.concatenate(pw_list).astype(np.int64)

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import UnstableRun
 from ..runtime import laws
 from ..runtime.breakage import initial_bond_counts
-from . import fire, forces, integrate
+from . import fire, forces, integrate, wall_forces
 from .measure import contact_statistics
 from .neighbors import bond_csr, build_neighbors
 from .state import BondState, BreakLog, Control, Law, Neighbours, ParticleState, State, Stats
@@ -56,7 +56,7 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
                 forces.break_bonds(p.pos, b, s.breaks, law, step)
         forces.particle_forces(p, b, nl, law, stats)
         if has_walls:
-            forces.wall_contacts(p, walls, nl, law, stats)
+            wall_forces.wall_contacts(p, walls, nl, law, stats)
         if ctl.growth_rate > 0.0:
             maxdr = integrate.grow(p.radius, p.mass, law.density, stats.contacts,
                                    stats.wall_contacts, ctl.count_walls, ctl.growth_rate,
@@ -292,7 +292,7 @@ class Simulation:
         start, nbr, bond = build_neighbors(pos, radius, skin, self.pb_start, self.pb_partner,
                                            self.pb_bond)
         if len(self.walls):
-            wall_i, wall_w = forces.wall_pairs(pos, radius, skin, self.walls)
+            wall_i, wall_w = wall_forces.wall_pairs(pos, radius, skin, self.walls)
         else:
             wall_i = wall_w = np.zeros(0, np.int64)
         nl = Neighbours(start, nbr, bond, wall_i, wall_w, skin, pos.copy(), radius.copy(),

@@ -1,0 +1,143 @@
+"""Particle-wall contacts: planes, finite plates, seated planes and cylinders, with friction.
+
+Walls are :class:`geodem.solver.walls.Walls`, handed to the kernels as one
+:data:`~geodem.solver.walls.WallState`; the laws are the particle contacts'
+(:mod:`geodem.solver.forces`, :mod:`geodem.runtime.laws`).
+"""
+import math
+
+import numba as nb
+import numpy as np
+
+from ..runtime import laws
+from .forces import contact_stiffness, regularised_coulomb, repulsive_force
+from .walls import PLANE, UNBOUNDED
+
+wall_contact_velocity = nb.njit(inline="always")(laws.wall_contact_velocity)
+
+
+@nb.njit(inline="always")
+def wall_overlap(walls, w, pos, radius, i):
+    """Overlap of particle ``i`` with wall ``w`` and the unit normal that pushes it.
+
+    ``PLANE``: along the wall's normal (into the specimen), from ``r_i``, or
+    for a seated plane from its ``seat`` gap
+    (:meth:`~geodem.solver.walls.Walls.seat_on`); a finite plate (half
+    extents along ``t1``/``t2`` below ``UNBOUNDED``) only where the centre
+    projects inside it. ``CYLINDER`` (axis ``normal`` through ``point``,
+    radius ``radius``): inward. An overlap <= 0 is no contact.
+    """
+    r0 = pos[i, 0] - walls.point[w, 0]
+    r1 = pos[i, 1] - walls.point[w, 1]
+    r2 = pos[i, 2] - walls.point[w, 2]
+    a0 = walls.normal[w, 0]
+    a1 = walls.normal[w, 1]
+    a2 = walls.normal[w, 2]
+    if walls.kind[w] == PLANE:
+        gap = r0 * a0 + r1 * a1 + r2 * a2
+        delta = (walls.seat[w, i] if walls.seated[w] else radius[i]) - gap
+        if delta > 0.0 and walls.half[w, 0] < UNBOUNDED:
+            t1, t2, half = walls.t1, walls.t2, walls.half
+            s = r0 * t1[w, 0] + r1 * t1[w, 1] + r2 * t1[w, 2]
+            t = r0 * t2[w, 0] + r1 * t2[w, 1] + r2 * t2[w, 2]
+            if abs(s) > half[w, 0] or abs(t) > half[w, 1]:
+                return 0.0, a0, a1, a2
+        return delta, a0, a1, a2
+    ax = r0 * a0 + r1 * a1 + r2 * a2
+    p0 = r0 - ax * a0
+    p1 = r1 - ax * a1
+    p2 = r2 - ax * a2
+    rho = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+    delta = radius[i] - (walls.radius[w] - rho)
+    if delta <= 0.0 or rho == 0.0:
+        return 0.0, a0, a1, a2
+    return delta, -p0 / rho, -p1 / rho, -p2 / rho
+
+
+@nb.njit(cache=True)
+def wall_contacts(p, walls, nl, law, stats):
+    """Repulsive particle-wall contacts for the (particle, wall) pairs near walls.
+
+    The geometry is :func:`wall_overlap`'s. The law is Eq. 1-2 with ``r_ij =
+    r_i`` scaled by the wall's ``stiffness_scale``, the dashpot with the
+    particle's mass; a wall with
+    ``friction`` adds :func:`~geodem.runtime.laws.regularised_coulomb` of the
+    contact point's sliding and its torque (into ``p.torque``, which
+    :func:`~geodem.solver.forces.particle_forces` zeroed). Adds to ``p.force``, writes the
+    push on each wall (``walls.force``) and the wall contacts of each particle.
+    """
+    pos, vel, radius, mass, force = p.pos, p.vel, p.radius, p.mass, p.force
+    omega, torque = p.omega, p.torque
+    wfric = walls.friction
+    E, zeta = law.youngs_modulus, law.zeta
+    wvel, wkscale, wall_force = walls.velocity, walls.stiffness_scale, walls.force
+    pw_i, pw_w = nl.wall_i, nl.wall_w
+    wall_contacts_count, max_overlap_ratio = stats.wall_contacts, stats.max_overlap
+    for w in range(wall_force.shape[0]):
+        wall_force[w, 0] = 0.0
+        wall_force[w, 1] = 0.0
+        wall_force[w, 2] = 0.0
+    # Only particles on the wall list can touch a wall; the rest were zeroed
+    # at the last rebuild.
+    for q in range(pw_i.shape[0]):
+        wall_contacts_count[pw_i[q]] = 0
+    for q in range(pw_i.shape[0]):
+        i = pw_i[q]
+        w = pw_w[q]
+        delta, n0, n1, n2 = wall_overlap(walls, w, pos, radius, i)
+        if delta <= 0.0:
+            continue
+        k = contact_stiffness(E, radius[i], wkscale[w])
+        vn = 0.0
+        if zeta > 0.0:
+            vn = (vel[i, 0] - wvel[w, 0]) * n0 + (vel[i, 1] - wvel[w, 1]) * n1 \
+                + (vel[i, 2] - wvel[w, 2]) * n2
+        f = repulsive_force(k, delta, zeta, mass[i], vn)
+        g0 = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        if wfric[w] > 0.0 and f > 0.0:
+            ri = radius[i]
+            vc0, vc1, vc2 = wall_contact_velocity(ri, vel[i, 0], vel[i, 1], vel[i, 2],
+                                                  omega[i, 0], omega[i, 1], omega[i, 2],
+                                                  wvel[w, 0], wvel[w, 1], wvel[w, 2], n0, n1,
+                                                  n2)
+            # the particle's friction opposes its contact point's sliding
+            g0, g1, g2, _ = regularised_coulomb(wfric[w] * f, 2.0 * math.sqrt(k * mass[i]),
+                                                -vc0, -vc1, -vc2, n0, n1, n2)
+            # torque = (-r_i n) x F_t
+            torque[i, 0] -= ri * (n1 * g2 - n2 * g1)
+            torque[i, 1] -= ri * (n2 * g0 - n0 * g2)
+            torque[i, 2] -= ri * (n0 * g1 - n1 * g0)
+        force[i, 0] += f * n0 + g0
+        force[i, 1] += f * n1 + g1
+        force[i, 2] += f * n2 + g2
+        wall_force[w, 0] -= f * n0 + g0
+        wall_force[w, 1] -= f * n1 + g1
+        wall_force[w, 2] -= f * n2 + g2
+        wall_contacts_count[i] += 1
+        # Soft walls legitimately allow deep overlaps: judge stability by the
+        # overlap a wall of particle stiffness would have under this force.
+        ratio = delta * min(1.0, wkscale[w]) / radius[i]
+        if ratio > max_overlap_ratio[i]:
+            max_overlap_ratio[i] = ratio
+
+
+def wall_pairs(pos, radius, skin, walls):
+    """(particle, wall) pairs within ``skin`` of contact (numpy; at each rebuild)."""
+    pi_list, pw_list = [], []
+    for w in range(len(walls.kind)):
+        r = pos - walls.point[w]
+        a = walls.normal[w]
+        if walls.kind[w] == PLANE:
+            gap = r @ a - radius
+        else:
+            ax = r @ a
+            rho = np.linalg.norm(r - ax[:, None] * a, axis=1)
+            gap = walls.radius[w] - rho - radius
+        idx = np.nonzero(gap < skin)[0]
+        pi_list.append(idx)
+        pw_list.append(np.full(len(idx), w))
+    if not pi_list:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return np.concatenate(pi_list).astype(np.int64), np.concatenate(pw_list).astype(np.int64)
