@@ -11,7 +11,7 @@ Two kinds of specimen:
 - lattice specimens (rigid, bond coordination ~12): the two engines agree to
   roundoff on the whole curve, and the criteria are asserted as they stand;
 - the granite examples shrunk to ~500 particles (the Brazilian disc to
-  300), at their own loading rate.
+  300), at their own loading rate (the disc at twice it).
   Failure is an avalanche, so the answer is sensitive to roundoff: two
   engines that sum forces in a different order cannot agree better than the
   reference solver agrees with itself after a 1e-15 (relative) perturbation
@@ -135,8 +135,12 @@ def test_granite_ucs_agrees(tmp_path):
 
 def test_granite_brazilian_agrees(tmp_path):
     # 300 particles: the disc seats for ~1.5 % of platen travel before it
-    # cracks, and YADE takes ~1 ms a step at 500 (8 minutes of the suite).
-    sp, lc, params = _example("granite_brazilian.toml", ["packing.n_particles=300"])
+    # cracks, and YADE takes ~1 ms a step at 500; at twice the example's rate
+    # (20 1/s, half the steps) the test takes 410 s instead of about 660 s,
+    # and the engines still agree as the reference agrees with itself (peak
+    # 1.1e-4, curve 4.6 % against 4.9 % within the perturbed ensemble).
+    sp, lc, params = _example("granite_brazilian.toml", ["packing.n_particles=300",
+                                                         "test.strain_rate=20"])
     assert 250 <= len(sp.particles) <= 350
     cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
     _assert(cmp, spread, with_modulus=False)     # no E for the Brazilian test
