@@ -1,0 +1,45 @@
+"""Weibull statistics (geodem.analysis.weibull): Eq. 11 and the two fits."""
+import numpy as np
+import pytest
+
+from geodem.analysis.weibull import (survival_probabilities, weibull_least_squares,
+                                     weibull_max_likelihood)
+
+
+def test_survival_probabilities_rank_by_eq_11():
+    x, ps = survival_probabilities([30.0, 10.0, 20.0])
+    assert x.tolist() == [10.0, 20.0, 30.0]
+    assert ps.tolist() == pytest.approx([0.75, 0.5, 0.25])
+
+
+@pytest.mark.parametrize("m, s0", [(2.5, 60.0), (8.0, 1.3e8)])
+def test_both_fits_recover_synthetic_weibull_samples_within_3_percent(m, s0):
+    x = s0 * np.random.default_rng(7).weibull(m, 2000)
+    ls = weibull_least_squares(x)
+    ml = weibull_max_likelihood(x)
+    for fit in (ls, ml):
+        assert fit["modulus"] == pytest.approx(m, rel=0.03)
+        assert fit["sigma_0"] == pytest.approx(s0, rel=0.03)
+    assert ls["r_squared"] > 0.99 and ls["n"] == ml["n"] == 2000
+    lo, hi = ml["modulus_ci"]
+    assert lo < m < hi and hi - lo < 0.2 * m
+    lo, hi = ml["sigma_0_ci"]
+    assert lo < s0 < hi
+
+
+def test_the_ml_intervals_cover_the_truth_about_95_percent_of_the_time():
+    """20 strengths a series, as the paper's stones: 200 series, coverage of m."""
+    rng = np.random.default_rng(3)
+    hits = sum(lo < 2.5 < hi for lo, hi in
+               (weibull_max_likelihood(50.0 * rng.weibull(2.5, 20))["modulus_ci"]
+                for _ in range(200)))
+    assert 0.85 <= hits / 200 <= 1.0
+
+
+def test_bad_strengths_are_refused():
+    with pytest.raises(ValueError, match="at least two"):
+        weibull_least_squares([5.0])
+    with pytest.raises(ValueError, match="finite and positive"):
+        weibull_max_likelihood([5.0, -1.0, 3.0])
+    with pytest.raises(ValueError, match="nearly"):
+        weibull_max_likelihood([5.0, 5.0, 5.0])
