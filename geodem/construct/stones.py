@@ -1,0 +1,145 @@
+"""Ballast stone shapes: tangent planes on a perturbed ellipsoid (the paper's section 4.1).
+
+An ellipsoid of semi-axes ``a >= b >= c`` (a size and two aspect ratios,
+each varied within stated bounds); the six points where its axes meet the
+surface are moved along the surface (the direction to the point turned by
+a random angle up to ``surface_move`` radians) and along the surface normal
+(by up to ``normal_move`` times the point's distance from the centre,
+either way); a tangent plane is laid at each moved point, with the
+ellipsoid's normal there. Done ``sets`` times (the paper: twice), each set
+after the first in a random orientation; the stone is the intersection of
+the half-spaces, a :class:`~geodem.geometry.ConvexPolyhedron`.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry import ConvexPolyhedron
+
+
+@dataclass(frozen=True)
+class StoneShape:
+    """A stone, the points its planes touch, and its shape measures.
+
+    Attributes
+    ----------
+    polyhedron : ConvexPolyhedron
+    semi_axes : (3,) tuple
+        The ellipsoid's semi-axes [m].
+    points : (K, 3) array
+        The moved tangent points (plane k touches point k).
+    """
+    polyhedron: ConvexPolyhedron
+    semi_axes: tuple
+    points: np.ndarray
+
+    def mesh(self):
+        """The polyhedron as a closed triangle mesh (trimesh), for STL/OBJ export."""
+        import trimesh
+        return trimesh.convex.convex_hull(self.polyhedron.vertices())
+
+    def measures(self):
+        """Volume, equivalent diameter, elongation, flatness, sphericity and faces.
+
+        Elongation ``I / L`` and flatness ``S / I`` from the stone's extents
+        along its principal axes of inertia (``L >= I >= S``); sphericity
+        ``pi^(1/3) (6 V)^(2/3) / A`` (1 for a sphere); faces: the planes that
+        bound a face of the stone (a plane cut away by others bounds none).
+        """
+        m = self.mesh()
+        v = self.polyhedron.vertices()
+        rel = v - v.mean(axis=0)
+        _, vec = np.linalg.eigh(m.moment_inertia)
+        dims = np.sort(np.ptp(rel @ vec, axis=0))[::-1]
+        gaps = np.abs(self.polyhedron.wall_gaps(v))
+        scale = float(np.ptp(v, axis=0).max())
+        faces = int(((gaps < 1e-9 * scale).sum(axis=0) >= 3).sum())
+        vol, area = float(m.volume), float(m.area)
+        return {"volume_m3": vol, "equivalent_diameter_m": float((6 * vol / np.pi) ** (1 / 3)),
+                "elongation": float(dims[1] / dims[0]), "flatness": float(dims[2] / dims[1]),
+                "sphericity": float(np.pi ** (1 / 3) * (6 * vol) ** (2 / 3) / area),
+                "faces": faces}
+
+
+def _on_ellipsoid(u, semi):
+    """The point of the ellipsoid of semi-axes ``semi`` in direction ``u`` from its centre."""
+    return u / np.sqrt(((u / semi) ** 2).sum())
+
+
+def _random_rotation(rng):
+    from scipy.spatial.transform import Rotation
+    return Rotation.random(random_state=rng).as_matrix()
+
+
+def tangent_planes(semi, rng, surface_move, normal_move, rotation):
+    """(normals (6, 3), offsets (6,), points (6, 3)) of one set of six tangent planes."""
+    normals, offsets, points = [], [], []
+    for axis in rotation.T:
+        for sign in (1.0, -1.0):
+            u = sign * axis
+            # a random tangent direction, turned by up to surface_move radians
+            t = np.cross(u, rng.normal(size=3))
+            t /= np.linalg.norm(t)
+            ang = surface_move * rng.uniform()
+            p = _on_ellipsoid(np.cos(ang) * u + np.sin(ang) * t, semi)
+            n = p / semi ** 2
+            n /= np.linalg.norm(n)
+            q = p + normal_move * rng.uniform(-1.0, 1.0) * np.linalg.norm(p) * n
+            normals.append(n)
+            offsets.append(float(n @ q))
+            points.append(q)
+    return np.array(normals), np.array(offsets), np.array(points)
+
+
+def ellipsoid_stone(size, aspect=(0.8, 0.6), variation=0.1, surface_move=0.3,
+                    normal_move=0.05, sets=2, seed=0):
+    """A stone: the intersection of ``6 sets`` tangent planes on a perturbed ellipsoid.
+
+    Parameters
+    ----------
+    size : float
+        Largest semi-axis ``a`` before its variation [m].
+    aspect : (float, float)
+        ``b / a`` and ``c / a`` before their variation.
+    variation : float
+        Each of ``a``, ``b/a``, ``c/a`` is scaled by a uniform factor in
+        ``[1 - variation, 1 + variation]``.
+    surface_move : float
+        Largest turn of a tangent point along the surface [rad].
+    normal_move : float
+        Largest move of a tangent point along the normal, over its distance
+        from the centre (either way).
+    sets : int
+        Sets of six planes (the paper: 2); each after the first is rotated
+        randomly.
+    seed : int
+
+    Returns
+    -------
+    StoneShape
+
+    Raises
+    ------
+    ValueError
+        On a bad bound (named) or planes that enclose no volume.
+    """
+    for name, v, hi in (("variation", variation, 1.0), ("surface_move", surface_move,
+                                                        np.pi / 4),
+                        ("normal_move", normal_move, 0.5)):
+        if not 0.0 <= v < hi:
+            raise ValueError(f"{name} must be in [0, {hi:.4g}), got {v}")
+    if not (size > 0 and all(0 < x <= 1 for x in aspect) and int(sets) >= 1):
+        raise ValueError(f"size > 0, aspect ratios in (0, 1] and sets >= 1 needed (got "
+                         f"{size}, {aspect}, {sets})")
+    rng = np.random.default_rng(seed)
+    f = rng.uniform(1.0 - variation, 1.0 + variation, 3)
+    a = size * f[0]
+    semi = np.array([a, a * min(1.0, aspect[0] * f[1]), a * min(1.0, aspect[1] * f[2])])
+    parts = [tangent_planes(semi, rng, surface_move, normal_move,
+                            np.eye(3) if k == 0 else _random_rotation(rng))
+             for k in range(int(sets))]
+    normals = np.concatenate([p[0] for p in parts])
+    offsets = np.concatenate([p[1] for p in parts])
+    points = np.concatenate([p[2] for p in parts])
+    poly = ConvexPolyhedron(normals=tuple(map(tuple, normals)), offsets=tuple(offsets))
+    return StoneShape(poly, tuple(float(x) for x in semi), points)
