@@ -285,6 +285,16 @@ def build_parser():
     p.add_argument("--png", default=None, help="overlay PNG (default: RUN_B/compare_stress_strain.png)")
     p.set_defaults(func=lambda a: __import__("geodem.analysis.compare", fromlist=["main"]).main(a))
 
+    p = sub.add_parser("weibull", help="Weibull modulus and scale of a column of strengths "
+                                       "(Eq. 11), with a plot")
+    p.add_argument("table", help="CSV table (e.g. a series' results)")
+    p.add_argument("--column", required=True, help="the strengths' column, e.g. sigma_char")
+    p.add_argument("--confidence", type=float, default=0.95,
+                   help="level of the maximum-likelihood intervals (default 0.95)")
+    p.add_argument("--png", help="plot path (default: beside the table)")
+    p.add_argument("--json", action="store_true", help="print the fits as JSON")
+    p.set_defaults(func=lambda a: __import__("geodem.report.weibull", fromlist=["main"]).main(a))
+
     p = sub.add_parser("info", help="statistics of a specimen file",
                        description=INFO_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", help="specimen .npz")

@@ -43,3 +43,27 @@ def test_bad_strengths_are_refused():
         weibull_max_likelihood([5.0, -1.0, 3.0])
     with pytest.raises(ValueError, match="nearly"):
         weibull_max_likelihood([5.0, 5.0, 5.0])
+
+
+def test_the_weibull_command_fits_a_csv_column_and_names_bad_input(tmp_path, capsys):
+    import json
+
+    import pandas as pd
+
+    from geodem.cli import main
+    x = 60e6 * np.random.default_rng(1).weibull(2.5, 2000)
+    csv = tmp_path / "series.csv"
+    pd.DataFrame({"sigma_char": x, "seed": range(len(x))}).to_csv(csv, index=False)
+    png = tmp_path / "w.png"
+    assert main(["weibull", str(csv), "--column", "sigma_char", "--png", str(png),
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["least_squares"]["modulus"] == pytest.approx(2.5, rel=0.03)
+    assert out["max_likelihood"]["sigma_0"] == pytest.approx(60e6, rel=0.03)
+    assert png.stat().st_size > 0
+    assert main(["weibull", str(csv), "--column", "p_min"]) == 2
+    assert "no column 'p_min' (columns: sigma_char, seed)" in capsys.readouterr().err
+    pd.DataFrame({"sigma_char": [1.0, -2.0, 3.0]}).to_csv(csv, index=False)
+    png.unlink()
+    assert main(["weibull", str(csv), "--column", "sigma_char", "--png", str(png)]) == 2
+    assert "finite and positive" in capsys.readouterr().err and not png.exists()

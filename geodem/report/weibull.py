@@ -1,0 +1,77 @@
+"""``geodem weibull``: Weibull statistics of a column of strengths, table and plot (Fig. 8b)."""
+import json
+import math
+from pathlib import Path
+
+from ..errors import GeodemError
+
+
+def read_strengths(path, column):
+    """The finite values of ``column`` in the CSV ``path``; errors name the file and column."""
+    import pandas as pd
+    p = Path(path)
+    if not p.is_file():
+        raise GeodemError(f"{p}: no such file")
+    try:
+        table = pd.read_csv(p)
+    except (ValueError, pd.errors.ParserError) as exc:
+        raise GeodemError(f"{p}: not a CSV table ({exc})") from None
+    if column not in table:
+        raise GeodemError(f"{p}: no column {column!r} (columns: {', '.join(map(str, table))})")
+    values = pd.to_numeric(table[column], errors="coerce")
+    bad = int(values.isna().sum())
+    if bad:
+        raise GeodemError(f"{p}: column {column!r} has {bad} empty or non-numeric value(s)")
+    return values.to_numpy(float)
+
+
+def weibull_plot(values, fit, path, label):
+    """ln ln(1/P_s) against ln(stress), the least-squares line (the paper's Fig. 8b)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from ..analysis.weibull import survival_probabilities
+    x, ps = survival_probabilities(values)
+    fig, ax = plt.subplots(figsize=(5, 4))
+    lx = np.log(x)
+    ax.plot(lx, np.log(np.log(1 / ps)), "o", ms=4, label=f"{label} (n = {len(x)})")
+    m, s0 = fit["modulus"], fit["sigma_0"]
+    ax.plot(lx, m * (lx - math.log(s0)), "-",
+            label=f"m = {m:.3g}, sigma_0 = {s0:.4g}, R^2 = {fit['r_squared']:.3f}")
+    ax.set_xlabel(f"ln({label})")
+    ax.set_ylabel("ln ln(1 / P_s)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(args):
+    """``geodem weibull RESULTS.csv --column NAME [--png PATH] [--json]``."""
+    from ..analysis.weibull import weibull_least_squares, weibull_max_likelihood
+    values = read_strengths(args.table, args.column)
+    try:
+        ls = weibull_least_squares(values)
+        ml = weibull_max_likelihood(values, args.confidence)
+    except ValueError as exc:
+        raise GeodemError(f"{args.table}: column {args.column!r}: {exc}") from None
+    out = {"column": args.column, "n": ls["n"], "least_squares": ls, "max_likelihood": ml}
+    png = Path(args.png) if args.png else Path(args.table).with_suffix(f".{args.column}.weibull.png")
+    weibull_plot(values, ls, png, args.column)
+    out["plot"] = str(png)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    lo, hi = ml["modulus_ci"]
+    slo, shi = ml["sigma_0_ci"]
+    print(f"{args.column}: {ls['n']} values")
+    print(f"least squares (Eq. 11): m = {ls['modulus']:.4g}, sigma_0 = {ls['sigma_0']:.5g}, "
+          f"R^2 = {ls['r_squared']:.4f}")
+    print(f"maximum likelihood:     m = {ml['modulus']:.4g} [{lo:.4g}, {hi:.4g}], "
+          f"sigma_0 = {ml['sigma_0']:.5g} [{slo:.5g}, {shi:.5g}] ({ml['confidence']:.0%})")
+    if ls["n"] < 10:
+        print(f"({ls['n']} values: the intervals are wide; the paper fits 20 stones a row)")
+    print(f"plot: {png}")
+    return 0
