@@ -67,3 +67,34 @@ def test_bad_bounds_are_named():
         ellipsoid_stone(0.025, surface_move=-0.1)
     with pytest.raises(ValueError, match="aspect"):
         ellipsoid_stone(0.025, aspect=(1.2, 0.5))
+
+
+def test_a_stone_cut_from_a_bonded_packing_holds_the_chosen_particles():
+    """Scaled to hold exactly N centres inside its planes, with their bonds and clusters;
+    too large a stone for the packing is refused."""
+    from geodem.construct.lattice import lattice_specimen
+    from geodem.construct.stones import stone_from_packing
+    sp = lattice_specimen((6, 6, 6), jitter=0.01, cluster_every=3)
+    st = ellipsoid_stone(1.0, seed=3)
+    stone, shape = stone_from_packing(sp, st, 120)
+    assert len(stone.particles) == 120
+    inside = shape.polyhedron.contains(sp.particles.pos)
+    assert inside.sum() == 120
+    assert np.allclose(np.sort(stone.particles.pos, axis=0),
+                       np.sort(sp.particles.pos[inside], axis=0))
+    kept = inside[sp.bonds.i] & inside[sp.bonds.j]
+    assert len(stone.bonds) == kept.sum() > 0
+    assert sorted(stone.particles.cluster.tolist()) == \
+        sorted(sp.particles.cluster[inside].tolist())
+    with pytest.raises(ValueError, match="too small"):
+        stone_from_packing(sp, st, 800)
+
+
+def test_the_stone_figure_is_written(tmp_path):
+    from geodem.construct.lattice import lattice_specimen
+    from geodem.construct.stones import stone_from_packing
+    from geodem.report.stones import stone_figure
+    stone, _ = stone_from_packing(lattice_specimen((5, 5, 5), jitter=0.01),
+                                  ellipsoid_stone(1.0, seed=1), 60)
+    stone_figure(stone, tmp_path / "stone.png")
+    assert (tmp_path / "stone.png").stat().st_size > 10_000

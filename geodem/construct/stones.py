@@ -143,3 +143,71 @@ def ellipsoid_stone(size, aspect=(0.8, 0.6), variation=0.1, surface_move=0.3,
     points = np.concatenate([p[2] for p in parts])
     poly = ConvexPolyhedron(normals=tuple(map(tuple, normals)), offsets=tuple(offsets))
     return StoneShape(poly, tuple(float(x) for x in semi), points)
+
+
+def scaled_stone(stone, factor, centre):
+    """``stone`` scaled by ``factor`` about ``centre`` (planes, points and semi-axes)."""
+    c = np.asarray(centre, float)
+    n = np.array(stone.polyhedron.normals, float)
+    d = np.array(stone.polyhedron.offsets, float)
+    nc = n @ c
+    poly = ConvexPolyhedron(normals=stone.polyhedron.normals,
+                            offsets=tuple(float(x) for x in nc + factor * (d - nc)))
+    return StoneShape(poly, tuple(factor * x for x in stone.semi_axes),
+                      c + factor * (stone.points - c))
+
+
+def stone_from_packing(specimen, stone, n_particles, centre=None):
+    """The stone cut out of a bonded packing, scaled to hold ``n_particles``.
+
+    The stone is centred on ``centre`` (default: the middle of the
+    particles' extent) and scaled about it by the smallest factor at which
+    ``n_particles`` particle centres lie inside its planes (the inside
+    criterion of :func:`geodem.construct.shapes.cut`); their bonds and
+    clusters come with them.
+
+    Returns
+    -------
+    (Specimen, StoneShape)
+        The stone's specimen (its geometry the scaled polyhedron) and the
+        scaled shape.
+
+    Raises
+    ------
+    ValueError
+        Where ``n_particles`` is not positive, or the packing is too small:
+        the scaled stone would reach beyond the particles' extent.
+    """
+    from .shapes import cut
+    pos = specimen.particles.pos
+    if not 0 < int(n_particles) <= len(pos):
+        raise ValueError(f"n_particles must be in [1, {len(pos)}] (the packing's size), "
+                         f"got {n_particles}")
+    lo, hi = pos.min(axis=0), pos.max(axis=0)
+    c = 0.5 * (lo + hi) if centre is None else np.asarray(centre, float)
+    v = stone.polyhedron.vertices()
+    shift = c - 0.5 * (v.min(axis=0) + v.max(axis=0))
+    base = StoneShape(ConvexPolyhedron(
+        normals=stone.polyhedron.normals,
+        offsets=tuple(float(x) for x in np.array(stone.polyhedron.offsets)
+                      + np.array(stone.polyhedron.normals) @ shift)),
+        stone.semi_axes, stone.points + shift)
+
+    def count(f):
+        return int(scaled_stone(base, f, c).polyhedron.contains(pos).sum())
+
+    f_lo, f_hi = 0.0, 1.0
+    while count(f_hi) < n_particles:
+        f_hi *= 2.0
+        if f_hi > 1e6:
+            raise ValueError("the packing is too small for the stone")
+    for _ in range(60):
+        mid = 0.5 * (f_lo + f_hi)
+        f_lo, f_hi = (mid, f_hi) if count(mid) < n_particles else (f_lo, mid)
+    shape = scaled_stone(base, f_hi, c)
+    sv = shape.polyhedron.vertices()
+    if (sv < lo).any() or (sv > hi).any():
+        raise ValueError(f"the packing is too small for a stone of {n_particles} particles: "
+                         "the scaled stone reaches beyond the particles' extent (use a "
+                         "larger packing)")
+    return cut(specimen, shape.polyhedron), shape
