@@ -45,3 +45,15 @@ def test_the_platen_may_face_any_way():
     _, area = platen_contact_area(pos, np.full(9, r), np.ones(9, bool), (0, 0, 0), n, 4096)
     L = 4 * r
     assert area == pytest.approx(L * L + 4 * L * r + math.pi * r * r, rel=1e-6)
+
+
+def test_inconsistent_input_is_refused():
+    pos = np.zeros((3, 3))
+    with pytest.raises(ValueError, match="each of the 3 particles"):
+        platen_contact_area(pos, 1e-3, [True, False], (0, 0, 0), (0, 0, 1))
+    with pytest.raises(ValueError, match="positive"):
+        platen_contact_area(pos, -1e-3, [True] * 3, (0, 0, 0), (0, 0, 1))
+    with pytest.raises(ValueError, match="normal"):
+        platen_contact_area(pos, 1e-3, [True] * 3, (0, 0, 0), (0, 0, 0))
+    _, area = platen_contact_area(pos, 1e-3, [True] * 3, (0, 0, 0), (0, 0, 1), 4096)
+    assert area == pytest.approx(math.pi * 1e-6, rel=1e-6)     # a scalar radius

@@ -48,3 +48,8 @@ def test_bad_input_is_refused_and_no_friction_is_none():
         mohr_coulomb([0.0, float("nan")], [2e8, 2.1e8])
     env = mohr_coulomb([0.0, 10e6], [2e8, 2e8])       # strength independent of confinement
     assert env["pairs"][0]["friction_angle_deg"] is None
+
+
+def test_tension_positive_data_is_refused():
+    with pytest.raises(ValueError, match="compression is positive"):
+        mohr_coulomb([0.0, 1e6], [-2e8, -2.1e8])

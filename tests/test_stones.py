@@ -98,3 +98,18 @@ def test_the_stone_figure_is_written(tmp_path):
                                   ellipsoid_stone(1.0, seed=1), 60)
     stone_figure(stone, tmp_path / "stone.png")
     assert (tmp_path / "stone.png").stat().st_size > 10_000
+
+
+def test_stone_arguments_are_checked_by_name():
+    for kw, word in ((dict(sets=1.7), "sets"), (dict(aspect=(0.8,)), "aspect"),
+                     (dict(aspect=0.8), "aspect")):
+        with pytest.raises(ValueError, match=word):
+            ellipsoid_stone(0.025, **kw)
+    with pytest.raises(ValueError, match="size"):
+        ellipsoid_stone(float("inf"))
+    a, b, c = ellipsoid_stone(0.025, aspect=(0.5, 0.9), seed=1).semi_axes
+    assert a >= b >= c
+    from geodem.construct.lattice import lattice_specimen
+    from geodem.construct.stones import stone_from_packing
+    with pytest.raises(ValueError, match="n_particles"):
+        stone_from_packing(lattice_specimen((4, 4, 4)), ellipsoid_stone(1.0), 2.7)

@@ -41,7 +41,7 @@ def test_bad_strengths_are_refused():
         weibull_least_squares([5.0])
     with pytest.raises(ValueError, match="finite and positive"):
         weibull_max_likelihood([5.0, -1.0, 3.0])
-    with pytest.raises(ValueError, match="nearly"):
+    with pytest.raises(ValueError, match="all values are equal"):
         weibull_max_likelihood([5.0, 5.0, 5.0])
 
 
@@ -67,3 +67,22 @@ def test_the_weibull_command_fits_a_csv_column_and_names_bad_input(tmp_path, cap
     png.unlink()
     assert main(["weibull", str(csv), "--column", "sigma_char", "--png", str(png)]) == 2
     assert "finite and positive" in capsys.readouterr().err and not png.exists()
+
+
+def test_the_weibull_command_refuses_bad_options_before_fitting(tmp_path, capsys):
+    import pandas as pd
+
+    from geodem.cli import main
+    csv = tmp_path / "t.csv"
+    pd.DataFrame({"sigma/MPa": [50.0, 60.0, 70.0, 80.0]}).to_csv(csv, index=False)
+    assert main(["weibull", str(csv), "--column", "sigma/MPa"]) == 0
+    assert (tmp_path / "t.sigma_MPa.weibull.png").exists()
+    capsys.readouterr()
+    assert main(["weibull", str(csv), "--column", "sigma/MPa", "--png", "p.txt"]) == 2
+    assert "must end in .png" in capsys.readouterr().err
+    assert main(["weibull", str(csv), "--column", "sigma/MPa", "--confidence", "1.5"]) == 2
+    assert "--confidence" in capsys.readouterr().err
+    assert main(["weibull", str(tmp_path), "--column", "x"]) == 2
+    assert "not a file" in capsys.readouterr().err
+    lo, hi = weibull_max_likelihood([50.0, 60.0])["modulus_ci"]
+    assert 0 < lo < hi

@@ -56,14 +56,27 @@ def platen_contact_area(pos, radius, touching, point, normal, corners=64):
     """Contact polygon and area of the particles ``touching`` a platen (plane ``point``,
     ``normal``), in the platen's plane; ``(None, 0.0)`` where none touches.
 
+    Which particles touch is the caller's (the contact list of the run);
+    each counts with its whole projected circle, as the paper discretises
+    "every particle touching the platen", not its overlap patch.
+
     Returns
     -------
     (vertices (V, 2) in the plane's basis :func:`plane_basis`, area [m^2])
     """
-    idx = np.nonzero(np.asarray(touching, bool))[0]
+    pos = np.asarray(pos, float).reshape(-1, 3)
+    radius = np.broadcast_to(np.asarray(radius, float), (len(pos),))
+    touching = np.asarray(touching, bool)
+    if touching.shape != (len(pos),):
+        raise ValueError(f"touching must say for each of the {len(pos)} particles whether "
+                         f"it touches (got shape {touching.shape})")
+    if not (radius > 0).all():
+        raise ValueError("radii must be positive")
+    if not np.linalg.norm(normal) > 0:
+        raise ValueError(f"the platen's normal must not be zero (got {normal!r})")
+    idx = np.nonzero(touching)[0]
     if len(idx) == 0:
         return None, 0.0
     t1, t2 = plane_basis(normal)
-    rel = np.asarray(pos, float)[idx] - np.asarray(point, float)
-    return contact_polygon(np.column_stack([rel @ t1, rel @ t2]),
-                           np.asarray(radius, float)[idx], corners)
+    rel = pos[idx] - np.asarray(point, float)
+    return contact_polygon(np.column_stack([rel @ t1, rel @ t2]), radius[idx], corners)

@@ -18,7 +18,7 @@ def _from_line(intercept, slope):
     if not (math.isfinite(slope) and slope >= 1.0):
         return None, None
     phi = math.degrees(math.asin((slope - 1.0) / (slope + 1.0)))
-    return phi, intercept / (2.0 * math.sqrt(slope))
+    return phi, float(intercept / (2.0 * math.sqrt(slope)))
 
 
 def mohr_coulomb(sigma_3, sigma_1):
@@ -54,6 +54,9 @@ def mohr_coulomb(sigma_3, sigma_1):
                          f"{s1.shape})")
     if not (np.isfinite(s3).all() and np.isfinite(s1).all()):
         raise ValueError("sigma_3 and sigma_1 must be finite")
+    if (s3 < 0).any() or (s1 <= s3).any():
+        raise ValueError("compression is positive: sigma_3 >= 0 and sigma_1 > sigma_3 at "
+                         "failure are needed")
     levels = np.unique(s3)
     if len(levels) < 2:
         raise ValueError(f"a failure envelope needs at least two confinements (got "

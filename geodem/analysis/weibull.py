@@ -19,6 +19,8 @@ def _strengths(values):
         raise ValueError(f"a Weibull fit needs at least two values (got {len(x)})")
     if not (np.isfinite(x).all() and (x > 0).all()):
         raise ValueError("Weibull strengths must be finite and positive")
+    if np.ptp(x) == 0:
+        raise ValueError("all values are equal (nearly): no Weibull spread to fit")
     return x
 
 
@@ -60,18 +62,19 @@ def _ml_modulus(lx):
     while g(hi) < 0.0:
         hi *= 2.0
         if hi > 1e4:
-            raise ValueError("no Weibull modulus below 1e4: the values are (nearly) equal")
+            raise ValueError("no Weibull modulus below 1e4: all values are equal (nearly)")
     return brentq(g, lo, hi, xtol=1e-14, rtol=1e-14)
 
 
 def weibull_max_likelihood(values, confidence=0.95):
     """Maximum-likelihood Weibull modulus and scale, with confidence intervals.
 
-    The intervals are the asymptotic normal ones of the maximum-likelihood
-    estimates, from the Fisher information of the two-parameter law:
-    ``var(m) = 0.608 m^2 / n`` and ``var(sigma_0) = 1.109 sigma_0^2 / (n m^2)``
+    The intervals are the asymptotic normal ones of the logarithms of the
+    maximum-likelihood estimates (so that both stay positive for a few
+    values), from the Fisher information of the two-parameter law:
+    ``var(ln m) = 0.608 / n`` and ``var(ln sigma_0) = 1.109 / (n m^2)``
     (Cohen 1965; the constants are ``6 / pi^2`` and ``1 + 6 (1 - gamma)^2 /
-    pi^2``).
+    pi^2``). For the 20 values of a series they are approximate.
 
     Returns
     -------
@@ -87,9 +90,11 @@ def weibull_max_likelihood(values, confidence=0.95):
     s0 = float(np.exp(lx.max()) * np.mean(np.exp(m * (lx - lx.max()))) ** (1.0 / m))
     z = float(norm.ppf(0.5 + 0.5 * confidence))
     euler = 0.5772156649015329
-    sd_m = m * math.sqrt(6.0 / math.pi ** 2 / n)
-    sd_s = s0 / m * math.sqrt((1.0 + 6.0 * (1.0 - euler) ** 2 / math.pi ** 2) / n)
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must lie between 0 and 1 (got {confidence})")
+    sd_m = math.sqrt(6.0 / math.pi ** 2 / n)
+    sd_s = math.sqrt((1.0 + 6.0 * (1.0 - euler) ** 2 / math.pi ** 2) / n) / m
     return {"modulus": float(m), "sigma_0": s0,
-            "modulus_ci": [float(m - z * sd_m), float(m + z * sd_m)],
-            "sigma_0_ci": [s0 - z * sd_s, s0 + z * sd_s], "confidence": float(confidence),
-            "n": int(n)}
+            "modulus_ci": [float(m * math.exp(-z * sd_m)), float(m * math.exp(z * sd_m))],
+            "sigma_0_ci": [s0 * math.exp(-z * sd_s), s0 * math.exp(z * sd_s)],
+            "confidence": float(confidence), "n": int(n)}

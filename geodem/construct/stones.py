@@ -128,13 +128,17 @@ def ellipsoid_stone(size, aspect=(0.8, 0.6), variation=0.1, surface_move=0.3,
                         ("normal_move", normal_move, 0.5)):
         if not 0.0 <= v < hi:
             raise ValueError(f"{name} must be in [0, {hi:.4g}), got {v}")
-    if not (size > 0 and all(0 < x <= 1 for x in aspect) and int(sets) >= 1):
-        raise ValueError(f"size > 0, aspect ratios in (0, 1] and sets >= 1 needed (got "
-                         f"{size}, {aspect}, {sets})")
+    if not (np.isfinite(size) and size > 0):
+        raise ValueError(f"size must be a positive length [m], got {size}")
+    if np.ndim(aspect) != 1 or len(aspect) != 2 or not all(0 < x <= 1 for x in aspect):
+        raise ValueError(f"aspect must be two ratios (b/a, c/a) in (0, 1], got {aspect!r}")
+    if int(sets) != sets or sets < 1:
+        raise ValueError(f"sets must be a whole number >= 1, got {sets}")
     rng = np.random.default_rng(seed)
     f = rng.uniform(1.0 - variation, 1.0 + variation, 3)
     a = size * f[0]
-    semi = np.array([a, a * min(1.0, aspect[0] * f[1]), a * min(1.0, aspect[1] * f[2])])
+    # a >= b >= c whatever the ratios and their variation
+    semi = np.sort([a, a * min(1.0, aspect[0] * f[1]), a * min(1.0, aspect[1] * f[2])])[::-1]
     parts = [tangent_planes(semi, rng, surface_move, normal_move,
                             np.eye(3) if k == 0 else _random_rotation(rng))
              for k in range(int(sets))]
@@ -180,7 +184,8 @@ def stone_from_packing(specimen, stone, n_particles, centre=None):
     """
     from .shapes import cut
     pos = specimen.particles.pos
-    if not 0 < int(n_particles) <= len(pos):
+    if isinstance(n_particles, bool) or not isinstance(n_particles, (int, np.integer)) \
+            or not 0 < n_particles <= len(pos):
         raise ValueError(f"n_particles must be in [1, {len(pos)}] (the packing's size), "
                          f"got {n_particles}")
     lo, hi = pos.min(axis=0), pos.max(axis=0)

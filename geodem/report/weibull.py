@@ -10,8 +10,10 @@ def read_strengths(path, column):
     """The finite values of ``column`` in the CSV ``path``; errors name the file and column."""
     import pandas as pd
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise GeodemError(f"{p}: no such file")
+    if not p.is_file():
+        raise GeodemError(f"{p}: not a file (a CSV table is needed)")
     try:
         table = pd.read_csv(p)
     except (ValueError, pd.errors.ParserError) as exc:
@@ -50,7 +52,18 @@ def weibull_plot(values, fit, path, label):
 
 def main(args):
     """``geodem weibull RESULTS.csv --column NAME [--png PATH] [--json]``."""
+    import re
+
     from ..analysis.weibull import weibull_least_squares, weibull_max_likelihood
+    if not 0.0 < args.confidence < 1.0:
+        raise GeodemError(f"--confidence must lie between 0 and 1 (got {args.confidence})")
+    if args.png:
+        png = Path(args.png)
+        if png.suffix.lower() != ".png":
+            raise GeodemError(f"--png {args.png}: the plot's name must end in .png")
+    else:
+        safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", args.column)
+        png = Path(args.table).with_name(f"{Path(args.table).stem}.{safe}.weibull.png")
     values = read_strengths(args.table, args.column)
     try:
         ls = weibull_least_squares(values)
@@ -58,7 +71,6 @@ def main(args):
     except ValueError as exc:
         raise GeodemError(f"{args.table}: column {args.column!r}: {exc}") from None
     out = {"column": args.column, "n": ls["n"], "least_squares": ls, "max_likelihood": ml}
-    png = Path(args.png) if args.png else Path(args.table).with_suffix(f".{args.column}.weibull.png")
     weibull_plot(values, ls, png, args.column)
     out["plot"] = str(png)
     if args.json:
