@@ -205,7 +205,7 @@ def _log_interrupt(run_dir):
 def cmd_run(args):
     import json as _json
 
-    from .report.paper import format_table, is_paper_material
+    from .report.paper import SINGLE_SEED_CAVEAT, format_table, is_paper_material, paper_rows
     from .run_job import run_scene, status_message
 
     scene = _load(args)
@@ -237,7 +237,10 @@ def cmd_run(args):
         if m.get("loading_frame"):
             print(f"loading frame: {m['loading_frame']}")
         if not problem:
-            print(format_table(m, paper_material=is_paper_material(scene.material)))
+            paper = is_paper_material(scene.material)
+            print(format_table(m, paper_material=paper))
+            if paper and any(ref is not None for _, _, ref in paper_rows(m)):
+                print(SINGLE_SEED_CAVEAT)
     if problem:
         # A finished run without the asked-for quantity: no table of numbers
         # that could be read as a result.
@@ -277,6 +280,20 @@ def build_parser():
                    help="write YADE run directories and a yade-batch table instead of running")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=lambda a: __import__("geodem.batch", fromlist=["main"]).main(a))
+
+    p = sub.add_parser("series", help="one scene over seeds 1..N (resumable): mean, sd and "
+                                      "95 % interval of every metric")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--seeds", type=int, required=True, help="number of seeds (run.seed = 1..N)")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override a scene value in every run (repeatable)")
+    p.add_argument("--engine", default="reference",
+                   help="reference (default) or yade; `geodem engines` says which are available")
+    p.add_argument("-j", "--jobs", type=int, default=1, help="parallel processes")
+    p.add_argument("-o", "--output", default=None,
+                   help="series folder (default: runs/<scene>_series)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=lambda a: __import__("geodem.series", fromlist=["main"]).main(a))
 
     p = sub.add_parser("compare", help="two run directories side by side (+ PNG overlay)")
     p.add_argument("run_a")

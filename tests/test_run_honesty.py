@@ -52,7 +52,10 @@ def test_a_reused_specimen_is_said_so(small_rock_scene, tmp_path, capsys):
     main(["run", str(small_rock_scene), "-o", str(out)])
     m2 = json.loads((out / "result.json").read_text())
     assert m2["specimen"]["reused"] is True
-    assert "reusing the specimen" in capsys.readouterr().err
+    printed = capsys.readouterr()
+    assert "reusing the specimen" in printed.err
+    # one run beside the paper's numbers: the table says a seed is an anecdote
+    assert "one seed" in printed.out and "geodem series" in printed.out
     # another time step packs another specimen: not reused
     m3 = _run(small_rock_scene, out, "solver.timestep_safety=0.3", expect=None)
     assert m3["specimen"]["reused"] is False

@@ -54,6 +54,11 @@ def is_paper_material(material):
     return all(getattr(material, k) == getattr(paper, k) for k in keys)
 
 
+#: Printed under a table that compares one run with the paper.
+SINGLE_SEED_CAVEAT = ("(one seed: the spread over seeds is as large as most differences from "
+                      "the paper; `geodem series SCENE --seeds 10` gives it)")
+
+
 def format_table(metrics, paper_material=True):
     """The rows of :func:`paper_rows` as text columns (``-`` where a value is missing).
 
