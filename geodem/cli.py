@@ -249,6 +249,62 @@ def cmd_run(args):
     return 0
 
 
+ENGINE_HELP = "reference (default) or yade; `geodem engines` says which are available"
+
+
+def _lazy(module):
+    """A subcommand's function ``module.main``, imported only when it runs."""
+    return lambda a: __import__(module, fromlist=["main"]).main(a)
+
+
+def _add_many_run_parsers(sub):
+    """``batch`` and ``series``: many runs of a scene, resumable, in parallel."""
+    def common(p, folder):
+        p.add_argument("--engine", default="reference", help=ENGINE_HELP)
+        p.add_argument("-j", "--jobs", type=int, default=1, help="parallel processes")
+        p.add_argument("-o", "--output", default=None,
+                       help=f"{folder} folder (default: runs/<scene>_{folder})")
+
+    p = sub.add_parser("batch", help="one run per row of a parameter table (resumable)")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--table", required=True, help="CSV: columns are --set keys, optional 'name'")
+    common(p, "batch")
+    p.add_argument("--export-yade-table", action="store_true",
+                   help="write YADE run directories and a yade-batch table instead of running")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_lazy("geodem.batch"))
+
+    p = sub.add_parser("series", help="one scene over seeds 1..N (resumable): mean, sd and "
+                                      "95 %% interval of every metric")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--seeds", type=int, required=True, help="number of seeds (run.seed = 1..N)")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override a scene value in every run (repeatable)")
+    common(p, "series")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_lazy("geodem.series"))
+
+
+def _add_analysis_parsers(sub):
+    """``compare`` and ``weibull``: reading finished results."""
+    p = sub.add_parser("compare", help="two run directories side by side (+ PNG overlay)")
+    p.add_argument("run_a")
+    p.add_argument("run_b")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.add_argument("--png", default=None, help="overlay PNG (default: RUN_B/compare_stress_strain.png)")
+    p.set_defaults(func=_lazy("geodem.analysis.compare"))
+
+    p = sub.add_parser("weibull", help="Weibull modulus and scale of a column of strengths "
+                                       "(Eq. 11), with a plot")
+    p.add_argument("table", help="CSV table (e.g. a series' results)")
+    p.add_argument("--column", required=True, help="the strengths' column, e.g. sigma_char")
+    p.add_argument("--confidence", type=float, default=0.95,
+                   help="level of the maximum-likelihood intervals (default 0.95)")
+    p.add_argument("--png", help="plot path (default: beside the table)")
+    p.add_argument("--json", action="store_true", help="print the fits as JSON")
+    p.set_defaults(func=_lazy("geodem.report.weibull"))
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="geodem", description=__doc__.splitlines()[0] if __doc__ else "")
     parser.add_argument("--version", action="version", version=f"geodem {__version__}")
@@ -263,54 +319,13 @@ def build_parser():
     _add_scene_args(p)
     p.add_argument("-o", "--output", default=None, metavar="RUN_DIR",
                    help="run directory (default: runs/<scene name>)")
-    p.add_argument("--engine", default="reference",
-                   help="reference (default) or yade; `geodem engines` says which are available")
+    p.add_argument("--engine", default="reference", help=ENGINE_HELP)
     p.add_argument("--json", action="store_true",
                    help="print result.json alone on stdout (no table)")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("batch", help="one run per row of a parameter table (resumable)")
-    p.add_argument("scene", help="scene file (TOML)")
-    p.add_argument("--table", required=True, help="CSV: columns are --set keys, optional 'name'")
-    p.add_argument("--engine", default="reference",
-                   help="reference (default) or yade; `geodem engines` says which are available")
-    p.add_argument("-j", "--jobs", type=int, default=1, help="parallel processes")
-    p.add_argument("-o", "--output", default=None, help="batch folder (default: runs/<scene>_batch)")
-    p.add_argument("--export-yade-table", action="store_true",
-                   help="write YADE run directories and a yade-batch table instead of running")
-    p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=lambda a: __import__("geodem.batch", fromlist=["main"]).main(a))
-
-    p = sub.add_parser("series", help="one scene over seeds 1..N (resumable): mean, sd and "
-                                      "95 % interval of every metric")
-    p.add_argument("scene", help="scene file (TOML)")
-    p.add_argument("--seeds", type=int, required=True, help="number of seeds (run.seed = 1..N)")
-    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
-                   help="override a scene value in every run (repeatable)")
-    p.add_argument("--engine", default="reference",
-                   help="reference (default) or yade; `geodem engines` says which are available")
-    p.add_argument("-j", "--jobs", type=int, default=1, help="parallel processes")
-    p.add_argument("-o", "--output", default=None,
-                   help="series folder (default: runs/<scene>_series)")
-    p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=lambda a: __import__("geodem.series", fromlist=["main"]).main(a))
-
-    p = sub.add_parser("compare", help="two run directories side by side (+ PNG overlay)")
-    p.add_argument("run_a")
-    p.add_argument("run_b")
-    p.add_argument("--json", action="store_true", help="print a JSON object")
-    p.add_argument("--png", default=None, help="overlay PNG (default: RUN_B/compare_stress_strain.png)")
-    p.set_defaults(func=lambda a: __import__("geodem.analysis.compare", fromlist=["main"]).main(a))
-
-    p = sub.add_parser("weibull", help="Weibull modulus and scale of a column of strengths "
-                                       "(Eq. 11), with a plot")
-    p.add_argument("table", help="CSV table (e.g. a series' results)")
-    p.add_argument("--column", required=True, help="the strengths' column, e.g. sigma_char")
-    p.add_argument("--confidence", type=float, default=0.95,
-                   help="level of the maximum-likelihood intervals (default 0.95)")
-    p.add_argument("--png", help="plot path (default: beside the table)")
-    p.add_argument("--json", action="store_true", help="print the fits as JSON")
-    p.set_defaults(func=lambda a: __import__("geodem.report.weibull", fromlist=["main"]).main(a))
+    _add_many_run_parsers(sub)
+    _add_analysis_parsers(sub)
 
     p = sub.add_parser("info", help="statistics of a specimen file",
                        description=INFO_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -207,3 +207,14 @@ def test_a_killed_batch_leaves_no_worker(tmp_path, small_rock_scene):
     while any(_alive(w) for w in workers) and time.time() - t0 < 10:
         time.sleep(0.2)
     assert workers and not any(_alive(w) for w in workers)
+
+
+def test_help_of_every_command_prints(capsys):
+    """argparse formats help strings with %: a bare "95 %" broke `geodem --help` once."""
+    from geodem.cli import build_parser, main
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    for argv in [["--help"]] + [[name, "--help"] for name in sub.choices]:
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 0, argv
+    assert "95 % interval" in " ".join(capsys.readouterr().out.split())
