@@ -79,8 +79,9 @@ def write_statistics(out_dir, stats, n_runs, n_ok):
 
 
 def write_table(out_dir, seeds, overrides):
-    """The batch table of the series: ``seed_K`` jobs with ``run.seed`` and the overrides."""
-    keys = ["run.seed"] + [k for k in overrides if k != "run.seed"]
+    """The batch table of the series: ``seed_K`` jobs with ``run.seed`` and the overrides
+    (which must not set ``run.seed`` themselves)."""
+    keys = ["run.seed"] + list(overrides)
     path = Path(out_dir) / SERIES_TABLE
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)

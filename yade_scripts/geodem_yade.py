@@ -109,6 +109,7 @@ class YadeBackend(loop.Backend):
     def build(self):
         """Bodies, the exact bond network, loading frame and engines."""
         O.reset()
+        self._pos_iter = -1             # positions() reads the new bodies
         O.dt = self.dt
         y = contact_stiffness(self.E, 1.0)      # Y: k = Y r_ij
         # One material for all spheres: bonds are set per interaction, new
@@ -221,9 +222,18 @@ class YadeBackend(loop.Backend):
             O.step()
 
     def positions(self):
-        """(N, 3) centres; coordsAndDisplacements is ~30x faster than b.state.pos."""
-        cols = [np.asarray(utils.coordsAndDisplacements(k)[0][:self.n]) for k in range(3)]
-        return np.column_stack(cols)
+        """(N, 3) centres, read-only; coordsAndDisplacements is ~30x faster than b.state.pos.
+
+        Read once per step: the break hook, the platen engine and the loop's
+        record all see the positions of one ``O.iter`` (only the integrator,
+        last in a step, moves the bodies).
+        """
+        if self._pos_iter != O.iter:
+            cols = [np.asarray(utils.coordsAndDisplacements(k)[0][:self.n]) for k in range(3)]
+            self._pos = np.column_stack(cols)
+            self._pos.setflags(write=False)
+            self._pos_iter = O.iter
+        return self._pos
 
     def velocities(self, index):
         return np.array([O.bodies[int(i)].state.vel for i in index], float).reshape(-1, 3)

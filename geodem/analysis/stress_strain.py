@@ -190,8 +190,8 @@ def dynamic_ratio(e, s, kinetic, volume):
 
 
 def _empty(status, counts=(0, 0, 0, 0)):
-    keys = ("youngs_modulus_Pa", "youngs_modulus_mid_Pa", "initial_stress_Pa", "peak_stress_Pa", "peak_stress_raw_Pa",
-            "peak_strain", "breakage_strain", "crack_initiation_stress_Pa", "poisson_ratio",
+    keys = ("youngs_modulus_Pa", "youngs_modulus_mid_Pa", "initial_stress_Pa", "peak_stress_Pa",
+            "peak_stress_raw_Pa", "peak_strain", "breakage_strain", "crack_initiation_stress_Pa", "poisson_ratio",
             "max_stress_Pa", "compression_break_fraction", "compression_break_fraction_at_peak",
             "quasi_static", "final_strain", "final_stress_Pa")
     out = {k: None for k in keys}

@@ -32,13 +32,18 @@ from .common import loadcase, velocity_plate
 MIN_FREE_PARTICLES = 1
 
 
-def end_layers(specimen, axis, thickness):
-    """Indices of particles whose centre lies within ``thickness`` of each end face."""
+def _prism_or_cylinder(specimen):
     g = specimen.geometry
-    pos = specimen.particles.pos
     if not isinstance(g, (Box, Cylinder)):
         raise SceneError("test.kind", f"uniaxial tests need a prism or cylinder, not a "
                          f"{g.shape}")
+    return g
+
+
+def end_layers(specimen, axis, thickness):
+    """Indices of particles whose centre lies within ``thickness`` of each end face."""
+    g = _prism_or_cylinder(specimen)
+    pos = specimen.particles.pos
     lo, hi = g.extent(axis)
     z = pos[:, axis]
     bottom = np.nonzero(z - lo < thickness)[0]
@@ -64,10 +69,7 @@ def _cross_section(specimen, axis):
 def between_platens(specimen, test):
     """Uniaxial compression between two seated platens at the packing box's faces."""
     axis = int(test.axis)
-    g = specimen.geometry
-    if not isinstance(g, (Box, Cylinder)):
-        raise SceneError("test.kind", f"uniaxial tests need a prism or cylinder, not a "
-                         f"{g.shape}")
+    g = _prism_or_cylinder(specimen)
     area = _cross_section(specimen, axis)
     lo, hi = (float(x) for x in g.extent(axis))
     n = np.zeros(3)
