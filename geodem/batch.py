@@ -98,16 +98,20 @@ def _die_with_parent(parent_pid):
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _worker(queue, parent_pid, name, scene_path, overrides, run_dir, engine):
+def _worker(queue, parent_pid, name, scene_path, overrides, run_dir, engine, job):
     """Process body of one job: the parent decides about interrupts, not the worker."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_parent(parent_pid)
-    queue.put((name,) + run_job(scene_path, overrides, run_dir, engine))
+    queue.put((name,) + job(scene_path, overrides, run_dir, engine))
 
 
-def run_parallel(jobs, out_dir, scene_path, engine, n_proc, on_done):
+def run_parallel(jobs, out_dir, scene_path, engine, n_proc, on_done, job=run_job):
     """Run ``jobs`` [(name, overrides)] in at most ``n_proc`` worker processes.
+
+    ``job(scene_path, overrides, run_dir, engine) -> (status, metrics, wall)``
+    is what each worker does (a module-level function: the workers are
+    spawned); :func:`run_job` by default.
 
     ``on_done(name, status, metrics, wall)`` is called as each job ends. On
     Ctrl-C (SIGINT to the batch process or its process group) the running
@@ -129,7 +133,8 @@ def run_parallel(jobs, out_dir, scene_path, engine, n_proc, on_done):
                 name, ov = pending.pop(0)
                 proc = ctx.Process(target=_worker, args=(results, os.getpid(), name,
                                                          str(scene_path), ov,
-                                                         str(Path(out_dir) / name), engine),
+                                                         str(Path(out_dir) / name), engine,
+                                                         job),
                                    daemon=True)
                 proc.start()
                 running[name] = proc

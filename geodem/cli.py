@@ -206,6 +206,7 @@ def cmd_run(args):
     import json as _json
 
     from .report.paper import SINGLE_SEED_CAVEAT, format_table, is_paper_material, paper_rows
+    from .kinds import get_kind
     from .run_job import run_scene, status_message
 
     scene = _load(args)
@@ -237,7 +238,7 @@ def cmd_run(args):
         if m.get("loading_frame"):
             print(f"loading frame: {m['loading_frame']}")
         if not problem:
-            paper = is_paper_material(scene.material)
+            paper = is_paper_material(scene.material, get_kind(scene.test.kind).paper_material)
             print(format_table(m, paper_material=paper))
             if paper and any(ref is not None for _, _, ref in paper_rows(m)):
                 print(SINGLE_SEED_CAVEAT)
@@ -275,9 +276,16 @@ def _add_many_run_parsers(sub):
     p.set_defaults(func=_lazy("geodem.batch"))
 
     p = sub.add_parser("series", help="one scene over seeds 1..N (resumable): mean, sd and "
-                                      "95 %% interval of every metric")
+                                      "95 %% interval of every metric; or --stones: crushing "
+                                      "strength statistics (the paper's Table 2)")
     p.add_argument("scene", help="scene file (TOML)")
-    p.add_argument("--seeds", type=int, required=True, help="number of seeds (run.seed = 1..N)")
+    how = p.add_mutually_exclusive_group(required=True)
+    how.add_argument("--seeds", type=int, help="number of seeds (run.seed = 1..N)")
+    how.add_argument("--stones", type=int, help="stones per particle count (a crushing "
+                     "scene): one seed each, Weibull statistics per count")
+    p.add_argument("--particles", default=None, metavar="N,N,...",
+                   help="with --stones: particle counts of the stones (default: the "
+                        "scene's stone.particles)")
     p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
                    help="override a scene value in every run (repeatable)")
     common(p, "series")
@@ -323,6 +331,16 @@ def build_parser():
     p.add_argument("--json", action="store_true",
                    help="print result.json alone on stdout (no table)")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("stone", help="the scene's ballast stone: STL/OBJ mesh, shape "
+                                     "measures and, unless --shape-only, its bonded particles")
+    _add_scene_args(p)
+    p.add_argument("-o", "--output", default=None, metavar="DIR",
+                   help="output folder (default: runs/<scene name>_stone)")
+    p.add_argument("--shape-only", action="store_true",
+                   help="the polyhedron alone, at stone.size (no packing)")
+    p.add_argument("--json", action="store_true", help="print the measures as JSON")
+    p.set_defaults(func=_lazy("geodem.report.stone_cli"))
 
     _add_many_run_parsers(sub)
     _add_analysis_parsers(sub)

@@ -60,6 +60,10 @@ class TestKind:
         The kind's rows of ``geodem run``'s table, before :data:`COMMON_ROWS`.
     axis_labels : (str, str)
         Strain and stress axis labels of the stress-strain figure.
+    paper_material : str
+        The material preset (``geodem/data/materials.toml``) of the paper's
+        values in this kind's table: granite (section 3), the ballast
+        stones' solid (section 4.2).
     """
     __test__ = False   # a name pytest would otherwise try to collect
 
@@ -71,6 +75,7 @@ class TestKind:
     metrics: tuple
     report_rows: tuple
     axis_labels: tuple
+    paper_material: str = "granite"
 
     def build(self, specimen, test):
         """The load case of ``test`` (a ``[test]`` section) for ``specimen``."""
@@ -164,6 +169,33 @@ register(TestKind(
         ReportRow("compression breaks [%]", "compression_break_fraction", 100),
     ),
     axis_labels=("platen travel / D [%]", "2F / (pi D t) [MPa]"),
+))
+
+
+register(TestKind(
+    name="crushing",
+    label="single-stone crushing",
+    builder="geodem.loadcases.crushing:crushing",
+    loading_sign=1.0,
+    strain_is_material=False,
+    metrics=("peak_force_N", "sigma_char_Pa", "contact_area_lower_m2",
+             "contact_area_upper_m2", "contact_area_mean_m2", "p_min_Pa", "p_avg_Pa",
+             "breakage_strain"),
+    report_rows=(
+        ReportRow("peak force [kN]", "peak_force_N", 1e-3),
+        ReportRow("sigma_char = F/d^2 [MPa]", "sigma_char_Pa", 1e-6),
+        ReportRow("contact area, lower [mm^2]", "contact_area_lower_m2", 1e6),
+        ReportRow("contact area, upper [mm^2]", "contact_area_upper_m2", 1e6),
+        ReportRow("contact area, mean [mm^2]", "contact_area_mean_m2", 1e6,
+                  "crushing.contact_area"),
+        ReportRow("p_min = F/larger area [MPa]", "p_min_Pa", 1e-6),
+        ReportRow("p_avg = F/mean area [MPa]", "p_avg_Pa", 1e-6),
+        ReportRow("breakage strain [%]", "breakage_strain", 100, "crushing.breakage_strain"),
+        ReportRow("compression breaks [%]", "compression_break_fraction", 100,
+                  "crushing.compression_break_fraction"),
+    ),
+    axis_labels=("platen travel / d0 [%]", "F / d0^2 [MPa]"),
+    paper_material="ballast",
 ))
 
 

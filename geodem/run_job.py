@@ -13,7 +13,8 @@ from .scene import dump_scene
 #: is integrated with ``[solver]``'s time step, damping and skin, so those
 #: shape it too; ``solver.threads`` does not (the solver is bit-identical for
 #: any thread count, see tests/test_determinism.py).
-BUILD_SECTIONS = ("run", "material", "solver", "packing", "specimen", "bonds", "clusters")
+BUILD_SECTIONS = ("run", "material", "solver", "packing", "specimen", "stone", "bonds",
+                  "clusters")
 #: The code that builds a specimen: a change in it changes the specimen.
 _BUILD_CODE = ("construct", "solver", "geometry", "model.py", "analysis/packing.py")
 

@@ -27,7 +27,9 @@ class SpecimenSection:
     source: str = param("", "a specimen .npz to reuse (packed or bonded; relative to the "
                             "scene file); empty = pack it from [packing]", type=str)
     shape: str = param("auto", "specimen shape: auto = prism for a box packing, cylinder for a "
-                               "cylinder packing", choices=("auto", "prism", "cylinder", "disc"))
+                               "cylinder packing; stone = a ballast stone cut out of the "
+                               "packing ([stone])",
+                       choices=("auto", "prism", "cylinder", "disc", "stone"))
     cut: bool = param(False, "cut the shape (cut_size, centred) out of the packing instead of "
                              "using the packing domain as the shape", type=bool)
     cut_size: tuple = param((), "prism: [x, y, z]; cylinder/disc: [diameter, height]",
@@ -36,12 +38,41 @@ class SpecimenSection:
                                 "[bonds]/[clusters]", type=bool)
 
     def check(self, name):
+        if self.cut and self.shape == "stone":
+            raise SceneError(f"{name}.cut", "a stone is always cut out of the packing (by "
+                             "its planes, [stone]): leave cut = false")
         if self.cut:
             need = 3 if self.shape == "prism" else 2
             if self.shape == "auto":
                 raise SceneError(f"{name}.shape", "cut = true needs an explicit shape")
             if len(self.cut_size) != need:
                 raise SceneError(f"{name}.cut_size", f"a {self.shape} cut needs {need} lengths")
+
+
+@dataclass(frozen=True)
+class StoneSection:
+    """A ballast stone: tangent planes on a perturbed ellipsoid (specimen.shape = 'stone')."""
+    particles: int = param(500, "particle centres the stone holds: it is scaled to hold this "
+                                "many (the paper: 300, 500, 700, 1000)", type=int, low=4)
+    aspect: tuple = param((0.8, 0.6), "b/a and c/a of the ellipsoid before their variation",
+                          low=0, low_open=True, high=1.0)
+    variation: float = param(0.1, "a, b/a and c/a each scaled by a uniform factor in "
+                                  "[1 - variation, 1 + variation]", low=0.0, high=1.0,
+                             high_open=True)
+    surface_move: float = param(0.3, "largest turn of a tangent point along the surface [rad]",
+                                low=0.0, high=0.785, high_open=True)
+    normal_move: float = param(0.05, "largest move of a tangent point along the normal, over "
+                                     "its distance from the centre", low=0.0, high=0.5,
+                               high_open=True)
+    sets: int = param(2, "sets of six tangent planes (the paper: 2; each after the first in a "
+                         "random orientation)", type=int, low=1, high=10)
+    size: float = param(0.0, "equivalent diameter (6 V / pi)^(1/3) the cut stone is scaled "
+                             "to, particles with it (0 = as cut, at the packing's scale; the "
+                             "paper's stones are about 50 mm across)", kind="length", low=0.0)
+
+    def check(self, name):
+        if len(self.aspect) != 2:
+            raise SceneError(f"{name}.aspect", "must be two ratios [b/a, c/a]")
 
 
 @dataclass(frozen=True)
@@ -183,6 +214,7 @@ class LabTestSection:
 
 ROCK_SECTIONS = {
     "specimen": SpecimenSection,
+    "stone": StoneSection,
     "bonds": BondsSection,
     "clusters": ClustersSection,
     "progressive": ProgressiveSection,

@@ -91,20 +91,35 @@ def write_table(out_dir, seeds, overrides):
     return path
 
 
-def main(args):
-    """``geodem series SCENE --seeds N [--set K=V] [--engine] [-j N] [-o OUT]``."""
-    from .batch import _scene, run_batch
-    from .cli import writable_dir
-    if args.seeds < 1:
-        raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")
+def parse_overrides(items, varied=("run.seed",)):
+    """``--set section.key=value`` items as {key: text}; a key the series varies itself
+    (``varied``) is refused."""
     overrides = {}
-    for item in args.set or []:
+    for item in items or []:
         key, sep, value = item.partition("=")
         if not sep or key.count(".") != 1:
             raise SceneError("--set", f"{item!r} is not section.key=value")
         overrides[key.strip()] = value.strip()
-    if "run.seed" in overrides:
-        raise SceneError("--set", "run.seed is what a series varies: use --seeds")
+    for key in varied:
+        if key in overrides:
+            raise SceneError("--set", f"{key} is what a series varies: use --seeds, --stones "
+                             "or --particles")
+    return overrides
+
+
+def main(args):
+    """``geodem series SCENE --seeds N [--set K=V] [--engine] [-j N] [-o OUT]``, or
+    ``--stones M [--particles N,...]`` (:mod:`geodem.stone_series`)."""
+    from .batch import _scene, run_batch
+    from .cli import writable_dir
+    if args.stones is not None:
+        from .stone_series import main as stones_main
+        return stones_main(args)
+    if args.particles is not None:
+        raise SceneError("--particles", "is a setting of a stone series (--stones)")
+    if args.seeds < 1:
+        raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")
+    overrides = parse_overrides(args.set)
     out = writable_dir(Path(args.output) if args.output
                        else Path("runs") / (Path(args.scene).stem + "_series"), "-o")
     # a bad scene or override is refused before the folder exists

@@ -11,17 +11,17 @@ from geodem.analysis.contact_area import contact_polygon, platen_contact_area
 def test_a_square_grid_of_equal_spheres_gives_the_rounded_square(n):
     """n x n spheres of radius r at spacing 2r touching a platen: the hull of their
     discs is a square of side L = 2r(n-1) with rounded corners, L^2 + 4 L r + pi r^2.
-    Discretised from outside it is never smaller, and within 1/cos(pi/K)^2 - 1."""
+    The circumscribed polygon is never smaller, and within (K/pi) tan(pi/K) - 1."""
     r = 1.5e-3
     g = np.arange(n) * 2 * r
     xy = np.array([(x, y) for x in g for y in g])
     pos = np.column_stack([xy, np.full(len(xy), r)])     # resting on the plane z = 0
     L = 2 * r * (n - 1)
     exact = L * L + 4 * L * r + math.pi * r * r
-    for corners, tol in ((64, 1 / math.cos(math.pi / 64) ** 2 - 1), (4096, 1e-6)):
+    for corners, tol in ((64, 64 / math.pi * math.tan(math.pi / 64) - 1), (4096, 1e-6)):
         _, area = platen_contact_area(pos, np.full(len(pos), r), np.ones(len(pos), bool),
                                       (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), corners)
-        assert exact <= area <= exact * (1 + tol)
+        assert exact * (1 - 1e-12) <= area <= exact * (1 + tol) * (1 + 1e-9)
 
 
 def test_only_touching_particles_count_and_none_gives_zero():

@@ -25,7 +25,7 @@ CITATION = re.compile(r"\b(section \d|Table \d|Fig\. \d|Eq\. \d)")
 
 
 def test_every_kind_declares_builder_sign_metrics_rows_and_labels():
-    assert list(KINDS) == ["uniaxial_compression", "direct_tension", "brazilian"]
+    assert list(KINDS) == ["uniaxial_compression", "direct_tension", "brazilian", "crushing"]
     for name, k in KINDS.items():
         assert k.name == name and k.label
         module, func = k.builder.split(":")
@@ -44,11 +44,13 @@ def test_the_scene_offers_exactly_the_registered_kinds():
     assert kind.default in KINDS
 
 
-def test_signs_and_metrics_of_the_three_kinds():
-    assert [get_kind(k).loading_sign for k in KINDS] == [1.0, -1.0, 1.0]
-    assert [get_kind(k).metrics for k in KINDS] == [(), ("tensile_strength_Pa",),
-                                                    ("tensile_strength_Pa",)]
-    assert [get_kind(k).strain_is_material for k in KINDS] == [True, True, False]
+def test_signs_and_metrics_of_the_kinds():
+    assert [get_kind(k).loading_sign for k in KINDS] == [1.0, -1.0, 1.0, 1.0]
+    assert [get_kind(k).metrics for k in KINDS][:3] == [(), ("tensile_strength_Pa",),
+                                                        ("tensile_strength_Pa",)]
+    assert {"sigma_char_Pa", "p_min_Pa", "p_avg_Pa", "breakage_strain"} <= \
+        set(get_kind("crushing").metrics)
+    assert [get_kind(k).strain_is_material for k in KINDS] == [True, True, False, False]
 
 
 def test_an_unknown_kind_names_the_known_ones():

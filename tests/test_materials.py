@@ -108,10 +108,14 @@ def test_dumped_scene_reloads_to_the_same_material(tmp_path):
     assert load_scene(p) == s and "preset = \"ballast\"" in p.read_text()
 
 
-def test_every_example_names_the_granite_preset():
-    granite = scene_from_dict({"material": {"preset": "granite"}}).material
+def test_every_example_names_the_paper_material_of_its_test():
+    """Granite for the rock tests, the ballast stones' solid for crushing (section 4.2)."""
+    from geodem.kinds import get_kind
     for path in sorted(EXAMPLES.glob("*.toml")):
-        assert load_scene(path).material == granite, path.name
+        scene = load_scene(path)
+        preset = get_kind(scene.test.kind).paper_material
+        want = scene_from_dict({"material": {"preset": preset}}).material
+        assert scene.material == want, path.name
 
 
 def test_cli_lists_the_presets(capsys):

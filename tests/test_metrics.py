@@ -113,9 +113,10 @@ def test_poisson_ratio_is_positive_in_compression_and_tension(kind, sign):
         assert m["tensile_strength_Pa"] == pytest.approx(E * 0.003)
 
 
-@pytest.mark.parametrize("kind", list(KINDS))
+@pytest.mark.parametrize("kind", [k for k in KINDS if k != "crushing"])
 def test_each_kind_gets_the_metrics_it_declares(kind):
-    """Extra metrics (the tensile strength) and the material strain follow geodem.kinds."""
+    """Extra metrics (the tensile strength) and the material strain follow geodem.kinds.
+    (Crushing reads its contact-area columns: tests/test_crushing.py.)"""
     spec = KINDS[kind]
     e, s, ke, br = brittle()
     h = history(e, s, ke, br, lateral=0.2 * e * spec.loading_sign, sign=spec.loading_sign)

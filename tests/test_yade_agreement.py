@@ -206,3 +206,23 @@ def test_lattice_between_seated_frictional_platens_agrees(tmp_path):
     assert [p.seated for p in lc.plates] == [True, True] and lc.groups == ()
     cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc), perturb=0)
     _assert(cmp)
+
+
+def test_small_stone_crushing_agrees(tmp_path):
+    """The crushing example shrunk to a stone of 100 particles (packing of 350), at its
+    own rate: peak force within 10 % (issue 12), and the contact areas at the peak
+    within 5 %. Measured: peak force 1.3e-2, areas 1e-3, curve 4 % of the peak (the
+    stone chatters between the platens while it seats, where the engines' roundoff
+    differs first)."""
+    sp, lc, params = _example("ballast_crushing.toml", ["packing.n_particles=350",
+                                                        "stone.particles=100"])
+    assert len(sp.particles) == 100
+    a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
+    b = yade.run(yade.write(sp, lc, params, tmp_path / "yade"))
+    ma, mb = a.metrics, b.metrics
+    assert ma["status"] == mb["status"] == "ok"
+    diff = {k: abs(mb[k] / ma[k] - 1) for k in ("peak_force_N", "contact_area_lower_m2",
+                                                 "contact_area_upper_m2")}
+    print("\nstone crushing, YADE vs reference:", diff)
+    assert diff["peak_force_N"] < 0.10
+    assert diff["contact_area_lower_m2"] < 0.05 and diff["contact_area_upper_m2"] < 0.05

@@ -1,64 +1,44 @@
 """Contact area of a stone on a platen (the paper's section 4.2, Fig. 8a).
 
-Every particle touching the platen is projected onto the platen's plane and
-discretised by points so that it lies inside the area: the corners of a
-regular polygon circumscribed about its projected circle (radius ``r_i``).
-The contact area is the area of the smallest convex polygon around all of
-those points (their convex hull).
+Every particle touching the platen counts with its whole projected circle
+(radius ``r_i``), as the paper discretises "every particle touching the
+platen" so that it lies inside the area; the contact area is that of the
+smallest convex polygon around all of them. The polygon itself is
+:func:`geodem.runtime.contact_area.disc_hull` (the runtime records it in every
+row of a crushing test); this module checks a caller's input and names what
+is wrong with it.
 """
-import math
-
 import numpy as np
 
+from ..runtime.contact_area import DIRECTIONS, disc_hull, plane_basis, plate_contact
 
-def plane_basis(normal):
-    """Two unit vectors spanning the plane of unit ``normal`` (a right-handed frame)."""
-    n = np.asarray(normal, float)
-    n = n / np.linalg.norm(n)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    t1 = np.cross(n, helper)
-    t1 /= np.linalg.norm(t1)
-    return t1, np.cross(n, t1)
+__all__ = ["DIRECTIONS", "contact_polygon", "plane_basis", "platen_contact_area"]
 
 
-def contact_polygon(centres, radii, corners=64):
-    """Convex hull of the discs ``(centres (M, 2), radii (M,))`` discretised from outside.
+def contact_polygon(centres, radii, directions=DIRECTIONS):
+    """The convex polygon around the discs ``(centres (M, 2), radii (M,))``.
 
     Returns
     -------
-    (vertices (V, 2), area)
-        The hull's vertices in counter-clockwise order and its area. A disc
-        is replaced by the ``corners`` corners of the regular polygon around
-        it, so the hull contains every disc and overestimates the exact area
-        by at most ``1/cos(pi/corners)^2 - 1`` (0.24 % for 64).
+    (vertices (K, 2), area)
+        Counter-clockwise corners and area of the polygon circumscribed about
+        the hull of the discs with ``directions`` edge normals: it holds every
+        disc and exceeds the exact hull's area by at most the factor
+        ``(K / pi) tan(pi / K)`` (5e-5 for K = 256).
 
     Raises
     ------
     ValueError
-        Without any disc, or on fewer than 3 corners.
+        Without any disc, on fewer than 3 directions.
     """
-    from scipy.spatial import ConvexHull
-    c = np.asarray(centres, float).reshape(-1, 2)
-    r = np.asarray(radii, float).ravel()
-    if len(c) == 0 or len(c) != len(r):
-        raise ValueError(f"contact_polygon needs one radius per centre, at least one "
-                         f"(got {len(c)} centres, {len(r)} radii)")
-    if corners < 3:
-        raise ValueError(f"corners must be at least 3 (got {corners})")
-    a = 2.0 * math.pi * np.arange(corners) / corners
-    ring = np.column_stack([np.cos(a), np.sin(a)]) / math.cos(math.pi / corners)
-    pts = (c[:, None, :] + r[:, None, None] * ring[None]).reshape(-1, 2)
-    hull = ConvexHull(pts)
-    return pts[hull.vertices], float(hull.volume)
+    return disc_hull(centres, radii, directions)
 
 
-def platen_contact_area(pos, radius, touching, point, normal, corners=64):
+def platen_contact_area(pos, radius, touching, point, normal, directions=DIRECTIONS):
     """Contact polygon and area of the particles ``touching`` a platen (plane ``point``,
     ``normal``), in the platen's plane; ``(None, 0.0)`` where none touches.
 
-    Which particles touch is the caller's (the contact list of the run);
-    each counts with its whole projected circle, as the paper discretises
-    "every particle touching the platen", not its overlap patch.
+    Which particles touch is the caller's (the contact list of the run).
 
     Returns
     -------
@@ -74,9 +54,4 @@ def platen_contact_area(pos, radius, touching, point, normal, corners=64):
         raise ValueError("radii must be positive")
     if not np.linalg.norm(normal) > 0:
         raise ValueError(f"the platen's normal must not be zero (got {normal!r})")
-    idx = np.nonzero(touching)[0]
-    if len(idx) == 0:
-        return None, 0.0
-    t1, t2 = plane_basis(normal)
-    rel = pos[idx] - np.asarray(point, float)
-    return contact_polygon(np.column_stack([rel @ t1, rel @ t2]), radius[idx], corners)
+    return plate_contact(pos, radius, touching, point, normal, directions)

@@ -131,11 +131,40 @@ def loading_sign(kind):
     return get_kind(kind).loading_sign
 
 
+def _peak_row_value(column):
+    """The history's ``column`` at the peak row (None without a peak)."""
+    return lambda m, row: None if row is None else float(row[column])
+
+
+def _over_contact(which):
+    """Peak force over the larger or the mean of the two platens' contact areas."""
+    def metric(m, row):
+        if row is None:
+            return None
+        a = (float(row["contact_area_lower_m2"]), float(row["contact_area_upper_m2"]))
+        area = max(a) if which == "larger" else 0.5 * (a[0] + a[1])
+        return float(row["axial_force_N"]) / area if area > 0 else None
+    return metric
+
+
 #: Metrics a test kind may add (``geodem.kinds.TestKind.metrics``), each
-#: from the common ones.
+#: from the common ones and the history row at the peak (None without one).
 EXTRA_METRICS = {
     # The strength of a tension or Brazilian test is its peak, under its name.
-    "tensile_strength_Pa": lambda m: m["peak_stress_Pa"],
+    "tensile_strength_Pa": lambda m, row: m["peak_stress_Pa"],
+    # Crushing (geodem.loadcases.crushing): stress = F / d0^2, strain = platen
+    # travel / d0, so Eq. 10's F / d^2 at failure is the peak over (1 - e)^2.
+    "peak_force_N": _peak_row_value("axial_force_N"),
+    "sigma_char_Pa": lambda m, row: None if m["peak_stress_Pa"] is None else
+    m["peak_stress_Pa"] / (1.0 - m["peak_strain"]) ** 2,
+    "contact_area_lower_m2": _peak_row_value("contact_area_lower_m2"),
+    "contact_area_upper_m2": _peak_row_value("contact_area_upper_m2"),
+    "contact_area_mean_m2": lambda m, row: None if row is None else
+    0.5 * (float(row["contact_area_lower_m2"]) + float(row["contact_area_upper_m2"])),
+    "p_min_Pa": _over_contact("larger"),
+    "p_avg_Pa": _over_contact("mean"),
+    # the paper's breakage strain of a stone: relative platen travel at failure
+    "breakage_strain": lambda m, row: m["peak_strain"],
 }
 
 
@@ -372,8 +401,9 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         "crack_initiation_fraction": float(settings.crack_initiation_fraction),
         "dynamic_ratio": float(settings.dynamic_ratio),
     }
+    row = history.iloc[ip] if failed else None
     for name in spec.metrics:
-        out[name] = EXTRA_METRICS[name](out)
+        out[name] = EXTRA_METRICS[name](out, row)
     return out
 
 

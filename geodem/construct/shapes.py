@@ -10,11 +10,12 @@ loading frame by :func:`to_disc`.
 import numpy as np
 
 from ..errors import SceneError
-from ..geometry import Box, Cylinder, Disc
+from ..geometry import Box, ConvexPolyhedron, Cylinder, Disc
 from ..model import Particles, Specimen
 
 #: ``[specimen] shape`` -> the geometry class of that specimen.
-SPECIMEN_SHAPES = {"prism": Box, "cylinder": Cylinder, "disc": Disc}
+SPECIMEN_SHAPES = {"prism": Box, "cylinder": Cylinder, "disc": Disc,
+                   "stone": ConvexPolyhedron}
 #: The shape each is cut or taken as before turning (a disc is a turned cylinder).
 _TAKEN_AS = {"prism": Box, "cylinder": Cylinder, "disc": Cylinder}
 #: The packing domain each class is, in the words of ``[packing] domain``.

@@ -27,6 +27,7 @@ SIZE_INDEPENDENT_PARTICLES = 700
 # Sub-stream of the scene's seed for the stamps, so that the packing's own
 # draws (seeded by the same scene seed) and the clusters never share numbers.
 _CLUSTER_STREAM = 7
+_STONE_STREAM = 11
 
 
 def load_source(scene, scene_dir=None):
@@ -52,6 +53,8 @@ def shaped_specimen(scene, packing):
     sp = scene.specimen
     shape = sp.shape
     geometry = packing.geometry
+    if shape == "stone":
+        return stone_specimen(scene, packing)
     if sp.cut:
         shaped = cut(packing, cut_geometry(packing.particles.pos, shape, sp.cut_size))
     elif packing.info.get("kind") == "bonded_specimen":
@@ -66,6 +69,38 @@ def shaped_specimen(scene, packing):
         parts, disc = to_disc(shaped.particles, shaped.geometry)
         shaped = Specimen(parts, shaped.bonds, disc, shaped.info)
     return _copy(shaped)
+
+
+def stone_specimen(scene, packing):
+    """The scene's ballast stone cut out of ``packing`` and laid on the lower platen.
+
+    The shape is drawn from ``[stone]`` (a sub-stream of the scene's seed),
+    scaled to hold ``stone.particles`` particle centres
+    (:func:`~geodem.construct.stones.stone_from_packing`), scaled with its
+    particles to the equivalent diameter ``stone.size`` (before bonding: the
+    bonds' stiffness and strength follow Eq. 2/6 at the new radii), and turned to rest
+    on a plane below it (:func:`~geodem.construct.placement.place_on_platen`).
+    Its shape measures and the placement go to ``info["stone"]``.
+    """
+    from .placement import place_on_platen
+    from .stones import ellipsoid_stone, scaled_specimen, stone_from_packing
+    st = scene.stone
+    shape = ellipsoid_stone(1.0, aspect=st.aspect, variation=st.variation,
+                            surface_move=st.surface_move, normal_move=st.normal_move,
+                            sets=st.sets, seed=[scene.run.seed, _STONE_STREAM])
+    try:
+        stone, shape = stone_from_packing(packing, shape, st.particles)
+    except ValueError as exc:
+        raise SceneError("stone.particles", f"{exc} (packing.n_particles = "
+                         f"{len(packing.particles)})") from None
+    scale = 1.0
+    if st.size > 0:
+        scale = st.size / shape.measures()["equivalent_diameter_m"]
+        stone, shape = scaled_specimen(stone, shape, scale)
+    placed, how = place_on_platen(stone)
+    placed.info["stone"] = {**shape.measures(), "semi_axes_m": list(shape.semi_axes),
+                            "scale_from_packing": scale, "placement": how}
+    return _copy(placed)
 
 
 def _copy(specimen):
@@ -216,6 +251,8 @@ def build_specimen(scene, scene_dir=None, progress=False):
     particles, geometry = shaped.particles, shaped.geometry
     if len(particles) < 2:
         raise SceneError("specimen.cut_size", "the specimen holds fewer than two particles")
+    if "stone" in shaped.info:
+        pinfo["stone"] = shaped.info["stone"]
     pinfo["scene"] = scene.run.name
     pinfo["seed"] = scene.run.seed
     # What made the packing, as recorded by the packing itself.

@@ -161,6 +161,23 @@ def scaled_stone(stone, factor, centre):
                       c + factor * (stone.points - c))
 
 
+def scaled_specimen(specimen, stone, factor):
+    """An unbonded stone specimen and its shape scaled by ``factor`` about the particles'
+    centre: positions and radii (a packing is a packing at any scale).
+
+    Returns (Specimen, StoneShape).
+    """
+    from ..model import Particles, Specimen
+    if len(specimen.bonds):
+        raise ValueError("scale the stone before bonding it: bond stiffness and strength "
+                         "depend on the radii (Eq. 2/6)")
+    p = specimen.particles
+    c = p.pos.mean(axis=0)
+    shape = scaled_stone(stone, factor, c)
+    parts = Particles(c + factor * (p.pos - c), factor * p.radius, p.density, p.cluster)
+    return Specimen(parts, specimen.bonds, shape.polyhedron, dict(specimen.info)), shape
+
+
 def stone_from_packing(specimen, stone, n_particles, centre=None):
     """The stone cut out of a bonded packing, scaled to hold ``n_particles``.
 

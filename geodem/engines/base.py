@@ -20,13 +20,13 @@ import numpy as np
 
 from ..errors import ParseError
 from ..runtime import contract, laws, signals
-from ..runtime.loop import FINAL_STATE
+from ..runtime.loop import FINAL_STATE, PEAK_STATE
 
 HISTORY_COLUMNS = signals.HISTORY_COLUMNS
 BREAKS_COLUMNS = signals.BREAKS_COLUMNS
 INPUT_FILES = ("scene.toml", "specimen.npz", "loadcase.json", "params.json")
-OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, "log.txt",
-                contract.STATUS_FILE)
+OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, PEAK_STATE,
+                "log.txt", contract.STATUS_FILE)
 
 
 @dataclass
@@ -99,7 +99,7 @@ def write_inputs(specimen, loadcase, params, run_dir, scene_text=None):
     run_dir.mkdir(parents=True, exist_ok=True)
     for name in OUTPUT_FILES:
         (run_dir / name).unlink(missing_ok=True)
-    for old in list(run_dir.glob("*.vtu")) + list(run_dir.glob("*.png")):
+    for old in [f for pattern in ("*.vtu", "*.png", "*.stl") for f in run_dir.glob(pattern)]:
         old.unlink()
     if scene_text is not None:
         (run_dir / "scene.toml").write_text(scene_text)

@@ -8,6 +8,7 @@ Which builder serves which ``[test] kind`` is declared in :mod:`geodem.kinds`.
 from ..errors import GeodemError
 from ..kinds import get_kind
 from .brazilian import brazilian
+from .crushing import crushing
 from .uniaxial import direct_tension, uniaxial, uniaxial_compression
 
 
@@ -27,7 +28,8 @@ def loadcase_from_scene(scene, specimen):
 #: The [test] keys each way of loading reads beyond the common ones; a key
 #: set away from its default where nothing reads it is warned about.
 _FRAME_KEYS = {"glued": ("end_layer",), "platens": ("platen_stiffness", "platen_friction")}
-_KIND_KEYS = {"brazilian": ("platen_stiffness", "platen_friction")}
+_KIND_KEYS = {"brazilian": ("platen_stiffness", "platen_friction"),
+              "crushing": ("platen_stiffness", "platen_friction")}
 
 
 def ignored_settings(test):
@@ -50,5 +52,5 @@ def ignored_settings(test):
             and getattr(test, f.name) != getattr(default, f.name)]
 
 
-__all__ = ["brazilian", "direct_tension", "ignored_settings", "loadcase_from_scene",
+__all__ = ["brazilian", "crushing", "direct_tension", "ignored_settings", "loadcase_from_scene",
            "uniaxial", "uniaxial_compression"]

@@ -14,9 +14,10 @@ def velocity_plate(name, point, normal, velocity, test, seated=False):
                    friction=float(test.platen_friction), seated=bool(seated))
 
 
-def loadcase(test, **parts):
-    """The :class:`~geodem.runtime.contract.LoadCase` of ``parts`` with the ``[test]``
-    section's stop rule, analysis settings, record interval and settle phase."""
+def loadcase(test, signals=AXIAL_SIGNALS, **parts):
+    """The :class:`~geodem.runtime.contract.LoadCase` of ``parts`` recording ``signals``,
+    with the ``[test]`` section's stop rule, analysis settings, record interval and
+    settle phase."""
     stop = C.Stop(rule=str(test.stop), max_strain=float(test.max_strain), drop_fraction=float(test.drop_fraction),
                   min_strain_after_peak=float(test.min_strain_after_peak),
                   max_steps=int(test.max_steps),
@@ -29,7 +30,7 @@ def loadcase(test, **parts):
         dynamic_ratio=float(test.dynamic_ratio),
         quasi_static_limit=float(test.quasi_static_limit),
         vtk_strains=tuple(float(x) for x in test.vtk_strains))
-    return C.LoadCase(schema=C.SCHEMA_VERSION, signals=AXIAL_SIGNALS, stop=stop,
+    return C.LoadCase(schema=C.SCHEMA_VERSION, signals=tuple(signals), stop=stop,
                       analysis=analysis, record_interval=int(test.record_interval),
                       settle_steps=int(test.settle_steps),
                       strain_rate_per_s=float(test.strain_rate), **parts)

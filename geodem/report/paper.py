@@ -40,16 +40,17 @@ def failure_rows(metrics):
             ("damage band excess", final.get("excess"), None)]
 
 
-#: The material the paper's reported values belong to (sections 3.1-3.3).
+#: The material the paper's reported values belong to unless a kind says
+#: otherwise (:attr:`geodem.kinds.TestKind.paper_material`).
 PAPER_MATERIAL = "granite"
 
 
-def is_paper_material(material):
-    """True when a scene's ``[material]`` section is the paper's granite, value for value."""
+def is_paper_material(material, preset=PAPER_MATERIAL):
+    """True when a scene's ``[material]`` section is the paper's ``preset``, value for value."""
     import dataclasses
 
     from ..params import build_section
-    paper = build_section(type(material), "material", {"preset": PAPER_MATERIAL})
+    paper = build_section(type(material), "material", {"preset": preset})
     keys = [f.name for f in dataclasses.fields(material) if f.name != "preset"]
     return all(getattr(material, k) == getattr(paper, k) for k in keys)
 
@@ -62,16 +63,18 @@ SINGLE_SEED_CAVEAT = ("(one seed: the spread over seeds is as large as most diff
 def format_table(metrics, paper_material=True):
     """The rows of :func:`paper_rows` as text columns (``-`` where a value is missing).
 
-    ``paper_material = False`` (the run's material is not the paper's
-    granite): the paper column is left empty, with a line saying why, so
-    that no run is read against numbers of another material.
+    ``paper_material = False`` (the run's material is not the one of the
+    paper's values for this kind): the paper column is left empty, with a
+    line saying why, so that no run is read against numbers of another
+    material.
     """
+    preset = get_kind(metrics["kind"]).paper_material
     lines = [f"{'':28s} {'geodem':>10s} {'paper':>10s}"]
     for label, ours, ref in paper_rows(metrics):
         a = "-" if ours is None else f"{ours:10.3g}"
         b = "-" if ref is None or not paper_material else f"{ref:10.3g}"
         lines.append(f"{label:28s} {a:>10s} {b:>10s}")
     if not paper_material:
-        lines.append(f"(the paper's values are for its {PAPER_MATERIAL} (material.preset = "
-                     f"'{PAPER_MATERIAL}' unchanged); this run's material differs)")
+        lines.append(f"(the paper's values are for its {preset} (material.preset = "
+                     f"'{preset}' unchanged); this run's material differs)")
     return "\n".join(lines)

@@ -33,3 +33,77 @@ def stone_figure(specimen, path, title=""):
     fig.suptitle(title or f"stone: {len(p.radius)} particles", fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def contact_figure(peak_state, radius, path, title=""):
+    """Both platens' contact polygons at the largest force, with the touching particles'
+    circles (the paper's Fig. 8a), from a run's ``peak_state.npz``.
+
+    Returns {plate name: area [m^2]} as drawn.
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from ..runtime.contact_area import plane_basis, plate_contact, touching
+    with np.load(peak_state) as d:
+        pos, points, normals = d["pos"], d["plate_point"], d["plate_normal"]
+        names, step = [str(x) for x in d["plate_name"]], int(d["step"])
+    radius = np.asarray(radius, float)
+    fig, ax = plt.subplots(figsize=(5.2, 4.6))
+    # one frame for both plates: the lower plate's basis, so that the two
+    # polygons lie over each other as seen from above
+    t1, t2 = plane_basis(normals[0])
+    areas = {}
+    for k, (name, point, normal) in enumerate(zip(names, points, normals)):
+        touch = touching(pos, radius, point, normal)
+        area = plate_contact(pos, radius, touch, point, normal)[1]
+        areas[name] = area
+        if area == 0.0:
+            continue
+        rel = pos[touch] - point
+        xy = np.column_stack([rel @ t1, rel @ t2]) * 1e3
+        colour = f"C{k}"
+        for (x, y), r in zip(xy, radius[touch] * 1e3):
+            ax.add_patch(plt.Circle((x, y), r, fill=False, color=colour, lw=0.6))
+        a = 2 * np.pi * np.arange(257) / 256
+        pts = np.concatenate([c + r * np.column_stack([np.cos(a), np.sin(a)])
+                              for c, r in zip(xy, radius[touch] * 1e3)])
+        hull = _hull(pts)
+        ax.plot(*np.vstack([hull, hull[:1]]).T, "-", color=colour,
+                label=f"{name}: {len(xy)} particles, {area * 1e6:.0f} mm^2")
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel("in-plane x [mm]")
+    ax.set_ylabel("in-plane y [mm]")
+    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.06), ncol=1)
+    ax.set_title(title or f"contact areas at the largest force (step {step})", fontsize=9,
+                 pad=40)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return areas
+
+
+def _hull(points):
+    """Convex hull (counter-clockwise corners) of 2-D points, for drawing."""
+    from scipy.spatial import ConvexHull
+    return points[ConvexHull(points).vertices]
+
+
+def write_crushing_figures(run_dir, specimen):
+    """stone.png (Fig. 7), stone.stl (the stone's polyhedron) and contact_areas.png
+    (Fig. 8a) of a crushing run directory."""
+    from pathlib import Path
+
+    from ..runtime.loop import PEAK_STATE
+    run_dir = Path(run_dir)
+    stone_figure(specimen, run_dir / "stone.png")
+    g = specimen.geometry
+    if hasattr(g, "vertices"):
+        import trimesh
+        trimesh.convex.convex_hull(g.vertices()).export(run_dir / "stone.stl")
+    if (run_dir / PEAK_STATE).exists():
+        contact_figure(run_dir / PEAK_STATE, specimen.particles.radius,
+                       run_dir / "contact_areas.png")

@@ -154,3 +154,6 @@ def write_figures(run_dir, metrics=None):
             pos = d["pos"]
         plot_failure(run_dir / "failure.png", pos, sp.particles.radius, frac,
                      int(res.loadcase.axis), title)
+    if kind == "crushing":
+        from .stones import write_crushing_figures
+        write_crushing_figures(run_dir, res.specimen())

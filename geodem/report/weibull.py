@@ -29,22 +29,32 @@ def read_strengths(path, column):
 
 def weibull_plot(values, fit, path, label):
     """ln ln(1/P_s) against ln(stress), the least-squares line (the paper's Fig. 8b)."""
+    weibull_plot_many([(label, values, fit)], path)
+
+
+def weibull_plot_many(series, path, title=None):
+    """:func:`weibull_plot` of several measures ``[(label, values, fit)]`` in one plot."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
     from ..analysis.weibull import survival_probabilities
-    x, ps = survival_probabilities(values)
     fig, ax = plt.subplots(figsize=(5, 4))
-    lx = np.log(x)
-    ax.plot(lx, np.log(np.log(1 / ps)), "o", ms=4, label=f"{label} (n = {len(x)})")
-    m, s0 = fit["modulus"], fit["sigma_0"]
-    ax.plot(lx, m * (lx - math.log(s0)), "-",
-            label=f"m = {m:.3g}, sigma_0 = {s0:.4g}, R^2 = {fit['r_squared']:.3f}")
-    ax.set_xlabel(f"ln({label})")
+    for k, (label, values, fit) in enumerate(series):
+        x, ps = survival_probabilities(values)
+        lx = np.log(x)
+        colour = f"C{k}"
+        ax.plot(lx, np.log(np.log(1 / ps)), "o", ms=4, color=colour,
+                label=f"{label} (n = {len(x)})")
+        m, s0 = fit["modulus"], fit["sigma_0"]
+        ax.plot(lx, m * (lx - math.log(s0)), "-", color=colour,
+                label=f"m = {m:.3g}, sigma_0 = {s0:.4g}, R^2 = {fit['r_squared']:.3f}")
+    ax.set_xlabel(f"ln({series[0][0]})" if len(series) == 1 else "ln(stress)")
     ax.set_ylabel("ln ln(1 / P_s)")
-    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

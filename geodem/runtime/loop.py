@@ -17,7 +17,8 @@ import numpy as np
 
 from . import contract
 from .signals import FrameMotion, MiddleStrain, frame_boundaries, history_columns
-from .signals import BREAKS_COLUMNS
+from .signals import BREAKS_COLUMNS, CONTACT_SIGNALS
+from .contact_area import plate_contact, touching
 from .stop import StopRule, breaks_needed, settle_failed
 
 #: Exit codes of an engine runtime process (the host maps them to errors).
@@ -26,6 +27,9 @@ EXIT_UNSTABLE = 3
 EXIT_INPUT = 4
 MODE_NAMES = {1: "tension", 2: "compression"}
 FINAL_STATE = "final_state.npz"
+#: Positions and plates at the row of the largest stress (load cases that
+#: record contact areas: the crushing test's Fig. 8a is drawn from it).
+PEAK_STATE = "peak_state.npz"
 
 
 class Unstable(Exception):
@@ -105,8 +109,9 @@ class Backend(abc.ABC):
 class Probe:
     """The load case's signals of a running backend (:data:`~geodem.runtime.signals.SIGNALS`)."""
 
-    def __init__(self, backend, loadcase, free):
+    def __init__(self, backend, loadcase, free, radius):
         self.b = backend
+        self.radius = np.asarray(radius, float)
         self.lc = loadcase
         ms = loadcase.measure
         self.axis = ax = loadcase.axis
@@ -160,7 +165,21 @@ class Probe:
         values = {"axial_strain": strain, "axial_strain_mid": mid_axial,
                   "lateral_strain": lateral, "axial_force_N": force,
                   "axial_stress_Pa": force / self.area}
+        if any(s in CONTACT_SIGNALS for s in self.lc.signals):
+            lower, upper = self.contact_areas()
+            values.update(contact_area_lower_m2=lower[1], contact_area_upper_m2=upper[1])
         return {s: values[s] for s in self.lc.signals}
+
+    def contact_areas(self):
+        """((polygon, area) on the opposite plate, the same on the measuring plate)."""
+        ms, pos = self.lc.measure, self.b.positions()
+        out = []
+        for name in (ms.opposite, ms.name):
+            point = self.b.plate_point(name)
+            normal = np.asarray(self.lc.plate(name).normal, float)
+            out.append(plate_contact(pos, self.radius,
+                                     touching(pos, self.radius, point, normal), point, normal))
+        return out
 
     def nonaffine_energy(self, moving=True):
         """Kinetic energy relative to the frame-following motion (:class:`FrameMotion`)."""
@@ -264,7 +283,7 @@ class Loop:
         for g in loadcase.groups:
             self.group_mask[np.asarray(g.particles, np.int64)] = True
         self.free = np.nonzero(~self.group_mask)[0]
-        self.probe = Probe(backend, loadcase, self.free)
+        self.probe = Probe(backend, loadcase, self.free, spec["radius"])
         self.n_breakable = int(np.sum(spec["bond_breakable"]))
         an, ms = loadcase.analysis, loadcase.measure
         self.rule = StopRule(loadcase.stop, an.dynamic_ratio, ms.area_m2 * ms.length_m,
@@ -274,6 +293,18 @@ class Loop:
         self.prev = (0, 0.0)          # step and strain of the last row
         self.t0 = time.perf_counter()
         self.loop_time = 0.0
+        self.keep_peak = any(x in CONTACT_SIGNALS for x in loadcase.signals)
+        self.peak = None
+
+    def _keep_peak(self, row):
+        """Keep the state of the largest stress so far (:data:`PEAK_STATE`)."""
+        stress = self.lc.sign * row["axial_stress_Pa"]
+        if self.peak is None or stress > self.peak["stress"]:
+            names = [p.name for p in self.lc.plates]
+            self.peak = {"stress": stress, "step": self.b.step, "pos": self.b.positions().copy(),
+                         "plate_point": np.array([self.b.plate_point(n) for n in names]),
+                         "plate_normal": np.array([p.normal for p in self.lc.plates], float),
+                         "plate_name": np.array(names)}
 
     def record(self, strain, moving=True):
         """Log the breaks, write one history row, tell ``on_row``; return the row."""
@@ -289,6 +320,8 @@ class Loop:
                     "bonds_broken_cluster": int(c[2]), "kinetic_energy_J": b.kinetic_energy(),
                     "kinetic_energy_nonaffine_J": self.probe.nonaffine_energy(moving)})
         self.hist.row(row)
+        if self.keep_peak:
+            self._keep_peak(row)
         if self.on_row is not None:
             self.on_row(row, self.lc.sign * strain)
         return row
@@ -346,6 +379,10 @@ class Loop:
         tmp = os.path.join(self.run_dir, "final_state.part.npz")
         np.savez_compressed(tmp, pos=self.b.positions(), intact=intact, bond_force=force)
         os.replace(tmp, os.path.join(self.run_dir, FINAL_STATE))
+        if self.peak is not None:
+            tmp = os.path.join(self.run_dir, "peak_state.part.npz")
+            np.savez_compressed(tmp, **self.peak)
+            os.replace(tmp, os.path.join(self.run_dir, PEAK_STATE))
         c = self.breaks.counts
         status = contract.RunStatus(
             schema=contract.SCHEMA_VERSION, engine=self.engine, stop_reason=self.reason,

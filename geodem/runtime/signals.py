@@ -22,10 +22,18 @@ SIGNALS = {
     "axial_force_N": "force on the measuring boundary along the axis, positive when the "
                      "specimen pushes it outward (compression)",
     "axial_stress_Pa": "axial_force_N / measure.area_m2",
+    "contact_area_lower_m2": "area of the convex polygon around the particles touching the "
+                             "opposite plate (measure.opposite; geodem.runtime.contact_area)",
+    "contact_area_upper_m2": "the same on the measuring plate (measure.name)",
 }
 #: The signals of the uniaxial and Brazilian tests, in their history order.
 AXIAL_SIGNALS = ("axial_strain", "axial_strain_mid", "lateral_strain", "axial_force_N",
                  "axial_stress_Pa")
+#: The signals of the crushing test: a stone has no middle third.
+CRUSHING_SIGNALS = ("axial_strain", "axial_force_N", "axial_stress_Pa",
+                    "contact_area_lower_m2", "contact_area_upper_m2")
+#: Signals measured on the plates' contacts (a load case of plates only).
+CONTACT_SIGNALS = ("contact_area_lower_m2", "contact_area_upper_m2")
 COUNT_COLUMNS = ["bonds_broken_tension", "bonds_broken_compression", "bonds_broken_cluster"]
 ENERGY_COLUMNS = ["kinetic_energy_J", "kinetic_energy_nonaffine_J"]
 

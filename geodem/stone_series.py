@@ -1,0 +1,247 @@
+"""``geodem series SCENE --stones M --particles 300,500,700,1000``: the paper's Table 2.
+
+A crushing scene (``specimen.shape = "stone"``, ``test.kind = "crushing"``)
+is run for ``M`` stones at each particle count: stone ``k`` has ``run.seed =
+k`` (its packing, shape and clusters). The packing of seed ``k`` is made
+once, large enough for the largest stone (the scene's ratio of
+``packing.n_particles`` to ``stone.particles``, at the scene's particle
+size), and every particle count of that seed cuts its stone out of it
+(``specimen.source``): a stone of fewer particles is the same shape around
+the same centre, scaled down, then to ``stone.size``. So the rows of one
+count are independent stones and the counts are paired by seed, which
+makes the trend with N less noisy than independent packings would.
+
+Packings (``packings/seed_K/packing.npz``) and runs (``N{N}_seed{K}/``) are
+resumable; the runs go through the batch machinery (:mod:`geodem.batch`).
+Written: ``stones_table.csv`` (the batch table), ``summary.csv`` (every
+run), ``table2.csv`` and ``table2.md`` (per count: Weibull ``sigma_0``,
+``m``, ``R^2`` of ``sigma_char``, ``p_min`` and ``p_avg`` by least squares,
+Eq. 11, with the mean contact area, breakage strain and compression-break
+share; the paper's row beside ours in the Markdown) and
+``weibull_N{N}.png`` (Fig. 8b).
+"""
+import csv
+import math
+import time
+from pathlib import Path
+
+from .errors import GeodemError, SceneError
+
+PACKINGS = "packings"
+PACKING_FILE = "packing.npz"
+STONES_TABLE = "stones_table.csv"
+TABLE2_CSV = "table2.csv"
+TABLE2_MD = "table2.md"
+#: (result.json metric, Table 2 prefix, plot label) of the three strength measures.
+MEASURES = (("sigma_char_Pa", "sigma", "sigma_char"), ("p_min_Pa", "p_min", "p_min"),
+            ("p_avg_Pa", "p_avg", "p_avg"))
+#: Means per count beside the Weibull fits: (metric, column, scale).
+MEANS = (("contact_area_mean_m2", "contact_area_mean_mm2", 1e6),
+         ("breakage_strain", "breakage_strain_pct", 100.0),
+         ("compression_break_fraction", "compression_breaks_pct", 100.0),
+         ("wall_time_s", "wall_time_s", 1.0))
+
+
+def parse_counts(text, default):
+    """``--particles 300,500`` as sorted distinct ints (``default`` without the option)."""
+    if text is None:
+        return [int(default)]
+    try:
+        counts = sorted({int(x) for x in str(text).split(",") if x.strip()})
+    except ValueError:
+        raise SceneError("--particles", f"{text!r} is not a comma-separated list of whole "
+                         "numbers") from None
+    if not counts or counts[0] < 4:
+        raise SceneError("--particles", f"particle counts must be at least 4 (got {text!r})")
+    return counts
+
+
+def _packing_overrides(scene, overrides, seed, n_max):
+    """Overrides of the packing of ``seed`` that holds a stone of ``n_max`` particles."""
+    ratio = scene.packing.n_particles / scene.stone.particles
+    n = int(math.ceil(ratio * n_max))
+    f = (n / scene.packing.n_particles) ** (1.0 / 3.0)
+    size = "[" + ",".join(f"{f * x:.9g}" for x in scene.packing.size) + "]"
+    return {**overrides, "run.seed": str(seed), "packing.n_particles": str(n),
+            "packing.size": size}
+
+
+def pack_job(scene_path, overrides, run_dir, engine):
+    """Worker job: the packing of one seed, written atomically (:func:`geodem.batch.run_parallel`)."""
+    import os
+
+    from .batch import _scene
+    from .construct.packing import pack
+    t0 = time.perf_counter()
+    try:
+        res = pack(_scene(scene_path, overrides), progress=False)
+        out = Path(run_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        tmp = out / "packing.part.npz"
+        res.specimen.save(tmp)
+        os.replace(tmp, out / PACKING_FILE)
+        return "done", {"n_particles": len(res.specimen.particles)}, time.perf_counter() - t0
+    except Exception as exc:  # noqa: BLE001 - reported per seed, the others go on
+        return f"failed: {type(exc).__name__}: {exc}", {}, time.perf_counter() - t0
+
+
+def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
+    """The packing of every seed that has none yet; {seed: path}. A failed one is an error."""
+    from .batch import run_parallel
+    folder = Path(out) / PACKINGS
+    paths = {k: (folder / f"seed_{k}" / PACKING_FILE).resolve() for k in seeds}
+    todo = [(f"seed_{k}", _packing_overrides(scene, overrides, k, n_max)) for k in seeds
+            if not paths[k].exists()]
+    failed = []
+
+    def done(name, status, metrics, wall):
+        if not quiet:
+            print(f"  packing {name}: {status}" + ("" if wall is None else f" ({wall:.1f} s)"),
+                  flush=True)
+        if status != "done":
+            failed.append(f"{name}: {status}")
+
+    if todo and not quiet:
+        print(f"stones: {len(todo)} packings to make ({len(seeds) - len(todo)} made)")
+    run_parallel(todo, folder, scene_path, "reference", jobs, done, job=pack_job)
+    if failed:
+        raise GeodemError("packings failed, no stone was run: " + "; ".join(failed))
+    return paths
+
+
+def write_stones_table(out, seeds, counts, overrides, packings):
+    """The batch table: one row per (count, seed)."""
+    keys = ["run.seed", "stone.particles", "specimen.source"] + list(overrides)
+    path = Path(out) / STONES_TABLE
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["name"] + keys)
+        for n in counts:
+            for k in seeds:
+                w.writerow([f"N{n}_seed{k}", k, n, str(packings[k])]
+                           + [overrides[x] for x in keys[3:]])
+    return path
+
+
+def table2(rows, counts):
+    """Per particle count: the Weibull fits of the three measures and the means."""
+    from .analysis.weibull import weibull_least_squares
+    out = []
+    for n in counts:
+        ok = [r["metrics"] for r in rows if int(r["params"]["stone.particles"]) == n
+              and r["metrics"].get("status") == "ok"]
+        row = {"n_particles": n, "n_stones": len(ok)}
+        for metric, prefix, _ in MEASURES:
+            vals = [m[metric] for m in ok if m.get(metric) is not None]
+            fit = _fit(weibull_least_squares, vals)
+            row.update({f"{prefix}_0_MPa": None if fit is None else fit["sigma_0"] / 1e6,
+                        f"m_{prefix}": None if fit is None else fit["modulus"],
+                        f"r2_{prefix}": None if fit is None else fit["r_squared"]})
+        for metric, col, scale in MEANS:
+            vals = [m[metric] * scale for m in ok if m.get(metric) is not None]
+            row[col] = sum(vals) / len(vals) if vals else None
+        out.append(row)
+    return out
+
+
+def _fit(fit, values):
+    """The fit, or None where the values cannot be fitted (fewer than two, all equal)."""
+    try:
+        return fit(values) if len(values) >= 2 else None
+    except ValueError:
+        return None
+
+
+def _fmt(v):
+    return "" if v is None else f"{v:.4g}"
+
+
+def write_table2(out, t2):
+    """table2.csv and table2.md (ours, with the paper's row of the same count beside)."""
+    from .paper import paper_table
+    cols = list(t2[0])
+    with open(Path(out) / TABLE2_CSV, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for r in t2:
+            w.writerow([_fmt(r[c]) for c in cols])
+    paper = paper_table("crushing.strength_statistics")
+    by_n = {int(r[0]): r for r in paper.rows}
+    head = ["N", "stones", "sigma_0", "m", "R^2", "p_min,0", "m", "R^2", "p_avg,0", "m",
+            "R^2", "area [mm^2]", "e_b [%]", "comp. [%]", "wall [s]"]
+    md = ["Weibull fits by least squares (Eq. 11); stresses in MPa. `paper`: Table 2 of the "
+          "paper (20 stones a row).", "", "| | " + " | ".join(head) + " |",
+          "|" + "---|" * (len(head) + 1)]
+    for r in t2:
+        md.append("| geodem | " + " | ".join(_fmt(r[c]) for c in cols) + " |")
+        p = by_n.get(r["n_particles"])
+        if p is not None:
+            vals = [p[0], None] + [p[k] / 1e6 if k in (1, 4, 7) else p[k] for k in range(1, 10)]
+            md.append("| paper | " + " | ".join(_fmt(v) for v in vals) + " | 600 (N >= 500) "
+                      "| 4 (N >= 500) | 30 | |")
+    (Path(out) / TABLE2_MD).write_text("\n".join(md) + "\n")
+    return Path(out) / TABLE2_CSV
+
+
+def weibull_figures(out, rows, counts):
+    """weibull_N{N}.png: the three measures of each count (Fig. 8b); their paths."""
+    from .analysis.weibull import weibull_least_squares
+    from .report.weibull import weibull_plot_many
+    paths = []
+    for n in counts:
+        ok = [r["metrics"] for r in rows if int(r["params"]["stone.particles"]) == n
+              and r["metrics"].get("status") == "ok"]
+        series = []
+        for metric, _, label in MEASURES:
+            vals = [m[metric] / 1e6 for m in ok if m.get(metric) is not None]
+            fit = _fit(weibull_least_squares, vals)
+            if fit is not None:
+                series.append((f"{label} [MPa]", vals, fit))
+        if series:
+            path = Path(out) / f"weibull_N{n}.png"
+            weibull_plot_many(series, path, f"{len(ok)} stones of {n} particles")
+            paths.append(path)
+    return paths
+
+
+def main(args):
+    """``geodem series SCENE --stones M [--particles N,...] [--set] [--engine] [-j] [-o]``."""
+    from .batch import _scene, run_batch
+    from .cli import writable_dir
+    from .series import parse_overrides
+    if args.stones < 2:
+        raise SceneError("--stones", f"a Weibull fit needs at least 2 stones (got {args.stones})")
+    overrides = parse_overrides(args.set, varied=("run.seed", "stone.particles",
+                                                  "specimen.source"))
+    scene = _scene(args.scene, overrides)
+    if scene.specimen.shape != "stone" or scene.test.kind != "crushing":
+        raise SceneError("--stones", "needs a crushing scene: specimen.shape = 'stone' and "
+                         f"test.kind = 'crushing' (this one: {scene.specimen.shape!r}, "
+                         f"{scene.test.kind!r})")
+    if scene.specimen.source:
+        raise SceneError("specimen.source", "a stone series packs for every seed itself: "
+                         "leave specimen.source empty")
+    counts = parse_counts(args.particles, scene.stone.particles)
+    out = writable_dir(Path(args.output) if args.output
+                       else Path("runs") / (Path(args.scene).stem + "_stones"), "-o")
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = list(range(1, args.stones + 1))
+    t0 = time.perf_counter()
+    packings = make_packings(args.scene, scene, overrides, seeds, max(counts), out,
+                             args.jobs, args.quiet)
+    table = write_stones_table(out, seeds, counts, overrides, packings)
+    rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
+    t2 = table2(rows, counts)
+    path = write_table2(out, t2)
+    figs = weibull_figures(out, rows, counts)
+    print(f"{sum(r['n_stones'] for r in t2)} of {len(rows)} stones crushed with a result in "
+          f"{time.perf_counter() - t0:.0f} s; Weibull fits (least squares, Eq. 11):")
+    for r in t2:
+        print(f"  N = {r['n_particles']:5d} ({r['n_stones']} stones): sigma_0 = "
+              f"{_fmt(r['sigma_0_MPa'])} MPa, m = {_fmt(r['m_sigma'])}, R^2 = "
+              f"{_fmt(r['r2_sigma'])}; p_min,0 = {_fmt(r['p_min_0_MPa'])}, p_avg,0 = "
+              f"{_fmt(r['p_avg_0_MPa'])} MPa; contact area {_fmt(r['contact_area_mean_mm2'])}"
+              f" mm^2, breakage strain {_fmt(r['breakage_strain_pct'])} %")
+    print(f"table: {path} and {Path(out) / TABLE2_MD}; plots: "
+          + ", ".join(str(p) for p in figs))
+    return 0 if all(r["n_stones"] for r in t2) else 1
