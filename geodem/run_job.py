@@ -122,7 +122,7 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
     """
     from .engines import base, get_engine
     from .engines.interface import run_engine
-    from .loadcases import ignored_settings, loadcase_from_scene
+    from .loadcases import ignored_settings, ignored_stone_settings, loadcase_from_scene
     from .report.tests import write_figures
     eng = get_engine(engine)
     run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
@@ -132,7 +132,8 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
         if cached:
             notify(f"reusing the specimen in {run_dir / 'specimen.npz'} (built from the same "
                    "scene, source and code)")
-        for w in specimen.info.get("warnings", []) + ignored_settings(scene.test):
+        for w in (specimen.info.get("warnings", []) + ignored_settings(scene.test)
+                  + ignored_stone_settings(scene)):
             notify(f"warning: {w}")
     params = base.params_from_scene(scene, specimen, loadcase)
     res = run_engine(eng, specimen, loadcase, params, run_dir,

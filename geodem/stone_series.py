@@ -35,6 +35,8 @@ TABLE2_MD = "table2.md"
 #: (result.json metric, Table 2 prefix, plot label) of the three strength measures.
 MEASURES = (("sigma_char_Pa", "sigma", "sigma_char"), ("p_min_Pa", "p_min", "p_min"),
             ("p_avg_Pa", "p_avg", "p_avg"))
+#: The measures also fitted by maximum likelihood, with intervals.
+MEANS_ML = MEASURES
 #: Means per count beside the Weibull fits: (metric, column, scale).
 MEANS = (("contact_area_mean_m2", "contact_area_mean_mm2", 1e6),
          ("breakage_strain", "breakage_strain_pct", 100.0),
@@ -124,7 +126,11 @@ def write_stones_table(out, seeds, counts, overrides, packings):
 
 
 def table2(rows, counts):
-    """Per particle count: the Weibull fits of the three measures and the means."""
+    """Per particle count: the Weibull fits of the three measures and the means.
+
+    The least-squares fit of Eq. 11 (the paper's), then the maximum-likelihood
+    estimate with its 95 % intervals (``*_ml``, ``*_ml_lo``, ``*_ml_hi``).
+    """
     from .analysis.weibull import weibull_least_squares
     out = []
     for n in counts:
@@ -137,11 +143,27 @@ def table2(rows, counts):
             row.update({f"{prefix}_0_MPa": None if fit is None else fit["sigma_0"] / 1e6,
                         f"m_{prefix}": None if fit is None else fit["modulus"],
                         f"r2_{prefix}": None if fit is None else fit["r_squared"]})
+        for metric, prefix, _ in MEANS_ML:
+            row.update(_ml_columns(prefix, [m[metric] for m in ok if m.get(metric) is not None]))
         for metric, col, scale in MEANS:
             vals = [m[metric] * scale for m in ok if m.get(metric) is not None]
             row[col] = sum(vals) / len(vals) if vals else None
         out.append(row)
     return out
+
+
+def _ml_columns(prefix, values):
+    """Maximum-likelihood modulus and scale [MPa] with their 95 % intervals (None where
+    the values cannot be fitted)."""
+    from .analysis.weibull import weibull_max_likelihood
+    ml = _fit(weibull_max_likelihood, values)
+    keys = (f"m_{prefix}_ml", f"m_{prefix}_ml_lo", f"m_{prefix}_ml_hi", f"{prefix}_0_ml_MPa",
+            f"{prefix}_0_ml_lo_MPa", f"{prefix}_0_ml_hi_MPa")
+    if ml is None:
+        return dict.fromkeys(keys)
+    vals = (ml["modulus"], *ml["modulus_ci"], ml["sigma_0"] / 1e6,
+            *(x / 1e6 for x in ml["sigma_0_ci"]))
+    return dict(zip(keys, vals))
 
 
 def _fit(fit, values):
@@ -172,13 +194,25 @@ def write_table2(out, t2):
     md = ["Weibull fits by least squares (Eq. 11); stresses in MPa. `paper`: Table 2 of the "
           "paper (20 stones a row).", "", "| | " + " | ".join(head) + " |",
           "|" + "---|" * (len(head) + 1)]
+    main_cols = [c for c in cols if "_ml" not in c]
     for r in t2:
-        md.append("| geodem | " + " | ".join(_fmt(r[c]) for c in cols) + " |")
+        md.append("| geodem | " + " | ".join(_fmt(r[c]) for c in main_cols) + " |")
         p = by_n.get(r["n_particles"])
         if p is not None:
             vals = [p[0], None] + [p[k] / 1e6 if k in (1, 4, 7) else p[k] for k in range(1, 10)]
             md.append("| paper | " + " | ".join(_fmt(v) for v in vals) + " | 600 (N >= 500) "
                       "| 4 (N >= 500) | 30 | |")
+    md += ["", "Maximum likelihood, 95 % intervals (MPa):", "",
+           "| N | " + " | ".join(f"m {p} | {p}_0" for _, p, _ in MEASURES) + " |",
+           "|---|" + "---|---|" * len(MEASURES)]
+    for r in t2:
+        cells = []
+        for _, p, _ in MEASURES:
+            cells += [f"{_fmt(r[f'm_{p}_ml'])} [{_fmt(r[f'm_{p}_ml_lo'])}, "
+                      f"{_fmt(r[f'm_{p}_ml_hi'])}]",
+                      f"{_fmt(r[f'{p}_0_ml_MPa'])} [{_fmt(r[f'{p}_0_ml_lo_MPa'])}, "
+                      f"{_fmt(r[f'{p}_0_ml_hi_MPa'])}]"]
+        md.append(f"| {r['n_particles']} | " + " | ".join(cells) + " |")
     (Path(out) / TABLE2_MD).write_text("\n".join(md) + "\n")
     return Path(out) / TABLE2_CSV
 

@@ -110,6 +110,13 @@ def test_keys_the_test_does_not_read_are_warned_about():
         == []
     assert ignored_settings(_scene(test={"kind": "brazilian", "end_layer": 2.0}).test) == [
         "test.end_layer = 2.0 is not read with test.kind = 'brazilian' (ignored)"]
+    assert ignored_settings(_scene(test={"kind": "crushing", "frame": "platens"}).test) == [
+        "test.frame = 'platens' is not read with test.kind = 'crushing' (ignored)"]
+    from geodem.loadcases import ignored_stone_settings
+    assert ignored_stone_settings(_scene(stone={"particles": 300})) == [
+        "stone.particles = 300 is not read with specimen.shape = 'auto' (ignored)"]
+    assert ignored_stone_settings(_scene(specimen={"shape": "stone"},
+                                         stone={"particles": 300})) == []
 
 
 def test_brazilian_needs_a_disc_and_sets_tb_area():

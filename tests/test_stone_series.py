@@ -14,7 +14,7 @@ def test_a_three_stone_series_runs_resumes_and_writes_table2(tmp_path, capsys):
     call runs nothing again."""
     from geodem.cli import main
     scene = tmp_path / "stones.toml"
-    scene.write_text(SCENE.read_text().replace("n_particles = 1750", "n_particles = 350")
+    scene.write_text(SCENE.read_text().replace("n_particles = 2000", "n_particles = 350")
                      .replace("particles = 500", "particles = 100"))
     out = tmp_path / "stones"
     argv = ["series", str(scene), "--stones", "3", "--particles", "100,60",

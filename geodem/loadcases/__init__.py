@@ -32,6 +32,20 @@ _KIND_KEYS = {"brazilian": ("platen_stiffness", "platen_friction"),
               "crushing": ("platen_stiffness", "platen_friction")}
 
 
+def ignored_stone_settings(scene):
+    """Warnings for ``[stone]`` keys set away from their defaults where the specimen is
+    no stone (``specimen.shape`` other than ``"stone"``)."""
+    import dataclasses
+
+    if scene.specimen.shape == "stone":
+        return []
+    default = type(scene.stone)()
+    return [f"stone.{f.name} = {getattr(scene.stone, f.name)!r} is not read with "
+            f"specimen.shape = {scene.specimen.shape!r} (ignored)"
+            for f in dataclasses.fields(scene.stone)
+            if getattr(scene.stone, f.name) != getattr(default, f.name)]
+
+
 def ignored_settings(test):
     """Warnings for the ``[test]`` keys set away from their defaults that this test
     does not read (e.g. ``platen_friction`` with glued end layers)."""
@@ -52,5 +66,6 @@ def ignored_settings(test):
             and getattr(test, f.name) != getattr(default, f.name)]
 
 
-__all__ = ["brazilian", "crushing", "direct_tension", "ignored_settings", "loadcase_from_scene",
+__all__ = ["brazilian", "crushing", "direct_tension", "ignored_settings",
+           "ignored_stone_settings", "loadcase_from_scene",
            "uniaxial", "uniaxial_compression"]
