@@ -57,11 +57,42 @@ def _scene(scene_path, overrides):
     return load_scene(scene_path, parse_set([f"{k}={v}" for k, v in overrides.items()]))
 
 
+#: What a finished job ran: its resolved scene's hash and its engine. A job
+#: whose scene file or overrides changed since is run again, not skipped.
+JOB_FILE = "job.json"
+
+
+def job_key(scene_path, overrides, engine):
+    """Hash of the job's resolved scene (scene file and overrides) and engine."""
+    import hashlib
+
+    from .scene import dump_scene
+    text = dump_scene(_scene(scene_path, overrides)) + f"\nengine={engine}"
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def finished_as_asked(run_dir, key):
+    """True when ``run_dir`` holds a result of the job ``key`` (see :data:`JOB_FILE`)."""
+    import json
+    rd = Path(run_dir)
+    try:
+        return (rd / "result.json").exists() and \
+            json.loads((rd / JOB_FILE).read_text()).get("key") == key
+    except (OSError, ValueError):
+        return False
+
+
 def run_job(scene_path, overrides, run_dir, engine):
     """Run one job (in a worker process); return (status, metrics, wall time)."""
+    import json
+
     from .run_job import run_scene
     t0 = time.perf_counter()
     try:
+        key = job_key(scene_path, overrides, engine)
+        Path(run_dir).mkdir(parents=True, exist_ok=True)
+        (Path(run_dir) / JOB_FILE).write_text(json.dumps({"key": key, "overrides": overrides,
+                                                           "engine": engine}) + "\n")
         scene = _scene(scene_path, overrides)
         _, metrics = run_scene(scene, Path(scene_path).resolve().parent, run_dir, engine,
                                progress=False)
@@ -198,16 +229,20 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
         _scene(scene_path, ov)
     rows = {}
     todo = []
+    changed = 0
     for name, ov in table_jobs:
         rd = out_dir / name
-        if (rd / "result.json").exists():
+        if finished_as_asked(rd, job_key(scene_path, ov, engine)):
             rows[name] = {"job": name, "params": ov, "status": "done (skipped: finished)",
                           "metrics": read_json(rd / "result.json"), "wall": None}
         else:
+            changed += (rd / "result.json").exists()
             todo.append((name, ov))
     if not quiet:
         print(f"batch: {len(table_jobs)} jobs, {len(rows)} finished, {len(todo)} to run "
-              f"on {engine} with {jobs} processes")
+              f"on {engine} with {jobs} processes" + (
+                  f" ({changed} finished with another scene, settings or engine: run again)"
+                  if changed else ""))
     params = dict(todo)
 
     def done(name, status, metrics, wall):

@@ -1,4 +1,7 @@
-"""The ``geodem`` command. Thin: heavy modules (numba, engines) load lazily."""
+"""geodem: bonded-particle DEM of rock and ballast -- pack, build, test, evaluate.
+
+The command is thin: heavy modules (numba, engines) load lazily.
+"""
 import argparse
 import json
 import os
@@ -264,7 +267,9 @@ def _add_many_run_parsers(sub):
         p.add_argument("--engine", default="reference", help=ENGINE_HELP)
         p.add_argument("-j", "--jobs", type=int, default=1, help="parallel processes")
         p.add_argument("-o", "--output", default=None,
-                       help=f"{folder} folder (default: runs/<scene>_{folder})")
+                       help=f"{folder} folder (default: runs/<scene>_{folder}"
+                            + (", runs/<scene>_stones with --stones)" if folder == "series"
+                               else ")"))
 
     p = sub.add_parser("batch", help="one run per row of a parameter table (resumable)")
     p.add_argument("scene", help="scene file (TOML)")
@@ -305,7 +310,7 @@ def _add_analysis_parsers(sub):
     p = sub.add_parser("weibull", help="Weibull modulus and scale of a column of strengths "
                                        "(Eq. 11), with a plot")
     p.add_argument("table", help="CSV table (e.g. a series' results)")
-    p.add_argument("--column", required=True, help="the strengths' column, e.g. sigma_char")
+    p.add_argument("--column", required=True, help="the strengths' column, e.g. sigma_char_Pa")
     p.add_argument("--confidence", type=float, default=0.95,
                    help="level of the maximum-likelihood intervals (default 0.95)")
     p.add_argument("--png", help="plot path (default: beside the table)")

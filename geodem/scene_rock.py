@@ -53,9 +53,10 @@ class SpecimenSection:
 class StoneSection:
     """A ballast stone: tangent planes on a perturbed ellipsoid (specimen.shape = 'stone')."""
     particles: int = param(500, "particle centres the stone holds: it is scaled to hold this "
-                                "many (the paper: 300, 500, 700, 1000)", type=int, low=4)
-    aspect: tuple = param((0.8, 0.6), "b/a and c/a of the ellipsoid before their variation",
-                          low=0, low_open=True, high=1.0)
+                                "many (the paper: 300, 500, 700, 1000); the packing needs "
+                                "about 4 particles per stone particle", type=int, low=4)
+    aspect: tuple = param((0.8, 0.6), "[b/a, c/a] of the ellipsoid before their variation "
+                                      "(1 >= b/a >= c/a > 0)", low=0, low_open=True, high=1.0)
     variation: float = param(0.1, "a, b/a and c/a each scaled by a uniform factor in "
                                   "[1 - variation, 1 + variation]", low=0.0, high=1.0,
                              high_open=True)
@@ -71,8 +72,12 @@ class StoneSection:
                              "paper's stones are about 50 mm across)", kind="length", low=0.0)
 
     def check(self, name):
-        if len(self.aspect) != 2:
-            raise SceneError(f"{name}.aspect", "must be two ratios [b/a, c/a]")
+        if not isinstance(self.aspect, tuple) or len(self.aspect) != 2:
+            raise SceneError(f"{name}.aspect", f"must be two ratios [b/a, c/a], got "
+                             f"{self.aspect!r}")
+        if self.aspect[1] > self.aspect[0]:
+            raise SceneError(f"{name}.aspect", f"must be [b/a, c/a] with c/a <= b/a (the "
+                             f"semi-axes a >= b >= c), got {list(self.aspect)}")
 
 
 @dataclass(frozen=True)
@@ -180,10 +185,10 @@ class LabTestSection:
                                     "IL1 specimen reach its preloaded equilibrium)", type=int,
                               low=0)
     record_interval: int = param(100, "steps between history rows", type=int, low=1)
-    platen_stiffness: float = param(1.0, "platen stiffness scale (Brazilian, frame = "
-                                         "'platens')", low=0, low_open=True)
+    platen_stiffness: float = param(1.0, "platen stiffness scale (Brazilian, crushing, "
+                                         "frame = 'platens')", low=0, low_open=True)
     platen_friction: float = param(0.0, "Coulomb coefficient of the platens' contacts "
-                                        "(Brazilian, frame = 'platens')", low=0.0)
+                                        "(Brazilian, crushing, frame = 'platens')", low=0.0)
     break_check_interval: int = param(1, "steps between breakage checks", type=int, low=1)
     vtk_strains: tuple = param((), "axial strains (loading sense) at which to write VTK "
                                    "(the final state is always written)", low=0)

@@ -100,10 +100,11 @@ def parse_overrides(items, varied=("run.seed",)):
         if not sep or key.count(".") != 1:
             raise SceneError("--set", f"{item!r} is not section.key=value")
         overrides[key.strip()] = value.strip()
+    hint = {"run.seed": "--seeds or --stones", "stone.particles": "--particles",
+            "specimen.source": "a stone series packs each seed itself"}
     for key in varied:
         if key in overrides:
-            raise SceneError("--set", f"{key} is what a series varies: use --seeds, --stones "
-                             "or --particles")
+            raise SceneError("--set", f"{key} is what a series varies ({hint.get(key, key)})")
     return overrides
 
 

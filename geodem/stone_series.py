@@ -29,9 +29,14 @@ from .errors import GeodemError, SceneError
 
 PACKINGS = "packings"
 PACKING_FILE = "packing.npz"
+#: Beside each packing: the hash of the scene values that made it.
+PACKING_KEY = "packing.key"
 STONES_TABLE = "stones_table.csv"
 TABLE2_CSV = "table2.csv"
 TABLE2_MD = "table2.md"
+#: Packing particles per stone particle below which a series is refused: at
+#: 3.5, 2 of 20 shapes of 1000 particles did not fit their packing.
+MIN_PACKING_RATIO = 3.0
 #: (result.json metric, Table 2 prefix, plot label) of the three strength measures.
 MEASURES = (("sigma_char_Pa", "sigma", "sigma_char"), ("p_min_Pa", "p_min", "p_min"),
             ("p_avg_Pa", "p_avg", "p_avg"))
@@ -68,6 +73,18 @@ def _packing_overrides(scene, overrides, seed, n_max):
             "packing.size": size}
 
 
+def _packing_key(scene_path, overrides):
+    """Hash of what shapes a seed's packing (the sections geodem run keys specimens by)."""
+    import hashlib
+
+    from .batch import _scene
+    from .run_job import BUILD_SECTIONS
+    scene = _scene(scene_path, overrides)
+    text = "\n".join(f"{n}={getattr(scene, n)!r}" for n in BUILD_SECTIONS
+                     if n in ("run", "material", "solver", "packing"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def pack_job(scene_path, overrides, run_dir, engine):
     """Worker job: the packing of one seed, written atomically (:func:`geodem.batch.run_parallel`)."""
     import os
@@ -82,6 +99,7 @@ def pack_job(scene_path, overrides, run_dir, engine):
         tmp = out / "packing.part.npz"
         res.specimen.save(tmp)
         os.replace(tmp, out / PACKING_FILE)
+        (out / PACKING_KEY).write_text(_packing_key(scene_path, overrides) + "\n")
         return "done", {"n_particles": len(res.specimen.particles)}, time.perf_counter() - t0
     except Exception as exc:  # noqa: BLE001 - reported per seed, the others go on
         return f"failed: {type(exc).__name__}: {exc}", {}, time.perf_counter() - t0
@@ -92,9 +110,21 @@ def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
     from .batch import run_parallel
     folder = Path(out) / PACKINGS
     paths = {k: (folder / f"seed_{k}" / PACKING_FILE).resolve() for k in seeds}
+
+    def made(k):
+        ov = _packing_overrides(scene, overrides, k, n_max)
+        key = paths[k].parent / PACKING_KEY
+        return paths[k].exists() and key.exists() and \
+            key.read_text().strip() == _packing_key(scene_path, ov)
     todo = [(f"seed_{k}", _packing_overrides(scene, overrides, k, n_max)) for k in seeds
-            if not paths[k].exists()]
+            if not made(k)]
     failed = []
+    n = _packing_overrides(scene, overrides, 1, n_max)["packing.n_particles"]
+    ratio = scene.packing.n_particles / scene.stone.particles
+    if not quiet:
+        print(f"stones: packings of {n} particles, one per seed (packing.n_particles / "
+              f"stone.particles = {ratio:.3g} of the scene, times the largest count "
+              f"{n_max}); {len(seeds) - len(todo)} of {len(seeds)} made with these values")
 
     def done(name, status, metrics, wall):
         if not quiet:
@@ -103,8 +133,6 @@ def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
         if status != "done":
             failed.append(f"{name}: {status}")
 
-    if todo and not quiet:
-        print(f"stones: {len(todo)} packings to make ({len(seeds) - len(todo)} made)")
     run_parallel(todo, folder, scene_path, "reference", jobs, done, job=pack_job)
     if failed:
         raise GeodemError("packings failed, no stone was run: " + "; ".join(failed))
@@ -256,6 +284,13 @@ def main(args):
         raise SceneError("specimen.source", "a stone series packs for every seed itself: "
                          "leave specimen.source empty")
     counts = parse_counts(args.particles, scene.stone.particles)
+    ratio = scene.packing.n_particles / scene.stone.particles
+    if ratio < MIN_PACKING_RATIO:
+        raise SceneError("packing.n_particles", f"{scene.packing.n_particles} packing particles "
+                         f"for stone.particles = {scene.stone.particles}: a series packs "
+                         f"{ratio:.3g} per stone particle of its largest count, and a stone "
+                         f"needs about 4 (at least {MIN_PACKING_RATIO}); raise "
+                         "packing.n_particles to about 4 x stone.particles of the scene")
     out = writable_dir(Path(args.output) if args.output
                        else Path("runs") / (Path(args.scene).stem + "_stones"), "-o")
     out.mkdir(parents=True, exist_ok=True)
@@ -263,9 +298,15 @@ def main(args):
     t0 = time.perf_counter()
     packings = make_packings(args.scene, scene, overrides, seeds, max(counts), out,
                              args.jobs, args.quiet)
-    table = write_stones_table(out, seeds, counts, overrides, packings)
+    # the stone runs read their packing from specimen.source: [packing] values
+    # would only be recorded there, not used
+    stone_overrides = {k: v for k, v in overrides.items() if not k.startswith("packing.")}
+    table = write_stones_table(out, seeds, counts, stone_overrides, packings)
     rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
     t2 = table2(rows, counts)
+    if not any(r["n_stones"] for r in t2):
+        raise GeodemError(f"no stone gave a result; why each failed is in {out / 'summary.csv'} "
+                          "(job_status)")
     path = write_table2(out, t2)
     figs = weibull_figures(out, rows, counts)
     print(f"{sum(r['n_stones'] for r in t2)} of {len(rows)} stones crushed with a result in "

@@ -80,12 +80,15 @@ def test_rotation_onto_turns_one_vector_onto_another():
 def test_crushing_measures_from_the_peak_row():
     """sigma_char = F / d^2 at failure (Eq. 10) with d = d0 (1 - e): the contract's stress
     F / d0^2 over (1 - e)^2; p_min over the larger, p_avg over the mean contact area."""
-    m = {"peak_stress_Pa": 80e6, "peak_strain": 0.04}
+    m = {"peak_stress_Pa": 80e6, "peak_strain": 0.04, "load_onset_strain": 0.0}
     row = {"axial_force_N": 2e5, "contact_area_lower_m2": 6e-4, "contact_area_upper_m2": 2e-4}
     assert EXTRA_METRICS["sigma_char_Pa"](m, row) == pytest.approx(80e6 / 0.96 ** 2)
     assert EXTRA_METRICS["p_min_Pa"](m, row) == pytest.approx(2e5 / 6e-4)
     assert EXTRA_METRICS["p_avg_Pa"](m, row) == pytest.approx(2e5 / 4e-4)
     assert EXTRA_METRICS["breakage_strain"](m, row) == 0.04
+    # travel before the load onset (a stone bouncing between the platens) is no strain
+    m2 = {**m, "load_onset_strain": 0.01}
+    assert EXTRA_METRICS["breakage_strain"](m2, row) == pytest.approx(0.03 / 0.99)
     assert EXTRA_METRICS["peak_force_N"](m, None) is None
 
 
@@ -166,7 +169,9 @@ def test_a_crushing_run_writes_its_measures_and_figures(tiny_stone, tmp_path):
         m["peak_stress_Pa"] / (1 - m["peak_strain"]) ** 2)
     assert 0 < m["p_min_Pa"] <= m["p_avg_Pa"]
     assert m["contact_area_lower_m2"] > 0 and m["contact_area_upper_m2"] > 0
-    assert m["breakage_strain"] == m["peak_strain"] > 0
+    onset = m["load_onset_strain"]
+    assert m["breakage_strain"] == pytest.approx((m["peak_strain"] - onset) / (1 - onset))
+    assert 0 <= onset < m["peak_strain"]
     for name in ("stone.png", "stone.stl", "contact_areas.png", "peak_state.npz",
                  "stress_strain.png"):
         assert (tmp_path / "run" / name).exists(), name

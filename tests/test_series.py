@@ -40,6 +40,14 @@ def test_a_two_seed_series_runs_resumes_and_refuses_bad_input(tmp_path, small_ro
     stamp = (out / "seed_1" / "result.json").stat().st_mtime_ns
     assert main(argv) == 0                                  # resumed: nothing reruns
     assert (out / "seed_1" / "result.json").stat().st_mtime_ns == stamp
+    # other settings in the same folder: the finished runs are not taken for them
+    capsys.readouterr()
+    argv2 = [a for a in argv if a != "--quiet"] + ["--set", "test.strain_rate=9"]
+    assert main(argv2) == 0
+    assert "2 finished with another scene, settings or engine: run again" in \
+        capsys.readouterr().out
+    assert (out / "seed_1" / "result.json").stat().st_mtime_ns != stamp
+    assert "strain_rate = 9.0" in (out / "seed_1" / "scene.toml").read_text()
     for extra, word in ((["--set", "run.seed=4"], "--seeds"), (["--set", "nokey"], "--set"),
                         (["--set", "test.frame=machine"], "test.frame")):
         assert main(["series", str(small_rock_scene), "--seeds", "2", "-o",

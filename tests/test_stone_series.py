@@ -20,7 +20,7 @@ def test_a_three_stone_series_runs_resumes_and_writes_table2(tmp_path, capsys):
     argv = ["series", str(scene), "--stones", "3", "--particles", "100,60",
             "-j", "2", "-o", str(out), "--quiet"]
     assert main(argv + ["--set", "stone.particles=100"]) == 2
-    assert "stone.particles is what a series varies" in capsys.readouterr().err
+    assert "stone.particles is what a series varies (--particles)" in capsys.readouterr().err
     assert main(argv) == 0
     t2 = pd.read_csv(out / "table2.csv")
     assert t2["n_particles"].tolist() == [60, 100] and (t2["n_stones"] == 3).all()

@@ -163,8 +163,13 @@ EXTRA_METRICS = {
     0.5 * (float(row["contact_area_lower_m2"]) + float(row["contact_area_upper_m2"])),
     "p_min_Pa": _over_contact("larger"),
     "p_avg_Pa": _over_contact("mean"),
-    # the paper's breakage strain of a stone: relative platen travel at failure
-    "breakage_strain": lambda m, row: m["peak_strain"],
+    # The paper's breakage strain of a stone: the relative change of the platen
+    # distance from the beginning of the loading (its upper platen was lowered
+    # onto the stone with a small force first) to failure. Here the beginning
+    # is the load onset: before it a stone of few particles may bounce between
+    # the platens at no load (a 60-particle stone for 12 % of travel).
+    "breakage_strain": lambda m, row: None if m["peak_strain"] is None else
+    (m["peak_strain"] - m["load_onset_strain"]) / (1.0 - m["load_onset_strain"]),
 }
 
 
@@ -220,7 +225,7 @@ def dynamic_ratio(e, s, kinetic, volume):
 
 def _empty(status, counts=(0, 0, 0, 0)):
     keys = ("youngs_modulus_Pa", "youngs_modulus_mid_Pa", "initial_stress_Pa", "peak_stress_Pa",
-            "peak_stress_raw_Pa", "peak_strain", "breakage_strain", "crack_initiation_stress_Pa", "poisson_ratio",
+            "peak_stress_raw_Pa", "peak_strain", "load_onset_strain", "breakage_strain", "crack_initiation_stress_Pa", "poisson_ratio",
             "max_stress_Pa", "compression_break_fraction", "compression_break_fraction_at_peak",
             "quasi_static", "final_strain", "final_stress_Pa")
     out = {k: None for k in keys}
@@ -272,6 +277,17 @@ def _quasi_static(ratio, s, sel, ip, s_base, span, loading, limit):
     q = float(np.median(ratio[rows])) if len(rows) else math.nan
     return {"kinetic_over_work_before_peak": _num(q), "limit": float(limit),
             "ok": bool(math.isfinite(q) and q <= limit)}
+
+
+#: The load onset: the last row before the peak below this fraction of it.
+LOAD_ONSET_FRACTION = 0.02
+
+
+def _load_onset(e, s, ip):
+    """Strain of the last row before the peak ``ip`` whose stress is below
+    :data:`LOAD_ONSET_FRACTION` of the peak (the first row where there is none)."""
+    below = np.nonzero(s[:ip + 1] < LOAD_ONSET_FRACTION * s[ip])[0]
+    return float(e[below[-1]]) if len(below) else float(e[0])
 
 
 def _crack_initiation(s, calm, loading, need, ip):
@@ -388,6 +404,9 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         "peak_stress_raw_Pa": float(np.max(s)) if failed else None,
         "max_stress_Pa": peak,
         "peak_strain": e_peak if failed else None,
+        # where the frame starts to carry load (a stone's platens: bouncing
+        # before it); a property of how the test starts, not of the material
+        "load_onset_strain": _load_onset(e, s, ip) if failed else None,
         "breakage_strain": float(e_peak + c / E) if failed and ok and not travel else None,
         "crack_initiation_stress_Pa": _num(_crack_initiation(s, calm, loading, need, ip))
         if failed else None,

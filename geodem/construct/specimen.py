@@ -88,6 +88,10 @@ def stone_specimen(scene, packing):
     shape = ellipsoid_stone(1.0, aspect=st.aspect, variation=st.variation,
                             surface_move=st.surface_move, normal_move=st.normal_move,
                             sets=st.sets, seed=[scene.run.seed, _STONE_STREAM])
+    if st.particles > len(packing.particles) / 2:
+        raise SceneError("stone.particles", f"{st.particles} particles need a packing of about "
+                         f"{4 * st.particles} (4 per stone particle), not "
+                         f"{len(packing.particles)}: raise packing.n_particles")
     try:
         stone, shape = stone_from_packing(packing, shape, st.particles)
     except ValueError as exc:

@@ -51,6 +51,9 @@ def main(args):
         info.update(n_particles=len(specimen.particles), n_bonds=len(specimen.bonds))
         mesh = trimesh.convex.convex_hull(specimen.geometry.vertices())
     out.mkdir(parents=True, exist_ok=True)
+    # a bonded stone written here before belongs to another call: no stale files
+    for name in ("stone.stl", "stone.obj", "stone.json", "specimen.npz", "stone.png"):
+        (out / name).unlink(missing_ok=True)
     mesh.export(out / "stone.stl")
     mesh.export(out / "stone.obj")
     if specimen is not None:

@@ -50,7 +50,9 @@ def weibull_plot_many(series, path, title=None):
         m, s0 = fit["modulus"], fit["sigma_0"]
         ax.plot(lx, m * (lx - math.log(s0)), "-", color=colour,
                 label=f"m = {m:.3g}, sigma_0 = {s0:.4g}, R^2 = {fit['r_squared']:.3f}")
-    ax.set_xlabel(f"ln({series[0][0]})" if len(series) == 1 else "ln(stress)")
+    units = {label.rpartition("[")[2] for label, _, _ in series if label.endswith("]")}
+    unit = f" [{units.pop()}" if len(units) == 1 and len(series) > 1 else ""
+    ax.set_xlabel(f"ln({series[0][0]})" if len(series) == 1 else f"ln(stress{unit})")
     ax.set_ylabel("ln ln(1 / P_s)")
     if title:
         ax.set_title(title, fontsize=9)
