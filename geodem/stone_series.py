@@ -111,15 +111,15 @@ def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
     folder = Path(out) / PACKINGS
     paths = {k: (folder / f"seed_{k}" / PACKING_FILE).resolve() for k in seeds}
 
+    asked = {k: _packing_overrides(scene, overrides, k, n_max) for k in seeds}
+
     def made(k):
-        ov = _packing_overrides(scene, overrides, k, n_max)
         key = paths[k].parent / PACKING_KEY
         return paths[k].exists() and key.exists() and \
-            key.read_text().strip() == _packing_key(scene_path, ov)
-    todo = [(f"seed_{k}", _packing_overrides(scene, overrides, k, n_max)) for k in seeds
-            if not made(k)]
+            key.read_text().strip() == _packing_key(scene_path, asked[k])
+    todo = [(f"seed_{k}", asked[k]) for k in seeds if not made(k)]
     failed = []
-    n = _packing_overrides(scene, overrides, 1, n_max)["packing.n_particles"]
+    n = asked[seeds[0]]["packing.n_particles"]
     ratio = scene.packing.n_particles / scene.stone.particles
     if not quiet:
         print(f"stones: packings of {n} particles, one per seed (packing.n_particles / "

@@ -52,26 +52,24 @@ def contact_figure(peak_state, radius, path, title=""):
         names, step = [str(x) for x in d["plate_name"]], int(d["step"])
     radius = np.asarray(radius, float)
     fig, ax = plt.subplots(figsize=(5.2, 4.6))
-    # one frame for both plates: the lower plate's basis, so that the two
-    # polygons lie over each other as seen from above
+    # one frame for both plates: the lower plate's plane and basis, so that the
+    # two polygons lie over each other as seen from above (the planes are
+    # parallel: the areas are the runtime's own)
     t1, t2 = plane_basis(normals[0])
     areas = {}
     for k, (name, point, normal) in enumerate(zip(names, points, normals)):
         touch = touching(pos, radius, point, normal)
-        area = plate_contact(pos, radius, touch, point, normal)[1]
+        poly, area = plate_contact(pos, radius, touch, points[0], normals[0])
         areas[name] = area
-        if area == 0.0:
+        if poly is None:
             continue
-        rel = pos[touch] - point
+        rel = pos[touch] - points[0]
         xy = np.column_stack([rel @ t1, rel @ t2]) * 1e3
         colour = f"C{k}"
         for (x, y), r in zip(xy, radius[touch] * 1e3):
             ax.add_patch(plt.Circle((x, y), r, fill=False, color=colour, lw=0.6))
-        a = 2 * np.pi * np.arange(257) / 256
-        pts = np.concatenate([c + r * np.column_stack([np.cos(a), np.sin(a)])
-                              for c, r in zip(xy, radius[touch] * 1e3)])
-        hull = _hull(pts)
-        ax.plot(*np.vstack([hull, hull[:1]]).T, "-", color=colour,
+        ring = np.vstack([poly, poly[:1]]) * 1e3
+        ax.plot(ring[:, 0], ring[:, 1], "-", color=colour,
                 label=f"{name}: {len(xy)} particles, {area * 1e6:.0f} mm^2")
     ax.set_aspect("equal")
     ax.autoscale_view()
@@ -84,12 +82,6 @@ def contact_figure(peak_state, radius, path, title=""):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return areas
-
-
-def _hull(points):
-    """Convex hull (counter-clockwise corners) of 2-D points, for drawing."""
-    from scipy.spatial import ConvexHull
-    return points[ConvexHull(points).vertices]
 
 
 def write_crushing_figures(run_dir, specimen):
