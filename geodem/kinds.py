@@ -60,6 +60,10 @@ class TestKind:
         The kind's rows of ``geodem run``'s table, before :data:`COMMON_ROWS`.
     axis_labels : (str, str)
         Strain and stress axis labels of the stress-strain figure.
+    reads : tuple of str
+        Scene sections beyond ``[test]`` the builder takes, as keyword
+        arguments of those names (the triaxial test's ``triaxial`` and
+        ``material``).
     paper_material : str
         The material preset (``geodem/data/materials.toml``) of the paper's
         values in this kind's table: granite (section 3), the ballast
@@ -76,11 +80,17 @@ class TestKind:
     report_rows: tuple
     axis_labels: tuple
     paper_material: str = "granite"
+    reads: tuple = ()
 
-    def build(self, specimen, test):
-        """The load case of ``test`` (a ``[test]`` section) for ``specimen``."""
+    def build(self, specimen, test, **sections):
+        """The load case of ``test`` (a ``[test]`` section) for ``specimen``; ``sections``
+        are the scene sections of :attr:`reads`."""
         module, func = self.builder.split(":")
-        return getattr(importlib.import_module(module), func)(specimen, test)
+        missing = [k for k in self.reads if k not in sections]
+        if missing or set(sections) - set(self.reads):
+            raise GeodemError(f"the {self.name} builder takes the sections {self.reads}, "
+                              f"got {tuple(sections)}")
+        return getattr(importlib.import_module(module), func)(specimen, test, **sections)
 
     def table_rows(self):
         """Every row of this kind's table: its own, then the common ones."""
@@ -196,6 +206,27 @@ register(TestKind(
     ),
     axis_labels=("platen travel / d0 [%]", "F / d0^2 [MPa]"),
     paper_material="ballast",
+))
+
+register(TestKind(
+    name="triaxial_compression",
+    label="triaxial compression",
+    builder="geodem.loadcases.triaxial:triaxial_compression",
+    loading_sign=1.0,
+    strain_is_material=True,
+    metrics=("confining_stress_at_peak_Pa",),
+    report_rows=(
+        ReportRow("sigma_3 [MPa]", "confinement_Pa", 1e-6),
+        ReportRow("sigma_3 measured at the peak [MPa]", "confining_stress_at_peak_Pa", 1e-6),
+        ReportRow("peak sigma_1 [MPa]", "peak_stress_Pa", 1e-6),
+        ReportRow("peak deviator [MPa]", "deviator_peak_Pa", 1e-6),
+        ReportRow("residual sigma_1 [MPa]", "residual_stress_Pa", 1e-6),
+        ReportRow("crack initiation sigma_1 [MPa]", "crack_initiation_stress_Pa", 1e-6),
+        ReportRow("E [GPa]", "youngs_modulus_Pa", 1e-9, _E_PAPER),
+        ReportRow("compression breaks [%]", "compression_break_fraction", 100),
+    ),
+    axis_labels=("axial strain [%]", "axial stress sigma_1 [MPa]"),
+    reads=("triaxial", "material"),
 ))
 
 

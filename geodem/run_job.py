@@ -75,6 +75,10 @@ STATUS_MESSAGES = {
     "failed_before_loading": "the specimen failed before the loading started: "
                              "{before} of {breakable} breakable bonds broke while it settled "
                              "(bonds beyond their strength at t = 0?); the run stopped there",
+    "confinement_not_reached": "the confining phase did not reach sigma_3 within "
+                               "triaxial.tolerance in its time budget (see log.txt: the axial "
+                               "and lateral stress it ended at); the run stopped before the "
+                               "loading",
     "no_data": "the run recorded no usable history (fewer than two rows, or every row "
                "dynamic)",
 }
@@ -122,7 +126,8 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
     """
     from .engines import base, get_engine
     from .engines.interface import run_engine
-    from .loadcases import ignored_settings, ignored_stone_settings, loadcase_from_scene
+    from .loadcases import (ignored_settings, ignored_stone_settings,
+                            ignored_triaxial_settings, loadcase_from_scene)
     from .report.tests import write_figures
     eng = get_engine(engine)
     run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
@@ -133,7 +138,7 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
             notify(f"reusing the specimen in {run_dir / 'specimen.npz'} (built from the same "
                    "scene, source and code)")
         for w in (specimen.info.get("warnings", []) + ignored_settings(scene.test)
-                  + ignored_stone_settings(scene)):
+                  + ignored_stone_settings(scene) + ignored_triaxial_settings(scene)):
             notify(f"warning: {w}")
     params = base.params_from_scene(scene, specimen, loadcase)
     res = run_engine(eng, specimen, loadcase, params, run_dir,

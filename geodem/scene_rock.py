@@ -217,6 +217,34 @@ class LabTestSection:
             raise SceneError(f"{name}.modulus_window", "must be [lo, hi] with lo < hi")
 
 
+@dataclass(frozen=True)
+class TriaxialSection:
+    """The confining system of a triaxial test (test.kind = 'triaxial_compression')."""
+    confinement: float = param(0.0, "confining pressure sigma_3 (0: the uniaxial test)",
+                               kind="pressure", low=0)
+    membrane: str = param("plates", "plates: a membrane of small pressure plates, each free to "
+                                    "move along its normal (the paper's section 3.2.1); walls: "
+                                    "one rigid pressure wall per lateral face",
+                          choices=("plates", "walls"))
+    plate_size: float = param(2.5, "side of a membrane plate in mean particle diameters (the "
+                                   "faces are tiled by whole plates of about this side)",
+                              low=0, low_open=True)
+    plate_mass: float = param(5.0, "a plate's mass in mean particle masses (a wall: the mass of "
+                                   "the plates it replaces, in proportion to its area)",
+                              low=0, low_open=True)
+    plate_overlap: float = param(0.05, "plate contact stiffness: the overlap over r_i of a "
+                                       "particle carrying the pressure on pi r_i^2 (k = pi "
+                                       "sigma_3 r_i / plate_overlap: the overlap does not depend "
+                                       "on the pressure)", low=0, low_open=True, high=1.0)
+    tolerance: float = param(0.01, "the confining phase ends when the axial and the confining "
+                                   "stress are this close to sigma_3 (relative)", low=0,
+                             low_open=True, high=0.5)
+    ramp_transits: float = param(50.0, "time of the pressure ramp in wave transits L / "
+                                       "sqrt(E / rho) along the specimen (at least; or the time "
+                                       "the loading takes to reach sigma_3 / E)",
+                                 low=0, low_open=True)
+
+
 ROCK_SECTIONS = {
     "specimen": SpecimenSection,
     "stone": StoneSection,
@@ -225,4 +253,5 @@ ROCK_SECTIONS = {
     "progressive": ProgressiveSection,
     "breakage": BreakageSection,
     "test": LabTestSection,
+    "triaxial": TriaxialSection,
 }

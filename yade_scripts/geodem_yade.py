@@ -265,6 +265,15 @@ class YadeBackend(loop.Backend):
                     else (0.0, 0.0, 0.0)
         self.py_plates.set_moving(moving)
 
+    def set_group_velocity(self, name, velocity):
+        v = tuple(float(x) for x in velocity)
+        for i in self.groups[name]:
+            O.bodies[int(i)].state.vel = v
+
+    def set_confinement(self, pressure):
+        if self.lc.pressure_plates:
+            raise InputError("pressure-controlled plates are not built in YADE yet")
+
     def take_breaks(self):
         rows = self._breaks
         self._breaks = []

@@ -115,6 +115,10 @@ class Analysis:
     quasi_static_limit: float
     vtk_strains: tuple
     drop_fraction: float
+    #: sigma_3 of a confined test: the failure criterion, the peak, the E fit
+    #: and the quasi-static check read the deviator sigma_1 - sigma_3; the
+    #: stresses reported are sigma_1 (0 for every unconfined test).
+    confinement_Pa: float = 0.0
 
     @classmethod
     def from_loadcase(cls, loadcase):
@@ -123,7 +127,8 @@ class Analysis:
         return cls(modulus_window=tuple(an.modulus_window),
                    crack_initiation_fraction=an.crack_initiation_fraction,
                    dynamic_ratio=an.dynamic_ratio, quasi_static_limit=an.quasi_static_limit,
-                   vtk_strains=tuple(an.vtk_strains), drop_fraction=loadcase.stop.drop_fraction)
+                   vtk_strains=tuple(an.vtk_strains), drop_fraction=loadcase.stop.drop_fraction,
+                   confinement_Pa=loadcase.confinement.pressure_Pa)
 
 
 def loading_sign(kind):
@@ -162,6 +167,10 @@ EXTRA_METRICS = {
     "contact_area_mean_m2": lambda m, row: None if row is None else
     0.5 * (float(row["contact_area_lower_m2"]) + float(row["contact_area_upper_m2"])),
     "p_min_Pa": _over_contact("larger"),
+    # the membrane's measured confinement where the specimen failed
+    # (None where sigma_3 = 0: no membrane, no column)
+    "confining_stress_at_peak_Pa": lambda m, row: None if row is None
+    or "confining_stress_Pa" not in row.index else float(row["confining_stress_Pa"]),
     "p_avg_Pa": _over_contact("mean"),
     # The paper's breakage strain of a stone: the relative change of the platen
     # distance from the beginning of the loading (its upper platen was lowered
@@ -212,6 +221,7 @@ STATUS_OK = "ok"
 STATUS_NO_FAILURE = "no_failure"
 STATUS_FAILED_BEFORE_LOADING = "failed_before_loading"
 STATUS_NO_DATA = "no_data"
+STATUS_CONFINEMENT_NOT_REACHED = "confinement_not_reached"
 
 
 def dynamic_ratio(e, s, kinetic, volume):
@@ -227,7 +237,8 @@ def _empty(status, counts=(0, 0, 0, 0)):
     keys = ("youngs_modulus_Pa", "youngs_modulus_mid_Pa", "initial_stress_Pa", "peak_stress_Pa",
             "peak_stress_raw_Pa", "peak_strain", "load_onset_strain", "breakage_strain", "crack_initiation_stress_Pa", "poisson_ratio",
             "max_stress_Pa", "compression_break_fraction", "compression_break_fraction_at_peak",
-            "quasi_static", "final_strain", "final_stress_Pa")
+            "quasi_static", "final_strain", "final_stress_Pa", "residual_stress_Pa",
+            "confinement_Pa", "deviator_peak_Pa")
     out = {k: None for k in keys}
     before, tension, compression, cluster = (int(c) for c in counts)
     out.update({"status": status, "bonds_broken_before_loading": before,
@@ -361,7 +372,8 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     spec = get_kind(kind)
     sg = spec.loading_sign
     e = sg * history["axial_strain"].to_numpy(float)
-    s = sg * history["axial_stress_Pa"].to_numpy(float)
+    offset = float(settings.confinement_Pa)
+    s = sg * history["axial_stress_Pa"].to_numpy(float) - offset
     bt = history["bonds_broken_tension"].to_numpy(np.int64)
     bc = history["bonds_broken_compression"].to_numpy(np.int64)
     bcl = history["bonds_broken_cluster"].to_numpy(np.int64)
@@ -420,10 +432,31 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         "crack_initiation_fraction": float(settings.crack_initiation_fraction),
         "dynamic_ratio": float(settings.dynamic_ratio),
     }
+    out["residual_stress_Pa"] = _residual(e, s, ip) if failed else None
+    for k in STRESS_KEYS:                 # the deviator back to sigma_1
+        if out[k] is not None:
+            out[k] += offset
+    out["confinement_Pa"] = offset
+    out["deviator_peak_Pa"] = peak if failed else None
     row = history.iloc[ip] if failed else None
     for name in spec.metrics:
         out[name] = EXTRA_METRICS[name](out, row)
     return out
+
+
+#: The stress metrics reported as sigma_1 (the analysis works on the deviator).
+STRESS_KEYS = ("initial_stress_Pa", "peak_stress_Pa", "peak_stress_raw_Pa", "max_stress_Pa",
+               "crack_initiation_stress_Pa", "final_stress_Pa", "residual_stress_Pa")
+#: The residual strength is the mean stress over this last fraction of the
+#: strain after the peak (a run loaded on to its max_strain).
+RESIDUAL_FRACTION = 0.1
+
+
+def _residual(e, s, ip):
+    """Mean stress over the last :data:`RESIDUAL_FRACTION` of the strain after the peak."""
+    tail = e >= e[ip] + (1.0 - RESIDUAL_FRACTION) * (e[-1] - e[ip])
+    tail[:ip + 1] = False
+    return float(s[tail].mean()) if tail.any() else None
 
 
 def broken_fraction(n_particles, bi, bj, intact):

@@ -20,12 +20,12 @@ import numpy as np
 
 from ..errors import ParseError
 from ..runtime import contract, laws, signals
-from ..runtime.loop import FINAL_STATE, PEAK_STATE
+from ..runtime.loop import FINAL_STATE, PEAK_STATE, PLATES_FILE
 
 HISTORY_COLUMNS = signals.HISTORY_COLUMNS
 BREAKS_COLUMNS = signals.BREAKS_COLUMNS
 INPUT_FILES = ("scene.toml", "specimen.npz", "loadcase.json", "params.json")
-OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, PEAK_STATE,
+OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, PEAK_STATE, PLATES_FILE,
                 "log.txt", contract.STATUS_FILE)
 
 
@@ -199,6 +199,9 @@ def compute_metrics(run_dir, status, extra=None):
     ms = lc.measure
     m = stress_strain_metrics(res.history, lc.kind, Analysis.from_loadcase(lc),
                               int(sp.bonds.breakable.sum()), ms.area_m2 * ms.length_m)
+    if status.stop_reason == "confinement_not_reached":
+        from ..analysis.stress_strain import STATUS_CONFINEMENT_NOT_REACHED, _empty
+        m = _empty(STATUS_CONFINEMENT_NOT_REACHED)
     st = bond_statistics(sp.bonds, len(sp.particles), sp.particles.cluster)
     m.update({k: st[k] for k in ("n_particles", "n_bonds", "mean_bond_coordination",
                                  "n_breakable_bonds", "n_cluster_bonds", "n_clusters",

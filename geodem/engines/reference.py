@@ -27,6 +27,9 @@ class ReferenceBackend(loop.Backend):
         self.n = sim.n
         self.dt = sim.dt
         self.groups = {g.name: np.asarray(g.particles, np.int64) for g in loadcase.groups}
+        # make_simulation numbers the groups 1.. in the load case's order
+        self.group_index = {g.name: k for k, g in enumerate(loadcase.groups, start=1)}
+        self.pressure_plates = [(sim.walls.index(p.name), p) for p in loadcase.pressure_plates]
         self._logged = 0
         self._stopped = None
 
@@ -60,14 +63,25 @@ class ReferenceBackend(loop.Backend):
         return self.sim.walls.point[self.sim.walls.index(name)]
 
     def set_frame_moving(self, moving):
+        # Only the prescribed walls: a pressure plate's velocity is its state.
+        from ..solver.walls import VELOCITY
         sim = self.sim
+        driven = sim.walls.control == VELOCITY
         if not moving:
-            self._stopped = sim.group_vel.copy(), sim.walls.velocity.copy()
+            self._stopped = sim.group_vel.copy(), sim.walls.velocity[driven].copy()
             sim.group_vel[:] = 0.0
-            sim.walls.velocity[:] = 0.0
+            sim.walls.velocity[driven] = 0.0
         elif self._stopped is not None:
-            sim.group_vel[:], sim.walls.velocity[:] = self._stopped
+            sim.group_vel[:], sim.walls.velocity[driven] = self._stopped
             self._stopped = None
+
+    def set_group_velocity(self, name, velocity):
+        self.sim.group_vel[self.group_index[name]] = velocity
+
+    def set_confinement(self, pressure):
+        w = self.sim.walls
+        for q, pl in self.pressure_plates:
+            w.force_ext[q] = pressure * pl.area_m2 * np.asarray(pl.normal, float)
 
     def take_breaks(self):
         b, st, mode = self.sim.breaks_since(self._logged)
@@ -96,9 +110,10 @@ def make_simulation(specimen, loadcase, params):
     for pl in loadcase.plates:
         pressure = dict(pressure=pl.pressure_Pa, area=pl.area_m2, mass=pl.mass_kg) \
             if pl.control == "pressure" else {}
+        finite = dict(half=pl.half_extents, tangent=pl.tangent) if pl.finite else {}
         walls.add(pl.name, PLANE, pl.point, pl.normal, pl.stiffness_scale,
                   velocity=pl.velocity, control=pl.control, friction=pl.friction,
-                  seated=pl.seated, **pressure)
+                  seated=pl.seated, **pressure, **finite)
     if bc.mode not in ("every", "none"):
         raise SceneError("params.break_check.mode", "the reference engine checks breakage "
                          "every `interval` steps (mode 'every')")

@@ -9,13 +9,14 @@ from ..errors import GeodemError
 from ..kinds import get_kind
 from .brazilian import brazilian
 from .crushing import crushing
+from .triaxial import triaxial_compression
 from .uniaxial import direct_tension, uniaxial, uniaxial_compression
 
 
 def loadcase_from_scene(scene, specimen):
     """The load case of ``scene.test`` for ``specimen``."""
     kind = get_kind(scene.test.kind)
-    lc = kind.build(specimen, scene.test)
+    lc = kind.build(specimen, scene.test, **{k: getattr(scene, k) for k in kind.reads})
     # The builder writes the kind and sign that the engines and the analysis
     # read back: they must be the registry's.
     if (lc.kind, lc.sign) != (kind.name, kind.loading_sign):
@@ -46,13 +47,31 @@ def ignored_stone_settings(scene):
             if getattr(scene.stone, f.name) != getattr(default, f.name)]
 
 
+def ignored_triaxial_settings(scene):
+    """Warnings for ``[triaxial]`` keys set away from their defaults where the test is
+    not triaxial, or where sigma_3 = 0 (no membrane)."""
+    import dataclasses
+
+    tri = scene.triaxial
+    default = type(tri)()
+    if scene.test.kind == "triaxial_compression":
+        if tri.confinement > 0:
+            return []
+        where = "triaxial.confinement = 0 (no membrane: the uniaxial test)"
+    else:
+        where = f"test.kind = {scene.test.kind!r}"
+    return [f"triaxial.{f.name} = {getattr(tri, f.name)!r} is not read with {where} (ignored)"
+            for f in dataclasses.fields(tri)
+            if getattr(tri, f.name) != getattr(default, f.name)]
+
+
 def ignored_settings(test):
     """Warnings for the ``[test]`` keys set away from their defaults that this test
     does not read (e.g. ``platen_friction`` with glued end layers)."""
     import dataclasses
 
     default = type(test)()
-    if test.kind in ("uniaxial_compression", "direct_tension"):
+    if test.kind in ("uniaxial_compression", "direct_tension", "triaxial_compression"):
         used = _FRAME_KEYS[test.frame] + ("frame",)
         where = f"frame = {test.frame!r}"
     else:
@@ -67,5 +86,6 @@ def ignored_settings(test):
 
 
 __all__ = ["brazilian", "crushing", "direct_tension", "ignored_settings",
+           "ignored_triaxial_settings", "triaxial_compression",
            "ignored_stone_settings", "loadcase_from_scene",
            "uniaxial", "uniaxial_compression"]

@@ -19,8 +19,10 @@ import os
 #: geodem 0.1 (before issue 9); 2: this module; 3: the failure-process
 #: readings (``stop.rule``, ``progressive.count``, ``break_check.resolution``,
 #: ``broken_contact``; issue 10); 4: ``Plate.friction`` and ``Plate.seated``
-#: (the loading frame of platens, issue 10).
-SCHEMA_VERSION = 4
+#: (the loading frame of platens, issue 10); 5: finite plates
+#: (``Plate.tangent``, ``Plate.half_extents``) and ``LoadCase.confinement``
+#: (the triaxial test's membrane, issue 11).
+SCHEMA_VERSION = 5
 
 PLATE_CONTROLS = ("velocity", "pressure")
 MEASURE_SOURCES = ("group", "plate")
@@ -160,8 +162,33 @@ class Plate(Record):
     seated: bool = _field("bool", "true: each particle's contact is measured from its gap at "
                                   "the start, min(r_i, gap_i) (the end faces start flat and "
                                   "relaxed against the plate); false: from r_i")
+    # The two fields below have constructor defaults (an unbounded plane);
+    # loadcase.json must still give them (from_dict requires every key).
+    tangent: tuple = dataclasses.field(default=(0.0, 0.0, 0.0), metadata={
+        "kind": "vec3", "choices": None,
+        "doc": "a finite plate's first in-plane unit axis ([0, 0, 0] for an unbounded plane)"})
+    half_extents: tuple = dataclasses.field(default=(), metadata={
+        "kind": "floats", "choices": None,
+        "doc": "[along tangent, along normal x tangent]: a finite rectangle whose contacts "
+               "are the particles whose centre projects inside it [m]; []: an unbounded "
+               "plane"})
+
+    @property
+    def finite(self):
+        """Whether the plate is a finite rectangle (else an unbounded plane)."""
+        return len(self.half_extents) == 2
 
     def check(self, where):
+        if len(self.half_extents) not in (0, 2) or any(h <= 0 for h in self.half_extents):
+            raise ParseError(f"{where}.half_extents: must be [] (unbounded) or two numbers "
+                             f"> 0 (got {list(self.half_extents)})")
+        if self.finite:
+            t = self.tangent
+            nt = math.sqrt(sum(x * x for x in t))
+            dot = sum(a * b for a, b in zip(t, self.normal))
+            if abs(nt - 1.0) > 1e-9 or abs(dot) > 1e-9:
+                raise ParseError(f"{where}.tangent: a finite plate needs a unit tangent "
+                                 f"normal to its normal (|t| = {nt:.6g}, t.n = {dot:.3g})")
         if not self.friction >= 0.0:
             raise ParseError(f"{where}.friction: must be >= 0 (got {self.friction})")
         if self.control == "pressure" and (self.mass_kg <= 0 or self.area_m2 <= 0):
@@ -211,6 +238,45 @@ class AnalysisSettings(Record):
 
 
 @record
+class Confinement(Record):
+    """The confining phase of a triaxial test (:meth:`geodem.runtime.loop.Loop.confine`).
+
+    After the settle phase the pressure of every pressure-controlled plate
+    rises linearly from 0 to ``pressure_Pa`` over ``ramp_time_s`` while the
+    measuring group is servo-controlled along the axis to the same axial
+    stress (a hydrostatic state); the phase ends once the axial stress and the
+    confining stress measured on the plates are within ``tolerance`` of the
+    pressure. The pressure is then held while the loading runs.
+    ``pressure_Pa = 0``: no such phase.
+    """
+    pressure_Pa: float = _field("float", "confining pressure sigma_3 [Pa] (0: none)")
+    ramp_time_s: float = _field("float", "time over which the pressure rises to pressure_Pa")
+    max_time_s: float = _field("float", "time budget of the whole phase (the run stops with "
+                                        "confinement_not_reached beyond it)")
+    tolerance: float = _field("float", "relative tolerance of the axial and confining stress")
+    servo_time_s: float = _field("float", "time constant of the axial servo: the frame moves at "
+                                          "(target - stress) / servo_modulus_Pa x length / "
+                                          "servo_time_s")
+    servo_modulus_Pa: float = _field("float", "modulus the servo assumes (an upper bound of "
+                                              "the specimen's keeps it stable)")
+    servo_speed_m_s: float = _field("float", "the servo's speed limit [m/s]")
+
+    def check(self, where):
+        if self.pressure_Pa < 0:
+            raise ParseError(f"{where}.pressure_Pa: must be >= 0 (got {self.pressure_Pa})")
+        if self.pressure_Pa > 0:
+            for k in ("ramp_time_s", "max_time_s", "tolerance", "servo_time_s",
+                      "servo_modulus_Pa", "servo_speed_m_s"):
+                if not getattr(self, k) > 0:
+                    raise ParseError(f"{where}.{k}: must be > 0 with a confining pressure")
+
+
+#: No confining phase (every test but the confined triaxial one).
+NO_CONFINEMENT = Confinement(pressure_Pa=0.0, ramp_time_s=0.0, max_time_s=0.0, tolerance=0.0,
+                             servo_time_s=0.0, servo_modulus_Pa=0.0, servo_speed_m_s=0.0)
+
+
+@record
 class LoadCase(Record):
     """``loadcase.json``: which particles and plates load the specimen, what is measured."""
     schema: int = _field("int", f"contract version ({SCHEMA_VERSION})")
@@ -227,9 +293,19 @@ class LoadCase(Record):
     record_interval: int = _field("int", "steps between history rows")
     settle_steps: int = _field("int", "steps with the frame at rest before the loading")
     strain_rate_per_s: float = _field("float", "nominal strain rate [1/s]")
+    confinement: Confinement = dataclasses.field(default=NO_CONFINEMENT, metadata={
+        "kind": Confinement, "choices": None,
+        "doc": "the confining phase (pressure_Pa = 0: none)"})
 
     def check(self, where):
         _check_schema(self.schema, where)
+        if self.confinement.pressure_Pa > 0:
+            if self.measure.source != "group":
+                raise ParseError(f"{where}.confinement: the axial servo drives the measuring "
+                                 "group (measure.source = 'group')")
+            if not self.pressure_plates:
+                raise ParseError(f"{where}.confinement: a confining pressure needs "
+                                 "pressure-controlled plates")
         names = [g.name for g in self.groups] + [p.name for p in self.plates]
         if len(set(names)) != len(names):
             raise ParseError(f"{where}: group and plate names must be unique ({names})")
@@ -251,6 +327,11 @@ class LoadCase(Record):
 
     def group(self, name):
         return next(g for g in self.groups if g.name == name)
+
+    @property
+    def pressure_plates(self):
+        """The pressure-controlled plates (the confining membrane or walls)."""
+        return tuple(p for p in self.plates if p.control == "pressure")
 
     def plate(self, name):
         return next(p for p in self.plates if p.name == name)
@@ -341,8 +422,8 @@ class RunStatus(Record):
     """
     schema: int = _field("int", f"contract version ({SCHEMA_VERSION})")
     engine: str = _field("str", "engine name")
-    stop_reason: str = _field("str", "max_strain, stress_drop, max_steps or "
-                                     "failed_before_loading")
+    stop_reason: str = _field("str", "max_strain, stress_drop, max_steps, "
+                                     "failed_before_loading or confinement_not_reached")
     steps: int = _field("int", "steps run, settle steps included")
     timestep_s: float = _field("float", "time step used [s]")
     wall_time_s: float = _field("float", "wall time of the whole runtime [s]")
@@ -353,6 +434,7 @@ class RunStatus(Record):
     bonds_broken_compression: int = _field("int", "bonds broken in compression")
     bonds_broken_cluster: int = _field("int", "cluster bonds broken (of those above)")
     break_checks: int = _field("int", "breakage checks run")
+    confinement_steps: int = _field("int", "steps of the confining phase (0 without one)")
 
     def check(self, where):
         _check_schema(self.schema, where)
@@ -425,7 +507,7 @@ def _kind_name(kind):
 def markdown():
     """The contract's tables for docs/run_directory.md (one per record)."""
     out = []
-    for cls in (LoadCase, Group, Plate, Measure, Stop, AnalysisSettings,
+    for cls in (LoadCase, Group, Plate, Measure, Stop, AnalysisSettings, Confinement,
                 Params, Material, Damping, Progressive, BreakCheck, SolverSettings, RunStatus):
         out.append(f"#### `{cls.__name__}`\n")
         out.append((cls.__doc__ or "").strip().splitlines()[0] + "\n")

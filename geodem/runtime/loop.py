@@ -10,14 +10,15 @@ state and ``status.json``. What stays in an engine is only what is its own
 """
 import abc
 import csv
+import math
 import os
 import time
 
 import numpy as np
 
 from . import contract
-from .signals import FrameMotion, MiddleStrain, frame_boundaries, history_columns
-from .signals import BREAKS_COLUMNS, CONTACT_SIGNALS
+from .signals import FrameMotion, MiddleStrain, PlateStrain, frame_boundaries, history_columns
+from .signals import BREAKS_COLUMNS, CONTACT_SIGNALS, MEMBRANE_SIGNALS, PLATES_COLUMNS
 from .contact_area import plate_contact, touching
 from .stop import StopRule, breaks_needed, settle_failed
 
@@ -27,6 +28,8 @@ EXIT_UNSTABLE = 3
 EXIT_INPUT = 4
 MODE_NAMES = {1: "tension", 2: "compression"}
 FINAL_STATE = "final_state.npz"
+#: The confining plates' displacements per history row (signals.PLATES_COLUMNS).
+PLATES_FILE = "plates.csv"
 #: Positions and plates at the row of the largest stress (load cases that
 #: record contact areas: the crushing test's Fig. 8a is drawn from it).
 PEAK_STATE = "peak_state.npz"
@@ -90,6 +93,14 @@ class Backend(abc.ABC):
         """Give the groups and velocity-controlled plates their velocities, or stop them."""
 
     @abc.abstractmethod
+    def set_group_velocity(self, name, velocity):
+        """Move group ``name`` at ``velocity`` (3,) from now on (the confining servo)."""
+
+    @abc.abstractmethod
+    def set_confinement(self, pressure):
+        """Load every pressure-controlled plate with ``pressure`` [Pa] times its area."""
+
+    @abc.abstractmethod
     def take_breaks(self):
         """(bond, step, mode) int arrays of the bonds broken since the last call."""
 
@@ -128,6 +139,12 @@ class Probe:
             self.n_mine = np.asarray(loadcase.plate(ms.name).normal, float)
         self.free = free
         self.middle = MiddleStrain(pos, self._free_mask(len(pos)), ax, ms.lateral_axes)
+        self.pplates = [p.name for p in loadcase.pressure_plates]
+        self.plates = None
+        if self.pplates:
+            self.plate_area = np.array([p.area_m2 for p in loadcase.pressure_plates])
+            self.plate_normal = np.array([p.normal for p in loadcase.pressure_plates], float)
+            self.plates = PlateStrain(self.plate_points(), self.plate_normal, ms.lateral_axes)
         self.frame = FrameMotion(pos[free, ax], frame_boundaries(loadcase, pos))
         self.d0 = self._distance()
 
@@ -140,6 +157,22 @@ class Probe:
         """The current state is the undeformed one (after the settle phase)."""
         self.d0 = self._distance()
         self.middle.reset(self.b.positions())
+        if self.plates is not None:
+            self.plates.reset(self.plate_points())
+
+    def plate_points(self):
+        """(P, 3) points of the pressure-controlled plates."""
+        return np.array([self.b.plate_point(n) for n in self.pplates], float).reshape(-1, 3)
+
+    def confining_stress(self):
+        """The particles' push on the pressure plates over their area [Pa]."""
+        push = sum(-float(np.dot(self.b.plate_force(n), nrm))
+                   for n, nrm in zip(self.pplates, self.plate_normal))
+        return push / float(self.plate_area.sum())
+
+    def plate_displacements(self):
+        """(P,) outward displacement of each pressure plate since the loading started."""
+        return self.plates.displacements(self.plate_points())
 
     def _distance(self):
         ax, ms = self.axis, self.lc.measure
@@ -168,6 +201,11 @@ class Probe:
         if any(s in CONTACT_SIGNALS for s in self.lc.signals):
             lower, upper = self.contact_areas()
             values.update(contact_area_lower_m2=lower[1], contact_area_upper_m2=upper[1])
+        if any(s in MEMBRANE_SIGNALS for s in self.lc.signals):
+            lat = self.plates.strains(self.plate_points())
+            values.update(confining_stress_Pa=self.confining_stress(),
+                          lateral_strain_plates=float(np.mean(lat)),
+                          volumetric_strain=strain - float(np.sum(lat)))
         return {s: values[s] for s in self.lc.signals}
 
     def contact_areas(self):
@@ -295,6 +333,10 @@ class Loop:
         self.loop_time = 0.0
         self.keep_peak = any(x in CONTACT_SIGNALS for x in loadcase.signals)
         self.peak = None
+        self.confine_steps = 0
+        self.plates_out = None
+        # The stop rule and the analysis judge the deviator sigma_1 - sigma_3.
+        self.offset = loadcase.confinement.pressure_Pa
 
     def _keep_peak(self, row):
         """Keep the state of the largest stress so far (:data:`PEAK_STATE`)."""
@@ -320,28 +362,85 @@ class Loop:
                     "bonds_broken_cluster": int(c[2]), "kinetic_energy_J": b.kinetic_energy(),
                     "kinetic_energy_nonaffine_J": self.probe.nonaffine_energy(moving)})
         self.hist.row(row)
+        if self.plates_out is not None:
+            self.plates_out.rows([[b.step, strain] + self.probe.plate_displacements().tolist()])
         if self.keep_peak:
             self._keep_peak(row)
         if self.on_row is not None:
             self.on_row(row, self.lc.sign * strain)
         return row
 
-    def _settle(self):
+    def _start(self):
+        """Settle with the frame at rest, confine, then the history's first row."""
         settle = self.lc.settle_steps
         b = self.b
         b.set_frame_moving(False)
         b.advance(settle)
+        self.say(f"settled {settle} steps: kinetic energy {b.kinetic_energy():.3e} J")
+        if self.lc.confinement.pressure_Pa > 0:
+            self.confine()
         b.set_frame_moving(True)
         self.probe.reset()
-        self.say(f"settled {settle} steps: kinetic energy {b.kinetic_energy():.3e} J")
-        # The settled state is the history's first row (strain 0): the
-        # preload, and the bonds lost before the loading.
+        # The settled (and confined) state is the history's first row (strain
+        # 0): the preload, and the bonds lost before the loading.
         row = self.record(0.0, moving=False)
         self.prev = (b.step, 0.0)
-        self.rule.update(0.0, self.lc.sign * row["axial_stress_Pa"],
-                         row["kinetic_energy_nonaffine_J"], self.breaks.broken())
+        self.rule.update(0.0, self._stress(row), row["kinetic_energy_nonaffine_J"],
+                         self.breaks.broken())
         if settle_failed(self.breaks.broken(), self.n_breakable):
             self.reason = "failed_before_loading"
+
+    def _stress(self, row):
+        """The row's stress in the loading sense, less the confinement (the deviator)."""
+        return self.lc.sign * row["axial_stress_Pa"] - self.offset
+
+    def confine(self):
+        """The hydrostatic confining phase of :class:`~geodem.runtime.contract.Confinement`.
+
+        The plates' pressure rises linearly; the measuring group is moved along
+        the axis by a proportional servo towards the same axial stress, at
+        most ``servo_speed_m_s``. The phase ends when the axial stress and the
+        confining stress have been within the tolerance at three checks in a
+        row (a check every tenth of the servo's time constant), or with
+        ``confinement_not_reached`` at its time budget.
+        """
+        c, b, ms = self.lc.confinement, self.b, self.lc.measure
+        p = c.pressure_Pa
+        v = np.asarray(self.lc.group(ms.name).velocity, float)
+        if not np.linalg.norm(v) > 0:
+            raise contract.ParseError("confinement: the measuring group has no loading "
+                                      "velocity to give the servo its direction")
+        u = v / np.linalg.norm(v)
+        ramp = max(1, int(math.ceil(c.ramp_time_s / b.dt)))
+        budget = int(math.ceil(c.max_time_s / b.dt))
+        chunk = max(1, min(self.lc.record_interval, int(c.servo_time_s / b.dt / 10)))
+        gain = ms.length_m / (c.servo_modulus_Pa * c.servo_time_s)
+        s0, calm = b.step, 0
+        self.reason = "confinement_not_reached"
+        while b.step - s0 < budget:
+            target = p * min(1.0, (b.step - s0) / ramp)
+            b.set_confinement(target)
+            sigma = self.probe.force() / ms.area_m2
+            speed = float(np.clip((target - sigma) * gain, -c.servo_speed_m_s,
+                                  c.servo_speed_m_s))
+            b.set_group_velocity(ms.name, speed * u)
+            b.advance(chunk)
+            if b.step - s0 < ramp:
+                continue
+            sigma = self.probe.force() / ms.area_m2
+            conf = self.probe.confining_stress()
+            ok = abs(sigma - p) <= c.tolerance * p and abs(conf - p) <= c.tolerance * p
+            calm = calm + 1 if ok else 0
+            if calm >= 3:
+                self.reason = "max_steps"
+                break
+        b.set_group_velocity(ms.name, np.zeros(3))
+        b.set_confinement(p)
+        self.confine_steps = b.step - s0
+        self.say(f"confined to {p / 1e6:.4g} MPa in {self.confine_steps} steps: axial "
+                 f"{self.probe.force() / ms.area_m2 / 1e6:.4g} MPa, lateral "
+                 f"{self.probe.confining_stress() / 1e6:.4g} MPa"
+                 + ("" if self.reason == "max_steps" else " (NOT REACHED: run stopped)"))
 
     def run(self):
         """Run to the stop rule; write history.csv and breaks.csv as it goes."""
@@ -349,11 +448,14 @@ class Loop:
         t_loop = time.perf_counter()
         self.hist = CsvWriter(os.path.join(self.run_dir, "history.csv"), self.columns)
         self.breaks = BreakLog(os.path.join(self.run_dir, "breaks.csv"), b, self.spec)
+        if self.probe.pplates:
+            self.plates_out = CsvWriter(os.path.join(self.run_dir, PLATES_FILE),
+                                        PLATES_COLUMNS + self.probe.pplates)
         try:
-            if lc.settle_steps > 0:
-                self._settle()
-            end = lc.stop.max_steps + lc.settle_steps
-            while self.reason != "failed_before_loading":
+            if lc.settle_steps > 0 or lc.confinement.pressure_Pa > 0:
+                self._start()
+            end = lc.stop.max_steps + b.step
+            while self.reason not in ("failed_before_loading", "confinement_not_reached"):
                 n = min(lc.record_interval, end - b.step)
                 if n <= 0:
                     break
@@ -361,7 +463,7 @@ class Loop:
                 strain = self.probe.strain()
                 row = self.record(strain)
                 self.prev = (b.step, strain)
-                done = self.rule.update(lc.sign * strain, lc.sign * row["axial_stress_Pa"],
+                done = self.rule.update(lc.sign * strain, self._stress(row),
                                         row["kinetic_energy_nonaffine_J"], self.breaks.broken())
                 if done:
                     self.reason = done
@@ -369,6 +471,8 @@ class Loop:
         finally:
             self.hist.close()
             self.breaks.out.close()
+            if self.plates_out is not None:
+                self.plates_out.close()
             self.loop_time = time.perf_counter() - t_loop
         self.say(f"finished ({self.reason}) after {b.step} steps, {self.loop_time:.2f} s")
         return self.reason
@@ -390,7 +494,8 @@ class Loop:
             wall_time_s=time.perf_counter() - self.t0, loop_wall_time_s=self.loop_time,
             n_particles=int(len(self.spec["radius"])), n_bonds=int(len(self.spec["bond_i"])),
             bonds_broken_tension=int(c[0]), bonds_broken_compression=int(c[1]),
-            bonds_broken_cluster=int(c[2]), break_checks=int(self.b.break_checks()))
+            bonds_broken_cluster=int(c[2]), break_checks=int(self.b.break_checks()),
+            confinement_steps=int(self.confine_steps))
         contract.write(self.run_dir, status)
         return status
 

@@ -25,6 +25,14 @@ SIGNALS = {
     "contact_area_lower_m2": "area of the convex polygon around the particles touching the "
                              "opposite plate (measure.opposite; geodem.runtime.contact_area)",
     "contact_area_upper_m2": "the same on the measuring plate (measure.name)",
+    "confining_stress_Pa": "the particles' push on the pressure-controlled plates over their "
+                           "area (the confining stress sigma_3 the membrane exerts)",
+    "lateral_strain_plates": "mean over measure.lateral_axes of the change of the distance "
+                             "between the opposite faces' plates (mean outward displacement "
+                             "of each face's plates) over the initial width, positive when "
+                             "the specimen widens",
+    "volumetric_strain": "axial_strain minus the sum of the plates' lateral strains over "
+                         "measure.lateral_axes (small strains), positive in contraction",
 }
 #: The signals of the uniaxial and Brazilian tests, in their history order.
 AXIAL_SIGNALS = ("axial_strain", "axial_strain_mid", "lateral_strain", "axial_force_N",
@@ -34,6 +42,10 @@ CRUSHING_SIGNALS = ("axial_strain", "axial_force_N", "axial_stress_Pa",
                     "contact_area_lower_m2", "contact_area_upper_m2")
 #: Signals measured on the plates' contacts (a load case of plates only).
 CONTACT_SIGNALS = ("contact_area_lower_m2", "contact_area_upper_m2")
+#: Signals of the confining plates (LoadCase.pressure_plates).
+MEMBRANE_SIGNALS = ("confining_stress_Pa", "lateral_strain_plates", "volumetric_strain")
+#: The triaxial test's signals.
+TRIAXIAL_SIGNALS = AXIAL_SIGNALS + MEMBRANE_SIGNALS
 COUNT_COLUMNS = ["bonds_broken_tension", "bonds_broken_compression", "bonds_broken_cluster"]
 ENERGY_COLUMNS = ["kinetic_energy_J", "kinetic_energy_nonaffine_J"]
 
@@ -48,6 +60,10 @@ def history_columns(signals):
 
 #: The columns of history.csv of the uniaxial and Brazilian tests.
 HISTORY_COLUMNS = history_columns(AXIAL_SIGNALS)
+#: plates.csv (a load case with pressure-controlled plates): these, then one
+#: column per plate, its outward displacement along its normal since the
+#: start of the loading [m].
+PLATES_COLUMNS = ["step", "axial_strain"]
 BREAKS_COLUMNS = ["step", "time_s", "axial_strain", "bond", "i", "j", "mode", "x", "y", "z",
                   "cluster_bond"]
 
@@ -154,3 +170,55 @@ class FrameMotion:
         """
         rel = vel - self.va - self.frac[:, None] * self.dv if moving else vel
         return float(0.5 * np.sum(mass * np.sum(rel * rel, axis=1)))
+
+
+class PlateStrain:
+    """Lateral strain of a specimen from the confining plates' displacements.
+
+    Each plate's outward displacement is ``-(p - p0) . n`` (``n`` its normal
+    into the specimen, ``p0`` its point at :meth:`reset`). For each lateral
+    axis, the plates facing along it form two opposite faces; the axis'
+    strain is the sum of both faces' mean outward displacements over the
+    faces' initial distance.
+
+    Parameters
+    ----------
+    points : (P, 3) array
+        The plates' points now.
+    normals : (P, 3) array
+    lateral_axes : sequence of int
+
+    :meth:`strains` raises ValueError where a lateral axis lacks plates on
+    one of its faces (a load case whose pressure plates are no membrane).
+    """
+
+    def __init__(self, points, normals, lateral_axes):
+        self.normals = np.asarray(normals, float)
+        self.faces, self.missing = [], []
+        for k in lateral_axes:
+            lo = np.nonzero(self.normals[:, k] > 0.999)[0]     # the face at the low side
+            hi = np.nonzero(self.normals[:, k] < -0.999)[0]
+            if len(lo) and len(hi):
+                self.faces.append((k, lo, hi))
+            else:
+                self.missing.append(k)
+        self.reset(points)
+
+    def reset(self, points):
+        """The plates' points now are the undeformed state."""
+        self.p0 = np.array(points, float)
+        self.width = [float(self.p0[hi, k].mean() - self.p0[lo, k].mean())
+                      for k, lo, hi in self.faces]
+
+    def displacements(self, points):
+        """(P,) outward displacement of each plate since :meth:`reset`."""
+        return -np.einsum("pk,pk->p", np.asarray(points, float) - self.p0, self.normals)
+
+    def strains(self, points):
+        """Lateral strain per axis (list, in ``lateral_axes`` order)."""
+        if self.missing:
+            raise ValueError(f"lateral axes {self.missing}: the pressure plates do not cover "
+                             "both faces normal to them")
+        u = self.displacements(points)
+        return [(u[lo].mean() + u[hi].mean()) / w
+                for (_, lo, hi), w in zip(self.faces, self.width)]

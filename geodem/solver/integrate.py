@@ -95,6 +95,9 @@ def integrate_walls(w, law, dt):
     undamped plate would ring on a damped specimen, and at rest the damping
     acts on a zero net force, so the confining pressure is not biased. Under
     viscous damping the plate's only damping is its contacts' dashpots.
+    A pressure plate moves along its normal only: a membrane plate follows
+    the specimen's surface where it is, and in-plane drift (from a frictional
+    contact) would open gaps between neighbouring plates.
     """
     damped = law.damping == DAMP_LOCAL
     lam = law.local_damping
@@ -107,6 +110,11 @@ def integrate_walls(w, law, dt):
                 if damped:
                     f = local_damping(f, w.velocity[q, k], im, dt, lam)
                 w.velocity[q, k] += f * im * dt
+            vn = 0.0
+            for k in range(3):
+                vn += w.velocity[q, k] * w.normal[q, k]
+            for k in range(3):
+                w.velocity[q, k] = vn * w.normal[q, k]
         sp = 0.0
         for k in range(3):
             w.point[q, k] += w.velocity[q, k] * dt

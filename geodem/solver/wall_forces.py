@@ -131,6 +131,12 @@ def wall_pairs(pos, radius, skin, walls):
         a = walls.normal[w]
         if walls.kind[w] == PLANE:
             gap = r @ a - radius
+            if walls.half[w, 0] < UNBOUNDED:
+                # a finite plate: only the centres that may come to project
+                # inside it within the skin
+                out = (np.abs(r @ walls.t1[w]) > walls.half[w, 0] + skin) \
+                    | (np.abs(r @ walls.t2[w]) > walls.half[w, 1] + skin)
+                gap = np.where(out, np.inf, gap)
         else:
             ax = r @ a
             rho = np.linalg.norm(r - ax[:, None] * a, axis=1)

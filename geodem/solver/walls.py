@@ -70,7 +70,7 @@ class Walls:
 
     def add(self, name, kind, point, normal, stiffness_scale=1.0, radius=0.0, velocity=(0, 0, 0),
             half=(np.inf, np.inf), control="velocity", pressure=0.0, area=0.0, mass=0.0,
-            friction=0.0, seated=False):
+            friction=0.0, seated=False, tangent=None):
         """Append one wall; return its index.
 
         Parameters
@@ -89,6 +89,9 @@ class Walls:
             (``"pressure"`` control) [m/s].
         half : (float, float)
             Half extents of a finite plate along ``t1``, ``t2`` [m].
+        tangent : 3-vector, optional
+            ``t1`` of a finite plate (unit, normal to ``normal``); ``t2 = n x
+            t1``. Default: a unit vector normal to ``normal``.
         control : {"velocity", "pressure"}
         pressure, area, mass : float
             ``"pressure"`` control only (a plane): the plate is a point mass
@@ -122,9 +125,14 @@ class Walls:
                              "control='pressure'; a velocity-controlled wall moves as prescribed")
         normal = np.asarray(normal, float)
         normal = normal / np.linalg.norm(normal)
-        helper = np.array([1.0, 0, 0]) if abs(normal[0]) < 0.9 else np.array([0, 1.0, 0])
-        t1 = np.cross(normal, helper)
-        t1 /= np.linalg.norm(t1)
+        if tangent is None:
+            helper = np.array([1.0, 0, 0]) if abs(normal[0]) < 0.9 else np.array([0, 1.0, 0])
+            t1 = np.cross(normal, helper)
+        else:
+            t1 = np.asarray(tangent, float)
+            if abs(t1 @ normal) > 1e-9 * np.linalg.norm(t1):
+                raise ValueError(f"wall {name!r}: the tangent must be normal to the normal")
+        t1 = t1 / np.linalg.norm(t1)
         t2 = np.cross(normal, t1)
 
         def app(a, v):
