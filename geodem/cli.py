@@ -297,6 +297,22 @@ def _add_many_run_parsers(sub):
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_lazy("geodem.series"))
 
+    p = sub.add_parser("envelope", help="a triaxial scene over confinements and seeds: peak "
+                                        "and residual strength, crack initiation, Mohr-Coulomb "
+                                        "friction angles (the paper's Table 1, Fig. 5)")
+    p.add_argument("scene", help="scene file (TOML) with test.kind = 'triaxial_compression'")
+    p.add_argument("--confinement", required=True, metavar="S3,S3,...UNIT",
+                   help="confining pressures, e.g. 0,1,10,50MPa (a unit on the last applies "
+                        "to all without one)")
+    p.add_argument("--seeds", type=int, default=3, help="seeds per confinement (default 3; "
+                                                         "each seed's specimen is shared by "
+                                                         "the confinements)")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override a scene value in every run (repeatable)")
+    common(p, "envelope")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_lazy("geodem.envelope"))
+
 
 def _add_analysis_parsers(sub):
     """``compare`` and ``weibull``: reading finished results."""

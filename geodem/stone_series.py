@@ -107,11 +107,23 @@ def pack_job(scene_path, overrides, run_dir, engine):
 
 def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
     """The packing of every seed that has none yet; {seed: path}. A failed one is an error."""
+    asked = {k: _packing_overrides(scene, overrides, k, n_max) for k in seeds}
+    ratio = scene.packing.n_particles / scene.stone.particles
+    return make_seed_packings(
+        scene_path, asked, out, jobs, quiet,
+        f"stones: packings of {asked[seeds[0]]['packing.n_particles']} particles, one per "
+        f"seed (packing.n_particles / stone.particles = {ratio:.3g} of the scene, times the "
+        f"largest count {n_max})")
+
+
+def make_seed_packings(scene_path, asked, out, jobs, quiet, what):
+    """The packing of the scene with ``asked[seed]`` overrides for every seed that has none
+    with these values yet (in ``out/packings/seed_K``); {seed: path}. A failed one is an
+    error; ``what`` starts the progress line."""
     from .batch import run_parallel
     folder = Path(out) / PACKINGS
+    seeds = list(asked)
     paths = {k: (folder / f"seed_{k}" / PACKING_FILE).resolve() for k in seeds}
-
-    asked = {k: _packing_overrides(scene, overrides, k, n_max) for k in seeds}
 
     def made(k):
         key = paths[k].parent / PACKING_KEY
@@ -119,12 +131,8 @@ def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
             key.read_text().strip() == _packing_key(scene_path, asked[k])
     todo = [(f"seed_{k}", asked[k]) for k in seeds if not made(k)]
     failed = []
-    n = asked[seeds[0]]["packing.n_particles"]
-    ratio = scene.packing.n_particles / scene.stone.particles
     if not quiet:
-        print(f"stones: packings of {n} particles, one per seed (packing.n_particles / "
-              f"stone.particles = {ratio:.3g} of the scene, times the largest count "
-              f"{n_max}); {len(seeds) - len(todo)} of {len(seeds)} made with these values")
+        print(f"{what}; {len(seeds) - len(todo)} of {len(seeds)} made with these values")
 
     def done(name, status, metrics, wall):
         if not quiet:
@@ -135,7 +143,7 @@ def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
 
     run_parallel(todo, folder, scene_path, "reference", jobs, done, job=pack_job)
     if failed:
-        raise GeodemError("packings failed, no stone was run: " + "; ".join(failed))
+        raise GeodemError("packings failed, no specimen was run: " + "; ".join(failed))
     return paths
 
 

@@ -113,7 +113,8 @@ def test_poisson_ratio_is_positive_in_compression_and_tension(kind, sign):
         assert m["tensile_strength_Pa"] == pytest.approx(E * 0.003)
 
 
-@pytest.mark.parametrize("kind", [k for k in KINDS if k != "crushing"])
+@pytest.mark.parametrize("kind", [k for k in KINDS if k not in ("crushing",
+                                                                 "triaxial_compression")])
 def test_each_kind_gets_the_metrics_it_declares(kind):
     """Extra metrics (the tensile strength) and the material strain follow geodem.kinds.
     (Crushing reads its contact-area columns: tests/test_crushing.py.)"""
@@ -133,6 +134,29 @@ def test_each_kind_gets_the_metrics_it_declares(kind):
     else:   # platen travel: no modulus, Poisson's ratio or breakage strain
         assert m["youngs_modulus_Pa"] is None and m["poisson_ratio"] is None
         assert m["breakage_strain"] is None and m["initial_stress_Pa"] is None
+
+
+def test_a_confined_test_is_judged_on_its_deviator_and_reports_sigma_1():
+    """sigma_3 = 200 MPa under the brittle curve: the same failure, peak + sigma_3, and the
+    measured confinement at the peak. Read as sigma_1 alone, the collapse to 218 MPa of a
+    380 MPa peak would not count as failure (drop_fraction 0.5)."""
+    e, s, ke, br = brittle()
+    base = stress_strain_metrics(history(e, s, ke, br), "uniaxial_compression", SETTINGS,
+                                 1000, VOLUME)
+    h = history(e, s + 200e6, ke, br)
+    h["confining_stress_Pa"] = 199.9e6
+    conf = dataclasses.replace(SETTINGS, confinement_Pa=200e6)
+    m = stress_strain_metrics(h, "triaxial_compression", conf, 1000, VOLUME)
+    assert m["status"] == "ok"
+    assert m["peak_stress_Pa"] == pytest.approx(base["peak_stress_Pa"] + 200e6)
+    assert m["deviator_peak_Pa"] == pytest.approx(base["peak_stress_Pa"])
+    assert m["youngs_modulus_Pa"] == pytest.approx(base["youngs_modulus_Pa"])
+    assert m["crack_initiation_stress_Pa"] == pytest.approx(
+        base["crack_initiation_stress_Pa"] + 200e6)
+    assert m["residual_stress_Pa"] == pytest.approx(base["residual_stress_Pa"] + 200e6)
+    assert m["confining_stress_at_peak_Pa"] == 199.9e6 and m["confinement_Pa"] == 200e6
+    plain = stress_strain_metrics(h, "triaxial_compression", SETTINGS, 1000, VOLUME)
+    assert plain["status"] == "no_failure" and plain["peak_stress_Pa"] is None
 
 
 def test_analysis_settings_come_from_the_typed_load_case():

@@ -60,7 +60,7 @@ from yade import (O, CohFrictMat, ForceResetter, InsertionSortCollider, Bo1_Sphe
                   utils)
 
 from geodem_runtime import contract, loop
-from geodem_yade_platens import PythonPlates, handled_here
+from geodem_yade_platens import MembranePlates, PythonPlates, handled_here
 from geodem_runtime.breakage import BreakageEngine
 from geodem_runtime.laws import contact_stiffness
 
@@ -134,15 +134,18 @@ class YadeBackend(loop.Backend):
         # The break check runs first in a step, on the positions after the
         # previous one, as in the reference solver.
         sys.modules["__main__"].__dict__["_geodem_break_hook"] = self.break_hook
-        sys.modules["__main__"].__dict__["_geodem_platens"] = \
-            lambda: self.py_plates.apply(self.positions())
+        sys.modules["__main__"].__dict__["_geodem_platens"] = self.plates_hook
         # mode "none" (benchmarks, purely elastic runs): no PyRunner at all.
+        # initRun: a PyRunner skips the first step (O.iter 0) without it, where
+        # the reference solver already checks, and moves and pushes its walls.
         check = [] if self.params.break_check.mode == "none" else [
-            PyRunner(command="_geodem_break_hook()", iterPeriod=1, label="geodemBreak")]
-        # Seated or frictional plates act after the interactions, before the
-        # integrator (geodem_yade_platens).
-        platens = [PyRunner(command="_geodem_platens()", iterPeriod=1, label="geodemPlatens")] \
-            if len(self.py_plates) else []
+            PyRunner(command="_geodem_break_hook()", iterPeriod=1, initRun=True,
+                     label="geodemBreak")]
+        # Seated or frictional plates and the membrane's pressure plates act
+        # after the interactions, before the integrator (geodem_yade_platens).
+        platens = [PyRunner(command="_geodem_platens()", iterPeriod=1, initRun=True,
+                            label="geodemPlatens")] \
+            if len(self.py_plates) or len(self.membrane) else []
         O.engines = check + [ForceResetter(),
                              InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()]),
                              iloop] + platens + [NewtonIntegrator(damping=lam,
@@ -173,14 +176,18 @@ class YadeBackend(loop.Backend):
 
     def _plates(self, y):
         """Rigid planes (YADE ``Wall``) normal to a coordinate axis; seated or
-        frictional ones in Python (:mod:`geodem_yade_platens`)."""
+        frictional ones in Python (:mod:`geodem_yade_platens`); pressure plates
+        as bodies of their own (:meth:`_pressure_plates`)."""
         self.plate_ids = {}
         for p in self.lc.plates:
-            if p.control == "velocity" and handled_here(p):
+            if p.control == "pressure" or (p.control == "velocity" and handled_here(p)):
                 continue
             if p.control != "velocity":
-                raise InputError(f"plate {p.name!r}: only velocity-controlled plates are "
-                                 "built in YADE so far")
+                raise InputError(f"plate {p.name!r}: control {p.control!r} is not built in "
+                                 "YADE")
+            if p.finite:
+                raise InputError(f"plate {p.name!r}: a finite velocity-controlled plate is "
+                                 "not built in YADE (only pressure plates may be finite)")
             n = np.asarray(p.normal, float)
             ax = int(np.argmax(np.abs(n)))
             if abs(abs(n[ax]) - 1.0) > 1e-12:
@@ -194,9 +201,54 @@ class YadeBackend(loop.Backend):
             w = utils.wall(tuple(p.point), axis=ax, sense=int(np.sign(n[ax])), material=wm)
             w.state.vel = tuple(p.velocity)
             self.plate_ids[p.name] = O.bodies.append(w)
-        self.py_plates = PythonPlates([p for p in self.lc.plates if handled_here(p)],
+        self.py_plates = PythonPlates([p for p in self.lc.plates if p.control == "velocity"
+                                       and handled_here(p)],
                                       np.asarray(self.spec["pos"], float), self.radius,
                                       self.mass, self.E, self.dt)
+        self._pressure_plates()
+
+    def _pressure_plates(self):
+        """Each pressure plate a body: a box that never collides (no bounding functor,
+        ``mask = 0``) of the plate's mass, translating along its normal only
+        (``blockedDOFs``: the other two axes and every rotation), so that the
+        NewtonIntegrator moves it as the reference's ``integrate_walls`` does
+        (leapfrog, Cundall damping per component: the blocked components have
+        no acceleration, and the reference projects them away). Its contacts
+        and pressure are :class:`geodem_yade_platens.MembranePlates`'."""
+        plates = self.lc.pressure_plates
+        ids = []
+        if plates:
+            bm = O.materials.append(CohFrictMat(young=self.E, poisson=1.0, frictionAngle=0.0,
+                                                density=1000.0, isCohesive=False,
+                                                label="pressure_plates"))
+        for p in plates:
+            n = np.asarray(p.normal, float)
+            ax = int(np.argmax(np.abs(n)))
+            if abs(abs(n[ax]) - 1.0) > 1e-12 or np.count_nonzero(n) != 1:
+                raise InputError(f"plate {p.name!r}: a pressure plate must be normal to a "
+                                 "coordinate axis in YADE")
+            if p.friction != 0.0 or p.seated:
+                raise InputError(f"plate {p.name!r}: a pressure plate must be frictionless "
+                                 "and not seated in YADE")
+            if p.finite:
+                t = np.asarray(p.tangent, float)
+                if np.count_nonzero(t) != 1:
+                    raise InputError(f"plate {p.name!r}: a finite pressure plate's tangent "
+                                     "must be a coordinate axis in YADE")
+            # The box's size is only for viewers: no bound, no interactions.
+            ext = np.full(3, self.radius.mean())
+            ext[ax] = 1e-3 * self.radius.mean()
+            b = utils.box(tuple(float(x) for x in p.point), tuple(float(x) for x in ext),
+                          material=bm, fixed=False)
+            b.mask = 0
+            b.state.mass = float(p.mass_kg)
+            b.state.blockedDOFs = "xyz".replace("xyz"[ax], "") + "XYZ"
+            v = float(np.dot(p.velocity, n))
+            b.state.vel = tuple(float(x) for x in v * n)
+            b.state.angVel = (0.0, 0.0, 0.0)
+            ids.append(O.bodies.append(b))
+        self.membrane = MembranePlates(plates, ids, self.radius, self.E,
+                                       skin=0.5 * float(self.radius.max()))
 
     def _glue_groups(self):
         for g in self.lc.groups:
@@ -228,12 +280,27 @@ class YadeBackend(loop.Backend):
         record all see the positions of one ``O.iter`` (only the integrator,
         last in a step, moves the bodies).
         """
-        if self._pos_iter != O.iter:
-            cols = [np.asarray(utils.coordsAndDisplacements(k)[0][:self.n]) for k in range(3)]
-            self._pos = np.column_stack(cols)
-            self._pos.setflags(write=False)
-            self._pos_iter = O.iter
+        self._read_bodies()
         return self._pos
+
+    def _read_bodies(self):
+        """Positions of every body (particles, then walls and pressure plates) at this
+        ``O.iter``, once."""
+        if self._pos_iter != O.iter:
+            self._all = np.column_stack([np.asarray(utils.coordsAndDisplacements(k)[0])
+                                         for k in range(3)])
+            self._all.setflags(write=False)
+            self._pos = self._all[:self.n]
+            self._pos_iter = O.iter
+
+    def plates_hook(self):
+        """PyRunner body after the InteractionLoop: the Python platens' and the membrane's
+        contacts on this step's positions (:mod:`geodem_yade_platens`)."""
+        pos = self.positions()
+        if len(self.py_plates):
+            self.py_plates.apply(pos)
+        if len(self.membrane):
+            self.membrane.apply(pos, self._all[self.membrane.ids])
 
     def velocities(self, index):
         return np.array([O.bodies[int(i)].state.vel for i in index], float).reshape(-1, 3)
@@ -245,16 +312,24 @@ class YadeBackend(loop.Backend):
         return np.array([O.forces.f(int(i))[axis] for i in self.groups[name]], float)
 
     def plate_force(self, name):
+        if name in self.membrane.index:
+            # the contacts' push only, not the plate's own pressure force
+            return self.membrane.force[self.membrane.index[name]].copy()
         if name in self.py_plates.names:
             return self.py_plates.force[self.py_plates.names.index(name)].copy()
         return np.asarray(O.forces.f(self.plate_ids[name]), float)
 
     def plate_point(self, name):
+        if name in self.membrane.index:
+            return np.asarray(O.bodies[int(self.membrane.ids[self.membrane.index[name]])]
+                              .state.pos, float)
         if name in self.py_plates.names:
             return self.py_plates.point[self.py_plates.names.index(name)].copy()
         return np.asarray(O.bodies[self.plate_ids[name]].state.pos, float)
 
     def set_frame_moving(self, moving):
+        # Only the groups and the prescribed plates: a pressure plate's
+        # velocity is its dynamic state (as in the reference engine).
         for g in self.lc.groups:
             v = tuple(g.velocity) if moving else (0.0, 0.0, 0.0)
             for i in g.particles:
@@ -271,8 +346,7 @@ class YadeBackend(loop.Backend):
             O.bodies[int(i)].state.vel = v
 
     def set_confinement(self, pressure):
-        if self.lc.pressure_plates:
-            raise InputError("pressure-controlled plates are not built in YADE yet")
+        self.membrane.set_pressure(float(pressure))
 
     def take_breaks(self):
         rows = self._breaks

@@ -11,6 +11,16 @@ contacts on the positions of the step, adds force and torque to the
 particles (``O.forces.addF/addT``, on top of the step's interaction forces)
 and then moves each plate by ``v dt``, in the reference solver's order
 (contacts on the step's positions, then the walls move).
+
+The pressure-controlled finite plates of a triaxial membrane
+(:class:`MembranePlates`) are YADE bodies that never collide (a box with no
+bounding functor and ``mask = 0``) with the plate's mass, free only along
+their normal, so that ``NewtonIntegrator`` moves them with the particles'
+Cundall damping, as the reference solver's
+:func:`~geodem.solver.integrate.integrate_walls`; their contacts are
+computed here, vectorised over a list of candidate (particle, plate) pairs,
+and each plate body gets its contacts' reaction plus ``pressure x area``
+along its normal.
 """
 import math
 
@@ -88,3 +98,121 @@ class PythonPlates:
             t1 -= F[1]
             t2 -= F[2]
         return (t0, t1, t2)
+
+
+class MembranePlates:
+    """Pressure-controlled plates (a triaxial membrane) with the reference solver's law.
+
+    Plate ``q`` is YADE body ``ids[q]``, at ``point`` (its body's position),
+    with unit normal ``n`` into the specimen, in-plane axes ``t1 =
+    tangent``, ``t2 = n x t1`` and half extents ``(h1, h2)`` (``inf``: an
+    unbounded plane). Particle ``i`` touches it where ``delta = r_i - (x_i -
+    p).n > 0`` and its centre projects inside the rectangle, ``|(x_i -
+    p).t1| <= h1`` and ``|(x_i - p).t2| <= h2``
+    (:func:`geodem.solver.wall_forces.wall_overlap`); the force on the
+    particle is ``k delta n`` with ``k = stiffness_scale pi/2 E r_i``, the
+    plate gets ``-k delta n``. Frictionless and without dashpot (YADE runs
+    local or no damping only, where the reference's wall contacts have none).
+
+    Only the candidate pairs (``ci``, ``cw``) are evaluated: those within
+    ``skin`` of a contact when the list was built; it is rebuilt once the
+    largest particle displacement plus the largest plate displacement since
+    then reaches ``skin`` (neither the gap nor the in-plane coordinates of a
+    pair can change by more), so no contact is ever missed.
+    """
+
+    def __init__(self, plates, ids, radius, youngs_modulus, skin):
+        self.names = [p.name for p in plates]
+        self.index = {name: q for q, name in enumerate(self.names)}
+        self.ids = np.asarray(ids, np.int64)
+        P = len(plates)
+        self.normal = np.array([p.normal for p in plates], float).reshape(P, 3)
+        self.normal /= np.linalg.norm(self.normal, axis=1)[:, None]
+        self.t1 = np.zeros((P, 3))
+        self.half = np.full((P, 2), np.inf)
+        for q, p in enumerate(plates):
+            if p.finite:
+                t = np.asarray(p.tangent, float)
+                self.t1[q] = t / np.linalg.norm(t)
+                self.half[q] = p.half_extents
+            else:
+                self.t1[q, int(np.argmin(np.abs(self.normal[q])))] = 1.0
+        self.t2 = np.cross(self.normal, self.t1)
+        self.area = np.array([p.area_m2 for p in plates], float)
+        self.scale = np.array([p.stiffness_scale for p in plates], float)
+        self.radius = np.asarray(radius, float)
+        self.E = float(youngs_modulus)
+        self.skin = float(skin)
+        # As the reference's Walls.add: pressure_Pa x area along the normal
+        # from the start (set_confinement changes it).
+        self.ext = np.zeros((P, 3))
+        for q, p in enumerate(plates):
+            self.ext[q] = float(p.pressure_Pa) * float(p.area_m2) * self.normal[q]
+        self.force = np.zeros((P, 3))    # the particles' contact force on each plate
+        self.pos_ref = None              # positions at the last rebuild
+        self.n_rebuilds = 0
+
+    def __len__(self):
+        return len(self.names)
+
+    def set_pressure(self, pressure):
+        """External force ``pressure x area`` along each normal (the reference's
+        ``set_confinement``, same arithmetic order)."""
+        for q in range(len(self.names)):
+            self.ext[q] = pressure * float(self.area[q]) * self.normal[q]
+
+    def _rebuild(self, pos, point):
+        ci, cw = [], []
+        for q in range(len(self.names)):
+            r = pos - point[q]
+            near = r @ self.normal[q] - self.radius < self.skin
+            near &= np.abs(r @ self.t1[q]) <= self.half[q, 0] + self.skin
+            near &= np.abs(r @ self.t2[q]) <= self.half[q, 1] + self.skin
+            idx = np.nonzero(near)[0]
+            ci.append(idx)
+            cw.append(np.full(len(idx), q, np.int64))
+        # Per plate, particles in increasing order: the reference's wall pairs'
+        # order, so that each plate's reaction sums its contacts alike.
+        self.ci = i = np.concatenate(ci).astype(np.int64)
+        self.cw = w = np.concatenate(cw)
+        self.k = contact_stiffness(self.E, self.radius[i], self.scale[w])
+        self.r_c = self.radius[i]
+        # Axis-aligned plates: r.n = sign (x_a - p_a) exactly as the reference's
+        # three-term dot product (the other terms are zeros), and the same for
+        # the in-plane coordinates (flat indices into pos and point).
+        ax, a1, a2 = (np.argmax(np.abs(v), axis=1) for v in (self.normal, self.t1, self.t2))
+        self.sign = self.normal[np.arange(len(ax)), ax][w]
+        self.gn, self.pn = 3 * i + ax[w], 3 * w + ax[w]
+        self.g1, self.p1 = 3 * i + a1[w], 3 * w + a1[w]
+        self.g2, self.p2 = 3 * i + a2[w], 3 * w + a2[w]
+        self.h1, self.h2 = self.half[w, 0], self.half[w, 1]
+        self.touching, slot = np.unique(i, return_inverse=True)
+        self.slot = slot.reshape(-1)
+        self.slot_f = 3 * self.slot + ax[w]      # the particle's force component
+        self.slot_w = self.pn                    # the plate's
+        self.pos_ref, self.point_ref = pos.copy(), point.copy()
+        self.n_rebuilds += 1
+
+    def apply(self, pos, point):
+        """The contacts on ``pos`` and the plates' ``point`` (P, 3) at the start of the
+        step: forces on the particles, reaction plus pressure on the plate bodies."""
+        if self.pos_ref is None or (
+                np.sqrt(((pos - self.pos_ref) ** 2).sum(axis=1).max())
+                + np.sqrt(((point - self.point_ref) ** 2).sum(axis=1).max()) >= self.skin):
+            self._rebuild(pos, point)
+        x, p = np.ascontiguousarray(pos).reshape(-1), np.ascontiguousarray(point).reshape(-1)
+        delta = self.r_c - self.sign * (x[self.gn] - p[self.pn])
+        on = delta > 0.0
+        on &= np.abs(x[self.g1] - p[self.p1]) <= self.h1
+        on &= np.abs(x[self.g2] - p[self.p2]) <= self.h2
+        # The force on the particle along the normal's axis: (k delta) n_a.
+        f = np.where(on, self.k * delta, 0.0) * self.sign
+        P, nt = len(self.names), len(self.touching)
+        react = -np.bincount(self.slot_w, weights=f, minlength=3 * P).reshape(P, 3)
+        fp = np.bincount(self.slot_f, weights=f, minlength=3 * nt).reshape(nt, 3)
+        hit = np.bincount(self.slot, weights=on, minlength=nt) > 0
+        for b, fb in zip(self.touching[hit].tolist(), fp[hit].tolist()):
+            O.forces.addF(b, tuple(fb))
+        self.force = react
+        for b, fb in zip(self.ids.tolist(), (react + self.ext).tolist()):
+            O.forces.addF(b, tuple(fb))

@@ -157,3 +157,6 @@ def write_figures(run_dir, metrics=None):
     if kind == "crushing":
         from .stones import write_crushing_figures
         write_crushing_figures(run_dir, res.specimen())
+    if res.loadcase.pressure_plates:
+        from .triaxial import write_triaxial_figures
+        write_triaxial_figures(run_dir, m)

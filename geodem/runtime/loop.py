@@ -481,7 +481,11 @@ class Loop:
         """final_state.npz and status.json (the last file the runtime writes)."""
         intact, force = self.b.bond_state()
         tmp = os.path.join(self.run_dir, "final_state.part.npz")
-        np.savez_compressed(tmp, pos=self.b.positions(), intact=intact, bond_force=force)
+        names = [p.name for p in self.lc.plates]
+        np.savez_compressed(tmp, pos=self.b.positions(), intact=intact, bond_force=force,
+                            plate_name=np.array(names, dtype=str),
+                            plate_point=np.array([self.b.plate_point(n) for n in names],
+                                                 float).reshape(-1, 3))
         os.replace(tmp, os.path.join(self.run_dir, FINAL_STATE))
         if self.peak is not None:
             tmp = os.path.join(self.run_dir, "peak_state.part.npz")
