@@ -82,7 +82,8 @@ def plot_profiles(path, runs, strains, title=""):
     a = 0
     for label, d in data.items():
         cols = d["columns"]
-        picks = [cols[len(cols) // 2]] + ([cols[-1]] if len(cols) > 1 else [])
+        # the middle column and the one at the face's first edge
+        picks = [cols[len(cols) // 2]] + ([cols[0]] if len(cols) > 1 else [])
         for which, (tc, h, prof) in zip(("centre", "edge"), picks):
             ax = axes[a]
             a += 1
