@@ -217,7 +217,7 @@ register(TestKind(
     metrics=("confining_stress_at_peak_Pa",),
     report_rows=(
         ReportRow("sigma_3 [MPa]", "confinement_Pa", 1e-6),
-        ReportRow("sigma_3 measured at the peak [MPa]", "confining_stress_at_peak_Pa", 1e-6),
+        ReportRow("sigma_3 at the peak [MPa]", "confining_stress_at_peak_Pa", 1e-6),
         ReportRow("peak sigma_1 [MPa]", "peak_stress_Pa", 1e-6),
         ReportRow("peak deviator [MPa]", "deviator_peak_Pa", 1e-6),
         ReportRow("residual sigma_1 [MPa]", "residual_stress_Pa", 1e-6),

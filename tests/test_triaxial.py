@@ -188,7 +188,8 @@ def test_the_confining_phase_reaches_sigma_3_and_the_overlap_does_not_depend_on_
         lc = C.read(str(rd), "loadcase.json")
         assert lc.confinement.pressure_Pa == p * 1e6
         plates = pd.read_csv(rd / "plates.csv")
-        assert list(plates.columns[2:]) == [q.name for q in lc.pressure_plates]
+        assert list(plates.columns[:3]) == ["step", "time_s", "axial_strain"]
+        assert list(plates.columns[3:]) == [q.name for q in lc.pressure_plates]
         overlaps[p] = _mean_overlap(rd, lc)
     assert overlaps[20] == pytest.approx(overlaps[2], rel=0.1)
     if membrane == "walls":

@@ -226,3 +226,72 @@ def test_small_stone_crushing_agrees(tmp_path):
     print("\nstone crushing, YADE vs reference:", diff)
     assert diff["peak_force_N"] < 0.10
     assert diff["contact_area_lower_m2"] < 0.05 and diff["contact_area_upper_m2"] < 0.05
+
+
+def test_lattice_triaxial_membrane_agrees(tmp_path):
+    """Triaxial compression at 10 MPa in a membrane of 32 pressure plates (finite,
+    frictionless, soft, each a point mass free along its normal): in YADE each plate is
+    a body that NewtonIntegrator moves with the particles' Cundall damping, its contacts
+    a Python engine with the reference's law (geodem_yade_platens.MembranePlates). The
+    settle phase (plates at the full pressure, frame at rest), the confining phase
+    (pressure ramp, axial servo) and the loading through the collapse of the lattice.
+    Same confinement steps and rows; up to the first break (the lattice then collapses
+    at once) the axial stress within 1e-3 of the peak, the confining stress within 1e-4
+    of sigma_3 and the plates' displacements within 2e-2 of the largest; the peak
+    within 5 %. Measured: confinement 8008 steps in both; axial 2.9e-4, confining
+    1.2e-5, plates 7.3e-3, peak 6.0e-4 -- as the reference agrees with itself after a
+    1e-15 position perturbation (2.2e-4, 2.4e-5, 6.0e-3, 3.2e-4: the engines' roundoff
+    grows through Cundall damping's sign(v)). ~45 s of YADE, 2 ms a step."""
+    import json
+    import time
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from geodem.loadcases.triaxial import triaxial_compression
+    from geodem.scene_rock import TriaxialSection
+    from .yade_support import E
+    sp = lattice_specimen((3, 3, 6), jitter=0.01, cluster_every=3)
+    p3 = 10e6
+    lc = triaxial_compression(
+        sp, loading_section(strain_rate=50.0, max_strain=0.005, stop="max_strain",
+                            settle_steps=1000),
+        TriaxialSection(confinement=p3), SimpleNamespace(youngs_modulus=E, density=2650.0))
+    assert len(lc.pressure_plates) == len(lc.plates) == 32
+    assert all(p.finite and p.friction == 0 for p in lc.plates)
+    params = params_for(sp, lc)
+    t0 = time.perf_counter()
+    a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
+    t1 = time.perf_counter()
+    b = yade.run(yade.write(sp, lc, params, tmp_path / "yade"))
+    t2 = time.perf_counter()
+    sa, sb = a.status, b.status
+    assert sa.confinement_steps == sb.confinement_steps > 0
+    assert sa.stop_reason == sb.stop_reason == "max_strain"
+    ha, hb = a.history, b.history
+    np.testing.assert_array_equal(hb["step"], ha["step"])
+    peak = a.metrics["peak_stress_Pa"]
+    broken = (ha["bonds_broken_tension"] + ha["bonds_broken_compression"]).to_numpy()
+    first = int(np.argmax(broken > 0))
+    assert 0 < first < len(ha) - 1          # the run breaks bonds, after some loading
+    pre = slice(0, first)
+    axial = np.abs(hb["axial_stress_Pa"] - ha["axial_stress_Pa"]).to_numpy()[pre].max() / peak
+    conf = np.abs(hb["confining_stress_Pa"] - ha["confining_stress_Pa"]).to_numpy()[pre].max()
+    pa, pb = (pd.read_csv(tmp_path / e / "plates.csv") for e in ("reference", "yade"))
+    names = [p.name for p in lc.pressure_plates]
+    np.testing.assert_array_equal(pb["step"], pa["step"])
+    da, db = pa[names].to_numpy()[pre], pb[names].to_numpy()[pre]
+    plates = np.abs(db - da).max() / np.abs(da).max()
+    peak_diff = abs(b.metrics["peak_stress_Pa"] / peak - 1)
+    loop = [json.loads((tmp_path / e / "status.json").read_text())["loop_wall_time_s"]
+            for e in ("reference", "yade")]
+    print(f"\ntriaxial lattice ({len(sp.particles)} particles, {len(names)} plates): "
+          f"confinement {sa.confinement_steps} / {sb.confinement_steps} steps; up to the "
+          f"first break (row {first} of {len(ha)}): axial {axial:.2e} of the peak, "
+          f"confining {conf / p3:.2e} of sigma_3, plates {plates:.2e}; peak {peak_diff:.2e}; "
+          f"loop {loop[0]:.1f} s reference, {loop[1]:.1f} s YADE (runs {t1 - t0:.1f} s, "
+          f"{t2 - t1:.1f} s)")
+    assert axial < 1e-3
+    assert conf < 1e-4 * p3
+    assert plates < 2e-2
+    assert peak_diff < 0.05

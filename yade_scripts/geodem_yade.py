@@ -45,6 +45,26 @@ Modelling choices (the reference solver's, so that both engines agree):
   :class:`~geodem_runtime.breakage.BreakageEngine`'s;
 - plates that are seated or have friction are not YADE walls but a Python
   engine with the reference's law (:mod:`geodem_yade_platens`);
+- a pressure-controlled plate (the triaxial membrane, or one pressure wall per
+  face) is a body of its own: a ``utils.box`` that never collides (no
+  bounding functor, ``mask = 0``) with ``state.mass = mass_kg``, free only
+  along its normal (``blockedDOFs``: the other two axes and all rotations),
+  so that ``NewtonIntegrator`` moves it with the particles' Cundall damping
+  exactly as the reference's ``integrate_walls`` (the leapfrog ``v += F/m
+  dt``, ``x += v dt``; a blocked component gets no acceleration, where the
+  reference projects the velocity on the normal). Its contacts are the
+  reference's finite-plate law, ``k delta n`` with ``k = stiffness_scale
+  pi/2 E r_i`` where the centre projects inside the rectangle, computed on
+  the step's positions by the platen ``PyRunner`` (vectorised over candidate
+  pairs, :class:`geodem_yade_platens.MembranePlates`), which adds each
+  plate's reaction plus ``pressure x area`` along its normal to the plate
+  body. The external force is ``pressure_Pa x area`` from the start, as in
+  the reference (the settle phase runs with it), and ``set_confinement``
+  changes it; ``set_frame_moving`` leaves the plates' velocities alone
+  (dynamic state). Only axis-aligned, frictionless, unseated plates;
+- every ``PyRunner`` has ``initRun = True``: without it YADE skips it at
+  ``O.iter = 0``, where the reference already checks the bonds and pushes
+  and moves its walls;
 - Cundall local damping is ``NewtonIntegrator.damping`` (the reference solver
   copies it); the time step is ``params.timestep_s``.
 """
@@ -230,14 +250,17 @@ class YadeBackend(loop.Backend):
             if p.friction != 0.0 or p.seated:
                 raise InputError(f"plate {p.name!r}: a pressure plate must be frictionless "
                                  "and not seated in YADE")
+            # The box's size is only for viewers (the plate's rectangle): no
+            # bound, no interactions.
+            ext = np.full(3, float(self.radius.mean()))
+            ext[ax] = 1e-3 * ext[ax]
             if p.finite:
                 t = np.asarray(p.tangent, float)
                 if np.count_nonzero(t) != 1:
                     raise InputError(f"plate {p.name!r}: a finite pressure plate's tangent "
                                      "must be a coordinate axis in YADE")
-            # The box's size is only for viewers: no bound, no interactions.
-            ext = np.full(3, self.radius.mean())
-            ext[ax] = 1e-3 * self.radius.mean()
+                a1 = int(np.argmax(np.abs(t)))
+                ext[a1], ext[3 - ax - a1] = p.half_extents
             b = utils.box(tuple(float(x) for x in p.point), tuple(float(x) for x in ext),
                           material=bm, fixed=False)
             b.mask = 0

@@ -363,7 +363,8 @@ class Loop:
                     "kinetic_energy_nonaffine_J": self.probe.nonaffine_energy(moving)})
         self.hist.row(row)
         if self.plates_out is not None:
-            self.plates_out.rows([[b.step, strain] + self.probe.plate_displacements().tolist()])
+            self.plates_out.rows([[b.step, b.time, strain]
+                                  + self.probe.plate_displacements().tolist()])
         if self.keep_peak:
             self._keep_peak(row)
         if self.on_row is not None:
@@ -375,6 +376,8 @@ class Loop:
         settle = self.lc.settle_steps
         b = self.b
         b.set_frame_moving(False)
+        if self.lc.confinement.pressure_Pa > 0:
+            b.set_confinement(0.0)    # the plates are loaded by the confining phase only
         b.advance(settle)
         self.say(f"settled {settle} steps: kinetic energy {b.kinetic_energy():.3e} J")
         if self.lc.confinement.pressure_Pa > 0:

@@ -63,7 +63,7 @@ HISTORY_COLUMNS = history_columns(AXIAL_SIGNALS)
 #: plates.csv (a load case with pressure-controlled plates): these, then one
 #: column per plate, its outward displacement along its normal since the
 #: start of the loading [m].
-PLATES_COLUMNS = ["step", "axial_strain"]
+PLATES_COLUMNS = ["step", "time_s", "axial_strain"]
 BREAKS_COLUMNS = ["step", "time_s", "axial_strain", "bond", "i", "j", "mode", "x", "y", "z",
                   "cluster_bond"]
 
