@@ -171,7 +171,10 @@ def write_outputs(out, rows, friction):
                            + [_fmt(p.get(c), digits=9) if isinstance(p.get(c), float)
                               else p.get(c, "") for c in fcols[1:]])
     t1 = paper_table("triaxial.friction_angle")
-    paper = {row[0]: row for row in t1.rows}
+    # Table 1's rows are read as the pairs of neighbouring confinements of
+    # Fig. 5b ending at them: 1 MPa the pair 0-1 MPa, 10 MPa the pair 1-10 MPa.
+    levels = [0.0] + [row[0] for row in t1.rows]
+    paper = {(levels[k], row[0]): row for k, row in enumerate(t1.rows)}
     md = ["| sigma_3 [MPa] | runs ok | peak sigma_1 [MPa] | residual sigma_1 [MPa] | "
           "crack initiation [MPa] | 0.4 C0 + sigma_3 [MPa] | sigma_3 at peak [MPa] | "
           "E [GPa] |", "|---|---|---|---|---|---|---|---|"]
@@ -185,14 +188,16 @@ def write_outputs(out, rows, friction):
                   f"{ms('confining_stress_at_peak_Pa')} | {ms('youngs_modulus_Pa', 1e-9)} |")
     md += ["", "Mohr-Coulomb friction angle between neighbouring confinements (means over "
                "the seeds; 'per seed': the angle of each seed's pair, mean ± sd), and the "
-               "paper's Table 1 at the upper confinement of a pair:", "",
+               "paper's Table 1 (peak strength; its 1 MPa row read as the pair 0–1 MPa, "
+               "its 10 MPa row as 1–10 MPa):", "",
            "| strength | sigma_3 [MPa] | phi [deg] | per seed [deg] | cohesion [MPa] | "
            "paper | granite | PFC3D |", "|---|---|---|---|---|---|---|---|"]
     for name, mc in friction.items():
         if mc is None:
             continue
         for p in mc["pairs"]:
-            ref = paper.get(p["sigma_3_hi_Pa"])
+            ref = paper.get((p["sigma_3_lo_Pa"], p["sigma_3_hi_Pa"])) if name == "peak" \
+                else None
             per = _fmt(p["seed_angle_mean_deg"], digits=3) + (
                 "" if p["seed_angle_sd_deg"] is None else
                 f" ± {_fmt(p['seed_angle_sd_deg'], digits=2)}") + f" (n = {p['seed_pairs']})"
@@ -207,7 +212,8 @@ def write_outputs(out, rows, friction):
         md.append(f"| {name} | fit over all (R² {_fmt(f['r_squared'], digits=3)}) | "
                   f"{_fmt(f['friction_angle_deg'], digits=3)} | | "
                   f"{_fmt(f['cohesion_Pa'], 1e-6)} | | | |")
-    md += ["", f"Paper: {t1.cite}; {t1.note}."]
+    md += ["", f"Paper: {t1.cite}; {t1.note.replace('; nan: not given', '')}; an empty "
+               "cell: not given."]
     (out / ENVELOPE_MD).write_text("\n".join(md) + "\n")
     return out / ENVELOPE_MD
 

@@ -11,12 +11,13 @@ SHORT = ["packing.n_particles=200", "test.strain_rate=50", "test.max_steps=40000
          "test.settle_steps=500", "solver.threads=1"]
 SIZES = {"granite_brazilian": 'packing.size=["8 mm", "3 mm"]'}
 # Shortened to 40 000 steps, these need not reach failure (the IL1 specimen of
-# 200 particles is weakened by its preload, the disc seats for ~1 % travel).
-MAY_NOT_FAIL = ("granite_ucs_il1", "granite_brazilian")
+# 200 particles is weakened by its preload, the disc seats for ~1 % travel,
+# the triaxial specimen is confined first).
+MAY_NOT_FAIL = ("granite_ucs_il1", "granite_brazilian", "granite_triaxial")
 
 
 @pytest.mark.parametrize("name", ["granite_ucs", "granite_ucs_il1", "granite_tension",
-                                  "granite_brazilian"])
+                                  "granite_brazilian", "granite_triaxial"])
 def test_example_runs(name, tmp_path, capsys):
     scene = EXAMPLES / f"{name}.toml"
     size = SIZES.get(name, 'packing.size=["5 mm", "5 mm", "10 mm"]')

@@ -159,6 +159,22 @@ def test_a_confined_test_is_judged_on_its_deviator_and_reports_sigma_1():
     assert plain["status"] == "no_failure" and plain["peak_stress_Pa"] is None
 
 
+def test_a_residual_strength_that_has_not_levelled_off_is_warned_about():
+    """The brittle curve's tail is flat at 0.1 x peak: no warning. The same tail rising
+    back to the peak at the end of the run: the residual is given, with a warning."""
+    e, s, ke, br = brittle()
+    flat = stress_strain_metrics(history(e, s, ke, br), "uniaxial_compression", SETTINGS,
+                                 1000, VOLUME)
+    assert flat["residual_stress_Pa"] == pytest.approx(0.1 * E * 0.003)
+    assert not any("levelled" in w for w in flat["warnings"])
+    rising = s.copy()
+    rising[-4:] = E * 0.003 * np.array([0.2, 0.4, 0.7, 1.0])
+    m = stress_strain_metrics(history(e, rising, ke, br), "uniaxial_compression", SETTINGS,
+                              1000, VOLUME)
+    assert m["residual_stress_Pa"] is not None
+    assert any("not levelled off" in w for w in m["warnings"])
+
+
 def test_analysis_settings_come_from_the_typed_load_case():
     from .test_contract import loadcase
     lc = loadcase()

@@ -181,10 +181,18 @@ def test_the_confining_phase_reaches_sigma_3_and_the_overlap_does_not_depend_on_
         h = pd.read_csv(rd / "history.csv")
         first = h.iloc[0]
         assert first["axial_strain"] == 0.0
+        # still elastic: no bond broke while it was confined
+        assert first["bonds_broken_tension"] == first["bonds_broken_compression"] == 0
         assert first["confining_stress_Pa"] == pytest.approx(p * 1e6, rel=0.01)
         assert first["axial_stress_Pa"] == pytest.approx(p * 1e6, rel=0.01)
         status = json.loads((rd / "status.json").read_text())
         assert status["confinement_steps"] > 0
+        # the confining phase's record: the hydrostatic path to sigma_3
+        conf = pd.read_csv(rd / "confinement.csv")
+        assert conf["step"].iloc[-1] == first["step"]
+        assert conf["target_Pa"].iloc[-1] == p * 1e6 and conf["target_Pa"].iloc[0] < p * 1e5
+        assert conf["axial_stress_Pa"].iloc[-1] == pytest.approx(first["axial_stress_Pa"])
+        assert conf["volumetric_strain"].iloc[-1] > 0      # compacted
         lc = C.read(str(rd), "loadcase.json")
         assert lc.confinement.pressure_Pa == p * 1e6
         plates = pd.read_csv(rd / "plates.csv")

@@ -433,6 +433,15 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         "dynamic_ratio": float(settings.dynamic_ratio),
     }
     out["residual_stress_Pa"] = _residual(e, s, ip) if failed else None
+    if out["residual_stress_Pa"] is not None:
+        level = _residual(e, s, ip, 2 * RESIDUAL_FRACTION)
+        if abs(level - out["residual_stress_Pa"]) > RESIDUAL_LEVEL * max(peak, 1.0):
+            warnings.append(
+                f"residual strength {(out['residual_stress_Pa'] + offset) / 1e6:.4g} MPa: "
+                "the curve has not levelled off at the end of the run (the mean of the last "
+                f"{100 * RESIDUAL_FRACTION:g} % of the strain after the peak differs from "
+                f"that of the last {200 * RESIDUAL_FRACTION:g} % by more than "
+                f"{100 * RESIDUAL_LEVEL:g} % of the peak): load further (test.max_strain)")
     for k in STRESS_KEYS:                 # the deviator back to sigma_1
         if out[k] is not None:
             out[k] += offset
@@ -448,13 +457,16 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
 STRESS_KEYS = ("initial_stress_Pa", "peak_stress_Pa", "peak_stress_raw_Pa", "max_stress_Pa",
                "crack_initiation_stress_Pa", "final_stress_Pa", "residual_stress_Pa")
 #: The residual strength is the mean stress over this last fraction of the
-#: strain after the peak (a run loaded on to its max_strain).
+#: strain after the peak (a run loaded on to its max_strain); it is warned
+#: about where the mean over twice that fraction differs by more than
+#: RESIDUAL_LEVEL of the peak (the curve still falls or rises).
 RESIDUAL_FRACTION = 0.1
+RESIDUAL_LEVEL = 0.05
 
 
-def _residual(e, s, ip):
-    """Mean stress over the last :data:`RESIDUAL_FRACTION` of the strain after the peak."""
-    tail = e >= e[ip] + (1.0 - RESIDUAL_FRACTION) * (e[-1] - e[ip])
+def _residual(e, s, ip, fraction=RESIDUAL_FRACTION):
+    """Mean stress over the last ``fraction`` of the strain after the peak."""
+    tail = e >= e[ip] + (1.0 - fraction) * (e[-1] - e[ip])
     tail[:ip + 1] = False
     return float(s[tail].mean()) if tail.any() else None
 

@@ -20,12 +20,13 @@ import numpy as np
 
 from ..errors import ParseError
 from ..runtime import contract, laws, signals
-from ..runtime.loop import FINAL_STATE, PEAK_STATE, PLATES_FILE
+from ..runtime.loop import CONFINEMENT_FILE, FINAL_STATE, PEAK_STATE, PLATES_FILE
 
 HISTORY_COLUMNS = signals.HISTORY_COLUMNS
 BREAKS_COLUMNS = signals.BREAKS_COLUMNS
 INPUT_FILES = ("scene.toml", "specimen.npz", "loadcase.json", "params.json")
 OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, PEAK_STATE, PLATES_FILE,
+                CONFINEMENT_FILE,
                 "log.txt", contract.STATUS_FILE)
 
 

@@ -56,7 +56,8 @@ def _tiles(length, side):
 def face_plates(box, axis, lateral, side, scale, mass_per_area, pressure):
     """Pressure plates tiling the two faces of ``box`` normal to ``lateral``.
 
-    ``side = inf`` gives one plate per face (a rigid wall). Names read
+    ``side = inf`` gives one plate per face, a rigid wall named
+    ``wall_{x|y|z}{-|+}``. Membrane plates are named
     ``membrane_{x|y|z}{-|+}_{i}_{j}``: the face, then the column along the
     face's other lateral axis and the row along the loading axis.
     """
@@ -78,7 +79,7 @@ def face_plates(box, axis, lateral, side, scale, mass_per_area, pressure):
                 point[other] = lo_o + (2 * i + 1) * h_o
                 point[axis] = lo_a + (2 * j + 1) * h_a
                 plates.append(C.Plate(
-                    name=f"membrane_{face}_{i}_{j}", point=tuple(float(x) for x in point),
+                    name=f"wall_{face}" if math.isinf(side) else f"membrane_{face}_{i}_{j}", point=tuple(float(x) for x in point),
                     normal=tuple(float(x) for x in normal), velocity=(0.0, 0.0, 0.0),
                     stiffness_scale=float(scale), control="pressure",
                     pressure_Pa=float(pressure), area_m2=float(area),

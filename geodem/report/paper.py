@@ -69,11 +69,13 @@ def format_table(metrics, paper_material=True):
     material.
     """
     preset = get_kind(metrics["kind"]).paper_material
-    lines = [f"{'':28s} {'geodem':>10s} {'paper':>10s}"]
-    for label, ours, ref in paper_rows(metrics):
+    rows = list(paper_rows(metrics))
+    w = max([28] + [len(label) for label, _, _ in rows])
+    lines = [f"{'':{w}s} {'geodem':>10s} {'paper':>10s}"]
+    for label, ours, ref in rows:
         a = "-" if ours is None else f"{ours:10.3g}"
         b = "-" if ref is None or not paper_material else f"{ref:10.3g}"
-        lines.append(f"{label:28s} {a:>10s} {b:>10s}")
+        lines.append(f"{label:{w}s} {a:>10s} {b:>10s}")
     if not paper_material:
         lines.append(f"(the paper's values are for its {preset} (material.preset = "
                      f"'{preset}' unchanged); this run's material differs)")

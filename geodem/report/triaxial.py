@@ -10,15 +10,18 @@ LATERAL_FIGURE = "lateral_strain.png"
 
 
 def _face(lc, normal_axis, sense):
-    """The pressure plates of one face: (names, their tangent and axial centres)."""
-    names, t, z = [], [], []
+    """The pressure plates of one face: (names, their tangent and axial centres, and
+    the face's extent along the axis)."""
+    names, t, z, span = [], [], [], [np.inf, -np.inf]
     for p in lc.pressure_plates:
         n = np.asarray(p.normal, float)
         if n[normal_axis] * sense > 0.999:
             names.append(p.name)
             t.append(float(np.dot(p.point, p.tangent)))
             z.append(float(p.point[lc.axis]))
-    return names, np.array(t), np.array(z)
+            span = [min(span[0], z[-1] - p.half_extents[1]),
+                    max(span[1], z[-1] + p.half_extents[1])]
+    return names, np.array(t), np.array(z), span
 
 
 def face_profiles(run_dir, strains):
@@ -43,8 +46,8 @@ def face_profiles(run_dir, strains):
     res = parse_run_dir(run_dir)
     lc = res.loadcase
     k = lc.measure.lateral_axes[0]
-    names, t, z = _face(lc, k, -1.0)
-    lo, _, _ = _face(lc, k, 1.0)
+    names, t, z, span = _face(lc, k, -1.0)
+    lo = _face(lc, k, 1.0)[0]
     if not names or not lo:
         raise ValueError(f"{run_dir}: no pressure plates on both faces normal to axis {k}")
     width = float(np.mean([lc.plate(n).point[k] for n in names])
@@ -59,7 +62,8 @@ def face_profiles(run_dir, strains):
         prof = {float(e[r]): table[[names[i] for i in sel]].iloc[r].to_numpy(float)
                 / (0.5 * width) for s, r in rows.items()}
         cols.append((float(tc), heights, prof))
-    return {"columns": cols, "axis_name": "xyz"[k], "height_axis": "xyz"[lc.axis]}
+    return {"columns": cols, "axis_name": "xyz"[k], "height_axis": "xyz"[lc.axis],
+            "span": span}
 
 
 def profile_strains(metrics, final_strain):
@@ -76,7 +80,8 @@ def plot_profiles(path, runs, strains, title=""):
     plt = _plt()
     data = {label: face_profiles(rd, strains) for label, rd in runs.items()}
     ncol = sum(min(2, len(d["columns"])) for d in data.values())
-    fig, axes = plt.subplots(1, ncol, figsize=(3.2 * ncol, 4.2), sharey=True, squeeze=False)
+    fig, axes = plt.subplots(1, ncol, figsize=(max(3.2 * ncol, 6.4), 4.2), sharey=True,
+                             squeeze=False)
     axes = axes[0]
     cmap = plt.get_cmap("viridis")
     a = 0
@@ -84,18 +89,20 @@ def plot_profiles(path, runs, strains, title=""):
         cols = d["columns"]
         # the middle column and the one at the face's first edge
         picks = [cols[len(cols) // 2]] + ([cols[0]] if len(cols) > 1 else [])
-        for which, (tc, h, prof) in zip(("centre", "edge"), picks):
+        names = ("wall",) if len(cols) == 1 and len(cols[0][1]) == 1 else ("middle", "edge")
+        for which, (tc, h, prof) in zip(names, picks):
             ax = axes[a]
             a += 1
             for n, (e, lat) in enumerate(sorted(prof.items())):
                 c = cmap(n / max(len(prof) - 1, 1))
                 if len(h) == 1:    # one rigid wall: uniform over the height
-                    ax.plot([100 * lat[0]] * 2, [0, 1], color=c,
-                            transform=ax.get_xaxis_transform(), label=f"{100 * e:.2f} %")
+                    ax.plot([100 * lat[0]] * 2, [1e3 * x for x in d["span"]], color=c,
+                            label=f"{100 * e:.2f} %")
                 else:
                     ax.plot(100 * lat, 1e3 * h, "o-", color=c, ms=3, label=f"{100 * e:.2f} %")
-            ax.set_title(f"{label}: {which} column\n({d['axis_name']}+ face, at "
-                         f"{1e3 * tc:.2f} mm along it)", fontsize=8)
+            ax.set_title(f"{label}: {d['axis_name']}+ face, {which}" + (
+                "" if which == "wall" else f" column\n(at {1e3 * tc:.2f} mm along the face)"),
+                fontsize=8)
             ax.set_xlabel("lateral strain [%]")
             ax.grid(alpha=0.3)
     axes[0].set_ylabel(f"height {data[next(iter(data))]['height_axis']} [mm]")
@@ -117,7 +124,8 @@ def write_triaxial_figures(run_dir, metrics):
     final = float(res.loadcase.sign * res.history["axial_strain"].iloc[-1])
     strains = profile_strains(metrics, final)
     return plot_profiles(Path(run_dir) / LATERAL_FIGURE, {Path(run_dir).name: run_dir}, strains,
-                         "lateral strain of the membrane plates along the height")
+                         "lateral strain of the confining plates: outward displacement / "
+                         "half width")
 
 
 def envelope_figures(out, run_dirs, rows, friction):

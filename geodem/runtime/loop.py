@@ -18,7 +18,8 @@ import numpy as np
 
 from . import contract
 from .signals import FrameMotion, MiddleStrain, PlateStrain, frame_boundaries, history_columns
-from .signals import BREAKS_COLUMNS, CONTACT_SIGNALS, MEMBRANE_SIGNALS, PLATES_COLUMNS
+from .signals import (BREAKS_COLUMNS, CONFINEMENT_COLUMNS, CONTACT_SIGNALS, MEMBRANE_SIGNALS,
+                      PLATES_COLUMNS)
 from .contact_area import plate_contact, touching
 from .stop import StopRule, breaks_needed, settle_failed
 
@@ -30,6 +31,8 @@ MODE_NAMES = {1: "tension", 2: "compression"}
 FINAL_STATE = "final_state.npz"
 #: The confining plates' displacements per history row (signals.PLATES_COLUMNS).
 PLATES_FILE = "plates.csv"
+#: The confining phase, one row per servo update (signals.CONFINEMENT_COLUMNS).
+CONFINEMENT_FILE = "confinement.csv"
 #: Positions and plates at the row of the largest stress (load cases that
 #: record contact areas: the crushing test's Fig. 8a is drawn from it).
 PEAK_STATE = "peak_state.npz"
@@ -418,8 +421,25 @@ class Loop:
         budget = int(math.ceil(c.max_time_s / b.dt))
         chunk = max(1, min(self.lc.record_interval, int(c.servo_time_s / b.dt / 10)))
         gain = ms.length_m / (c.servo_modulus_Pa * c.servo_time_s)
-        s0, calm = b.step, 0
+        s0 = b.step
         self.reason = "confinement_not_reached"
+        out = CsvWriter(os.path.join(self.run_dir, CONFINEMENT_FILE), CONFINEMENT_COLUMNS)
+        try:
+            self._servo(c, u, ramp, budget, chunk, gain, out)
+        finally:
+            out.close()
+        b.set_group_velocity(ms.name, np.zeros(3))
+        b.set_confinement(p)
+        self.confine_steps = b.step - s0
+        self.say(f"confined to {p / 1e6:.4g} MPa in {self.confine_steps} steps: axial "
+                 f"{self.probe.force() / ms.area_m2 / 1e6:.4g} MPa, lateral "
+                 f"{self.probe.confining_stress() / 1e6:.4g} MPa"
+                 + ("" if self.reason == "max_steps" else " (NOT REACHED: run stopped)"))
+
+    def _servo(self, c, u, ramp, budget, chunk, gain, out):
+        """The confining phase's loop (:meth:`confine`); one confinement.csv row a chunk."""
+        b, ms, p = self.b, self.lc.measure, c.pressure_Pa
+        s0, calm = b.step, 0
         while b.step - s0 < budget:
             target = p * min(1.0, (b.step - s0) / ramp)
             b.set_confinement(target)
@@ -428,22 +448,20 @@ class Loop:
                                   c.servo_speed_m_s))
             b.set_group_velocity(ms.name, speed * u)
             b.advance(chunk)
-            if b.step - s0 < ramp:
-                continue
             sigma = self.probe.force() / ms.area_m2
             conf = self.probe.confining_stress()
+            strain = self.probe.strain()
+            lat = self.probe.plates.strains(self.probe.plate_points()) \
+                if not self.probe.plates.missing else [math.nan]
+            out.rows([[b.step, b.time, target, sigma, conf, strain, float(np.mean(lat)),
+                       strain - float(np.sum(lat))]])
+            if b.step - s0 < ramp:
+                continue
             ok = abs(sigma - p) <= c.tolerance * p and abs(conf - p) <= c.tolerance * p
             calm = calm + 1 if ok else 0
             if calm >= 3:
                 self.reason = "max_steps"
                 break
-        b.set_group_velocity(ms.name, np.zeros(3))
-        b.set_confinement(p)
-        self.confine_steps = b.step - s0
-        self.say(f"confined to {p / 1e6:.4g} MPa in {self.confine_steps} steps: axial "
-                 f"{self.probe.force() / ms.area_m2 / 1e6:.4g} MPa, lateral "
-                 f"{self.probe.confining_stress() / 1e6:.4g} MPa"
-                 + ("" if self.reason == "max_steps" else " (NOT REACHED: run stopped)"))
 
     def run(self):
         """Run to the stop rule; write history.csv and breaks.csv as it goes."""

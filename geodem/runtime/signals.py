@@ -60,6 +60,11 @@ def history_columns(signals):
 
 #: The columns of history.csv of the uniaxial and Brazilian tests.
 HISTORY_COLUMNS = history_columns(AXIAL_SIGNALS)
+#: confinement.csv (the confining phase, geodem.runtime.loop.Loop.confine):
+#: one row per servo update; strains from the state before the settle phase,
+#: signs as in history.csv.
+CONFINEMENT_COLUMNS = ["step", "time_s", "target_Pa", "axial_stress_Pa", "confining_stress_Pa",
+                       "axial_strain", "lateral_strain_plates", "volumetric_strain"]
 #: plates.csv (a load case with pressure-controlled plates): these, then one
 #: column per plate, its outward displacement along its normal since the
 #: start of the loading [m].
