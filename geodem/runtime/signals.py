@@ -6,7 +6,7 @@ directory (see :mod:`geodem.runtime`).
 A load case names the *signals* it records (``LoadCase.signals``): the
 history columns between ``step, time_s`` and the bond counts. Each is
 defined once in :data:`SIGNALS` and measured by
-:class:`geodem.runtime.loop.Probe`; a new load case (confining stress,
+:class:`geodem.runtime.probe.Probe`; a new load case (confining stress,
 volumetric strain, platen displacement) adds its signals here.
 """
 import numpy as np
