@@ -16,39 +16,27 @@ from .walls import PLANE, UNBOUNDED
 wall_contact_velocity = nb.njit(inline="always")(laws.wall_contact_velocity)
 
 
-@nb.njit(inline="always")
-def wall_overlap(walls, w, pos, radius, i):
-    """Overlap of particle ``i`` with wall ``w`` and the unit normal that pushes it.
 
-    ``PLANE``: along the wall's normal (into the specimen), from ``r_i``, or
-    for a seated plane from its ``seat`` gap
-    (:meth:`~geodem.solver.walls.Walls.seat_on`); a finite plate (half
-    extents along ``t1``/``t2`` below ``UNBOUNDED``) only where the centre
-    projects inside it. ``CYLINDER`` (axis ``normal`` through ``point``,
-    radius ``radius``): inward. An overlap <= 0 is no contact.
-    """
-    r0 = pos[i, 0] - walls.point[w, 0]
-    r1 = pos[i, 1] - walls.point[w, 1]
-    r2 = pos[i, 2] - walls.point[w, 2]
-    a0 = walls.normal[w, 0]
-    a1 = walls.normal[w, 1]
-    a2 = walls.normal[w, 2]
-    if walls.kind[w] == PLANE:
-        gap = r0 * a0 + r1 * a1 + r2 * a2
-        delta = (walls.seat[w, i] if walls.seated[w] else radius[i]) - gap
-        if delta > 0.0 and walls.half[w, 0] < UNBOUNDED:
-            t1, t2, half = walls.t1, walls.t2, walls.half
-            s = r0 * t1[w, 0] + r1 * t1[w, 1] + r2 * t1[w, 2]
-            t = r0 * t2[w, 0] + r1 * t2[w, 1] + r2 * t2[w, 2]
-            if abs(s) > half[w, 0] or abs(t) > half[w, 1]:
-                return 0.0, a0, a1, a2
-        return delta, a0, a1, a2
+
+@nb.njit(inline="always")
+def _wall_friction(mu, f, k, m, ri, v0, v1, v2, w0, w1, w2, u0, u1, u2, n0, n1, n2):
+    """The Coulomb force of a wall contact (scalars only: see :func:`wall_contacts`)."""
+    vc0, vc1, vc2 = wall_contact_velocity(ri, v0, v1, v2, w0, w1, w2, u0, u1, u2, n0, n1, n2)
+    # the particle's friction opposes its contact point's sliding
+    g0, g1, g2, _ = regularised_coulomb(mu * f, 2.0 * math.sqrt(k * m), -vc0, -vc1, -vc2,
+                                        n0, n1, n2)
+    return g0, g1, g2
+
+
+@nb.njit(inline="always")
+def _cylinder_overlap(r0, r1, r2, a0, a1, a2, ri, wrad):
+    """Overlap with a cylinder (axis a through the point, radius wrad) and its inward normal."""
     ax = r0 * a0 + r1 * a1 + r2 * a2
     p0 = r0 - ax * a0
     p1 = r1 - ax * a1
     p2 = r2 - ax * a2
     rho = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-    delta = radius[i] - (walls.radius[w] - rho)
+    delta = ri - (wrad - rho)
     if delta <= 0.0 or rho == 0.0:
         return 0.0, a0, a1, a2
     return delta, -p0 / rho, -p1 / rho, -p2 / rho
@@ -58,13 +46,23 @@ def wall_overlap(walls, w, pos, radius, i):
 def wall_contacts(p, walls, nl, law, stats):
     """Repulsive particle-wall contacts for the (particle, wall) pairs near walls.
 
-    The geometry is :func:`wall_overlap`'s. The law is Eq. 1-2 with ``r_ij =
-    r_i`` scaled by the wall's ``stiffness_scale``, the dashpot with the
-    particle's mass; a wall with
+    Geometry: a ``PLANE`` pushes along its normal (into the specimen) from
+    ``r_i``, or for a seated plane from its ``seat`` gap
+    (:meth:`~geodem.solver.walls.Walls.seat_on`); a finite plate (half
+    extents along ``t1``/``t2`` below ``UNBOUNDED``) only where the centre
+    projects inside it; a ``CYLINDER`` (axis ``normal`` through ``point``)
+    inward. The law is Eq. 1-2 with ``r_ij = r_i`` scaled by the wall's
+    ``stiffness_scale``, the dashpot with the particle's mass; a wall with
     ``friction`` adds :func:`~geodem.runtime.laws.regularised_coulomb` of the
     contact point's sliding and its torque (into ``p.torque``, which
-    :func:`~geodem.solver.forces.particle_forces` zeroed). Adds to ``p.force``, writes the
-    push on each wall (``walls.force``) and the wall contacts of each particle.
+    :func:`~geodem.solver.forces.particle_forces` zeroed). Adds to ``p.force``,
+    writes the push on each wall (``walls.force``) and the wall contacts of
+    each particle.
+
+    The wall columns are unpacked once and the plane's geometry is written
+    out in the pair loop: a helper taking the arrays cost numba a reference
+    count per array and call even inlined (130 ns a pair: 230 us a step for
+    the 543 plate contacts of the triaxial membrane against 10 us now).
     """
     pos, vel, radius, mass, force = p.pos, p.vel, p.radius, p.mass, p.force
     omega, torque = p.omega, p.torque
@@ -73,6 +71,9 @@ def wall_contacts(p, walls, nl, law, stats):
     wvel, wkscale, wall_force = walls.velocity, walls.stiffness_scale, walls.force
     pw_i, pw_w = nl.wall_i, nl.wall_w
     wall_contacts_count, max_overlap_ratio = stats.wall_contacts, stats.max_overlap
+    kind, point, normal, wrad, half = walls.kind, walls.point, walls.normal, walls.radius, \
+        walls.half
+    t1, t2, seated, seat = walls.t1, walls.t2, walls.seated, walls.seat
     for w in range(wall_force.shape[0]):
         wall_force[w, 0] = 0.0
         wall_force[w, 1] = 0.0
@@ -84,7 +85,23 @@ def wall_contacts(p, walls, nl, law, stats):
     for q in range(pw_i.shape[0]):
         i = pw_i[q]
         w = pw_w[q]
-        delta, n0, n1, n2 = wall_overlap(walls, w, pos, radius, i)
+        r0 = pos[i, 0] - point[w, 0]
+        r1 = pos[i, 1] - point[w, 1]
+        r2 = pos[i, 2] - point[w, 2]
+        n0 = normal[w, 0]
+        n1 = normal[w, 1]
+        n2 = normal[w, 2]
+        if kind[w] == PLANE:
+            if seated[w]:
+                delta = seat[w, i] - (r0 * n0 + r1 * n1 + r2 * n2)
+            else:
+                delta = radius[i] - (r0 * n0 + r1 * n1 + r2 * n2)
+            if delta > 0.0 and half[w, 0] < UNBOUNDED:
+                if abs(r0 * t1[w, 0] + r1 * t1[w, 1] + r2 * t1[w, 2]) > half[w, 0] or \
+                        abs(r0 * t2[w, 0] + r1 * t2[w, 1] + r2 * t2[w, 2]) > half[w, 1]:
+                    continue
+        else:
+            delta, n0, n1, n2 = _cylinder_overlap(r0, r1, r2, n0, n1, n2, radius[i], wrad[w])
         if delta <= 0.0:
             continue
         k = contact_stiffness(E, radius[i], wkscale[w])
@@ -98,13 +115,9 @@ def wall_contacts(p, walls, nl, law, stats):
         g2 = 0.0
         if wfric[w] > 0.0 and f > 0.0:
             ri = radius[i]
-            vc0, vc1, vc2 = wall_contact_velocity(ri, vel[i, 0], vel[i, 1], vel[i, 2],
-                                                  omega[i, 0], omega[i, 1], omega[i, 2],
-                                                  wvel[w, 0], wvel[w, 1], wvel[w, 2], n0, n1,
-                                                  n2)
-            # the particle's friction opposes its contact point's sliding
-            g0, g1, g2, _ = regularised_coulomb(wfric[w] * f, 2.0 * math.sqrt(k * mass[i]),
-                                                -vc0, -vc1, -vc2, n0, n1, n2)
+            g0, g1, g2 = _wall_friction(wfric[w], f, k, mass[i], ri, vel[i, 0], vel[i, 1],
+                                        vel[i, 2], omega[i, 0], omega[i, 1], omega[i, 2],
+                                        wvel[w, 0], wvel[w, 1], wvel[w, 2], n0, n1, n2)
             # torque = (-r_i n) x F_t
             torque[i, 0] -= ri * (n1 * g2 - n2 * g1)
             torque[i, 1] -= ri * (n2 * g0 - n0 * g2)
