@@ -109,7 +109,7 @@ class MembranePlates:
     unbounded plane). Particle ``i`` touches it where ``delta = r_i - (x_i -
     p).n > 0`` and its centre projects inside the rectangle, ``|(x_i -
     p).t1| <= h1`` and ``|(x_i - p).t2| <= h2``
-    (:func:`geodem.solver.wall_forces.wall_overlap`); the force on the
+    (:func:`geodem.solver.wall_forces.wall_contacts`); the force on the
     particle is ``k delta n`` with ``k = stiffness_scale pi/2 E r_i``, the
     plate gets ``-k delta n``. Frictionless and without dashpot (YADE runs
     local or no damping only, where the reference's wall contacts have none).
