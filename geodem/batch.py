@@ -328,9 +328,8 @@ def export_yade_table(scene_path, table, out_dir):
 
 def main(args):
     """``geodem batch`` (called by cli.py)."""
-    from .cli import writable_dir
-    out = writable_dir(Path(args.output) if args.output
-                       else Path("runs") / (Path(args.scene).stem + "_batch"), "-o")
+    from .cli import output_dir
+    out = output_dir(args, "_batch")
     if args.export_yade_table:
         path = export_yade_table(args.scene, args.table, out)
         driver = path.parent / "yade_batch_driver.py"

@@ -57,6 +57,13 @@ def writable_dir(path, what):
     return path
 
 
+def output_dir(args, suffix):
+    """The checked (:func:`writable_dir`) output folder of a many-run command: ``-o``, or
+    ``runs/<scene stem><suffix>``."""
+    return writable_dir(Path(args.output) if args.output
+                        else Path("runs") / (Path(args.scene).stem + suffix), "-o")
+
+
 def writable_file(path, what, suffix):
     """Check that ``path`` names a file (not a folder) with ``suffix`` in a writable folder."""
     path = Path(path)
@@ -261,6 +268,12 @@ def _lazy(module):
     return lambda a: __import__(module, fromlist=["main"]).main(a)
 
 
+def set_option(p):
+    """``--set SECTION.KEY=VALUE`` of the commands that run a scene many times."""
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override a scene value in every run (repeatable)")
+
+
 def _add_many_run_parsers(sub):
     """``batch`` and ``series``: many runs of a scene, resumable, in parallel."""
     def common(p, folder):
@@ -291,8 +304,7 @@ def _add_many_run_parsers(sub):
     p.add_argument("--particles", default=None, metavar="N,N,...",
                    help="with --stones: particle counts of the stones (default: the "
                         "scene's stone.particles)")
-    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
-                   help="override a scene value in every run (repeatable)")
+    set_option(p)
     common(p, "series")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_lazy("geodem.series"))
@@ -307,8 +319,7 @@ def _add_many_run_parsers(sub):
     p.add_argument("--seeds", type=int, default=3, help="seeds per confinement (default 3; "
                                                          "each seed's specimen is shared by "
                                                          "the confinements)")
-    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
-                   help="override a scene value in every run (repeatable)")
+    set_option(p)
     common(p, "envelope")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_lazy("geodem.envelope"))

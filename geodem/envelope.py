@@ -77,13 +77,12 @@ def write_table(out, confinements, seeds, overrides, packings):
     return path
 
 
-def _stats(values):
-    vs = [v for v in values if v is not None and math.isfinite(v)]
-    if not vs:
-        return None, None, 0
-    mean = sum(vs) / len(vs)
-    sd = math.sqrt(sum((v - mean) ** 2 for v in vs) / (len(vs) - 1)) if len(vs) > 1 else None
-    return mean, sd, len(vs)
+def _mean_sd(values):
+    """(mean, sd, n) of the values (None and non-finite left out), by
+    :func:`geodem.series.metric_statistics`."""
+    from .series import metric_statistics
+    st = metric_statistics([{"v": v} for v in values if v is not None]).get("v")
+    return (None, None, 0) if st is None else (st["mean"], st["std"], st["n"])
 
 
 def envelope_rows(results, confinements):
@@ -97,7 +96,7 @@ def envelope_rows(results, confinements):
         row = {"sigma_3_Pa": s3, "n_runs": sum(1 for c, _ in results if c == s3),
                "n_ok": len(ok)}
         for key, _ in COLUMNS:
-            mean, sd, _n = _stats([m.get(key) for m in ok])
+            mean, sd, _n = _mean_sd([m.get(key) for m in ok])
             row[key] = mean
             row[key + "_sd"] = sd
         rows.append(row)
@@ -113,7 +112,7 @@ def friction_table(results, confinements, key):
     The pairs and the fit take every seed's value; per pair the angle is also
     computed seed by seed (the confinements share each seed's specimen) and
     given as mean and sd over the seeds."""
-    from .analysis.envelope import mohr_coulomb
+    from .analysis.envelope import from_line, mohr_coulomb
     pts = [(c, m[key]) for (c, _), m in sorted(results.items())
            if m.get("status") == "ok" and m.get(key) is not None]
     if len({c for c, _ in pts}) < 2:
@@ -133,9 +132,10 @@ def friction_table(results, confinements, key):
             if a.get(key) is None or b.get(key) is None:
                 continue
             q = (b[key] - a[key]) / (hi - lo)
-            if q >= 1.0:
-                angles.append(math.degrees(math.asin((q - 1.0) / (q + 1.0))))
-        mean, sd, n = _stats(angles)
+            phi, _ = from_line(a[key] - q * lo, q)
+            if phi is not None:
+                angles.append(phi)
+        mean, sd, n = _mean_sd(angles)
         pair.update(seed_angle_mean_deg=mean, seed_angle_sd_deg=sd, seed_pairs=n)
     return mc
 
@@ -221,10 +221,10 @@ def write_outputs(out, rows, friction):
 def main(args):
     """``geodem envelope SCENE --confinement LIST [--seeds N] [--set] [--engine] [-j] [-o]``."""
     from .batch import _scene, run_batch
-    from .cli import writable_dir
+    from .cli import output_dir
     from .report.triaxial import envelope_figures
     from .series import parse_overrides
-    from .stone_series import make_seed_packings
+    from .stone_series import make_seed_packings, without_packing
     confinements = parse_confinements(args.confinement)
     if args.seeds < 1:
         raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")
@@ -237,8 +237,7 @@ def main(args):
     if scene.specimen.source:
         raise SceneError("specimen.source", "an envelope packs one specimen per seed itself: "
                          "leave specimen.source empty")
-    out = writable_dir(Path(args.output) if args.output
-                       else Path("runs") / (Path(args.scene).stem + "_envelope"), "-o")
+    out = output_dir(args, "_envelope")
     out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(1, args.seeds + 1))
     t0 = time.perf_counter()
@@ -246,7 +245,7 @@ def main(args):
         args.scene, {k: {**overrides, "run.seed": str(k)} for k in seeds}, out, args.jobs,
         args.quiet, f"envelope: one packing per seed ({len(seeds)}), shared by the "
                     f"{len(confinements)} confinements")
-    run_overrides = {k: v for k, v in overrides.items() if not k.startswith("packing.")}
+    run_overrides = without_packing(overrides)
     table = write_table(out, confinements, seeds, run_overrides, packings)
     rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
     by_name = {r["job"]: r["metrics"] for r in rows}

@@ -112,7 +112,7 @@ def main(args):
     """``geodem series SCENE --seeds N [--set K=V] [--engine] [-j N] [-o OUT]``, or
     ``--stones M [--particles N,...]`` (:mod:`geodem.stone_series`)."""
     from .batch import _scene, run_batch
-    from .cli import writable_dir
+    from .cli import output_dir
     if args.stones is not None:
         from .stone_series import main as stones_main
         return stones_main(args)
@@ -121,8 +121,7 @@ def main(args):
     if args.seeds < 1:
         raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")
     overrides = parse_overrides(args.set)
-    out = writable_dir(Path(args.output) if args.output
-                       else Path("runs") / (Path(args.scene).stem + "_series"), "-o")
+    out = output_dir(args, "_series")
     # a bad scene or override is refused before the folder exists
     _scene(args.scene, {**overrides, "run.seed": "1"})
     out.mkdir(parents=True, exist_ok=True)

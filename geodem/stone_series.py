@@ -116,6 +116,12 @@ def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
         f"largest count {n_max})")
 
 
+def without_packing(overrides):
+    """The overrides of runs that read their packing from ``specimen.source``: its
+    ``[packing]`` values would only be recorded there, not used."""
+    return {k: v for k, v in overrides.items() if not k.startswith("packing.")}
+
+
 def make_seed_packings(scene_path, asked, out, jobs, quiet, what):
     """The packing of the scene with ``asked[seed]`` overrides for every seed that has none
     with these values yet (in ``out/packings/seed_K``); {seed: path}. A failed one is an
@@ -277,7 +283,7 @@ def weibull_figures(out, rows, counts):
 def main(args):
     """``geodem series SCENE --stones M [--particles N,...] [--set] [--engine] [-j] [-o]``."""
     from .batch import _scene, run_batch
-    from .cli import writable_dir
+    from .cli import output_dir
     from .series import parse_overrides
     if args.stones < 2:
         raise SceneError("--stones", f"a Weibull fit needs at least 2 stones (got {args.stones})")
@@ -299,16 +305,13 @@ def main(args):
                          f"{ratio:.3g} per stone particle of its largest count, and a stone "
                          f"needs about 4 (at least {MIN_PACKING_RATIO}); raise "
                          "packing.n_particles to about 4 x stone.particles of the scene")
-    out = writable_dir(Path(args.output) if args.output
-                       else Path("runs") / (Path(args.scene).stem + "_stones"), "-o")
+    out = output_dir(args, "_stones")
     out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(1, args.stones + 1))
     t0 = time.perf_counter()
     packings = make_packings(args.scene, scene, overrides, seeds, max(counts), out,
                              args.jobs, args.quiet)
-    # the stone runs read their packing from specimen.source: [packing] values
-    # would only be recorded there, not used
-    stone_overrides = {k: v for k, v in overrides.items() if not k.startswith("packing.")}
+    stone_overrides = without_packing(overrides)
     table = write_stones_table(out, seeds, counts, stone_overrides, packings)
     rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
     t2 = table2(rows, counts)

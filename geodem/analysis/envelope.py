@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 
-def _from_line(intercept, slope):
+def from_line(intercept, slope):
     """(phi in degrees, cohesion) of the line ``sigma_1 = intercept + slope sigma_3``;
     (None, None) where ``slope < 1`` (no friction angle: strength falling with confinement)."""
     if not (math.isfinite(slope) and slope >= 1.0):
@@ -65,13 +65,13 @@ def mohr_coulomb(sigma_3, sigma_1):
     pairs = []
     for k in range(len(levels) - 1):
         q = (means[k + 1] - means[k]) / (levels[k + 1] - levels[k])
-        phi, c = _from_line(means[k] - q * levels[k], q)
+        phi, c = from_line(means[k] - q * levels[k], q)
         pairs.append({"sigma_3_lo_Pa": float(levels[k]), "sigma_3_hi_Pa": float(levels[k + 1]),
                       "slope": float(q), "friction_angle_deg": phi, "cohesion_Pa": c})
     q, a = np.polyfit(s3, s1, 1)
     resid = s1 - (a + q * s3)
     total = float(((s1 - s1.mean()) ** 2).sum())
-    phi, c = _from_line(float(a), float(q))
+    phi, c = from_line(float(a), float(q))
     fit = {"slope": float(q), "intercept_Pa": float(a), "friction_angle_deg": phi,
            "cohesion_Pa": c,
            "r_squared": 1.0 - float((resid ** 2).sum()) / total if total > 0 else 1.0}

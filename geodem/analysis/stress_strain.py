@@ -233,7 +233,8 @@ def dynamic_ratio(e, s, kinetic, volume):
         return np.where(w > 0, kinetic / np.where(w > 0, w, 1.0), np.inf)
 
 
-def _empty(status, counts=(0, 0, 0, 0)):
+def empty_metrics(status, counts=(0, 0, 0, 0)):
+    """The metrics of a run without a result: every value None, ``status`` saying why."""
     keys = ("youngs_modulus_Pa", "youngs_modulus_mid_Pa", "initial_stress_Pa", "peak_stress_Pa",
             "peak_stress_raw_Pa", "peak_strain", "load_onset_strain", "breakage_strain", "crack_initiation_stress_Pa", "poisson_ratio",
             "max_stress_Pa", "compression_break_fraction", "compression_break_fraction_at_peak",
@@ -368,7 +369,7 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         are None.
     """
     if history is None or len(history) == 0:
-        return _empty(STATUS_NO_DATA)
+        return empty_metrics(STATUS_NO_DATA)
     spec = get_kind(kind)
     sg = spec.loading_sign
     e = sg * history["axial_strain"].to_numpy(float)
@@ -380,15 +381,15 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     total = bt + bc
     counts = (total[0], bt[-1], bc[-1], bcl[-1])
     if settle_failed(int(total[0]), n_breakable):
-        return _empty(STATUS_FAILED_BEFORE_LOADING, counts)
+        return empty_metrics(STATUS_FAILED_BEFORE_LOADING, counts)
     if len(history) < 2:
-        return _empty(STATUS_NO_DATA, counts)
+        return empty_metrics(STATUS_NO_DATA, counts)
     ke = history["kinetic_energy_nonaffine_J"].to_numpy(float)
     ke = np.maximum(ke - settled_kinetic(e[0], ke[0]), 0.0)
     ratio = dynamic_ratio(e, s, ke, volume)
     calm = np.nonzero(ratio <= settings.dynamic_ratio)[0]
     if len(calm) == 0:
-        return _empty(STATUS_NO_DATA, counts)
+        return empty_metrics(STATUS_NO_DATA, counts)
     ip = int(calm[np.argmax(s[calm])])
     peak, e_peak = float(s[ip]), float(e[ip])
     loading = total - total[0]
@@ -432,16 +433,8 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         "crack_initiation_fraction": float(settings.crack_initiation_fraction),
         "dynamic_ratio": float(settings.dynamic_ratio),
     }
-    out["residual_stress_Pa"] = _residual(e, s, ip) if failed else None
-    if out["residual_stress_Pa"] is not None:
-        level = _residual(e, s, ip, 2 * RESIDUAL_FRACTION)
-        if abs(level - out["residual_stress_Pa"]) > RESIDUAL_LEVEL * max(peak, 1.0):
-            warnings.append(
-                f"residual strength {(out['residual_stress_Pa'] + offset) / 1e6:.4g} MPa: "
-                "the curve has not levelled off at the end of the run (the mean of the last "
-                f"{100 * RESIDUAL_FRACTION:g} % of the strain after the peak differs from "
-                f"that of the last {200 * RESIDUAL_FRACTION:g} % by more than "
-                f"{100 * RESIDUAL_LEVEL:g} % of the peak): load further (test.max_strain)")
+    out.update(_residual_metrics(e, s, ip, peak, offset, warnings) if failed
+               else {"residual_stress_Pa": None})
     for k in STRESS_KEYS:                 # the deviator back to sigma_1
         if out[k] is not None:
             out[k] += offset
@@ -462,6 +455,22 @@ STRESS_KEYS = ("initial_stress_Pa", "peak_stress_Pa", "peak_stress_raw_Pa", "max
 #: RESIDUAL_LEVEL of the peak (the curve still falls or rises).
 RESIDUAL_FRACTION = 0.1
 RESIDUAL_LEVEL = 0.05
+
+
+def _residual_metrics(e, s, ip, peak, offset, warnings):
+    """``residual_stress_Pa`` (still of the deviator) after the peak ``ip``; a warning
+    into ``warnings`` where the curve has not levelled off."""
+    res = _residual(e, s, ip)
+    if res is not None:
+        level = _residual(e, s, ip, 2 * RESIDUAL_FRACTION)
+        if abs(level - res) > RESIDUAL_LEVEL * max(peak, 1.0):
+            warnings.append(
+                f"residual strength {(res + offset) / 1e6:.4g} MPa: the curve has not "
+                "levelled off at the end of the run (the mean of the last "
+                f"{100 * RESIDUAL_FRACTION:g} % of the strain after the peak differs from "
+                f"that of the last {200 * RESIDUAL_FRACTION:g} % by more than "
+                f"{100 * RESIDUAL_LEVEL:g} % of the peak): load further (test.max_strain)")
+    return {"residual_stress_Pa": res}
 
 
 def _residual(e, s, ip, fraction=RESIDUAL_FRACTION):

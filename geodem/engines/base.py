@@ -191,18 +191,19 @@ def compute_metrics(run_dir, status, extra=None):
     ``extra`` (e.g. the host's wall time) is merged in last.
     """
     from ..analysis.failure import run_failure_measures
-    from ..analysis.stress_strain import Analysis, stress_strain_metrics
+    from ..analysis.stress_strain import (STATUS_CONFINEMENT_NOT_REACHED, Analysis,
+                                          empty_metrics, stress_strain_metrics)
     from ..construct.bonding import bond_statistics
     from ..loadcases.common import loading_frame
     res = parse_run_dir(run_dir)
     lc = res.loadcase
     sp = res.specimen()
     ms = lc.measure
-    m = stress_strain_metrics(res.history, lc.kind, Analysis.from_loadcase(lc),
-                              int(sp.bonds.breakable.sum()), ms.area_m2 * ms.length_m)
     if status.stop_reason == "confinement_not_reached":
-        from ..analysis.stress_strain import STATUS_CONFINEMENT_NOT_REACHED, _empty
-        m = _empty(STATUS_CONFINEMENT_NOT_REACHED)
+        m = empty_metrics(STATUS_CONFINEMENT_NOT_REACHED)
+    else:
+        m = stress_strain_metrics(res.history, lc.kind, Analysis.from_loadcase(lc),
+                                  int(sp.bonds.breakable.sum()), ms.area_m2 * ms.length_m)
     st = bond_statistics(sp.bonds, len(sp.particles), sp.particles.cluster)
     m.update({k: st[k] for k in ("n_particles", "n_bonds", "mean_bond_coordination",
                                  "n_breakable_bonds", "n_cluster_bonds", "n_clusters",

@@ -29,7 +29,9 @@ class ReferenceBackend(loop.Backend):
         self.groups = {g.name: np.asarray(g.particles, np.int64) for g in loadcase.groups}
         # make_simulation numbers the groups 1.. in the load case's order
         self.group_index = {g.name: k for k, g in enumerate(loadcase.groups, start=1)}
-        self.pressure_plates = [(sim.walls.index(p.name), p) for p in loadcase.pressure_plates]
+        # name -> wall row, once: the probe reads every plate at each row and servo check
+        self.wall_index = {name: w for w, name in enumerate(sim.walls.names)}
+        self.pressure_plates = [(self.wall_index[p.name], p) for p in loadcase.pressure_plates]
         self._logged = 0
         self._stopped = None
 
@@ -57,10 +59,10 @@ class ReferenceBackend(loop.Backend):
         return self.sim.force[self.groups[name], axis]
 
     def plate_force(self, name):
-        return self.sim.wall_force[self.sim.walls.index(name)]
+        return self.sim.wall_force[self.wall_index[name]]
 
     def plate_point(self, name):
-        return self.sim.walls.point[self.sim.walls.index(name)]
+        return self.sim.walls.point[self.wall_index[name]]
 
     def set_frame_moving(self, moving):
         # Only the prescribed walls: a pressure plate's velocity is its state.

@@ -128,13 +128,23 @@ def write_triaxial_figures(run_dir, metrics):
                          "half width")
 
 
-def envelope_figures(out, run_dirs, rows, friction):
-    """curves.png (sigma_1 against axial strain per confinement, every seed) and
-    envelope.png (peak and residual sigma_1 against sigma_3, the Mohr-Coulomb lines, crack
-    initiation beside 0.4 C0 + sigma_3)."""
+def _save(fig, ax, path, labels, title, legend_size):
+    """Axis labels, grid, legend and title; write ``path`` and close the figure."""
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=legend_size)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    _plt().close(fig)
+    return path
+
+
+def curves_figure(path, run_dirs):
+    """Fig. 5a: sigma_1 against axial strain per confinement, every seed (seed 1 bold)."""
     import pandas as pd
     plt = _plt()
-    out = Path(out)
     levels = sorted({s3 for s3, _ in run_dirs})
     cmap = plt.get_cmap("plasma")
     fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -147,32 +157,29 @@ def envelope_figures(out, run_dirs, rows, friction):
         ax.plot(100 * d["axial_strain"], d["axial_stress_Pa"] / 1e6, color=c,
                 lw=1.2 if seed == 1 else 0.6, alpha=1.0 if seed == 1 else 0.5,
                 label=f"sigma_3 = {s3 / 1e6:g} MPa" if seed == 1 else None)
-    ax.set_xlabel("axial strain [%]")
-    ax.set_ylabel("axial stress sigma_1 [MPa]")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    ax.set_title("triaxial compression (seed 1 bold, other seeds thin)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out / "curves.png", dpi=120)
-    plt.close(fig)
+    return _save(fig, ax, path, ("axial strain [%]", "axial stress sigma_1 [MPa]"),
+                 "triaxial compression (seed 1 bold, other seeds thin)", 8)
 
-    import json
+
+def envelope_figure(path, run_dirs, rows, friction):
+    """Fig. 5b: peak and residual sigma_1 against sigma_3 with their Mohr-Coulomb lines,
+    crack initiation beside 0.4 C0 + sigma_3."""
+    from ..engines.base import read_json
+    plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.5))
+    marks = (("peak_stress_Pa", "o", "peak", "C0"), ("residual_stress_Pa", "s", "residual", "C1"),
+             ("crack_initiation_stress_Pa", "^", "crack initiation", "C2"))
     for (s3, seed), rd in sorted(run_dirs.items()):
         r = Path(rd) / "result.json"
-        if not r.exists():
-            continue
-        m = json.loads(r.read_text())
+        m = read_json(r) if r.exists() else {}
         if m.get("status") != "ok":
             continue
-        for key, mk, lab in (("peak_stress_Pa", "o", "peak"), ("residual_stress_Pa", "s",
-                                                                "residual"),
-                             ("crack_initiation_stress_Pa", "^", "crack initiation")):
+        for key, mk, lab, color in marks:
             if m.get(key) is not None:
-                ax.plot(s3 / 1e6, m[key] / 1e6, mk, color={"peak": "C0", "residual": "C1"}.get(
-                    lab, "C2"), mfc="none" if lab != "peak" else "C0", ms=5,
-                    label=lab if (s3, seed) == min(run_dirs) else None)
-    x = np.linspace(0, max(levels), 50)
+                ax.plot(s3 / 1e6, m[key] / 1e6, mk, color=color,
+                        mfc=color if lab == "peak" else "none", ms=5,
+                        label=lab if (s3, seed) == min(run_dirs) else None)
+    x = np.linspace(0, max(s3 for s3, _ in run_dirs), 50)
     for name, color in (("peak", "C0"), ("residual", "C1")):
         mc = friction.get(name)
         if mc is not None:
@@ -185,12 +192,13 @@ def envelope_figures(out, run_dirs, rows, friction):
     if ci:
         ax.plot([c[0] / 1e6 for c in ci], [c[1] / 1e6 for c in ci], ":", color="C2",
                 label="0.4 C0 + sigma_3 (experiments)")
-    ax.set_xlabel("confinement sigma_3 [MPa]")
-    ax.set_ylabel("sigma_1 [MPa]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    ax.set_title("failure envelope (Fig. 5b)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out / "envelope.png", dpi=120)
-    plt.close(fig)
-    return [out / "curves.png", out / "envelope.png"]
+    return _save(fig, ax, path, ("confinement sigma_3 [MPa]", "sigma_1 [MPa]"),
+                 "failure envelope (Fig. 5b)", 7)
+
+
+def envelope_figures(out, run_dirs, rows, friction):
+    """curves.png (Fig. 5a) and envelope.png (Fig. 5b) of an envelope's runs
+    ({(sigma_3, seed): run dir})."""
+    out = Path(out)
+    return [curves_figure(out / "curves.png", run_dirs),
+            envelope_figure(out / "envelope.png", run_dirs, rows, friction)]
