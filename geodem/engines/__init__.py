@@ -9,10 +9,10 @@ import importlib
 from ..errors import EngineNotFound
 
 #: Registered engines: name -> module defining ``ENGINE``.
-ENGINES = {"reference": "geodem.engines.reference", "yade": "geodem.engines.yade"}
+ENGINES = {"reference": "geodem.engines.reference", "yade": "geodem.engines.yade",
+           "liggghts": "geodem.engines.liggghts"}
 #: Engines that are planned but not built yet, with what to say about them.
-PLANNED = {"liggghts": "the LIGGGHTS engine is not built yet (LIGGGHTS is installed by "
-                       "`make test` for it); use --engine reference or --engine yade"}
+PLANNED = {}
 
 
 def get_engine(name):

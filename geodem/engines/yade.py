@@ -26,15 +26,14 @@ from pathlib import Path
 from .. import __version__
 from ..errors import EngineNotFound, ParseError, RunFailed, UnstableRun
 from ..runtime.loop import EXIT_INPUT, EXIT_UNSTABLE
-from . import base
+from . import base, rundir
+from .rundir import log_tail
 from .interface import Engine, Profile
 
 INSTALL_HINT = "install it with `apt-get update && apt-get install -y yade`"
 #: The YADE backend, copied beside driver.py.
 RUNTIME_FILES = ("geodem_yade.py", "geodem_yade_platens.py")
-#: The shared runtime (geodem/runtime/) is copied as this package.
-RUNTIME_PACKAGE = "geodem_runtime"
-LOG_TAIL_LINES = 30
+RUNTIME_PACKAGE = rundir.RUNTIME_PACKAGE
 
 
 @dataclass(frozen=True)
@@ -51,15 +50,6 @@ class YadeSetup:
         env["OMP_NUM_THREADS"] = os.environ.get("GEODEM_YADE_THREADS", "1")
         env["PYTHONDONTWRITEBYTECODE"] = "1"
         return env
-
-
-def _data_dir(name):
-    """``templates`` / ``yade_scripts``: in the source tree, or inside an installed wheel."""
-    here = Path(__file__).resolve().parent.parent
-    for cand in (here.parent / name, here / "_data" / name):
-        if cand.is_dir():
-            return cand
-    raise EngineNotFound(f"geodem's {name}/ folder is missing (broken installation)")
 
 
 def find_yade():
@@ -102,45 +92,13 @@ def yade_version():
 
 def render_driver():
     """Text of ``driver.py``. Its only variable is geodem's version, JSON-quoted."""
-    import jinja2
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(_data_dir("templates") / "yade")),
-                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
-                             autoescape=False)
-    return env.get_template("driver.py.j2").render(geodem_version=__version__)
-
-
-def copy_runtime(run_dir):
-    """The shared runtime as the package ``geodem_runtime/`` of a run directory."""
-    src = Path(__file__).resolve().parent.parent / "runtime"
-    dst = Path(run_dir) / RUNTIME_PACKAGE
-    shutil.rmtree(dst, ignore_errors=True)
-    dst.mkdir()
-    for f in sorted(src.glob("*.py")):
-        shutil.copyfile(f, dst / f.name)
+    return rundir.render("yade", "driver.py.j2", geodem_version=__version__)
 
 
 def command(run_dir, setup=None):
     """argv of the YADE process (for the README and tests)."""
     setup = setup or find_yade()
     return [setup.python, str(Path(run_dir) / "driver.py")]
-
-
-def log_tail(run_dir, lines=LOG_TAIL_LINES):
-    path = Path(run_dir) / "log.txt"
-    if not path.exists():
-        return ""
-    text = path.read_text(errors="replace").splitlines()
-    return "\n".join(text[-lines:])
-
-
-def _unstable_step(tail):
-    for ln in tail.splitlines():
-        if "UNSTABLE step=" in ln:
-            try:
-                return int(ln.split("UNSTABLE step=")[1].split(":")[0])
-            except ValueError:
-                pass
-    return -1
 
 
 class YadeEngine(Engine):
@@ -157,10 +115,8 @@ class YadeEngine(Engine):
         """Write a self-contained YADE run directory; return its path."""
         run_dir = base.write_inputs(specimen, loadcase, params, run_dir, scene_text)
         (run_dir / "driver.py").write_text(render_driver())
-        src = _data_dir("yade_scripts")
-        for name in RUNTIME_FILES:
-            shutil.copyfile(src / name, run_dir / name)
-        copy_runtime(run_dir)
+        rundir.copy_scripts(run_dir, "yade_scripts", RUNTIME_FILES)
+        rundir.copy_runtime(run_dir)
         return run_dir
 
     def execute(self, run_dir, progress=False, timeout=None, on_row=None):
@@ -194,7 +150,7 @@ class YadeEngine(Engine):
                                      f"{INSTALL_HINT}") from None
         tail = log_tail(run_dir)
         if proc.returncode == EXIT_UNSTABLE:
-            raise UnstableRun(_unstable_step(tail),
+            raise UnstableRun(rundir.unstable_step(tail),
                               f"YADE run in {run_dir}: non-finite positions\n{tail}")
         if proc.returncode != 0:
             what = "rejected its input" if proc.returncode == EXIT_INPUT else "failed"

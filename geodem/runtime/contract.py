@@ -440,6 +440,29 @@ class RunStatus(Record):
         _check_schema(self.schema, where)
 
 
+@record
+class LiggghtsRun(Record):
+    """``liggghts.json``: how the LIGGGHTS driver runs its deck (the LIGGGHTS engine's own)."""
+    schema: int = _field("int", f"contract version ({SCHEMA_VERSION})")
+    chunk_steps: int = _field("int", "most steps LIGGGHTS runs between two reads by the driver "
+                                     "(break check, contact compensation); 1 while a bond is "
+                                     "near its strength (break_check.near_fraction)")
+    stiffness_tolerance: float = _field("float", "radius classes: each pair's contact k_n is "
+                                                 "within this fraction of pi/2 E r_ij")
+    purge_steps: int = _field("int", "broken bonds are purged from LIGGGHTS' bond lists at "
+                                     "most this many steps after breaking")
+    ranks: int = _field("int", "MPI processes (1: no MPI)")
+
+    def check(self, where):
+        _check_schema(self.schema, where)
+        for k in ("chunk_steps", "purge_steps", "ranks"):
+            if getattr(self, k) < 1:
+                raise ParseError(f"{where}.{k}: must be >= 1 (got {getattr(self, k)})")
+        if not 0 < self.stiffness_tolerance < 0.5:
+            raise ParseError(f"{where}.stiffness_tolerance: must be in (0, 0.5) "
+                             f"(got {self.stiffness_tolerance})")
+
+
 def _check_schema(version, where):
     if version != SCHEMA_VERSION:
         raise ParseError(f"{where}: schema {version}, but this geodem reads schema "
@@ -448,7 +471,8 @@ def _check_schema(version, where):
 
 
 # -- files ------------------------------------------------------------------
-FILES = {"loadcase.json": LoadCase, "params.json": Params, "status.json": RunStatus}
+FILES = {"loadcase.json": LoadCase, "params.json": Params, "status.json": RunStatus,
+         "liggghts.json": LiggghtsRun}
 STATUS_FILE = "status.json"
 
 
@@ -508,7 +532,8 @@ def markdown():
     """The contract's tables for docs/run_directory.md (one per record)."""
     out = []
     for cls in (LoadCase, Group, Plate, Measure, Stop, AnalysisSettings, Confinement,
-                Params, Material, Damping, Progressive, BreakCheck, SolverSettings, RunStatus):
+                Params, Material, Damping, Progressive, BreakCheck, SolverSettings, RunStatus,
+                LiggghtsRun):
         out.append(f"#### `{cls.__name__}`\n")
         out.append((cls.__doc__ or "").strip().splitlines()[0] + "\n")
         out.append("| key | type | meaning |\n|---|---|---|")

@@ -1,0 +1,226 @@
+"""The LIGGGHTS engine: a deck, its data and a driver that runs it through LIGGGHTS' library.
+
+Recipe, machine, directory (DESIGN.md):
+
+- ``write`` puts the inputs of docs/run_directory.md in the run directory,
+  then what LIGGGHTS reads (:mod:`geodem.engines.liggghts_deck`: data.lmp,
+  properties.in, the plates' STL files, deck.in rendered from
+  ``templates/liggghts/`` and ``liggghts_inputs/``; plain.in, the deck of a
+  whole run without the driver) and the driver: ``driver.py``,
+  ``geodem_liggghts.py`` and ``liggghts_lib.py`` from ``liggghts_scripts/``
+  and the shared runtime (``geodem_runtime/``). ``liggghts.json`` holds the
+  driver's settings (:class:`~geodem.runtime.contract.LiggghtsRun`).
+- ``profile`` finds ``libliggghts.so.3`` (and ``mpirun`` for ``ranks > 1``).
+- ``execute`` starts ``python driver.py`` (``mpirun -np N python driver.py``
+  for ``ranks = N``) with this interpreter: no shell. LIGGGHTS' own screen
+  output (unbuffered in the driver, so that an abort loses no ERROR line) is
+  read from a pipe into ``log.txt``, without the few lines every chunk's
+  ``run`` prints. Afterwards the driver's snapshots become VTK files
+  (meshio). The host computes ``result.json`` with the same code as for
+  every engine.
+"""
+import ctypes.util
+import dataclasses
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .. import __version__
+from ..errors import EngineNotFound, ParseError, RunFailed, UnstableRun
+from ..runtime import contract
+from ..runtime.loop import EXIT_INPUT, EXIT_UNSTABLE, load_specimen
+from . import base, liggghts_deck, rundir
+from .interface import Engine, Profile
+
+INSTALL_HINT = "install it with `apt-get update && apt-get install -y liggghts`"
+SCRIPTS = ("geodem_liggghts.py", "liggghts_lib.py")
+LIBRARY = "libliggghts.so.3"
+#: The driver's settings unless a caller gives others (``liggghts.json``).
+#: chunk_steps: measured in benchmarks/liggghts_chunk.py (README, "LIGGGHTS").
+DEFAULTS = contract.LiggghtsRun(schema=contract.SCHEMA_VERSION, chunk_steps=20,
+                                stiffness_tolerance=0.005, purge_steps=200, ranks=1)
+#: Lines LIGGGHTS prints for every chunk's ``run`` and ``delete_bonds``: not kept in log.txt.
+CHATTER = re.compile(r"^(\s*Step\s*(Atoms)?\s*$|\s*\d+(\s+\d+)?\s*$|Loop time of |Setting up run"
+                     r"|Memory usage per processor|System init for delete_bonds|Deleting bonds"
+                     r"|\s+\d+ total (bonds|angles|dihedrals|impropers)|\s*$)")
+
+
+def find_library():
+    """Path of ``libliggghts.so.3``; :class:`EngineNotFound` with the install hint."""
+    path = os.environ.get("GEODEM_LIGGGHTS_LIB")
+    if path:
+        if not Path(path).exists():
+            raise EngineNotFound(f"GEODEM_LIGGGHTS_LIB={path} does not exist")
+        return path
+    for d in ("/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib",
+              "/usr/local/lib"):
+        if (Path(d) / LIBRARY).exists():
+            return str(Path(d) / LIBRARY)
+    if ctypes.util.find_library("liggghts"):
+        return ctypes.util.find_library("liggghts")
+    raise EngineNotFound(f"LIGGGHTS' library {LIBRARY} not found; {INSTALL_HINT}")
+
+
+def liggghts_version():
+    """Debian's version of the LIGGGHTS library, or "unknown"."""
+    dpkg = shutil.which("dpkg-query")
+    if dpkg is None:
+        return "unknown"
+    proc = subprocess.run([dpkg, "-W", "-f=${Version}", "libliggghts3"], capture_output=True,
+                          text=True)
+    return proc.stdout.strip() if proc.returncode == 0 and proc.stdout.strip() else "unknown"
+
+
+def command(run_dir, ranks=1):
+    """argv of the driver process (``mpirun`` for ``ranks > 1``)."""
+    argv = [sys.executable, str(Path(run_dir) / "driver.py")]
+    if ranks == 1:
+        return argv
+    mpirun = shutil.which("mpirun")
+    if mpirun is None:
+        raise EngineNotFound("--mpi needs mpirun (Open MPI); install it with "
+                             "`apt-get install -y openmpi-bin`")
+    extra = ["--allow-run-as-root"] if hasattr(os, "geteuid") and os.geteuid() == 0 else []
+    return [mpirun, "-np", str(ranks), "--oversubscribe", "--bind-to", "none"] + extra + argv
+
+
+def _env(run_dir):
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    env["OMP_NUM_THREADS"] = "1"
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def _pump(proc, log, timeout):
+    """Copy the driver's output into ``log`` without LIGGGHTS' per-chunk lines."""
+    t0 = time.monotonic()
+    dropped = 0
+    for line in proc.stdout:
+        if CHATTER.match(line):
+            dropped += 1
+        else:
+            log.write(line)
+            log.flush()
+        if timeout is not None and time.monotonic() - t0 > timeout:
+            proc.kill()
+            proc.wait()
+            return None
+    proc.wait()
+    return dropped
+
+
+def convert_snapshots(run_dir, spec):
+    """The driver's ``snapshot_*.npz`` as particles_*.vtu / bonds_*.vtu (ParaView)."""
+    import numpy as np
+    from ..analysis.stress_strain import broken_fraction
+    from ..report.vtk import write_bonds, write_spheres
+    run_dir = Path(run_dir)
+    bi, bj = spec["bond_i"], spec["bond_j"]
+    for snap in sorted(run_dir.glob("snapshot_*.npz")):
+        tag = snap.stem[len("snapshot_"):]
+        with np.load(snap) as d:
+            pos, intact, force = d["pos"], d["intact"], d["bond_force"]
+        frac = broken_fraction(len(pos), bi, bj, intact)
+        write_spheres(run_dir / f"particles_{tag}.vtu", pos, spec["radius"],
+                      broken_fraction=frac, cluster=spec["cluster"])
+        write_bonds(run_dir / f"bonds_{tag}.vtu", pos, bi[intact], bj[intact],
+                    force=force[intact], breakable=spec["bond_breakable"][intact].astype(np.int8))
+        snap.unlink()
+
+
+class LiggghtsEngine(Engine):
+    """LIGGGHTS-PUBLIC through its C library, driven from a Python process of its own."""
+
+    name = "liggghts"
+
+    def __init__(self, options=DEFAULTS):
+        self.options = options
+
+    def configured(self, **changes):
+        """The engine with other driver settings (``ranks``, ``chunk_steps`` ...)."""
+        opts = dataclasses.replace(self.options, **changes)
+        opts.check("liggghts options")
+        return LiggghtsEngine(opts)
+
+    def profile(self):
+        lib = find_library()
+        if self.options.ranks > 1:
+            command("", self.options.ranks)
+        return Profile(self.name, liggghts_version(), sys.executable,
+                       f"library {lib}; driver under this Python")
+
+    def write(self, specimen, loadcase, params, run_dir, scene_text=None):
+        """Write a self-contained LIGGGHTS run directory; return its path."""
+        run_dir = base.write_inputs(specimen, loadcase, params, run_dir, scene_text)
+        for old in list(run_dir.glob("snapshot_*.npz")) + list(run_dir.glob("p*.stl")):
+            old.unlink()
+        spec = load_specimen(str(run_dir))
+        liggghts_deck.write_deck(run_dir, spec, loadcase, params, self.options)
+        (run_dir / "driver.py").write_text(liggghts_deck.render("driver.py.j2"))
+        rundir.copy_scripts(run_dir, "liggghts_scripts", SCRIPTS)
+        rundir.copy_runtime(run_dir)
+        return run_dir
+
+    def execute(self, run_dir, progress=False, timeout=None, on_row=None, vtk=True):
+        """Run ``python driver.py`` (under mpirun for ``ranks > 1``).
+
+        Raises
+        ------
+        EngineNotFound
+            LIGGGHTS' library (or mpirun) is missing.
+        RunFailed
+            LIGGGHTS or the driver exited with an error (LIGGGHTS' ERROR line
+            is in the message's log tail) or ran past ``timeout`` seconds.
+        UnstableRun
+            Non-finite positions; no result.json is written.
+        """
+        run_dir = Path(run_dir).resolve()
+        find_library()
+        for name in ("driver.py", "deck.in", "data.lmp", "liggghts.json") + SCRIPTS:
+            if not (run_dir / name).exists():
+                raise ParseError(f"{run_dir}: no {name}; write the run directory with the "
+                                 "LIGGGHTS engine first")
+        try:
+            ranks = contract.read(str(run_dir), "liggghts.json").ranks
+        except contract.ParseError as exc:
+            raise ParseError(str(exc)) from None
+        argv = command(run_dir, ranks)
+        with open(run_dir / "log.txt", "w") as log:
+            try:
+                proc = subprocess.Popen(argv, cwd=run_dir, env=_env(run_dir),
+                                        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                        stderr=subprocess.STDOUT, text=True, errors="replace")
+            except OSError as exc:
+                raise EngineNotFound(f"cannot start {argv[0]}: {exc}") from None
+            try:
+                done = _pump(proc, log, timeout)
+            except BaseException:
+                proc.kill()
+                proc.wait()
+                raise
+        tail = rundir.log_tail(run_dir)
+        if done is None:
+            raise RunFailed(f"LIGGGHTS did not finish within {timeout} s", None, run_dir, tail)
+        if proc.returncode == EXIT_UNSTABLE:
+            raise UnstableRun(rundir.unstable_step(tail),
+                              f"LIGGGHTS run in {run_dir}: non-finite positions\n{tail}")
+        if proc.returncode != 0:
+            what = "rejected its input" if proc.returncode == EXIT_INPUT else "failed"
+            raise RunFailed(f"LIGGGHTS {what}", proc.returncode, run_dir, tail)
+        if vtk:
+            convert_snapshots(run_dir, load_specimen(str(run_dir)))
+
+
+ENGINE = LiggghtsEngine()
+#: Module-level shortcuts (scripts, tests): the engine's own methods.
+write, run, parse = ENGINE.write, ENGINE.run, ENGINE.parse
+
+
+def available():
+    """True when LIGGGHTS' library is found here (for tests that skip)."""
+    return ENGINE.available()[0]

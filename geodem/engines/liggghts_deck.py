@@ -1,0 +1,234 @@
+"""What LIGGGHTS reads: ``data.lmp``, ``properties.in``, the plates' STL files and the deck.
+
+The specimen goes into a ``read_data`` file of ``atom_style hybrid granular
+molecular``: ``Atoms`` lines ``id type x y z diameter density molecule``
+(atom ID = particle index + 1, molecule = the glued group's number, 0 for
+free particles), one bond type per bond (``Bonds``: ``id type i j``) and its
+``Bond Coeffs`` ``K = k/2``, ``r0 = L`` (LAMMPS' harmonic energy is
+``K (r - r0)^2``). Every number is written with ``repr``, so that the file
+reads back to the same doubles (:func:`read_data`).
+
+LIGGGHTS' linear contact (``hooke/stiffness``) takes one ``k_n`` per pair of
+atom types, where the model's is ``k = pi/2 E r_ij`` per pair
+(:func:`geodem.runtime.laws.contact_stiffness`). So the particles are put in
+radius classes, geometric in ``r`` and narrow enough that a class's
+``k_n`` is within ``stiffness_tolerance`` of every pair's own
+(:func:`radius_classes`); each plate of a distinct stiffness is a type of
+its own, whose ``k_n`` against a class is the plate law's
+``scale pi/2 E r``. Bonded pairs are not affected: the driver compensates
+their contact term exactly from the same table (``liggghts_model.npz``).
+"""
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..runtime import contract
+from ..runtime.laws import contact_stiffness
+from . import rundir
+
+DATA_FILE = "data.lmp"
+DECK_FILE = "deck.in"
+PLAIN_DECK_FILE = "plain.in"
+PROPERTIES_FILE = "properties.in"
+MODEL_FILE = "liggghts_model.npz"
+INCLUDE_DIR = "liggghts_inputs"
+#: Bonds a particle may carry in LIGGGHTS beyond those read (LIGGGHTS needs
+#: the maximum up front; the data file's own maximum is added).
+EXTRA_BONDS = 4
+
+
+def _r(x):
+    return repr(float(x))
+
+
+def radius_classes(radius, tolerance):
+    """Atom type (1-based) of each particle and each type's radius.
+
+    The classes are geometric in ``r`` with a ratio ``(1 + tolerance)^2``
+    and represented by their geometric middle, so that each particle's
+    radius, and therefore each pair's ``r_ij``, is within ``tolerance``.
+    """
+    radius = np.asarray(radius, float)
+    lo, hi = float(radius.min()), float(radius.max())
+    if hi <= lo * (1.0 + tolerance) ** 2:
+        return np.ones(len(radius), np.int64), np.array([math.sqrt(lo * hi)])
+    width = 2.0 * math.log1p(tolerance)
+    n = int(math.ceil(math.log(hi / lo) / width))
+    cls = np.minimum((np.log(radius / lo) / width).astype(np.int64), n - 1)
+    mid = lo * np.exp((np.arange(n) + 0.5) * width)
+    used = np.unique(cls)                 # empty classes get no type
+    remap = np.full(n, -1, np.int64)
+    remap[used] = np.arange(len(used))
+    return remap[cls] + 1, mid[used]
+
+
+def stiffness_table(class_radius, plate_scales, youngs_modulus):
+    """``k_n`` of every pair of types: classes first, then one type per plate scale."""
+    nc, npl = len(class_radius), len(plate_scales)
+    kn = np.zeros((nc + npl, nc + npl))
+    r = np.asarray(class_radius, float)
+    kn[:nc, :nc] = contact_stiffness(youngs_modulus, 0.5 * (r[:, None] + r[None, :]))
+    for w, s in enumerate(plate_scales):
+        kn[nc + w, :nc] = kn[:nc, nc + w] = contact_stiffness(youngs_modulus, r, s)
+    return kn
+
+
+def write_properties(path, kn):
+    """``properties.in``: the contact law's per-type-pair tables (no dashpot, no friction)."""
+    t = len(kn)
+    zeros = " ".join(["0.0"] * (t * t))
+    lines = ["# geodem: k_n per pair of atom types (radius classes, then plates; "
+             "deck.in's header)",
+             f"fix kn all property/global kn peratomtypepair {t} "
+             + " ".join(_r(x) for x in kn.ravel()),
+             f"fix kt all property/global kt peratomtypepair {t} {zeros}",
+             f"fix gamman all property/global gamman peratomtypepair {t} {zeros}",
+             f"fix gammat all property/global gammat peratomtypepair {t} {zeros}",
+             f"fix friction all property/global coefficientFriction peratomtypepair {t} {zeros}"]
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
+def box_bounds(pos, radius, plates, margin):
+    """A box around the particles and plates (shrink-wrapped in the run)."""
+    lo = (pos - radius[:, None]).min(axis=0)
+    hi = (pos + radius[:, None]).max(axis=0)
+    for p in plates:
+        lo = np.minimum(lo, p.point)
+        hi = np.maximum(hi, p.point)
+    return lo - margin, hi + margin
+
+
+def write_data(path, spec, atom_type, molecule, n_types, bounds):
+    """``data.lmp`` of the specimen arrays ``spec`` (specimen.npz)."""
+    pos, radius = spec["pos"], spec["radius"]
+    bi, bj = spec["bond_i"], spec["bond_j"]
+    n, m = len(radius), len(bi)
+    per_atom = np.bincount(np.concatenate([bi, bj]), minlength=n).max() if m else 0
+    lo, hi = bounds
+    rho = _r(spec["density"])
+    out = [f"geodem specimen ({n} particles, {m} bonds)", "",
+           f"{n} atoms", f"{m} bonds", f"{n_types} atom types", f"{max(m, 1)} bond types",
+           f"{int(per_atom) + EXTRA_BONDS} extra bond per atom", ""]
+    out += [f"{_r(lo[k])} {_r(hi[k])} {a}lo {a}hi" for k, a in enumerate("xyz")]
+    out += ["", "Atoms", ""]
+    out += [f"{i + 1} {int(atom_type[i])} {_r(pos[i, 0])} {_r(pos[i, 1])} {_r(pos[i, 2])} "
+            f"{_r(2.0 * radius[i])} {rho} {int(molecule[i])}" for i in range(n)]
+    if m:
+        out += ["", "Bonds", ""]
+        out += [f"{b + 1} {b + 1} {int(bi[b]) + 1} {int(bj[b]) + 1}" for b in range(m)]
+        out += ["", "Bond Coeffs", ""]
+        out += [f"{b + 1} {_r(0.5 * spec['bond_stiffness'][b])} "
+                f"{_r(spec['bond_rest_length'][b])}" for b in range(m)]
+    else:
+        out += ["", "Bond Coeffs", "", "1 0.0 0.0"]
+    Path(path).write_text("\n".join(out) + "\n")
+
+
+def read_data(path):
+    """The arrays of a ``data.lmp`` written by :func:`write_data` (for checks)."""
+    sections, cur = {}, None
+    for ln in Path(path).read_text().splitlines()[1:]:
+        s = ln.strip()
+        if s in ("Atoms", "Bonds", "Bond Coeffs"):
+            cur = sections.setdefault(s, [])
+        elif s and cur is not None:
+            cur.append(s.split())
+    a = sections["Atoms"]
+    out = {"atom_type": np.array([int(r[1]) for r in a]),
+           "pos": np.array([[float(x) for x in r[2:5]] for r in a]),
+           "radius": np.array([float(r[5]) for r in a]) / 2.0,
+           "density": np.array([float(r[6]) for r in a]),
+           "molecule": np.array([int(r[7]) for r in a])}
+    b = sections.get("Bonds", [])
+    c = {int(r[0]): (float(r[1]), float(r[2])) for r in sections["Bond Coeffs"]}
+    out["bond_i"] = np.array([int(r[2]) - 1 for r in b], np.int64)
+    out["bond_j"] = np.array([int(r[3]) - 1 for r in b], np.int64)
+    out["bond_stiffness"] = np.array([2.0 * c[int(r[1])][0] for r in b])
+    out["bond_rest_length"] = np.array([c[int(r[1])][1] for r in b])
+    return out
+
+
+def plate_square(plate, half):
+    """The 4 corners of a plate's rectangle (``half``: half-size of an unbounded one)."""
+    n = np.asarray(plate.normal, float)
+    if plate.finite:
+        t1 = np.asarray(plate.tangent, float)
+        h1, h2 = plate.half_extents
+    else:
+        t1 = np.eye(3)[int(np.argmin(np.abs(n)))]
+        t1 = t1 - np.dot(t1, n) * n
+        t1 /= np.linalg.norm(t1)
+        h1 = h2 = half
+    t2 = np.cross(n, t1)
+    c = np.asarray(plate.point, float)
+    return [c + s1 * h1 * t1 + s2 * h2 * t2 for s1, s2 in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+
+
+def write_stl(path, plate, half):
+    """A plate as two triangles (ASCII STL), normal into the specimen."""
+    a, b, c, d = plate_square(plate, half)
+    n = np.asarray(plate.normal, float)
+
+    def facet(p, q, r):
+        v = " ".join
+        return (f"facet normal {v(_r(x) for x in n)}\nouter loop\n"
+                + "".join(f"vertex {v(_r(x) for x in pt)}\n" for pt in (p, q, r))
+                + "endloop\nendfacet\n")
+    Path(path).write_text(f"solid {plate.name}\n" + facet(a, b, c) + facet(a, c, d)
+                          + f"endsolid {plate.name}\n")
+
+
+def render(template, **values):
+    """A template of ``templates/liggghts`` with undefined variables refused."""
+    return rundir.render("liggghts", template, geodem_version=__version__, **values)
+
+
+def write_deck(run_dir, spec, lc, params, options):
+    """data.lmp, properties.in, the plates' STL files, deck.in, plain.in and
+    liggghts_model.npz of a run directory whose inputs are written."""
+    import shutil
+    run_dir = Path(run_dir)
+    radius = np.asarray(spec["radius"], float)
+    pos = np.asarray(spec["pos"], float)
+    atom_type, class_r = radius_classes(radius, options.stiffness_tolerance)
+    scales = sorted({float(p.stiffness_scale) for p in lc.plates})
+    kn = stiffness_table(class_r, scales, params.material.youngs_modulus)
+    molecule = np.zeros(len(radius), np.int64)
+    groups = []
+    for k, g in enumerate(lc.groups):
+        molecule[np.asarray(g.particles, np.int64)] = k + 1
+        groups.append({"id": f"g{k + 1}", "molecule": k + 1, "name": g.name,
+                       "velocity": [_r(v) for v in g.velocity]})
+    span = float(np.ptp(pos, axis=0).max() + 2 * radius.max())
+    plates = []
+    for w, p in enumerate(lc.plates):
+        pid = f"p{w + 1}"
+        write_stl(run_dir / f"{pid}.stl", p, 2.0 * span)
+        plates.append({"id": pid, "name": p.name, "file": f"{pid}.stl",
+                       "type": len(class_r) + 1 + scales.index(float(p.stiffness_scale)),
+                       "velocity": [_r(v) for v in p.velocity]})
+    bounds = box_bounds(pos, radius, lc.plates, 0.5 * span)
+    write_data(run_dir / DATA_FILE, spec, atom_type, molecule, len(kn), bounds)
+    write_properties(run_dir / PROPERTIES_FILE, kn)
+    inc = run_dir / INCLUDE_DIR
+    shutil.rmtree(inc, ignore_errors=True)
+    shutil.copytree(rundir.data_dir(INCLUDE_DIR), inc)
+    d = params.damping
+    skin = params.solver.skin * float(radius.mean())
+    common = dict(n_particles=len(radius), n_bonds=len(spec["bond_i"]), n_types=len(class_r),
+                  plates=plates, groups=groups)
+    (run_dir / DECK_FILE).write_text(render(
+        "deck.in.j2", skin=_r(skin), ghost_cutoff=_r(2.0 * (2.0 * radius.max() + skin)),
+        dt=_r(params.timestep_s), half_dt=_r(0.5 * params.timestep_s),
+        local_damping=_r(d.coefficient) if d.kind == "local" and d.coefficient > 0 else "",
+        **common))
+    (run_dir / PLAIN_DECK_FILE).write_text(render(
+        "plain.in.j2", settle_steps=int(lc.settle_steps), record_interval=int(lc.record_interval),
+        max_steps=int(lc.stop.max_steps), **common))
+    np.savez(run_dir / MODEL_FILE, atom_type=atom_type, kn=kn, class_radius=class_r,
+             plate_type=np.array([p["type"] for p in plates], np.int64),
+             plate_name=np.array([p.name for p in lc.plates], dtype=str))
+    contract.write(str(run_dir), options)
+    return run_dir

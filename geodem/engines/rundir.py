@@ -1,0 +1,72 @@
+"""What the engines that run in a process of their own (YADE, LIGGGHTS) share on the host.
+
+Their scripts and templates (``yade_scripts/``, ``liggghts_scripts/``,
+``templates/``, ``liggghts_inputs/``) are found in the source tree or an
+installed wheel (:func:`data_dir`), the shared runtime is copied into their
+run directory as the package ``geodem_runtime/`` (:func:`copy_runtime`), and
+what went wrong is read from the tail of ``log.txt`` (:func:`log_tail`,
+:func:`unstable_step`).
+"""
+import shutil
+from pathlib import Path
+
+from ..errors import EngineNotFound
+
+#: The shared runtime (geodem/runtime/) is copied as this package.
+RUNTIME_PACKAGE = "geodem_runtime"
+LOG_TAIL_LINES = 30
+
+
+def data_dir(name):
+    """A data folder of geodem (``templates`` ...): in the source tree, or inside a wheel."""
+    here = Path(__file__).resolve().parent.parent
+    for cand in (here.parent / name, here / "_data" / name):
+        if cand.is_dir():
+            return cand
+    raise EngineNotFound(f"geodem's {name}/ folder is missing (broken installation)")
+
+
+def copy_runtime(run_dir):
+    """The shared runtime as the package ``geodem_runtime/`` of a run directory."""
+    src = Path(__file__).resolve().parent.parent / "runtime"
+    dst = Path(run_dir) / RUNTIME_PACKAGE
+    shutil.rmtree(dst, ignore_errors=True)
+    dst.mkdir()
+    for f in sorted(src.glob("*.py")):
+        shutil.copyfile(f, dst / f.name)
+
+
+def copy_scripts(run_dir, folder, names):
+    """Copy the engine's scripts ``names`` from geodem's ``folder`` into the run directory."""
+    src = data_dir(folder)
+    for name in names:
+        shutil.copyfile(src / name, Path(run_dir) / name)
+
+
+def log_tail(run_dir, lines=LOG_TAIL_LINES):
+    """The last ``lines`` lines of the run directory's log.txt ("" without one)."""
+    path = Path(run_dir) / "log.txt"
+    if not path.exists():
+        return ""
+    text = path.read_text(errors="replace").splitlines()
+    return "\n".join(text[-lines:])
+
+
+def unstable_step(tail):
+    """The step of a runtime's ``UNSTABLE step=N:`` line in ``tail`` (-1 without one)."""
+    for ln in tail.splitlines():
+        if "UNSTABLE step=" in ln:
+            try:
+                return int(ln.split("UNSTABLE step=")[1].split(":")[0])
+            except ValueError:
+                pass
+    return -1
+
+
+def render(folder, template, **values):
+    """A template of ``templates/<folder>`` with undefined variables refused."""
+    import jinja2
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(data_dir("templates") / folder)),
+                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
+                             autoescape=False)
+    return env.get_template(template).render(**values)
