@@ -13,8 +13,7 @@ install:
 run: install
 	$(PYTHON) -m geodem run $(MAIN_SCENE)
 
-# YADE and LIGGGHTS from Debian's packages, only where missing (LIGGGHTS for the
-# coming LIGGGHTS engine: --engine liggghts is not available yet).
+# YADE and LIGGGHTS from Debian's packages, only where missing.
 engines:
 	@if command -v yade >/dev/null 2>&1 && command -v liggghts >/dev/null 2>&1; then \
 	  echo "YADE and LIGGGHTS already installed"; \

@@ -1,14 +1,19 @@
-"""Speed of the reference solver and YADE on the same bonded specimen.
+"""Speed of the reference solver, YADE and LIGGGHTS on the same bonded specimen.
 
 Same FCC-lattice specimen (geodem.construct.lattice, ~1000 / 5000 / 20000
 particles), uniaxial compression in its elastic phase, a fixed number of
 steps, one thread each, with the breakage check on (every step) and off.
 Prints one JSON object: particle-steps per second per engine and setting,
-and the ratio reference / YADE. Only the stepping loop is timed (YADE's
+and the ratios reference / YADE and reference / LIGGGHTS. LIGGGHTS is timed
+with its driver (chunks, break checks and contact compensation in numpy:
+``loop_wall_time_s``) and without it (``deck.in`` plus one ``run`` in the
+``liggghts`` binary, its own "Loop time"); ``--mpi-size N`` also runs an
+N-particle specimen with the driver under ``mpirun -np 2`` against one process. Only the stepping loop is timed (YADE's
 ``loop_wall_time_s``; the reference's ``Simulation.advance`` after a warm-up
 that compiles/loads the numba kernels), not start-up or bond creation.
 
-    python benchmarks/engines.py [--sizes 1000 5000 20000] [--steps 200] [-o DIR]
+    python benchmarks/engines.py [--sizes 1000 5000 20000] [--steps 200] [--mpi-size 100000]
+                                 [--no-yade] [-o DIR]
 
 Writes its run directories under ``-o`` (default: runs/bench_engines).
 """
@@ -21,7 +26,7 @@ from pathlib import Path
 
 
 from geodem.construct.lattice import E, lattice_specimen
-from geodem.engines import base, reference, yade
+from geodem.engines import base, liggghts, reference, yade
 from geodem.loadcases import uniaxial_compression
 from geodem.runtime import contract as C
 
@@ -67,10 +72,44 @@ def time_yade(sp, lc, pr, steps, run_dir):
     return yade.run(run_dir).status.loop_wall_time_s
 
 
+def time_liggghts(sp, lc, pr, steps, run_dir, ranks=1):
+    eng = liggghts.ENGINE.configured(ranks=ranks)
+    eng.write(sp, lc, pr, run_dir)
+    return eng.run(run_dir).status.loop_wall_time_s
+
+
+def time_liggghts_plain(run_dir, steps):
+    """deck.in + ``run steps`` in the liggghts binary (no driver): its own loop time."""
+    import re
+    import subprocess
+    deck = Path(run_dir) / "bare.in"
+    deck.write_text(f"include deck.in\nrun {steps}\n")
+    out = subprocess.run(["liggghts", "-in", "bare.in", "-log", "none"], cwd=run_dir,
+                         capture_output=True, text=True, check=True).stdout
+    return float(re.search(r"Loop time of ([0-9.eE+-]+)", out).group(1))
+
+
+def liggghts_mpi(n, steps, output):
+    """One process against ``mpirun -np 2`` on an ``n``-particle lattice, with the driver."""
+    cells = (max(2, round((n / 4 / 2) ** (1 / 3))),) * 2 + (2 * max(2, round((n / 4 / 2) ** (1 / 3))),)
+    sp = lattice_specimen(cells)
+    lc = uniaxial_compression(sp, section(steps))
+    pr = params(sp, {"mode": "every", "interval": 1, "near_fraction": 0.9})
+    N = len(sp.particles)
+    t1 = time_liggghts(sp, lc, pr, steps, Path(output) / f"liggghts_{n}_np1")
+    t2 = time_liggghts(sp, lc, pr, steps, Path(output) / f"liggghts_{n}_np2", ranks=2)
+    return {"n_particles": N, "n_bonds": len(sp.bonds), "np1_loop_s": t1, "np2_loop_s": t2,
+            "np1_particle_steps_per_s": N * steps / t1, "np2_particle_steps_per_s": N * steps / t2,
+            "speedup_np2": t1 / t2}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000, 20000])
     ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--mpi-size", type=int, default=None,
+                    help="also LIGGGHTS on this many particles, one process against mpirun -np 2")
+    ap.add_argument("--no-yade", action="store_true", help="leave YADE out (it is the slowest)")
     ap.add_argument("-o", "--output", default="runs/bench_engines")
     args = ap.parse_args(argv)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
@@ -91,21 +130,39 @@ def main(argv=None):
                 t_ref = None            # the reference checks at a fixed period only
             else:
                 t_ref = time_reference(sp, lc, params(sp, ref_bc), args.steps)
-            t_y = time_yade(sp, lc, pr, args.steps, Path(args.output) / f"yade_{n}_{name}")
-            r = {"yade_particle_steps_per_s": N * args.steps / t_y, "yade_loop_s": t_y}
+            r = {}
+            if not args.no_yade:
+                t_y = time_yade(sp, lc, pr, args.steps, Path(args.output) / f"yade_{n}_{name}")
+                r.update(yade_particle_steps_per_s=N * args.steps / t_y, yade_loop_s=t_y)
+            if name != "adaptive_10":     # the driver's own check is adaptive already
+                rd = Path(args.output) / f"liggghts_{n}_{name}"
+                t_l = time_liggghts(sp, lc, pr, args.steps, rd)
+                r.update(liggghts_particle_steps_per_s=N * args.steps / t_l, liggghts_loop_s=t_l)
+                if name == "off":
+                    t_p = time_liggghts_plain(rd, args.steps)
+                    r.update(liggghts_plain_particle_steps_per_s=N * args.steps / t_p,
+                             liggghts_plain_loop_s=t_p)
             if t_ref is not None:
                 r["reference_particle_steps_per_s"] = N * args.steps / t_ref
                 r["reference_loop_s"] = t_ref
-                r["ratio_reference_over_yade"] = t_y / t_ref
+                if "yade_loop_s" in r:
+                    r["ratio_reference_over_yade"] = r["yade_loop_s"] / t_ref
+                if "liggghts_loop_s" in r:
+                    r["ratio_reference_over_liggghts"] = r["liggghts_loop_s"] / t_ref
             row[name] = r
             print(f"{N} particles, breakage {name}: {json.dumps(r)}", file=sys.stderr)
-        for eng in ("yade",):
-            off = row["off"][f"{eng}_loop_s"]
-            row[f"{eng}_break_check_cost_every_1"] = row["every_1"][f"{eng}_loop_s"] / off - 1
-            row[f"{eng}_break_check_cost_adaptive_10"] = row["adaptive_10"][f"{eng}_loop_s"] / off - 1
+        if not args.no_yade:
+            off = row["off"]["yade_loop_s"]
+            row["yade_break_check_cost_every_1"] = row["every_1"]["yade_loop_s"] / off - 1
+            row["yade_break_check_cost_adaptive_10"] = row["adaptive_10"]["yade_loop_s"] / off - 1
+        row["liggghts_break_check_cost_every_1"] = (row["every_1"]["liggghts_loop_s"]
+                                                    / row["off"]["liggghts_loop_s"] - 1)
         row["reference_break_check_cost_every_1"] = (row["every_1"]["reference_loop_s"]
                                                      / row["off"]["reference_loop_s"] - 1)
         out["sizes"][str(n)] = row
+    if args.mpi_size:
+        out["liggghts_mpi"] = liggghts_mpi(args.mpi_size, args.steps, args.output)
+        print(f"LIGGGHTS MPI: {json.dumps(out['liggghts_mpi'])}", file=sys.stderr)
     print(json.dumps(out, indent=2))
     return 0
 

@@ -220,6 +220,7 @@ def cmd_run(args):
     from .run_job import run_scene, status_message
 
     scene = _load(args)
+    engine = engine_from_args(args)
     out = writable_dir(args.output or Path("runs") / scene.run.name, "-o")
     told = []
 
@@ -227,8 +228,14 @@ def cmd_run(args):
         told.append(message)
         _notify(message)
 
+    if args.write_only:
+        from .run_job import write_scene
+        run_dir = write_scene(scene, Path(args.scene).resolve().parent, out, engine,
+                              progress=not args.quiet, notify=notify)
+        print(f"run directory written (not run): {run_dir}")
+        return 0
     try:
-        res, m = run_scene(scene, Path(args.scene).resolve().parent, out, args.engine,
+        res, m = run_scene(scene, Path(args.scene).resolve().parent, out, engine,
                            progress=not args.quiet, notify=notify)
     except KeyboardInterrupt:
         _log_interrupt(out)
@@ -260,7 +267,26 @@ def cmd_run(args):
     return 0
 
 
-ENGINE_HELP = "reference (default) or yade; `geodem engines` says which are available"
+ENGINE_HELP = ("reference (default), yade or liggghts; `geodem engines` says which are "
+               "available")
+
+
+def engine_from_args(args):
+    """The engine of ``--engine`` with ``--mpi``/``--chunk`` (LIGGGHTS' driver settings)."""
+    from .engines import get_engine
+    eng = get_engine(args.engine)
+    changes = {k: v for k, v in (("ranks", args.mpi), ("chunk_steps", args.chunk))
+               if v is not None}
+    if changes:
+        if args.engine != "liggghts":
+            raise GeodemError(f"--mpi and --chunk are LIGGGHTS' options, not {args.engine}'s "
+                              "(use --engine liggghts)")
+        bad = [f"--{'mpi' if k == 'ranks' else k.split('_')[0]} {v}" for k, v in changes.items()
+               if v < 1]
+        if bad:
+            raise GeodemError(f"{', '.join(bad)}: must be at least 1")
+        eng = eng.configured(**changes)
+    return eng
 
 
 def _lazy(module):
@@ -360,6 +386,13 @@ def build_parser():
     p.add_argument("-o", "--output", default=None, metavar="RUN_DIR",
                    help="run directory (default: runs/<scene name>)")
     p.add_argument("--engine", default="reference", help=ENGINE_HELP)
+    p.add_argument("--mpi", type=int, default=None, metavar="N",
+                   help="LIGGGHTS: run the driver under mpirun -np N")
+    p.add_argument("--chunk", type=int, default=None, metavar="STEPS",
+                   help="LIGGGHTS: most steps between two reads by the driver (default 20)")
+    p.add_argument("--write-only", action="store_true",
+                   help="write the run directory and stop (LIGGGHTS: deck.in, data.lmp and "
+                        "plain.in, a deck for a LIGGGHTS of your own, without the driver)")
     p.add_argument("--json", action="store_true",
                    help="print result.json alone on stdout (no table)")
     p.set_defaults(func=cmd_run)

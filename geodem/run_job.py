@@ -120,16 +120,34 @@ def scene_as_used(scene, specimen):
 def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True, notify=None):
     """Build, write, run and evaluate one scene; return (Result, metrics).
 
+    ``engine``: a name or an :class:`~geodem.engines.interface.Engine`.
     ``notify(message)``, when given, hears before the run starts that the
     specimen is reused and what is wrong with it (bonds beyond their
     strength at t = 0, too few particles); result.json holds the same.
     """
-    from .engines import base, get_engine
     from .engines.interface import run_engine
+    from .report.tests import write_figures
+    eng, specimen, loadcase, params, run_dir, cached, text = _prepare(
+        scene, scene_dir, run_dir, engine, progress, notify)
+    res = run_engine(eng, specimen, loadcase, params, run_dir, scene_text=text,
+                     progress=progress, before_result=write_figures)
+    res.extra["specimen_cached"] = cached
+    return res, res.metrics
+
+
+def write_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True, notify=None):
+    """Build the specimen and write the engine's run directory without running it."""
+    eng, specimen, loadcase, params, run_dir, _, text = _prepare(
+        scene, scene_dir, run_dir, engine, progress, notify)
+    return eng.write(specimen, loadcase, params, run_dir, text)
+
+
+def _prepare(scene, scene_dir, run_dir, engine, progress, notify):
+    """Engine, specimen, load case, params and run directory of a scene (both above)."""
+    from .engines import base, get_engine
     from .loadcases import (ignored_settings, ignored_stone_settings,
                             ignored_triaxial_settings, loadcase_from_scene)
-    from .report.tests import write_figures
-    eng = get_engine(engine)
+    eng = get_engine(engine) if isinstance(engine, str) else engine
     run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
     loadcase = loadcase_from_scene(scene, specimen)
@@ -141,8 +159,4 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
                   + ignored_stone_settings(scene) + ignored_triaxial_settings(scene)):
             notify(f"warning: {w}")
     params = base.params_from_scene(scene, specimen, loadcase)
-    res = run_engine(eng, specimen, loadcase, params, run_dir,
-                     scene_text=scene_as_used(scene, specimen), progress=progress,
-                     before_result=write_figures)
-    res.extra["specimen_cached"] = cached
-    return res, res.metrics
+    return eng, specimen, loadcase, params, run_dir, cached, scene_as_used(scene, specimen)

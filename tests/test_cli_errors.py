@@ -90,11 +90,14 @@ def test_output_paths_are_checked_before_any_work(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
 
 
-def test_liggghts_says_not_yet(tmp_path, capsys):
-    err = _one_line_error(capsys, main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o",
-                                        str(tmp_path / "r"), "--engine", "liggghts",
-                                        "--quiet", "--set", "packing.n_particles=150"]))
-    assert "not built yet" in err
+def test_liggghts_options_need_liggghts(tmp_path, capsys):
+    for extra, says in ((["--mpi", "2"], "LIGGGHTS' options"),
+                        (["--engine", "liggghts", "--mpi", "0"], "--mpi 0: must be at least 1"),
+                        (["--engine", "liggghts", "--chunk", "0"], "--chunk 0: must be at least 1")):
+        err = _one_line_error(capsys, main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o",
+                                            str(tmp_path / "r"), "--quiet"] + extra))
+        assert says in err
+    assert not (tmp_path / "r").exists()
 
 
 def _wait_for(path, timeout=120):

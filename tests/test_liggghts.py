@@ -1,0 +1,226 @@
+"""The LIGGGHTS engine: its data file, its contact compensation, breaks, errors, MPI, agreement.
+
+Every test that runs LIGGGHTS runs it for real (libliggghts.so.3 through the
+driver) and skips with the reason where the library is missing.
+
+A history row's force is, in LIGGGHTS (velocity Verlet), the force at that
+row's positions; in the reference solver and YADE (leapfrog) the force that
+moved the particles there, computed one step earlier. On a pair driven at
+``v`` the two differ by ``k v dt``; the tests compare step ``n`` of LIGGGHTS
+with step ``n + 1`` of the reference.
+"""
+import dataclasses
+import shutil
+
+import numpy as np
+import pytest
+
+from geodem.analysis.compare import compare_results
+from geodem.construct.lattice import E
+from geodem.engines import liggghts, liggghts_deck, reference
+from geodem.errors import RunFailed
+from geodem.runtime.laws import contact_stiffness
+from geodem.runtime.loop import load_specimen
+
+from .engine_cases import pair_case
+from .yade_support import disc_specimen, lattice_specimen, loading_section, params_for
+
+needs_liggghts = pytest.mark.skipif(
+    not liggghts.available(), reason="LIGGGHTS is not installed (apt-get install -y liggghts): "
+                                     "libliggghts.so.3 not found")
+needs_mpirun = pytest.mark.skipif(shutil.which("mpirun") is None,
+                                  reason="mpirun (Open MPI) is not installed")
+CRITERIA = {"youngs_modulus_Pa": 0.01, "peak_stress_Pa": 0.05}
+
+
+def _both(tmp_path, sp, lc, params, engine=liggghts.ENGINE):
+    a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
+    b = engine.run(engine.write(sp, lc, params, tmp_path / "liggghts"))
+    return a, b
+
+
+def test_data_file_round_trips_the_specimen(tmp_path):
+    from geodem.loadcases import direct_tension
+    sp = lattice_specimen((3, 3, 4), jitter=0.02, cluster_every=3)
+    rng = np.random.default_rng(3)        # radii of every size, not only the lattice's
+    sp.particles.radius = sp.particles.radius * (1 + 0.2 * rng.uniform(-1, 1, len(sp.particles)))
+    case = direct_tension(sp, loading_section())
+    params = params_for(sp, case)
+    rd = liggghts.write(sp, case, params, tmp_path / "rd")
+    spec = load_specimen(str(rd))
+    back = liggghts_deck.read_data(rd / liggghts_deck.DATA_FILE)
+    for key in ("pos", "radius", "bond_i", "bond_j", "bond_rest_length"):
+        np.testing.assert_array_equal(back[key], spec[key], err_msg=key)
+    # K = k/2 is written and read as k/2: 2 (k/2) is k to the bit.
+    np.testing.assert_array_equal(back["bond_stiffness"], spec["bond_stiffness"])
+    assert (back["density"] == float(spec["density"])).all()
+    groups = {g.name: set(g.particles) for g in case.groups}
+    for k, g in enumerate(case.groups):
+        assert set(np.nonzero(back["molecule"] == k + 1)[0]) == groups[g.name]
+
+
+@pytest.mark.parametrize("half_width", [0.0, 0.1, 0.45])
+def test_radius_classes_keep_every_pair_within_tolerance(half_width):
+    rng = np.random.default_rng(1)
+    r = 1e-3 * (1 + half_width * rng.uniform(-1, 1, 2000))
+    tol = 0.005
+    t, cr = liggghts_deck.radius_classes(r, tol)
+    kn = liggghts_deck.stiffness_table(cr, [1.0], E)
+    i, j = rng.integers(0, len(r), (2, 5000))
+    exact = contact_stiffness(E, 0.5 * (r[i] + r[j]))
+    assert np.abs(kn[t[i] - 1, t[j] - 1] / exact - 1).max() <= tol * 1.0001
+    wall = contact_stiffness(E, r)
+    assert np.abs(kn[len(cr), t - 1] / wall - 1).max() <= tol * 1.0001
+    if half_width == 0.0:
+        assert len(cr) == 1
+
+
+@needs_liggghts
+@pytest.mark.engine
+@pytest.mark.parametrize("v,mode", [(0.5, "tension"), (-0.5, "compression")])
+def test_single_bond_breaks_at_same_force(tmp_path, v, mode):
+    sp, lc, params, k, L = pair_case(v)
+    a, b = _both(tmp_path, sp, lc, params)
+    assert len(a.breaks) == len(b.breaks) == 1
+    assert a.breaks["mode"][0] == b.breaks["mode"][0] == mode
+    assert a.breaks["step"][0] == b.breaks["step"][0]
+    step = int(b.breaks["step"][0])
+    f = k * (L - (L + v * step * params.timestep_s))
+    strength = sp.bonds.f_tension[0] if mode == "tension" else sp.bonds.f_compression[0]
+    assert strength <= abs(f) <= strength + k * abs(v) * params.timestep_s * 1.000001
+    h = b.history[b.history["step"] < step]
+    d = L + v * h["step"] * params.timestep_s
+    np.testing.assert_allclose(h["axial_force_N"], k * (L - d), rtol=1e-9, atol=1e-9 * strength)
+
+
+@needs_liggghts
+@pytest.mark.engine
+@pytest.mark.parametrize("broken_contact", ["surface", "rest_length"])
+@pytest.mark.parametrize("v", [0.5, -0.5])
+def test_overlapping_bonded_pair_gets_the_models_force(tmp_path, v, broken_contact):
+    """pair_case's bond (L = 2.05 mm < r_i + r_j = 2.1 mm) overlaps all along: LIGGGHTS alone
+    would add k_n (r_i + r_j - d) to it. Before the break the force is k (L - d), after it
+    the model's contact, with the exact k = pi/2 E r_ij, as in the reference, step by step."""
+    sp, lc, params, k, L = pair_case(v)
+    params = dataclasses.replace(params, broken_contact=broken_contact)
+    # past the break by 200 steps (it breaks at about step 370 pulled, 1150 pushed)
+    brk0 = 370 if v > 0 else 1150
+    lc = dataclasses.replace(lc, record_interval=1, stop=dataclasses.replace(
+        lc.stop, rule="max_strain", max_steps=brk0 + 200))
+    a, b = _both(tmp_path, sp, lc, params)
+    np.testing.assert_array_equal(a.history["step"], b.history["step"])
+    brk = int(b.breaks["step"][0])
+    assert b.history["step"].iloc[-1] > brk + 5
+    strength = max(sp.bonds.f_tension[0], sp.bonds.f_compression[0])
+    d = L + v * b.history["step"] * params.timestep_s
+    pre = b.history["step"] <= brk
+    np.testing.assert_allclose(b.history["axial_force_N"][pre], (k * (L - d))[pre], rtol=1e-9,
+                               atol=1e-9 * strength)
+    # After the break: the model's contact (the reference's force one step later), not the
+    # radius class's.
+    fa = a.history.set_index("step")["axial_force_N"]
+    fb = b.history.set_index("step")["axial_force_N"]
+    steps = fb.index[(fb.index > brk + 1) & (fb.index + 1 <= fa.index.max())]
+    np.testing.assert_allclose(fb[steps].to_numpy(), fa[steps + 1].to_numpy(), rtol=1e-6,
+                               atol=1e-9 * strength)
+    rs = float(sp.particles.radius.sum())
+    ref = min(L, rs) if broken_contact == "rest_length" else rs
+    after = steps[steps > brk + 2]
+    dd = L + v * after * params.timestep_s
+    np.testing.assert_allclose(fb[after].to_numpy(),
+                               contact_stiffness(E, 0.5 * rs) * np.maximum(0.0, ref - dd),
+                               rtol=1e-9, atol=1e-9 * strength)
+
+
+@needs_liggghts
+@pytest.mark.engine
+def test_failing_run_raises_run_failed_with_liggghts_error(tmp_path):
+    sp, lc, params, _, _ = pair_case(0.5)
+    rd = liggghts.write(sp, lc, params, tmp_path / "rd")
+    deck = rd / liggghts_deck.DECK_FILE
+    deck.write_text(deck.read_text() + "fix broken all no_such_style\n")
+    with pytest.raises(RunFailed) as info:
+        liggghts.run(rd)
+    assert "ERROR" in info.value.log_tail and "no_such_style" in info.value.log_tail \
+        or "Invalid fix style" in info.value.log_tail, info.value.log_tail
+    assert not (rd / "result.json").exists()
+
+
+@needs_liggghts
+@pytest.mark.engine
+def test_input_error_is_refused(tmp_path):
+    sp, lc, params, _, _ = pair_case(0.5)
+    params = dataclasses.replace(params, damping=dataclasses.replace(params.damping,
+                                                                     kind="viscous"))
+    with pytest.raises(RunFailed) as info:
+        liggghts.run(liggghts.write(sp, lc, params, tmp_path / "rd"))
+    assert "rejected its input" in str(info.value) and "dashpot" in info.value.log_tail
+
+
+def _agree(a, b, with_modulus=True, curve=0.02):
+    cmp = compare_results(a, b)
+    m = cmp["metrics"]
+    got = {k: abs(m[k]["rel_diff"]) for k in CRITERIA if m[k]["rel_diff"] is not None}
+    got["curve"] = cmp["curve_max_diff_over_peak_smoothed"]
+    print("\nLIGGGHTS vs reference:", got)
+    for k, tol in CRITERIA.items():
+        if k == "youngs_modulus_Pa" and not with_modulus:
+            continue
+        assert got[k] <= tol, (k, got)
+    assert got["curve"] <= curve, got
+    return got
+
+
+@needs_liggghts
+@pytest.mark.engine
+@pytest.mark.slow
+def test_lattice_tension_agrees(tmp_path):
+    from geodem.loadcases import direct_tension
+    sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
+    lc = direct_tension(sp, loading_section(strain_rate=20.0))
+    a, b = _both(tmp_path, sp, lc, params_for(sp, lc))
+    got = _agree(a, b)
+    assert got["curve"] < 1e-3          # measured 2.2e-4 (E 1.3e-5, peak 1.6e-6)
+
+
+@needs_liggghts
+@pytest.mark.engine
+@pytest.mark.slow
+def test_lattice_brazilian_agrees(tmp_path):
+    """The disc between two mesh platens (fix mesh/surface/stress moved by move/mesh)."""
+    from geodem.loadcases import brazilian
+    sp = disc_specimen((2, 8, 8), cluster_every=3)
+    lc = brazilian(sp, loading_section(max_strain=0.03, strain_rate=20.0))
+    a, b = _both(tmp_path, sp, lc, params_for(sp, lc))
+    got = _agree(a, b, with_modulus=False)
+    assert got["curve"] < 1e-3          # measured 2.1e-4 (peak 3.5e-5)
+
+
+@needs_liggghts
+@needs_mpirun
+@pytest.mark.engine
+@pytest.mark.slow
+def test_mpi_two_ranks_give_the_one_process_result(tmp_path):
+    from geodem.loadcases import direct_tension
+    sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
+    lc = direct_tension(sp, loading_section(strain_rate=20.0))
+    params = params_for(sp, lc)
+    one = liggghts.run(liggghts.write(sp, lc, params, tmp_path / "one"))
+    two_eng = liggghts.ENGINE.configured(ranks=2)
+    two = two_eng.run(two_eng.write(sp, lc, params, tmp_path / "two"))
+    assert "1 by 1 by 2 MPI processor grid" in (tmp_path / "two" / "log.txt").read_text()
+    _agree(one, two)
+    assert len(one.breaks) > 100 and len(two.breaks) > 100
+
+
+@needs_liggghts
+@pytest.mark.engine
+@pytest.mark.slow
+def test_granite_ucs_agrees(tmp_path):
+    """The granite example shrunk to ~500 particles (IL0 bonds that overlap, two radius
+    classes, clusters, progressive failure), at its own loading rate."""
+    from .test_yade_agreement import _example
+    sp, lc, params = _example("granite_ucs.toml", ["packing.n_particles=500",
+                                                       "test.stop=stress_drop"])
+    a, b = _both(tmp_path, sp, lc, params)
+    _agree(a, b)                       # measured: E 2.2e-6, peak 1.9e-3, curve 3.3e-4
