@@ -50,6 +50,7 @@ import numpy as np
 from geodem_runtime import contract, loop
 from geodem_runtime.breakage import BreakageEngine
 from geodem_runtime.laws import contact_stiffness
+from geodem_runtime.liggghts_limits import unsupported
 from liggghts_lib import Liggghts
 
 #: A compensating bond whose slope would be 0 (k equal to k_n) gets this
@@ -65,20 +66,10 @@ class InputError(Exception):
 
 
 def refuse_unsupported(lc, params):
-    """InputError for what the LIGGGHTS engine does not model (module docstring)."""
-    if params.material.friction != 0.0:
-        raise InputError("material.friction > 0 is not reproduced in LIGGGHTS (the reference "
-                         "solver's friction is viscously regularised); use friction = 0")
-    if params.damping.kind not in ("local", "none"):
-        raise InputError(f"damping.kind {params.damping.kind!r}: LIGGGHTS' harmonic bonds have "
-                         "no dashpot; only 'local' (Cundall) or 'none' can be reproduced")
-    for p in lc.plates:
-        if p.control != "velocity":
-            raise InputError(f"plate {p.name!r}: pressure-controlled plates (the triaxial "
-                             "membrane) are not built for LIGGGHTS yet")
-        if p.seated or p.friction > 0.0:
-            raise InputError(f"plate {p.name!r}: seated or frictional plates are not built for "
-                             "LIGGGHTS (use frame = 'glued' or platen_friction = 0, not seated)")
+    """InputError for what the LIGGGHTS engine does not model (geodem_runtime.liggghts_limits)."""
+    why = unsupported(lc, params)
+    if why:
+        raise InputError(why)
 
 
 class Compensation:

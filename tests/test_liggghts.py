@@ -149,12 +149,20 @@ def test_failing_run_raises_run_failed_with_liggghts_error(tmp_path):
 @needs_liggghts
 @pytest.mark.engine
 def test_input_error_is_refused(tmp_path):
+    """Refused before anything is written; a run directory edited by hand, by the driver."""
+    from geodem.errors import GeodemError
     sp, lc, params, _, _ = pair_case(0.5)
-    params = dataclasses.replace(params, damping=dataclasses.replace(params.damping,
-                                                                     kind="viscous"))
+    viscous = dataclasses.replace(params, damping=dataclasses.replace(params.damping,
+                                                                      kind="viscous"))
+    with pytest.raises(GeodemError, match="solver.damping = 'viscous'"):
+        liggghts.write(sp, lc, viscous, tmp_path / "no")
+    assert not (tmp_path / "no").exists()
+    rd = liggghts.write(sp, lc, params, tmp_path / "rd")
+    text = (rd / "params.json").read_text().replace('"kind": "local"', '"kind": "viscous"')
+    (rd / "params.json").write_text(text)
     with pytest.raises(RunFailed) as info:
-        liggghts.run(liggghts.write(sp, lc, params, tmp_path / "rd"))
-    assert "rejected its input" in str(info.value) and "dashpot" in info.value.log_tail
+        liggghts.run(rd)
+    assert "driver rejected its input" in str(info.value) and "dashpot" in info.value.log_tail
 
 
 def _agree(a, b, with_modulus=True, curve=0.02):

@@ -30,8 +30,9 @@ import time
 from pathlib import Path
 
 from .. import __version__
-from ..errors import EngineNotFound, ParseError, RunFailed, UnstableRun
+from ..errors import EngineNotFound, GeodemError, ParseError, RunFailed, UnstableRun
 from ..runtime import contract
+from ..runtime.liggghts_limits import unsupported
 from ..runtime.loop import EXIT_INPUT, EXIT_UNSTABLE, load_specimen
 from . import base, liggghts_deck, rundir
 from .interface import Engine, Profile
@@ -155,7 +156,14 @@ class LiggghtsEngine(Engine):
                        f"library {lib}; driver under this Python")
 
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):
-        """Write a self-contained LIGGGHTS run directory; return its path."""
+        """Write a self-contained LIGGGHTS run directory; return its path.
+
+        Raises GeodemError, before writing anything, for what LIGGGHTS cannot
+        reproduce (:func:`geodem.runtime.liggghts_limits.unsupported`).
+        """
+        why = unsupported(loadcase, params)
+        if why:
+            raise GeodemError(f"--engine liggghts: {why}")
         run_dir = base.write_inputs(specimen, loadcase, params, run_dir, scene_text)
         for old in list(run_dir.glob("snapshot_*.npz")) + list(run_dir.glob("p*.stl")):
             old.unlink()
@@ -210,8 +218,9 @@ class LiggghtsEngine(Engine):
             raise UnstableRun(rundir.unstable_step(tail),
                               f"LIGGGHTS run in {run_dir}: non-finite positions\n{tail}")
         if proc.returncode != 0:
-            what = "rejected its input" if proc.returncode == EXIT_INPUT else "failed"
-            raise RunFailed(f"LIGGGHTS {what}", proc.returncode, run_dir, tail)
+            what = "the LIGGGHTS driver rejected its input" if proc.returncode == EXIT_INPUT \
+                else "LIGGGHTS failed"
+            raise RunFailed(what, proc.returncode, run_dir, tail)
         if vtk:
             convert_snapshots(run_dir, load_specimen(str(run_dir)))
 
