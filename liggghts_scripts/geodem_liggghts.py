@@ -50,7 +50,7 @@ import numpy as np
 from geodem_runtime import contract, loop
 from geodem_runtime.breakage import BreakageEngine
 from geodem_runtime.laws import contact_stiffness
-from geodem_runtime.liggghts_limits import unsupported
+from geodem_runtime.liggghts_rules import group_id, plate_id, unsupported
 from liggghts_lib import Liggghts
 
 #: A compensating bond whose slope would be 0 (k equal to k_n) gets this
@@ -66,7 +66,7 @@ class InputError(Exception):
 
 
 def refuse_unsupported(lc, params):
-    """InputError for what the LIGGGHTS engine does not model (geodem_runtime.liggghts_limits)."""
+    """InputError for what the LIGGGHTS engine does not model (geodem_runtime.liggghts_rules)."""
     why = unsupported(lc, params)
     if why:
         raise InputError(why)
@@ -123,11 +123,10 @@ class Compensation:
                  for b in changed], np.nonzero(die)[0])
 
 
-class LiggghtsBackend(loop.Backend):
+class LiggghtsBackend(loop.BreakingBackend):
     """One LIGGGHTS run of a deck, as the shared loop sees it."""
 
     def __init__(self, lmp, spec, lc, params, opts, model):
-        refuse_unsupported(lc, params)
         self.lmp, self.spec, self.lc, self.params, self.opts = lmp, spec, lc, params, opts
         self.dt = params.timestep_s
         self.n = len(spec["radius"])
@@ -140,8 +139,8 @@ class LiggghtsBackend(loop.Backend):
         self.breakage = BreakageEngine.from_inputs(spec, dataclasses.replace(params,
                                                                              break_check=chk))
         self.comp = Compensation(spec, self.breakage, params, model)
-        self.groups = {g.name: f"g{k + 1}" for k, g in enumerate(lc.groups)}
-        self.plate_id = {p.name: f"p{w + 1}" for w, p in enumerate(lc.plates)}
+        self.groups = {g.name: group_id(k) for k, g in enumerate(lc.groups)}
+        self.plate_id = {p.name: plate_id(w) for w, p in enumerate(lc.plates)}
         self.point = {p.name: np.asarray(p.point, float) for p in lc.plates}
         self.plate_v = {p.name: np.zeros(3) for p in lc.plates}
         glued = np.zeros(self.n, bool)
@@ -237,24 +236,6 @@ class LiggghtsBackend(loop.Backend):
     def set_confinement(self, pressure):
         raise InputError("pressure-controlled plates are not built for LIGGGHTS yet")
 
-    def take_breaks(self):
-        rows, self._breaks = self._breaks, []
-        a = np.array(rows, np.int64).reshape(-1, 3)
-        return a[:, 0], a[:, 1], a[:, 2]
-
-    def kinetic_energy(self):
-        v = self.velocities(self.free)
-        return float(0.5 * (self.mass[self.free] * (v * v).sum(axis=1)).sum())
-
-    def bond_state(self):
-        eng = self.breakage
-        pos = self.positions()
-        d = np.sqrt(((pos[eng.bj] - pos[eng.bi]) ** 2).sum(axis=1))
-        return eng.intact, np.where(eng.intact, eng.k * (eng.rest - d), 0.0)
-
-    def break_checks(self):
-        return self.breakage.n_checks
-
     # -- between chunks -------------------------------------------------------
     def _check(self):
         bonds, modes = self.breakage.check(self._step, self.positions())
@@ -280,7 +261,8 @@ class LiggghtsBackend(loop.Backend):
 
 
 class Snapshots:
-    """Positions and bonds at ``analysis.vtk_strains`` (converted to VTK by the host)."""
+    """Positions and bonds at ``analysis.vtk_strains`` (converted to VTK by the host, as
+    final_state.npz is at the end)."""
 
     def __init__(self, run_dir, backend, lc):
         self.run_dir, self.b = run_dir, backend
@@ -335,8 +317,7 @@ def main(run_dir, mpi=False):
         except InputError as exc:
             print(f"geodem_liggghts: input error: {exc}", file=sys.stderr, flush=True)
             return loop.EXIT_INPUT
-        snaps.save("final")
-        run.finish()
+        run.finish()            # final_state.npz: the host's final VTK files
         say(f"{backend.n_commands} bond_coeff changes (contact compensation and breaks)")
     finally:
         lmp.close()

@@ -179,16 +179,28 @@ def _agree(a, b, with_modulus=True, curve=0.02):
     return got
 
 
+def _tension_lattice():
+    """A 384-particle IL0 lattice with clusters pulled apart: (specimen, load case, params)."""
+    from geodem.loadcases import direct_tension
+    sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
+    lc = direct_tension(sp, loading_section(strain_rate=20.0))
+    return sp, lc, params_for(sp, lc)
+
+
 @needs_liggghts
 @pytest.mark.engine
 @pytest.mark.slow
 def test_lattice_tension_agrees(tmp_path):
-    from geodem.loadcases import direct_tension
-    sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
-    lc = direct_tension(sp, loading_section(strain_rate=20.0))
-    a, b = _both(tmp_path, sp, lc, params_for(sp, lc))
+    sp, lc, params = _tension_lattice()
+    a, b = _both(tmp_path, sp, lc, params)
     got = _agree(a, b)
     assert got["curve"] < 1e-3          # measured 2.2e-4 (E 1.3e-5, peak 1.6e-6)
+    import meshio                       # the final state, for ParaView
+    mesh = meshio.read(tmp_path / "liggghts" / "particles_final.vtu")
+    np.testing.assert_array_equal(mesh.points, np.load(tmp_path / "liggghts" /
+                                                       "final_state.npz")["pos"])
+    assert (tmp_path / "liggghts" / "bonds_final.vtu").exists()
+    assert not list((tmp_path / "liggghts").glob("snapshot_*.npz"))
 
 
 @needs_liggghts
@@ -209,10 +221,7 @@ def test_lattice_brazilian_agrees(tmp_path):
 @pytest.mark.engine
 @pytest.mark.slow
 def test_mpi_two_ranks_give_the_one_process_result(tmp_path):
-    from geodem.loadcases import direct_tension
-    sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
-    lc = direct_tension(sp, loading_section(strain_rate=20.0))
-    params = params_for(sp, lc)
+    sp, lc, params = _tension_lattice()
     one = liggghts.run(liggghts.write(sp, lc, params, tmp_path / "one"))
     two_eng = liggghts.ENGINE.configured(ranks=2)
     two = two_eng.run(two_eng.write(sp, lc, params, tmp_path / "two"))
@@ -232,3 +241,13 @@ def test_granite_ucs_agrees(tmp_path):
                                                        "test.stop=stress_drop"])
     a, b = _both(tmp_path, sp, lc, params)
     _agree(a, b)                       # measured: E 2.2e-6, peak 1.9e-3, curve 3.3e-4
+
+
+@needs_liggghts
+@pytest.mark.engine
+def test_timeout_stops_the_driver(tmp_path):
+    sp, lc, params = _tension_lattice()
+    rd = liggghts.write(sp, lc, params, tmp_path / "rd")
+    with pytest.raises(RunFailed, match="did not finish within 3 s"):
+        liggghts.run(rd, timeout=3)
+    assert not (rd / "result.json").exists()

@@ -89,7 +89,7 @@ class InputError(Exception):
     """The inputs ask for something YADE cannot reproduce."""
 
 
-class YadeBackend(loop.Backend):
+class YadeBackend(loop.BreakingBackend):
     """One YADE simulation built from a run directory's typed inputs."""
 
     def __init__(self, spec, lc, params):
@@ -370,25 +370,6 @@ class YadeBackend(loop.Backend):
 
     def set_confinement(self, pressure):
         self.membrane.set_pressure(float(pressure))
-
-    def take_breaks(self):
-        rows = self._breaks
-        self._breaks = []
-        a = np.array(rows, np.int64).reshape(-1, 3)
-        return a[:, 0], a[:, 1], a[:, 2]
-
-    def kinetic_energy(self):
-        v = self.velocities(self.free)
-        return float(0.5 * (self.mass[self.free] * (v * v).sum(axis=1)).sum())
-
-    def bond_state(self):
-        eng = self.breakage
-        pos = self.positions()
-        d = np.sqrt(((pos[eng.bj] - pos[eng.bi]) ** 2).sum(axis=1))
-        return eng.intact, np.where(eng.intact, eng.k * (eng.rest - d), 0.0)
-
-    def break_checks(self):
-        return self.breakage.n_checks
 
     # -- breaking ----------------------------------------------------------
     def break_hook(self):

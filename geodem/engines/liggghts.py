@@ -26,14 +26,14 @@ import re
 import shutil
 import subprocess
 import sys
-import time
+import threading
 from pathlib import Path
 
 from .. import __version__
 from ..errors import EngineNotFound, GeodemError, ParseError, RunFailed, UnstableRun
 from ..runtime import contract
-from ..runtime.liggghts_limits import unsupported
-from ..runtime.loop import EXIT_INPUT, EXIT_UNSTABLE, load_specimen
+from ..runtime.liggghts_rules import unsupported
+from ..runtime.loop import EXIT_INPUT, EXIT_UNSTABLE, FINAL_STATE, load_specimen
 from . import base, liggghts_deck, rundir
 from .interface import Engine, Profile
 
@@ -68,12 +68,7 @@ def find_library():
 
 def liggghts_version():
     """Debian's version of the LIGGGHTS library, or "unknown"."""
-    dpkg = shutil.which("dpkg-query")
-    if dpkg is None:
-        return "unknown"
-    proc = subprocess.run([dpkg, "-W", "-f=${Version}", "libliggghts3"], capture_output=True,
-                          text=True)
-    return proc.stdout.strip() if proc.returncode == 0 and proc.stdout.strip() else "unknown"
+    return rundir.dpkg_version("libliggghts3")
 
 
 def command(run_dir, ranks=1):
@@ -89,7 +84,7 @@ def command(run_dir, ranks=1):
     return [mpirun, "-np", str(ranks), "--oversubscribe", "--bind-to", "none"] + extra + argv
 
 
-def _env(run_dir):
+def _env():
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
     env["OMP_NUM_THREADS"] = "1"
     env["PYTHONDONTWRITEBYTECODE"] = "1"
@@ -98,40 +93,58 @@ def _env(run_dir):
 
 
 def _pump(proc, log, timeout):
-    """Copy the driver's output into ``log`` without LIGGGHTS' per-chunk lines."""
-    t0 = time.monotonic()
+    """Copy the driver's output into ``log`` without LIGGGHTS' per-chunk lines.
+
+    Returns the number of lines left out, or None when the driver was killed
+    at ``timeout`` seconds (a timer, so that a driver that hangs silently is
+    killed too).
+    """
+    timer, fired = None, []
+
+    def expire():
+        fired.append(True)
+        _stop(proc)
+    if timeout is not None:
+        timer = threading.Timer(timeout, expire)
+        timer.start()
     dropped = 0
-    for line in proc.stdout:
-        if CHATTER.match(line):
-            dropped += 1
-        else:
-            log.write(line)
-            log.flush()
-        if timeout is not None and time.monotonic() - t0 > timeout:
-            proc.kill()
-            proc.wait()
-            return None
-    proc.wait()
-    return dropped
+    try:
+        for line in proc.stdout:
+            if CHATTER.match(line):
+                dropped += 1
+            else:
+                log.write(line)
+                log.flush()
+        proc.wait()
+    finally:
+        if timer is not None:
+            timer.cancel()
+    return None if fired else dropped
+
+
+def _stop(proc):
+    """End the driver: SIGTERM first, so that mpirun can take its ranks down, then SIGKILL."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
 
 
 def convert_snapshots(run_dir, spec):
-    """The driver's ``snapshot_*.npz`` as particles_*.vtu / bonds_*.vtu (ParaView)."""
+    """The driver's ``snapshot_*.npz`` and the final state as particles_*.vtu / bonds_*.vtu
+    (ParaView); the snapshots are removed once converted."""
     import numpy as np
-    from ..analysis.stress_strain import broken_fraction
-    from ..report.vtk import write_bonds, write_spheres
+    from ..report.vtk import write_state
     run_dir = Path(run_dir)
-    bi, bj = spec["bond_i"], spec["bond_j"]
-    for snap in sorted(run_dir.glob("snapshot_*.npz")):
-        tag = snap.stem[len("snapshot_"):]
-        with np.load(snap) as d:
-            pos, intact, force = d["pos"], d["intact"], d["bond_force"]
-        frac = broken_fraction(len(pos), bi, bj, intact)
-        write_spheres(run_dir / f"particles_{tag}.vtu", pos, spec["radius"],
-                      broken_fraction=frac, cluster=spec["cluster"])
-        write_bonds(run_dir / f"bonds_{tag}.vtu", pos, bi[intact], bj[intact],
-                    force=force[intact], breakable=spec["bond_breakable"][intact].astype(np.int8))
-        snap.unlink()
+    snaps = [(s.stem[len("snapshot_"):], s) for s in sorted(run_dir.glob("snapshot_*.npz"))]
+    for tag, path in snaps + [("final", run_dir / FINAL_STATE)]:
+        with np.load(path) as d:
+            write_state(run_dir, tag, d["pos"], spec["radius"], spec["bond_i"], spec["bond_j"],
+                        d["intact"], d["bond_force"], spec["bond_breakable"], spec["cluster"])
+        if tag != "final":
+            path.unlink()
 
 
 class LiggghtsEngine(Engine):
@@ -159,13 +172,13 @@ class LiggghtsEngine(Engine):
         """Write a self-contained LIGGGHTS run directory; return its path.
 
         Raises GeodemError, before writing anything, for what LIGGGHTS cannot
-        reproduce (:func:`geodem.runtime.liggghts_limits.unsupported`).
+        reproduce (:func:`geodem.runtime.liggghts_rules.unsupported`).
         """
         why = unsupported(loadcase, params)
         if why:
             raise GeodemError(f"--engine liggghts: {why}")
         run_dir = base.write_inputs(specimen, loadcase, params, run_dir, scene_text)
-        for old in list(run_dir.glob("snapshot_*.npz")) + list(run_dir.glob("p*.stl")):
+        for old in run_dir.glob("snapshot_*.npz"):
             old.unlink()
         spec = load_specimen(str(run_dir))
         liggghts_deck.write_deck(run_dir, spec, loadcase, params, self.options)
@@ -200,7 +213,7 @@ class LiggghtsEngine(Engine):
         argv = command(run_dir, ranks)
         with open(run_dir / "log.txt", "w") as log:
             try:
-                proc = subprocess.Popen(argv, cwd=run_dir, env=_env(run_dir),
+                proc = subprocess.Popen(argv, cwd=run_dir, env=_env(),
                                         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                         stderr=subprocess.STDOUT, text=True, errors="replace")
             except OSError as exc:
@@ -208,8 +221,7 @@ class LiggghtsEngine(Engine):
             try:
                 done = _pump(proc, log, timeout)
             except BaseException:
-                proc.kill()
-                proc.wait()
+                _stop(proc)
                 raise
         tail = rundir.log_tail(run_dir)
         if done is None:

@@ -26,6 +26,7 @@ import numpy as np
 from .. import __version__
 from ..runtime import contract
 from ..runtime.laws import contact_stiffness
+from ..runtime.liggghts_rules import group_id, plate_id
 from . import rundir
 
 DATA_FILE = "data.lmp"
@@ -199,12 +200,12 @@ def write_deck(run_dir, spec, lc, params, options):
     groups = []
     for k, g in enumerate(lc.groups):
         molecule[np.asarray(g.particles, np.int64)] = k + 1
-        groups.append({"id": f"g{k + 1}", "molecule": k + 1, "name": g.name,
+        groups.append({"id": group_id(k), "molecule": k + 1, "name": g.name,
                        "velocity": [_r(v) for v in g.velocity]})
     span = float(np.ptp(pos, axis=0).max() + 2 * radius.max())
     plates = []
     for w, p in enumerate(lc.plates):
-        pid = f"p{w + 1}"
+        pid = plate_id(w)
         write_stl(run_dir / f"{pid}.stl", p, 2.0 * span)
         plates.append({"id": pid, "name": p.name, "file": f"{pid}.stl",
                        "type": len(class_r) + 1 + scales.index(float(p.stiffness_scale)),

@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..analysis.stress_strain import broken_fraction
 from ..errors import EngineNotFound, SceneError, UnstableRun
 from ..runtime import loop
 from . import base
@@ -145,14 +144,9 @@ def make_simulation(specimen, loadcase, params):
 
 def write_state_vtk(run_dir, tag, sim, cluster):
     """Particles (coloured by broken-bond fraction) and intact bonds at this moment."""
-    from ..report.vtk import write_bonds, write_spheres
-    frac = broken_fraction(sim.n, sim.bi, sim.bj, sim.intact)
-    write_spheres(Path(run_dir) / f"particles_{tag}.vtu", sim.pos, sim.radius,
-                  broken_fraction=frac, cluster=cluster, intact_bonds=sim.n_bonds,
-                  group=sim.group)
-    keep = sim.intact
-    write_bonds(Path(run_dir) / f"bonds_{tag}.vtu", sim.pos, sim.bi[keep], sim.bj[keep],
-                force=sim.bond_f[keep], breakable=sim.breakable[keep].astype(np.int8))
+    from ..report.vtk import write_state
+    write_state(run_dir, tag, sim.pos, sim.radius, sim.bi, sim.bj, sim.intact, sim.bond_f,
+                sim.breakable, cluster, intact_bonds=sim.n_bonds, group=sim.group)
 
 
 class _Extras:

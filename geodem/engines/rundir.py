@@ -8,6 +8,7 @@ what went wrong is read from the tail of ``log.txt`` (:func:`log_tail`,
 :func:`unstable_step`).
 """
 import shutil
+import subprocess
 from pathlib import Path
 
 from ..errors import EngineNotFound
@@ -24,6 +25,16 @@ def data_dir(name):
         if cand.is_dir():
             return cand
     raise EngineNotFound(f"geodem's {name}/ folder is missing (broken installation)")
+
+
+def dpkg_version(package):
+    """Debian's version of ``package``, or "unknown" (no dpkg, or not installed by it)."""
+    dpkg = shutil.which("dpkg-query")
+    if dpkg is None:
+        return "unknown"
+    proc = subprocess.run([dpkg, "-W", "-f=${Version}", package], capture_output=True,
+                          text=True)
+    return proc.stdout.strip() if proc.returncode == 0 and proc.stdout.strip() else "unknown"
 
 
 def copy_runtime(run_dir):

@@ -82,12 +82,7 @@ def find_yade():
 
 def yade_version():
     """Debian's version of libyade, or "unknown" (YADE found by GEODEM_YADE_PY)."""
-    dpkg = shutil.which("dpkg-query")
-    if dpkg is None:
-        return "unknown"
-    proc = subprocess.run([dpkg, "-W", "-f=${Version}", "libyade"], capture_output=True,
-                          text=True)
-    return proc.stdout.strip() if proc.returncode == 0 and proc.stdout.strip() else "unknown"
+    return rundir.dpkg_version("libyade")
 
 
 def render_driver():

@@ -20,3 +20,17 @@ def write_bonds(path, pos, bond_i, bond_j, **cell_data):
     lines = np.stack([bond_i, bond_j], axis=1).astype(np.int64)
     data = {k: [np.asarray(v)] for k, v in cell_data.items()}
     meshio.write(path, meshio.Mesh(np.asarray(pos, float), [("line", lines)], cell_data=data))
+
+
+def write_state(run_dir, tag, pos, radius, bond_i, bond_j, intact, bond_force, breakable,
+                cluster, **point_data):
+    """``particles_{tag}.vtu`` (coloured by broken-bond fraction) and ``bonds_{tag}.vtu`` (the
+    intact bonds with their force) of one moment of a run, for every engine."""
+    from pathlib import Path
+
+    from ..analysis.stress_strain import broken_fraction
+    frac = broken_fraction(len(pos), bond_i, bond_j, intact)
+    write_spheres(Path(run_dir) / f"particles_{tag}.vtu", pos, radius, broken_fraction=frac,
+                  cluster=cluster, **point_data)
+    write_bonds(Path(run_dir) / f"bonds_{tag}.vtu", pos, bond_i[intact], bond_j[intact],
+                force=bond_force[intact], breakable=breakable[intact].astype(np.int8))

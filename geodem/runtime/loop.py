@@ -119,6 +119,34 @@ class Backend(abc.ABC):
         """Breakage checks run so far."""
 
 
+class BreakingBackend(Backend):
+    """The part of a :class:`Backend` that is the same for every engine whose bonds the
+    runtime's :class:`~geodem.runtime.breakage.BreakageEngine` breaks (YADE, LIGGGHTS).
+
+    The engine sets ``breakage`` (the BreakageEngine), ``mass`` (N,), ``free``
+    (indices of the particles outside the glued groups) and ``_breaks`` (a list
+    of ``(bond, step, mode)`` it appends to as bonds break).
+    """
+
+    def take_breaks(self):
+        rows, self._breaks = self._breaks, []
+        a = np.array(rows, np.int64).reshape(-1, 3)
+        return a[:, 0], a[:, 1], a[:, 2]
+
+    def kinetic_energy(self):
+        v = self.velocities(self.free)
+        return float(0.5 * (self.mass[self.free] * (v * v).sum(axis=1)).sum())
+
+    def bond_state(self):
+        eng = self.breakage
+        pos = self.positions()
+        d = np.sqrt(((pos[eng.bj] - pos[eng.bi]) ** 2).sum(axis=1))
+        return eng.intact, np.where(eng.intact, eng.k * (eng.rest - d), 0.0)
+
+    def break_checks(self):
+        return self.breakage.n_checks
+
+
 class CsvWriter:
     """A CSV file written row by row and flushed, so an interrupted run keeps what it had."""
 

@@ -1,10 +1,22 @@
-"""What the LIGGGHTS engine cannot reproduce, in one place.
+"""What the LIGGGHTS deck (written by the host) and its driver must agree on, in one place.
 
-The host refuses such a run before writing anything
+What the LIGGGHTS engine cannot reproduce (:func:`unsupported`): the host
+refuses such a run before writing anything
 (:meth:`geodem.engines.liggghts.LiggghtsEngine.write`), and the driver
-refuses a run directory edited by hand (``geodem_liggghts.py``). Messages
-name the scene key, with the contract field behind it.
+refuses a run directory edited by hand (``geodem_liggghts.py``); messages
+name the scene key, with the contract field behind it. And the deck's names
+of the load case's groups and plates (:func:`group_id`, :func:`plate_id`).
 """
+
+
+def group_id(k):
+    """The deck's group of the load case's ``k``-th glued group (molecule ID ``k + 1``)."""
+    return f"g{k + 1}"
+
+
+def plate_id(w):
+    """The deck's mesh of the load case's ``w``-th plate (its STL file ``{id}.stl``)."""
+    return f"p{w + 1}"
 
 
 def unsupported(lc, params):
