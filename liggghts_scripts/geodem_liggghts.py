@@ -32,11 +32,15 @@ what LIGGGHTS-PUBLIC 3.8 cannot:
 - **Local damping** is in the deck (``fix addforce`` of atom-style
   variables, the reference's formula); **glued groups** are ``fix setforce``
   groups moved by ``velocity set``; **plates** are meshes moved by
-  ``fix move/mesh linear/variable``.
+  ``fix move/mesh linear/variable``; **pressure plates** (the triaxial
+  membrane) are ``fix mesh/surface/stress/servo`` meshes, one per plate,
+  moved at a speed proportional to their net force (a massless plate of
+  the reference's point mass's response time,
+  :func:`geodem_runtime.liggghts_rules.servo_mobility`);
+  ``set_confinement`` sets each servo's target and gain.
 
-Not built: pressure-controlled plates (the triaxial membrane), seated
-platens and frictional contacts, which the deck cannot give the reference's
-law (refused as input errors).
+Not built: seated platens and frictional contacts, which the deck cannot
+give the reference's law (refused as input errors).
 """
 import dataclasses
 import math
@@ -50,7 +54,8 @@ import numpy as np
 from geodem_runtime import contract, loop
 from geodem_runtime.breakage import BreakageEngine
 from geodem_runtime.laws import contact_stiffness
-from geodem_runtime.liggghts_rules import group_id, plate_id, unsupported
+from geodem_runtime.liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility,
+                                           servo_speed_limit, servo_target, unsupported)
 from liggghts_lib import Liggghts
 
 #: A compensating bond whose slope would be 0 (k equal to k_n) gets this
@@ -141,8 +146,13 @@ class LiggghtsBackend(loop.BreakingBackend):
         self.comp = Compensation(spec, self.breakage, params, model)
         self.groups = {g.name: group_id(k) for k, g in enumerate(lc.groups)}
         self.plate_id = {p.name: plate_id(w) for w, p in enumerate(lc.plates)}
-        self.point = {p.name: np.asarray(p.point, float) for p in lc.plates}
-        self.plate_v = {p.name: np.zeros(3) for p in lc.plates}
+        moved = [p for p in lc.plates if p.control == "velocity"]
+        self.point = {p.name: np.asarray(p.point, float) for p in moved}
+        self.plate_v = {p.name: np.zeros(3) for p in moved}
+        self.servos = {p.name: p for p in lc.pressure_plates}
+        self.vel_max = servo_speed_limit(params, r)
+        self.mobility = {p.name: servo_mobility(p, spec["pos"], r, params.material.youngs_modulus)
+                         for p in lc.pressure_plates}
         glued = np.zeros(self.n, bool)
         for g in lc.groups:
             glued[np.asarray(g.particles, np.int64)] = True
@@ -154,6 +164,7 @@ class LiggghtsBackend(loop.BreakingBackend):
         self.last_purge = 0
         self._purged = np.zeros(len(self.breakage.k), bool)
         self.n_commands = 0         # bond_coeff commands sent (for the log)
+        self._targets = {}          # each servo plate's target force, once changed
         lmp.file("deck.in")
         if lmp.natoms() != self.n:
             raise InputError(f"LIGGGHTS read {lmp.natoms()} atoms, the specimen has {self.n}")
@@ -215,16 +226,19 @@ class LiggghtsBackend(loop.BreakingBackend):
         return self.lmp.fix_vector(self.plate_id[name], 3)
 
     def plate_point(self, name):
+        if name in self.servos:        # the servo's centre of mass: its vector's 10th-12th
+            return self.lmp.fix_vector(self.plate_id[name], 12)[9:12].copy()
         return self.point[name].copy()
 
     def set_frame_moving(self, moving):
         for g in self.lc.groups:
             self.set_group_velocity(g.name, g.velocity if moving else (0.0, 0.0, 0.0))
-        for p in self.lc.plates:
+        moved = [p for p in self.lc.plates if p.name in self.plate_v]
+        for p in moved:
             self.plate_v[p.name] = np.asarray(p.velocity, float) if moving else np.zeros(3)
         # Redefined in the deck's order, so that every move/mesh finds its
         # variables where it left them (LIGGGHTS re-appends a redefined one).
-        for p in self.lc.plates:
+        for p in moved:
             pid, v = self.plate_id[p.name], self.plate_v[p.name]
             for a, x in zip("xyz", v):
                 self.lmp.command(f"variable {pid}_v{a} equal {float(x)!r}")
@@ -234,7 +248,17 @@ class LiggghtsBackend(loop.BreakingBackend):
         self.lmp.command(f"velocity {self.groups[name]} set {vx!r} {vy!r} {vz!r} units box")
 
     def set_confinement(self, pressure):
-        raise InputError("pressure-controlled plates are not built for LIGGGHTS yet")
+        """Each pressure plate's servo target ``pressure x area`` and the gain that keeps
+        its mobility (:func:`geodem_runtime.liggghts_rules.servo_kp`)."""
+        for name, p in self.servos.items():
+            target = servo_target(pressure * p.area_m2, p.pressure_Pa * p.area_m2)
+            if self._targets.get(name) == target:
+                continue
+            self._targets[name] = target
+            pid = self.plate_id[name]
+            kp = servo_kp(target, self.vel_max, self.mobility[name])
+            self.lmp.command(f"fix_modify {pid} servo/target_val {target!r}")
+            self.lmp.command(f"fix_modify {pid} servo/ctrlParam {kp!r} 0.0 0.0")
 
     # -- between chunks -------------------------------------------------------
     def _check(self):

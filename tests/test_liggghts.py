@@ -251,3 +251,118 @@ def test_timeout_stops_the_driver(tmp_path):
     with pytest.raises(RunFailed, match="did not finish within 3 s"):
         liggghts.run(rd, timeout=3)
     assert not (rd / "result.json").exists()
+
+
+@needs_liggghts
+@pytest.mark.engine
+@pytest.mark.slow
+def test_lattice_triaxial_membrane_agrees(tmp_path):
+    """Triaxial compression at 10 MPa in a membrane of 32 pressure plates, each a
+    ``fix mesh/surface/stress/servo`` mesh: the settle phase, the confining ramp with
+    the axial servo and the loading through the lattice's collapse.
+
+    LIGGGHTS' servo is a controller, not a body: the plate moves at a speed
+    proportional to its net force (liggghts_rules.servo_mobility), where the
+    reference's is a damped point mass that rings about the pressure. Up to the
+    first break the axial stress within 2e-3 of the peak, the confining stress
+    within 3e-2 of sigma_3 (the reference's plates ring by 1.7e-2) and, on average
+    over the loading, within 1e-2 of it; the peak within 5 %. Measured: confinement
+    5928 / 6032 steps, axial 7.3e-4, confining 1.7e-2, peak 7.6e-4; ~30 s."""
+    from types import SimpleNamespace
+
+    from geodem.loadcases.triaxial import triaxial_compression
+    from geodem.scene_rock import TriaxialSection
+    sp = lattice_specimen((3, 3, 6), jitter=0.01, cluster_every=3)
+    p3 = 10e6
+    lc = triaxial_compression(
+        sp, loading_section(strain_rate=50.0, max_strain=0.005, stop="max_strain",
+                            settle_steps=1000),
+        TriaxialSection(confinement=p3), SimpleNamespace(youngs_modulus=E, density=2650.0))
+    assert len(lc.pressure_plates) == len(lc.plates) == 32
+    a, b = _both(tmp_path, sp, lc, params_for(sp, lc))
+    assert "mesh/surface/stress/servo" in (tmp_path / "liggghts" / "deck.in").read_text()
+    sa, sb = a.status, b.status
+    assert sa.stop_reason == sb.stop_reason == "max_strain"
+    assert sb.confinement_steps > 0
+    assert abs(sb.confinement_steps / sa.confinement_steps - 1) < 0.2
+    ha, hb = a.history, b.history
+    assert len(ha) == len(hb)
+    peak = a.metrics["peak_stress_Pa"]
+    broken = (ha["bonds_broken_tension"] + ha["bonds_broken_compression"]).to_numpy()
+    first = int(np.argmax(broken > 0))
+    assert 0 < first < len(ha) - 1
+    pre = slice(0, first)
+    axial = np.abs(hb["axial_stress_Pa"] - ha["axial_stress_Pa"]).to_numpy()[pre].max() / peak
+    conf = np.abs(hb["confining_stress_Pa"] - ha["confining_stress_Pa"]).to_numpy()[pre].max()
+    mean_conf = hb["confining_stress_Pa"].to_numpy()[pre].mean()
+    peak_diff = abs(b.metrics["peak_stress_Pa"] / peak - 1)
+    print(f"\nLIGGGHTS triaxial lattice: confinement {sa.confinement_steps} / "
+          f"{sb.confinement_steps} steps; up to the first break (row {first}): axial "
+          f"{axial:.2e} of the peak, confining {conf / p3:.2e} of sigma_3 (mean "
+          f"{mean_conf / p3 - 1:+.2e}); peak {peak_diff:.2e}")
+    assert axial < 2e-3
+    assert conf < 3e-2 * p3
+    assert abs(mean_conf / p3 - 1) < 1e-2
+    assert peak_diff < 0.05
+
+
+@needs_liggghts
+@pytest.mark.engine
+@pytest.mark.slow
+def test_small_stone_crushing_agrees(tmp_path):
+    """The crushing example shrunk to a stone of 100 particles between two mesh platens
+    (fix mesh/surface/stress moved by move/mesh), at its own rate: peak force within 10 %
+    (issue 12's goal, as for YADE) and the contact areas about the peak within 5 %.
+
+    The area of a single row is a coin flip on this stone: one particle rattles at
+    zero overlap on the lower platen, and the row-to-row area switches between 8.05e-4
+    and 1.012e-3 m^2 in both engines (at the peak row the reference has the one,
+    LIGGGHTS the other). So the areas compared are the medians over the 21 rows
+    about the peak. Measured: peak force 1.6e-2; median areas lower 3.8e-4,
+    upper 1.3e-3 (at the peak row alone: 0.20 and 1.8e-3)."""
+    from .test_yade_agreement import _example
+    sp, lc, params = _example("ballast_crushing.toml", ["packing.n_particles=350",
+                                                        "stone.particles=100"])
+    assert len(sp.particles) == 100
+    a, b = _both(tmp_path, sp, lc, params)
+    ma, mb = a.metrics, b.metrics
+    assert ma["status"] == mb["status"] == "ok"
+    diff = {"peak_force_N": abs(mb["peak_force_N"] / ma["peak_force_N"] - 1)}
+    for side in ("lower", "upper"):
+        col = f"contact_area_{side}_m2"
+        about = [float(np.median(r.history[col].to_numpy()[max(0, i - 10):i + 11]))
+                 for r in (a, b) for i in [int(np.argmax(r.history["axial_force_N"]))]]
+        diff[col] = abs(about[1] / about[0] - 1)
+    print("\nstone crushing, LIGGGHTS vs reference:", diff)
+    assert diff["peak_force_N"] < 0.10
+    assert diff["contact_area_lower_m2"] < 0.05 and diff["contact_area_upper_m2"] < 0.05
+
+
+@needs_liggghts
+@pytest.mark.engine
+def test_plain_deck_runs_in_liggghts_alone(tmp_path):
+    """``plain.in`` (the write-only mode's deck, no driver) runs in the ``liggghts``
+    executable, with the servo membrane plates too, and dumps the particles every
+    record interval from the end of the settle steps."""
+    import subprocess
+    from types import SimpleNamespace
+
+    from geodem.loadcases.triaxial import triaxial_compression
+    from geodem.scene_rock import TriaxialSection
+    exe = shutil.which("liggghts")
+    if exe is None:
+        pytest.skip("the liggghts executable is not installed (apt-get install -y liggghts)")
+    sp = lattice_specimen((3, 3, 6), jitter=0.01, cluster_every=3)
+    lc = triaxial_compression(
+        sp, loading_section(strain_rate=50.0, max_strain=0.005, stop="max_strain",
+                            settle_steps=100, max_steps=400),
+        TriaxialSection(confinement=10e6), SimpleNamespace(youngs_modulus=E, density=2650.0))
+    rd = liggghts.write(sp, lc, params_for(sp, lc), tmp_path / "rd")
+    (rd / "vtk").mkdir()
+    done = subprocess.run([exe, "-in", liggghts_deck.PLAIN_DECK_FILE, "-log", "none"],
+                          cwd=rd, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    assert "ERROR" not in done.stdout
+    dumps = sorted((rd / "vtk").glob("particles_[0-9]*.vtk"))
+    assert len(dumps) == 400 // 50 + 1
+    assert not (rd / "result.json").exists()       # a deck, not a geodem run

@@ -26,7 +26,8 @@ import numpy as np
 from .. import __version__
 from ..runtime import contract
 from ..runtime.laws import contact_stiffness
-from ..runtime.liggghts_rules import group_id, plate_id
+from ..runtime.liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility,
+                                      servo_speed_limit, servo_target, skin)
 from . import rundir
 
 DATA_FILE = "data.lmp"
@@ -203,13 +204,21 @@ def write_deck(run_dir, spec, lc, params, options):
         groups.append({"id": group_id(k), "molecule": k + 1, "name": g.name,
                        "velocity": [_r(v) for v in g.velocity]})
     span = float(np.ptp(pos, axis=0).max() + 2 * radius.max())
+    vel_max = servo_speed_limit(params, radius)
     plates = []
     for w, p in enumerate(lc.plates):
         pid = plate_id(w)
         write_stl(run_dir / f"{pid}.stl", p, 2.0 * span)
         plates.append({"id": pid, "name": p.name, "file": f"{pid}.stl",
                        "type": len(class_r) + 1 + scales.index(float(p.stiffness_scale)),
-                       "velocity": [_r(v) for v in p.velocity]})
+                       "velocity": [_r(v) for v in p.velocity], "servo": None})
+        if p.control == "pressure":
+            force = servo_target(p.pressure_Pa * p.area_m2, p.pressure_Pa * p.area_m2)
+            plates[-1]["servo"] = {
+                "com": [_r(x) for x in p.point], "axis": [_r(x) for x in p.normal],
+                "mass": _r(p.mass_kg), "target": _r(force), "vel_max": _r(vel_max),
+                "kp": _r(servo_kp(force, vel_max, servo_mobility(
+                    p, pos, radius, params.material.youngs_modulus)))}
     bounds = box_bounds(pos, radius, lc.plates, 0.5 * span)
     write_data(run_dir / DATA_FILE, spec, atom_type, molecule, len(kn), bounds)
     write_properties(run_dir / PROPERTIES_FILE, kn)
@@ -217,11 +226,11 @@ def write_deck(run_dir, spec, lc, params, options):
     shutil.rmtree(inc, ignore_errors=True)
     shutil.copytree(rundir.data_dir(INCLUDE_DIR), inc)
     d = params.damping
-    skin = params.solver.skin * float(radius.mean())
     common = dict(n_particles=len(radius), n_bonds=len(spec["bond_i"]), n_types=len(class_r),
                   plates=plates, groups=groups)
     (run_dir / DECK_FILE).write_text(render(
-        "deck.in.j2", skin=_r(skin), ghost_cutoff=_r(2.0 * (2.0 * radius.max() + skin)),
+        "deck.in.j2", skin=_r(skin(params, radius)),
+        ghost_cutoff=_r(2.0 * (2.0 * radius.max() + skin(params, radius))),
         dt=_r(params.timestep_s), half_dt=_r(0.5 * params.timestep_s),
         local_damping=_r(d.coefficient) if d.kind == "local" and d.coefficient > 0 else "",
         **common))

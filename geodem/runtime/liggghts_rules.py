@@ -5,8 +5,17 @@ refuses such a run before writing anything
 (:meth:`geodem.engines.liggghts.LiggghtsEngine.write`), and the driver
 refuses a run directory edited by hand (``geodem_liggghts.py``); messages
 name the scene key, with the contract field behind it. And the deck's names
-of the load case's groups and plates (:func:`group_id`, :func:`plate_id`).
+of the load case's groups and plates (:func:`group_id`, :func:`plate_id`),
+and the pressure plates' servo settings (:func:`servo_kp`).
 """
+import math
+
+import numpy as np
+
+#: A servo plate's speed limit as a fraction of LIGGGHTS' bound ``skin / (2 dt)``.
+SERVO_SPEED_MARGIN = 0.9
+#: An unloaded servo plate's target force, as a fraction of its full load.
+SERVO_IDLE = 1e-9
 
 
 def group_id(k):
@@ -19,6 +28,63 @@ def plate_id(w):
     return f"p{w + 1}"
 
 
+def skin(params, radius):
+    """The deck's neighbour skin [m]: ``solver.skin`` mean radii, as the reference's."""
+    return params.solver.skin * float(np.mean(radius))
+
+
+def servo_speed_limit(params, radius):
+    """A servo plate's ``vel_max``: LIGGGHTS requires ``vel_max < skin / (2 dt)``."""
+    return SERVO_SPEED_MARGIN * skin(params, radius) / (2.0 * params.timestep_s)
+
+
+def servo_target(force, full):
+    """The servo's ``target_val`` for a plate pushed by ``force`` [N]: LIGGGHTS refuses 0,
+    so an unloaded plate gets ``SERVO_IDLE`` of its full load ``full`` (a free mass)."""
+    return max(float(force), SERVO_IDLE * float(full))
+
+
+def servo_mobility(plate, pos, radius, youngs_modulus):
+    """A pressure plate's servo mobility ``G`` [m/(N s)]: its speed per newton of net force.
+
+    LIGGGHTS' servo is a controller, not a body: with ``kp`` alone (the
+    reference's plate is a point mass, which its integral term could be,
+    but LIGGGHTS resets that integral at every change of the target, so a
+    ramped pressure would restart the plate from rest each time) the plate
+    moves along its normal at ``v = G (pA + F.n)``. ``G = 1 / sqrt(m K)``
+    gives it the point mass's response time ``sqrt(m / K)`` on ``K``, the
+    summed contact stiffness of the particles the plate covers at the start
+    (centres within a mean diameter of its plane and over its rectangle; at
+    least the largest particle's). Stable while ``G K dt < 1``: the plate's
+    ``K`` over its mass is far below a particle's (it is soft and heavier).
+    """
+    from .laws import contact_stiffness
+    pos = np.asarray(pos, float)
+    radius = np.asarray(radius, float)
+    n = np.asarray(plate.normal, float)
+    rel = pos - np.asarray(plate.point, float)
+    near = np.abs(rel @ n) < 2.0 * float(radius.mean())
+    if plate.finite:
+        t1 = np.asarray(plate.tangent, float)
+        t2 = np.cross(n, t1)
+        h1, h2 = plate.half_extents
+        near &= (np.abs(rel @ t1) <= h1) & (np.abs(rel @ t2) <= h2)
+    k = contact_stiffness(youngs_modulus, radius, plate.stiffness_scale)
+    stiffness = max(float(k[near].sum()), float(k.max()))
+    return 1.0 / math.sqrt(float(plate.mass_kg) * stiffness)
+
+
+def servo_kp(target, vel_max, mobility):
+    """The servo's proportional gain for a plate of ``mobility`` pushed by ``target`` [N].
+
+    LIGGGHTS' servo sets the plate's speed along its axis to ``-vel_max (kp
+    e + ki sum(e dt) + kd de/dt) / |sp|`` with ``e = sp - F.n`` and ``sp =
+    -target``: with ``ki = kd = 0`` and ``kp = G target / vel_max`` that is
+    ``v = G (target + F.n)``, whatever the target (set with it).
+    """
+    return float(mobility) * float(target) / float(vel_max)
+
+
 def unsupported(lc, params):
     """Why LIGGGHTS cannot run ``lc`` with ``params`` (a message), or None."""
     if params.material.friction != 0.0:
@@ -28,9 +94,6 @@ def unsupported(lc, params):
         return (f"solver.damping = {params.damping.kind!r} (damping.kind): LIGGGHTS' harmonic "
                 "bonds have no dashpot; only 'local' (Cundall) or 'none' can be reproduced")
     for p in lc.plates:
-        if p.control != "velocity":
-            return (f"plate {p.name!r}: pressure-controlled plates (the triaxial membrane) are "
-                    "not built for LIGGGHTS yet")
         if p.seated or p.friction > 0.0:
             return (f"plate {p.name!r}: seated or frictional platens are not built for LIGGGHTS "
                     "(use test.frame = 'glued', or test.platen_friction = 0 on unseated platens)")
