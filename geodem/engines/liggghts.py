@@ -198,7 +198,8 @@ class LiggghtsEngine(Engine):
             LIGGGHTS or the driver exited with an error (LIGGGHTS' ERROR line
             is in the message's log tail) or ran past ``timeout`` seconds.
         UnstableRun
-            Non-finite positions; no result.json is written.
+            The runtime found the run blown up (geodem.runtime.stability); no
+            result.json is written.
         """
         run_dir = Path(run_dir).resolve()
         find_library()
@@ -228,7 +229,8 @@ class LiggghtsEngine(Engine):
             raise RunFailed(f"LIGGGHTS did not finish within {timeout} s", None, run_dir, tail)
         if proc.returncode == EXIT_UNSTABLE:
             raise UnstableRun(rundir.unstable_step(tail),
-                              f"LIGGGHTS run in {run_dir}: non-finite positions\n{tail}")
+                              f"LIGGGHTS run in {run_dir} blew up (the UNSTABLE line "
+                              f"below says how)\n{tail}")
         if proc.returncode != 0:
             what = "the LIGGGHTS driver rejected its input" if proc.returncode == EXIT_INPUT \
                 else "LIGGGHTS failed"

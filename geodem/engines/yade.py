@@ -124,7 +124,9 @@ class YadeEngine(Engine):
         RunFailed
             YADE exited with an error or ran past ``timeout`` seconds.
         UnstableRun
-            The runtime detected non-finite positions; no result.json is written.
+            The runtime found the run blown up (geodem.runtime.stability: non-finite
+            values or a particle moving more than a tenth of its radius per step);
+            no result.json is written.
         """
         run_dir = Path(run_dir).resolve()
         setup = find_yade()
@@ -146,7 +148,8 @@ class YadeEngine(Engine):
         tail = log_tail(run_dir)
         if proc.returncode == EXIT_UNSTABLE:
             raise UnstableRun(rundir.unstable_step(tail),
-                              f"YADE run in {run_dir}: non-finite positions\n{tail}")
+                              f"YADE run in {run_dir} blew up (the UNSTABLE line "
+                              f"below says how)\n{tail}")
         if proc.returncode != 0:
             what = "rejected its input" if proc.returncode == EXIT_INPUT else "failed"
             raise RunFailed(f"YADE {what}", proc.returncode, run_dir, tail)

@@ -87,6 +87,16 @@ def wall_contact_velocity(ri, v0, v1, v2, w0, w1, w2, u0, u1, u2, n0, n1, n2):
             v2 - ri * (w0 * n1 - w1 * n0) - u2)
 
 
+#: The stability rule that goes with the time-step rule: a particle that moves
+#: more than this fraction of its radius in one step is the sign of a blow-up,
+#: never of a test (a brittle collapse throws particles at a few m/s, ~1e-4 of a
+#: 0.3 mm radius per 5 ns step; the Verlet skin and the contact law assume much
+#: less than a radius per step). Applied by :func:`geodem.runtime.stability.instability`
+#: to every engine's history rows and by the reference solver's kernels (which
+#: compile it in: this file is part of their cache key).
+MAX_STEP_TRAVEL = 0.1
+
+
 def oscillation_time(mass, stiffness):
     """``sqrt(m / k)``: the time scale of a mass on a spring [s].
 

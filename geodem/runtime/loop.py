@@ -20,6 +20,7 @@ from . import contract
 from .probe import Probe
 from .signals import history_columns
 from .signals import BREAKS_COLUMNS, CONFINEMENT_COLUMNS, CONTACT_SIGNALS, PLATES_COLUMNS
+from .stability import instability
 from .stop import StopRule, breaks_needed, settle_failed
 
 #: Exit codes of an engine runtime process (the host maps them to errors).
@@ -243,6 +244,8 @@ class Loop:
         for g in loadcase.groups:
             self.group_mask[np.asarray(g.particles, np.int64)] = True
         self.free = np.nonzero(~self.group_mask)[0]
+        self.radius = np.asarray(spec["radius"], float)
+        self.everyone = np.arange(len(self.radius))
         self.probe = Probe(backend, loadcase, self.free, spec["radius"])
         self.n_breakable = int(np.sum(spec["bond_breakable"]))
         an, ms = loadcase.analysis, loadcase.measure
@@ -273,9 +276,11 @@ class Loop:
     def record(self, strain, moving=True):
         """Log the breaks, write one history row, tell ``on_row``; return the row."""
         b = self.b
-        pos = b.positions()
-        if not np.isfinite(pos).all():
-            raise Unstable(b.step, "non-finite positions")
+        # Every engine, every row: a blown-up run is reported, never recorded
+        # and finished (an engine's own checks may look only for NaN).
+        why = instability(b.positions(), b.velocities(self.everyone), self.radius, b.dt)
+        if why is not None:
+            raise Unstable(b.step, why)
         self.breaks.log(self.prev[0], self.prev[1], strain)
         c = self.breaks.counts
         row = {"step": b.step, "time_s": b.time}

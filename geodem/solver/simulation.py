@@ -74,7 +74,9 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
                 return k + 1, NONFINITE, bad
             if mo > ctl.max_overlap:
                 return k + 1, OVERLAP, mo
-            if mv > 0.1:
+            # the rule of every engine (geodem.runtime.stability); a global,
+            # compiled in
+            if mv > laws.MAX_STEP_TRAVEL:
                 return k + 1, SPEED, mv
     return nsteps, DONE, 0.0
 
