@@ -80,7 +80,10 @@ def cut_geometry(pos, shape, size, axis=2):
         base = centre.copy()
         base[axis] = centre[axis] - 0.5 * h
         g = Cylinder(base_centre=base, diameter=d, height=h, axis=axis)
-    if np.any(need > extent + 1e-12):
+    # Slack for roundoff relative to the extent: an absolute 1e-12 m let a cut
+    # 10 % too large pass in a packing 1e-11 m across and refused an exact fit
+    # of one 1e4 m across (its roundoff is ~1e-12 m).
+    if np.any(need > extent * (1.0 + 1e-12)):
         raise SceneError("specimen.cut_size", f"the cut {size} does not fit in the packing "
                          f"(extent of its centres {extent.tolist()})")
     return g
