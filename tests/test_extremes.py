@@ -12,8 +12,8 @@ specimen (:func:`tests.conftest.small_rock_text`, seed 2: bond coordination
 5.4, E 17.6 GPa, C0 107 MPa at 0.77 % strain) is packed once and reused as
 a bonded ``specimen.source``, which takes the scene's bond properties. Where a
 criterion is tighter than that floppy specimen's roundoff allows (see
-"Roundoff" below), a bonded FCC lattice of :mod:`tests.yade_support` (bond
-coordination ~11) stands in.
+"Roundoff" below), a bonded FCC lattice of :mod:`tests.yade_support` (144
+particles, bond coordination 8.6, rigid) stands in.
 
 The critical time step is measured independently of the solver's rule: the
 largest eigenvalue of ``M^-1/2 K M^-1/2`` of the bond network, the glued end
@@ -83,13 +83,6 @@ def _run(work, name, *sets, source=None):
 def base_run(work):
     """The scene as it stands (stiffness factor 5, safety 0.2, 50 1/s): (Result, metrics)."""
     return _run(work, "base")
-
-
-def _specimen_and_loadcase(scene, work):
-    from geodem.construct.specimen import build_specimen
-    from geodem.loadcases import loadcase_from_scene
-    sp = build_specimen(scene, work)
-    return sp, loadcase_from_scene(scene, sp)
 
 
 def _critical_safety(specimen, loadcase, youngs_modulus):
@@ -169,7 +162,7 @@ def test_stiff_clusters_get_a_time_step_that_follows_the_factor(work, base_run):
     ratio = m100["timestep_s"] / m5["timestep_s"]
     assert ratio == pytest.approx(math.sqrt(5 / 100), rel=0.05), ratio
     lc = base_run[0].loadcase
-    for sp, m in ((sp5, m5), (sp100, m100)):
+    for sp in (sp5, sp100):
         crit = _critical_safety(sp, lc, E)
         assert crit > 5 * 0.2, crit               # measured 1.248 (5), 1.267 (100)
     # The step the rule would give with plain Eq. 2 cluster bonds is unstable.
