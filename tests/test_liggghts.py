@@ -23,7 +23,8 @@ from geodem.runtime.laws import contact_stiffness
 from geodem.runtime.loop import load_specimen
 
 from .engine_cases import pair_case
-from .yade_support import disc_specimen, lattice_specimen, loading_section, params_for
+from .yade_support import (disc_specimen, lattice_specimen, loading_section, params_for,
+                           triaxial_lattice)
 
 needs_liggghts = pytest.mark.skipif(
     not liggghts.available(), reason="LIGGGHTS is not installed (apt-get install -y liggghts): "
@@ -268,16 +269,8 @@ def test_lattice_triaxial_membrane_agrees(tmp_path):
     within 3e-2 of sigma_3 (the reference's plates ring by 1.7e-2) and, on average
     over the loading, within 1e-2 of it; the peak within 5 %. Measured: confinement
     5928 / 6032 steps, axial 7.3e-4, confining 1.7e-2, peak 7.6e-4; ~30 s."""
-    from types import SimpleNamespace
-
-    from geodem.loadcases.triaxial import triaxial_compression
-    from geodem.scene_rock import TriaxialSection
-    sp = lattice_specimen((3, 3, 6), jitter=0.01, cluster_every=3)
     p3 = 10e6
-    lc = triaxial_compression(
-        sp, loading_section(strain_rate=50.0, max_strain=0.005, stop="max_strain",
-                            settle_steps=1000),
-        TriaxialSection(confinement=p3), SimpleNamespace(youngs_modulus=E, density=2650.0))
+    sp, lc = triaxial_lattice(p3)
     assert len(lc.pressure_plates) == len(lc.plates) == 32
     a, b = _both(tmp_path, sp, lc, params_for(sp, lc))
     assert "mesh/surface/stress/servo" in (tmp_path / "liggghts" / "deck.in").read_text()
@@ -345,18 +338,10 @@ def test_plain_deck_runs_in_liggghts_alone(tmp_path):
     executable, with the servo membrane plates too, and dumps the particles every
     record interval from the end of the settle steps."""
     import subprocess
-    from types import SimpleNamespace
-
-    from geodem.loadcases.triaxial import triaxial_compression
-    from geodem.scene_rock import TriaxialSection
     exe = shutil.which("liggghts")
     if exe is None:
         pytest.skip("the liggghts executable is not installed (apt-get install -y liggghts)")
-    sp = lattice_specimen((3, 3, 6), jitter=0.01, cluster_every=3)
-    lc = triaxial_compression(
-        sp, loading_section(strain_rate=50.0, max_strain=0.005, stop="max_strain",
-                            settle_steps=100, max_steps=400),
-        TriaxialSection(confinement=10e6), SimpleNamespace(youngs_modulus=E, density=2650.0))
+    sp, lc = triaxial_lattice(10e6, settle_steps=100, max_steps=400)
     rd = liggghts.write(sp, lc, params_for(sp, lc), tmp_path / "rd")
     (rd / "vtk").mkdir()
     done = subprocess.run([exe, "-in", liggghts_deck.PLAIN_DECK_FILE, "-log", "none"],

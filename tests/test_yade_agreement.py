@@ -244,19 +244,11 @@ def test_lattice_triaxial_membrane_agrees(tmp_path):
     grows through Cundall damping's sign(v)). ~45 s of YADE, 2 ms a step."""
     import json
     import time
-    from types import SimpleNamespace
-
     import pandas as pd
 
-    from geodem.loadcases.triaxial import triaxial_compression
-    from geodem.scene_rock import TriaxialSection
-    from .yade_support import E
-    sp = lattice_specimen((3, 3, 6), jitter=0.01, cluster_every=3)
+    from .yade_support import triaxial_lattice
     p3 = 10e6
-    lc = triaxial_compression(
-        sp, loading_section(strain_rate=50.0, max_strain=0.005, stop="max_strain",
-                            settle_steps=1000),
-        TriaxialSection(confinement=p3), SimpleNamespace(youngs_modulus=E, density=2650.0))
+    sp, lc = triaxial_lattice(p3)
     assert len(lc.pressure_plates) == len(lc.plates) == 32
     assert all(p.finite and p.friction == 0 for p in lc.plates)
     params = params_for(sp, lc)

@@ -33,3 +33,18 @@ def params_for(specimen, loadcase, alpha=1.5, variant="product", damping=0.7, mo
     from .engine_cases import params_for as contract_params
     return contract_params(specimen, alpha=alpha, variant=variant, damping=damping, mode=mode,
                            interval=interval)
+
+
+def triaxial_lattice(confinement=10e6, **test):
+    """A 108-particle IL0 lattice in a membrane of 32 pressure plates at ``confinement``
+    [Pa], loaded to 0.5 % strain at 50 1/s after 1000 settle steps (``test`` overrides
+    the ``[test]`` keys): (specimen, load case)."""
+    from geodem.loadcases.triaxial import triaxial_compression
+    from geodem.scene_rock import TriaxialSection
+    sp = lattice_specimen((3, 3, 6), jitter=0.01, cluster_every=3)
+    section = dict(strain_rate=50.0, max_strain=0.005, stop="max_strain", settle_steps=1000)
+    section.update(test)
+    lc = triaxial_compression(sp, loading_section(**section),
+                              TriaxialSection(confinement=confinement),
+                              SimpleNamespace(youngs_modulus=E, density=2650.0))
+    return sp, lc
