@@ -93,7 +93,9 @@ def test_output_paths_are_checked_before_any_work(tmp_path, capsys):
 def test_liggghts_options_need_liggghts(tmp_path, capsys):
     for extra, says in ((["--mpi", "2"], "LIGGGHTS' options"),
                         (["--engine", "liggghts", "--mpi", "0"], "--mpi 0: must be at least 1"),
-                        (["--engine", "liggghts", "--chunk", "0"], "--chunk 0: must be at least 1")):
+                        (["--engine", "liggghts", "--chunk", "0"], "--chunk 0: must be at least 1"),
+                        # mpirun on this machine only: more ranks than cores only take turns
+                        (["--engine", "liggghts", "--mpi", "100000"], "use at most")):
         err = _one_line_error(capsys, main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o",
                                             str(tmp_path / "r"), "--quiet"] + extra))
         assert says in err

@@ -71,11 +71,26 @@ def liggghts_version():
     return rundir.dpkg_version("libliggghts3")
 
 
+def check_ranks(ranks):
+    """GeodemError where ``ranks`` exceeds this machine's cores.
+
+    geodem starts mpirun on this machine alone (no hostfile), where ranks
+    beyond its cores only take turns on them.
+    """
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    if ranks > cores:
+        raise GeodemError(f"--mpi {ranks} (liggghts.ranks): this machine has {cores} cores, and "
+                          "geodem runs mpirun on this machine only; use at most "
+                          f"{cores}, or write the run directory (--write-only) and start "
+                          "driver.py with your own mpirun and hostfile")
+
+
 def command(run_dir, ranks=1):
     """argv of the driver process (``mpirun`` for ``ranks > 1``)."""
     argv = [sys.executable, str(Path(run_dir) / "driver.py")]
     if ranks == 1:
         return argv
+    check_ranks(ranks)
     mpirun = shutil.which("mpirun")
     if mpirun is None:
         raise EngineNotFound("--mpi needs mpirun (Open MPI); install it with "
