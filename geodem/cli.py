@@ -209,7 +209,8 @@ def _log_interrupt(run_dir):
     if log.is_file():
         sep = "" if log.read_bytes().endswith(b"\n") else "\n"
         with open(log, "a") as fh:
-            fh.write(f"{sep}interrupted (Ctrl-C / SIGINT): unfinished, no result.json\n")
+            fh.write(f"{sep}interrupted (Ctrl-C / SIGINT or SIGTERM): unfinished, no "
+                     "result.json\n")
 
 
 def cmd_run(args):
@@ -237,11 +238,11 @@ def cmd_run(args):
     try:
         res, m = run_scene(scene, Path(args.scene).resolve().parent, out, engine,
                            progress=not args.quiet, notify=notify)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         _log_interrupt(out)
         print(f"geodem: interrupted; {out} keeps what was written so far (unfinished: no "
               "result.json)", file=sys.stderr)
-        return 130
+        return _interrupt_code(exc)
     # The specimen's warnings were told before the run; the analysis's come now.
     for w in m["warnings"]:
         if f"warning: {w}" not in told:
@@ -452,8 +453,23 @@ def _listen_to_ctrl_c():
     if threading.current_thread() is not threading.main_thread():
         return              # main() called from a thread: signals are the caller's
     if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _terminated)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, ``timeout``, a batch scheduler): stopped as Ctrl-C is, so that an
+    engine's process is taken down and the run directory keeps what was written."""
+
+
+def _terminated(signum, frame):
+    raise Terminated()
+
+
+def _interrupt_code(exc):
+    """The exit status of an interrupted command: 128 + the signal's number."""
+    return 143 if isinstance(exc, Terminated) else 130
 
 
 def main(argv=None):
@@ -475,9 +491,9 @@ def main(argv=None):
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"geodem: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("geodem: interrupted; files written so far are kept", file=sys.stderr)
-        return 130
+        return _interrupt_code(exc)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,11 @@
 """Bad files and paths give one line and exit 2, never a traceback; killed runs keep their log."""
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -223,3 +225,46 @@ def test_help_of_every_command_prints(capsys):
             main(argv)
         assert exc.value.code == 0, argv
     assert "95 % interval" in " ".join(capsys.readouterr().out.split())
+
+
+def _processes_in(rd):
+    """PIDs of the processes whose command line names ``rd`` (an engine left behind)."""
+    found = []
+    for cmd in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if str(rd).encode() in cmd.read_bytes():
+                found.append(int(cmd.parent.name))
+        except OSError:
+            pass
+    return found
+
+
+@pytest.mark.engine
+@pytest.mark.parametrize("ranks", ["1", "2"])
+def test_sigterm_takes_the_liggghts_driver_down(tmp_path, small_rock_scene, ranks):
+    """``kill`` (SIGTERM) stops a LIGGGHTS run as Ctrl-C does: the driver (and mpirun with
+    its ranks) is stopped, the run exits 143, keeps its history and writes no result."""
+    from geodem.engines import liggghts
+    if not liggghts.available():
+        pytest.skip("LIGGGHTS is not installed (apt-get install -y liggghts)")
+    if ranks == "2" and shutil.which("mpirun") is None:
+        pytest.skip("mpirun (Open MPI) is not installed")
+    rd = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
+                             "-o", str(rd), "--quiet", "--set", "test.strain_rate=1",
+                             "--engine", "liggghts", "--mpi", ranks],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        _wait_for(rd / "history.csv", timeout=300)     # packs, writes, starts mpirun
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == 143 and "interrupted" in err
+    t0 = time.time()
+    while _processes_in(rd) and time.time() - t0 < 15:
+        time.sleep(0.2)
+    assert _processes_in(rd) == []
+    assert (rd / "history.csv").exists() and not (rd / "result.json").exists()

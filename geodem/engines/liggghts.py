@@ -231,7 +231,8 @@ class LiggghtsEngine(Engine):
             try:
                 proc = subprocess.Popen(argv, cwd=run_dir, env=_env(),
                                         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                        stderr=subprocess.STDOUT, text=True, errors="replace")
+                                        stderr=subprocess.STDOUT, text=True, errors="replace",
+                                        preexec_fn=rundir.die_with_parent)
             except OSError as exc:
                 raise EngineNotFound(f"cannot start {argv[0]}: {exc}") from None
             try:

@@ -81,3 +81,19 @@ def render(folder, template, **values):
                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
                              autoescape=False)
     return env.get_template(template).render(**values)
+
+
+def die_with_parent():
+    """``preexec_fn`` of an engine's process: SIGTERM it when geodem dies (Linux).
+
+    geodem stops its engine process on Ctrl-C and SIGTERM; this covers the
+    deaths it cannot handle (SIGKILL, a crash), where the process would run
+    on, re-parented to init, and write into the run directory unattended.
+    """
+    import ctypes
+    import signal
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM))      # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass                                    # not Linux: geodem's handlers only

@@ -138,7 +138,8 @@ class YadeEngine(Engine):
             try:
                 proc = subprocess.run(command(run_dir, setup), cwd=run_dir, env=setup.env(),
                                       stdin=subprocess.DEVNULL, stdout=log,
-                                      stderr=subprocess.STDOUT, timeout=timeout)
+                                      stderr=subprocess.STDOUT, timeout=timeout,
+                                      preexec_fn=rundir.die_with_parent)
             except subprocess.TimeoutExpired:
                 raise RunFailed(f"YADE did not finish within {timeout} s", None, run_dir,
                                 log_tail(run_dir)) from None
