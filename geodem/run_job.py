@@ -148,6 +148,7 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify):
     from .loadcases import (ignored_settings, ignored_stone_settings,
                             ignored_triaxial_settings, loadcase_from_scene)
     eng = get_engine(engine) if isinstance(engine, str) else engine
+    eng.check_scene(scene)          # before a packing that may take minutes
     run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
     loadcase = loadcase_from_scene(scene, specimen)

@@ -97,7 +97,10 @@ def test_liggghts_options_need_liggghts(tmp_path, capsys):
                         (["--engine", "liggghts", "--mpi", "0"], "--mpi 0: must be at least 1"),
                         (["--engine", "liggghts", "--chunk", "0"], "--chunk 0: must be at least 1"),
                         # mpirun on this machine only: more ranks than cores only take turns
-                        (["--engine", "liggghts", "--mpi", "100000"], "use at most")):
+                        (["--engine", "liggghts", "--mpi", "100000"], "use at most"),
+                        # refused before the packing, not after it
+                        (["--engine", "liggghts", "--set", "material.friction=0.3"],
+                         "material.friction > 0 is not reproduced in LIGGGHTS")):
         err = _one_line_error(capsys, main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o",
                                             str(tmp_path / "r"), "--quiet"] + extra))
         assert says in err

@@ -351,3 +351,9 @@ def test_plain_deck_runs_in_liggghts_alone(tmp_path):
     dumps = sorted((rd / "vtk").glob("particles_[0-9]*.vtk"))
     assert len(dumps) == 400 // 50 + 1
     assert not (rd / "result.json").exists()       # a deck, not a geodem run
+    # Without the stop rule, the deck loads to max_strain, not through the whole budget.
+    import math
+    big = dataclasses.replace(lc, stop=dataclasses.replace(lc.stop, max_steps=10 ** 9))
+    dt = params_for(sp, lc).timestep_s
+    assert liggghts_deck.plain_steps(big, dt) == math.ceil(0.005 / (50.0 * dt))
+    assert liggghts_deck.plain_steps(lc, dt) == 400

@@ -34,6 +34,9 @@ class Engine(abc.ABC):
     def profile(self):
         """The :class:`Profile` of the engine here; :class:`EngineNotFound` says why not."""
 
+    def check_scene(self, scene):
+        """Refuse (GeodemError), before anything is built, a scene this engine cannot run."""
+
     @abc.abstractmethod
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):
         """Write a run directory the engine alone can run; return its path."""

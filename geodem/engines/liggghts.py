@@ -32,7 +32,7 @@ from pathlib import Path
 from .. import __version__
 from ..errors import EngineNotFound, GeodemError, ParseError, RunFailed, UnstableRun
 from ..runtime import contract
-from ..runtime.liggghts_rules import unsupported
+from ..runtime.liggghts_rules import unsupported, unsupported_settings
 from ..runtime.loop import EXIT_INPUT, EXIT_UNSTABLE, FINAL_STATE, load_specimen
 from . import base, liggghts_deck, rundir
 from .interface import Engine, Profile
@@ -180,8 +180,16 @@ class LiggghtsEngine(Engine):
         lib = find_library()
         if self.options.ranks > 1:
             command("", self.options.ranks)
+        mpirun = shutil.which("mpirun")
         return Profile(self.name, liggghts_version(), sys.executable,
-                       f"library {lib}; driver under this Python")
+                       f"library {lib}; driver under this Python; --mpi: "
+                       + (f"mpirun {mpirun}" if mpirun else "mpirun not found (apt-get install "
+                                                              "-y openmpi-bin)"))
+
+    def check_scene(self, scene):
+        why = unsupported_settings(scene.material.friction, scene.solver.damping)
+        if why:
+            raise GeodemError(f"--engine liggghts: {why}")
 
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):
         """Write a self-contained LIGGGHTS run directory; return its path.

@@ -182,6 +182,15 @@ def write_stl(path, plate, half):
                           + f"endsolid {plate.name}\n")
 
 
+def plain_steps(lc, dt):
+    """Loading steps of ``plain.in``: to ``stop.max_strain`` at the nominal strain rate,
+    within the step budget (without the driver's stop rule, the budget alone would load
+    a UCS example ~15 times past its 1.2 %)."""
+    to_strain = math.ceil(lc.stop.max_strain / (lc.strain_rate_per_s * dt)) \
+        if lc.strain_rate_per_s > 0 else lc.stop.max_steps
+    return int(min(lc.stop.max_steps, to_strain))
+
+
 def render(template, **values):
     """A template of ``templates/liggghts`` with undefined variables refused."""
     return rundir.render("liggghts", template, geodem_version=__version__, **values)
@@ -236,7 +245,7 @@ def write_deck(run_dir, spec, lc, params, options):
         **common))
     (run_dir / PLAIN_DECK_FILE).write_text(render(
         "plain.in.j2", settle_steps=int(lc.settle_steps), record_interval=int(lc.record_interval),
-        max_steps=int(lc.stop.max_steps), **common))
+        max_steps=plain_steps(lc, params.timestep_s), **common))
     np.savez(run_dir / MODEL_FILE, atom_type=atom_type, kn=kn, class_radius=class_r,
              plate_type=np.array([p["type"] for p in plates], np.int64),
              plate_name=np.array([p.name for p in lc.plates], dtype=str))

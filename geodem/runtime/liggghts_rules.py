@@ -85,14 +85,23 @@ def servo_kp(target, vel_max, mobility):
     return float(mobility) * float(target) / float(vel_max)
 
 
-def unsupported(lc, params):
-    """Why LIGGGHTS cannot run ``lc`` with ``params`` (a message), or None."""
-    if params.material.friction != 0.0:
+def unsupported_settings(friction, damping):
+    """Why LIGGGHTS cannot run a material of ``friction`` under ``damping`` (the damping
+    kind), or None: what a scene says before anything is built."""
+    if friction != 0.0:
         return ("material.friction > 0 is not reproduced in LIGGGHTS (the reference solver's "
                 "friction is viscously regularised); use friction = 0")
-    if params.damping.kind not in ("local", "none"):
-        return (f"solver.damping = {params.damping.kind!r} (damping.kind): LIGGGHTS' harmonic "
+    if damping not in ("local", "none"):
+        return (f"solver.damping = {damping!r} (damping.kind): LIGGGHTS' harmonic "
                 "bonds have no dashpot; only 'local' (Cundall) or 'none' can be reproduced")
+    return None
+
+
+def unsupported(lc, params):
+    """Why LIGGGHTS cannot run ``lc`` with ``params`` (a message), or None."""
+    why = unsupported_settings(params.material.friction, params.damping.kind)
+    if why:
+        return why
     for p in lc.plates:
         if p.seated or p.friction > 0.0:
             return (f"plate {p.name!r}: seated or frictional platens are not built for LIGGGHTS "
