@@ -48,11 +48,11 @@ loaded machine (compare ``full`` with ``full_again`` in part 2).
    layers, ``record_interval`` = the whole run vs the example's 100,
    ``vtk_strains`` empty (and no VTK at all) vs four snapshots, and all of
    them off together. Each configuration is run ``--repeats`` times,
-   interleaved, after a warm-up round.
+   interleaved, after a warm-up round; the median is kept.
 
 Prints one JSON object; ``--plot PNG`` also draws the two tables as bars.
 
-    python benchmarks/profile.py [--steps 1000] [--repeats 4] [--rounds 10]
+    python benchmarks/profile.py [--steps 1000] [--repeats 8] [--rounds 15]
                                  [--large lattice|granite|none] [--no-toggles]
                                  [--plot runs/bench_profile/profile.png] [-o runs/bench_profile]
 """
@@ -175,6 +175,39 @@ def _rep_step(s, walls, law, break_every, reps):
         if walls.kind.shape[0] > 0:
             m += integrate.integrate_walls(walls, law, 0.0)
     return m
+
+
+def advance_with(sim, steps, **attrs):
+    """``sim.advance(steps)`` with some of its attributes changed for the call, then restored.
+
+    The same Simulation (the same arrays at the same addresses) with a
+    feature switched off: an A/B comparison free of what two allocations of
+    the same state can differ by (up to ~25 % here, alignment, caches).
+    """
+    old = {k: getattr(sim, k) for k in attrs}
+    for k, v in attrs.items():
+        setattr(sim, k, v)
+    try:
+        sim.advance(steps)
+    finally:
+        for k, v in old.items():
+            setattr(sim, k, v)
+
+
+def skin_steps(sim):
+    """Steps between two neighbour rebuilds, extrapolated from the drift since the last one.
+
+    ``_advance`` rebuilds when ``2 max|dx| >= skin`` or ``max|dx| + wall
+    travel >= skin``; both grow about linearly in the steps of a steady
+    loading. Assumes the only rebuild so far was the constructor's (step 0).
+    """
+    if sim.n_rebuilds != 1 or sim.step == 0:
+        return math.nan
+    maxd = float(np.sqrt(((sim.pos - sim.pos_ref) ** 2).sum(axis=1)).max())
+    rate_d, rate_w = maxd / sim.step, float(sim.wall_travel[0]) / sim.step
+    if rate_d <= 0.0:
+        return math.inf
+    return min(sim.skin / (2.0 * rate_d), sim.skin / (rate_d + rate_w))
 
 
 def dispatch(sim):
@@ -393,9 +426,14 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
     # timed here should see the rebuilds they would see anyway
     twin = elastic_simulation(specimen, lc, pr)
     r.add("rebuild", twin.rebuild)
+    if not steps:
+        # about 5 TARGET_S a timing: long against a dispatch, short enough
+        # for many rounds
+        steps = max(20, int(5 * TARGET_S / max(measure(lambda: twin.advance(20)) / 20, 1e-7)))
     r.add("advance_one_call", lambda: sim.advance(steps), steps)
-    r.add("advance_chunked", lambda: [sim.advance(chunk) for _ in range(steps // chunk)],
-          chunk * (steps // chunk))
+    r.add("advance_break_check_off", lambda: advance_with(sim, steps, break_check_interval=0),
+          steps)
+    r.add("advance_alpha_0", lambda: advance_with(sim, steps, alpha=0.0), steps)
     r.add_kernel("kernels_in_sequence", _rep_step,
                  (st, walls, law, sim.break_check_interval))
     r.add("advance_dispatch", lambda: [dispatch(sim) for _ in range(100)], 100)
@@ -409,11 +447,7 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
     finally:
         close()
     rebuilds = sim.n_rebuilds - r0
-    # Else an estimate: the fastest particle closes the skin at 2 v dt a
-    # step (an underestimate of the interval while it speeds up).
-    vmax = float(np.sqrt((sim.vel ** 2).sum(axis=1)).max())
-    est = sim.skin / (2.0 * vmax * sim.dt) if vmax > 0 else math.inf
-    per_rebuild = (sim.step - s0) / rebuilds if rebuilds > 0 else est
+    per_rebuild = (sim.step - s0) / rebuilds if rebuilds > 0 else skin_steps(sim)
     part = dict(t)
     part["progressive_bookkeeping"] = t["break_check_progressive"] - t["break_check"]
     part["particle_forces_contact_loop"] = t["particle_forces"] - \
@@ -424,9 +458,13 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
     ns = {k: 1e9 * part[k] / n for k in STEP_PARTS}
     total = sum(ns.values())
     whole = 1e9 * t["advance_one_call"] / n
-    chunked = 1e9 * t["advance_chunked"] / n
+    # in chunks of record_interval, as the shared loop calls it: one
+    # dispatch of _advance more per chunk
+    chunked = whole + 1e9 * t["advance_dispatch"] / chunk / n
     out = {
         "specimen": label, "frame": frame, "n_particles": n, "n_bonds": int(len(sim.bi)),
+        # the timings assume the elastic phase throughout: this stays 0
+        "bonds_broken_during_timing": int(sim.n_log[0]),
         "n_breakable_bonds": int(sim.breakable.sum()), "timestep_s": sim.dt,
         "neighbour_entries_per_particle": len(nl.nbr) / n,
         "neighbour_entries_that_are_intact_bonds": bonded_frac,
@@ -436,9 +474,12 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
         "sum_of_parts_ns": total,
         "whole_step_one_call_ns": whole,
         "whole_step_chunked_ns": chunked,
+        # the same Simulation with the break check off, or alpha = 0
+        "whole_step_break_check_off_ns": 1e9 * t["advance_break_check_off"] / n,
+        "whole_step_alpha_0_ns": 1e9 * t["advance_alpha_0"] / n,
         "unaccounted_one_call_ns": whole - total,
         "unaccounted_chunked_ns": chunked - total,
-        "chunk_steps": chunk,
+        "chunk_steps": chunk, "whole_step_timing_steps": steps,
         # the parts' sum without the amortised ones, run back to back
         "kernels_in_sequence_ns": 1e9 * t["kernels_in_sequence"] / n,
         "advance_call_overhead_us": 1e6 * t["advance_dispatch"],
@@ -511,10 +552,13 @@ def toggle_profile(specimen, steps, repeats, scratch):
     """Part 2: CPU and loop wall time per loading step of whole reference runs.
 
     Each configuration is written and executed by the reference engine
-    ``repeats`` times, interleaved, after one warm-up round; the fastest is
-    kept. ``cpu_us_per_step`` is the CPU time of the whole ``execute`` (set-up,
-    loop, final VTK and state) over the steps, ``loop_wall_us_per_step`` the
-    loop's own wall time (``status.json``), which a loaded machine inflates.
+    ``repeats`` times, interleaved, after one warm-up round.
+    ``cpu_us_per_step`` is the median CPU time of the whole ``execute``
+    (set-up, loop, final VTK and state) over the steps: every run allocates
+    its state afresh, and two allocations of one state differed by up to
+    ~25 % here, so the fastest run is luck. ``loop_wall_us_per_step_fastest``
+    is the loop's own wall time (``status.json``), which a loaded machine
+    inflates.
     """
     lc0, pr0 = loaded(specimen)
     # four snapshots inside the strain the run reaches at the nominal rate
@@ -543,26 +587,35 @@ def toggle_profile(specimen, steps, repeats, scratch):
             r = results[name]
             r["loop_s"] = min(r["loop_s"], status["loop_wall_time_s"])
             r["cpu_s"] = min(r["cpu_s"], cpu)
+            r.setdefault("runs", []).append(cpu)
             snaps, rows = _snapshots(run_dir, lc.sign, lc.analysis.vtk_strains, vtk)
             r.update(timestep_s=pr.timestep_s, n_bonds=int(len(sp.bonds)),
                      n_breakable_bonds=int(sp.bonds.breakable.sum()),
                      plates=len(lc.plates), vtk_snapshots=snaps, history_rows=rows,
                      break_checks=status["break_checks"])
     n = len(specimen.particles)
-    base_cpu = 1e6 * results["full"]["cpu_s"] / steps
-    base_loop = 1e6 * results["full"]["loop_s"] / steps
+
+    def median_us(name):
+        return float(np.median(results[name]["runs"])) * 1e6 / steps
+
+    base_cpu, base_loop = median_us("full"), 1e6 * results["full"]["loop_s"] / steps
     out = {"steps": steps, "repeats": repeats, "n_particles": n, "vtk_strains": vtk_strains,
-           "configs": {}}
+           "statistic": "median of the runs (each a fresh allocation: the fastest run is "
+                        "an outlier of luck, not the cost)", "configs": {}}
     for name, r in results.items():
-        cpu = 1e6 * r["cpu_s"] / steps
+        cpu = median_us(name)
         wall = 1e6 * r["loop_s"] / steps
         out["configs"][name] = {
             "cpu_us_per_step": cpu, "cpu_ns_per_particle_step": 1e3 * cpu / n,
             "diff_from_full_cpu_us_per_step": cpu - base_cpu,
             "diff_from_full_percent": 100.0 * (cpu - base_cpu) / base_cpu,
-            "loop_wall_us_per_step": wall,
-            "diff_from_full_loop_wall_us_per_step": wall - base_loop,
-            **{k: v for k, v in r.items() if k not in ("loop_s", "cpu_s")}}
+            "cpu_us_per_step_fastest": 1e6 * r["cpu_s"] / steps,
+            "cpu_us_per_step_runs": sorted(1e6 * c / steps for c in r["runs"]),
+            "loop_wall_us_per_step_fastest": wall,
+            "diff_from_full_loop_wall_us_per_step_fastest": wall - base_loop,
+            # a longer step covers the same strain in fewer steps
+            "timestep_over_full": r["timestep_s"] / results["full"]["timestep_s"],
+            **{k: v for k, v in r.items() if k not in ("loop_s", "cpu_s", "runs")}}
     return out
 
 
@@ -610,11 +663,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=1000,
                     help="loading steps of each whole run (part 2)")
-    ap.add_argument("--repeats", type=int, default=4,
+    ap.add_argument("--repeats", type=int, default=8,
                     help="runs of each configuration in part 2, the fastest kept")
-    ap.add_argument("--kernel-steps", type=int, default=200,
-                    help="steps of each whole-step timing (part 1)")
-    ap.add_argument("--rounds", type=int, default=10,
+    ap.add_argument("--kernel-steps", type=int, default=0,
+                    help="steps of each whole-step timing (part 1; 0: about 0.1 s of them)")
+    ap.add_argument("--rounds", type=int, default=15,
                     help="rounds of part 1's timings, the fastest kept (one warm-up more)")
     ap.add_argument("--large", choices=("lattice", "granite", "none"), default="lattice",
                     help="the larger specimen of part 1: a ~4800-particle FCC lattice, the "
