@@ -98,3 +98,20 @@ def test_reference_engine_drives_a_pressure_plate_from_the_contract(tmp_path):
     k = 0.5 * np.pi * params.material.youngs_modulus * r
     assert res.history["axial_strain"].iloc[-1] == pytest.approx(2 * p * area / k / (2 * r),
                                                                  rel=0.05)
+
+
+@pytest.mark.parametrize("name", list(ENGINES))
+def test_every_engine_runs_without_a_break_check(tmp_path, name):
+    """break_check.mode = "none": an elastic run, no bond broken, 0 checks in status.json
+    (the reference engine used to divide by its interval, 0, after the loop)."""
+    import dataclasses
+    eng = get_engine(name)
+    ok, why = eng.available()
+    if not ok:
+        pytest.skip(f"{name} is not available here: {why}")
+    sp, lc, params, k, L = pair_case(0.5)
+    params = dataclasses.replace(params, break_check=dataclasses.replace(
+        params.break_check, mode="none", interval=0))
+    res = run_engine(eng, sp, lc, params, tmp_path / name)
+    assert res.finished and res.status.break_checks == 0
+    assert res.metrics["bonds_broken_tension"] == 0

@@ -97,7 +97,8 @@ class ReferenceBackend(loop.Backend):
 
     def break_checks(self):
         every = self.sim.break_check_interval
-        return -(-self.sim.step // every) if len(self.sim.bi) else 0
+        # interval 0: break_check.mode = "none", never checked
+        return -(-self.sim.step // every) if every > 0 and len(self.sim.bi) else 0
 
 
 def make_simulation(specimen, loadcase, params):
