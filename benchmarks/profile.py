@@ -13,9 +13,12 @@ loaded machine (compare ``full`` with ``full_again`` in part 2).
    :func:`geodem.solver.simulation._advance` calls is timed alone, in a
    compiled loop (no Python dispatch counted), on the state of a specimen in
    its elastic phase (frame moving, no bond broken): bond forces
-   (``bond_spring_dashpot``), the break check of Eq. 6-8 (``break_bonds``
-   with ``alpha = 0``; the same with the scene's progressive failure, the
-   difference being the progressive bookkeeping), the particle force gather
+   (``bond_spring_dashpot`` without its check), the break check of Eq. 6-8
+   fused into that pass (with ``alpha = 0``, less the pass alone; the same
+   with the scene's progressive failure, the difference being the
+   progressive bookkeeping; ``break_bonds``' own pass, which runs only in a
+   step where some bond is at its strength, is reported beside), the
+   particle force gather
    (``particle_forces``, split into its bond gather and its loop over the
    neighbour list, whose intact-bond entries it skips), the plates
    (``wall_contacts``, ``integrate_walls``), the integrator, the stability
@@ -97,9 +100,9 @@ TARGET_S = 0.02
 # -- compiled loops: each kernel called ``reps`` times from numba, as _advance calls it ------
 
 @nb.njit
-def _rep_bond_forces(p, b, reps):
+def _rep_bond_forces(p, b, law, check, reps):
     for _ in range(reps):
-        forces.bond_spring_dashpot(p, b)
+        forces.bond_spring_dashpot(p, b, law, check)
 
 
 @nb.njit
@@ -165,8 +168,8 @@ def _rep_step(s, walls, law, break_every, reps):
     m = 0.0
     for k in range(reps):
         if b.i.shape[0] > 0:
-            forces.bond_spring_dashpot(p, b)
-            if break_every > 0 and k % break_every == 0:
+            check = break_every > 0 and k % break_every == 0
+            if forces.bond_spring_dashpot(p, b, law, check) > 0:
                 forces.break_bonds(p.pos, b, s.breaks, law, 0)
         forces.particle_forces(p, b, nl, law, stats)
         if walls.kind.shape[0] > 0:
@@ -400,9 +403,15 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
     n, chunk, every = sim.n, lc.record_interval, max(sim.check_interval, 1)
     empty, unbonded, bonded_frac = _split_neighbours(sim)
     r = Rounds()
-    r.add_kernel("bond_forces", _rep_bond_forces, (p, b))
-    r.add_kernel("break_check", _rep_break, (p.pos, b, st.breaks, law._replace(alpha=0.0)))
-    r.add_kernel("break_check_progressive", _rep_break, (p.pos, b, st.breaks, law))
+    r.add_kernel("bond_forces", _rep_bond_forces, (p, b, law, False))
+    # the break check of Eq. 6-8 is fused into the bond pass; break_bonds' own
+    # pass runs only in a step where a bond is at its strength (timed alone)
+    r.add_kernel("bond_forces_and_break_check", _rep_bond_forces,
+                 (p, b, law._replace(alpha=0.0), True))
+    r.add_kernel("bond_forces_and_break_check_progressive", _rep_bond_forces,
+                 (p, b, law, True))
+    r.add_kernel("break_bonds_pass", _rep_break, (p.pos, b, st.breaks, law._replace(alpha=0.0)))
+    r.add_kernel("break_bonds_pass_progressive", _rep_break, (p.pos, b, st.breaks, law))
     r.add_kernel("particle_forces", _rep_particle_forces, (p, b, nl, law, stats))
     r.add_kernel("particle_forces_bond_gather", _rep_particle_forces,
                  (p, b, empty, law, stats))
@@ -420,7 +429,7 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
     if bare is not None:
         sim_b = elastic_simulation(bare, *loaded(bare, [f"test.frame='{frame}'"]))
         sb = sim_b.state
-        r.add_kernel("break_check_without_clusters", _rep_break,
+        r.add_kernel("break_bonds_pass_without_clusters", _rep_break,
                      (sb.particles.pos, sb.bonds, sb.breaks, law._replace(alpha=0.0)))
     # timed on a twin: a rebuild resets the drift reference, and the steps
     # timed here should see the rebuilds they would see anyway
@@ -449,7 +458,9 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
     rebuilds = sim.n_rebuilds - r0
     per_rebuild = (sim.step - s0) / rebuilds if rebuilds > 0 else skin_steps(sim)
     part = dict(t)
-    part["progressive_bookkeeping"] = t["break_check_progressive"] - t["break_check"]
+    part["break_check"] = t["bond_forces_and_break_check"] - t["bond_forces"]
+    part["progressive_bookkeeping"] = t["bond_forces_and_break_check_progressive"] - \
+        t["bond_forces_and_break_check"]
     part["particle_forces_contact_loop"] = t["particle_forces"] - \
         t["particle_forces_bond_gather"]
     part["neighbour_rebuild_amortised"] = t["rebuild"] / per_rebuild
@@ -491,9 +502,13 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
         "record_us_per_row": 1e6 * t["record_row"],
         "record_amortised_ns": 1e9 * t["record_row"] / chunk / n,
         "vtk_ms_per_snapshot": 1e3 * t["vtk_snapshot"],
+        # break_bonds' own pass, run only in a step where a bond is at its strength
+        "break_bonds_pass_ns": 1e9 * t["break_bonds_pass"] / n,
+        "break_bonds_pass_progressive_ns": 1e9 * t["break_bonds_pass_progressive"] / n,
     }
     if bare is not None:
-        out["break_check_without_clusters_ns"] = 1e9 * t["break_check_without_clusters"] / n
+        out["break_bonds_pass_without_clusters_ns"] = \
+            1e9 * t["break_bonds_pass_without_clusters"] / n
     return out
 
 

@@ -67,18 +67,38 @@ def progressive_factor(n_i, n_j, n_i0, n_j0, alpha, bmax, sum_variant):
     return ratio ** a
 
 
+@nb.njit(inline="always")
+def over_strength(f, q, i, j, b, law):
+    """Whether a bond's elastic force ``f`` (Eq. 1, positive in compression) is at or
+    over its strength (Eq. 6-8) in the mode it acts in."""
+    if not b.breakable[q] or f == 0.0:
+        return False
+    factor = 1.0
+    if law.alpha > 0.0:
+        factor = progressive_factor(b.count[i], b.count[j], b.count0[i], b.count0[j],
+                                    law.alpha, law.b_max, law.sum_variant)
+    if f < 0.0:
+        return -f >= b.f_tension[q] * factor
+    return f >= b.f_compression[q] * factor
+
+
 @nb.njit(parallel=True, cache=True, fastmath=False)
-def bond_spring_dashpot(p, b):
+def bond_spring_dashpot(p, b, law, check):
     """Eq. 1 for bonds: F = k (L - d) + c d(delta)/dt, for every intact bond.
 
     Writes the scalar force (dashpot included), the unit normal and the product
     F d (for the virial) of each bond (``b.force``, ``b.normal``,
-    ``b.force_dist``). Broken bonds get F = 0.
+    ``b.force_dist``). Broken bonds get F = 0. With ``check``, returns the
+    number of bonds whose elastic force is at or over their strength
+    (:func:`over_strength`, the test of :func:`bond_breakage_check`), so that
+    a step whose bonds all hold skips :func:`break_bonds`' second pass over
+    them; 0 without.
     """
     pos, vel = p.pos, p.vel
     bi, bj, rest, kb, cb, intact = b.i, b.j, b.rest, b.k, b.c, b.intact
     f_out, n_out, fd_out = b.force, b.normal, b.force_dist
     m = bi.shape[0]
+    over = 0
     for q in nb.prange(m):
         if not intact[q]:
             f_out[q] = 0.0
@@ -95,6 +115,8 @@ def bond_spring_dashpot(p, b):
         n1 = d1 * inv
         n2 = d2 * inv
         f = bond_elastic_force(kb[q], rest[q], d)
+        if check and over_strength(f, q, i, j, b, law):
+            over += 1
         if cb[q] != 0.0:
             vn = (vel[j, 0] - vel[i, 0]) * n0 + (vel[j, 1] - vel[i, 1]) * n1 \
                 + (vel[j, 2] - vel[i, 2]) * n2
@@ -104,6 +126,7 @@ def bond_spring_dashpot(p, b):
         n_out[q, 0] = n0
         n_out[q, 1] = n1
         n_out[q, 2] = n2
+    return over
 
 
 @nb.njit(parallel=True, cache=True)

@@ -51,8 +51,11 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
             return k, REBUILD, 0.0
         step = ctl.step0 + k
         if has_bonds:
-            forces.bond_spring_dashpot(p, b)
-            if ctl.break_every > 0 and step % ctl.break_every == 0:
+            check = ctl.break_every > 0 and step % ctl.break_every == 0
+            # The check is fused into the force pass: break_bonds (which
+            # decides which of the flagged bonds break, and logs them) runs
+            # only in a step where some bond is at its strength.
+            if forces.bond_spring_dashpot(p, b, law, check) > 0:
                 forces.break_bonds(p.pos, b, s.breaks, law, step)
         forces.particle_forces(p, b, nl, law, stats)
         if has_walls:
