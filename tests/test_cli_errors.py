@@ -143,22 +143,29 @@ def _deaf():
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
 
-def test_ctrl_c_ends_the_log_with_the_interrupt(tmp_path, small_rock_scene):
-    """A Ctrl-C'd run exits with 130, keeps its history and says so at the end of log.txt
-    -- even started with SIGINT ignored and blocked (geodem listens to it itself)."""
-    rd = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
-                             "-o", str(rd), "--quiet", "--set", "test.strain_rate=1"],
+def _signalled_run(scene, rd, sig, extra=(), wait=120, preexec_fn=None):
+    """``geodem run scene -o rd`` (slowly loaded), sent ``sig`` once its history has
+    rows: (exit code, stderr)."""
+    proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(scene), "-o", str(rd),
+                             "--quiet", "--set", "test.strain_rate=1", *extra],
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=_deaf)
+                            text=True, preexec_fn=preexec_fn)
     try:
-        _wait_for(rd / "history.csv")
-        proc.send_signal(signal.SIGINT)
+        _wait_for(rd / "history.csv", timeout=wait)
+        proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
         proc.kill()
         proc.wait()
-    assert proc.returncode == 130 and "interrupted" in err
+    return proc.returncode, err
+
+
+def test_ctrl_c_ends_the_log_with_the_interrupt(tmp_path, small_rock_scene):
+    """A Ctrl-C'd run exits with 130, keeps its history and says so at the end of log.txt
+    -- even started with SIGINT ignored and blocked (geodem listens to it itself)."""
+    rd = tmp_path / "run"
+    code, err = _signalled_run(small_rock_scene, rd, signal.SIGINT, preexec_fn=_deaf)
+    assert code == 130 and "interrupted" in err
     assert (rd / "log.txt").read_text().splitlines()[-1].startswith("interrupted")
     assert (rd / "history.csv").exists() and not (rd / "result.json").exists()
 
@@ -253,19 +260,10 @@ def test_sigterm_takes_the_liggghts_driver_down(tmp_path, small_rock_scene, rank
     if ranks == "2" and shutil.which("mpirun") is None:
         pytest.skip("mpirun (Open MPI) is not installed")
     rd = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
-                             "-o", str(rd), "--quiet", "--set", "test.strain_rate=1",
-                             "--engine", "liggghts", "--mpi", ranks],
-                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
-    try:
-        _wait_for(rd / "history.csv", timeout=300)     # packs, writes, starts mpirun
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-        proc.wait()
-    assert proc.returncode == 143 and "interrupted" in err
+    # packs, writes, starts mpirun: a longer wait for the first rows
+    code, err = _signalled_run(small_rock_scene, rd, signal.SIGTERM,
+                               ["--engine", "liggghts", "--mpi", ranks], wait=300)
+    assert code == 143 and "interrupted" in err
     t0 = time.time()
     while _processes_in(rd) and time.time() - t0 < 15:
         time.sleep(0.2)
