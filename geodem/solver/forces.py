@@ -68,18 +68,27 @@ def progressive_factor(n_i, n_j, n_i0, n_j0, alpha, bmax, sum_variant):
 
 
 @nb.njit(inline="always")
+def break_mode(f, f_tension, f_compression, factor):
+    """Eq. 6: the mode in which a bond of elastic force ``f`` (positive in compression)
+    breaks at the strengths times ``factor`` (Eq. 7/8), or MODE_NONE where it holds."""
+    if f < 0.0 and -f >= f_tension * factor:
+        return MODE_TENSION
+    if f > 0.0 and f >= f_compression * factor:
+        return MODE_COMPRESSION
+    return MODE_NONE
+
+
+@nb.njit(inline="always")
 def over_strength(f, q, i, j, b, law):
-    """Whether a bond's elastic force ``f`` (Eq. 1, positive in compression) is at or
-    over its strength (Eq. 6-8) in the mode it acts in."""
-    if not b.breakable[q] or f == 0.0:
+    """Whether a bond's elastic force ``f`` is at or over its strength (Eq. 6-8):
+    :func:`break_mode` on the bond state, as :func:`bond_breakage_check` judges it."""
+    if not b.breakable[q]:
         return False
     factor = 1.0
     if law.alpha > 0.0:
         factor = progressive_factor(b.count[i], b.count[j], b.count0[i], b.count0[j],
                                     law.alpha, law.b_max, law.sum_variant)
-    if f < 0.0:
-        return -f >= b.f_tension[q] * factor
-    return f >= b.f_compression[q] * factor
+    return break_mode(f, b.f_tension[q], b.f_compression[q], factor) != MODE_NONE
 
 
 @nb.njit(parallel=True, cache=True, fastmath=False)
@@ -157,11 +166,9 @@ def bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable, intact, n_bond
         if alpha > 0.0:
             factor = progressive_factor(n_bonds[i], n_bonds[j], n_bonds0[i], n_bonds0[j], alpha,
                                         bmax, sum_variant)
-        if f < 0.0 and -f >= ft[b] * factor:
-            mode_out[b] = MODE_TENSION
-            count += 1
-        elif f > 0.0 and f >= fc[b] * factor:
-            mode_out[b] = MODE_COMPRESSION
+        mode = break_mode(f, ft[b], fc[b], factor)
+        if mode != MODE_NONE:
+            mode_out[b] = mode
             count += 1
     return count
 
