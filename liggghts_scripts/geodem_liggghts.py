@@ -153,10 +153,7 @@ class LiggghtsBackend(loop.BreakingBackend):
         self.vel_max = servo_speed_limit(params, r)
         self.mobility = {p.name: servo_mobility(p, spec["pos"], r, params.material.youngs_modulus)
                          for p in lc.pressure_plates}
-        glued = np.zeros(self.n, bool)
-        for g in lc.groups:
-            glued[np.asarray(g.particles, np.int64)] = True
-        self.free = np.nonzero(~glued)[0]
+        self.free = loop.free_particles(lc, self.n)
         self._step = 0
         self._pos_step = -1
         self._breaks = []

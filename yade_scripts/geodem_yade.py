@@ -118,10 +118,7 @@ class YadeBackend(loop.BreakingBackend):
         self.rest_on = np.zeros(0, bool)
         self.n_toggles = 0          # kn switches of rest-length contacts (for checks)
         self.groups = {g.name: np.asarray(g.particles, np.int64) for g in lc.groups}
-        glued = np.zeros(self.n, bool)
-        for ids in self.groups.values():
-            glued[ids] = True
-        self.free = np.nonzero(~glued)[0]
+        self.free = loop.free_particles(lc, self.n)
         self._breaks = []           # (bond, step, mode) since the last take_breaks
         self.build()
 

@@ -120,12 +120,20 @@ class Backend(abc.ABC):
         """Breakage checks run so far."""
 
 
+def free_particles(loadcase, n):
+    """Indices of the ``n`` particles outside the load case's glued groups."""
+    glued = np.zeros(n, bool)
+    for g in loadcase.groups:
+        glued[np.asarray(g.particles, np.int64)] = True
+    return np.nonzero(~glued)[0]
+
+
 class BreakingBackend(Backend):
     """The part of a :class:`Backend` that is the same for every engine whose bonds the
     runtime's :class:`~geodem.runtime.breakage.BreakageEngine` breaks (YADE, LIGGGHTS).
 
     The engine sets ``breakage`` (the BreakageEngine), ``mass`` (N,), ``free``
-    (indices of the particles outside the glued groups) and ``_breaks`` (a list
+    (:func:`free_particles`) and ``_breaks`` (a list
     of ``(bond, step, mode)`` it appends to as bonds break).
     """
 
@@ -240,10 +248,7 @@ class Loop:
         self.run_dir, self.engine = run_dir, engine
         self.on_row = on_row
         self.say = say or (lambda msg: None)
-        self.group_mask = np.zeros(len(spec["radius"]), bool)
-        for g in loadcase.groups:
-            self.group_mask[np.asarray(g.particles, np.int64)] = True
-        self.free = np.nonzero(~self.group_mask)[0]
+        self.free = free_particles(loadcase, len(spec["radius"]))
         self.radius = np.asarray(spec["radius"], float)
         self.everyone = np.arange(len(self.radius))
         self.probe = Probe(backend, loadcase, self.free, spec["radius"])
