@@ -287,9 +287,6 @@ def engine_from_args(args):
         if bad:
             raise GeodemError(f"{', '.join(bad)}: must be at least 1")
         eng = eng.configured(**changes)
-        if not args.write_only:     # a run directory for a cluster may ask for more
-            from .engines.liggghts import check_ranks
-            check_ranks(eng.options.ranks)
     return eng
 
 

@@ -128,7 +128,7 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
     from .engines.interface import run_engine
     from .report.tests import write_figures
     eng, specimen, loadcase, params, run_dir, cached, text = _prepare(
-        scene, scene_dir, run_dir, engine, progress, notify)
+        scene, scene_dir, run_dir, engine, progress, notify, running=True)
     res = run_engine(eng, specimen, loadcase, params, run_dir, scene_text=text,
                      progress=progress, before_result=write_figures)
     res.extra["specimen_cached"] = cached
@@ -138,17 +138,18 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
 def write_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True, notify=None):
     """Build the specimen and write the engine's run directory without running it."""
     eng, specimen, loadcase, params, run_dir, _, text = _prepare(
-        scene, scene_dir, run_dir, engine, progress, notify)
+        scene, scene_dir, run_dir, engine, progress, notify, running=False)
     return eng.write(specimen, loadcase, params, run_dir, text)
 
 
-def _prepare(scene, scene_dir, run_dir, engine, progress, notify):
-    """Engine, specimen, load case, params and run directory of a scene (both above)."""
+def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
+    """Engine, specimen, load case, params and run directory of a scene (both above;
+    ``running``: the run directory is run here, not only written)."""
     from .engines import base, get_engine
     from .loadcases import (ignored_settings, ignored_stone_settings,
                             ignored_triaxial_settings, loadcase_from_scene)
     eng = get_engine(engine) if isinstance(engine, str) else engine
-    eng.check_scene(scene)          # before a packing that may take minutes
+    eng.check_scene(scene, running)     # before a packing that may take minutes
     run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
     loadcase = loadcase_from_scene(scene, specimen)

@@ -34,8 +34,9 @@ class Engine(abc.ABC):
     def profile(self):
         """The :class:`Profile` of the engine here; :class:`EngineNotFound` says why not."""
 
-    def check_scene(self, scene):
-        """Refuse (GeodemError), before anything is built, a scene this engine cannot run."""
+    def check_scene(self, scene, running=True):
+        """Refuse (GeodemError), before anything is built, a scene this engine cannot run
+        (``running``: here, not only written for elsewhere)."""
 
     @abc.abstractmethod
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):

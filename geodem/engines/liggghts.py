@@ -186,10 +186,12 @@ class LiggghtsEngine(Engine):
                        + (f"mpirun {mpirun}" if mpirun else "mpirun not found (apt-get install "
                                                               "-y openmpi-bin)"))
 
-    def check_scene(self, scene):
+    def check_scene(self, scene, running=True):
         why = unsupported_settings(scene.material.friction, scene.solver.damping)
         if why:
             raise GeodemError(f"--engine liggghts: {why}")
+        if running:                 # a run directory for a cluster may ask for more
+            check_ranks(self.options.ranks)
 
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):
         """Write a self-contained LIGGGHTS run directory; return its path.
