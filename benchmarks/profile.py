@@ -390,19 +390,11 @@ STEP_PARTS = ("bond_forces", "break_check", "progressive_bookkeeping",
               "drift_check_per_chunk_amortised", "neighbour_rebuild_amortised")
 
 
-def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
-    """Part 1 for one specimen and loading frame: ns per particle-step of every part.
-
-    ``bare``: the same specimen without clusters, for the break check's cost
-    when every bond is breakable.
-    """
-    lc, pr = loaded(specimen, [f"test.frame='{frame}'"])
-    sim = elastic_simulation(specimen, lc, pr)
-    st, law, walls = sim.state, sim.law(), sim.walls.state()
+def _add_step_kernels(r, sim, lc, law, empty, unbonded, bare, frame):
+    """Put each compiled kernel of one step of ``_advance`` into the rounds ``r``."""
+    st, walls = sim.state, sim.walls.state()
     p, b, nl, stats = st.particles, st.bonds, st.neighbours, st.stats
-    n, chunk, every = sim.n, lc.record_interval, max(sim.check_interval, 1)
-    empty, unbonded, bonded_frac = _split_neighbours(sim)
-    r = Rounds()
+    chunk, every = lc.record_interval, max(sim.check_interval, 1)
     r.add_kernel("bond_forces", _rep_bond_forces, (p, b, law, False))
     # the break check of Eq. 6-8 is fused into the bond pass; break_bonds' own
     # pass runs only in a step where a bond is at its strength (timed alone)
@@ -431,32 +423,12 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
         sb = sim_b.state
         r.add_kernel("break_bonds_pass_without_clusters", _rep_break,
                      (sb.particles.pos, sb.bonds, sb.breaks, law._replace(alpha=0.0)))
-    # timed on a twin: a rebuild resets the drift reference, and the steps
-    # timed here should see the rebuilds they would see anyway
-    twin = elastic_simulation(specimen, lc, pr)
-    r.add("rebuild", twin.rebuild)
-    if not steps:
-        # about 5 TARGET_S a timing: long against a dispatch, short enough
-        # for many rounds
-        steps = max(20, int(5 * TARGET_S / max(measure(lambda: twin.advance(20)) / 20, 1e-7)))
-    r.add("advance_one_call", lambda: sim.advance(steps), steps)
-    r.add("advance_break_check_off", lambda: advance_with(sim, steps, break_check_interval=0),
-          steps)
-    r.add("advance_alpha_0", lambda: advance_with(sim, steps, alpha=0.0), steps)
-    r.add_kernel("kernels_in_sequence", _rep_step,
-                 (st, walls, law, sim.break_check_interval))
-    r.add("advance_dispatch", lambda: [dispatch(sim) for _ in range(100)], 100)
-    run, close = recording_loop(specimen, lc, pr, sim, Path(scratch) / f"record_{label}")
-    r.add("record_row", lambda: [run.record(run.probe.strain()) for _ in range(10)], 10)
-    cluster = specimen.particles.cluster
-    r.add("vtk_snapshot", lambda: reference.write_state_vtk(run.run_dir, "probe", sim, cluster))
-    s0, r0 = sim.step, sim.n_rebuilds
-    try:
-        t = r.run(rounds)
-    finally:
-        close()
-    rebuilds = sim.n_rebuilds - r0
-    per_rebuild = (sim.step - s0) / rebuilds if rebuilds > 0 else skin_steps(sim)
+
+
+def _kernel_summary(label, frame, sim, lc, t, steps, per_rebuild, rebuilds_measured,
+                    bonded_frac, has_bare):
+    """Part 1's JSON for one specimen and frame from the rounds' timings ``t`` [s]."""
+    n, chunk, nl = sim.n, lc.record_interval, sim.state.neighbours
     part = dict(t)
     part["break_check"] = t["bond_forces_and_break_check"] - t["bond_forces"]
     part["progressive_bookkeeping"] = t["bond_forces_and_break_check_progressive"] - \
@@ -495,7 +467,7 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
         "kernels_in_sequence_ns": 1e9 * t["kernels_in_sequence"] / n,
         "advance_call_overhead_us": 1e6 * t["advance_dispatch"],
         "rebuild_us": 1e6 * t["rebuild"],
-        "steps_per_rebuild": per_rebuild, "steps_per_rebuild_measured": rebuilds > 0,
+        "steps_per_rebuild": per_rebuild, "steps_per_rebuild_measured": rebuilds_measured,
         "particle_forces_ns": 1e9 * t["particle_forces"] / n,
         "particle_forces_without_bonded_entries_ns":
             1e9 * t["particle_forces_unbonded_list"] / n,
@@ -506,10 +478,52 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
         "break_bonds_pass_ns": 1e9 * t["break_bonds_pass"] / n,
         "break_bonds_pass_progressive_ns": 1e9 * t["break_bonds_pass_progressive"] / n,
     }
-    if bare is not None:
+    if has_bare:
         out["break_bonds_pass_without_clusters_ns"] = \
             1e9 * t["break_bonds_pass_without_clusters"] / n
     return out
+
+
+def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
+    """Part 1 for one specimen and loading frame: ns per particle-step of every part.
+
+    ``bare``: the same specimen without clusters, for the break check's cost
+    when every bond is breakable.
+    """
+    lc, pr = loaded(specimen, [f"test.frame='{frame}'"])
+    sim = elastic_simulation(specimen, lc, pr)
+    st, law, walls = sim.state, sim.law(), sim.walls.state()
+    empty, unbonded, bonded_frac = _split_neighbours(sim)
+    r = Rounds()
+    _add_step_kernels(r, sim, lc, law, empty, unbonded, bare, frame)
+    # timed on a twin: a rebuild resets the drift reference, and the steps
+    # timed here should see the rebuilds they would see anyway
+    twin = elastic_simulation(specimen, lc, pr)
+    r.add("rebuild", twin.rebuild)
+    if not steps:
+        # about 5 TARGET_S a timing: long against a dispatch, short enough
+        # for many rounds
+        steps = max(20, int(5 * TARGET_S / max(measure(lambda: twin.advance(20)) / 20, 1e-7)))
+    r.add("advance_one_call", lambda: sim.advance(steps), steps)
+    r.add("advance_break_check_off", lambda: advance_with(sim, steps, break_check_interval=0),
+          steps)
+    r.add("advance_alpha_0", lambda: advance_with(sim, steps, alpha=0.0), steps)
+    r.add_kernel("kernels_in_sequence", _rep_step,
+                 (st, walls, law, sim.break_check_interval))
+    r.add("advance_dispatch", lambda: [dispatch(sim) for _ in range(100)], 100)
+    run, close = recording_loop(specimen, lc, pr, sim, Path(scratch) / f"record_{label}")
+    r.add("record_row", lambda: [run.record(run.probe.strain()) for _ in range(10)], 10)
+    cluster = specimen.particles.cluster
+    r.add("vtk_snapshot", lambda: reference.write_state_vtk(run.run_dir, "probe", sim, cluster))
+    s0, r0 = sim.step, sim.n_rebuilds
+    try:
+        t = r.run(rounds)
+    finally:
+        close()
+    rebuilds = sim.n_rebuilds - r0
+    per_rebuild = (sim.step - s0) / rebuilds if rebuilds > 0 else skin_steps(sim)
+    return _kernel_summary(label, frame, sim, lc, t, steps, per_rebuild, rebuilds > 0,
+                           bonded_frac, bare is not None)
 
 
 # -- part 2: whole runs with one feature off -------------------------------------------------
