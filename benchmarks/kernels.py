@@ -14,7 +14,7 @@ import time
 import numba
 import numpy as np
 
-from geodem.solver import forces, integrate
+from geodem.solver import gather, integrate
 from geodem.solver.simulation import Simulation
 from geodem.solver.walls import box_walls
 
@@ -45,7 +45,7 @@ def measure(n, steps, threads):
     st, law = sim.state, sim.law()
 
     def contact():
-        forces.particle_forces(st.particles, st.bonds, st.neighbours, law, st.stats)
+        gather.particle_forces(st.particles, st.bonds, st.neighbours, law, st.stats)
 
     def integ():
         # zero forces and a zero step: the same work every call, nothing moves

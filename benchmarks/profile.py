@@ -13,14 +13,14 @@ loaded machine (compare ``full`` with ``full_again`` in part 2).
    :func:`geodem.solver.simulation._advance` calls is timed alone, in a
    compiled loop (no Python dispatch counted), on the state of a specimen in
    its elastic phase (frame moving, no bond broken): bond forces
-   (``bond_spring_dashpot`` without its check), the break check of Eq. 6-8
+   (``gather.bond_forces`` without its check), the break check of Eq. 6-8
    fused into that pass (with ``alpha = 0``, less the pass alone; the same
    with the scene's progressive failure, the difference being the
    progressive bookkeeping; ``break_bonds``' own pass, which runs only in a
    step where some bond is at its strength, is reported beside), the
    particle force gather
    (``particle_forces``, split into its bond gather and its loop over the
-   neighbour list, whose intact-bond entries it skips), the plates
+   neighbour list, which holds the unbonded pairs only), the plates
    (``wall_contacts``, ``integrate_walls``), the integrator, the stability
    scan (every ``check_interval`` steps), the drift check (once per
    chunk) and the neighbour-list rebuild amortised over the steps between
@@ -83,7 +83,7 @@ import numpy as np  # noqa: E402
 
 from geodem.engines import base, reference  # noqa: E402
 from geodem.runtime import contract, loop  # noqa: E402
-from geodem.solver import forces, integrate, simulation, wall_forces  # noqa: E402
+from geodem.solver import forces, gather, integrate, simulation, wall_forces  # noqa: E402
 from geodem.solver.state import Control  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -102,7 +102,7 @@ TARGET_S = 0.02
 @nb.njit
 def _rep_bond_forces(p, b, law, check, reps):
     for _ in range(reps):
-        forces.bond_spring_dashpot(p, b, law, check)
+        gather.bond_forces(p, b, law, check)
 
 
 @nb.njit
@@ -114,7 +114,7 @@ def _rep_break(pos, b, log, law, reps):
 @nb.njit
 def _rep_particle_forces(p, b, nl, law, stats, reps):
     for _ in range(reps):
-        forces.particle_forces(p, b, nl, law, stats)
+        gather.particle_forces(p, b, nl, law, stats)
 
 
 @nb.njit
@@ -167,11 +167,10 @@ def _rep_step(s, walls, law, break_every, reps):
     p, b, nl, stats = s.particles, s.bonds, s.neighbours, s.stats
     m = 0.0
     for k in range(reps):
-        if b.i.shape[0] > 0:
-            check = break_every > 0 and k % break_every == 0
-            if forces.bond_spring_dashpot(p, b, law, check) > 0:
-                forces.break_bonds(p.pos, b, s.breaks, law, 0)
-        forces.particle_forces(p, b, nl, law, stats)
+        check = break_every > 0 and k % break_every == 0
+        if b.i.shape[0] > 0 and gather.bond_forces(p, b, law, check) > 0:
+            forces.break_bonds(p.pos, b, s.breaks, law, 0)
+        gather.particle_forces(p, b, nl, law, stats)
         if walls.kind.shape[0] > 0:
             wall_forces.wall_contacts(p, walls, nl, law, stats)
         m += integrate.leapfrog(p, nl, law, 0.0)
@@ -342,24 +341,13 @@ def elastic_simulation(specimen, lc, params, steps=300):
 
 # -- part 1: kernels ---------------------------------------------------------------------------
 
-def _split_neighbours(sim):
-    """Neighbour lists without any entry, and without the intact bonds' entries.
+def _empty_neighbours(sim):
+    """The neighbour list without any entry: ``particle_forces`` is left its bond gather.
 
-    The first leaves ``particle_forces`` only its bond gather; the second is
-    the list a search that skipped bonded pairs would give (the difference
-    is what the force loop spends skipping them).
+    (The list holds no bonded pair: those are reached through the bonds.)
     """
     nl = sim.state.neighbours
-    n = sim.n
-    empty = nl._replace(start=np.zeros(n + 1, np.int64), nbr=np.zeros(0, np.int32),
-                        bond=np.zeros(0, np.int32))
-    keep = ~((nl.bond >= 0) & sim.intact[np.maximum(nl.bond, 0)])
-    owner = np.repeat(np.arange(n), np.diff(nl.start))
-    start = np.zeros(n + 1, np.int64)
-    np.cumsum(np.bincount(owner[keep], minlength=n), out=start[1:])
-    unbonded = nl._replace(start=start, nbr=np.ascontiguousarray(nl.nbr[keep]),
-                           bond=np.ascontiguousarray(nl.bond[keep]))
-    return empty, unbonded, float(1.0 - keep.mean()) if len(keep) else 0.0
+    return nl._replace(start=np.zeros(sim.n + 1, np.int64), nbr=np.zeros(0, np.int32))
 
 
 def recording_loop(specimen, lc, params, sim, run_dir):
@@ -390,7 +378,7 @@ STEP_PARTS = ("bond_forces", "break_check", "progressive_bookkeeping",
               "drift_check_per_chunk_amortised", "neighbour_rebuild_amortised")
 
 
-def _add_step_kernels(r, sim, lc, law, empty, unbonded, bare, frame):
+def _add_step_kernels(r, sim, lc, law, empty, bare, frame):
     """Put each compiled kernel of one step of ``_advance`` into the rounds ``r``."""
     st, walls = sim.state, sim.walls.state()
     p, b, nl, stats = st.particles, st.bonds, st.neighbours, st.stats
@@ -407,8 +395,6 @@ def _add_step_kernels(r, sim, lc, law, empty, unbonded, bare, frame):
     r.add_kernel("particle_forces", _rep_particle_forces, (p, b, nl, law, stats))
     r.add_kernel("particle_forces_bond_gather", _rep_particle_forces,
                  (p, b, empty, law, stats))
-    r.add_kernel("particle_forces_unbonded_list", _rep_particle_forces,
-                 (p, b, unbonded, law, stats))
     if len(sim.walls):
         r.add_kernel("walls", _rep_wall_contacts, (p, walls, nl, law, stats))
         # dt = 0: the same work, nothing moves
@@ -426,7 +412,7 @@ def _add_step_kernels(r, sim, lc, law, empty, unbonded, bare, frame):
 
 
 def _kernel_summary(label, frame, sim, lc, t, steps, per_rebuild, rebuilds_measured,
-                    bonded_frac, has_bare):
+                    has_bare):
     """Part 1's JSON for one specimen and frame from the rounds' timings ``t`` [s]."""
     n, chunk, nl = sim.n, lc.record_interval, sim.state.neighbours
     part = dict(t)
@@ -450,7 +436,6 @@ def _kernel_summary(label, frame, sim, lc, t, steps, per_rebuild, rebuilds_measu
         "bonds_broken_during_timing": int(sim.n_log[0]),
         "n_breakable_bonds": int(sim.breakable.sum()), "timestep_s": sim.dt,
         "neighbour_entries_per_particle": len(nl.nbr) / n,
-        "neighbour_entries_that_are_intact_bonds": bonded_frac,
         "unbonded_contacts_per_particle": float(sim.contacts.mean()),
         "wall_pairs_per_particle": len(nl.wall_i) / n,
         "ns_per_particle_step": ns,
@@ -469,8 +454,6 @@ def _kernel_summary(label, frame, sim, lc, t, steps, per_rebuild, rebuilds_measu
         "rebuild_us": 1e6 * t["rebuild"],
         "steps_per_rebuild": per_rebuild, "steps_per_rebuild_measured": rebuilds_measured,
         "particle_forces_ns": 1e9 * t["particle_forces"] / n,
-        "particle_forces_without_bonded_entries_ns":
-            1e9 * t["particle_forces_unbonded_list"] / n,
         "record_us_per_row": 1e6 * t["record_row"],
         "record_amortised_ns": 1e9 * t["record_row"] / chunk / n,
         "vtk_ms_per_snapshot": 1e3 * t["vtk_snapshot"],
@@ -493,9 +476,8 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
     lc, pr = loaded(specimen, [f"test.frame='{frame}'"])
     sim = elastic_simulation(specimen, lc, pr)
     st, law, walls = sim.state, sim.law(), sim.walls.state()
-    empty, unbonded, bonded_frac = _split_neighbours(sim)
     r = Rounds()
-    _add_step_kernels(r, sim, lc, law, empty, unbonded, bare, frame)
+    _add_step_kernels(r, sim, lc, law, _empty_neighbours(sim), bare, frame)
     # timed on a twin: a rebuild resets the drift reference, and the steps
     # timed here should see the rebuilds they would see anyway
     twin = elastic_simulation(specimen, lc, pr)
@@ -523,7 +505,7 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
     rebuilds = sim.n_rebuilds - r0
     per_rebuild = (sim.step - s0) / rebuilds if rebuilds > 0 else skin_steps(sim)
     return _kernel_summary(label, frame, sim, lc, t, steps, per_rebuild, rebuilds > 0,
-                           bonded_frac, bare is not None)
+                           bare is not None)
 
 
 # -- part 2: whole runs with one feature off -------------------------------------------------

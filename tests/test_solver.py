@@ -14,25 +14,34 @@ RHO = 2650.0
 R = 1e-3
 
 
-def test_neighbour_list_matches_brute_force():
+def test_neighbour_list_matches_brute_force_and_leaves_out_the_bonded_pairs():
     rng = np.random.default_rng(0)
     n = 400
     pos = rng.random((n, 3)) * 0.02
     rad = 0.5e-3 + 0.5e-3 * rng.random(n)
     skin = 2e-4
-    s, p, b = bond_csr(n, np.array([0, 5], np.int32), np.array([1, 7], np.int32))
-    start, nbr, bond = build_neighbors(pos, rad, skin, s, p, b)
+    bi, bj = np.array([0, 5], np.int32), np.array([1, 7], np.int32)
+    # the bonded pairs are close, so that the list would hold them
+    pos[1], pos[7] = pos[0] + 1e-4, pos[5] + 1e-4
+    s, p, _, _ = bond_csr(n, bi, bj)
+    start, nbr = build_neighbors(pos, rad, skin, s, p)
     d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
     want = (d < rad[:, None] + rad[None] + skin) & ~np.eye(n, dtype=bool)
+    want[bi, bj] = want[bj, bi] = False
     got = np.zeros((n, n), bool)
     for i in range(n):
         got[i, nbr[start[i]:start[i + 1]]] = True
     assert np.array_equal(got, want)
-    for i in range(n):
-        for q in range(start[i], start[i + 1]):
-            pair = {i, int(nbr[q])}
-            expect = 0 if pair == {0, 1} else 1 if pair == {5, 7} else -1
-            assert bond[q] == expect
+
+
+def test_bond_csr_lists_each_particles_bonds_with_the_sign_of_its_end():
+    bi, bj = np.array([3, 0, 1, 0], np.int32), np.array([0, 2, 0, 1], np.int32)
+    start, partner, bond, sign = bond_csr(4, bi, bj)
+    assert start.tolist() == [0, 4, 6, 7, 8]
+    # first the bonds it is the i of, then those it is the j of, each in bond order
+    assert bond[start[0]:start[1]].tolist() == [1, 3, 0, 2]
+    assert partner[start[0]:start[1]].tolist() == [2, 1, 3, 1]
+    assert sign[start[0]:start[1]].tolist() == [-1.0, -1.0, 1.0, 1.0]
 
 
 def _pair(gap_fraction=-0.01, **kw):

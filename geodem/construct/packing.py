@@ -23,7 +23,7 @@ from ..errors import GeodemError, SceneError
 from ..geometry import domain_geometry, lattice_sites
 from ..model import Particles, Specimen
 from ..params import section_to_dict
-from ..solver.measure import contact_pairs
+from ..solver.measure import unbonded_pairs
 from ..solver.integrate import grow, unbalanced_force_ratio
 from ..solver.simulation import Simulation
 from .domain import domain_walls
@@ -88,7 +88,7 @@ def initial_state(scene, rng):
 
 
 def _statistics(sim, geometry):
-    pi, pj = contact_pairs(sim.pos, sim.radius, sim.nstart, sim.nbr, sim.nbond, sim.intact)
+    pi, pj = unbonded_pairs(sim.pos, sim.radius, sim.nstart, sim.nbr, sim.bi, sim.bj, sim.intact)
     return packing_statistics(sim.pos, sim.radius, geometry, sim.E, pairs=(pi, pj),
                               wall_counts=sim.wall_contacts.astype(np.int64))
 

@@ -79,63 +79,22 @@ def break_mode(f, f_tension, f_compression, factor):
 
 
 @nb.njit(inline="always")
-def over_strength(f, q, i, j, b, law):
-    """Whether a bond's elastic force ``f`` is at or over its strength (Eq. 6-8):
-    :func:`break_mode` on the bond state, as :func:`bond_breakage_check` judges it."""
-    if not b.breakable[q]:
+def over_strength(f, q, i, j, breakable, f_tension, f_compression, count, count0, alpha, bmax,
+                  sum_variant):
+    """Whether the elastic force ``f`` of bond ``q`` (of particles ``i, j``) is at or over
+    its strength (Eq. 6-8): :func:`break_mode` as :func:`bond_breakage_check` judges it.
+
+    Over arrays, not the grouped state: an inline helper that reads a named
+    tuple's arrays inside a kernel's loop slowed the loop several times over
+    (benchmarks/profile.py), where a kernel reads them once.
+    """
+    if not breakable[q]:
         return False
     factor = 1.0
-    if law.alpha > 0.0:
-        factor = progressive_factor(b.count[i], b.count[j], b.count0[i], b.count0[j],
-                                    law.alpha, law.b_max, law.sum_variant)
-    return break_mode(f, b.f_tension[q], b.f_compression[q], factor) != MODE_NONE
-
-
-@nb.njit(parallel=True, cache=True, fastmath=False)
-def bond_spring_dashpot(p, b, law, check):
-    """Eq. 1 for bonds: F = k (L - d) + c d(delta)/dt, for every intact bond.
-
-    Writes the scalar force (dashpot included), the unit normal and the product
-    F d (for the virial) of each bond (``b.force``, ``b.normal``,
-    ``b.force_dist``). Broken bonds get F = 0. With ``check``, returns the
-    number of bonds whose elastic force is at or over their strength
-    (:func:`over_strength`, the test of :func:`bond_breakage_check`), so that
-    a step whose bonds all hold skips :func:`break_bonds`' second pass over
-    them; 0 without.
-    """
-    pos, vel = p.pos, p.vel
-    bi, bj, rest, kb, cb, intact = b.i, b.j, b.rest, b.k, b.c, b.intact
-    f_out, n_out, fd_out = b.force, b.normal, b.force_dist
-    m = bi.shape[0]
-    over = 0
-    for q in nb.prange(m):
-        if not intact[q]:
-            f_out[q] = 0.0
-            fd_out[q] = 0.0
-            continue
-        i = bi[q]
-        j = bj[q]
-        d0 = pos[j, 0] - pos[i, 0]
-        d1 = pos[j, 1] - pos[i, 1]
-        d2 = pos[j, 2] - pos[i, 2]
-        d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        inv = 1.0 / d
-        n0 = d0 * inv
-        n1 = d1 * inv
-        n2 = d2 * inv
-        f = bond_elastic_force(kb[q], rest[q], d)
-        if check and over_strength(f, q, i, j, b, law):
-            over += 1
-        if cb[q] != 0.0:
-            vn = (vel[j, 0] - vel[i, 0]) * n0 + (vel[j, 1] - vel[i, 1]) * n1 \
-                + (vel[j, 2] - vel[i, 2]) * n2
-            f -= cb[q] * vn
-        f_out[q] = f
-        fd_out[q] = f * d
-        n_out[q, 0] = n0
-        n_out[q, 1] = n1
-        n_out[q, 2] = n2
-    return over
+    if alpha > 0.0:
+        factor = progressive_factor(count[i], count[j], count0[i], count0[j], alpha, bmax,
+                                    sum_variant)
+    return break_mode(f, f_tension[q], f_compression[q], factor) != MODE_NONE
 
 
 @nb.njit(parallel=True, cache=True)
@@ -236,7 +195,7 @@ def _break_flagged(b, log, step):
         if b.mode[q] != MODE_NONE:
             b.intact[q] = False
             b.force[q] = 0.0
-            b.force_dist[q] = 0.0
+            b.push[q, :] = 0.0
             b.count[b.i[q]] -= 1
             b.count[b.j[q]] -= 1
             k = log.count[0]
@@ -274,26 +233,6 @@ def break_bonds(pos, b, log, law, step):
 
 
 @nb.njit(inline="always")
-def bond_push(i, pb_start, pb_bond, intact, bi, bond_f, bond_n, bond_fd):
-    """Sum of the intact bonds' forces on particle ``i`` and half their ``F d``."""
-    fx = 0.0
-    fy = 0.0
-    fz = 0.0
-    vir = 0.0
-    for q in range(pb_start[i], pb_start[i + 1]):
-        bid = pb_bond[q]
-        if not intact[bid]:
-            continue
-        f = bond_f[bid]
-        vir += 0.5 * bond_fd[bid]
-        s = -f if bi[bid] == i else f
-        fx += s * bond_n[bid, 0]
-        fy += s * bond_n[bid, 1]
-        fz += s * bond_n[bid, 2]
-    return fx, fy, fz, vir
-
-
-@nb.njit(inline="always")
 def sliding_friction(f_max, c, ri, rj, omega, i, j, vr0, vr1, vr2, n0, n1, n2):
     """History-free Coulomb friction, viscously regularised (Haff & Werner 1986).
 
@@ -312,99 +251,3 @@ def sliding_friction(f_max, c, ri, rj, omega, i, j, vr0, vr1, vr2, n0, n1, n2):
     return regularised_coulomb(f_max, c, vc0, vc1, vc2, n0, n1, n2)
 
 
-@nb.njit(parallel=True, cache=True)
-def particle_forces(p, b, nl, law, stats):
-    """Sum bond and unbonded-contact forces on every particle (gather, no races).
-
-    Unbonded contacts (pairs without an intact bond) follow Eq. 1-2: repulsive
-    linear spring :func:`contact_stiffness` with an optional dashpot of
-    critical damping ratio ``law.zeta`` (:func:`repulsive_force`); friction
-    ``law.friction > 0`` adds a history-free viscously regularised Coulomb
-    force (Haff & Werner 1986) and its torque. Bond forces are those
-    :func:`bond_spring_dashpot` wrote.
-
-    Writes ``p.force`` (and ``p.torque`` with friction) and, per particle
-    (``stats``): the number of particle contacts (bonds are not contacts), the
-    largest overlap / smaller radius, and half the virial trace ``sum F d`` of
-    its contacts and bonds (for the mean pressure).
-    """
-    pos, vel, omega, radius, mass, force, torque = (p.pos, p.vel, p.omega, p.radius, p.mass,
-                                                    p.force, p.torque)
-    E, mu, zeta = law.youngs_modulus, law.friction, law.zeta
-    nstart, nbr, nbond = nl.start, nl.nbr, nl.bond
-    intact, pb_start, pb_bond, bi, rest = b.intact, b.p_start, b.p_bond, b.i, b.rest
-    rest_contact = law.rest_contact
-    bond_f, bond_n, bond_fd = b.force, b.normal, b.force_dist
-    contacts, max_overlap_ratio, virial = stats.contacts, stats.max_overlap, stats.virial
-    n = pos.shape[0]
-    use_friction = mu > 0.0
-    rotation = law.rotation
-    for i in nb.prange(n):
-        fx, fy, fz, vir = bond_push(i, pb_start, pb_bond, intact, bi, bond_f, bond_n, bond_fd)
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
-        nc = 0
-        mo = 0.0
-        for q in range(nstart[i], nstart[i + 1]):
-            bid = nbond[q]
-            if bid >= 0 and intact[bid]:
-                continue
-            j = nbr[q]
-            d0 = pos[j, 0] - pos[i, 0]
-            d1 = pos[j, 1] - pos[i, 1]
-            d2 = pos[j, 2] - pos[i, 2]
-            rs = radius[i] + radius[j]
-            # A broken bond's pair pushes from min(L, r_i + r_j) with
-            # rest_contact: an IL0 pair stays relaxed where its bond left it.
-            ref = rest[bid] if rest_contact and bid >= 0 and rest[bid] < rs else rs
-            dd = d0 * d0 + d1 * d1 + d2 * d2
-            if dd >= ref * ref:
-                continue
-            d = math.sqrt(dd)
-            inv = 1.0 / d
-            n0 = d0 * inv
-            n1 = d1 * inv
-            n2 = d2 * inv
-            delta = ref - d
-            # 0.5 * rs is exact: r_ij costs no rounding.
-            k = contact_stiffness(E, 0.5 * rs)
-            vr0 = vel[j, 0] - vel[i, 0]
-            vr1 = vel[j, 1] - vel[i, 1]
-            vr2 = vel[j, 2] - vel[i, 2]
-            vn = vr0 * n0 + vr1 * n1 + vr2 * n2
-            meff = 0.0
-            if zeta > 0.0 or use_friction:
-                meff = mass[i] * mass[j] / (mass[i] + mass[j])
-            f = repulsive_force(k, delta, zeta, meff, vn)
-            fx -= f * n0
-            fy -= f * n1
-            fz -= f * n2
-            vir += 0.5 * f * d
-            nc += 1
-            ratio = delta / min(radius[i], radius[j])
-            if ratio > mo:
-                mo = ratio
-            if use_friction and f > 0.0:
-                ri = radius[i]
-                g0, g1, g2, vt = sliding_friction(mu * f, 2.0 * math.sqrt(k * meff), ri,
-                                                  radius[j], omega, i, j, vr0, vr1, vr2, n0,
-                                                  n1, n2)
-                if vt > 0.0:
-                    fx += g0
-                    fy += g1
-                    fz += g2
-                    # torque = (r_i n) x F_t
-                    tx += ri * (n1 * g2 - n2 * g1)
-                    ty += ri * (n2 * g0 - n0 * g2)
-                    tz += ri * (n0 * g1 - n1 * g0)
-        force[i, 0] = fx
-        force[i, 1] = fy
-        force[i, 2] = fz
-        if rotation:
-            torque[i, 0] = tx
-            torque[i, 1] = ty
-            torque[i, 2] = tz
-        contacts[i] = nc
-        max_overlap_ratio[i] = mo
-        virial[i] = vir

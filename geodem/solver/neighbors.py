@@ -2,8 +2,10 @@
 
 The list is a full one (every pair appears for both particles) in CSR form, so
 force kernels can gather per particle in parallel without write conflicts.
-Each entry also carries the bond id of the pair (-1 if unbonded), so a kernel
-can skip intact bonds without a search.
+It holds the unbonded pairs only: a bonded pair, intact or broken, is
+reached through its particles' bonds (:func:`bond_csr`), so the force pass
+does not walk the bonded pairs a second time only to skip them (about 3/4
+of all close pairs in a bonded specimen).
 """
 import numba as nb
 import numpy as np
@@ -63,16 +65,16 @@ def _bin(pos, lo, dims, cs):
 
 
 @nb.njit(cache=True)
-def _bond_of(i, j, pb_start, pb_partner, pb_bond):
+def _bonded(i, j, pb_start, pb_partner):
     for q in range(pb_start[i], pb_start[i + 1]):
         if pb_partner[q] == j:
-            return pb_bond[q]
-    return -1
+            return True
+    return False
 
 
 @nb.njit(cache=True)
-def _visit(i, pos, radius, skin, cell_of, cstart, order, dims, pb_start, pb_partner, pb_bond,
-           write, k0, nbr, bond):
+def _visit(i, pos, radius, skin, cell_of, cstart, order, dims, pb_start, pb_partner, write,
+           k0, nbr):
     c = cell_of[i]
     cz = c % dims[2]
     cy = (c // dims[2]) % dims[1]
@@ -99,23 +101,25 @@ def _visit(i, pos, radius, skin, cell_of, cstart, order, dims, pb_start, pb_part
                     d1 = pos[j, 1] - pos[i, 1]
                     d2 = pos[j, 2] - pos[i, 2]
                     cut = radius[i] + radius[j] + skin
-                    if d0 * d0 + d1 * d1 + d2 * d2 < cut * cut:
+                    if d0 * d0 + d1 * d1 + d2 * d2 < cut * cut \
+                            and not _bonded(i, j, pb_start, pb_partner):
                         if write:
                             nbr[k] = j
-                            bond[k] = _bond_of(i, j, pb_start, pb_partner, pb_bond)
                         k += 1
     return k - k0
 
 
 @nb.njit(parallel=True, cache=True)
-def build_neighbors(pos, radius, skin, pb_start, pb_partner, pb_bond):
-    """Full neighbour list of all pairs closer than r_i + r_j + skin.
+def build_neighbors(pos, radius, skin, pb_start, pb_partner):
+    """Full neighbour list of the unbonded pairs closer than r_i + r_j + skin.
+
+    ``pb_start, pb_partner`` are the bonds' per-particle CSR
+    (:func:`bond_csr`); the pairs they list are left out.
 
     Returns
     -------
     start : (N+1,) int64, CSR offsets
     nbr : (K,) int32, neighbour index
-    bond : (K,) int32, bond id of the pair or -1
     """
     n = pos.shape[0]
     rmax = 0.0
@@ -127,24 +131,29 @@ def build_neighbors(pos, radius, skin, pb_start, pb_partner, pb_bond):
     dummy_i = np.empty(0, np.int32)
     for i in nb.prange(n):
         counts[i + 1] = _visit(i, pos, radius, skin, cell_of, cstart, order, dims,
-                               pb_start, pb_partner, pb_bond, False, 0, dummy_i, dummy_i)
+                               pb_start, pb_partner, False, 0, dummy_i)
     for i in range(n):
         counts[i + 1] += counts[i]
     nbr = np.empty(counts[n], np.int32)
-    bond = np.empty(counts[n], np.int32)
     for i in nb.prange(n):
-        _visit(i, pos, radius, skin, cell_of, cstart, order, dims,
-               pb_start, pb_partner, pb_bond, True, counts[i], nbr, bond)
-    return counts, nbr, bond
+        _visit(i, pos, radius, skin, cell_of, cstart, order, dims, pb_start, pb_partner, True,
+               counts[i], nbr)
+    return counts, nbr
 
 
 def bond_csr(n, bi, bj):
-    """Per-particle CSR of bonds: start, partner, bond id (numpy, once per specimen)."""
+    """Per-particle CSR of bonds (numpy, once per specimen).
+
+    Returns start (N + 1), partner, bond id and sign (+1.0 where the particle
+    is the bond's ``j``, -1.0 where it is its ``i``: the sign of the bond's
+    force vector on it, see :func:`geodem.solver.gather.bond_forces`).
+    """
     m = len(bi)
     owner = np.concatenate([bi, bj]).astype(np.int64)
     partner = np.concatenate([bj, bi]).astype(np.int32)
     bond = np.concatenate([np.arange(m), np.arange(m)]).astype(np.int32)
+    sign = np.concatenate([-np.ones(m), np.ones(m)])
     order = np.argsort(owner, kind="stable")
     start = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(owner, minlength=n), out=start[1:])
-    return start, partner[order], bond[order]
+    return start, partner[order], bond[order], sign[order]

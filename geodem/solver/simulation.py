@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import UnstableRun
 from ..runtime import laws
 from ..runtime.breakage import initial_bond_counts
-from . import fire, forces, integrate, wall_forces
+from . import fire, forces, gather, integrate, wall_forces
 from .measure import contact_statistics
 from .neighbors import bond_csr, build_neighbors
 from .state import BondState, BreakLog, Control, Law, Neighbours, ParticleState, State, Stats
@@ -50,14 +50,14 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
         if 2.0 * (maxd + maxdr) >= nl.skin or maxd + maxdr + nl.wall_travel[0] >= nl.skin:
             return k, REBUILD, 0.0
         step = ctl.step0 + k
-        if has_bonds:
-            check = ctl.break_every > 0 and step % ctl.break_every == 0
-            # The check is fused into the force pass: break_bonds (which
-            # decides which of the flagged bonds break, and logs them) runs
-            # only in a step where some bond is at its strength.
-            if forces.bond_spring_dashpot(p, b, law, check) > 0:
-                forces.break_bonds(p.pos, b, s.breaks, law, step)
-        forces.particle_forces(p, b, nl, law, stats)
+        check = ctl.break_every > 0 and step % ctl.break_every == 0
+        # The check is fused into the bond pass: break_bonds (which decides
+        # which of the flagged bonds break, and logs them) runs only in a step
+        # where some bond is at its strength; the bonds it breaks add nothing
+        # to the gather that follows, their pairs being contacts from then.
+        if has_bonds and gather.bond_forces(p, b, law, check) > 0:
+            forces.break_bonds(p.pos, b, s.breaks, law, step)
+        gather.particle_forces(p, b, nl, law, stats)
         if has_walls:
             wall_forces.wall_contacts(p, walls, nl, law, stats)
         if ctl.growth_rate > 0.0:
@@ -161,8 +161,6 @@ class Simulation:
     breakable = _view("bonds", "breakable")
     intact = _view("bonds", "intact")
     bond_f = _view("bonds", "force")
-    bond_n = _view("bonds", "normal")
-    bond_fd = _view("bonds", "force_dist")
     mode = _view("bonds", "mode")
     n_bonds = _view("bonds", "count")
     n_bonds0 = _view("bonds", "count0")
@@ -175,7 +173,6 @@ class Simulation:
     n_log = _view("breaks", "count")
     nstart = _view("neighbours", "start")
     nbr = _view("neighbours", "nbr")
-    nbond = _view("neighbours", "bond")
     pw_i = _view("neighbours", "wall_i")
     pw_w = _view("neighbours", "wall_w")
     skin = _view("neighbours", "skin")
@@ -261,11 +258,11 @@ class Simulation:
         if variant not in ("product", "sum"):
             raise ValueError(f"progressive variant must be 'product' or 'sum', not {variant!r}")
         self.sum_variant = variant == "sum"
-        p_start, p_partner, p_bond = bond_csr(self.n, bi, bj)
+        p_start, p_partner, p_bond, p_sign = bond_csr(self.n, bi, bj)
         bond_state = BondState(bi, bj, b.rest_length.copy(), kb, cb, b.f_tension.copy(),
                                b.f_compression.copy(), b.breakable.copy(), np.ones(m, bool),
-                               np.zeros(m), np.zeros((m, 3)), np.zeros(m), np.zeros(m, np.int8),
-                               count0.copy(), count0, p_start, p_partner, p_bond)
+                               np.zeros(m), np.zeros((m, 4)), np.zeros(m, np.int8),
+                               count0.copy(), count0, p_start, p_partner, p_bond, p_sign)
         breaks = BreakLog(np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, np.int8),
                           np.zeros(1, np.int64))
         return bond_state, breaks
@@ -294,13 +291,12 @@ class Simulation:
         """Rebuild the neighbour and wall-contact lists."""
         pos, radius = self.pos, self.radius
         skin = self.skin_fraction * float(radius.mean())
-        start, nbr, bond = build_neighbors(pos, radius, skin, self.pb_start, self.pb_partner,
-                                           self.pb_bond)
+        start, nbr = build_neighbors(pos, radius, skin, self.pb_start, self.pb_partner)
         if len(self.walls):
             wall_i, wall_w = wall_forces.wall_pairs(pos, radius, skin, self.walls)
         else:
             wall_i = wall_w = np.zeros(0, np.int64)
-        nl = Neighbours(start, nbr, bond, wall_i, wall_w, skin, pos.copy(), radius.copy(),
+        nl = Neighbours(start, nbr, wall_i, wall_w, skin, pos.copy(), radius.copy(),
                         np.zeros(1))
         self.state = self.state._replace(neighbours=nl)
         self.wall_contacts[:] = 0
@@ -387,7 +383,7 @@ class Simulation:
     def contact_stats(self):
         """Dict of unbonded contact statistics (overlaps, mean force)."""
         c, s_ov, m_ov, s_f = contact_statistics(self.pos, self.radius, self.nstart, self.nbr,
-                                                self.nbond, self.intact)
+                                                self.bi, self.bj, self.intact)
         return {
             "n_contacts": int(c),
             "mean_overlap_over_radius": s_ov / c if c else 0.0,

@@ -19,23 +19,26 @@ ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "to
 #: Per bond (M): its two particles ``i, j``, ``rest`` length, stiffness
 #: ``k``, dashpot ``c``, breaking forces ``f_tension, f_compression``,
 #: ``breakable`` and ``intact`` flags; per step the scalar ``force`` (dashpot
-#: included), unit ``normal`` (M, 3), ``force_dist`` (F d, for the virial)
-#: and the breakage ``mode`` of the last check. Per particle (N): intact
-#: bonds ``count`` and at the start ``count0`` (Eq. 7/8), and the bonds of
-#: each particle in CSR form (``p_start`` (N + 1), ``p_partner``, ``p_bond``).
+#: included; 0 once broken), ``push`` (M, 4): the force vector on ``j`` and
+#: half ``F d`` (zero once broken; see :func:`~geodem.solver.gather.bond_forces`),
+#: and the breakage ``mode`` of the last check. Per particle (N): intact bonds
+#: ``count`` and at the start ``count0`` (Eq. 7/8), and the bonds of each
+#: particle in CSR form (``p_start`` (N + 1), ``p_partner``,
+#: ``p_bond``, and ``p_sign``: +1 where the particle is the bond's ``j``, -1
+#: where it is its ``i``).
 BondState = namedtuple("BondState", ["i", "j", "rest", "k", "c", "f_tension", "f_compression",
-                                     "breakable", "intact", "force", "normal", "force_dist",
-                                     "mode", "count", "count0", "p_start", "p_partner", "p_bond"])
+                                     "breakable", "intact", "force", "push", "mode", "count",
+                                     "count0", "p_start", "p_partner", "p_bond", "p_sign"])
 
 #: Break events in the order they happened: bond, step, mode (M each, as a
 #: bond breaks once) and the number logged so far (1-element array).
 BreakLog = namedtuple("BreakLog", ["bond", "step", "mode", "count"])
 
-#: The Verlet lists and what they were built from: CSR particle list
-#: (``start`` (N + 1), ``nbr``, ``bond`` = bond id of the pair or -1),
+#: The Verlet lists and what they were built from: CSR list of the unbonded
+#: particle pairs (``start`` (N + 1), ``nbr``),
 #: (particle, wall) pairs ``wall_i, wall_w``, the ``skin`` [m], positions and
 #: radii at the rebuild, and the largest wall travel since (1-element array).
-Neighbours = namedtuple("Neighbours", ["start", "nbr", "bond", "wall_i", "wall_w", "skin",
+Neighbours = namedtuple("Neighbours", ["start", "nbr", "wall_i", "wall_w", "skin",
                                        "pos_ref", "radius_ref", "wall_travel"])
 
 #: Written by the force kernels, per particle: particle contacts, wall

@@ -1,0 +1,203 @@
+"""The force pass: each bond evaluated once, then every particle sums its bonds and contacts.
+
+:func:`bond_forces` runs over the bonds and leaves each bond's force vector
+and virial share in ``b.push``; :func:`particle_forces` runs over the
+particles, each gathering its own bonds' rows (the per-particle bond CSR,
+with the sign of the particle's end) and its contacts: no writes to another
+particle's force, so no races and the same bits for any thread count. The
+Verlet list holds the unbonded pairs only; a broken bond's pair is a contact
+reached through the bond CSR, pushing from ``min(L, r_i + r_j)``
+(``law.rest_contact``) or from the sphere surfaces.
+
+Sign convention as :mod:`geodem.solver.forces`. The kernels take the
+grouped state and read its arrays once, at the top: inline helpers that read
+a named tuple's arrays inside the loop made it several times slower
+(measured on the granite specimen), so the helpers take arrays.
+"""
+import math
+
+import numba as nb
+
+from .forces import contact_stiffness, over_strength, repulsive_force, sliding_friction
+
+
+@nb.njit(inline="always")
+def contact_push(i, j, ref, pos, vel, omega, radius, mass, law):
+    """Eq. 1-2 on particle ``i`` from its unbonded contact with ``j``, pushing from ``ref``.
+
+    Returns ``(fx, fy, fz, tx, ty, tz, half F d, touching, overlap / smaller
+    radius)``; all zero when ``|x_j - x_i| >= ref``. Friction
+    (``law[2] > 0``) adds the regularised Coulomb force and its torque.
+    ``law`` is ``(E, zeta, mu)``.
+    """
+    E, zeta, mu = law
+    d0 = pos[j, 0] - pos[i, 0]
+    d1 = pos[j, 1] - pos[i, 1]
+    d2 = pos[j, 2] - pos[i, 2]
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    if dd >= ref * ref:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0
+    d = math.sqrt(dd)
+    inv = 1.0 / d
+    n0 = d0 * inv
+    n1 = d1 * inv
+    n2 = d2 * inv
+    delta = ref - d
+    # 0.5 * rs is exact: r_ij costs no rounding.
+    k = contact_stiffness(E, 0.5 * (radius[i] + radius[j]))
+    vr0 = vel[j, 0] - vel[i, 0]
+    vr1 = vel[j, 1] - vel[i, 1]
+    vr2 = vel[j, 2] - vel[i, 2]
+    vn = vr0 * n0 + vr1 * n1 + vr2 * n2
+    meff = 0.0
+    if zeta > 0.0 or mu > 0.0:
+        meff = mass[i] * mass[j] / (mass[i] + mass[j])
+    f = repulsive_force(k, delta, zeta, meff, vn)
+    fx = -f * n0
+    fy = -f * n1
+    fz = -f * n2
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    if mu > 0.0 and f > 0.0:
+        ri = radius[i]
+        g0, g1, g2, vt = sliding_friction(mu * f, 2.0 * math.sqrt(k * meff), ri, radius[j],
+                                          omega, i, j, vr0, vr1, vr2, n0, n1, n2)
+        if vt > 0.0:
+            fx += g0
+            fy += g1
+            fz += g2
+            # torque = (r_i n) x F_t
+            tx = ri * (n1 * g2 - n2 * g1)
+            ty = ri * (n2 * g0 - n0 * g2)
+            tz = ri * (n0 * g1 - n1 * g0)
+    return fx, fy, fz, tx, ty, tz, 0.5 * f * d, True, delta / min(radius[i], radius[j])
+
+
+@nb.njit(parallel=True, cache=True)
+def bond_forces(p, b, law, check):
+    """Eq. 1 and 5 for every intact bond: ``F = k (L - d) + c dd/dt``; count those over strength.
+
+    Writes the scalar force (positive in compression, dashpot included) to
+    ``b.force`` and, for the gather, ``b.push``: ``F n`` (the force on ``b.j``,
+    ``n`` the unit normal from ``b.i`` to ``b.j``; on ``b.i`` it is the
+    opposite) and half ``F d`` (its share of each particle's virial). A
+    broken bond's row is zero (:func:`~geodem.solver.forces.break_bonds`
+    zeroes it), so the gather adds it without a test. With ``check``, returns
+    the number of intact bonds whose elastic force is at or over their
+    strength (:func:`~geodem.solver.forces.over_strength`, the test of
+    :func:`~geodem.solver.forces.bond_breakage_check`), so that a step whose
+    bonds all hold needs no second pass over them; 0 without.
+    """
+    pos, vel = p.pos, p.vel
+    bi, bj, kb, rest, cb, intact, bond_f, push = b.i, b.j, b.k, b.rest, b.c, b.intact, \
+        b.force, b.push
+    breakable, ft, fc, count, count0 = b.breakable, b.f_tension, b.f_compression, b.count, \
+        b.count0
+    alpha, bmax, sum_variant = law.alpha, law.b_max, law.sum_variant
+    over = 0
+    for q in nb.prange(bi.shape[0]):
+        if not intact[q]:
+            continue
+        i = bi[q]
+        j = bj[q]
+        d0 = pos[j, 0] - pos[i, 0]
+        d1 = pos[j, 1] - pos[i, 1]
+        d2 = pos[j, 2] - pos[i, 2]
+        d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        inv = 1.0 / d
+        n0 = d0 * inv
+        n1 = d1 * inv
+        n2 = d2 * inv
+        f = kb[q] * (rest[q] - d)
+        if check and over_strength(f, q, i, j, breakable, ft, fc, count, count0, alpha, bmax,
+                                   sum_variant):
+            over += 1
+        if cb[q] != 0.0:
+            vn = (vel[j, 0] - vel[i, 0]) * n0 + (vel[j, 1] - vel[i, 1]) * n1 \
+                + (vel[j, 2] - vel[i, 2]) * n2
+            f -= cb[q] * vn
+        bond_f[q] = f
+        push[q, 0] = f * n0
+        push[q, 1] = f * n1
+        push[q, 2] = f * n2
+        push[q, 3] = 0.5 * (f * d)
+    return over
+
+
+@nb.njit(parallel=True, cache=True)
+def particle_forces(p, b, nl, law, stats):
+    """Sum bond and unbonded-contact forces on every particle.
+
+    Each particle gathers its bonds' ``b.push`` (:func:`bond_forces`), then the pairs of its broken bonds and then the Verlet list's
+    unbonded pairs (:func:`contact_push`; a broken bond's pair pushes from
+    ``min(L, r_i + r_j)`` with ``law.rest_contact``: an IL0 pair stays as
+    relaxed as its bond left it). Writes ``p.force`` (and ``p.torque`` when
+    ``law.rotation``) and, per particle
+    (``stats``): the number of particle contacts (bonds are not contacts),
+    the largest overlap / smaller radius, and half the virial trace
+    ``sum F d`` of its contacts and bonds (for the mean pressure).
+
+    """
+    pos, vel, omega, radius, mass, force, torque = (p.pos, p.vel, p.omega, p.radius, p.mass,
+                                                    p.force, p.torque)
+    rest, intact, push = b.rest, b.intact, b.push
+    pb_start, pb_partner, pb_bond, pb_sign = b.p_start, b.p_partner, b.p_bond, b.p_sign
+    nstart, nbr = nl.start, nl.nbr
+    contacts, max_overlap, virial = stats.contacts, stats.max_overlap, stats.virial
+    rest_contact, rotation = law.rest_contact, law.rotation
+    contact_law = (law.youngs_modulus, law.zeta, law.friction)
+    for i in nb.prange(radius.shape[0]):
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        vir = 0.0
+        for q in range(pb_start[i], pb_start[i + 1]):
+            bid = pb_bond[q]
+            s = pb_sign[q]
+            fx += s * push[bid, 0]
+            fy += s * push[bid, 1]
+            fz += s * push[bid, 2]
+            vir += push[bid, 3]
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        mo = 0.0
+        nc = 0
+        # One loop over the broken bonds' pairs and then the Verlet list's,
+        # so that the contact law is inlined once.
+        nb_end = pb_start[i + 1]
+        for q in range(pb_start[i], nb_end + nstart[i + 1] - nstart[i]):
+            if q < nb_end:
+                bid = pb_bond[q]
+                if intact[bid]:
+                    continue
+                j = pb_partner[q]
+                ref = radius[i] + radius[j]
+                if rest_contact and rest[bid] < ref:
+                    ref = rest[bid]
+            else:
+                j = nbr[nstart[i] + q - nb_end]
+                ref = radius[i] + radius[j]
+            gx, gy, gz, hx, hy, hz, gv, touch, ratio = contact_push(i, j, ref, pos, vel, omega,
+                                                                    radius, mass, contact_law)
+            if touch:
+                fx += gx
+                fy += gy
+                fz += gz
+                tx += hx
+                ty += hy
+                tz += hz
+                vir += gv
+                nc += 1
+                mo = max(mo, ratio)
+        force[i, 0] = fx
+        force[i, 1] = fy
+        force[i, 2] = fz
+        if rotation:
+            torque[i, 0] = tx
+            torque[i, 1] = ty
+            torque[i, 2] = tz
+        contacts[i] = nc
+        max_overlap[i] = mo
+        virial[i] = vir
