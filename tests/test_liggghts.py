@@ -268,7 +268,8 @@ def test_lattice_triaxial_membrane_agrees(tmp_path):
     first break the axial stress within 2e-3 of the peak, the confining stress
     within 3e-2 of sigma_3 (the reference's plates ring by 1.7e-2) and, on average
     over the loading, within 1e-2 of it; the peak within 5 %. Measured: confinement
-    5928 / 6032 steps, axial 7.3e-4, confining 1.7e-2, peak 7.6e-4; ~30 s."""
+    5902 / 6032 steps, axial 6.7e-4, confining 1.9e-2 (mean +2.3e-3), peak 5.2e-4;
+    ~25 s (with the plates at the box's faces: 5928 / 6032, 7.3e-4, 1.7e-2, 7.6e-4)."""
     p3 = 10e6
     sp, lc = triaxial_lattice(p3)
     assert len(lc.pressure_plates) == len(lc.plates) == 32

@@ -238,10 +238,12 @@ def test_lattice_triaxial_membrane_agrees(tmp_path):
     Same confinement steps and rows; up to the first break (the lattice then collapses
     at once) the axial stress within 1e-3 of the peak, the confining stress within 1e-4
     of sigma_3 and the plates' displacements within 2e-2 of the largest; the peak
-    within 5 %. Measured: confinement 8008 steps in both; axial 2.9e-4, confining
-    1.2e-5, plates 7.3e-3, peak 6.0e-4 -- as the reference agrees with itself after a
-    1e-15 position perturbation (2.2e-4, 2.4e-5, 6.0e-3, 3.2e-4: the engines' roundoff
-    grows through Cundall damping's sign(v)). ~45 s of YADE, 2 ms a step."""
+    within 5 %. Measured, with the plates starting at the lattice's surface:
+    confinement 5902 steps in both; axial 4.3e-4, confining 1.0e-5, plates 1.5e-3,
+    peak 1.4e-4 (with the plates at the box's faces: axial 2.9e-4, confining 1.2e-5,
+    plates 7.3e-3, peak 6.0e-4 -- as the reference then agreed with itself after a
+    1e-15 position perturbation, 2.2e-4, 2.4e-5, 6.0e-3, 3.2e-4: the engines'
+    roundoff grows through Cundall damping's sign(v)). ~50 s of YADE, 2 ms a step."""
     import json
     import time
     import pandas as pd

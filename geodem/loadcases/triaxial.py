@@ -18,7 +18,8 @@ The run first confines the specimen hydrostatically
 (:class:`~geodem.runtime.contract.Confinement`: the plates' pressure ramps
 up while a servo holds the axial stress at the same value), then loads it
 axially with the pressure held. ``sigma_3 = 0`` is the uniaxial test, with no
-plate at all.
+plate at all. Each plate starts touching the outermost particle it covers
+(:func:`touching_the_surface`), not at the packing box's face.
 """
 import dataclasses
 import math
@@ -88,6 +89,52 @@ def face_plates(box, axis, lateral, side, scale, mass_per_area, pressure):
     return plates
 
 
+def touching_the_surface(plates, pos, radius):
+    """``plates`` each moved along its normal to touch the specimen without overlap.
+
+    A plate is put where the outermost particle it covers (centre projecting
+    inside it, the contact kernels' rule) just touches it: ``min (x_i - p) . n
+    - r_i`` over those particles is zero; one that covers no particle keeps
+    its place. The box's faces are the packing's soft walls, which the packed
+    particles overlap by up to 0.3 of a radius, six times the overlap
+    ``plate_overlap`` gives at sigma_3. A plate left there starts with the
+    full sigma_3's stiffness on that overlap while it is unloaded (the settle
+    phase): it was kicked out at a speed growing as sqrt(sigma_3), flew on
+    undamped (Cundall damping acts on a force, and there was none), and came
+    back in the ramp as a blow, after the axial servo had loaded the
+    unconfined specimen for half of the ramp. On the triaxial example shrunk
+    to 300 particles at 200 MPa: the plates 0.2 of the width out when the
+    ramp began, the confining stress then at 1.7 times its target, 9 bonds
+    broken before the loading; touching, the confining stress follows the
+    target within 5 % of sigma_3 and no bond breaks.
+
+    Parameters
+    ----------
+    plates : sequence of contract.Plate
+        Finite pressure plates (``half_extents`` of two values).
+    pos : (N, 3) array
+        Particle centres at the start [m].
+    radius : (N,) array
+        Particle radii [m].
+
+    Returns
+    -------
+    list of contract.Plate
+    """
+    out = []
+    for pl in plates:
+        point, n = np.asarray(pl.point, float), np.asarray(pl.normal, float)
+        t1 = np.asarray(pl.tangent, float)
+        rel = pos - point
+        covered = (np.abs(rel @ t1) <= pl.half_extents[0]) & \
+            (np.abs(rel @ np.cross(n, t1)) <= pl.half_extents[1])
+        if covered.any():
+            gap = float(np.min(rel[covered] @ n - radius[covered]))
+            point = point + gap * n
+        out.append(dataclasses.replace(pl, point=tuple(float(x) for x in point)))
+    return out
+
+
 def triaxial_compression(specimen, test, triaxial, material):
     """The LoadCase of a triaxial test of ``specimen`` at ``triaxial.confinement``."""
     if test.frame != "glued":
@@ -110,8 +157,10 @@ def triaxial_compression(specimen, test, triaxial, material):
     scale = plate_stiffness_scale(p, triaxial.plate_overlap, material.youngs_modulus)
     axis = int(test.axis)
     tile = math.inf if triaxial.membrane == "walls" else side
-    plates = [pl for k in range(3) if k != axis
-              for pl in face_plates(box, axis, k, tile, scale, mass_per_area, p)]
+    plates = touching_the_surface(
+        [pl for k in range(3) if k != axis
+         for pl in face_plates(box, axis, k, tile, scale, mass_per_area, p)],
+        np.asarray(parts.pos, float), np.asarray(parts.radius, float))
     length = base.measure.length_m
     transit = length / math.sqrt(material.youngs_modulus / material.density)
     ramp = max(triaxial.ramp_transits * transit,
