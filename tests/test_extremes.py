@@ -1,9 +1,10 @@
 """Stability and correctness at the extremes (issue 14), as tests.
 
 SPEC.md section 11: "Numerical stability at the extremes: very stiff or very
-soft bonds, wide size ratios, [...] time steps near the critical one. An
-unstable run is detected and reported, never returned as a result."
-(Confinement is left to the triaxial tests.)
+soft bonds, wide size ratios, high confinement, time steps near the critical
+one. An unstable run is detected and reported, never returned as a result."
+High confinement is the triaxial membrane at up to 200 MPa (section 6 below,
+on a specimen of its own).
 
 The runs go through the scene, as a user's do (``[clusters]
 stiffness_factor``, ``[packing] half_width``, ``[material]
@@ -36,6 +37,7 @@ import dataclasses
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from geodem.engines import base, liggghts, reference, yade
@@ -44,7 +46,7 @@ from geodem.geometry import Box
 from geodem.model import Particles, Specimen
 from geodem.runtime import laws
 
-from .conftest import small_rock_text
+from .conftest import EXAMPLES, small_rock_text
 from .test_liggghts import needs_liggghts
 from .yade_support import lattice_specimen, loading_section, needs_yade, params_for
 
@@ -462,3 +464,193 @@ def test_an_unstable_engine_run_writes_no_result(tmp_path, engine):
     assert 0 < err.value.step < 2000
     assert not (rd / "result.json").exists()
     assert not (rd / "status.json").exists()
+
+
+# -- 6. high confinement -----------------------------------------------------------
+def _triaxial_text():
+    """The triaxial example shrunk to 200 particles in a 5 x 5 x 10 mm prism (32 plates).
+
+    The bonds at 6 % tolerance, as tests/test_triaxial.py's (a rigid network:
+    mean bond coordination above 6), the settle phase cut to 1000 steps; the
+    pressure ramp keeps its 50 wave transits (what a user runs).
+    """
+    text = (EXAMPLES / "granite_triaxial.toml").read_text()
+    for a, b in (("n_particles = 1000", "n_particles = 200"),
+                 ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
+                 ('strain_rate = "10 1/s"', 'strain_rate = "50 1/s"'),
+                 ("tolerance = 0.03 ", "tolerance = 0.06 "),
+                 ('stop = "max_strain"', 'stop = "stress_drop"'),
+                 ("record_interval = 100", "record_interval = 50\nsettle_steps = 1000")):
+        assert a in text, a
+        text = text.replace(a, b)
+    return text
+
+
+@pytest.fixture(scope="module")
+def triaxial_work(tmp_path_factory):
+    """A folder with the shrunk triaxial scene (scene.toml) and its bonded specimen
+    (specimen.npz, packed and bonded once: ~5 s)."""
+    from geodem.construct.specimen import build_specimen
+    from geodem.scene import load_scene, parse_set
+    d = tmp_path_factory.mktemp("confined")
+    (d / "scene.toml").write_text(_triaxial_text())
+    sp = build_specimen(load_scene(d / "scene.toml", parse_set([])), d)
+    sp.save(d / "specimen.npz")
+    return d
+
+
+def _plate_cover(pos, q, point):
+    """(which centres project inside plate ``q`` placed at ``point``, the kernels' rule;
+    each centre's distance from its plane, positive inside the membrane)."""
+    n, t1 = np.asarray(q.normal, float), np.asarray(q.tangent, float)
+    rel = pos - np.asarray(point, float)
+    covered = (np.abs(rel @ t1) <= q.half_extents[0]) & \
+        (np.abs(rel @ np.cross(n, t1)) <= q.half_extents[1])
+    return covered, rel @ n
+
+
+def _membrane_hold(run_dir, loadcase, radius):
+    """Per lateral face, the particles whose centre no plate of the face covers at the
+    end, and the largest overlap over r_i of a particle with the plate covering it."""
+    with np.load(run_dir / "final_state.npz") as d:
+        pos, names, points = d["pos"], list(d["plate_name"]), d["plate_point"]
+    covered, overlap = {}, {}
+    for q in loadcase.pressure_plates:
+        face = q.name.split("_")[1]
+        cov, dist = _plate_cover(pos, q, points[names.index(q.name)])
+        covered[face] = covered.get(face, np.zeros(len(pos), bool)) | cov
+        ov = np.where(cov, (radius - dist) / radius, -np.inf)
+        overlap[face] = np.maximum(overlap.get(face, ov), ov)
+    return ({f: int((~c).sum()) for f, c in covered.items()},
+            {f: float(o.max()) for f, o in overlap.items()})
+
+
+def _plate_critical_step(loadcase, specimen, youngs_modulus):
+    """The smallest ``2 sqrt(m / (n k))`` of the pressure plates: a plate of mass m on
+    the n particles it covers at the start, each at the stiffest contact k the plate
+    has (the largest radius)."""
+    p = specimen.particles
+    steps = []
+    for q in loadcase.pressure_plates:
+        n = max(int(_plate_cover(p.pos, q, q.point)[0].sum()), 1)
+        k = laws.contact_stiffness(youngs_modulus, float(p.radius.max()), q.stiffness_scale)
+        steps.append(2.0 * math.sqrt(q.mass_kg / (n * k)))
+    return min(steps)
+
+
+#: (engine, sigma_3, max_strain): None loads through the peak to the stress drop
+CONFINED = [
+    pytest.param("reference", 50e6, None, id="reference-50MPa"),
+    pytest.param("reference", 200e6, None, id="reference-200MPa"),
+    pytest.param("yade", 200e6, 1e-3, id="yade-200MPa",
+                 marks=[needs_yade, pytest.mark.engine, pytest.mark.slow]),
+    pytest.param("liggghts", 200e6, 1e-3, id="liggghts-200MPa",
+                 marks=[needs_liggghts, pytest.mark.engine, pytest.mark.slow]),
+]
+
+
+@pytest.mark.parametrize("engine, sigma_3, max_strain", CONFINED)
+def test_the_membrane_holds_a_confinement_far_above_the_strength(triaxial_work, engine,
+                                                                 sigma_3, max_strain):
+    """Triaxial compression in a membrane of 32 plates at 50 and 200 MPa: granite's
+    C0 is ~150-200 MPa, so 200 MPa is far above the uniaxial strength.
+
+    Checked, with what was measured on this 200-particle specimen at 200 MPa
+    (reference / YADE / LIGGGHTS; the reference at 50 MPa in brackets):
+
+    - no UnstableRun, and result.json is written: the reference loads through
+      the peak (deviator 364 MPa [290 MPa], stop at the stress drop), YADE and
+      LIGGGHTS load elastically to 0.1 % strain;
+    - the plates stay where they start through the settle phase (the plates'
+      lateral strain when the ramp begins: 0 / 0 / 1.2e-3, LIGGGHTS' tiles
+      touching the next tile's outermost particles with their edges), and
+      the confining phase is hydrostatic: at every confinement.csv row the
+      confining and the axial stress are within 0.15 sigma_3 of the ramp's
+      target (0.048 / 0.048 / 0.049 [0.094]); no bond breaks while it is
+      confined;
+    - sigma_3 reached, hydrostatic, in the history's first row: confining
+      stress 1.0073 / 1.0079 / 0.9949 [0.9930] sigma_3 and axial stress
+      0.9944 / 0.9948 / 0.9980 [1.0026] sigma_3, both within the 1 %
+      tolerance; then sigma_3 held within 2 % up to the peak;
+    - nothing has left the membrane at the end: every centre lies under a
+      plate of each of the four faces, and no particle overlaps its plate by
+      half a radius (at most 0.239 / 0.234 / 0.233 [0.268] of r: a few
+      particles of the rough surface carry several times the pressure on
+      their own pi r^2, where 0.05 r is the overlap of one that carries just
+      that);
+    - the deviator at the end of the loading is finite and positive, and so
+      is its peak where the run reached one;
+    - the time step is far below the plates' own critical step ``2 sqrt(m /
+      (n k))``, for a plate of mass m on the n particles it covers at the
+      start, each at its stiffest contact k at sigma_3 (76 times [153]): the
+      time-step rule need not count the plates at these pressures.
+
+    Before the plates started at the specimen's surface
+    (:func:`geodem.loadcases.triaxial.touching_the_surface`), every case here
+    failed: the plates were kicked out of the packed particles' overlap with
+    the box's faces in the settle phase (lateral strain 0.076 [0.033] when
+    the ramp began) and came back in it as a blow (confining stress 0.224
+    [0.277] sigma_3 off its target).
+
+    Time on one shared core: reference 7-11 s, YADE 23-47 s, LIGGGHTS 21-37
+    s, nearly all of it its 32 plates' meshes (~50 us a plate and step: ~20 s).
+    """
+    from geodem.run_job import run_scene
+    from geodem.scene import load_scene, parse_set
+    sets = [f'specimen.source="{triaxial_work / "specimen.npz"}"',
+            f"triaxial.confinement={sigma_3!r}", "solver.threads=1"]
+    if max_strain is not None:
+        sets.append(f"test.max_strain={max_strain!r}")
+    sc = load_scene(triaxial_work / "scene.toml", parse_set(sets))
+    rd = triaxial_work / f"{engine}_{sigma_3 / 1e6:g}MPa"
+    res, m = run_scene(sc, triaxial_work, rd, engine=engine, progress=False)
+    tol = sc.triaxial.tolerance
+    assert (rd / "result.json").exists()
+    # through the peak to its failure, or (elastic) loaded too little to fail
+    assert m["status"] == ("ok" if max_strain is None else "no_failure"), m["status"]
+    assert res.status.confinement_steps > 0
+    h = res.history
+    assert np.isfinite(h.to_numpy(float)).all()
+    # the confining phase: hydrostatic all the way, elastic, the plates at rest before it
+    conf = pd.read_csv(rd / "confinement.csv")
+    # (LIGGGHTS 1.2e-3: its tiles' edges touch the next tile's outermost particles;
+    # plates started at the box's faces: 0.076)
+    assert abs(conf["lateral_strain_plates"].iloc[0]) < 1e-2
+    ramp = conf[conf["target_Pa"] > 0]
+    lag = {col: float((ramp[col] - ramp["target_Pa"]).abs().max()) / sigma_3
+           for col in ("confining_stress_Pa", "axial_stress_Pa")}
+    assert all(v < 0.15 for v in lag.values()), lag
+    first = h.iloc[0]
+    assert first["axial_strain"] == 0.0
+    assert first["bonds_broken_tension"] == first["bonds_broken_compression"] == 0
+    # the state the loading starts from: sigma_3 reached and hydrostatic
+    assert first["confining_stress_Pa"] == pytest.approx(sigma_3, rel=tol)
+    assert first["axial_stress_Pa"] == pytest.approx(sigma_3, rel=tol)
+    assert m["confinement_Pa"] == sigma_3
+    # nothing squeezed out of the membrane
+    sp = res.specimen()
+    radius = sp.particles.radius
+    uncovered, overlap = _membrane_hold(rd, res.loadcase, radius)
+    assert len(uncovered) == 4
+    assert all(v == 0 for v in uncovered.values()), uncovered
+    assert all(v < 0.5 for v in overlap.values()), overlap
+    # the loading: a finite, positive deviator, with sigma_3 held up to its peak (the
+    # brittle failure after it shakes the plates' masses by a few per cent)
+    deviator = h["axial_stress_Pa"].to_numpy() - h["confining_stress_Pa"].to_numpy()
+    assert h["axial_strain"].iloc[-1] > 5e-4
+    assert 0 < deviator[-1] < 10 * sigma_3
+    to_peak = h["confining_stress_Pa"].to_numpy()[:int(np.argmax(deviator)) + 1]
+    np.testing.assert_allclose(to_peak, sigma_3, rtol=0.02)
+    if m["status"] == "ok":
+        assert 0 < m["deviator_peak_Pa"] < 10 * sigma_3
+        assert m["peak_stress_Pa"] == pytest.approx(m["deviator_peak_Pa"] + sigma_3)
+        assert m["confining_stress_at_peak_Pa"] == pytest.approx(sigma_3, rel=0.02)
+    # the plates' own oscillation is far slower than the step
+    margin = _plate_critical_step(res.loadcase, sp, sc.material.youngs_modulus) \
+        / m["timestep_s"]
+    print(f"\n{engine} at {sigma_3 / 1e6:g} MPa: confined in {res.status.confinement_steps} "
+          f"steps, first row confining {first['confining_stress_Pa'] / sigma_3:.4f}, axial "
+          f"{first['axial_stress_Pa'] / sigma_3:.4f} sigma_3; ramp lag {lag}; overlap "
+          f"{max(overlap.values()):.3f} r; deviator peak {m['deviator_peak_Pa']}, last "
+          f"{deviator[-1]:.4g}; plate step margin {margin:.3g}")
+    assert margin > 10
