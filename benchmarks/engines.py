@@ -1,8 +1,9 @@
 """Speed of the reference solver, YADE and LIGGGHTS on the same bonded specimen.
 
-Same FCC-lattice specimen (geodem.construct.lattice, ~1000 / 5000 / 20000
-particles), uniaxial compression in its elastic phase, a fixed number of
-steps, one thread each, with the breakage check on (every step) and off.
+Same FCC-lattice specimen (geodem.construct.lattice, ~1000 / 5000 / 20000 /
+100 000 particles), uniaxial compression in its elastic phase, a fixed number
+of steps, one thread each (the reference with the check every step also on
+two), with the breakage check on (every step) and off.
 Prints one JSON object: particle-steps per second per engine and setting,
 and the ratios reference / YADE and reference / LIGGGHTS. LIGGGHTS is timed
 with its driver (chunks, break checks and contact compensation in numpy:
@@ -25,12 +26,17 @@ import time
 from pathlib import Path
 
 
-from geodem.construct.lattice import E, lattice_specimen
-from geodem.engines import base, liggghts, reference, yade
-from geodem.loadcases import uniaxial_compression
-from geodem.runtime import contract as C
+# two numba threads at most (this machine's cores), one by default: fixed
+# before numba is imported
+os.environ.setdefault("NUMBA_NUM_THREADS", str(min(2, os.cpu_count() or 1)))
+TWO_THREADS = int(os.environ["NUMBA_NUM_THREADS"]) >= 2
 
-CELLS = {1000: (5, 5, 10), 5000: (10, 10, 12), 20000: (14, 14, 25)}
+from geodem.construct.lattice import E, lattice_specimen  # noqa: E402
+from geodem.engines import base, liggghts, reference, yade  # noqa: E402
+from geodem.loadcases import uniaxial_compression  # noqa: E402
+from geodem.runtime import contract as C  # noqa: E402
+
+CELLS = {1000: (5, 5, 10), 5000: (10, 10, 12), 20000: (14, 14, 25), 100000: (25, 25, 40)}
 
 
 def section(steps):
@@ -59,12 +65,18 @@ def params(sp, breakage):
                                 max_overlap=0.5, threads=1))
 
 
-def time_reference(sp, lc, pr, steps):
-    sim = reference.make_simulation(sp, lc, pr)
-    sim.advance(2)                       # numba kernels loaded/compiled
-    t0 = time.perf_counter()
-    sim.advance(steps)
-    return time.perf_counter() - t0
+def time_reference(sp, lc, pr, steps, threads=1):
+    """Wall time of ``steps`` steps of the reference solver on ``threads`` numba threads."""
+    import numba
+    numba.set_num_threads(threads)
+    try:
+        sim = reference.make_simulation(sp, lc, pr)
+        sim.advance(2)                       # numba kernels loaded/compiled
+        t0 = time.perf_counter()
+        sim.advance(steps)
+        return time.perf_counter() - t0
+    finally:
+        numba.set_num_threads(1)
 
 
 def time_yade(sp, lc, pr, steps, run_dir):
@@ -105,15 +117,16 @@ def liggghts_mpi(n, steps, output):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000, 20000])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000, 20000, 100000])
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--mpi-size", type=int, default=None,
                     help="also LIGGGHTS on this many particles, one process against mpirun -np 2")
     ap.add_argument("--no-yade", action="store_true", help="leave YADE out (it is the slowest)")
     ap.add_argument("-o", "--output", default="runs/bench_engines")
     args = ap.parse_args(argv)
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-    out = {"steps": args.steps, "threads": 1, "machine_cpus": os.cpu_count(), "sizes": {}}
+    out = {"steps": args.steps, "threads": 1, "reference_threads_also": 2,
+           "machine_cpus": os.cpu_count(), "load_average_at_start": os.getloadavg(),
+           "sizes": {}}
     settings = {"off": {"mode": "none", "interval": 1, "near_fraction": 0.9},
                 "every_1": {"mode": "every", "interval": 1, "near_fraction": 0.9},
                 "adaptive_10": {"mode": "adaptive", "interval": 10, "near_fraction": 0.9}}
@@ -145,6 +158,10 @@ def main(argv=None):
             if t_ref is not None:
                 r["reference_particle_steps_per_s"] = N * args.steps / t_ref
                 r["reference_loop_s"] = t_ref
+                if name == "every_1" and TWO_THREADS:
+                    t2 = time_reference(sp, lc, params(sp, ref_bc), args.steps, threads=2)
+                    r.update(reference_2_threads_particle_steps_per_s=N * args.steps / t2,
+                             reference_2_threads_loop_s=t2, speedup_2_threads=t_ref / t2)
                 if "yade_loop_s" in r:
                     r["ratio_reference_over_yade"] = r["yade_loop_s"] / t_ref
                 if "liggghts_loop_s" in r:
