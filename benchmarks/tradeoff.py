@@ -15,7 +15,7 @@ break-check period of every engine are studies of their own (see
 ``grid``). Every run is compared with the **converged reference** of the
 same specimen (``REFERENCE``: the example at half its strain rate, 5 1/s,
 time-step safety 0.2, a break check every step; the study ``check`` runs
-it at half that rate and half that time step), on:
+it at half that rate, 2.5 1/s, to the stress drop), on:
 
 - ``youngs_modulus_Pa`` (E), ``peak_stress_Pa`` (C0, or T_B), the
   ``crack_initiation_stress_Pa``, ``breakage_strain`` (the metrics'
@@ -50,14 +50,22 @@ equal to a grid point) are run once. The script prints one JSON object
 (also written to ``--json``) and draws ``--plot``: each setting's error
 against its cost (log axis), the seed spread as a band.
 
-    python benchmarks/tradeoff.py --out runs/tradeoff                # the grid (about 85 min on one core)
-    python benchmarks/tradeoff.py --out runs/tradeoff --presets benchmarks/tradeoff_presets.toml
-    python benchmarks/tradeoff.py --out runs/tradeoff --report-only --presets benchmarks/tradeoff_presets.toml \
+    # the committed results (85 runs, 75 min of CPU plus 3 min of packing, one core):
+    NUMBA_NUM_THREADS=1 python benchmarks/tradeoff.py --out runs/tradeoff \
+        --presets benchmarks/tradeoff_presets.toml \
         --json benchmarks/results/tradeoff.json --plot benchmarks/tradeoff.png
-    python benchmarks/tradeoff.py --quick --out runs/tradeoff_quick   # smoke test: 200 particles, minutes
+    cp runs/tradeoff/runs.jsonl benchmarks/results/tradeoff_runs.jsonl
+    # the same report again from the committed runs, running nothing:
+    python benchmarks/tradeoff.py --out runs/tradeoff --report-only \
+        --runs benchmarks/results/tradeoff_runs.jsonl --presets benchmarks/tradeoff_presets.toml
+    python benchmarks/tradeoff.py --quick --out runs/tradeoff_quick   # smoke test: 200 particles, ~3 min
 
-``--studies`` runs a part of the grid (``ucs``, ``brazilian``, ``engines``,
-``sizes``, ``check``, ``extra``), in the order given. ``--presets FILE`` (TOML: one
+``--studies`` runs a part of the grid (``ucs``, ``check``, ``brazilian``,
+``damping``, ``engines``, ``sizes``, ``extra``, ``optional``), in the order
+given; the default is all but ``optional`` (checks left out of the
+committed results for the budget); ``--presets`` alone (``--studies``
+with no name) runs only the presets and the references they need.
+``--presets FILE`` (TOML: one
 table per preset of dotted scene keys, e.g. ``[fast] test.strain_rate =
 40``) runs each preset as plain scene overrides on seeds 1-3 of both
 tests and reports its error and cost beside the accurate preset's. Run it
@@ -120,9 +128,11 @@ COMBINATIONS = {
     "rate_40+safety_0.5": {"test.strain_rate": 40.0, "solver.timestep_safety": 0.5},
     "rate_20+density_x10": {"test.strain_rate": 20.0, "material.density": 10 * DENSITY},
 }
-#: A check of the reference itself: half its rate, half its time step (to the
-#: stress drop only: C0, E, CI and breakage strain, not the post-peak curve).
-CHECK = {"rate_2.5+safety_0.1": {"test.strain_rate": 2.5, "solver.timestep_safety": 0.1,
+#: Checks of the reference itself: half its rate, and half its rate and time
+#: step (to the stress drop only: C0, E, CI and breakage strain, not the
+#: post-peak curve).
+CHECK = {"rate_2.5": {"test.strain_rate": 2.5, "test.stop": "stress_drop"},
+         "rate_2.5+safety_0.1": {"test.strain_rate": 2.5, "solver.timestep_safety": 0.1,
                                  "test.stop": "stress_drop"}}
 SETTINGS = {**ONE_AT_A_TIME, **COMBINATIONS, **CHECK}
 
@@ -134,29 +144,37 @@ def case(study, test, n, seed, setting, overrides, engine="reference"):
 
 def grid(quick=False):
     """The cases of every study, in the order they run (cheap and essential first)."""
-    if quick:
+    if quick:                   # every path once, about 3 minutes
         return {"ucs": [case("ucs", "ucs", 200, 1, s, SETTINGS[s])
                         for s in ("reference", "baseline", "rate_40", "density_x100")],
                 "brazilian": [case("brazilian", "brazilian", 200, 1, s, SETTINGS[s])
-                              for s in ("reference", "baseline", "rate_40")],
+                              for s in ("reference", "rate_40")],
                 "engines": [case("engines", "ucs", 200, 1, f"bci_{k}",
                                  {"test.break_check_interval": k, "test.stop": "stress_drop"}, e)
-                            for e in ("reference", "yade") for k in (1, 10)],
-                "sizes": [], "check": [], "extra": []}
+                            for e, k in (("reference", 1), ("reference", 10), ("liggghts", 10))],
+                "sizes": [], "check": [], "damping": [], "extra": [], "optional": []}
     g = {}
     ucs = []
     first = ("reference", "baseline", "rate_20", "rate_40", "rate_80", "rate_100",
              "safety_0.5", "safety_0.7", "density_x10", "density_x100", *COMBINATIONS)
     for s in first:                                     # all seeds of the cheap ones first
         ucs += [case("ucs", "ucs", 1000, seed, s, SETTINGS[s]) for seed in (1, 2, 3)]
-    for s in ("local_0.5", "local_0.9", "viscous_0.05", "viscous_0.2"):
-        ucs += [case("ucs", "ucs", 1000, seed, s, SETTINGS[s]) for seed in (1, 2, 3)]
     g["ucs"] = ucs
+    g["check"] = [case("check", "ucs", 1000, seed, "rate_2.5", CHECK["rate_2.5"])
+                  for seed in (1, 2, 3)]
+    # Damping changes the post-peak curve, not the cost: two of the four on
+    # seeds 1-3, the others on seed 1 (the budget).
+    g["damping"] = [case("ucs", "ucs", 1000, seed, s, SETTINGS[s])
+                    for s in ("local_0.9", "viscous_0.05") for seed in (1, 2, 3)]
+    g["damping"] += [case("ucs", "ucs", 1000, 1, s, SETTINGS[s])
+                     for s in ("local_0.5", "viscous_0.2")]
     braz = [case("brazilian", "brazilian", 1000, seed, s, SETTINGS[s])
             for s in ("reference", "baseline") for seed in (1, 2, 3)]
     braz += [case("brazilian", "brazilian", 1000, 1, s, SETTINGS[s])
              for s in ("rate_20", "rate_40", "rate_100", "safety_0.5", "density_x10",
                        "density_x100", "rate_20+safety_0.5", "local_0.9")]
+    braz += [case("brazilian", "brazilian", 1000, seed, s, SETTINGS[s])   # candidate presets
+             for s in ("safety_0.5", "rate_20+safety_0.5") for seed in (2, 3)]
     g["brazilian"] = braz
     # The break-check period on every engine, 500 particles, seed 1, to the
     # stress drop (C0, E, CI; these engines are several times slower).
@@ -171,9 +189,12 @@ def grid(quick=False):
     sizes += [case("sizes", "ucs", 2000, 1, "baseline", {"test.stop": "stress_drop"}),
               case("sizes", "ucs", 4000, 1, "baseline", {"test.stop": "stress_drop"})]
     g["sizes"] = sizes
-    g["check"] = [case("check", "ucs", 1000, 1, "rate_2.5+safety_0.1", CHECK["rate_2.5+safety_0.1"])]
     g["extra"] = [case("ucs", "ucs", 1000, 1, "damping_none", SETTINGS["damping_none"]),
-                  case("brazilian", "brazilian", 1000, 1, "viscous_0.05", SETTINGS["viscous_0.05"])]
+                  case("check", "brazilian", 1000, 1, "rate_2.5", CHECK["rate_2.5"])]
+    # Not run for the committed results (the budget): see the JSON's "not_run".
+    g["optional"] = [
+        case("check", "ucs", 1000, 1, "rate_2.5+safety_0.1", CHECK["rate_2.5+safety_0.1"]),
+        case("brazilian", "brazilian", 1000, 1, "viscous_0.05", SETTINGS["viscous_0.05"])]
     return g
 
 
@@ -186,7 +207,7 @@ def _overrides(d):
 
 
 def specimen_path(out, test, n, seed):
-    return Path(out) / "specimens" / f"{EXAMPLES[test].stem}_n{n}_s{seed}" / "specimen.npz"
+    return Path(out).resolve() / "specimens" / f"{EXAMPLES[test].stem}_n{n}_s{seed}" / "specimen.npz"
 
 
 def build(out, test, n, seed):
@@ -216,8 +237,11 @@ def scene_of(out, c):
 
 
 def run_key(out, c):
+    """Hash of the engine and the resolved scene, with OUT's path taken out (so that a
+    runs.jsonl can be read again from another directory)."""
     from geodem.scene import dump_scene
-    return hashlib.sha256((c["engine"] + "\n" + dump_scene(scene_of(out, c))).encode()).hexdigest()[:16]
+    text = dump_scene(scene_of(out, c)).replace(str(Path(out).resolve()), "OUT")
+    return hashlib.sha256((c["engine"] + "\n" + text).encode()).hexdigest()[:16]
 
 
 def curve_at(run_dir, strains=CURVE_STRAINS):
@@ -436,6 +460,45 @@ def spread(cases, recs, settings=("baseline", "reference")):
     return out
 
 
+def extrapolate(specimens, recs, n_target):
+    """Packing time and run cost at ``n_target`` particles from the measured sizes.
+
+    Packing: the power law through the UCS build times of the two largest
+    sizes (below ~1000 particles a fixed overhead of a few seconds hides
+    the growth). A run:
+    the measured CPU time per particle-step of the largest baseline UCS
+    run, times n_target, times its steps scaled by (n_target / n)^(1/3)
+    (the example's box: the time step shrinks with the particle radius).
+    """
+    pts = [(s["n_particles"], s["build_s"]) for s in specimens
+           if s["test"] == "ucs" and s.get("build_s")]
+    sizes = sorted({n for n, _ in pts})
+    if len(sizes) < 2:
+        return None
+    pts = [p for p in pts if p[0] in sizes[-2:]]
+    x, y = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
+    slope, icpt = np.polyfit(x, y, 1)
+    runs = [r for r in recs.values() if r.get("test") == "ucs" and r.get("setting") == "baseline"
+            and r.get("engine") == "reference" and r.get("steps") and r.get("cpu_s")]
+    out = {"n_particles": n_target, "packing_exponent": float(slope),
+           "packing_s": float(np.exp(icpt) * n_target ** slope),
+           "packing_fit_points": sorted(pts)}
+    if runs:
+        big = max(runs, key=lambda r: r["n"])
+        per = big["cpu_s"] / (big["steps"] * big["n"])
+        steps = big["steps"] * (n_target / big["n"]) ** (1 / 3)
+        out.update(from_run={"n": big["n"], "seed": big["seed"], "stop": big.get("stop_reason"),
+                             "final_strain": big.get("final_strain"), "cpu_s": big["cpu_s"],
+                             "steps": big["steps"]},
+                   cpu_s_per_particle_step=per, run_cpu_s_same_strain=per * n_target * steps)
+        if big.get("final_strain"):
+            settle = 5000               # the examples' test.settle_steps
+            to1 = (settle + (big["steps"] - settle) * 0.01 / big["final_strain"]) * (
+                n_target / big["n"]) ** (1 / 3)
+            out["run_cpu_s_to_1_percent"] = per * n_target * to1
+    return out
+
+
 # ---------------------------------------------------------------- presets
 
 def read_presets(path):
@@ -496,6 +559,9 @@ def _error_panel(ax, rows, spreads, test, n, key, engines=False):
                     mfc="none" if r["quasi_static_all"] is False else col)
         ax.annotate(name, (x, y), fontsize=6, xytext=(3, 2),
                     textcoords="offset points")
+        cs = r["error"].get("compression_share") if engines else None
+        if cs is not None:
+            ax.plot([x], [100 * max(cs["mean_abs"], 1e-4)], "x", color=col, ms=6)
     band = sp.get("C0" if key.startswith("curve") else key) if sp else None
     if band:
         what = "C0's " if key.startswith("curve") else ""
@@ -527,18 +593,20 @@ def _size_panel(ax, rows):
             if not v:
                 continue
             v = np.asarray(v) / (1e6 if key == "C0" else 1e9)
-            pts.append((r["cpu_s_mean"] or r["wall_s_mean"], v.mean(), v.std(ddof=1) if len(v) > 1 else 0.0,
-                        r["n_particles"], len(v)))
+            pts.append((r["n_particles"], v.mean(), v.std(ddof=1) if len(v) > 1 else 0.0,
+                        r["cpu_s_mean"] or r["wall_s_mean"], len(v)))
         pts.sort()
         if pts:
-            x, m, s, n, k = zip(*pts)
-            ax.errorbar(x, m, yerr=s, fmt="o-", color=col, capsize=3,
+            n, m, s, cost, k = zip(*pts)
+            ax.errorbar(n, m, yerr=s, fmt="o-", color=col, capsize=3,
                         label="C0 [MPa]" if key == "C0" else "E [GPa]")
-            for xi, mi, ni, ki in zip(x, m, n, k):
-                ax.annotate(f"{ni} ({ki} seed{'s' if ki > 1 else ''})", (xi, mi), fontsize=6.5,
-                            xytext=(3, 3), textcoords="offset points")
+            if key == "C0":
+                for ni, mi, ci, ki in zip(n, m, cost, k):
+                    ax.annotate(f"{ki} seed{'s' if ki > 1 else ''}, {ci:.0f} s", (ni, mi),
+                                fontsize=6.5, xytext=(3, 3), textcoords="offset points")
     ax.set_xscale("log")
-    ax.set_xlabel("CPU time of a run [s], one core", fontsize=8)
+    ax.set_xlabel("particles (the example's box; CPU s of a run: to 1 % strain at 500 and "
+                  "1000, to the stress drop above)", fontsize=7)
     ax.set_ylabel("baseline value, mean +- seed std", fontsize=8)
     ax.legend(fontsize=7)
     ax.grid(True, which="both", lw=0.3, alpha=0.5)
@@ -556,7 +624,8 @@ def plot(rows, spreads, path, n=1000, n_engines=500):
               ("brazilian", n, "C0", f"Brazilian {n}: T_B", False),
               ("brazilian", n, "curve_l2", f"Brazilian {n}: curve 0.2-1 % (RMS / T_B,ref)", False),
               ("ucs", n_engines, "C0",
-               f"UCS {n_engines}, seed 1: C0, engine x break check (to the drop)", True)]
+               f"UCS {n_engines}, seed 1, to the drop: C0 (x: compression share), "
+               "engine x break check", True)]
     for ax, (test, nn, key, title, eng) in zip(axes.flat, panels):
         _error_panel(ax, rows, spreads, test, nn, key, engines=eng)
         ax.set_title(title, fontsize=9)
@@ -577,14 +646,15 @@ def main(argv=None):
                     help="parts of the grid to run, in this order (default: all; none: only presets)")
     ap.add_argument("--presets", default=None, help="TOML of presets to run on seeds 1-3")
     ap.add_argument("--report-only", action="store_true", help="run nothing, summarise runs.jsonl")
+    ap.add_argument("--runs", default=None, help="the runs file (default OUT/runs.jsonl)")
     ap.add_argument("--json", default=None, help="also write the JSON here")
     ap.add_argument("--plot", default=None, help="the figure (default OUT/tradeoff.png)")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    jsonl = out / "runs.jsonl"
+    jsonl = Path(a.runs) if a.runs else out / "runs.jsonl"
     g = grid(a.quick)
-    order = list(g) if a.studies is None else a.studies
+    order = [s for s in g if s != "optional"] if a.studies is None else a.studies
     presets = read_presets(a.presets) if a.presets else {}
     todo = [c for s in order for c in g[s]]
     pcases = (reference_cases(a.quick) + preset_cases(presets, a.quick)) if presets else []
@@ -599,10 +669,15 @@ def main(argv=None):
             if p.is_file():
                 builds[(c["test"], c["n"], c["seed"])] = json.loads(p.read_text())
     else:
-        recs, builds = execute(out, todo + pcases, jsonl)
+        recs, builds = execute(out, pcases + todo, jsonl)     # presets first: they are asked for
         for c in allcases:
             c.setdefault("key", run_key(out, c))
-    cases = [c for c in allcases if c["key"] in recs]
+    seen, cases = set(), []
+    for c in allcases:          # the presets' references are grid cases too: count them once
+        ident = (c["study"], c["test"], c["n"], c["seed"], c["engine"], c["setting"])
+        if c["key"] in recs and ident not in seen:
+            seen.add(ident)
+            cases.append(c)
     rows, _ = aggregate(cases, recs)
     spreads = spread(cases, recs)
     prow = {}
@@ -631,8 +706,8 @@ def main(argv=None):
                       "what": "the example with the strain rate halved (10 -> 5 1/s), the "
                               "example's time-step safety 0.2, local damping 0.7 and a "
                               "break check every step, on the same specimen per seed",
-                      "check": "rate_2.5+safety_0.1 (seed 1, UCS, to the stress drop) is its "
-                               "own error (study 'check')"},
+                      "check": "study 'check': rate 2.5 1/s (UCS seeds 1-3, Brazilian seed 1) "
+                               "to the stress drop: the reference's own error"},
         "settings": SETTINGS,
         "specimens": [{"test": k[0], "n_particles": k[1], "seed": k[2], **v}
                       for k, v in sorted(builds.items())],
@@ -645,6 +720,9 @@ def main(argv=None):
         "runs_cpu_s_total": round(sum(r.get("cpu_s") or 0 for r in recs.values()), 1),
         "this_call_wall_s": round(time.perf_counter() - t0, 1),
     }
+    result["not_run"] = [{k: c[k] for k in ("study", "test", "n", "seed", "setting", "overrides")}
+                         for c in g.get("optional", []) if c.get("key") not in recs]
+    result["extrapolation_20000"] = extrapolate(result["specimens"], recs, 20000)
     text = json.dumps(result, indent=1)
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
