@@ -31,7 +31,9 @@ def _code_hash():
 
 def build_key(scene, scene_dir):
     """Hash of everything that shapes the specimen: scene sections, source file, code."""
-    solver = dataclasses.replace(scene.solver, threads=0)
+    # neither the thread count nor the accuracy preset's name shapes it (a
+    # preset's values are in their sections)
+    solver = dataclasses.replace(scene.solver, threads=0, accuracy="")
     parts = [f"{name}={solver if name == 'solver' else getattr(scene, name)!r}"
              for name in BUILD_SECTIONS]
     src = scene.specimen.source

@@ -12,6 +12,7 @@ import math
 from dataclasses import MISSING, dataclass
 
 
+from .accuracy import accuracy_doc, accuracy_presets, apply_accuracy
 from .data import tomllib
 from .errors import SceneError
 from .kinds import kinds_doc
@@ -55,6 +56,9 @@ class MaterialSection:
 
 @dataclass(frozen=True)
 class SolverSection:
+    accuracy: str = param("", "accuracy preset (geodem/data/accuracy.toml, measured by "
+                              "benchmarks/tradeoff.py): fills the keys it names that the scene "
+                              "does not give; '' = none", choices=("",) + tuple(accuracy_presets()))
     timestep_safety: float = param(0.2, "time step = safety * sqrt(m_min/k_max)", low=0,
                                    low_open=True)
     damping: str = param("local", "damping model", choices=("local", "viscous", "none"))
@@ -211,6 +215,7 @@ def scene_from_dict(data, overrides=None):
         if section not in SECTIONS:
             raise SceneError(section, f"unknown section (known: {', '.join(SECTIONS)})")
         data.setdefault(section, {}).update(values)
+    data = apply_accuracy(data)
     kwargs = {}
     for name, table in data.items():
         if name not in SECTIONS:
@@ -275,5 +280,5 @@ def scene_doc():
     lines = []
     for name, cls in SECTIONS.items():
         lines += section_doc(cls, name) + [""]
-    lines += materials_doc() + [""] + kinds_doc()
+    lines += materials_doc() + [""] + accuracy_doc() + [""] + kinds_doc()
     return "\n".join(lines)
