@@ -129,8 +129,9 @@ def bond_forces(p, b, law, check):
 def particle_forces(p, b, nl, law, stats):
     """Sum bond and unbonded-contact forces on every particle.
 
-    Each particle gathers its bonds' ``b.push`` (:func:`bond_forces`), then the pairs of its broken bonds and then the Verlet list's
-    unbonded pairs (:func:`contact_push`; a broken bond's pair pushes from
+    Each particle gathers its bonds' ``b.push`` rows (:func:`bond_forces`),
+    then the pairs of its broken bonds and then the Verlet list's unbonded
+    pairs (:func:`contact_push`; a broken bond's pair pushes from
     ``min(L, r_i + r_j)`` with ``law.rest_contact``: an IL0 pair stays as
     relaxed as its bond left it). Writes ``p.force`` (and ``p.torque`` when
     ``law.rotation``) and, per particle
