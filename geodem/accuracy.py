@@ -1,8 +1,9 @@
 """Accuracy presets (``geodem/data/accuracy.toml``): speed against accuracy, measured and named.
 
 ``[solver] accuracy = "fast" | "balanced" | "accurate"`` gives the keys of
-its preset (e.g. ``test.strain_rate``, ``solver.timestep_safety``) to every
-section that does not give them itself: a key the scene sets wins. The
+its preset (e.g. ``test.strain_rate``, ``solver.timestep_safety``) to their
+sections; the scene file may not give them too (an error: one would be
+ignored), a ``--set`` override of one wins. The
 presets' values and their measured error and cost come from
 ``benchmarks/tradeoff.py`` (``benchmarks/results/tradeoff.json``); each
 preset says what it was measured on. ``""`` (the default) applies none.
@@ -44,32 +45,50 @@ def accuracy_presets():
     return out
 
 
-def apply_accuracy(data):
-    """The raw scene ``data`` (section -> table) with its accuracy preset's values filled in.
+def apply_accuracy(data, overrides=None):
+    """The raw scene (section -> table) with its accuracy preset's values filled in.
 
-    A key the scene gives stays; a preset key of a section the scene leaves
-    out creates that section's table. Raises :class:`SceneError` naming
-    ``solver.accuracy`` for an unknown preset (listing the known ones).
+    ``data`` is the scene file's tables, ``overrides`` the command line's
+    (``--set``), not yet merged. The preset is ``solver.accuracy`` of the
+    overrides, else of the file. A key the overrides give wins over the
+    preset; a key the file gives beside a preset that sets it too is an
+    error: one of them would be silently ignored (an example's own strain
+    rate under ``--set solver.accuracy=fast``). Raises :class:`SceneError`
+    naming the key, or ``solver.accuracy`` for an unknown preset. Returns the
+    file's tables merged with the preset's values and the overrides.
     """
-    solver = data.get("solver")
-    name = solver.get("accuracy", "") if isinstance(solver, dict) else ""
-    if name == "":
-        return data
-    presets = accuracy_presets()
-    if name not in presets:
-        raise SceneError("solver.accuracy", f"unknown preset {name!r} (known: "
-                                            f"{', '.join(presets)}, or '' for none)")
-    out = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
-    for (section, key), value in presets[name].values.items():
-        table = out.setdefault(section, {})
-        if isinstance(table, dict):   # a non-table section is the section check's error
-            table.setdefault(key, value)
+    overrides = overrides or {}
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in (data or {}).items()}
+    name = ""
+    for source in (out, overrides):
+        solver = source.get("solver")
+        if isinstance(solver, dict) and "accuracy" in solver:
+            name = solver["accuracy"]
+    if name != "":
+        presets = accuracy_presets()
+        if name not in presets:
+            raise SceneError("solver.accuracy", f"unknown preset {name!r} (known: "
+                                                f"{', '.join(presets)}, or '' for none)")
+        for (section, key), value in presets[name].values.items():
+            if key in overrides.get(section, {}):
+                continue
+            table = out.setdefault(section, {})
+            if not isinstance(table, dict):   # the section check's error
+                continue
+            if key in table:
+                raise SceneError(f"{section}.{key}", f"given ({table[key]!r}) and set by "
+                                 f"solver.accuracy = {name!r} ({value!r}): remove one of them "
+                                 "(or give it with --set, which wins)")
+            table[key] = value
+    for section, values in overrides.items():
+        out.setdefault(section, {}).update(values)
     return out
 
 
 def accuracy_doc():
     """Lines for ``geodem scene --doc``: each preset, its values and what it measured."""
-    lines = ["accuracy presets ([solver] accuracy = NAME; a key the scene gives wins):"]
+    lines = ["accuracy presets ([solver] accuracy = NAME; a scene file that gives one of its "
+             "keys too is refused, --set wins):"]
     for p in accuracy_presets().values():
         vals = ", ".join(f"{s}.{k} = {v}" for (s, k), v in p.values.items())
         lines += [f"  {p.name}: {p.description}", f"      {vals}", f"      measured: {p.measured}"]

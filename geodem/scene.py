@@ -57,8 +57,8 @@ class MaterialSection:
 @dataclass(frozen=True)
 class SolverSection:
     accuracy: str = param("", "accuracy preset (geodem/data/accuracy.toml, measured by "
-                              "benchmarks/tradeoff.py): fills the keys it names that the scene "
-                              "does not give; '' = none", choices=("",) + tuple(accuracy_presets()))
+                              "benchmarks/tradeoff.py): sets the keys it names (a scene file "
+                              "giving one too is refused, --set wins); '' = none", choices=("",) + tuple(accuracy_presets()))
     timestep_safety: float = param(0.2, "time step = safety * sqrt(m_min/k_max)", low=0,
                                    low_open=True)
     damping: str = param("local", "damping model", choices=("local", "viscous", "none"))
@@ -210,12 +210,10 @@ def parse_set(assignments):
 
 def scene_from_dict(data, overrides=None):
     """Validate a nested dict (as read from TOML) into a :class:`Scene`."""
-    data = {k: dict(v) if isinstance(v, dict) else v for k, v in (data or {}).items()}
-    for section, values in (overrides or {}).items():
+    for section in overrides or {}:
         if section not in SECTIONS:
             raise SceneError(section, f"unknown section (known: {', '.join(SECTIONS)})")
-        data.setdefault(section, {}).update(values)
-    data = apply_accuracy(data)
+    data = apply_accuracy(data, overrides)
     kwargs = {}
     for name, table in data.items():
         if name not in SECTIONS:

@@ -27,7 +27,8 @@ def small_rock_text():
     for a, b in (("n_particles = 1000", "n_particles = 150"),
                  ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
                  ("vtk_strains = [0.003, 0.006]", "vtk_strains = []"),
-                 ('strain_rate = "10 1/s"', 'strain_rate = "50 1/s"'),
+                 ('accuracy = "balanced"', 'timestep_safety = 0.2'),
+                 ("[test]\n", '[test]\nstrain_rate = "50 1/s"\n'),
                  # these tests want a result, not the post-peak curve
                  ('stop = "max_strain"', 'stop = "stress_drop"')):
         assert a in text, a

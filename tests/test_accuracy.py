@@ -8,9 +8,9 @@ from geodem.scene import SECTIONS, scene_doc
 from geodem.scene import scene_from_dict as _scene_from_dict
 
 
-def scene_from_dict(data):
+def scene_from_dict(data, overrides=None):
     """A scene of ``data`` on the granite preset (a scene must name its material)."""
-    return _scene_from_dict({"material": {"preset": "granite"}, **data})
+    return _scene_from_dict({"material": {"preset": "granite"}, **data}, overrides)
 
 
 def test_the_three_presets_exist_and_name_only_real_keys():
@@ -37,11 +37,16 @@ def test_a_preset_fills_the_keys_the_scene_does_not_give(name):
         assert getattr(getattr(with_preset, section), key) == \
             getattr(getattr(direct, section), key)
     assert with_preset.solver.accuracy == name
-    # a key the scene gives wins over its preset
+    # a key the file gives too is refused, naming it; a --set override wins
     (section, key), value = next(iter(preset.values.items()))
     mine = getattr(getattr(plain, section), key)
-    own = scene_from_dict({"solver": {"accuracy": name}, section: {key: mine}})
+    with pytest.raises(SceneError, match=f"{section}.{key}.*solver.accuracy"):
+        scene_from_dict({"solver": {"accuracy": name}, section: {key: mine}})
+    own = scene_from_dict({"solver": {"accuracy": name}}, {section: {key: mine}})
     assert getattr(getattr(own, section), key) == mine
+    # ... also when the preset itself comes from --set, over a file's key
+    with pytest.raises(SceneError, match=f"{section}.{key}"):
+        scene_from_dict({section: {key: mine}}, {"solver": {"accuracy": name}})
 
 
 def test_the_presets_order_cost_and_accuracy_the_same_way():

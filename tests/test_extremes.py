@@ -477,7 +477,8 @@ def _triaxial_text():
     text = (EXAMPLES / "granite_triaxial.toml").read_text()
     for a, b in (("n_particles = 1000", "n_particles = 200"),
                  ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
-                 ('strain_rate = "10 1/s"', 'strain_rate = "50 1/s"'),
+                 ('accuracy = "balanced"', 'timestep_safety = 0.2'),
+                 ("[test]\n", '[test]\nstrain_rate = "50 1/s"\n'),
                  ("tolerance = 0.03 ", "tolerance = 0.06 "),
                  ('stop = "max_strain"', 'stop = "stress_drop"'),
                  ("record_interval = 100", "record_interval = 50\nsettle_steps = 1000")):

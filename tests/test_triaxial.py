@@ -130,7 +130,8 @@ def _scene_text(confinement, **test):
     text = (EXAMPLES / "granite_triaxial.toml").read_text()
     for a, b in (("n_particles = 1000", "n_particles = 150"),
                  ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
-                 ('strain_rate = "10 1/s"', 'strain_rate = "50 1/s"'),
+                 ('accuracy = "balanced"', 'timestep_safety = 0.2'),
+                 ("[test]\n", '[test]\nstrain_rate = "50 1/s"\n'),
                  ('confinement = "10 MPa"', f'confinement = "{confinement}"'),
                  # a rigid bond network at 150 particles (bond coordination above 6):
                  # at 3 % a floppy one creeps under sigma_3 and confines slowly
