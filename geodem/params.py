@@ -59,7 +59,9 @@ def convert_value(full, value, m):
         kind = "dimensionless"
     if m["choices"] is not None:
         if not isinstance(value, str) or value not in m["choices"]:
-            raise SceneError(full, f"must be one of {', '.join(m['choices'])}; got {value!r}")
+            raise SceneError(full, "must be one of " + ", ".join(repr(c) if c == "" else c
+                                                                 for c in m["choices"])
+                             + f"; got {value!r}")
         return value
     if kind is not None:
         if isinstance(value, (list, tuple)):
@@ -156,7 +158,7 @@ def section_doc(cls, name):
         if m.get("kind"):
             extra.append(f"unit: {m['kind']}")
         if m.get("choices"):
-            extra.append("one of " + "/".join(m["choices"]))
+            extra.append("one of " + "/".join(repr(c) if c == "" else c for c in m["choices"]))
         if f.default is not dataclasses.MISSING:
             default = repr(f.default)
         elif f.default_factory is not dataclasses.MISSING:
