@@ -58,7 +58,8 @@ class MaterialSection:
 class SolverSection:
     accuracy: str = param("", "accuracy preset (geodem/data/accuracy.toml, measured by "
                               "benchmarks/tradeoff.py): sets the keys it names (a scene file "
-                              "giving one too is refused, --set wins); '' = none", choices=("",) + tuple(accuracy_presets()))
+                              "giving one too is refused, --set wins); '' = none",
+                          choices=("",) + tuple(accuracy_presets()))
     timestep_safety: float = param(0.2, "time step = safety * sqrt(m_min/k_max)", low=0,
                                    low_open=True)
     damping: str = param("local", "damping model", choices=("local", "viscous", "none"))

@@ -79,22 +79,23 @@ def break_mode(f, f_tension, f_compression, factor):
 
 
 @nb.njit(inline="always")
-def over_strength(f, q, i, j, breakable, f_tension, f_compression, count, count0, alpha, bmax,
+def strength_mode(f, q, i, j, breakable, f_tension, f_compression, count, count0, alpha, bmax,
                   sum_variant):
-    """Whether the elastic force ``f`` of bond ``q`` (of particles ``i, j``) is at or over
-    its strength (Eq. 6-8): :func:`break_mode` as :func:`bond_breakage_check` judges it.
+    """The mode in which bond ``q`` (of particles ``i, j``) of elastic force ``f`` breaks
+    (Eq. 6-8), MODE_NONE where it holds or is unbreakable: :func:`break_mode` at its
+    strengths times :func:`progressive_factor` (1 with ``alpha == 0``, no counts read).
 
     Over arrays, not the grouped state: an inline helper that reads a named
     tuple's arrays inside a kernel's loop slowed the loop several times over
     (benchmarks/profile.py), where a kernel reads them once.
     """
     if not breakable[q]:
-        return False
+        return MODE_NONE
     factor = 1.0
     if alpha > 0.0:
         factor = progressive_factor(count[i], count[j], count0[i], count0[j], alpha, bmax,
                                     sum_variant)
-    return break_mode(f, f_tension[q], f_compression[q], factor) != MODE_NONE
+    return break_mode(f, f_tension[q], f_compression[q], factor)
 
 
 @nb.njit(parallel=True, cache=True)
@@ -112,7 +113,7 @@ def bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable, intact, n_bond
     count = 0
     for b in nb.prange(m):
         mode_out[b] = MODE_NONE
-        if not intact[b] or not breakable[b]:
+        if not intact[b] or not breakable[b]:    # before the distance: cheaper
             continue
         i = bi[b]
         j = bj[b]
@@ -121,11 +122,8 @@ def bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable, intact, n_bond
         d2 = pos[j, 2] - pos[i, 2]
         d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         f = bond_elastic_force(kb[b], rest[b], d)
-        factor = 1.0
-        if alpha > 0.0:
-            factor = progressive_factor(n_bonds[i], n_bonds[j], n_bonds0[i], n_bonds0[j], alpha,
-                                        bmax, sum_variant)
-        mode = break_mode(f, ft[b], fc[b], factor)
+        mode = strength_mode(f, b, i, j, breakable, ft, fc, n_bonds, n_bonds0, alpha, bmax,
+                             sum_variant)
         if mode != MODE_NONE:
             mode_out[b] = mode
             count += 1

@@ -18,7 +18,8 @@ import math
 
 import numba as nb
 
-from .forces import contact_stiffness, over_strength, repulsive_force, sliding_friction
+from .forces import (MODE_NONE, bond_elastic_force, contact_stiffness, repulsive_force,
+                     sliding_friction, strength_mode)
 
 
 @nb.njit(inline="always")
@@ -85,7 +86,7 @@ def bond_forces(p, b, law, check):
     broken bond's row is zero (:func:`~geodem.solver.forces.break_bonds`
     zeroes it), so the gather adds it without a test. With ``check``, returns
     the number of intact bonds whose elastic force is at or over their
-    strength (:func:`~geodem.solver.forces.over_strength`, the test of
+    strength (:func:`~geodem.solver.forces.strength_mode`, the test of
     :func:`~geodem.solver.forces.bond_breakage_check`), so that a step whose
     bonds all hold needs no second pass over them; 0 without.
     """
@@ -109,9 +110,9 @@ def bond_forces(p, b, law, check):
         n0 = d0 * inv
         n1 = d1 * inv
         n2 = d2 * inv
-        f = kb[q] * (rest[q] - d)
-        if check and over_strength(f, q, i, j, breakable, ft, fc, count, count0, alpha, bmax,
-                                   sum_variant):
+        f = bond_elastic_force(kb[q], rest[q], d)
+        if check and strength_mode(f, q, i, j, breakable, ft, fc, count, count0, alpha, bmax,
+                                   sum_variant) != MODE_NONE:
             over += 1
         if cb[q] != 0.0:
             vn = (vel[j, 0] - vel[i, 0]) * n0 + (vel[j, 1] - vel[i, 1]) * n1 \
