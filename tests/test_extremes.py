@@ -46,7 +46,7 @@ from geodem.geometry import Box
 from geodem.model import Particles, Specimen
 from geodem.runtime import laws
 
-from .conftest import EXAMPLES, small_rock_text
+from .conftest import EXAMPLES, edited_example, small_rock_text
 from .test_liggghts import needs_liggghts
 from .yade_support import lattice_specimen, loading_section, needs_yade, params_for
 
@@ -474,17 +474,14 @@ def _triaxial_text():
     mean bond coordination above 6), the settle phase cut to 1000 steps; the
     pressure ramp keeps its 50 wave transits (what a user runs).
     """
-    text = (EXAMPLES / "granite_triaxial.toml").read_text()
-    for a, b in (("n_particles = 1000", "n_particles = 200"),
-                 ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
-                 ('accuracy = "balanced"', 'timestep_safety = 0.2'),
-                 ("[test]\n", '[test]\nstrain_rate = "50 1/s"\n'),
-                 ("tolerance = 0.03 ", "tolerance = 0.06 "),
-                 ('stop = "max_strain"', 'stop = "stress_drop"'),
-                 ("record_interval = 100", "record_interval = 50\nsettle_steps = 1000")):
-        assert a in text, a
-        text = text.replace(a, b)
-    return text
+    return edited_example("granite_triaxial", (
+        ("n_particles = 1000", "n_particles = 200"),
+        ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
+        ('accuracy = "balanced"', 'timestep_safety = 0.2'),
+        ("[test]\n", '[test]\nstrain_rate = "50 1/s"\n'),
+        ("tolerance = 0.03 ", "tolerance = 0.06 "),
+        ('stop = "max_strain"', 'stop = "stress_drop"'),
+        ("record_interval = 100", "record_interval = 50\nsettle_steps = 1000")))
 
 
 @pytest.fixture(scope="module")

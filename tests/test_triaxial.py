@@ -15,7 +15,7 @@ from geodem.runtime import contract as C
 from geodem.solver.simulation import Simulation
 from geodem.solver.walls import PLANE, Walls
 
-from .conftest import EXAMPLES
+from .conftest import EXAMPLES, edited_example
 from .helpers import run_cli
 
 E = 350e9
@@ -127,17 +127,15 @@ def test_the_envelope_table_recovers_a_known_friction_angle_per_pair_and_per_see
 # -- runs ---------------------------------------------------------------------------
 def _scene_text(confinement, **test):
     """The triaxial example shrunk to 150 particles, loaded only a little."""
-    text = (EXAMPLES / "granite_triaxial.toml").read_text()
-    for a, b in (("n_particles = 1000", "n_particles = 150"),
-                 ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
-                 ('accuracy = "balanced"', 'timestep_safety = 0.2'),
-                 ("[test]\n", '[test]\nstrain_rate = "50 1/s"\n'),
-                 ('confinement = "10 MPa"', f'confinement = "{confinement}"'),
-                 # a rigid bond network at 150 particles (bond coordination above 6):
-                 # at 3 % a floppy one creeps under sigma_3 and confines slowly
-                 ("tolerance = 0.03 ", "tolerance = 0.06 ")):
-        assert a in text, a
-        text = text.replace(a, b)
+    text = edited_example("granite_triaxial", (
+        ("n_particles = 1000", "n_particles = 150"),
+        ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
+        ('accuracy = "balanced"', 'timestep_safety = 0.2'),
+        ("[test]\n", '[test]\nstrain_rate = "50 1/s"\n'),
+        ('confinement = "10 MPa"', f'confinement = "{confinement}"'),
+        # a rigid bond network at 150 particles (bond coordination above 6):
+        # at 3 % a floppy one creeps under sigma_3 and confines slowly
+        ("tolerance = 0.03 ", "tolerance = 0.06 ")))
     for k, v in test.items():
         line = re.compile(rf"^{k} = .*$", re.M)
         text = line.sub(f"{k} = {v}", text) if line.search(text) else \
