@@ -241,6 +241,10 @@ def run_key(out, c):
     runs.jsonl can be read again from another directory)."""
     from geodem.scene import dump_scene
     text = dump_scene(scene_of(out, c)).replace(str(Path(out).resolve()), "OUT")
+    # A preset's name is no setting: the values it set are in the text (the
+    # runs of runs.jsonl predate the examples naming a preset).
+    text = "".join(line for line in text.splitlines(keepends=True)
+                   if not line.startswith("accuracy ="))
     return hashlib.sha256((c["engine"] + "\n" + text).encode()).hexdigest()[:16]
 
 
@@ -652,14 +656,35 @@ def main(argv=None):
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    jsonl = Path(a.runs) if a.runs else out / "runs.jsonl"
     g = grid(a.quick)
-    order = [s for s in g if s != "optional"] if a.studies is None else a.studies
     presets = read_presets(a.presets) if a.presets else {}
+    t0 = time.perf_counter()
+    cases, recs, builds = run_or_read(a, out, g, presets)
+    rows, _ = aggregate(cases, recs)
+    spreads = spread(cases, recs)
+    result = summary(g, presets, rows, spreads, recs, builds)
+    result["this_call_wall_s"] = round(time.perf_counter() - t0, 1)
+    text = json.dumps(result, indent=1)
+    if a.json:
+        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.json).write_text(text + "\n")
+    plot(rows, spreads, a.plot or out / "tradeoff.png", n=g["ucs"][0]["n"],
+         n_engines=g["engines"][0]["n"])
+    print(text)
+    return 0
+
+
+def run_or_read(a, out, g, presets):
+    """Run the cases asked for (or, with ``--report-only``, read them back).
+
+    Returns (the cases that have a record, each once; records by run key;
+    the specimens' build records by (test, n, seed)).
+    """
+    jsonl = Path(a.runs) if a.runs else out / "runs.jsonl"
+    order = [s for s in g if s != "optional"] if a.studies is None else a.studies
     todo = [c for s in order for c in g[s]]
     pcases = (reference_cases(a.quick) + preset_cases(presets, a.quick)) if presets else []
     allcases = [c for s in g for c in g[s]] + pcases
-    t0 = time.perf_counter()
     if a.report_only:
         recs = load_records(jsonl)
         builds = {}
@@ -678,20 +703,28 @@ def main(argv=None):
         if c["key"] in recs and ident not in seen:
             seen.add(ident)
             cases.append(c)
-    rows, _ = aggregate(cases, recs)
-    spreads = spread(cases, recs)
+    return cases, recs, builds
+
+
+def preset_rows(rows):
+    """The presets' measured rows by preset and test, with their cost over ``accurate``'s."""
     prow = {}
     for r in rows:
         if r["study"] == "presets":
             prow.setdefault(r["setting"][len("preset_"):], {})[r["test"]] = {
                 k: r[k] for k in ("wall_s_mean", "cpu_s_mean", "steps_mean", "cost_over_reference",
-                                  "error",
-                                  "quasi_static_all", "status")}
+                                  "error", "quasi_static_all", "status")}
     for name, by_test in prow.items():
         for test, v in by_test.items():
             acc = prow.get("accurate", {}).get(test)
             v["cost_over_accurate"] = (v["cpu_s_mean"] / acc["cpu_s_mean"]
                                        if acc and v["cpu_s_mean"] and acc["cpu_s_mean"] else None)
+    return prow
+
+
+def summary(g, presets, rows, spreads, recs, builds):
+    """The JSON of the study: protocol, reference, table, spreads, presets, what was not run."""
+    prow = preset_rows(rows)
     result = {
         "benchmark": "tradeoff",
         "examples": {t: str(p.relative_to(ROOT)) for t, p in EXAMPLES.items()},
@@ -718,19 +751,11 @@ def main(argv=None):
                      r["per_seed"] for r in rows},
         "runs_wall_s_total": round(sum(r.get("wall_s") or 0 for r in recs.values()), 1),
         "runs_cpu_s_total": round(sum(r.get("cpu_s") or 0 for r in recs.values()), 1),
-        "this_call_wall_s": round(time.perf_counter() - t0, 1),
     }
     result["not_run"] = [{k: c[k] for k in ("study", "test", "n", "seed", "setting", "overrides")}
                          for c in g.get("optional", []) if c.get("key") not in recs]
     result["extrapolation_20000"] = extrapolate(result["specimens"], recs, 20000)
-    text = json.dumps(result, indent=1)
-    if a.json:
-        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(a.json).write_text(text + "\n")
-    plot(rows, spreads, a.plot or out / "tradeoff.png", n=g["ucs"][0]["n"],
-         n_engines=g["engines"][0]["n"])
-    print(text)
-    return 0
+    return result
 
 
 if __name__ == "__main__":
