@@ -116,90 +116,20 @@ def pack(scene, progress=True, history_path=None):
         If the integration blows up.
     """
     t_start = time.perf_counter()
-    p, s, mat = scene.packing, scene.solver, scene.material
+    p = scene.packing
     rng = np.random.default_rng(scene.run.seed)
     geometry, pos, radius = initial_state(scene, rng)
     radii_start = radius.copy()
-    walls = domain_walls(geometry, p.wall_stiffness)
-    sim = Simulation(pos, radius, mat.density, mat.youngs_modulus, walls=walls,
-                     friction=mat.friction, damping=s.damping, local_damping=s.local_damping,
-                     viscous_damping=s.viscous_damping, timestep_safety=s.timestep_safety,
-                     skin=s.skin, check_interval=s.check_interval, max_overlap=s.max_overlap,
-                     threads=s.threads)
-    if p.relax_method == "fire" and mat.friction > 0:
-        raise SceneError("packing.relax_method", "'fire' relaxes frictionless packings only; "
-                         f"material.friction is {mat.friction}: use 'damped'")
-    sim.c_hat = p.c_hat if p.growth == "coordination" else np.inf
-    sim.count_wall_contacts = p.count_wall_contacts
-    vol = geometry.volume()
-
-    history = _History(history_path, geometry, vol, mat.youngs_modulus)
+    sim = _packing_simulation(scene, geometry, pos, radius)
+    history = _History(history_path, geometry, geometry.volume(), scene.material.youngs_modulus)
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=p.max_steps, unit="step", desc=f"pack {scene.run.name}", leave=False,
                    disable=None)  # None: off when stderr is no terminal
-    phase = "grow"
-    relaxed = False
-    next_record = p.record_interval
-    n_increments = 0
-    # Measured at the end of each chunk; nothing moves before the next one
-    # (an increment grows the radii, but only while relaxing, where the
-    # chunk does not depend on them).
-    cs, measures = sim.contact_stats(), _measures(sim, vol)
     try:
-        while sim.step < p.max_steps:
-            if phase == "grow":
-                rmean = float(sim.radius.mean())
-                sim.growth_rate = p.growth_rate / contact_time(rmean, mat.density,
-                                                               mat.youngs_modulus)
-                sim.dt = s.timestep_safety * sim.critical_timestep()
-                n = _growth_chunk(p, sim, cs, measures, next_record - sim.step)
-            else:
-                sim.growth_rate = 0.0
-                n = min(RELAX_CHECK_STEPS, next_record - sim.step)
-            sim.advance(n)
-            if bar is not None:
-                bar.update(n)
-            cs = sim.contact_stats()
-            measures = _measures(sim, vol)
-            ubf = unbalanced_force_ratio(sim.force, sim.group, cs["mean_contact_force"])
-            # A fast growth meets an overlap target in collisions of a gas;
-            # only a packing that holds together (four contacts a particle,
-            # walls included) has reached it.
-            switch = phase == "grow" and _target_reached(p, cs, measures) and \
-                float(np.mean(sim.contacts + sim.wall_contacts)) >= MIN_CONTACTS_TO_STOP
-            st = None
-            if sim.step >= next_record or switch:
-                next_record = sim.step + p.record_interval
-                st = history.record(sim, phase, cs, ubf)
-                if bar is not None:
-                    bar.set_postfix(phase=phase, c=f"{st['mean_coordination_interior']:.2f}",
-                                    ov=f"{cs['mean_overlap_over_radius']:.1e}")
-            if switch:
-                phase = "relax"
-                _start_relaxing(p, sim)
-            elif phase == "relax":
-                if st is not None and (st["rattler_fraction"] > UNJAMMED_RATTLER_FRACTION or
-                                       _target_measure(p, cs, measures) <
-                                       UNJAMMED_TARGET_FRACTION):
-                    # Fast growth can reach the target in collisions before
-                    # the packing jams; relaxed, it would be a gas. Grow on
-                    # until the target holds in a jammed packing.
-                    phase = "grow"
-                    sim.stop_fire()
-                    continue
-                short = 1.0 - _target_measure(p, cs, measures)
-                if p.target_at_rest and short > p.target_tolerance:
-                    if ubf < SETTLED_TOLERANCES * p.relax_tolerance:
-                        _increment(p, sim, cs, measures)
-                        n_increments += 1
-                        _start_relaxing(p, sim)
-                elif ubf < p.relax_tolerance:
-                    if st is None:
-                        history.record(sim, phase, cs, ubf)
-                    relaxed = True
-                    break
+        relaxed, phase, n_increments = _inflate_and_relax(scene, sim, geometry.volume(),
+                                                          history, bar)
     finally:
         history.close()
         if bar is not None:
@@ -208,11 +138,114 @@ def pack(scene, progress=True, history_path=None):
         what = "reach the growth target" if phase == "grow" else "relax to rest"
         raise GeodemError(f"packing.max_steps: the packing did not {what} within "
                           f"{p.max_steps} steps; raise max_steps or growth_rate")
+    return _result(scene, sim, geometry, history, radii_start, n_increments, t_start)
+
+
+def _packing_simulation(scene, geometry, pos, radius):
+    """The Simulation that inflates the start lattice: walls of the domain, Eq. 3 or 4."""
+    p, s, mat = scene.packing, scene.solver, scene.material
+    if p.relax_method == "fire" and mat.friction > 0:
+        raise SceneError("packing.relax_method", "'fire' relaxes frictionless packings only; "
+                         f"material.friction is {mat.friction}: use 'damped'")
+    sim = Simulation(pos, radius, mat.density, mat.youngs_modulus,
+                     walls=domain_walls(geometry, p.wall_stiffness),
+                     friction=mat.friction, damping=s.damping, local_damping=s.local_damping,
+                     viscous_damping=s.viscous_damping, timestep_safety=s.timestep_safety,
+                     skin=s.skin, check_interval=s.check_interval, max_overlap=s.max_overlap,
+                     threads=s.threads)
+    sim.c_hat = p.c_hat if p.growth == "coordination" else np.inf
+    sim.count_wall_contacts = p.count_wall_contacts
+    return sim
+
+
+def _inflate_and_relax(scene, sim, vol, history, bar):
+    """Grow, then relax (growing again if the packing unjams) until at rest at the target.
+
+    Returns (relaxed, the phase it ended in, quasi-static increments taken).
+    """
+    p, s, mat = scene.packing, scene.solver, scene.material
+    phase = "grow"
+    next_record = p.record_interval
+    n_increments = 0
+    # Measured at the end of each chunk; nothing moves before the next one
+    # (an increment grows the radii, but only while relaxing, where the
+    # chunk does not depend on them).
+    cs, measures = sim.contact_stats(), _measures(sim, vol)
+    while sim.step < p.max_steps:
+        if phase == "grow":
+            rmean = float(sim.radius.mean())
+            sim.growth_rate = p.growth_rate / contact_time(rmean, mat.density,
+                                                           mat.youngs_modulus)
+            sim.dt = s.timestep_safety * sim.critical_timestep()
+            n = _growth_chunk(p, sim, cs, measures, next_record - sim.step)
+        else:
+            sim.growth_rate = 0.0
+            n = min(RELAX_CHECK_STEPS, next_record - sim.step)
+        sim.advance(n)
+        if bar is not None:
+            bar.update(n)
+        cs = sim.contact_stats()
+        measures = _measures(sim, vol)
+        ubf = unbalanced_force_ratio(sim.force, sim.group, cs["mean_contact_force"])
+        # A fast growth meets an overlap target in collisions of a gas;
+        # only a packing that holds together (four contacts a particle,
+        # walls included) has reached it.
+        switch = phase == "grow" and _target_reached(p, cs, measures) and \
+            float(np.mean(sim.contacts + sim.wall_contacts)) >= MIN_CONTACTS_TO_STOP
+        st = None
+        if sim.step >= next_record or switch:
+            next_record = sim.step + p.record_interval
+            st = history.record(sim, phase, cs, ubf)
+            if bar is not None:
+                bar.set_postfix(phase=phase, c=f"{st['mean_coordination_interior']:.2f}",
+                                ov=f"{cs['mean_overlap_over_radius']:.1e}")
+        if switch:
+            phase = "relax"
+            _start_relaxing(p, sim)
+        elif phase == "relax":
+            verdict = _relax_verdict(p, sim, cs, measures, ubf, st)
+            if verdict == "unjammed":
+                phase = "grow"
+                sim.stop_fire()
+            elif verdict == "increment":
+                _increment(p, sim, cs, measures)
+                n_increments += 1
+                _start_relaxing(p, sim)
+            elif verdict == "rest":
+                if st is None:
+                    history.record(sim, phase, cs, ubf)
+                return True, phase, n_increments
+    return False, phase, n_increments
+
+
+def _relax_verdict(p, sim, cs, measures, ubf, st):
+    """What a relaxing packing does next: "unjammed", "increment", "rest" or None (go on).
+
+    ``st`` is the history row just taken (None between rows): only a row
+    measures rattlers.
+    """
+    if st is not None and (st["rattler_fraction"] > UNJAMMED_RATTLER_FRACTION or
+                           _target_measure(p, cs, measures) < UNJAMMED_TARGET_FRACTION):
+        # Fast growth can reach the target in collisions before the packing
+        # jams; relaxed, it would be a gas. Grow on until the target holds
+        # in a jammed packing.
+        return "unjammed"
+    short = 1.0 - _target_measure(p, cs, measures)
+    if p.target_at_rest and short > p.target_tolerance:
+        if ubf < SETTLED_TOLERANCES * p.relax_tolerance:
+            return "increment"
+        return None
+    return "rest" if ubf < p.relax_tolerance else None
+
+
+def _result(scene, sim, geometry, history, radii_start, n_increments, t_start):
+    """The PackingResult of a relaxed Simulation (its wall time counted from ``t_start``)."""
     import pandas as pd
-    history = pd.DataFrame(history.rows, columns=HISTORY_COLUMNS)
+    p, mat = scene.packing, scene.material
+    rows = pd.DataFrame(history.rows, columns=HISTORY_COLUMNS)
     stats = _statistics(sim, geometry)
     coordination = stats.pop("coordination_per_particle")
-    stats["mean_pressure_Pa"] = sim.mean_pressure(vol)
+    stats["mean_pressure_Pa"] = sim.mean_pressure(geometry.volume())
     info = {
         "kind": "packing", "scene": scene.run.name, "seed": scene.run.seed,
         "growth": p.growth, "c_hat": p.c_hat if p.growth == "coordination" else None,
@@ -224,7 +257,7 @@ def pack(scene, progress=True, history_path=None):
     specimen = Specimen(Particles(sim.pos.copy(), sim.radius.copy(), mat.density),
                         geometry=geometry, info=info)
     scale = sim.radius.mean() / radii_start.mean()
-    return PackingResult(specimen, history, radii_start * scale, stats,
+    return PackingResult(specimen, rows, radii_start * scale, stats,
                          time.perf_counter() - t_start, coordination)
 
 
