@@ -73,12 +73,28 @@ def _bonded(i, j, pb_start, pb_partner):
 
 
 @nb.njit(cache=True)
-def _visit(i, pos, radius, skin, cell_of, cstart, order, dims, pb_start, pb_partner, write,
+def _visit(i, skin, cell_of, cstart, order, spos, srad, dims, pb_start, pb_partner, write,
            k0, nbr):
+    """Count (and with ``write``, list from ``nbr[k0]``) particle ``i``'s unbonded neighbours.
+
+    ``spos, srad`` are the positions and radii in cell order (``order``):
+    for each of the 3 x 3 columns around ``i``'s cell, the three cells along
+    z are one contiguous run of them, read in a stream. The neighbours come
+    out in the order of a cell-by-cell scan.
+    """
     c = cell_of[i]
     cz = c % dims[2]
     cy = (c // dims[2]) % dims[1]
     cx = c // (dims[1] * dims[2])
+    q_i = cstart[c]
+    while order[q_i] != i:
+        q_i += 1
+    p0 = spos[q_i, 0]
+    p1 = spos[q_i, 1]
+    p2 = spos[q_i, 2]
+    ri = srad[q_i]
+    z0 = max(cz - 1, 0)
+    z1 = min(cz + 1, dims[2] - 1)
     k = k0
     for dx in range(-1, 2):
         x = cx + dx
@@ -88,21 +104,15 @@ def _visit(i, pos, radius, skin, cell_of, cstart, order, dims, pb_start, pb_part
             y = cy + dy
             if y < 0 or y >= dims[1]:
                 continue
-            for dz in range(-1, 2):
-                z = cz + dz
-                if z < 0 or z >= dims[2]:
-                    continue
-                cc = (x * dims[1] + y) * dims[2] + z
-                for q in range(cstart[cc], cstart[cc + 1]):
+            column = (x * dims[1] + y) * dims[2]
+            for q in range(cstart[column + z0], cstart[column + z1 + 1]):
+                d0 = spos[q, 0] - p0
+                d1 = spos[q, 1] - p1
+                d2 = spos[q, 2] - p2
+                cut = ri + srad[q] + skin
+                if d0 * d0 + d1 * d1 + d2 * d2 < cut * cut and q != q_i:
                     j = order[q]
-                    if j == i:
-                        continue
-                    d0 = pos[j, 0] - pos[i, 0]
-                    d1 = pos[j, 1] - pos[i, 1]
-                    d2 = pos[j, 2] - pos[i, 2]
-                    cut = radius[i] + radius[j] + skin
-                    if d0 * d0 + d1 * d1 + d2 * d2 < cut * cut \
-                            and not _bonded(i, j, pb_start, pb_partner):
+                    if not _bonded(i, j, pb_start, pb_partner):
                         if write:
                             nbr[k] = j
                         k += 1
@@ -127,16 +137,23 @@ def build_neighbors(pos, radius, skin, pb_start, pb_partner):
         rmax = max(rmax, radius[i])
     lo, dims, cs = _cell_setup(pos, 2.0 * rmax + skin, max(8 * n, 1000))
     cell_of, cstart, order = _bin(pos, lo, dims, cs)
+    spos = np.empty((n, 3))
+    srad = np.empty(n)
+    for q in nb.prange(n):
+        j = order[q]
+        for k in range(3):
+            spos[q, k] = pos[j, k]
+        srad[q] = radius[j]
     counts = np.zeros(n + 1, np.int64)
     dummy_i = np.empty(0, np.int32)
     for i in nb.prange(n):
-        counts[i + 1] = _visit(i, pos, radius, skin, cell_of, cstart, order, dims,
+        counts[i + 1] = _visit(i, skin, cell_of, cstart, order, spos, srad, dims,
                                pb_start, pb_partner, False, 0, dummy_i)
     for i in range(n):
         counts[i + 1] += counts[i]
     nbr = np.empty(counts[n], np.int32)
     for i in nb.prange(n):
-        _visit(i, pos, radius, skin, cell_of, cstart, order, dims, pb_start, pb_partner, True,
+        _visit(i, skin, cell_of, cstart, order, spos, srad, dims, pb_start, pb_partner, True,
                counts[i], nbr)
     return counts, nbr
 
