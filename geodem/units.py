@@ -19,6 +19,9 @@ _UNITS = {
     "dimensionless": {"": 1.0, "%": 1e-2},
 }
 
+#: The kinds of quantity a scene value may be.
+UNIT_KINDS = tuple(_UNITS)
+
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 
 

@@ -37,16 +37,25 @@ def test_a_preset_fills_the_keys_the_scene_does_not_give(name):
         assert getattr(getattr(with_preset, section), key) == \
             getattr(getattr(direct, section), key)
     assert with_preset.solver.accuracy == name
-    # a key the file gives too is refused, naming it; a --set override wins
+    # a key the file gives another value is refused, naming it; a --set
+    # override wins, and the scene then names no preset
     (section, key), value = next(iter(preset.values.items()))
-    mine = getattr(getattr(plain, section), key)
+    mine = 1.5 * getattr(getattr(direct, section), key)
     with pytest.raises(SceneError, match=f"{section}.{key}.*solver.accuracy"):
         scene_from_dict({"solver": {"accuracy": name}, section: {key: mine}})
     own = scene_from_dict({"solver": {"accuracy": name}}, {section: {key: mine}})
     assert getattr(getattr(own, section), key) == mine
+    assert own.solver.accuracy == ""
     # ... also when the preset itself comes from --set, over a file's key
     with pytest.raises(SceneError, match=f"{section}.{key}"):
         scene_from_dict({section: {key: mine}}, {"solver": {"accuracy": name}})
+    # the preset's own value, in SI or with its unit, is no conflict
+    same = getattr(getattr(direct, section), key)
+    for v in (same, value):
+        again = scene_from_dict({"solver": {"accuracy": name}, section: {key: v}})
+        assert getattr(getattr(again, section), key) == same and again.solver.accuracy == name
+    assert scene_from_dict({"solver": {"accuracy": name}},
+                           {section: {key: same}}).solver.accuracy == name
 
 
 def test_the_presets_order_cost_and_accuracy_the_same_way():
@@ -61,6 +70,23 @@ def test_an_unknown_preset_is_refused_naming_the_key():
     with pytest.raises(SceneError, match="solver.accuracy") as err:
         scene_from_dict({"solver": {"accuracy": "ludicrous"}})
     assert "fast" in str(err.value)
+    with pytest.raises(SceneError, match="solver.accuracy.*in quotes"):
+        scene_from_dict({"solver": {"accuracy": 1}})
+
+
+@pytest.mark.parametrize("example", ["granite_ucs.toml", "granite_brazilian.toml"])
+@pytest.mark.parametrize("overrides", [[], ["solver.accuracy=fast"], ["test.strain_rate=7"]])
+def test_a_resolved_scene_loads_again_as_the_same_scene(tmp_path, example, overrides):
+    """What `geodem scene` prints and a run writes (scene.toml) is a scene file."""
+    from pathlib import Path
+
+    from geodem.scene import dump_scene, load_scene, parse_set
+    src = Path(__file__).resolve().parents[1] / "examples" / example
+    first = load_scene(src, parse_set(overrides))
+    path = tmp_path / "scene.toml"
+    path.write_text(dump_scene(first))
+    again = load_scene(path)
+    assert dump_scene(again) == dump_scene(first)
 
 
 def test_the_scene_doc_lists_the_presets_with_what_they_measured():
