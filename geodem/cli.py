@@ -240,8 +240,11 @@ def cmd_run(args):
                            progress=not args.quiet, notify=notify)
     except KeyboardInterrupt as exc:
         _log_interrupt(out)
-        print(f"geodem: interrupted; {out} keeps what was written so far (unfinished: no "
-              "result.json)", file=sys.stderr)
+        if Path(out).is_dir():
+            print(f"geodem: interrupted; {out} keeps what was written so far (unfinished: no "
+                  "result.json)", file=sys.stderr)
+        else:
+            print(f"geodem: interrupted before anything was written to {out}", file=sys.stderr)
         return _interrupt_code(exc)
     # The specimen's warnings were told before the run; the analysis's come now.
     for w in m["warnings"]:

@@ -138,6 +138,23 @@ class Specimen:
             raise TypeError("Specimen.geometry must be a geodem.geometry shape (Box, "
                             f"Cylinder, Disc, ConvexPolyhedron), got {self.geometry!r}")
 
+    def fingerprint(self):
+        """SHA-1 of what the engines read: particles, bonds and geometry, not ``info``.
+
+        Two specimens with the same fingerprint are the same specimen, however
+        they were made (built from a scene, or read through ``specimen.source``).
+        """
+        import hashlib
+        p, b = self.particles, self.bonds
+        h = hashlib.sha1()
+        for a in (p.pos, p.radius, np.float64(p.density), p.cluster, b.i, b.j, b.rest_length,
+                  b.stiffness, b.f_tension, b.f_compression, b.breakable):
+            a = np.ascontiguousarray(a)
+            h.update(f"{a.dtype.str}{a.shape}".encode())
+            h.update(a.tobytes())
+        h.update(json.dumps(self.geometry.to_dict(), sort_keys=True).encode())
+        return h.hexdigest()
+
     def save(self, path):
         """Write a lossless ``.npz``."""
         p, b = self.particles, self.bonds

@@ -153,6 +153,8 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
     eng = get_engine(engine) if isinstance(engine, str) else engine
     eng.check_scene(scene, running)     # before a packing that may take minutes
     run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
+    if run_dir.is_dir():
+        base.clear_old_outputs(run_dir)
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
     loadcase = loadcase_from_scene(scene, specimen)
     if notify is not None:

@@ -170,6 +170,35 @@ def test_ctrl_c_ends_the_log_with_the_interrupt(tmp_path, small_rock_scene):
     assert (rd / "history.csv").exists() and not (rd / "result.json").exists()
 
 
+def test_a_rerun_interrupted_while_packing_leaves_no_earlier_result(tmp_path,
+                                                                    small_rock_scene):
+    """A finished run's directory, run again and Ctrl-C'd before the new specimen is
+    built, must not keep the earlier result.json, figures and scene.toml as if they
+    were the new run's."""
+    rd = tmp_path / "run"
+    rd.mkdir()
+    for name in ("result.json", "history.csv", "stress_strain.png", "scene.toml"):
+        (rd / name).write_text("from an earlier run\n")
+    proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
+                             "-o", str(rd), "--quiet", "--set", "test.strain_rate=1",
+                             "--set", "packing.n_particles=3000"],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=_interruptible)
+    try:
+        t0 = time.time()
+        while (rd / "result.json").exists() and time.time() - t0 < 120:
+            time.sleep(0.1)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == 130 and "interrupted" in err
+    assert not (rd / "specimen.npz").exists(), "the packing was not under way: test too slow"
+    for name in ("result.json", "history.csv", "stress_strain.png", "scene.toml"):
+        assert not (rd / name).exists(), name
+
+
 def _children(pid):
     try:
         with open(f"/proc/{pid}/task/{pid}/children") as fh:

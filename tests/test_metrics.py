@@ -272,6 +272,26 @@ def test_compare_warns_about_other_specimens_and_runs_without_a_result():
     assert comparison_warnings(a, same) == []
     w = comparison_warnings(a, other)
     assert len(w) == 2 and "different specimens" in w[0] and "B has no result" in w[1]
+    # the content decides where both runs have it: the same specimen through
+    # specimen.source has another build key
+    fa = NS(metrics={"n_particles": 300, "specimen": {"build_key": "k1", "fingerprint": "f" * 40},
+                     "status": "ok"})
+    fb = NS(metrics={"n_particles": 300, "specimen": {"build_key": "k9", "fingerprint": "f" * 40},
+                     "status": "ok"})
+    assert comparison_warnings(fa, fb) == []
+    fc = NS(metrics={"n_particles": 300, "specimen": {"build_key": "k1", "fingerprint": "e" * 40},
+                     "status": "ok"})
+    assert "fingerprints" in comparison_warnings(fa, fc)[0]
+
+
+def test_a_specimens_fingerprint_is_its_content():
+    from geodem.construct.lattice import lattice_specimen
+    a = lattice_specimen((2, 2, 2))
+    b = lattice_specimen((2, 2, 2))
+    b.info = {"something": "else"}
+    assert a.fingerprint() == b.fingerprint()
+    b.particles.pos[0, 0] += 1e-12
+    assert a.fingerprint() != b.fingerprint()
 
 
 def test_crack_initiation_reached_after_the_peak_is_the_peak():

@@ -184,10 +184,17 @@ def comparison_warnings(a, b):
     """What makes two runs' numbers not comparable: other specimens, a run without a peak."""
     out = []
     ma, mb = a.metrics, b.metrics
-    ka, kb = ma["specimen"].get("build_key"), mb["specimen"].get("build_key")
+    # The content decides (the same specimen read through specimen.source
+    # has another build key); results written before fingerprints fall back
+    # to the build keys.
+    sa, sb = ma["specimen"], mb["specimen"]
+    if "fingerprint" in sa and "fingerprint" in sb:
+        what, ka, kb = "fingerprints", sa["fingerprint"][:12], sb["fingerprint"][:12]
+    else:
+        what, ka, kb = "build keys", sa.get("build_key"), sb.get("build_key")
     if ma["n_particles"] != mb["n_particles"] or (ka and kb and ka != kb):
         out.append(f"A and B are different specimens ({ma['n_particles']} and "
-                   f"{mb['n_particles']} particles, build keys {ka} and {kb}): differences "
+                   f"{mb['n_particles']} particles, {what} {ka} and {kb}): differences "
                    "are not the engines' or the settings' alone")
     for name, m in (("A", ma), ("B", mb)):
         if m["status"] != "ok":

@@ -88,6 +88,21 @@ def _contract(call, *args):
         raise ParseError(str(exc)) from None
 
 
+def clear_old_outputs(run_dir):
+    """Remove what an earlier run left in ``run_dir``: its outputs, figures, VTK and scene.toml.
+
+    ``specimen.npz`` stays: it is a cache keyed by how it was built
+    (:func:`geodem.run_job.get_specimen`), not a result. Called before a
+    run builds its specimen too, so that a run interrupted while packing
+    does not leave the earlier run's result.json looking like its own.
+    """
+    run_dir = Path(run_dir)
+    for name in OUTPUT_FILES + ("scene.toml",):
+        (run_dir / name).unlink(missing_ok=True)
+    for old in [f for pattern in ("*.vtu", "*.png", "*.stl") for f in run_dir.glob(pattern)]:
+        old.unlink()
+
+
 def write_inputs(specimen, loadcase, params, run_dir, scene_text=None):
     """Write the input files of a run directory and clear old outputs.
 
@@ -98,10 +113,7 @@ def write_inputs(specimen, loadcase, params, run_dir, scene_text=None):
         raise TypeError("write_inputs takes a contract.LoadCase and a contract.Params")
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    for name in OUTPUT_FILES:
-        (run_dir / name).unlink(missing_ok=True)
-    for old in [f for pattern in ("*.vtu", "*.png", "*.stl") for f in run_dir.glob(pattern)]:
-        old.unlink()
+    clear_old_outputs(run_dir)
     if scene_text is not None:
         (run_dir / "scene.toml").write_text(scene_text)
     tmp = run_dir / "specimen.part.npz"
@@ -210,6 +222,7 @@ def compute_metrics(run_dir, status, extra=None):
                                  "free_fraction")})
     m["rest_length"] = sp.info.get("rest_length")
     m["specimen"] = {k: sp.info[k] for k in ("reused", "source", "build_key") if k in sp.info}
+    m["specimen"]["fingerprint"] = sp.fingerprint()
     m["warnings"] = list(sp.info.get("warnings", [])) + m["warnings"]
     try:   # how it failed (geodem/analysis/failure.py); None values where it did not
         m["failure"] = run_failure_measures(res, sp, m)
