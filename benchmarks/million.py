@@ -10,15 +10,17 @@ compression in its elastic phase with the break check every step, as in
 
 Measured, in one process: the wall time of building the lattice and its
 bonds, of setting up the Simulation (bond CSR, first neighbour list), and of
-``--steps`` steps on one and on two numba threads; the process's peak
+``--steps`` steps on one and on two numba threads (two where numba has
+them: ``NUMBA_NUM_THREADS=1`` leaves one); the process's peak
 resident memory after each phase (``ru_maxrss``); and the solver's own
 arrays, byte by byte, split into what scales with the particles, with the
 bonds and with the neighbour list, so that the memory of any other
 specimen can be estimated from its counts.
 
-    python benchmarks/million.py [--cells 63 63 63] [--steps 100] [-o benchmarks/results/million.json]
+    python benchmarks/million.py [--cells 63 63 63] [--steps 100] [-o FILE.json]
 
-Prints one JSON object (and writes it to ``-o``).
+Prints one JSON object and writes it to ``-o`` (default
+``benchmarks/results/million.json``).
 """
 import argparse
 import json
@@ -125,9 +127,12 @@ def main(argv=None):
     out["neighbour_entries_per_particle"] = nnbr / n
     out["solver_bytes_per_particle"] = by["particles"] / n
     out["solver_bytes_per_bond"] = by["bonds"] / m
-    out["solver_bytes_per_neighbour_entry"] = by["neighbour_list"] / max(nnbr, 1)
-    # the whole process (Python, numba, the specimen and its model arrays,
-    # the solver's copies) over the particles, at this bond coordination
+    # by its type, so that it reads right where the list is empty (the lattice's
+    # close pairs are all bonded)
+    out["solver_bytes_per_neighbour_entry"] = sim.state.neighbours.nbr.itemsize
+    # the whole process (Python and numba, ~90 MiB before anything is built;
+    # the specimen and its model arrays; the solver's copies) over the
+    # particles, at this bond coordination: meaningful at 10^6, not at 10^3
     out["peak_process_bytes_per_particle"] = out["peak_memory_MiB"]["stepped"] * 2**20 / n
     text = json.dumps(out, indent=2)
     print(text)
