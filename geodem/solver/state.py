@@ -22,7 +22,8 @@ ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "to
 #: included; 0 once broken), ``push`` (M, 4): the force vector on ``j`` and
 #: half ``F d`` (zero once broken; see :func:`~geodem.solver.gather.bond_forces`),
 #: and the breakage ``mode`` of the last check. Per particle (N): intact bonds
-#: ``count`` and at the start ``count0`` (Eq. 7/8), and the bonds of each
+#: ``count`` and at the start ``count0`` (Eq. 7/8; every break lowers both ends'
+#: ``count``, so ``count0 - count`` is a particle's broken bonds), and the bonds of each
 #: particle in CSR form (``p_start`` (N + 1), ``p_partner``,
 #: ``p_bond``, and ``p_sign``: +1 where the particle is the bond's ``j``, -1
 #: where it is its ``i``).
