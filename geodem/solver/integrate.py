@@ -35,11 +35,11 @@ def local_damping(f, v, im, dt, lam):
     accelerates the motion, increased while it brakes it.
     """
     s = f * (v + 0.5 * dt * f * im)
-    if s > 0.0:
-        return f * (1.0 - lam)
-    if s < 0.0:
-        return f * (1.0 + lam)
-    return f
+    # sign(s) as selects, not branches: the sign flips from step to step and
+    # particle to particle, and mispredicted branches cost more than the rest
+    # of the integration. f (1 - lam sign) is f (1 -/+ lam) or f exactly.
+    sign = (1.0 if s > 0.0 else 0.0) - (1.0 if s < 0.0 else 0.0)
+    return f * (1.0 - lam * sign)
 
 
 @nb.njit(parallel=True, cache=True)
