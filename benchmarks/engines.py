@@ -66,11 +66,22 @@ def params(sp, breakage):
 
 
 def time_reference(sp, lc, pr, steps, threads=1):
-    """Wall time of ``steps`` steps of the reference solver on ``threads`` numba threads."""
+    """Wall time of ``steps`` steps of the reference solver on ``threads`` numba threads.
+
+    The thread count goes in through ``params.solver.threads``: the
+    Simulation sets it, so a ``numba.set_num_threads`` before making it
+    would be undone (it was, until 2026-12-22: the two-thread column ran on
+    one thread).
+    """
+    import dataclasses
+
     import numba
-    numba.set_num_threads(threads)
+    pr = dataclasses.replace(pr, solver=dataclasses.replace(pr.solver, threads=threads))
     try:
         sim = reference.make_simulation(sp, lc, pr)
+        if numba.get_num_threads() != threads:
+            raise RuntimeError(f"the reference runs on {numba.get_num_threads()} threads, "
+                               f"not {threads}")
         sim.advance(2)                       # numba kernels loaded/compiled
         t0 = time.perf_counter()
         sim.advance(steps)
