@@ -57,6 +57,28 @@ def writable_dir(path, what):
     return path
 
 
+def run_dir_arg(path, what):
+    """:func:`writable_dir`, and refuse a folder that holds files but is no run directory.
+
+    A run clears its folder of an earlier run's outputs, figures and VTK files
+    (``*.png``, ``*.vtu``, ``*.stl``) and writes its own ``scene.toml``: in a
+    folder of the user's own (``-o .`` beside the scene, ``-o ~/Desktop``)
+    that would delete their files. A run directory is one that holds what
+    every run writes first (``specimen.npz``, ``loadcase.json`` or
+    ``params.json``); an empty or new folder is fine.
+    """
+    from .engines.base import INPUT_FILES
+    path = writable_dir(path, what)
+    if path.is_dir() and any(path.iterdir()):
+        markers = [n for n in INPUT_FILES if n != "scene.toml"]
+        if not any((path / n).exists() for n in markers):
+            raise GeodemError(f"{what}: {path} holds files but is no geodem run directory "
+                              f"(none of {', '.join(markers)}); a run would delete its "
+                              "*.png, *.vtu and *.stl files and write scene.toml there: "
+                              "give a new or empty folder, or a run directory")
+    return path
+
+
 def output_dir(args, suffix):
     """The checked (:func:`writable_dir`) output folder of a many-run command: ``-o``, or
     ``runs/<scene stem><suffix>``."""
@@ -222,7 +244,7 @@ def cmd_run(args):
 
     scene = _load(args)
     engine = engine_from_args(args)
-    out = writable_dir(args.output or Path("runs") / scene.run.name, "-o")
+    out = run_dir_arg(args.output or Path("runs") / scene.run.name, "-o")
     told = []
 
     def notify(message):

@@ -177,7 +177,8 @@ def test_a_rerun_interrupted_while_packing_leaves_no_earlier_result(tmp_path,
     were the new run's."""
     rd = tmp_path / "run"
     rd.mkdir()
-    for name in ("result.json", "history.csv", "stress_strain.png", "scene.toml"):
+    for name in ("result.json", "history.csv", "stress_strain.png", "scene.toml",
+                 "loadcase.json", "params.json"):
         (rd / name).write_text("from an earlier run\n")
     proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
                              "-o", str(rd), "--quiet", "--set", "test.strain_rate=1",
@@ -197,6 +198,21 @@ def test_a_rerun_interrupted_while_packing_leaves_no_earlier_result(tmp_path,
     assert not (rd / "specimen.npz").exists(), "the packing was not under way: test too slow"
     for name in ("result.json", "history.csv", "stress_strain.png", "scene.toml"):
         assert not (rd / name).exists(), name
+
+
+def test_a_run_into_a_folder_of_ones_own_files_is_refused_before_any_work(tmp_path,
+                                                                          small_rock_scene):
+    """-o naming a folder with files that is no run directory: refused, nothing touched
+    (a run would delete its pictures and write scene.toml there)."""
+    own = tmp_path / "mine"
+    own.mkdir()
+    (own / "holiday.png").write_text("a picture")
+    proc = subprocess.run([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
+                           "-o", str(own), "--quiet"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 2 and "-o" in proc.stderr and "no geodem run directory" in \
+        proc.stderr
+    assert sorted(p.name for p in own.iterdir()) == ["holiday.png"]
 
 
 def _children(pid):
