@@ -143,15 +143,22 @@ def _deaf():
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
 
-def _signalled_run(scene, rd, sig, extra=(), wait=120, preexec_fn=None):
+def _signalled_run(scene, rd, sig, extra=(), wait=120, preexec_fn=None, ready=None):
     """``geodem run scene -o rd`` (slowly loaded), sent ``sig`` once its history has
-    rows: (exit code, stderr)."""
+    rows (or once ``ready()`` is true): (exit code, stderr)."""
     proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(scene), "-o", str(rd),
                              "--quiet", "--set", "test.strain_rate=1", *extra],
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True, preexec_fn=preexec_fn)
     try:
-        _wait_for(rd / "history.csv", timeout=wait)
+        if ready is None:
+            _wait_for(rd / "history.csv", timeout=wait)
+        else:
+            t0 = time.time()
+            while not ready():
+                if time.time() - t0 > wait:
+                    raise AssertionError(f"the run was not ready within {wait} s")
+                time.sleep(0.1)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
@@ -180,21 +187,20 @@ def test_a_rerun_interrupted_while_packing_leaves_no_earlier_result(tmp_path,
     for name in ("result.json", "history.csv", "stress_strain.png", "scene.toml",
                  "loadcase.json", "params.json"):
         (rd / name).write_text("from an earlier run\n")
-    proc = subprocess.Popen([sys.executable, "-m", "geodem", "run", str(small_rock_scene),
-                             "-o", str(rd), "--quiet", "--set", "test.strain_rate=1",
-                             "--set", "packing.n_particles=3000"],
-                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=_interruptible)
-    try:
-        t0 = time.time()
-        while (rd / "result.json").exists() and time.time() - t0 < 120:
-            time.sleep(0.1)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-        proc.wait()
-    assert proc.returncode == 130 and "interrupted" in err
+    # Signalled 2 s after the earlier outputs are gone, while the new specimen
+    # packs: a SIGINT in the first moments after (numba loading its kernels)
+    # is handled, but CPython 3.11 then ends the process by SIGINT (-2), not 130.
+    gone = []
+
+    def packing():
+        if not gone and not (rd / "result.json").exists():
+            gone.append(time.time())
+        return bool(gone) and time.time() - gone[0] > 2.0
+
+    code, err = _signalled_run(small_rock_scene, rd, signal.SIGINT,
+                               ["--set", "packing.n_particles=5000"], preexec_fn=_interruptible,
+                               ready=packing)
+    assert code == 130 and "interrupted" in err
     assert not (rd / "specimen.npz").exists(), "the packing was not under way: test too slow"
     for name in ("result.json", "history.csv", "stress_strain.png", "scene.toml"):
         assert not (rd / name).exists(), name
