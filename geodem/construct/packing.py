@@ -121,15 +121,15 @@ def pack(scene, progress=True, history_path=None):
     geometry, pos, radius = initial_state(scene, rng)
     radii_start = radius.copy()
     sim = _packing_simulation(scene, geometry, pos, radius)
-    history = _History(history_path, geometry, geometry.volume(), scene.material.youngs_modulus)
+    vol = geometry.volume()
+    history = _History(history_path, geometry, vol, scene.material.youngs_modulus)
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=p.max_steps, unit="step", desc=f"pack {scene.run.name}", leave=False,
                    disable=None)  # None: off when stderr is no terminal
     try:
-        relaxed, phase, n_increments = _inflate_and_relax(scene, sim, geometry.volume(),
-                                                          history, bar)
+        relaxed, phase, n_increments = _inflate_and_relax(scene, sim, vol, history, bar)
     finally:
         history.close()
         if bar is not None:

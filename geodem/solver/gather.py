@@ -166,12 +166,9 @@ def particle_forces(p, b, nl, law, stats):
         tz = 0.0
         mo = 0.0
         nc = 0
-        # One loop over the broken bonds' pairs and then the Verlet list's,
-        # so that the contact law is inlined once. A particle none of whose
-        # bonds broke (count0 - count is its broken bonds: every break
-        # lowers the count of both ends) starts at the Verlet list: its bonds
-        # are not walked a second time (8 of ~58 ns per particle of the force
-        # pass on the granite example in its elastic phase).
+        # One loop over the broken bonds' pairs, then the Verlet list's (the
+        # contact law inlined once); with no bond broken (count0 - count is
+        # its broken bonds) a particle starts at the Verlet list.
         nb_end = pb_start[i + 1]
         first = pb_start[i] if count[i] < count0[i] else nb_end
         for q in range(first, nb_end + nstart[i + 1] - nstart[i]):
