@@ -4,7 +4,7 @@ import pytest
 
 from geodem.errors import SceneError
 from geodem.solver import fire
-from geodem.solver.integrate import unbalanced_force_ratio
+from geodem.solver.measure import unbalanced_force_ratio
 from geodem.solver.simulation import Simulation
 
 E = 1e9

@@ -23,8 +23,8 @@ from ..errors import GeodemError, SceneError
 from ..geometry import domain_geometry, lattice_sites
 from ..model import Particles, Specimen
 from ..params import section_to_dict
-from ..solver.measure import unbonded_pairs
-from ..solver.integrate import grow, unbalanced_force_ratio
+from ..solver.measure import unbalanced_force_ratio, unbonded_pairs
+from ..solver.integrate import grow
 from ..solver.simulation import Simulation
 from .domain import domain_walls
 from .sizes import relative_radii
@@ -222,10 +222,11 @@ def _relax_verdict(p, sim, cs, measures, ubf, st):
     """What a relaxing packing does next: "unjammed", "increment", "rest" or None (go on).
 
     ``st`` is the history row just taken (None between rows): only a row
-    measures rattlers.
+    measures rattlers; the target is measured at every check, so a packing
+    that relaxes into a gas grows again within a check, not a row, later.
     """
-    if st is not None and (st["rattler_fraction"] > UNJAMMED_RATTLER_FRACTION or
-                           _target_measure(p, cs, measures) < UNJAMMED_TARGET_FRACTION):
+    if _target_measure(p, cs, measures) < UNJAMMED_TARGET_FRACTION or \
+            (st is not None and st["rattler_fraction"] > UNJAMMED_RATTLER_FRACTION):
         # Fast growth can reach the target in collisions before the packing
         # jams; relaxed, it would be a gas. Grow on until the target holds
         # in a jammed packing.

@@ -202,15 +202,3 @@ def stability_scan(pos, vel, radius, max_overlap_ratio, dt):
         mo = max(mo, max_overlap_ratio[i])
     return bad, mo, mv
 
-
-def unbalanced_force_ratio(force, group, contact_force_scale):
-    """Mean |net force| on free particles over the mean contact force (YADE's measure).
-
-    Without contacts nothing balances the forces: inf, never "at rest".
-    """
-    free = group == 0
-    if not np.any(free):
-        return 0.0
-    if contact_force_scale <= 0:
-        return float("inf")
-    return float(np.linalg.norm(force[free], axis=1).mean() / contact_force_scale)

@@ -4,6 +4,8 @@ import math
 import numba as nb
 import numpy as np
 
+from .integrate import BLOCK
+
 
 @nb.njit(inline="always")
 def _overlap(pos, radius, i, j):
@@ -44,28 +46,103 @@ def unbonded_pairs(pos, radius, nstart, nbr, bi, bj, intact):
     return pi[:c], pj[:c]
 
 
-@nb.njit(cache=True)
+@nb.njit(parallel=True, cache=True)
 def contact_statistics(pos, radius, nstart, nbr, bi, bj, intact):
-    """Statistics of the unbonded particle-particle contacts (:func:`unbonded_pairs`).
+    """Statistics of the unbonded particle-particle contacts (the pairs of
+    :func:`unbonded_pairs`), without listing them.
+
+    Called between every chunk of a growing packing, so it runs in parallel
+    and allocates nothing per pair; sums are taken over fixed blocks of
+    particles (:data:`~geodem.solver.integrate.BLOCK`) and added in block
+    order, so the result is the same for any thread count.
 
     Returns
     -------
     n_contacts, sum of overlap / mean pair radius, max of overlap / smaller
     radius, sum of |F|/(pi/2 E) (force over modulus, i.e. k delta / (pi/2 E)).
     """
-    pi, pj = unbonded_pairs(pos, radius, nstart, nbr, bi, bj, intact)
+    n = pos.shape[0]
+    nblk = (n + BLOCK - 1) // BLOCK
+    part = np.zeros((nblk, 4))
+    for blk in nb.prange(nblk):
+        c = 0.0
+        s_ov = 0.0
+        m_ov = 0.0
+        s_f = 0.0
+        for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
+            for q in range(nstart[i], nstart[i + 1]):
+                j = nbr[q]
+                if j > i:
+                    delta = _overlap(pos, radius, i, j)
+                    if delta > 0.0:
+                        rs = radius[i] + radius[j]
+                        c += 1.0
+                        s_ov += delta / (0.5 * rs)
+                        m_ov = max(m_ov, delta / min(radius[i], radius[j]))
+                        s_f += 0.5 * rs * delta
+        part[blk, 0] = c
+        part[blk, 1] = s_ov
+        part[blk, 2] = m_ov
+        part[blk, 3] = s_f
+    c = 0.0
     s_ov = 0.0
     m_ov = 0.0
     s_f = 0.0
-    for c in range(pi.shape[0]):
-        i = pi[c]
-        j = pj[c]
-        rs = radius[i] + radius[j]
-        delta = _overlap(pos, radius, i, j)
-        s_ov += delta / (0.5 * rs)
-        m_ov = max(m_ov, delta / min(radius[i], radius[j]))
-        s_f += 0.5 * rs * delta
-    return pi.shape[0], s_ov, m_ov, s_f
+    for blk in range(nblk):
+        c += part[blk, 0]
+        s_ov += part[blk, 1]
+        m_ov = max(m_ov, part[blk, 2])
+        s_f += part[blk, 3]
+    # the broken bonds' pairs (the Verlet list holds no bonded pair)
+    for q in range(bi.shape[0]):
+        if not intact[q]:
+            i = bi[q]
+            j = bj[q]
+            delta = _overlap(pos, radius, i, j)
+            if delta > 0.0:
+                rs = radius[i] + radius[j]
+                c += 1.0
+                s_ov += delta / (0.5 * rs)
+                m_ov = max(m_ov, delta / min(radius[i], radius[j]))
+                s_f += 0.5 * rs * delta
+    return int(c), s_ov, m_ov, s_f
+
+
+@nb.njit(parallel=True, cache=True)
+def mean_net_force(force, group):
+    """(mean |net force| on the free particles, their number), summed in fixed blocks."""
+    n = force.shape[0]
+    nblk = (n + BLOCK - 1) // BLOCK
+    part = np.zeros((nblk, 2))
+    for blk in nb.prange(nblk):
+        s = 0.0
+        c = 0.0
+        for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
+            if group[i] == 0:
+                s += math.sqrt(force[i, 0] * force[i, 0] + force[i, 1] * force[i, 1] +
+                               force[i, 2] * force[i, 2])
+                c += 1.0
+        part[blk, 0] = s
+        part[blk, 1] = c
+    s = 0.0
+    c = 0.0
+    for blk in range(nblk):
+        s += part[blk, 0]
+        c += part[blk, 1]
+    return (s / c if c > 0.0 else 0.0), int(c)
+
+
+def unbalanced_force_ratio(force, group, contact_force_scale):
+    """Mean |net force| on free particles over the mean contact force (YADE's measure).
+
+    Without contacts nothing balances the forces: inf, never "at rest".
+    """
+    mean, free = mean_net_force(force, group)
+    if free == 0:
+        return 0.0
+    if contact_force_scale <= 0:
+        return float("inf")
+    return float(mean / contact_force_scale)
 
 
 def non_rattlers(contact_pairs_i, contact_pairs_j, n, min_contacts=4, extra=None):
