@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from geodem.errors import UnstableRun
-from geodem.solver.neighbors import bond_csr, build_neighbors
+from geodem.solver.neighbors import NEIGHBOUR_CAPACITY, bond_csr, build_neighbors
 from geodem.solver.simulation import Simulation
 from geodem.solver.walls import PLANE, Walls
 
@@ -14,10 +14,13 @@ RHO = 2650.0
 R = 1e-3
 
 
-def test_neighbour_list_matches_brute_force_and_leaves_out_the_bonded_pairs():
+@pytest.mark.parametrize("box", [0.02, 0.006])
+def test_neighbour_list_matches_brute_force_and_leaves_out_the_bonded_pairs(box):
+    # box 0.006: crowded, most particles have more neighbours than the
+    # rebuild's first visit lists (NEIGHBOUR_CAPACITY), so the second runs
     rng = np.random.default_rng(0)
     n = 400
-    pos = rng.random((n, 3)) * 0.02
+    pos = rng.random((n, 3)) * box
     rad = 0.5e-3 + 0.5e-3 * rng.random(n)
     skin = 2e-4
     bi, bj = np.array([0, 5], np.int32), np.array([1, 7], np.int32)
@@ -32,6 +35,7 @@ def test_neighbour_list_matches_brute_force_and_leaves_out_the_bonded_pairs():
     for i in range(n):
         got[i, nbr[start[i]:start[i + 1]]] = True
     assert np.array_equal(got, want)
+    assert (np.diff(start).max() > NEIGHBOUR_CAPACITY) == (box < 0.01)
 
 
 def test_bond_csr_lists_each_particles_bonds_with_the_sign_of_its_end():

@@ -300,7 +300,9 @@ class _History:
 
 def _measures(sim, vol):
     """The stop criteria's measures that are cheap to take between records."""
-    solid = (4.0 / 3.0) * np.pi * float(np.sum(sim.radius ** 3))
+    r = sim.radius
+    # r * r * r, not r ** 3: numpy's float power took 2 ms at 1e5 particles
+    solid = (4.0 / 3.0) * np.pi * float(np.sum(r * r * r))
     return {"mean_pressure_Pa": sim.mean_pressure(vol), "porosity": 1.0 - solid / vol}
 
 

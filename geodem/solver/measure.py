@@ -73,13 +73,14 @@ def contact_statistics(pos, radius, nstart, nbr, bi, bj, intact):
             for q in range(nstart[i], nstart[i + 1]):
                 j = nbr[q]
                 if j > i:
-                    delta = _overlap(pos, radius, i, j)
-                    if delta > 0.0:
-                        rs = radius[i] + radius[j]
-                        c += 1.0
-                        s_ov += delta / (0.5 * rs)
-                        m_ov = max(m_ov, delta / min(radius[i], radius[j]))
-                        s_f += 0.5 * rs * delta
+                    # no branch on touching (as gather.elastic_push): a pair
+                    # apart adds exact zeros
+                    delta = max(_overlap(pos, radius, i, j), 0.0)
+                    rs = radius[i] + radius[j]
+                    c += 1.0 if delta > 0.0 else 0.0
+                    s_ov += delta / (0.5 * rs)
+                    m_ov = max(m_ov, delta / min(radius[i], radius[j]))
+                    s_f += 0.5 * rs * delta
         part[blk, 0] = c
         part[blk, 1] = s_ov
         part[blk, 2] = m_ov

@@ -10,6 +10,9 @@ of all close pairs in a bonded specimen).
 import numba as nb
 import numpy as np
 
+#: Neighbours a particle lists in the rebuild's single visit (see build_neighbors).
+NEIGHBOUR_CAPACITY = 16
+
 
 @nb.njit(cache=True)
 def _cell_setup(pos, cell_size, max_cells):
@@ -73,9 +76,10 @@ def _bonded(i, j, pb_start, pb_partner):
 
 
 @nb.njit(cache=True)
-def _visit(i, skin, cell_of, cstart, order, spos, srad, dims, pb_start, pb_partner, write,
-           k0, nbr):
-    """Count (and with ``write``, list from ``nbr[k0]``) particle ``i``'s unbonded neighbours.
+def _visit(i, skin, cell_of, cstart, order, spos, srad, dims, pb_start, pb_partner, k0, limit,
+           nbr):
+    """Count particle ``i``'s unbonded neighbours, listing them from ``nbr[k0]`` up to
+    ``nbr[limit - 1]`` (those past it are counted, not listed).
 
     ``spos, srad`` are the positions and radii in cell order (``order``):
     for each of the 3 x 3 columns around ``i``'s cell, the three cells along
@@ -113,7 +117,7 @@ def _visit(i, skin, cell_of, cstart, order, spos, srad, dims, pb_start, pb_partn
                 if d0 * d0 + d1 * d1 + d2 * d2 < cut * cut and q != q_i:
                     j = order[q]
                     if not _bonded(i, j, pb_start, pb_partner):
-                        if write:
+                        if k < limit:
                             nbr[k] = j
                         k += 1
     return k - k0
@@ -144,17 +148,25 @@ def build_neighbors(pos, radius, skin, pb_start, pb_partner):
         for k in range(3):
             spos[q, k] = pos[j, k]
         srad[q] = radius[j]
+    # One visit a particle, into a row of NEIGHBOUR_CAPACITY slots; a
+    # particle with more neighbours is visited again once the list has room
+    # for it (a dense packing of size ratio 1.7 has 16 at most, 9.3 on average).
     counts = np.zeros(n + 1, np.int64)
-    dummy_i = np.empty(0, np.int32)
+    rows = np.empty((n, NEIGHBOUR_CAPACITY), np.int32)
     for i in nb.prange(n):
         counts[i + 1] = _visit(i, skin, cell_of, cstart, order, spos, srad, dims,
-                               pb_start, pb_partner, False, 0, dummy_i)
+                               pb_start, pb_partner, 0, NEIGHBOUR_CAPACITY, rows[i])
     for i in range(n):
         counts[i + 1] += counts[i]
     nbr = np.empty(counts[n], np.int32)
     for i in nb.prange(n):
-        _visit(i, skin, cell_of, cstart, order, spos, srad, dims, pb_start, pb_partner, True,
-               counts[i], nbr)
+        m = counts[i + 1] - counts[i]
+        if m <= NEIGHBOUR_CAPACITY:
+            for q in range(m):
+                nbr[counts[i] + q] = rows[i, q]
+        else:
+            _visit(i, skin, cell_of, cstart, order, spos, srad, dims, pb_start, pb_partner,
+                   counts[i], counts[i + 1], nbr)
     return counts, nbr
 
 
