@@ -16,7 +16,10 @@ loaded machine (compare ``full`` with ``full_again`` in part 2).
    (``gather.bond_forces`` without its check), the break check of Eq. 6-8
    fused into that pass (with ``alpha = 0``, less the pass alone; the same
    with the scene's progressive failure, the difference being the
-   progressive bookkeeping; ``break_bonds``' own pass, which runs only in a
+   progressive bookkeeping in the pass, which reads each bond's damaged
+   strengths, taken once per chunk and after each break by
+   ``forces.damaged_strengths``: that refresh is amortised over a chunk;
+   ``break_bonds``' own pass, which runs only in a
    step where some bond is at its strength, is reported beside), the
    particle force gather
    (``particle_forces``, split into its bond gather and its loop over the
@@ -109,6 +112,12 @@ def _rep_bond_forces(p, b, law, check, reps):
 def _rep_break(pos, b, log, law, reps):
     for _ in range(reps):
         forces.break_bonds(pos, b, log, law, 0)
+
+
+@nb.njit
+def _rep_strengths(b, law, reps):
+    for _ in range(reps):
+        forces.damaged_strengths(b, law)
 
 
 @nb.njit
@@ -375,7 +384,8 @@ def recording_loop(specimen, lc, params, sim, run_dir):
 STEP_PARTS = ("bond_forces", "break_check", "progressive_bookkeeping",
               "particle_forces_bond_gather", "particle_forces_contact_loop", "walls",
               "integration", "integrate_walls", "stability_scan_amortised",
-              "drift_check_per_chunk_amortised", "neighbour_rebuild_amortised")
+              "drift_check_per_chunk_amortised", "strength_refresh_per_chunk_amortised",
+              "neighbour_rebuild_amortised")
 
 
 def _add_step_kernels(r, sim, lc, law, empty, bare, frame):
@@ -404,6 +414,7 @@ def _add_step_kernels(r, sim, lc, law, empty, bare, frame):
                  (p.pos, p.vel, p.radius, stats.max_overlap, sim.dt), every)
     r.add_kernel("drift_check_per_chunk_amortised", _rep_moved,
                  (p.pos, nl.pos_ref, p.radius, nl.radius_ref), chunk)
+    r.add_kernel("strength_refresh_per_chunk_amortised", _rep_strengths, (b, law), chunk)
     if bare is not None:
         sim_b = elastic_simulation(bare, *loaded(bare, [f"test.frame='{frame}'"]))
         sb = sim_b.state

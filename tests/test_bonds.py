@@ -176,6 +176,26 @@ def test_breaking_one_bond_weakens_the_neighbour_in_a_chain():
     assert got.tolist() == [0, 1, 0]
 
 
+
+@pytest.mark.parametrize("over", [0.999, 1.001])
+def test_the_solver_breaks_a_bond_at_its_damaged_strength_after_counts_set_by_hand(over):
+    """The bond pass tests each bond against its damaged strength, derived from
+    the counts at the start of every advance: counts lowered from Python count."""
+    pos = np.array([[0.0, 0, 0], [1.998e-3, 0, 0], [3.996e-3, 0, 0], [1.998e-3, 1.998e-3, 0]])
+    rad = np.full(4, 1e-3)
+    b = make_bonds(pos, rad, E, RMT, RMC, pairs=([0, 1, 1], [1, 2, 3]))
+    sim = Simulation(pos, rad, RHO, E, bonds=b, damping="none", progressive=(1.5, 4.0, "product"))
+    sim.advance(1)  # strengths derived once, undamaged
+    sim.intact[0] = False
+    sim.n_bonds[[0, 1]] -= 1
+    factor = (2.0 / 3.0) ** 1.5
+    sim.pos[2, 0] = sim.pos[1, 0] + b.rest_length[1] + over * factor * b.f_tension[1] / \
+        b.stiffness[1]
+    sim.set_groups(np.ones(4, np.int32), np.zeros((2, 3)))  # held where they are
+    sim.advance(1)
+    assert bool(sim.intact[1]) == (over < 1.0)
+    assert sim.intact[2]
+
 # -- clusters never break; bond xor contact; broken bond -> contact ------------------
 
 def test_cluster_bonds_never_break():

@@ -26,7 +26,7 @@ def test_neighbour_list_matches_brute_force_and_leaves_out_the_bonded_pairs(box)
     bi, bj = np.array([0, 5], np.int32), np.array([1, 7], np.int32)
     # the bonded pairs are close, so that the list would hold them
     pos[1], pos[7] = pos[0] + 1e-4, pos[5] + 1e-4
-    s, p, _, _ = bond_csr(n, bi, bj)
+    s, _, p, _ = bond_csr(n, bi, bj)
     start, nbr = build_neighbors(pos, rad, skin, s, p)
     d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
     want = (d < rad[:, None] + rad[None] + skin) & ~np.eye(n, dtype=bool)
@@ -38,14 +38,14 @@ def test_neighbour_list_matches_brute_force_and_leaves_out_the_bonded_pairs(box)
     assert (np.diff(start).max() > NEIGHBOUR_CAPACITY) == (box < 0.01)
 
 
-def test_bond_csr_lists_each_particles_bonds_with_the_sign_of_its_end():
+def test_bond_csr_lists_each_particles_bonds_first_as_i_then_as_j():
     bi, bj = np.array([3, 0, 1, 0], np.int32), np.array([0, 2, 0, 1], np.int32)
-    start, partner, bond, sign = bond_csr(4, bi, bj)
+    start, mid, partner, bond = bond_csr(4, bi, bj)
     assert start.tolist() == [0, 4, 6, 7, 8]
     # first the bonds it is the i of, then those it is the j of, each in bond order
     assert bond[start[0]:start[1]].tolist() == [1, 3, 0, 2]
     assert partner[start[0]:start[1]].tolist() == [2, 1, 3, 1]
-    assert sign[start[0]:start[1]].tolist() == [-1.0, -1.0, 1.0, 1.0]
+    assert mid.tolist() == [2, 5, 6, 8]
 
 
 def _pair(gap_fraction=-0.01, **kw):

@@ -99,6 +99,35 @@ def strength_mode(f, q, i, j, breakable, f_tension, f_compression, count, count0
 
 
 @nb.njit(parallel=True, cache=True)
+def damaged_strengths(b, law):
+    """Set ``b.strength`` to each bond's strengths now: Eq. 6's times Eq. 7/8's factor.
+
+    The same product :func:`strength_mode` forms (so the bond pass's test
+    against it decides as :func:`bond_breakage_check` does, to the bit);
+    inf where a bond is unbreakable. Taken once per run call and after each
+    break, so that the bond pass reads two numbers a bond instead of its
+    particles' four counts.
+    """
+    breakable, ft, fc, count, count0, strength = b.breakable, b.f_tension, b.f_compression, \
+        b.count, b.count0, b.strength
+    bi, bj = b.i, b.j
+    alpha, bmax, sum_variant = law.alpha, law.b_max, law.sum_variant
+    for q in nb.prange(bi.shape[0]):
+        if breakable[q]:
+            factor = 1.0
+            if alpha > 0.0:
+                i = bi[q]
+                j = bj[q]
+                factor = progressive_factor(count[i], count[j], count0[i], count0[j], alpha,
+                                            bmax, sum_variant)
+            strength[q, 0] = ft[q] * factor
+            strength[q, 1] = fc[q] * factor
+        else:
+            strength[q, 0] = np.inf
+            strength[q, 1] = np.inf
+
+
+@nb.njit(parallel=True, cache=True)
 def bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable, intact, n_bonds, n_bonds0,
                         alpha, bmax, sum_variant, mode_out):
     """Flag bonds whose elastic force exceeds their strength (Eq. 6-8).

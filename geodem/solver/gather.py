@@ -18,8 +18,7 @@ import math
 
 import numba as nb
 
-from .forces import (MODE_NONE, bond_elastic_force, contact_stiffness, repulsive_force,
-                     sliding_friction, strength_mode)
+from .forces import bond_elastic_force, contact_stiffness, repulsive_force, sliding_friction
 
 
 @nb.njit(inline="always")
@@ -33,6 +32,16 @@ def _pair_normal(i, j, ref, pos, radius, E):
     # 0.5 * rs is exact: r_ij costs no rounding.
     return (d, max(ref - d, 0.0), d0 * inv, d1 * inv, d2 * inv,
             contact_stiffness(E, 0.5 * (radius[i] + radius[j])))
+
+
+@nb.njit(inline="always")
+def _apart(i, j, ref, pos):
+    """``|x_j - x_i| >= ref`` from the squares (no root); where it holds,
+    :func:`elastic_push` adds exact zeros."""
+    d0 = pos[j, 0] - pos[i, 0]
+    d1 = pos[j, 1] - pos[i, 1]
+    d2 = pos[j, 2] - pos[i, 2]
+    return d0 * d0 + d1 * d1 + d2 * d2 >= ref * ref
 
 
 @nb.njit(inline="always")
@@ -58,19 +67,32 @@ def contact_push(i, j, ref, pos, vel, omega, radius, mass, law):
     """Eq. 1-2 on particle ``i`` from its unbonded contact with ``j``, pushing from ``ref``.
 
     Returns ``(fx, fy, fz, tx, ty, tz, half F d, touching, overlap / smaller
-    radius)``; all zero when ``|x_j - x_i| >= ref`` (without a branch, as
-    :func:`elastic_push`). Friction (``law[2] > 0``) adds the regularised
-    Coulomb force and its torque. ``law`` is ``(E, zeta, mu)``.
+    radius)``; all zero when ``|x_j - x_i| >= ref``. Friction
+    (``law[2] > 0``) adds the regularised Coulomb force and its torque.
+    ``law`` is ``(E, zeta, mu)``.
+
+    With a branch on contact, unlike :func:`elastic_push`: in a bonded
+    specimen (the case with friction that matters) hardly any list pair
+    touches, the branch is always predicted, and the damped, frictional law
+    of a pair apart would cost a division and a velocity gather for
+    nothing (measured on the granite example: 7.5 -> 15 ns a particle
+    without the branch).
     """
     E, zeta, mu = law
+    d0 = pos[j, 0] - pos[i, 0]
+    d1 = pos[j, 1] - pos[i, 1]
+    d2 = pos[j, 2] - pos[i, 2]
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    if dd >= ref * ref:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0
     d, delta, n0, n1, n2, k = _pair_normal(i, j, ref, pos, radius, E)
-    meff = mass[i] * mass[j] / (mass[i] + mass[j])
     vr0 = vel[j, 0] - vel[i, 0]
     vr1 = vel[j, 1] - vel[i, 1]
     vr2 = vel[j, 2] - vel[i, 2]
-    f = k * delta
-    if delta > 0.0:
-        f = repulsive_force(k, delta, zeta, meff, vr0 * n0 + vr1 * n1 + vr2 * n2)
+    meff = 0.0
+    if zeta > 0.0 or mu > 0.0:
+        meff = mass[i] * mass[j] / (mass[i] + mass[j])
+    f = repulsive_force(k, delta, zeta, meff, vr0 * n0 + vr1 * n1 + vr2 * n2)
     fx = -f * n0
     fy = -f * n1
     fz = -f * n2
@@ -89,7 +111,7 @@ def contact_push(i, j, ref, pos, vel, omega, radius, mass, law):
             tx = ri * (n1 * g2 - n2 * g1)
             ty = ri * (n2 * g0 - n0 * g2)
             tz = ri * (n0 * g1 - n1 * g0)
-    return fx, fy, fz, tx, ty, tz, 0.5 * f * d, delta > 0.0, delta / min(radius[i], radius[j])
+    return fx, fy, fz, tx, ty, tz, 0.5 * f * d, True, delta / min(radius[i], radius[j])
 
 
 @nb.njit(inline="always")
@@ -115,16 +137,14 @@ def bond_forces(p, b, law, check):
     broken bond's row is zero (:func:`~geodem.solver.forces.break_bonds`
     zeroes it), so the gather adds it without a test. With ``check``, returns
     the number of intact bonds whose elastic force is at or over their
-    strength (:func:`~geodem.solver.forces.strength_mode`, the test of
-    :func:`~geodem.solver.forces.bond_breakage_check`), so that a step whose
-    bonds all hold needs no second pass over them; 0 without.
+    strength (``b.strength``, :func:`~geodem.solver.forces.damaged_strengths`:
+    the test of :func:`~geodem.solver.forces.bond_breakage_check`), so that a
+    step whose bonds all hold needs no second pass over them; 0 without.
     """
     pos, vel = p.pos, p.vel
     bi, bj, kb, rest, cb, intact, bond_f, push = b.i, b.j, b.k, b.rest, b.c, b.intact, \
         b.force, b.push
-    breakable, ft, fc, count, count0 = b.breakable, b.f_tension, b.f_compression, b.count, \
-        b.count0
-    alpha, bmax, sum_variant = law.alpha, law.b_max, law.sum_variant
+    strength = b.strength
     over = 0
     for q in nb.prange(bi.shape[0]):
         if not intact[q]:
@@ -140,8 +160,8 @@ def bond_forces(p, b, law, check):
         n1 = d1 * inv
         n2 = d2 * inv
         f = bond_elastic_force(kb[q], rest[q], d)
-        if check and strength_mode(f, q, i, j, breakable, ft, fc, count, count0, alpha, bmax,
-                                   sum_variant) != MODE_NONE:
+        # Eq. 6 at the damaged strengths (forces.break_mode's test)
+        if check and ((f < 0.0 and -f >= strength[q, 0]) or (f > 0.0 and f >= strength[q, 1])):
             over += 1
         if cb[q] != 0.0:
             vn = (vel[j, 0] - vel[i, 0]) * n0 + (vel[j, 1] - vel[i, 1]) * n1 \
@@ -173,7 +193,7 @@ def particle_forces(p, b, nl, law, stats):
     pos, vel, omega, radius, mass, force, torque = (p.pos, p.vel, p.omega, p.radius, p.mass,
                                                     p.force, p.torque)
     rest, intact, push, count, count0 = b.rest, b.intact, b.push, b.count, b.count0
-    pb_start, pb_partner, pb_bond, pb_sign = b.p_start, b.p_partner, b.p_bond, b.p_sign
+    pb_start, pb_mid, pb_partner, pb_bond = b.p_start, b.p_mid, b.p_partner, b.p_bond
     nstart, nbr = nl.start, nl.nbr
     contacts, max_overlap, virial = stats.contacts, stats.max_overlap, stats.virial
     rest_contact, rotation = law.rest_contact, law.rotation
@@ -184,12 +204,18 @@ def particle_forces(p, b, nl, law, stats):
         fy = 0.0
         fz = 0.0
         vir = 0.0
-        for q in range(pb_start[i], pb_start[i + 1]):
+        # the bonds it is the i of (the force on j, reversed), then the j of
+        for q in range(pb_start[i], pb_mid[i]):
             bid = pb_bond[q]
-            s = pb_sign[q]
-            fx += s * push[bid, 0]
-            fy += s * push[bid, 1]
-            fz += s * push[bid, 2]
+            fx -= push[bid, 0]
+            fy -= push[bid, 1]
+            fz -= push[bid, 2]
+            vir += push[bid, 3]
+        for q in range(pb_mid[i], pb_start[i + 1]):
+            bid = pb_bond[q]
+            fx += push[bid, 0]
+            fy += push[bid, 1]
+            fz += push[bid, 2]
             vir += push[bid, 3]
         # the broken bonds' pairs (count0 - count is a particle's broken
         # bonds), then the Verlet list's: two loops, so that the hot one,
@@ -205,9 +231,20 @@ def particle_forces(p, b, nl, law, stats):
                         ref = rest[bid]
                     acc = _accumulate(acc, contact_push(i, j, ref, pos, vel, omega, radius,
                                                         mass, contact_law))
-        if elastic:
+        if elastic and contacts[i] > 0:
+            # touching last step (contacts[i] is this kernel's own count from
+            # then): a dense packing, where list pairs touch at random
             for q in range(nstart[i], nstart[i + 1]):
                 j = nbr[q]
+                acc = _accumulate(acc, elastic_push(i, j, radius[i] + radius[j], pos, radius,
+                                                    contact_law[0]))
+        elif elastic:
+            # no contact last step (a bonded specimen: its list pairs are
+            # apart): the test before the force is predicted, and skips it
+            for q in range(nstart[i], nstart[i + 1]):
+                j = nbr[q]
+                if _apart(i, j, radius[i] + radius[j], pos):
+                    continue
                 acc = _accumulate(acc, elastic_push(i, j, radius[i] + radius[j], pos, radius,
                                                     contact_law[0]))
         else:

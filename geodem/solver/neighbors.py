@@ -173,16 +173,18 @@ def build_neighbors(pos, radius, skin, pb_start, pb_partner):
 def bond_csr(n, bi, bj):
     """Per-particle CSR of bonds (numpy, once per specimen).
 
-    Returns start (N + 1), partner, bond id and sign (+1.0 where the particle
-    is the bond's ``j``, -1.0 where it is its ``i``: the sign of the bond's
-    force vector on it, see :func:`geodem.solver.gather.bond_forces`).
+    Returns start (N + 1), mid (N), partner and bond id: a particle's bonds
+    from ``start[p]`` to ``mid[p]`` are those it is the ``i`` of, from
+    ``mid[p]`` to ``start[p + 1]`` those it is the ``j`` of (the bond's
+    force vector on it taken with - and +, see
+    :func:`geodem.solver.gather.bond_forces`), each in bond order.
     """
     m = len(bi)
     owner = np.concatenate([bi, bj]).astype(np.int64)
     partner = np.concatenate([bj, bi]).astype(np.int32)
     bond = np.concatenate([np.arange(m), np.arange(m)]).astype(np.int32)
-    sign = np.concatenate([-np.ones(m), np.ones(m)])
     order = np.argsort(owner, kind="stable")
     start = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(owner, minlength=n), out=start[1:])
-    return start, partner[order], bond[order], sign[order]
+    mid = start[:-1] + np.bincount(np.asarray(bi, np.int64), minlength=n)
+    return start, mid, partner[order], bond[order]

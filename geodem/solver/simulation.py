@@ -43,6 +43,9 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
     has_walls = walls.kind.shape[0] > 0
     # Carried over from earlier calls: the criterion is relative to the rebuild.
     maxd2, maxdr = integrate.moved_since_rebuild(p.pos, nl.pos_ref, p.radius, nl.radius_ref)
+    if has_bonds:
+        # derived from the counts and strengths, which Python may have set
+        forces.damaged_strengths(b, law)
     for k in range(nsteps):
         # Rebuild when some pair may have closed the skin: two particles
         # approach by at most 2 max|dx| + 2 max dr, a wall adds its travel.
@@ -57,6 +60,7 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
         # to the gather that follows, their pairs being contacts from then.
         if has_bonds and gather.bond_forces(p, b, law, check) > 0:
             forces.break_bonds(p.pos, b, s.breaks, law, step)
+            forces.damaged_strengths(b, law)
         gather.particle_forces(p, b, nl, law, stats)
         if has_walls:
             wall_forces.wall_contacts(p, walls, nl, law, stats)
@@ -258,11 +262,12 @@ class Simulation:
         if variant not in ("product", "sum"):
             raise ValueError(f"progressive variant must be 'product' or 'sum', not {variant!r}")
         self.sum_variant = variant == "sum"
-        p_start, p_partner, p_bond, p_sign = bond_csr(self.n, bi, bj)
+        p_start, p_mid, p_partner, p_bond = bond_csr(self.n, bi, bj)
         bond_state = BondState(bi, bj, b.rest_length.copy(), kb, cb, b.f_tension.copy(),
                                b.f_compression.copy(), b.breakable.copy(), np.ones(m, bool),
                                np.zeros(m), np.zeros((m, 4)), np.zeros(m, np.int8),
-                               count0.copy(), count0, p_start, p_partner, p_bond, p_sign)
+                               count0.copy(), count0, p_start, p_mid, p_partner, p_bond,
+                               np.full((m, 2), np.inf))
         breaks = BreakLog(np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, np.int8),
                           np.zeros(1, np.int64))
         return bond_state, breaks
