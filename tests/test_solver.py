@@ -64,6 +64,24 @@ def test_contact_force_is_eq1_eq2():
     assert sim.contacts.tolist() == [1, 1]
 
 
+
+def test_contact_forces_without_and_with_the_branch_on_touching_agree_to_the_bit():
+    """A particle with contacts the step before sums its list pairs without a
+    test of touching (pairs apart add exact zeros), one without tests first:
+    the same forces at the same positions either way."""
+    rng = np.random.default_rng(3)
+    n = 300
+    pos = rng.random((n, 3)) * 0.012
+    rad = 0.6e-3 + 0.4e-3 * rng.random(n)
+    sim = Simulation(pos, rad, RHO, E, damping="none")
+    sim.set_groups(np.ones(n, np.int32), np.zeros((2, 3)))  # held: the same positions
+    sim.advance(1)  # no contacts counted yet: the tested path
+    first = (sim.force.copy(), sim.contacts.copy(), sim.max_ov.copy(), sim.virial.copy())
+    assert 0 < (first[1] > 0).mean() < 1 and len(sim.nbr) > first[1].sum()
+    sim.advance(1)  # particles that touched take the untested path
+    for a, b in zip(first, (sim.force, sim.contacts, sim.max_ov, sim.virial)):
+        assert np.array_equal(a, b)
+
 def test_elastic_collision_conserves_energy_and_viscous_restitution():
     # The force is clamped at zero (no attraction), which raises e slightly
     # above the linear-oscillator value at large zeta; at 0.05 they agree.
