@@ -175,6 +175,37 @@ def bond_forces(p, b, law, check):
     return over
 
 
+@nb.njit(inline="always")
+def _list_contacts(i, acc, nstart, nbr, pos, vel, omega, radius, mass, contact_law, elastic,
+                   touched):
+    """Add particle ``i``'s Verlet-list contacts to its sums ``acc`` (see :func:`_accumulate`).
+
+    ``touched``: it had a contact the step before (``stats.contacts``, the
+    force pass's own count from then).
+    """
+    if elastic and touched:
+        # a dense packing, where list pairs touch at random: no test
+        for q in range(nstart[i], nstart[i + 1]):
+            j = nbr[q]
+            acc = _accumulate(acc, elastic_push(i, j, radius[i] + radius[j], pos, radius,
+                                                contact_law[0]))
+    elif elastic:
+        # a bonded specimen, whose list pairs are apart: the test before the
+        # force is predicted, and skips it
+        for q in range(nstart[i], nstart[i + 1]):
+            j = nbr[q]
+            if _apart(i, j, radius[i] + radius[j], pos):
+                continue
+            acc = _accumulate(acc, elastic_push(i, j, radius[i] + radius[j], pos, radius,
+                                                contact_law[0]))
+    else:
+        for q in range(nstart[i], nstart[i + 1]):
+            j = nbr[q]
+            acc = _accumulate(acc, contact_push(i, j, radius[i] + radius[j], pos, vel, omega,
+                                                radius, mass, contact_law))
+    return acc
+
+
 @nb.njit(parallel=True, cache=True)
 def particle_forces(p, b, nl, law, stats):
     """Sum bond and unbonded-contact forces on every particle.
@@ -231,27 +262,8 @@ def particle_forces(p, b, nl, law, stats):
                         ref = rest[bid]
                     acc = _accumulate(acc, contact_push(i, j, ref, pos, vel, omega, radius,
                                                         mass, contact_law))
-        if elastic and contacts[i] > 0:
-            # touching last step (contacts[i] is this kernel's own count from
-            # then): a dense packing, where list pairs touch at random
-            for q in range(nstart[i], nstart[i + 1]):
-                j = nbr[q]
-                acc = _accumulate(acc, elastic_push(i, j, radius[i] + radius[j], pos, radius,
-                                                    contact_law[0]))
-        elif elastic:
-            # no contact last step (a bonded specimen: its list pairs are
-            # apart): the test before the force is predicted, and skips it
-            for q in range(nstart[i], nstart[i + 1]):
-                j = nbr[q]
-                if _apart(i, j, radius[i] + radius[j], pos):
-                    continue
-                acc = _accumulate(acc, elastic_push(i, j, radius[i] + radius[j], pos, radius,
-                                                    contact_law[0]))
-        else:
-            for q in range(nstart[i], nstart[i + 1]):
-                j = nbr[q]
-                acc = _accumulate(acc, contact_push(i, j, radius[i] + radius[j], pos, vel,
-                                                    omega, radius, mass, contact_law))
+        acc = _list_contacts(i, acc, nstart, nbr, pos, vel, omega, radius, mass, contact_law,
+                             elastic, contacts[i] > 0)
         fx, fy, fz, tx, ty, tz, vir, nc, mo = acc
         force[i, 0] = fx
         force[i, 1] = fy
