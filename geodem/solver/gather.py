@@ -52,9 +52,10 @@ def elastic_push(i, j, ref, pos, radius, E):
     random (two in three in a dense packing), and the mispredicted branch
     cost more than the force of a pair that does not touch, which is
     computed with an overlap of zero (every term then is an exact zero).
-    A kernel picks this one outside its loop where the law allows
-    (measured on a relaxed 1e5 packing, one thread: the particle force pass
-    166 ns a particle with the branch, ~70 without).
+    :func:`_list_contacts` takes it untested for a particle that touched
+    something the step before and after :func:`_apart` otherwise (measured
+    on a relaxed 1e5 packing, one thread: the particle force pass 166 ns a
+    particle with the branch, ~80 without).
     """
     d, delta, n0, n1, n2, k = _pair_normal(i, j, ref, pos, radius, E)
     f = k * delta
