@@ -68,14 +68,30 @@ def progressive_factor(n_i, n_j, n_i0, n_j0, alpha, bmax, sum_variant):
 
 
 @nb.njit(inline="always")
+def damage_factor(i, j, count, count0, alpha, bmax, sum_variant):
+    """Eq. 7/8's factor of a bond of particles ``i, j``: 1 with ``alpha == 0``, no counts read."""
+    if alpha > 0.0:
+        return progressive_factor(count[i], count[j], count0[i], count0[j], alpha, bmax,
+                                  sum_variant)
+    return 1.0
+
+
+@nb.njit(inline="always")
+def mode_at(f, strength_tension, strength_compression):
+    """Eq. 6: the mode in which a bond of elastic force ``f`` (positive in compression)
+    breaks at these (damaged) strengths, or MODE_NONE where it holds."""
+    if f < 0.0 and -f >= strength_tension:
+        return MODE_TENSION
+    if f > 0.0 and f >= strength_compression:
+        return MODE_COMPRESSION
+    return MODE_NONE
+
+
+@nb.njit(inline="always")
 def break_mode(f, f_tension, f_compression, factor):
     """Eq. 6: the mode in which a bond of elastic force ``f`` (positive in compression)
     breaks at the strengths times ``factor`` (Eq. 7/8), or MODE_NONE where it holds."""
-    if f < 0.0 and -f >= f_tension * factor:
-        return MODE_TENSION
-    if f > 0.0 and f >= f_compression * factor:
-        return MODE_COMPRESSION
-    return MODE_NONE
+    return mode_at(f, f_tension * factor, f_compression * factor)
 
 
 @nb.njit(inline="always")
@@ -91,11 +107,8 @@ def strength_mode(f, q, i, j, breakable, f_tension, f_compression, count, count0
     """
     if not breakable[q]:
         return MODE_NONE
-    factor = 1.0
-    if alpha > 0.0:
-        factor = progressive_factor(count[i], count[j], count0[i], count0[j], alpha, bmax,
-                                    sum_variant)
-    return break_mode(f, f_tension[q], f_compression[q], factor)
+    return break_mode(f, f_tension[q], f_compression[q],
+                      damage_factor(i, j, count, count0, alpha, bmax, sum_variant))
 
 
 @nb.njit(parallel=True, cache=True)
@@ -114,12 +127,7 @@ def damaged_strengths(b, law):
     alpha, bmax, sum_variant = law.alpha, law.b_max, law.sum_variant
     for q in nb.prange(bi.shape[0]):
         if breakable[q]:
-            factor = 1.0
-            if alpha > 0.0:
-                i = bi[q]
-                j = bj[q]
-                factor = progressive_factor(count[i], count[j], count0[i], count0[j], alpha,
-                                            bmax, sum_variant)
+            factor = damage_factor(bi[q], bj[q], count, count0, alpha, bmax, sum_variant)
             strength[q, 0] = ft[q] * factor
             strength[q, 1] = fc[q] * factor
         else:
@@ -168,10 +176,7 @@ def overload(pos, b, law, q):
     d1 = pos[j, 1] - pos[i, 1]
     d2 = pos[j, 2] - pos[i, 2]
     f = bond_elastic_force(b.k[q], b.rest[q], math.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
-    factor = 1.0
-    if law.alpha > 0.0:
-        factor = progressive_factor(b.count[i], b.count[j], b.count0[i], b.count0[j],
-                                    law.alpha, law.b_max, law.sum_variant)
+    factor = damage_factor(i, j, b.count, b.count0, law.alpha, law.b_max, law.sum_variant)
     if b.mode[q] == MODE_TENSION:
         return -f / (b.f_tension[q] * factor)
     return f / (b.f_compression[q] * factor)

@@ -18,7 +18,8 @@ import math
 
 import numba as nb
 
-from .forces import bond_elastic_force, contact_stiffness, repulsive_force, sliding_friction
+from .forces import (MODE_NONE, bond_elastic_force, contact_stiffness, mode_at,
+                     repulsive_force, sliding_friction)
 
 
 @nb.njit(inline="always")
@@ -73,11 +74,10 @@ def contact_push(i, j, ref, pos, vel, omega, radius, mass, law):
     ``law`` is ``(E, zeta, mu)``.
 
     With a branch on contact, unlike :func:`elastic_push`: in a bonded
-    specimen (the case with friction that matters) hardly any list pair
-    touches, the branch is always predicted, and the damped, frictional law
-    of a pair apart would cost a division and a velocity gather for
-    nothing (measured on the granite example: 7.5 -> 15 ns a particle
-    without the branch).
+    specimen hardly any list pair touches, the branch is always predicted,
+    and the damped, frictional law of a pair apart would cost a division
+    and a velocity gather for nothing (branch-free, even the elastic law
+    doubled the granite example's contact loop, 7.5 -> 15 ns a particle).
     """
     E, zeta, mu = law
     d0 = pos[j, 0] - pos[i, 0]
@@ -161,8 +161,7 @@ def bond_forces(p, b, law, check):
         n1 = d1 * inv
         n2 = d2 * inv
         f = bond_elastic_force(kb[q], rest[q], d)
-        # Eq. 6 at the damaged strengths (forces.break_mode's test)
-        if check and ((f < 0.0 and -f >= strength[q, 0]) or (f > 0.0 and f >= strength[q, 1])):
+        if check and mode_at(f, strength[q, 0], strength[q, 1]) != MODE_NONE:
             over += 1
         if cb[q] != 0.0:
             vn = (vel[j, 0] - vel[i, 0]) * n0 + (vel[j, 1] - vel[i, 1]) * n1 \
@@ -184,18 +183,14 @@ def _list_contacts(i, acc, nstart, nbr, pos, vel, omega, radius, mass, contact_l
     ``touched``: it had a contact the step before (``stats.contacts``, the
     force pass's own count from then).
     """
-    if elastic and touched:
-        # a dense packing, where list pairs touch at random: no test
+    if elastic:
         for q in range(nstart[i], nstart[i + 1]):
             j = nbr[q]
-            acc = _accumulate(acc, elastic_push(i, j, radius[i] + radius[j], pos, radius,
-                                                contact_law[0]))
-    elif elastic:
-        # a bonded specimen, whose list pairs are apart: the test before the
-        # force is predicted, and skips it
-        for q in range(nstart[i], nstart[i + 1]):
-            j = nbr[q]
-            if _apart(i, j, radius[i] + radius[j], pos):
+            # Touched: a dense packing, where list pairs touch at random, takes
+            # no test; else (a bonded specimen, whose list pairs are apart)
+            # the test is predicted and skips the force. Either branch on
+            # ``touched`` is the same for the whole loop.
+            if not touched and _apart(i, j, radius[i] + radius[j], pos):
                 continue
             acc = _accumulate(acc, elastic_push(i, j, radius[i] + radius[j], pos, radius,
                                                 contact_law[0]))

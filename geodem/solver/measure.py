@@ -4,7 +4,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .integrate import BLOCK
+from .integrate import BLOCK, sum_blocks
 
 
 @nb.njit(inline="always")
@@ -46,6 +46,17 @@ def unbonded_pairs(pos, radius, nstart, nbr, bi, bj, intact):
     return pi[:c], pj[:c]
 
 
+@nb.njit(inline="always")
+def _add_pair(acc, pos, radius, i, j):
+    """Add the pair ``i, j`` to (contacts, sum overlap / mean radius, max overlap /
+    smaller radius, sum r_ij delta); without a branch on touching (as
+    ``gather.elastic_push``): a pair apart adds exact zeros."""
+    delta = max(_overlap(pos, radius, i, j), 0.0)
+    rs = radius[i] + radius[j]
+    return (acc[0] + (1.0 if delta > 0.0 else 0.0), acc[1] + delta / (0.5 * rs),
+            max(acc[2], delta / min(radius[i], radius[j])), acc[3] + 0.5 * rs * delta)
+
+
 @nb.njit(parallel=True, cache=True)
 def contact_statistics(pos, radius, nstart, nbr, bi, bj, intact):
     """Statistics of the unbonded particle-particle contacts (the pairs of
@@ -63,50 +74,23 @@ def contact_statistics(pos, radius, nstart, nbr, bi, bj, intact):
     """
     n = pos.shape[0]
     nblk = (n + BLOCK - 1) // BLOCK
-    part = np.zeros((nblk, 4))
+    part = np.zeros((4, nblk))
     for blk in nb.prange(nblk):
-        c = 0.0
-        s_ov = 0.0
-        m_ov = 0.0
-        s_f = 0.0
+        acc = (0.0, 0.0, 0.0, 0.0)
         for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
             for q in range(nstart[i], nstart[i + 1]):
                 j = nbr[q]
                 if j > i:
-                    # no branch on touching (as gather.elastic_push): a pair
-                    # apart adds exact zeros
-                    delta = max(_overlap(pos, radius, i, j), 0.0)
-                    rs = radius[i] + radius[j]
-                    c += 1.0 if delta > 0.0 else 0.0
-                    s_ov += delta / (0.5 * rs)
-                    m_ov = max(m_ov, delta / min(radius[i], radius[j]))
-                    s_f += 0.5 * rs * delta
-        part[blk, 0] = c
-        part[blk, 1] = s_ov
-        part[blk, 2] = m_ov
-        part[blk, 3] = s_f
-    c = 0.0
-    s_ov = 0.0
-    m_ov = 0.0
-    s_f = 0.0
-    for blk in range(nblk):
-        c += part[blk, 0]
-        s_ov += part[blk, 1]
-        m_ov = max(m_ov, part[blk, 2])
-        s_f += part[blk, 3]
+                    acc = _add_pair(acc, pos, radius, i, j)
+        for k in range(4):
+            part[k, blk] = acc[k]
+    acc = (sum_blocks(part[0]), sum_blocks(part[1]), part[2].max() if nblk else 0.0,
+           sum_blocks(part[3]))
     # the broken bonds' pairs (the Verlet list holds no bonded pair)
     for q in range(bi.shape[0]):
         if not intact[q]:
-            i = bi[q]
-            j = bj[q]
-            delta = _overlap(pos, radius, i, j)
-            if delta > 0.0:
-                rs = radius[i] + radius[j]
-                c += 1.0
-                s_ov += delta / (0.5 * rs)
-                m_ov = max(m_ov, delta / min(radius[i], radius[j]))
-                s_f += 0.5 * rs * delta
-    return int(c), s_ov, m_ov, s_f
+            acc = _add_pair(acc, pos, radius, bi[q], bj[q])
+    return int(acc[0]), acc[1], acc[2], acc[3]
 
 
 @nb.njit(parallel=True, cache=True)
@@ -114,7 +98,7 @@ def mean_net_force(force, group):
     """(mean |net force| on the free particles, their number), summed in fixed blocks."""
     n = force.shape[0]
     nblk = (n + BLOCK - 1) // BLOCK
-    part = np.zeros((nblk, 2))
+    part = np.zeros((2, nblk))
     for blk in nb.prange(nblk):
         s = 0.0
         c = 0.0
@@ -123,13 +107,10 @@ def mean_net_force(force, group):
                 s += math.sqrt(force[i, 0] * force[i, 0] + force[i, 1] * force[i, 1] +
                                force[i, 2] * force[i, 2])
                 c += 1.0
-        part[blk, 0] = s
-        part[blk, 1] = c
-    s = 0.0
-    c = 0.0
-    for blk in range(nblk):
-        s += part[blk, 0]
-        c += part[blk, 1]
+        part[0, blk] = s
+        part[1, blk] = c
+    s = sum_blocks(part[0])
+    c = sum_blocks(part[1])
     return (s / c if c > 0.0 else 0.0), int(c)
 
 

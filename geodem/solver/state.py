@@ -26,7 +26,8 @@ ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "to
 #: ``count``, so ``count0 - count`` is a particle's broken bonds), and the bonds of each
 #: particle in CSR form (``p_start`` (N + 1), ``p_mid`` (N): where the
 #: bonds it is the ``j`` of begin, after those it is the ``i`` of,
-#: ``p_partner``, ``p_bond``; :func:`~geodem.solver.neighbors.bond_csr`). ``strength`` (M, 2): each bond's tension and
+#: ``p_partner``, ``p_bond``; :func:`~geodem.solver.neighbors.bond_csr`).
+#: ``strength`` (M, 2): each bond's tension and
 #: compression strength now, Eq. 6's times Eq. 7/8's factor (inf where
 #: unbreakable), derived from the rest by
 #: :func:`~geodem.solver.forces.damaged_strengths` at the start of every run
