@@ -11,13 +11,14 @@ compression in its elastic phase with the break check every step, as in
 Measured, in one process: the wall time of building the lattice and its
 bonds, of setting up the Simulation (bond CSR, first neighbour list), and of
 ``--steps`` steps on one and on two numba threads (two where numba has
-them: ``NUMBA_NUM_THREADS=1`` leaves one); the process's peak
+them: ``NUMBA_NUM_THREADS=1`` leaves one), ``--pairs`` interleaved pairs
+of them, the speed-up being the median of the pairs' ratios; the process's peak
 resident memory after each phase (``ru_maxrss``); and the solver's own
 arrays, byte by byte, split into what scales with the particles, with the
 bonds and with the neighbour list, so that the memory of any other
 specimen can be estimated from its counts.
 
-    python benchmarks/million.py [--cells 63 63 63] [--steps 100] [-o FILE.json]
+    python benchmarks/million.py [--cells 63 63 63] [--steps 100] [--pairs 3] [-o FILE.json]
 
 Prints one JSON object and writes it to ``-o`` (default
 ``benchmarks/results/million.json``).
@@ -75,11 +76,52 @@ def solver_bytes(sim):
     return out, n, m, nnbr
 
 
+def time_threads(sim, steps, pairs):
+    """Wall times of ``steps`` steps on one and on two numba threads, ``pairs`` times, interleaved.
+
+    The two thread counts alternate which goes first (1, 2, 2, 1, 1, 2, ...):
+    on a shared machine a slow spell then slows both alike, and the ratio of
+    each pair is a figure of the solver, not of the spell (single runs of
+    the same command gave 1.42-1.88x at 10^5 in one day). Returns
+    ({threads: median wall time and particle-steps/s, with every run's wall
+    and CPU time (a CPU time under twice the wall time on two threads: a
+    thread was off its core)},
+    [one-thread time / two-thread time of each pair]); no pairs where numba
+    has only one thread.
+    """
+    import numba
+    counts = [1, 2] if numba.config.NUMBA_NUM_THREADS >= 2 else [1]
+    runs = {t: [] for t in counts}
+    cpu = {t: [] for t in counts}
+    for threads in counts:
+        numba.set_num_threads(threads)
+        sim.advance(2)                 # kernels loaded (compiled on a first run)
+    for k in range(max(pairs, 1)):
+        for threads in (counts if k % 2 == 0 else counts[::-1]):
+            numba.set_num_threads(threads)
+            c0, t0 = time.process_time(), time.perf_counter()
+            sim.advance(steps)
+            runs[threads].append(time.perf_counter() - t0)
+            cpu[threads].append(time.process_time() - c0)
+            if numba.get_num_threads() != threads:
+                raise RuntimeError(f"stepped on {numba.get_num_threads()} threads, not {threads}")
+    numba.set_num_threads(1)
+    out = {}
+    for threads, walls in runs.items():
+        wall = float(np.median(walls))
+        out[str(threads)] = {"wall_s": wall, "particle_steps_per_s": sim.n * steps / wall,
+                             "wall_s_runs": walls, "cpu_s_runs": cpu[threads]}
+    ratios = [a / b for a, b in zip(runs[1], runs[2])] if 2 in runs else []
+    return out, ratios
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cells", type=int, nargs=3, default=[63, 63, 63],
                     help="FCC unit cells (4 particles each); 63^3 gives 1 000 188 particles")
     ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--pairs", type=int, default=3,
+                    help="interleaved (one thread, two threads) timings of --steps steps each")
     ap.add_argument("-o", "--output", default=str(HERE / "results" / "million.json"))
     args = ap.parse_args(argv)
 
@@ -105,18 +147,11 @@ def main(argv=None):
     out["simulation_setup_s"] = time.perf_counter() - t0
     out["peak_memory_MiB"]["simulation"] = peak_mib()
 
-    steps = {}
-    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
-        numba.set_num_threads(threads)
-        sim.advance(2)                 # kernels loaded (compiled on a first run)
-        t0 = time.perf_counter()
-        sim.advance(args.steps)
-        dt = time.perf_counter() - t0
-        steps[str(threads)] = {"wall_s": dt,
-                               "particle_steps_per_s": out["n_particles"] * args.steps / dt}
-    out["stepping"] = steps
-    if "2" in steps:
-        out["speedup_2_threads"] = steps["1"]["wall_s"] / steps["2"]["wall_s"]
+    out["stepping"], out["speedup_2_threads_pairs"] = time_threads(sim, args.steps, args.pairs)
+    ratios = out["speedup_2_threads_pairs"]
+    if ratios:
+        out["speedup_2_threads"] = float(np.median(ratios))
+        out["speedup_2_threads_range"] = [min(ratios), max(ratios)]
     out["peak_memory_MiB"]["stepped"] = peak_mib()
     out["bonds_broken"] = int(sim.n_log[0])
     if not np.isfinite(sim.pos).all():
