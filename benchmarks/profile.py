@@ -167,11 +167,17 @@ def _rep_moved(pos, pos_ref, radius, radius_ref, reps):
 
 
 @nb.njit
-def _rep_step(s, walls, law, break_every, reps):
-    """The kernels of one step of ``_advance``, in its order, without its control (dt = 0).
+def _rep_step(s, walls, law, break_every, dt, reps):
+    """The kernels of one step of ``_advance``, in its order, without its control.
 
-    Against the sum of the kernels timed alone: what they cost each other
-    (data one evicts from the caches that the next reads again).
+    With ``dt = 0``, against the sum of the kernels timed alone: what they
+    cost each other (data one evicts from the caches that the next reads
+    again). With the specimen's time step (on a twin: nothing rebuilds its
+    neighbour list here), against ``dt = 0``: what the kernels timed on a
+    state that does not move cannot show, branches on data that changes
+    from step to step (a state at rest repeats one pattern, which the
+    branch predictor learns; the break check's sign tests cost 10 ns a
+    particle that way, unseen).
     """
     p, b, nl, stats = s.particles, s.bonds, s.neighbours, s.stats
     m = 0.0
@@ -182,9 +188,9 @@ def _rep_step(s, walls, law, break_every, reps):
         gather.particle_forces(p, b, nl, law, stats)
         if walls.kind.shape[0] > 0:
             wall_forces.wall_contacts(p, walls, nl, law, stats)
-        m += integrate.leapfrog(p, nl, law, 0.0)
+        m += integrate.leapfrog(p, nl, law, dt)
         if walls.kind.shape[0] > 0:
-            m += integrate.integrate_walls(walls, law, 0.0)
+            m += integrate.integrate_walls(walls, law, dt)
     return m
 
 
@@ -461,6 +467,8 @@ def _kernel_summary(label, frame, sim, lc, t, steps, per_rebuild, rebuilds_measu
         "chunk_steps": chunk, "whole_step_timing_steps": steps,
         # the parts' sum without the amortised ones, run back to back
         "kernels_in_sequence_ns": 1e9 * t["kernels_in_sequence"] / n,
+        # the same with the time step: the specimen moves (see _rep_step)
+        "kernels_in_sequence_moving_ns": 1e9 * t["kernels_in_sequence_moving"] / n,
         "advance_call_overhead_us": 1e6 * t["advance_dispatch"],
         "rebuild_us": 1e6 * t["rebuild"],
         "steps_per_rebuild": per_rebuild, "steps_per_rebuild_measured": rebuilds_measured,
@@ -502,7 +510,10 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
           steps)
     r.add("advance_alpha_0", lambda: advance_with(sim, steps, alpha=0.0), steps)
     r.add_kernel("kernels_in_sequence", _rep_step,
-                 (st, walls, law, sim.break_check_interval))
+                 (st, walls, law, sim.break_check_interval, 0.0))
+    mover = elastic_simulation(specimen, lc, pr)
+    r.add_kernel("kernels_in_sequence_moving", _rep_step,
+                 (mover.state, mover.walls.state(), law, sim.break_check_interval, sim.dt))
     r.add("advance_dispatch", lambda: [dispatch(sim) for _ in range(100)], 100)
     run, close = recording_loop(specimen, lc, pr, sim, Path(scratch) / f"record_{label}")
     r.add("record_row", lambda: [run.record(run.probe.strain()) for _ in range(10)], 10)

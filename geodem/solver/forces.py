@@ -77,14 +77,40 @@ def damage_factor(i, j, count, count0, alpha, bmax, sum_variant):
 
 
 @nb.njit(inline="always")
+def _tension_over(f, strength_tension):
+    """Eq. 6 in tension: pulled (``f < 0``) at or over the strength; ``&``, not ``and``: no branch."""
+    return (f < 0.0) & (-f >= strength_tension)
+
+
+@nb.njit(inline="always")
+def _compression_over(f, strength_compression):
+    """Eq. 6 in compression: pushed (``f > 0``) at or over the strength (no branch)."""
+    return (f > 0.0) & (f >= strength_compression)
+
+
+@nb.njit(inline="always")
 def mode_at(f, strength_tension, strength_compression):
     """Eq. 6: the mode in which a bond of elastic force ``f`` (positive in compression)
     breaks at these (damaged) strengths, or MODE_NONE where it holds."""
-    if f < 0.0 and -f >= strength_tension:
+    if _tension_over(f, strength_tension):
         return MODE_TENSION
-    if f > 0.0 and f >= strength_compression:
+    if _compression_over(f, strength_compression):
         return MODE_COMPRESSION
     return MODE_NONE
+
+
+@nb.njit(inline="always")
+def over_strength(f, strength_tension, strength_compression):
+    """Whether :func:`mode_at` is not MODE_NONE, without a branch.
+
+    For the bond pass's check of every bond in every step: whether a bond
+    is pulled or pushed changes from bond to bond and step to step, and
+    :func:`mode_at`'s branches on it were mispredicted at a cost of ~10 ns a
+    particle-step on the granite example (the check cost 15 ns in a moving
+    step, 5 once branch-free; kernels timed on a state that does not move
+    repeat one pattern, which the predictor learns, and never showed it).
+    """
+    return _tension_over(f, strength_tension) | _compression_over(f, strength_compression)
 
 
 @nb.njit(inline="always")

@@ -18,7 +18,7 @@ import math
 
 import numba as nb
 
-from .forces import (MODE_NONE, bond_elastic_force, contact_stiffness, mode_at,
+from .forces import (bond_elastic_force, contact_stiffness, over_strength,
                      repulsive_force, sliding_friction)
 
 
@@ -161,8 +161,8 @@ def bond_forces(p, b, law, check):
         n1 = d1 * inv
         n2 = d2 * inv
         f = bond_elastic_force(kb[q], rest[q], d)
-        if check and mode_at(f, strength[q, 0], strength[q, 1]) != MODE_NONE:
-            over += 1
+        if check:      # the same for every bond (predicted); the test has no branch
+            over += 1 if over_strength(f, strength[q, 0], strength[q, 1]) else 0
         if cb[q] != 0.0:
             vn = (vel[j, 0] - vel[i, 0]) * n0 + (vel[j, 1] - vel[i, 1]) * n1 \
                 + (vel[j, 2] - vel[i, 2]) * n2
