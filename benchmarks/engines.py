@@ -3,7 +3,9 @@
 Same FCC-lattice specimen (geodem.construct.lattice, ~1000 / 5000 / 20000 /
 100 000 particles), uniaxial compression in its elastic phase, a fixed number
 of steps, one thread each (the reference with the check every step also on
-two), with the breakage check on (every step) and off.
+two: ``--pairs`` interleaved pairs of one- and two-thread timings on one
+Simulation, the one-thread time and the speed-up their medians), with the
+breakage check on (every step) and off.
 Prints one JSON object: particle-steps per second per engine and setting,
 and the ratios reference / YADE and reference / LIGGGHTS. LIGGGHTS is timed
 with its driver (chunks, break checks and contact compensation in numpy:
@@ -14,7 +16,7 @@ N-particle specimen with the driver under ``mpirun -np 2`` against one process. 
 that compiles/loads the numba kernels), not start-up or bond creation.
 
     python benchmarks/engines.py [--sizes 1000 5000 20000] [--steps 200] [--mpi-size 100000]
-                                 [--no-yade] [-o DIR]
+                                 [--no-yade] [--pairs 3] [-o DIR]
 
 Writes its run directories under ``-o`` (default: runs/bench_engines).
 """
@@ -30,6 +32,8 @@ from pathlib import Path
 # before numba is imported
 os.environ.setdefault("NUMBA_NUM_THREADS", str(min(2, os.cpu_count() or 1)))
 TWO_THREADS = int(os.environ["NUMBA_NUM_THREADS"]) >= 2
+
+import numpy as np  # noqa: E402
 
 from geodem.construct.lattice import E, lattice_specimen  # noqa: E402
 from geodem.engines import base, liggghts, reference, yade  # noqa: E402
@@ -90,6 +94,45 @@ def time_reference(sp, lc, pr, steps, threads=1):
         numba.set_num_threads(1)
 
 
+def time_threads(sim, steps, pairs):
+    """Wall times of ``steps`` steps on one and on two numba threads, ``pairs`` times, interleaved.
+
+    The two thread counts alternate which goes first (1, 2, 2, 1, 1, 2, ...):
+    on a shared machine a slow spell then slows both alike, and the ratio of
+    each pair is a figure of the solver, not of the spell (single runs of
+    the same command gave 1.42-1.88x at 10^5 in one day). Returns
+    ({threads: median wall time and particle-steps/s, with every run's wall
+    and CPU time (a CPU time under twice the wall time on two threads: a
+    thread was off its core)},
+    [one-thread time / two-thread time of each pair]); no pairs where numba
+    has only one thread.
+    """
+    import numba
+    counts = [1, 2] if numba.config.NUMBA_NUM_THREADS >= 2 else [1]
+    runs = {t: [] for t in counts}
+    cpu = {t: [] for t in counts}
+    for threads in counts:
+        numba.set_num_threads(threads)
+        sim.advance(2)                 # kernels loaded (compiled on a first run)
+    for k in range(max(pairs, 1)):
+        for threads in (counts if k % 2 == 0 else counts[::-1]):
+            numba.set_num_threads(threads)
+            c0, t0 = time.process_time(), time.perf_counter()
+            sim.advance(steps)
+            runs[threads].append(time.perf_counter() - t0)
+            cpu[threads].append(time.process_time() - c0)
+            if numba.get_num_threads() != threads:
+                raise RuntimeError(f"stepped on {numba.get_num_threads()} threads, not {threads}")
+    numba.set_num_threads(1)
+    out = {}
+    for threads, walls in runs.items():
+        wall = float(np.median(walls))
+        out[str(threads)] = {"wall_s": wall, "particle_steps_per_s": sim.n * steps / wall,
+                             "wall_s_runs": walls, "cpu_s_runs": cpu[threads]}
+    ratios = [a / b for a, b in zip(runs[1], runs[2])] if 2 in runs else []
+    return out, ratios
+
+
 def time_yade(sp, lc, pr, steps, run_dir):
     yade.write(sp, lc, pr, run_dir)
     return yade.run(run_dir).status.loop_wall_time_s
@@ -133,6 +176,8 @@ def main(argv=None):
     ap.add_argument("--mpi-size", type=int, default=None,
                     help="also LIGGGHTS on this many particles, one process against mpirun -np 2")
     ap.add_argument("--no-yade", action="store_true", help="leave YADE out (it is the slowest)")
+    ap.add_argument("--pairs", type=int, default=3,
+                    help="interleaved (one, two threads) timings of the reference, break check on")
     ap.add_argument("-o", "--output", default="runs/bench_engines")
     args = ap.parse_args(argv)
     out = {"steps": args.steps, "threads": 1, "reference_threads_also": 2,
@@ -152,6 +197,8 @@ def main(argv=None):
             ref_bc = dict(bc, mode="every") if bc["mode"] == "adaptive" else bc
             if name == "adaptive_10":
                 t_ref = None            # the reference checks at a fixed period only
+            elif name == "every_1" and TWO_THREADS:
+                t_ref = "pairs"         # below, with two threads
             else:
                 t_ref = time_reference(sp, lc, params(sp, ref_bc), args.steps)
             r = {}
@@ -166,13 +213,17 @@ def main(argv=None):
                     t_p = time_liggghts_plain(rd, args.steps)
                     r.update(liggghts_plain_particle_steps_per_s=N * args.steps / t_p,
                              liggghts_plain_loop_s=t_p)
+            if t_ref == "pairs":
+                # one and two threads on one Simulation, in interleaved pairs
+                sim = reference.make_simulation(sp, lc, params(sp, ref_bc))
+                runs, ratios = time_threads(sim, args.steps, args.pairs)
+                t_ref, t2 = runs["1"]["wall_s"], runs["2"]["wall_s"]
+                r.update(reference_2_threads_particle_steps_per_s=N * args.steps / t2,
+                         reference_2_threads_loop_s=t2, speedup_2_threads=float(np.median(ratios)),
+                         speedup_2_threads_pairs=ratios)
             if t_ref is not None:
                 r["reference_particle_steps_per_s"] = N * args.steps / t_ref
                 r["reference_loop_s"] = t_ref
-                if name == "every_1" and TWO_THREADS:
-                    t2 = time_reference(sp, lc, params(sp, ref_bc), args.steps, threads=2)
-                    r.update(reference_2_threads_particle_steps_per_s=N * args.steps / t2,
-                             reference_2_threads_loop_s=t2, speedup_2_threads=t_ref / t2)
                 if "yade_loop_s" in r:
                     r["ratio_reference_over_yade"] = r["yade_loop_s"] / t_ref
                 if "liggghts_loop_s" in r:

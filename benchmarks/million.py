@@ -38,7 +38,7 @@ sys.path.insert(0, str(HERE))
 
 import numpy as np  # noqa: E402
 
-from engines import params, section  # noqa: E402  (the same load and settings)
+from engines import params, section, time_threads  # noqa: E402  (the same load, settings, timing)
 
 
 def peak_mib():
@@ -76,45 +76,6 @@ def solver_bytes(sim):
     return out, n, m, nnbr
 
 
-def time_threads(sim, steps, pairs):
-    """Wall times of ``steps`` steps on one and on two numba threads, ``pairs`` times, interleaved.
-
-    The two thread counts alternate which goes first (1, 2, 2, 1, 1, 2, ...):
-    on a shared machine a slow spell then slows both alike, and the ratio of
-    each pair is a figure of the solver, not of the spell (single runs of
-    the same command gave 1.42-1.88x at 10^5 in one day). Returns
-    ({threads: median wall time and particle-steps/s, with every run's wall
-    and CPU time (a CPU time under twice the wall time on two threads: a
-    thread was off its core)},
-    [one-thread time / two-thread time of each pair]); no pairs where numba
-    has only one thread.
-    """
-    import numba
-    counts = [1, 2] if numba.config.NUMBA_NUM_THREADS >= 2 else [1]
-    runs = {t: [] for t in counts}
-    cpu = {t: [] for t in counts}
-    for threads in counts:
-        numba.set_num_threads(threads)
-        sim.advance(2)                 # kernels loaded (compiled on a first run)
-    for k in range(max(pairs, 1)):
-        for threads in (counts if k % 2 == 0 else counts[::-1]):
-            numba.set_num_threads(threads)
-            c0, t0 = time.process_time(), time.perf_counter()
-            sim.advance(steps)
-            runs[threads].append(time.perf_counter() - t0)
-            cpu[threads].append(time.process_time() - c0)
-            if numba.get_num_threads() != threads:
-                raise RuntimeError(f"stepped on {numba.get_num_threads()} threads, not {threads}")
-    numba.set_num_threads(1)
-    out = {}
-    for threads, walls in runs.items():
-        wall = float(np.median(walls))
-        out[str(threads)] = {"wall_s": wall, "particle_steps_per_s": sim.n * steps / wall,
-                             "wall_s_runs": walls, "cpu_s_runs": cpu[threads]}
-    ratios = [a / b for a, b in zip(runs[1], runs[2])] if 2 in runs else []
-    return out, ratios
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cells", type=int, nargs=3, default=[63, 63, 63],
@@ -124,8 +85,6 @@ def main(argv=None):
                     help="interleaved (one thread, two threads) timings of --steps steps each")
     ap.add_argument("-o", "--output", default=str(HERE / "results" / "million.json"))
     args = ap.parse_args(argv)
-
-    import numba
 
     from geodem.construct.lattice import lattice_specimen
     from geodem.engines import reference
