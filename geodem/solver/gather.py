@@ -17,9 +17,18 @@ a named tuple's arrays inside the loop made it several times slower
 import math
 
 import numba as nb
+import numpy as np
 
 from .forces import (bond_elastic_force, contact_stiffness, over_strength,
                      repulsive_force, sliding_friction)
+
+
+@nb.njit(inline="always")
+def _index(a, q):
+    """``a[q]``, a particle or bond index, as unsigned: numba then leaves out the
+    wrap-around of negative indices at each array it indexes (the gather's
+    loads, 23 -> 21 ns a particle on the granite example)."""
+    return np.uint32(a[q])
 
 
 @nb.njit(inline="always")
@@ -150,8 +159,8 @@ def bond_forces(p, b, law, check):
     for q in nb.prange(bi.shape[0]):
         if not intact[q]:
             continue
-        i = bi[q]
-        j = bj[q]
+        i = _index(bi, q)
+        j = _index(bj, q)
         d0 = pos[j, 0] - pos[i, 0]
         d1 = pos[j, 1] - pos[i, 1]
         d2 = pos[j, 2] - pos[i, 2]
@@ -185,7 +194,7 @@ def _list_contacts(i, acc, nstart, nbr, pos, vel, omega, radius, mass, contact_l
     """
     if elastic:
         for q in range(nstart[i], nstart[i + 1]):
-            j = nbr[q]
+            j = _index(nbr, q)
             # Touched: a dense packing, where list pairs touch at random, takes
             # no test; else (a bonded specimen, whose list pairs are apart)
             # the test is predicted and skips the force. Either branch on
@@ -196,7 +205,7 @@ def _list_contacts(i, acc, nstart, nbr, pos, vel, omega, radius, mass, contact_l
                                                 contact_law[0]))
     else:
         for q in range(nstart[i], nstart[i + 1]):
-            j = nbr[q]
+            j = _index(nbr, q)
             acc = _accumulate(acc, contact_push(i, j, radius[i] + radius[j], pos, vel, omega,
                                                 radius, mass, contact_law))
     return acc
@@ -233,13 +242,13 @@ def particle_forces(p, b, nl, law, stats):
         vir = 0.0
         # the bonds it is the i of (the force on j, reversed), then the j of
         for q in range(pb_start[i], pb_mid[i]):
-            bid = pb_bond[q]
+            bid = _index(pb_bond, q)
             fx -= push[bid, 0]
             fy -= push[bid, 1]
             fz -= push[bid, 2]
             vir += push[bid, 3]
         for q in range(pb_mid[i], pb_start[i + 1]):
-            bid = pb_bond[q]
+            bid = _index(pb_bond, q)
             fx += push[bid, 0]
             fy += push[bid, 1]
             fz += push[bid, 2]
@@ -250,9 +259,9 @@ def particle_forces(p, b, nl, law, stats):
         acc = (fx, fy, fz, 0.0, 0.0, 0.0, vir, 0, 0.0)
         if count[i] < count0[i]:
             for q in range(pb_start[i], pb_start[i + 1]):
-                bid = pb_bond[q]
+                bid = _index(pb_bond, q)
                 if not intact[bid]:
-                    j = pb_partner[q]
+                    j = _index(pb_partner, q)
                     ref = radius[i] + radius[j]
                     if rest_contact and rest[bid] < ref:
                         ref = rest[bid]
