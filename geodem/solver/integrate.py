@@ -35,11 +35,14 @@ def local_damping(f, v, im, dt, lam):
     accelerates the motion, increased while it brakes it.
     """
     s = f * (v + 0.5 * dt * f * im)
-    # sign(s) as selects, not branches: the sign flips from step to step and
-    # particle to particle, and mispredicted branches cost more than the rest
-    # of the integration. f (1 - lam sign) is f (1 -/+ lam) or f exactly.
-    sign = (1.0 if s > 0.0 else 0.0) - (1.0 if s < 0.0 else 0.0)
-    return f * (1.0 - lam * sign)
+    # f (1 - lam sign(s)) is f (1 - lam), f (1 + lam) or f, the same bits
+    # (lam * +-1 and 1 - (-lam) are exact): two selects of loop-invariant
+    # factors, not branches (the sign flips from step to step and particle to
+    # particle, and mispredicted branches cost more than the rest of the
+    # integration), and not the sign as a float times lam (12.6 -> 8.0 ns a
+    # particle on the granite example).
+    up = (1.0 - lam) if s > 0.0 else 1.0
+    return f * ((1.0 + lam) if s < 0.0 else up)
 
 
 @nb.njit(parallel=True, cache=True)
