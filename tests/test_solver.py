@@ -110,6 +110,24 @@ def test_local_damping_brings_a_clamped_particle_to_rest():
     assert undamped.kinetic_energy() > 1e-12
 
 
+def test_local_damping_is_yades_factor_to_the_bit():
+    """f (1 - lam sign(f (v + f im dt / 2))), as YADE's NewtonIntegrator writes it, for
+    forces that accelerate, brake or meet a particle at rest (the solver takes the
+    factor by selects)."""
+    import numba as nb
+
+    from geodem.solver.integrate import local_damping
+    damp = nb.njit(lambda f, v, im, dt, lam: local_damping(f, v, im, dt, lam))
+    lam, im, dt = 0.7, 1.0 / 3.3e-6, 2.5e-7
+    for f in (-2.0, -1e-300, 0.0, -0.0, 1e-300, 3.0, 1e6):
+        for v in (-1.0, -1e-9, 0.0, 1e-9, 1.0):
+            s = f * (v + 0.5 * dt * f * im)
+            sign = (s > 0) - (s < 0)
+            expect = f * (1.0 - lam * sign)
+            got = damp(f, v, im, dt, lam)
+            assert got == expect and math.copysign(1, got) == math.copysign(1, expect), (f, v)
+
+
 def test_wall_contact_and_reaction():
     w = Walls()
     w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], stiffness_scale=0.5)

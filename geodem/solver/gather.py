@@ -26,8 +26,9 @@ from .forces import (bond_elastic_force, contact_stiffness, over_strength,
 @nb.njit(inline="always")
 def _index(a, q):
     """``a[q]``, a particle or bond index, as unsigned: numba then leaves out the
-    wrap-around of negative indices at each array it indexes (the gather's
-    loads, 23 -> 21 ns a particle on the granite example)."""
+    wrap-around of negative indices at each array it indexes (the particle
+    force pass 23 -> 21 ns a particle on the granite example). Indices are
+    below 2^32 (4e9 particles or bonds)."""
     return np.uint32(a[q])
 
 
@@ -214,7 +215,7 @@ def _list_contacts(i, acc, nstart, nbr, pos, vel, omega, radius, mass, contact_l
 @nb.njit(inline="always")
 def _any_broken(count, count0):
     """Whether any particle has lost a bond: one pass the compiler vectorises, so that
-    until the first break the force pass reads no counts (2 ns a particle on
+    until the first break the force pass reads no counts (~1 ns a particle on
     the granite example)."""
     out = False
     for i in range(count.shape[0]):

@@ -37,10 +37,11 @@ def local_damping(f, v, im, dt, lam):
     s = f * (v + 0.5 * dt * f * im)
     # f (1 - lam sign(s)) is f (1 - lam), f (1 + lam) or f, the same bits
     # (lam * +-1 and 1 - (-lam) are exact): two selects of loop-invariant
-    # factors, not branches (the sign flips from step to step and particle to
-    # particle, and mispredicted branches cost more than the rest of the
-    # integration), and not the sign as a float times lam (12.6 -> 8.0 ns a
-    # particle on the granite example).
+    # factors instead of the sign as a float times lam (integration 12.6 ->
+    # 10.7 ns a particle on the granite example). Not branches: the sign flips
+    # from step to step and particle to particle. Written as one nested
+    # conditional, the selects compiled to branches, which a state at rest
+    # predicts and a moving one does not (the whole step 10 ns slower).
     up = (1.0 - lam) if s > 0.0 else 1.0
     return f * ((1.0 + lam) if s < 0.0 else up)
 
