@@ -90,11 +90,7 @@ def contact_push(i, j, ref, pos, vel, omega, radius, mass, law):
     doubled the granite example's contact loop, 7.5 -> 15 ns a particle).
     """
     E, zeta, mu = law
-    d0 = pos[j, 0] - pos[i, 0]
-    d1 = pos[j, 1] - pos[i, 1]
-    d2 = pos[j, 2] - pos[i, 2]
-    dd = d0 * d0 + d1 * d1 + d2 * d2
-    if dd >= ref * ref:
+    if _apart(i, j, ref, pos):
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0
     d, delta, n0, n1, n2, k = _pair_normal(i, j, ref, pos, radius, E)
     vr0 = vel[j, 0] - vel[i, 0]
