@@ -133,6 +133,16 @@ def time_threads(sim, steps, pairs):
     return out, ratios
 
 
+def time_reference_pairs(sp, lc, pr, steps, pairs):
+    """(one-thread wall time, the two-thread figures) of :func:`time_threads` on a new Simulation."""
+    runs, ratios = time_threads(reference.make_simulation(sp, lc, pr), steps, pairs)
+    t2 = runs["2"]["wall_s"]
+    return runs["1"]["wall_s"], {
+        "reference_2_threads_particle_steps_per_s": len(sp.particles) * steps / t2,
+        "reference_2_threads_loop_s": t2, "speedup_2_threads": float(np.median(ratios)),
+        "speedup_2_threads_pairs": ratios}
+
+
 def time_yade(sp, lc, pr, steps, run_dir):
     yade.write(sp, lc, pr, run_dir)
     return yade.run(run_dir).status.loop_wall_time_s
@@ -195,13 +205,15 @@ def main(argv=None):
         for name, bc in settings.items():
             pr = params(sp, bc)
             ref_bc = dict(bc, mode="every") if bc["mode"] == "adaptive" else bc
+            two = {}                    # the two-thread figures, with the check every step
             if name == "adaptive_10":
                 t_ref = None            # the reference checks at a fixed period only
             elif name == "every_1" and TWO_THREADS:
-                t_ref = "pairs"         # below, with two threads
+                t_ref, two = time_reference_pairs(sp, lc, params(sp, ref_bc), args.steps,
+                                                  args.pairs)
             else:
                 t_ref = time_reference(sp, lc, params(sp, ref_bc), args.steps)
-            r = {}
+            r = dict(two)
             if not args.no_yade:
                 t_y = time_yade(sp, lc, pr, args.steps, Path(args.output) / f"yade_{n}_{name}")
                 r.update(yade_particle_steps_per_s=N * args.steps / t_y, yade_loop_s=t_y)
@@ -213,14 +225,6 @@ def main(argv=None):
                     t_p = time_liggghts_plain(rd, args.steps)
                     r.update(liggghts_plain_particle_steps_per_s=N * args.steps / t_p,
                              liggghts_plain_loop_s=t_p)
-            if t_ref == "pairs":
-                # one and two threads on one Simulation, in interleaved pairs
-                sim = reference.make_simulation(sp, lc, params(sp, ref_bc))
-                runs, ratios = time_threads(sim, args.steps, args.pairs)
-                t_ref, t2 = runs["1"]["wall_s"], runs["2"]["wall_s"]
-                r.update(reference_2_threads_particle_steps_per_s=N * args.steps / t2,
-                         reference_2_threads_loop_s=t2, speedup_2_threads=float(np.median(ratios)),
-                         speedup_2_threads_pairs=ratios)
             if t_ref is not None:
                 r["reference_particle_steps_per_s"] = N * args.steps / t_ref
                 r["reference_loop_s"] = t_ref
