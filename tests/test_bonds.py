@@ -97,15 +97,16 @@ def test_single_bond_threshold_is_exact(sense):
 def test_the_branch_free_strength_test_is_eq6s_mode_test():
     """The bond pass counts with forces.over_strength, break_bonds decides with mode_at:
     they must agree on every force, at the thresholds, at zero and infinite
-    strength, at f = +-0 and NaN."""
+    strength, at f = +-0, the least doubles either side of it, and NaN."""
     import numba as nb
 
     @nb.njit
     def both(f, st, sc):
         return forces.over_strength(f, st, sc), forces.mode_at(f, st, sc)
 
-    values = [0.0, -0.0, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300, math.inf, -math.inf, math.nan]
-    strengths = [0.0, 1.0, 2.5, math.inf]
+    values = [0.0, -0.0, 5e-324, -5e-324, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300, math.inf,
+              -math.inf, math.nan]
+    strengths = [0.0, 5e-324, 1.0, 2.5, math.inf]
     for f in values:
         for st in strengths:
             for sc in strengths:

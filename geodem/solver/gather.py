@@ -19,7 +19,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .forces import (bond_elastic_force, contact_stiffness, over_strength,
+from .forces import (bond_elastic_force, contact_stiffness, outside,
                      repulsive_force, sliding_friction)
 
 
@@ -144,14 +144,15 @@ def bond_forces(p, b, law, check):
     broken bond's row is zero (:func:`~geodem.solver.forces.break_bonds`
     zeroes it), so the gather adds it without a test. With ``check``, returns
     the number of intact bonds whose elastic force is at or over their
-    strength (``b.strength``, :func:`~geodem.solver.forces.damaged_strengths`:
-    the test of :func:`~geodem.solver.forces.bond_breakage_check`), so that a
+    strength (:func:`~geodem.solver.forces.outside` ``b.limits``, set by
+    :func:`~geodem.solver.forces.damaged_strengths`: the test of
+    :func:`~geodem.solver.forces.bond_breakage_check`), so that a
     step whose bonds all hold needs no second pass over them; 0 without.
     """
     pos, vel = p.pos, p.vel
     bi, bj, kb, rest, cb, intact, bond_f, push = b.i, b.j, b.k, b.rest, b.c, b.intact, \
         b.force, b.push
-    strength = b.strength
+    limits = b.limits
     over = 0
     for q in nb.prange(bi.shape[0]):
         if not intact[q]:
@@ -168,7 +169,7 @@ def bond_forces(p, b, law, check):
         n2 = d2 * inv
         f = bond_elastic_force(kb[q], rest[q], d)
         if check:      # the same for every bond (predicted); the test has no branch
-            over += 1 if over_strength(f, strength[q, 0], strength[q, 1]) else 0
+            over += 1 if outside(f, limits[q, 0], limits[q, 1]) else 0
         if cb[q] != 0.0:
             vn = (vel[j, 0] - vel[i, 0]) * n0 + (vel[j, 1] - vel[i, 1]) * n1 \
                 + (vel[j, 2] - vel[i, 2]) * n2

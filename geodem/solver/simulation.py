@@ -267,7 +267,7 @@ class Simulation:
                                b.f_compression.copy(), b.breakable.copy(), np.ones(m, bool),
                                np.zeros(m), np.zeros((m, 4)), np.zeros(m, np.int8),
                                count0.copy(), count0, p_start, p_mid, p_partner, p_bond,
-                               np.full((m, 2), np.inf))
+                               np.tile([-np.inf, np.inf], (m, 1)))
         breaks = BreakLog(np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, np.int8),
                           np.zeros(1, np.int64))
         return bond_state, breaks

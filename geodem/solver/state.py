@@ -27,15 +27,15 @@ ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "to
 #: particle in CSR form (``p_start`` (N + 1), ``p_mid`` (N): where the
 #: bonds it is the ``j`` of begin, after those it is the ``i`` of,
 #: ``p_partner``, ``p_bond``; :func:`~geodem.solver.neighbors.bond_csr`).
-#: ``strength`` (M, 2): each bond's tension and
-#: compression strength now, Eq. 6's times Eq. 7/8's factor (inf where
-#: unbreakable), derived from the rest by
+#: ``limits`` (M, 2): each bond's force limits now, ``(-tension, compression)``
+#: strength, Eq. 6's times Eq. 7/8's factor (:func:`~geodem.solver.forces.force_limits`;
+#: ``(-inf, inf)`` where unbreakable), derived from the rest by
 #: :func:`~geodem.solver.forces.damaged_strengths` at the start of every run
 #: call and after every break, for the bond pass's fused check.
 BondState = namedtuple("BondState", ["i", "j", "rest", "k", "c", "f_tension", "f_compression",
                                      "breakable", "intact", "force", "push", "mode", "count",
                                      "count0", "p_start", "p_mid", "p_partner", "p_bond",
-                                     "strength"])
+                                     "limits"])
 
 #: Break events in the order they happened: bond, step, mode (M each, as a
 #: bond breaks once) and the number logged so far (1-element array).
