@@ -45,12 +45,13 @@ def measure(n, steps, threads):
     st, law = sim.state, sim.law()
 
     def contact():
-        gather.particle_forces(st.particles, st.bonds, st.neighbours, law, st.stats)
+        gather.particle_forces(st.particles, st.bonds, st.neighbours, law, st.stats, True,
+                               threads == 1)
 
     def integ():
         # zero forces and a zero step: the same work every call, nothing moves
         still = st.particles._replace(force=sim.force * 0.0)
-        integrate.leapfrog(still, st.neighbours, law, 0.0)
+        integrate.leapfrog(still, st.neighbours, law, 0.0, threads == 1)
 
     t_c = timeit(contact, steps)
     t_i = timeit(integ, steps)

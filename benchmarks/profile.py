@@ -103,9 +103,12 @@ TARGET_S = 0.02
 # -- compiled loops: each kernel called ``reps`` times from numba, as _advance calls it ------
 
 @nb.njit
-def _rep_bond_forces(p, b, law, check, reps):
+def _rep_bond_forces(p, b, law, check, virial, serial, reps):
+    # the count is used: a serial kernel inlined here would otherwise lose its check
+    n = 0
     for _ in range(reps):
-        gather.bond_forces(p, b, law, check)
+        n += gather.bond_forces(p, b, law, check, virial, serial)
+    return n
 
 
 @nb.njit
@@ -121,9 +124,9 @@ def _rep_strengths(b, law, reps):
 
 
 @nb.njit
-def _rep_particle_forces(p, b, nl, law, stats, reps):
+def _rep_particle_forces(p, b, nl, law, stats, virial, serial, reps):
     for _ in range(reps):
-        gather.particle_forces(p, b, nl, law, stats)
+        gather.particle_forces(p, b, nl, law, stats, virial, serial)
 
 
 @nb.njit
@@ -133,10 +136,10 @@ def _rep_wall_contacts(p, walls, nl, law, stats, reps):
 
 
 @nb.njit
-def _rep_leapfrog(p, nl, law, dt, reps):
+def _rep_leapfrog(p, nl, law, dt, serial, reps):
     s = 0.0
     for _ in range(reps):
-        s += integrate.leapfrog(p, nl, law, dt)
+        s += integrate.leapfrog(p, nl, law, dt, serial)
     return s
 
 
@@ -167,7 +170,7 @@ def _rep_moved(pos, pos_ref, radius, radius_ref, reps):
 
 
 @nb.njit
-def _rep_step(s, walls, law, break_every, dt, reps):
+def _rep_step(s, walls, law, break_every, virial, serial, dt, reps):
     """The kernels of one step of ``_advance``, in its order, without its control.
 
     With ``dt = 0``, against the sum of the kernels timed alone: what they
@@ -183,12 +186,12 @@ def _rep_step(s, walls, law, break_every, dt, reps):
     m = 0.0
     for k in range(reps):
         check = break_every > 0 and k % break_every == 0
-        if b.i.shape[0] > 0 and gather.bond_forces(p, b, law, check) > 0:
+        if b.i.shape[0] > 0 and gather.bond_forces(p, b, law, check, virial, serial) > 0:
             forces.break_bonds(p.pos, b, s.breaks, law, 0)
-        gather.particle_forces(p, b, nl, law, stats)
+        gather.particle_forces(p, b, nl, law, stats, virial, serial)
         if walls.kind.shape[0] > 0:
             wall_forces.wall_contacts(p, walls, nl, law, stats)
-        m += integrate.leapfrog(p, nl, law, dt)
+        m += integrate.leapfrog(p, nl, law, dt, serial)
         if walls.kind.shape[0] > 0:
             m += integrate.integrate_walls(walls, law, dt)
     return m
@@ -238,7 +241,8 @@ def dispatch(sim):
     clock = np.zeros(1)
     ctl = Control(sim.step, float(sim.dt), sim.break_check_interval, sim.check_interval,
                   sim.max_overlap, float(sim.growth_rate), float(sim.c_hat),
-                  bool(sim.count_wall_contacts), False)
+                  bool(sim.count_wall_contacts), False, sim.track_virial,
+                  nb.get_num_threads() == 1)
     simulation._advance(sim.state, walls, law, ctl, 0, simulation._NO_FIRE, clock)
 
 
@@ -399,23 +403,24 @@ def _add_step_kernels(r, sim, lc, law, empty, bare, frame):
     st, walls = sim.state, sim.walls.state()
     p, b, nl, stats = st.particles, st.bonds, st.neighbours, st.stats
     chunk, every = lc.record_interval, max(sim.check_interval, 1)
-    r.add_kernel("bond_forces", _rep_bond_forces, (p, b, law, False))
+    vir, ser = sim.track_virial, nb.get_num_threads() == 1
+    r.add_kernel("bond_forces", _rep_bond_forces, (p, b, law, False, vir, ser))
     # the break check of Eq. 6-8 is fused into the bond pass; break_bonds' own
     # pass runs only in a step where a bond is at its strength (timed alone)
     r.add_kernel("bond_forces_and_break_check", _rep_bond_forces,
-                 (p, b, law._replace(alpha=0.0), True))
+                 (p, b, law._replace(alpha=0.0), True, vir, ser))
     r.add_kernel("bond_forces_and_break_check_progressive", _rep_bond_forces,
-                 (p, b, law, True))
+                 (p, b, law, True, vir, ser))
     r.add_kernel("break_bonds_pass", _rep_break, (p.pos, b, st.breaks, law._replace(alpha=0.0)))
     r.add_kernel("break_bonds_pass_progressive", _rep_break, (p.pos, b, st.breaks, law))
-    r.add_kernel("particle_forces", _rep_particle_forces, (p, b, nl, law, stats))
+    r.add_kernel("particle_forces", _rep_particle_forces, (p, b, nl, law, stats, vir, ser))
     r.add_kernel("particle_forces_bond_gather", _rep_particle_forces,
-                 (p, b, empty, law, stats))
+                 (p, b, empty, law, stats, vir, ser))
     if len(sim.walls):
         r.add_kernel("walls", _rep_wall_contacts, (p, walls, nl, law, stats))
         # dt = 0: the same work, nothing moves
         r.add_kernel("integrate_walls", _rep_integrate_walls, (walls, law, 0.0))
-    r.add_kernel("integration", _rep_leapfrog, (p, nl, law, 0.0))
+    r.add_kernel("integration", _rep_leapfrog, (p, nl, law, 0.0, ser))
     r.add_kernel("stability_scan_amortised", _rep_stability,
                  (p.pos, p.vel, p.radius, stats.max_overlap, sim.dt), every)
     r.add_kernel("drift_check_per_chunk_amortised", _rep_moved,
@@ -510,10 +515,11 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
           steps)
     r.add("advance_alpha_0", lambda: advance_with(sim, steps, alpha=0.0), steps)
     r.add_kernel("kernels_in_sequence", _rep_step,
-                 (st, walls, law, sim.break_check_interval, 0.0))
+                 (st, walls, law, sim.break_check_interval, vir, ser, 0.0))
     mover = elastic_simulation(specimen, lc, pr)
     r.add_kernel("kernels_in_sequence_moving", _rep_step,
-                 (mover.state, mover.walls.state(), law, sim.break_check_interval, sim.dt))
+                 (mover.state, mover.walls.state(), law, sim.break_check_interval, vir, ser,
+                  sim.dt))
     r.add("advance_dispatch", lambda: [dispatch(sim) for _ in range(100)], 100)
     run, close = recording_loop(specimen, lc, pr, sim, Path(scratch) / f"record_{label}")
     r.add("record_row", lambda: [run.record(run.probe.strain()) for _ in range(10)], 10)

@@ -291,3 +291,69 @@ def test_trajectories_are_those_of_the_ungrouped_solver():
     sim.start_fire()
     sim.advance(300)
     _assert_pinned(_summary(sim, pos0), PINNED["fire"])
+
+
+def _bonded_lattice(reverse=False, virial=True):
+    """A bonded FCC prism with every fifth bond left out, so that some list
+    pairs touch; squeezed at random, so that every bond pushes or pulls."""
+    from geodem.construct.lattice import lattice_specimen
+    from geodem.model import Bonds
+    sp = lattice_specimen((3, 3, 3), jitter=0.01)
+    b = sp.bonds
+    keep = np.arange(len(b)) % 5 != 0
+    order = np.flatnonzero(keep)[::-1] if reverse else np.flatnonzero(keep)
+    bonds = Bonds(b.i[order], b.j[order], b.rest_length[order], b.stiffness[order],
+                  b.f_tension[order], b.f_compression[order], b.breakable[order])
+    pos = sp.particles.pos + np.random.default_rng(5).normal(0, 1e-6, sp.particles.pos.shape)
+    return Simulation(pos, sp.particles.radius, RHO, E, bonds=bonds, virial=virial)
+
+
+def test_the_elastic_pass_and_the_general_pass_agree_to_the_bit():
+    """particle_forces sums an intact, elastic bonded specimen without its virial in
+    its own loop (and its serial twin on one thread), anything else in the general
+    one: the same forces, contacts and overlaps at the same positions."""
+    from geodem.solver import gather
+    sim = _bonded_lattice()
+    st, law = sim.state, sim.law()
+    p, b, nl, stats = st.particles, st.bonds, st.neighbours, st.stats
+    assert len(b.i_first) == sim.n + 1
+    gather.bond_forces(p, b, law, False, True, False)
+    touched = stats.contacts.copy()
+    csr = b._replace(i_first=np.zeros(0, np.int64))
+    passes = {"elastic": lambda: gather.elastic_pass(p, b, nl, law, stats),
+              "elastic_serial": lambda: gather.elastic_pass_serial(p, b, nl, law, stats),
+              "general": lambda: gather.general_pass(p, b, nl, law, stats, True, False),
+              # the per-particle CSR instead of the runs of i_first: the same bonds
+              "general_csr": lambda: gather.general_pass(p, csr, nl, law, stats, True, False),
+              "dispatch": lambda: gather.particle_forces(p, b, nl, law, stats, False, True)}
+    out = {}
+    for name, run in passes.items():
+        p.force[:] = np.nan
+        stats.contacts[:] = touched
+        run()
+        out[name] = (p.force.copy(), stats.contacts.copy(), stats.max_overlap.copy())
+    assert (out["general"][1] > 0).any()          # some list pairs touch
+    for name in passes:
+        for a, c in zip(out["general"], out[name]):
+            assert np.array_equal(a, c), name
+
+
+def test_bonds_out_of_i_order_take_the_general_pass_and_the_same_forces():
+    """Bonds not sorted by i have no run per particle (``i_first`` empty); the
+    CSR gather adds the same bonds in another order: equal to rounding."""
+    a, c = _bonded_lattice(), _bonded_lattice(reverse=True)
+    assert len(c.state.bonds.i_first) == 0
+    for sim in (a, c):
+        sim.track_virial = False
+        sim.advance(3)
+    assert np.allclose(a.force, c.force, rtol=1e-9, atol=1e-12 * np.abs(a.force).max())
+
+
+def test_mean_pressure_needs_the_virial_summed():
+    sim = _bonded_lattice(virial=False)
+    sim.advance(2)
+    with pytest.raises(RuntimeError, match="track_virial"):
+        sim.mean_pressure(1e-6)
+    sim.track_virial = True
+    sim.advance(1)
+    assert sim.mean_pressure(1e-6) != 0.0

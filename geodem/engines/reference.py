@@ -131,7 +131,7 @@ def make_simulation(specimen, loadcase, params):
                      threads=sv.threads,
                      break_check_interval=bc.interval if bc.mode == "every" else 0,
                      bond_count=pr.count, break_resolution=bc.resolution,
-                     broken_contact=params.broken_contact)
+                     broken_contact=params.broken_contact, virial=False)
     sim.dt = params.timestep_s
     if loadcase.groups:
         g = np.zeros(sim.n, np.int32)

@@ -4,6 +4,7 @@ import math
 import numba as nb
 import numpy as np
 
+from .twins import serial_twin
 from .walls import PRESSURE
 
 DAMP_NONE = 0
@@ -46,15 +47,8 @@ def local_damping(f, v, im, dt, lam):
     return f * ((1.0 + lam) if s < 0.0 else up)
 
 
-@nb.njit(parallel=True, cache=True)
-def leapfrog(p, nl, law, dt):
-    """Advance velocities and positions by one step; return max displacement^2 since rebuild.
-
-    With ``DAMP_LOCAL`` every force and torque component is damped by
-    :func:`local_damping`, so both engines dissipate alike. Particles of a
-    group > 0 move with that group's prescribed velocity (the loading frame)
-    and ignore their forces. Rotations are integrated when ``law.rotation``.
-    """
+def _leapfrog(p, nl, law, dt):
+    """:func:`leapfrog`'s pass over the particles."""
     pos, vel, omega, force, torque, mass, radius, group, group_vel = (
         p.pos, p.vel, p.omega, p.force, p.torque, p.mass, p.radius, p.group, p.group_vel)
     damped = law.damping == DAMP_LOCAL
@@ -84,6 +78,25 @@ def leapfrog(p, nl, law, dt):
                     omega[i, k] += t * iinv * dt
         maxd2 = max(maxd2, drift_one(pos, vel, pos_ref, i, dt))
     return maxd2
+
+
+leapfrog_pass = nb.njit(parallel=True, cache=True)(_leapfrog)
+leapfrog_pass_serial = serial_twin(_leapfrog, "leapfrog_pass_serial")
+
+
+@nb.njit(cache=True)
+def leapfrog(p, nl, law, dt, serial):
+    """Advance velocities and positions by one step; return max displacement^2 since rebuild.
+
+    With ``DAMP_LOCAL`` every force and torque component is damped by
+    :func:`local_damping`, so both engines dissipate alike. Particles of a
+    group > 0 move with that group's prescribed velocity (the loading frame)
+    and ignore their forces. Rotations are integrated when ``law.rotation``.
+    With ``serial`` (one thread), its serial twin (:mod:`geodem.solver.twins`).
+    """
+    if serial:
+        return leapfrog_pass_serial(p, nl, law, dt)
+    return leapfrog_pass(p, nl, law, dt)
 
 
 @nb.njit(cache=True)

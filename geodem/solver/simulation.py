@@ -58,10 +58,11 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
         # which of the flagged bonds break, and logs them) runs only in a step
         # where some bond is at its strength; the bonds it breaks add nothing
         # to the gather that follows, their pairs being contacts from then.
-        if has_bonds and gather.bond_forces(p, b, law, check) > 0:
+        if has_bonds and gather.bond_forces(p, b, law, check, ctl.virial,
+                                                 ctl.serial) > 0:
             forces.break_bonds(p.pos, b, s.breaks, law, step)
             forces.damaged_strengths(b, law)
-        gather.particle_forces(p, b, nl, law, stats)
+        gather.particle_forces(p, b, nl, law, stats, ctl.virial, ctl.serial)
         if has_walls:
             wall_forces.wall_contacts(p, walls, nl, law, stats)
         if ctl.growth_rate > 0.0:
@@ -71,7 +72,7 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
         if ctl.fire:
             dt, maxd2 = fire.step(p, fire_st, nl)
         else:
-            maxd2 = integrate.leapfrog(p, nl, law, dt)
+            maxd2 = integrate.leapfrog(p, nl, law, dt, ctl.serial)
         clock[0] += dt
         if has_walls:
             nl.wall_travel[0] += integrate.integrate_walls(walls, law, dt) * dt
@@ -144,6 +145,11 @@ class Simulation:
         (:data:`geodem.runtime.contract.BREAK_RESOLUTIONS`).
     broken_contact : {"surface", "rest_length"}
         Where the contact that replaces a broken bond starts pushing.
+    virial : bool
+        Sum each particle's virial in every step (``track_virial``): the
+        :meth:`mean_pressure` of a packing. A test of a bonded specimen has
+        no use for it (off: 5 ns a particle-step less on the granite
+        example), and :meth:`mean_pressure` then raises.
     """
 
     pos = _view("particles", "pos")
@@ -197,7 +203,8 @@ class Simulation:
                  friction=0.0, damping="local", local_damping=0.7, viscous_damping=0.0,
                  timestep_safety=0.2, skin=0.3, progressive=(0.0, 4.0, "product"),
                  check_interval=100, max_overlap=0.5, threads=0, break_check_interval=1,
-                 bond_count="all", break_resolution="all", broken_contact="surface"):
+                 bond_count="all", break_resolution="all", broken_contact="surface",
+                 virial=True):
         if threads:
             nb.set_num_threads(min(int(threads), nb.config.NUMBA_NUM_THREADS))
         pos = np.array(pos, dtype=np.float64, order="C")
@@ -237,6 +244,9 @@ class Simulation:
         self.growth_rate = 0.0
         self.c_hat = np.inf
         self.count_wall_contacts = False
+        self.track_virial = bool(virial)
+        # whether steps ran since the virial was last summed
+        self._virial_stale = False
         self.dt = self.critical_timestep() * self.safety
         self._fire = None
         # size of the system at the start, to tell a blow-up from motion
@@ -263,11 +273,13 @@ class Simulation:
             raise ValueError(f"progressive variant must be 'product' or 'sum', not {variant!r}")
         self.sum_variant = variant == "sum"
         p_start, p_mid, p_partner, p_bond = bond_csr(self.n, bi, bj)
+        by_i = bool(np.all(bi[1:] >= bi[:-1]))
+        i_first = np.searchsorted(bi, np.arange(self.n + 1)) if by_i else np.zeros(0, np.int64)
         bond_state = BondState(bi, bj, b.rest_length.copy(), kb, cb, b.f_tension.copy(),
                                b.f_compression.copy(), b.breakable.copy(), np.ones(m, bool),
                                np.zeros(m), np.zeros((m, 4)), np.zeros(m, np.int8),
                                count0.copy(), count0, p_start, p_mid, p_partner, p_bond,
-                               np.tile([-np.inf, np.inf], (m, 1)))
+                               i_first.astype(np.int64), np.tile([-np.inf, np.inf], (m, 1)))
         breaks = BreakLog(np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, np.int8),
                           np.zeros(1, np.int64))
         return bond_state, breaks
@@ -348,8 +360,11 @@ class Simulation:
             ctl = Control(self.step, float(self.dt), self.break_check_interval,
                           self.check_interval, self.max_overlap, float(self.growth_rate),
                           float(self.c_hat), bool(self.count_wall_contacts),
-                          self._fire is not None)
+                          self._fire is not None, self.track_virial,
+                          nb.get_num_threads() == 1)
             k, code, value = _advance(self.state, walls, law, ctl, nsteps - done, fire_st, clock)
+            if k:
+                self._virial_stale = not self.track_virial
             done += k
             self.step += k
             self.time += clock[0]
@@ -402,4 +417,7 @@ class Simulation:
 
     def mean_pressure(self, volume):
         """Mean stress from the virial of contacts and bonds, ``sum F d / 3V``."""
+        if self._virial_stale:
+            raise RuntimeError("mean_pressure: the last steps ran with track_virial = False "
+                               "(Simulation(virial=False)), which does not sum the virial")
         return float(self.virial.sum() / (3.0 * volume))

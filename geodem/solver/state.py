@@ -26,7 +26,10 @@ ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "to
 #: ``count``, so ``count0 - count`` is a particle's broken bonds), and the bonds of each
 #: particle in CSR form (``p_start`` (N + 1), ``p_mid`` (N): where the
 #: bonds it is the ``j`` of begin, after those it is the ``i`` of,
-#: ``p_partner``, ``p_bond``; :func:`~geodem.solver.neighbors.bond_csr`).
+#: ``p_partner``, ``p_bond``; :func:`~geodem.solver.neighbors.bond_csr`) and,
+#: where the bonds are in the order of their ``i``, ``i_first`` (N + 1): the
+#: bonds particle ``n`` is the ``i`` of are ``i_first[n] .. i_first[n + 1]``
+#: (empty where they are not in that order).
 #: ``limits`` (M, 2): each bond's force limits now, ``(-tension, compression)``
 #: strength, Eq. 6's times Eq. 7/8's factor (:func:`~geodem.solver.forces.force_limits`;
 #: ``(-inf, inf)`` where unbreakable), derived from the rest by
@@ -35,7 +38,7 @@ ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "to
 BondState = namedtuple("BondState", ["i", "j", "rest", "k", "c", "f_tension", "f_compression",
                                      "breakable", "intact", "force", "push", "mode", "count",
                                      "count0", "p_start", "p_mid", "p_partner", "p_bond",
-                                     "limits"])
+                                     "i_first", "limits"])
 
 #: Break events in the order they happened: bond, step, mode (M each, as a
 #: bond breaks once) and the number logged so far (1-element array).
@@ -66,9 +69,13 @@ Law = namedtuple("Law", ["youngs_modulus", "friction", "zeta", "damping", "local
 #: What may change between two calls of the run loop: the step, time step,
 #: breakage check period (0 = never), stability check period and overlap
 #: limit, growth rate (0 = none) and c_hat of Eq. 4, whether wall contacts
-#: count for growth, and whether FIRE relaxes.
+#: count for growth, whether FIRE relaxes, whether the force pass sums
+#: each particle's virial (``Stats.virial``, for the mean pressure), and
+#: whether the kernels run their serial twins (one numba thread,
+#: :mod:`geodem.solver.twins`).
 Control = namedtuple("Control", ["step0", "dt", "break_every", "check_every", "max_overlap",
-                                 "growth_rate", "c_hat", "count_walls", "fire"])
+                                 "growth_rate", "c_hat", "count_walls", "fire", "virial",
+                                 "serial"])
 
 #: Everything a step reads and writes except the walls and the control.
 State = namedtuple("State", ["particles", "bonds", "breaks", "neighbours", "stats"])
