@@ -514,6 +514,7 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
     r.add("advance_break_check_off", lambda: advance_with(sim, steps, break_check_interval=0),
           steps)
     r.add("advance_alpha_0", lambda: advance_with(sim, steps, alpha=0.0), steps)
+    vir, ser = sim.track_virial, nb.get_num_threads() == 1
     r.add_kernel("kernels_in_sequence", _rep_step,
                  (st, walls, law, sim.break_check_interval, vir, ser, 0.0))
     mover = elastic_simulation(specimen, lc, pr)

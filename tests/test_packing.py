@@ -47,13 +47,14 @@ def test_growth_law_never_shrinks_and_slows_with_contacts():
     r = np.ones(5)
     m = np.ones(5)
     contacts = np.array([0, 4, 8, 12, 20], np.int32)
-    integrate.grow(r, m, 1.0, contacts, np.zeros(5, np.int32), False, 1.0, 8.0, 0.01, r.copy())
+    integrate.grow(r, m, 1.0 / m, 1.0, contacts, np.zeros(5, np.int32), False, 1.0, 8.0, 0.01,
+                   r.copy())
     rate = (r - 1.0) / 0.01
     assert rate == pytest.approx([1.0, 0.5, 0.0, 0.0, 0.0])
     # wall contacts count only when asked
     r2 = np.ones(2)
-    integrate.grow(r2, np.ones(2), 1.0, np.zeros(2, np.int32), np.array([4, 0], np.int32), True,
-                   1.0, 8.0, 0.01, r2.copy())
+    integrate.grow(r2, np.ones(2), np.ones(2), 1.0, np.zeros(2, np.int32),
+                   np.array([4, 0], np.int32), True, 1.0, 8.0, 0.01, r2.copy())
     assert (r2 - 1) / 0.01 == pytest.approx([0.5, 1.0])
 
 

@@ -361,7 +361,7 @@ def _increment(p, sim, cs, measures):
     if weight.mean() <= 0.0:
         raise GeodemError(f"packing.c_hat: every particle has {sim.c_hat:g} or more contacts; "
                           "Eq. 4 cannot grow the packing to its target")
-    grow(sim.radius, sim.mass, sim.density, sim.contacts, sim.wall_contacts,
+    grow(sim.radius, sim.mass, sim.inv_mass, sim.density, sim.contacts, sim.wall_contacts,
          p.count_wall_contacts, g / weight.mean(), sim.c_hat, 1.0, sim.radius_ref)
     sim.dt = sim.safety * sim.critical_timestep()
 

@@ -48,13 +48,19 @@ def local_damping(f, v, im, dt, lam):
 
 
 def _leapfrog(p, nl, law, dt):
-    """:func:`leapfrog`'s pass over the particles."""
-    pos, vel, omega, force, torque, mass, radius, group, group_vel = (
-        p.pos, p.vel, p.omega, p.force, p.torque, p.mass, p.radius, p.group, p.group_vel)
+    """:func:`leapfrog`'s passes over the particles: velocities, then positions.
+
+    Two loops, not one: a particle's velocity update is a chain of dependent
+    operations, and without its positions' the loop holds enough particles
+    in flight to hide it (2 ns a particle-step on the granite example, as
+    much again from ``p.inv_mass`` instead of a division in the chain).
+    """
+    pos, vel, omega, force, torque, mass, inv_mass, radius, group, group_vel = (
+        p.pos, p.vel, p.omega, p.force, p.torque, p.mass, p.inv_mass, p.radius, p.group,
+        p.group_vel)
     damped = law.damping == DAMP_LOCAL
     lam, use_rotation, pos_ref = law.local_damping, law.rotation, nl.pos_ref
     n = pos.shape[0]
-    maxd2 = 0.0
     for i in nb.prange(n):
         g = group[i]
         if g > 0:
@@ -63,7 +69,7 @@ def _leapfrog(p, nl, law, dt):
                 if use_rotation:
                     omega[i, k] = 0.0
         else:
-            im = 1.0 / mass[i]
+            im = inv_mass[i]
             for k in range(3):
                 f = force[i, k]
                 if damped:
@@ -76,6 +82,8 @@ def _leapfrog(p, nl, law, dt):
                     if damped:
                         t = local_damping(t, omega[i, k], iinv, dt, lam)
                     omega[i, k] += t * iinv * dt
+    maxd2 = 0.0
+    for i in nb.prange(n):
         maxd2 = max(maxd2, drift_one(pos, vel, pos_ref, i, dt))
     return maxd2
 
@@ -152,11 +160,12 @@ def drift_one(pos, vel, pos_ref, i, dt):
 
 
 @nb.njit(parallel=True, cache=True)
-def grow(radius, mass, density, contacts, wall_contacts, count_walls, rate, c_hat, dt,
+def grow(radius, mass, inv_mass, density, contacts, wall_contacts, count_walls, rate, c_hat, dt,
          radius_ref):
     """Inflate radii by Eq. 4 (Eq. 3 when ``c_hat`` is inf); return max growth since rebuild.
 
     ``dr/dt / r = max(rate (1 - c_n / c_hat), 0)``: particles never shrink.
+    The masses follow the radii, and their inverses the masses.
     """
     n = radius.shape[0]
     maxdr = 0.0
@@ -169,8 +178,16 @@ def grow(radius, mass, density, contacts, wall_contacts, count_walls, rate, c_ha
             radius[i] *= 1.0 + g * dt
             r = radius[i]
             mass[i] = density * (4.0 / 3.0) * math.pi * r * r * r
+            inv_mass[i] = 1.0 / mass[i]
         maxdr = max(maxdr, radius[i] - radius_ref[i])
     return maxdr
+
+
+@nb.njit(parallel=True, cache=True)
+def inverse_masses(p):
+    """Set ``p.inv_mass`` to ``1 / p.mass``, the factor the integrator multiplies by."""
+    for i in nb.prange(p.mass.shape[0]):
+        p.inv_mass[i] = 1.0 / p.mass[i]
 
 
 @nb.njit(parallel=True, cache=True)

@@ -43,8 +43,9 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
     has_walls = walls.kind.shape[0] > 0
     # Carried over from earlier calls: the criterion is relative to the rebuild.
     maxd2, maxdr = integrate.moved_since_rebuild(p.pos, nl.pos_ref, p.radius, nl.radius_ref)
+    # derived from the masses, counts and strengths, which Python may have set
+    integrate.inverse_masses(p)
     if has_bonds:
-        # derived from the counts and strengths, which Python may have set
         forces.damaged_strengths(b, law)
     for k in range(nsteps):
         # Rebuild when some pair may have closed the skin: two particles
@@ -66,7 +67,7 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
         if has_walls:
             wall_forces.wall_contacts(p, walls, nl, law, stats)
         if ctl.growth_rate > 0.0:
-            maxdr = integrate.grow(p.radius, p.mass, law.density, stats.contacts,
+            maxdr = integrate.grow(p.radius, p.mass, p.inv_mass, law.density, stats.contacts,
                                    stats.wall_contacts, ctl.count_walls, ctl.growth_rate,
                                    ctl.c_hat, dt, nl.radius_ref)
         if ctl.fire:
@@ -159,6 +160,7 @@ class Simulation:
     torque = _view("particles", "torque")
     radius = _view("particles", "radius")
     mass = _view("particles", "mass")
+    inv_mass = _view("particles", "inv_mass")
     group = _view("particles", "group")
     group_vel = _view("particles", "group_vel")
     bi = _view("bonds", "i")
@@ -214,8 +216,8 @@ class Simulation:
         self.density = float(density)
         mass = self.density * (4.0 / 3.0) * np.pi * radius ** 3
         particles = ParticleState(pos, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)),
-                                  np.zeros((n, 3)), radius, mass, np.zeros(n, np.int32),
-                                  np.zeros((1, 3)))
+                                  np.zeros((n, 3)), radius, mass, 1.0 / mass,
+                                  np.zeros(n, np.int32), np.zeros((1, 3)))
         self.E = float(youngs_modulus)
         self.mu = float(friction)
         self.damping_name = damping

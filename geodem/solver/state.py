@@ -11,10 +11,12 @@ next to the walls it is made of.
 from collections import namedtuple
 
 #: Per particle: positions, velocities, angular velocities, forces and
-#: torques (N, 3); radius, mass (N); kinematic group (N, 0 = free) and the
-#: groups' prescribed velocities (G + 1, 3).
+#: torques (N, 3); radius, mass, and ``1 / mass`` (N; derived, taken by
+#: :func:`~geodem.solver.integrate.inverse_masses` at the start of every run
+#: call and by :func:`~geodem.solver.integrate.grow`); kinematic group (N, 0 =
+#: free) and the groups' prescribed velocities (G + 1, 3).
 ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "torque", "radius",
-                                             "mass", "group", "group_vel"])
+                                             "mass", "inv_mass", "group", "group_vel"])
 
 #: Per bond (M): its two particles ``i, j``, ``rest`` length, stiffness
 #: ``k``, dashpot ``c``, breaking forces ``f_tension, f_compression``,
