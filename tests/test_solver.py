@@ -357,3 +357,16 @@ def test_mean_pressure_needs_the_virial_summed():
     sim.track_virial = True
     sim.advance(1)
     assert sim.mean_pressure(1e-6) != 0.0
+
+
+@pytest.mark.parametrize("setting, value", [("skin", 0.0), ("skin", -1.0), ("damping", "Local"),
+                                            ("broken_contact", "x"), ("threads", -1),
+                                            ("timestep_safety", 0.0), ("local_damping", 1.0),
+                                            ("break_resolution", "best")])
+def test_a_simulation_refuses_a_setting_out_of_range_by_name(setting, value):
+    """From Python as from a scene: a skin of zero or less used to rebuild the
+    neighbour list before every step without taking one (advance never returned)."""
+    with pytest.raises(ValueError, match=f"Simulation {setting}: must be"):
+        _pair(**{setting: value})
+    with pytest.raises(ValueError, match="volume must be > 0"):
+        _pair().mean_pressure(0.0)

@@ -7,6 +7,7 @@ list, or stop. Nothing here knows about packings or load cases: those drive a
 Simulation through :meth:`Simulation.advance` and the public arrays.
 """
 import math
+import numbers
 
 import numba as nb
 import numpy as np
@@ -91,6 +92,33 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
 
 
 _NO_FIRE = np.zeros(5)
+
+#: The Simulation's settings that take one of a few names.
+_CHOICES = {"damping": ("none", "local", "viscous"), "broken_contact": ("surface", "rest_length"),
+            "break_resolution": tuple(forces.RESOLUTIONS)}
+
+
+def _check_settings(**kw):
+    """Refuse a setting out of its range with a ValueError that names it.
+
+    The scene's own checks (:mod:`geodem.scene`) do not cover a Simulation
+    built from Python, where a skin of zero or less would rebuild the
+    neighbour list before every step without ever taking one.
+    """
+    def need(name, ok, what):
+        if not ok:
+            raise ValueError(f"Simulation {name}: must be {what}, got {kw[name]!r}")
+
+    for name, choices in _CHOICES.items():
+        need(name, kw[name] in choices, "one of " + ", ".join(map(repr, choices)))
+    for name in ("density", "youngs_modulus", "timestep_safety", "skin", "max_overlap"):
+        need(name, isinstance(kw[name], numbers.Real) and 0 < kw[name] < math.inf,
+             "a finite number > 0")
+    need("local_damping", 0 <= kw["local_damping"] < 1, "in [0, 1)")
+    need("viscous_damping", 0 <= kw["viscous_damping"] < math.inf, "a finite number >= 0")
+    for name, low in (("threads", 0), ("check_interval", 1), ("break_check_interval", 0)):
+        need(name, isinstance(kw[name], numbers.Integral) and kw[name] >= low,
+             f"an integer >= {low}")
 
 
 def _view(group, name):
@@ -207,6 +235,12 @@ class Simulation:
                  check_interval=100, max_overlap=0.5, threads=0, break_check_interval=1,
                  bond_count="all", break_resolution="all", broken_contact="surface",
                  virial=True):
+        _check_settings(density=density, youngs_modulus=youngs_modulus, damping=damping,
+                        local_damping=local_damping, viscous_damping=viscous_damping,
+                        timestep_safety=timestep_safety, skin=skin, threads=threads,
+                        check_interval=check_interval, max_overlap=max_overlap,
+                        break_check_interval=break_check_interval,
+                        break_resolution=break_resolution, broken_contact=broken_contact)
         if threads:
             nb.set_num_threads(min(int(threads), nb.config.NUMBA_NUM_THREADS))
         pos = np.array(pos, dtype=np.float64, order="C")
@@ -418,7 +452,10 @@ class Simulation:
         return float(integrate.kinetic_energy(self.vel, self.mass, self.group))
 
     def mean_pressure(self, volume):
-        """Mean stress from the virial of contacts and bonds, ``sum F d / 3V``."""
+        """Mean stress from the virial of contacts and bonds, ``sum F d / 3V`` (0 before
+        the first step: a packing's history starts from its dilute lattice)."""
+        if not volume > 0:
+            raise ValueError(f"mean_pressure: volume must be > 0, got {volume!r}")
         if self._virial_stale:
             raise RuntimeError("mean_pressure: the last steps ran with track_virial = False "
                                "(Simulation(virial=False)), which does not sum the virial")
