@@ -370,3 +370,17 @@ def test_a_simulation_refuses_a_setting_out_of_range_by_name(setting, value):
         _pair(**{setting: value})
     with pytest.raises(ValueError, match="volume must be > 0"):
         _pair().mean_pressure(0.0)
+
+
+def test_a_rotating_system_takes_the_pass_that_zeroes_the_torques():
+    """Frictional walls turn rotations on with frictionless particles: the wall
+    pass adds its torques to what the particle pass wrote, so that pass must
+    write them (zeros here) and not leave the last step's."""
+    from geodem.solver import gather
+    sim = _bonded_lattice()
+    st = sim.state
+    p, b, nl, stats = st.particles, st.bonds, st.neighbours, st.stats
+    law = sim.law()._replace(rotation=True)
+    p.torque[:] = np.nan
+    gather.particle_forces(p, b, nl, law, stats, False, True)
+    assert np.array_equal(p.torque, np.zeros_like(p.torque))

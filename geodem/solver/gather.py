@@ -297,7 +297,8 @@ def _broken_pairs(i, acc, pb_start, pb_partner, pb_bond, intact, rest, rest_cont
 
 def _elastic_pass(p, b, nl, law, stats):
     """:func:`particle_forces` of a bonded specimen before its first break: bonds in the
-    order of their i, elastic contacts (no damping, no friction), no virial.
+    order of their i, elastic contacts (no damping, no friction), no rotations
+    (no torque written), no virial.
 
     Its own loop, with every choice of the general one a constant: the
     general loop's code for broken pairs, damped or frictional contacts and
@@ -312,6 +313,8 @@ def _elastic_pass(p, b, nl, law, stats):
     contact_law = (law.youngs_modulus, 0.0, 0.0)
     for i in nb.prange(radius.shape[0]):
         fx, fy, fz, vir = _bond_gather(i, push, i_first, pb_start, pb_mid, pb_bond, True, False)
+        # the elastic law reads no velocities, spins or masses: pos and
+        # radius stand in for them
         acc = _list_contacts(i, (fx, fy, fz, 0.0, 0.0, 0.0, 0.0, 0, 0.0), nstart, nbr, pos, pos,
                              pos, radius, radius, contact_law, True, contacts[i] > 0)
         force[i, 0] = acc[0]
@@ -379,14 +382,16 @@ def particle_forces(p, b, nl, law, stats, virial, serial):
     was without).
 
     A bonded specimen of elastic contacts whose bonds are in the order of
-    their i and all intact, and no virial asked for, takes
+    their i and all intact, no rotations and no virial asked for, takes
     :func:`_elastic_pass` (its serial twin with ``serial``); everything else
     :func:`general_pass`. Both add the same terms in the same order: the
     same bits.
     """
     broken = _any_broken(b.count, b.count0)
-    if (law.zeta == 0.0 and law.friction == 0.0 and not broken and not virial
-            and b.i_first.shape[0] > 0):
+    # not with rotations (frictional walls): the general pass zeroes the
+    # torques that wall_contacts then adds to
+    if (law.zeta == 0.0 and law.friction == 0.0 and not law.rotation and not broken
+            and not virial and b.i_first.shape[0] > 0):
         if serial:
             elastic_pass_serial(p, b, nl, law, stats)
         else:
