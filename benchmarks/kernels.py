@@ -16,6 +16,7 @@ import numpy as np
 
 from geodem.solver import gather, integrate
 from geodem.solver.simulation import Simulation
+from geodem.solver.twins import one_thread
 from geodem.solver.walls import box_walls
 
 
@@ -46,12 +47,12 @@ def measure(n, steps, threads):
 
     def contact():
         gather.particle_forces(st.particles, st.bonds, st.neighbours, law, st.stats, True,
-                               threads == 1)
+                               one_thread())
 
     def integ():
         # zero forces and a zero step: the same work every call, nothing moves
         still = st.particles._replace(force=sim.force * 0.0)
-        integrate.leapfrog(still, st.neighbours, law, 0.0, threads == 1)
+        integrate.leapfrog(still, st.neighbours, law, 0.0, one_thread())
 
     t_c = timeit(contact, steps)
     t_i = timeit(integ, steps)

@@ -88,6 +88,7 @@ from geodem.engines import base, reference  # noqa: E402
 from geodem.runtime import contract, loop  # noqa: E402
 from geodem.solver import forces, gather, integrate, simulation, wall_forces  # noqa: E402
 from geodem.solver.state import Control  # noqa: E402
+from geodem.solver.twins import one_thread  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
@@ -242,7 +243,7 @@ def dispatch(sim):
     ctl = Control(sim.step, float(sim.dt), sim.break_check_interval, sim.check_interval,
                   sim.max_overlap, float(sim.growth_rate), float(sim.c_hat),
                   bool(sim.count_wall_contacts), False, sim.track_virial,
-                  nb.get_num_threads() == 1)
+                  one_thread())
     simulation._advance(sim.state, walls, law, ctl, 0, simulation._NO_FIRE, clock)
 
 
@@ -403,7 +404,7 @@ def _add_step_kernels(r, sim, lc, law, empty, bare, frame):
     st, walls = sim.state, sim.walls.state()
     p, b, nl, stats = st.particles, st.bonds, st.neighbours, st.stats
     chunk, every = lc.record_interval, max(sim.check_interval, 1)
-    vir, ser = sim.track_virial, nb.get_num_threads() == 1
+    vir, ser = sim.track_virial, one_thread()
     r.add_kernel("bond_forces", _rep_bond_forces, (p, b, law, False, vir, ser))
     # the break check of Eq. 6-8 is fused into the bond pass; break_bonds' own
     # pass runs only in a step where a bond is at its strength (timed alone)
@@ -514,7 +515,7 @@ def kernel_profile(label, specimen, frame, rounds, steps, scratch, bare=None):
     r.add("advance_break_check_off", lambda: advance_with(sim, steps, break_check_interval=0),
           steps)
     r.add("advance_alpha_0", lambda: advance_with(sim, steps, alpha=0.0), steps)
-    vir, ser = sim.track_virial, nb.get_num_threads() == 1
+    vir, ser = sim.track_virial, one_thread()
     r.add_kernel("kernels_in_sequence", _rep_step,
                  (st, walls, law, sim.break_check_interval, vir, ser, 0.0))
     mover = elastic_simulation(specimen, lc, pr)

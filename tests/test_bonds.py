@@ -95,14 +95,16 @@ def test_single_bond_threshold_is_exact(sense):
 
 
 def test_the_branch_free_strength_test_is_eq6s_mode_test():
-    """The bond pass counts with forces.over_strength, break_bonds decides with mode_at:
+    """The bond pass counts with forces.outside the force_limits of the strengths
+    (taken once per break), break_bonds decides with mode_at:
     they must agree on every force, at the thresholds, at zero and infinite
     strength, at f = +-0, the least doubles either side of it, and NaN."""
     import numba as nb
 
     @nb.njit
     def both(f, st, sc):
-        return forces.over_strength(f, st, sc), forces.mode_at(f, st, sc)
+        lo, hi = forces.force_limits(st, sc)
+        return forces.outside(f, lo, hi), forces.mode_at(f, st, sc)
 
     values = [0.0, -0.0, 5e-324, -5e-324, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300, math.inf,
               -math.inf, math.nan]

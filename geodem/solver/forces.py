@@ -135,14 +135,6 @@ def outside(f, lo, hi):
 
 
 @nb.njit(inline="always")
-def over_strength(f, strength_tension, strength_compression):
-    """Whether :func:`mode_at` is not MODE_NONE, as the bond pass tests it:
-    :func:`outside` the :func:`force_limits` of the strengths."""
-    lo, hi = force_limits(strength_tension, strength_compression)
-    return outside(f, lo, hi)
-
-
-@nb.njit(inline="always")
 def break_mode(f, f_tension, f_compression, factor):
     """Eq. 6: the mode in which a bond of elastic force ``f`` (positive in compression)
     breaks at the strengths times ``factor`` (Eq. 7/8), or MODE_NONE where it holds."""

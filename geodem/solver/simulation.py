@@ -19,6 +19,7 @@ from . import fire, forces, gather, integrate, wall_forces
 from .measure import contact_statistics
 from .neighbors import bond_csr, build_neighbors
 from .state import BondState, BreakLog, Control, Law, Neighbours, ParticleState, State, Stats
+from .twins import one_thread
 from .walls import Walls
 
 DONE = 0
@@ -93,8 +94,13 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
 
 _NO_FIRE = np.zeros(5)
 
+#: The damping names and their kernels' codes.
+_DAMPING = {"none": integrate.DAMP_NONE, "local": integrate.DAMP_LOCAL,
+            "viscous": integrate.DAMP_VISCOUS}
+#: Where a broken bond's contact pushes from: whether from ``min(L, r_i + r_j)``.
+_REST_CONTACT = {"surface": False, "rest_length": True}
 #: The Simulation's settings that take one of a few names.
-_CHOICES = {"damping": ("none", "local", "viscous"), "broken_contact": ("surface", "rest_length"),
+_CHOICES = {"damping": tuple(_DAMPING), "broken_contact": tuple(_REST_CONTACT),
             "break_resolution": tuple(forces.RESOLUTIONS)}
 
 
@@ -255,8 +261,7 @@ class Simulation:
         self.E = float(youngs_modulus)
         self.mu = float(friction)
         self.damping_name = damping
-        self.damping = {"none": integrate.DAMP_NONE, "local": integrate.DAMP_LOCAL,
-                        "viscous": integrate.DAMP_VISCOUS}[damping]
+        self.damping = _DAMPING[damping]
         self.lam = float(local_damping) if damping == "local" else 0.0
         self.zeta = float(viscous_damping) if damping == "viscous" else 0.0
         self.safety = float(timestep_safety)
@@ -269,7 +274,7 @@ class Simulation:
             # seated planes start relaxed against the particles as they are now
             self.walls.seat_on(pos, radius)
         self.resolution = forces.RESOLUTIONS[break_resolution]
-        self.rest_contact = {"surface": False, "rest_length": True}[broken_contact]
+        self.rest_contact = _REST_CONTACT[broken_contact]
         bond_state, breaks = self._bond_state(bonds, progressive, mass, bond_count)
         # zeroed again at each rebuild
         stats = Stats(np.zeros(n, np.int32), np.zeros(n, np.int32), np.zeros(n), np.zeros(n))
@@ -396,8 +401,7 @@ class Simulation:
             ctl = Control(self.step, float(self.dt), self.break_check_interval,
                           self.check_interval, self.max_overlap, float(self.growth_rate),
                           float(self.c_hat), bool(self.count_wall_contacts),
-                          self._fire is not None, self.track_virial,
-                          nb.get_num_threads() == 1)
+                          self._fire is not None, self.track_virial, one_thread())
             k, code, value = _advance(self.state, walls, law, ctl, nsteps - done, fire_st, clock)
             if k:
                 self._virial_stale = not self.track_virial

@@ -12,6 +12,12 @@ import types
 import numba as nb
 
 
+def one_thread():
+    """Whether numba runs this thread's kernels on one thread: then the serial twins run
+    (``Control.serial``)."""
+    return nb.get_num_threads() == 1
+
+
 def serial_twin(func, name):
     """``func`` (a kernel's Python source, ``prange`` loops and all) compiled serially as ``name``.
 
