@@ -13,6 +13,7 @@ so the LIGGGHTS default's missing it is not an engine disagreement.
 
     python benchmarks/branch_sensitivity.py [-o benchmarks/branch_sensitivity.png]
 """
+from geodem.workflows.execute import run_written
 import argparse
 import json
 import sys
@@ -27,38 +28,38 @@ sys.path.insert(0, str(ROOT))
 
 def _specimen(overrides):
     from geodem.construct.specimen import build_specimen
-    from geodem.engines import base
+    from geodem.scene import compile as scene_compile
     from geodem.loadcases import loadcase_from_scene
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
     scene = load_scene(ROOT / "examples" / "granite_ucs.toml",
                        parse_set(["packing.n_particles=150"] + overrides))
     sp = build_specimen(scene, ROOT / "examples")
     lc = loadcase_from_scene(scene, sp)
-    return sp, lc, base.params_from_scene(scene, sp, lc)
+    return sp, lc, scene_compile.params_from_scene(scene, sp, lc)
 
 
 def runs(tmp):
     """(label, Result) of every run of the study."""
     from geodem.engines import liggghts, reference
     sp, lc, params = _specimen([])
-    yield "reference", reference.run(reference.write(sp, lc, params, tmp / "ref"), vtk=False)
+    yield "reference", run_written(reference.ENGINE, reference.write(sp, lc, params, tmp / "ref"), vtk=False)
     for k in range(3):
         sp2, _, _ = _specimen([])
         rng = np.random.default_rng(k)
         sp2.particles.pos = sp2.particles.pos * (1 + 1e-15 * rng.standard_normal(
             sp2.particles.pos.shape))
-        yield f"reference, 1e-15 perturbation {k}", reference.run(
+        yield f"reference, 1e-15 perturbation {k}", run_written(reference.ENGINE, 
             reference.write(sp2, lc, params, tmp / f"pert{k}"), vtk=False)
     for every in (2, 5):
         s, c, p = _specimen([f"test.break_check_interval={every}"])
-        yield f"reference, break check every {every} steps", reference.run(
+        yield f"reference, break check every {every} steps", run_written(reference.ENGINE, 
             reference.write(s, c, p, tmp / f"chk{every}"), vtk=False)
     if not liggghts.available():
         print("LIGGGHTS not installed: its runs are left out", file=sys.stderr)
         return
     for chunk in (liggghts.DEFAULTS.chunk_steps, 1):
         eng = liggghts.ENGINE.configured(chunk_steps=chunk)
-        yield f"LIGGGHTS, chunks of {chunk}", eng.run(eng.write(sp, lc, params,
+        yield f"LIGGGHTS, chunks of {chunk}", run_written(eng, eng.write(sp, lc, params,
                                                                tmp / f"lig{chunk}"))
 
 

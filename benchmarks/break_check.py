@@ -14,7 +14,9 @@ import json
 import sys
 from pathlib import Path
 
-from geodem.engines import base, reference, yade
+from geodem.workflows.execute import run_written
+from geodem.engines import reference, yade
+from geodem.scene import compile as scene_compile
 from geodem.runtime import contract as C
 
 SETTINGS = {"every_1": {"mode": "every", "interval": 1, "near_fraction": 0.9, "resolution": "all"},
@@ -33,24 +35,24 @@ def main(argv=None):
     args = ap.parse_args(argv)
     from geodem.construct.specimen import build_specimen
     from geodem.loadcases import loadcase_from_scene
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
     overrides = args.overrides or ["packing.n_particles=500"]
     scene = load_scene(args.scene, parse_set(overrides))
     sp = build_specimen(scene, Path(args.scene).resolve().parent)
     lc = loadcase_from_scene(scene, sp)
-    params = base.params_from_scene(scene, sp, lc)
+    params = scene_compile.params_from_scene(scene, sp, lc)
     out = {"scene": args.scene, "overrides": overrides, "n_particles": len(sp.particles),
            "n_bonds": len(sp.bonds), "runs": {}}
     keys = ("peak_stress_Pa", "youngs_modulus_Pa", "bonds_broken_tension",
             "bonds_broken_compression", "steps")
-    res = reference.run(reference.write(sp, lc, params, Path(args.output) / "reference"),
+    res = run_written(reference.ENGINE, reference.write(sp, lc, params, Path(args.output) / "reference"),
                         vtk=False)
     out["runs"]["reference_every_1"] = {k: res.metrics.get(k) for k in keys}
     out["runs"]["reference_every_1"]["wall_time_s"] = res.metrics["wall_time_s"]
     for name in args.only:
         pr = dataclasses.replace(params, break_check=C.BreakCheck(**SETTINGS[name]))
         rd = yade.write(sp, lc, pr, Path(args.output) / f"yade_{name}")
-        r = yade.run(rd)
+        r = run_written(yade.ENGINE, rd)
         row = {k: r.metrics.get(k) for k in keys}
         row.update(break_checks=r.status.break_checks,
                    loop_wall_time_s=r.status.loop_wall_time_s)

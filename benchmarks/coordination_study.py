@@ -23,7 +23,7 @@ import numpy as np
 
 from geodem.construct.packing import pack
 from geodem.errors import GeodemError
-from geodem.scene import scene_from_dict
+from geodem.scene.schema import scene_from_dict
 
 HERE = Path(__file__).resolve().parent
 OVERLAPS = [1e-3, 2e-3, 5e-3, 1e-2]

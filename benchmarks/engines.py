@@ -35,6 +35,7 @@ TWO_THREADS = int(os.environ["NUMBA_NUM_THREADS"]) >= 2
 
 import numpy as np  # noqa: E402
 
+from geodem.workflows.execute import run_written
 from geodem.construct.lattice import E, lattice_specimen  # noqa: E402
 from geodem.engines import base, liggghts, reference, yade  # noqa: E402
 from geodem.loadcases import uniaxial_compression  # noqa: E402
@@ -48,7 +49,7 @@ def section(steps):
     import dataclasses
     from types import SimpleNamespace
 
-    from geodem.scene_rock import LabTestSection
+    from geodem.scene.sections import LabTestSection
     return SimpleNamespace(**dataclasses.replace(
         LabTestSection(), axis=2, end_layer=0.6, strain_rate=1.0, record_interval=steps,
         stop="max_strain", max_strain=1.0, drop_fraction=0.0, min_strain_after_peak=1.0,
@@ -61,7 +62,7 @@ def params(sp, breakage):
         schema=C.SCHEMA_VERSION,
         material=C.Material(density=2650.0, youngs_modulus=E, friction=0.0),
         damping=C.Damping(kind="local", coefficient=0.7),
-        timestep_s=base.stable_timestep(sp, E, 1.0, 0.2),
+        timestep_s=scene_compile.stable_timestep(sp, E, 1.0, 0.2),
         progressive=C.Progressive(alpha=1.5, b=4.0, variant="product", count="all"),
         break_check=C.BreakCheck(**breakage, resolution="all"),
         broken_contact="surface",
@@ -145,13 +146,13 @@ def time_reference_pairs(sp, lc, pr, steps, pairs):
 
 def time_yade(sp, lc, pr, steps, run_dir):
     yade.write(sp, lc, pr, run_dir)
-    return yade.run(run_dir).status.loop_wall_time_s
+    return run_written(yade.ENGINE, run_dir).status.loop_wall_time_s
 
 
 def time_liggghts(sp, lc, pr, steps, run_dir, ranks=1):
     eng = liggghts.ENGINE.configured(ranks=ranks)
     eng.write(sp, lc, pr, run_dir)
-    return eng.run(run_dir).status.loop_wall_time_s
+    return run_written(eng, run_dir).status.loop_wall_time_s
 
 
 def time_liggghts_plain(run_dir, steps):

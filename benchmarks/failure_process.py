@@ -110,7 +110,7 @@ def run_one(name, seed, args):
         + _sets(sets)
     marker = out / "study_command.json"
     # The resolved scene, not only the command: a changed default reruns.
-    from geodem.scene import dump_scene, load_scene, parse_set
+    from geodem.scene.schema import dump_scene, load_scene, parse_set
     stamp = {"command": cmd[3:], "scene": dump_scene(load_scene(SCENE, parse_set(sets)))}
     done = (out / "status.json").exists() and marker.exists() \
         and json.loads(marker.read_text()) == stamp
@@ -126,12 +126,13 @@ def run_one(name, seed, args):
 
 def summarise(name, seed, run_dir):
     """The row of one finished run directory, from geodem's own metrics."""
-    from geodem.engines import base
-    m = base.compute_metrics(run_dir, base.read_status(run_dir))
+    from geodem.analysis import results
+    from geodem.engines import rundir
+    m = results.compute_metrics(run_dir, rundir.read_status(run_dir))
     f = m["failure"]
     loc = (f["localisation"]["final"] or {}).get("band_2d") or {}
     zone = (f["localisation"]["first"] or {}).get("band_2d") or {}
-    res = base.parse_run_dir(run_dir)
+    res = results.parse_run_dir(run_dir)
     modes = res.breaks["mode"].to_numpy()
     h = res.history
     nb = (h["bonds_broken_tension"] + h["bonds_broken_compression"]).to_numpy()
@@ -199,7 +200,8 @@ def plot(rows, path, before=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from geodem.engines import base
+    from geodem.analysis import results
+    from geodem.engines import rundir
     ok = [r for r in rows if "error" not in r]
     seeds = sorted({r["seed"] for r in ok})[:3]
     if not seeds:
@@ -207,14 +209,14 @@ def plot(rows, path, before=None):
     fig, axes = plt.subplots(2, len(seeds), figsize=(5 * len(seeds), 7), sharex=True,
                              squeeze=False, gridspec_kw={"height_ratios": [2, 1]})
     top = max((r["peak_MPa"] or r["max_MPa"] or 0.0) for r in ok)
-    n = base.parse_run_dir(ok[0]["run_dir"]).specimen().particles.pos.shape[0]
+    n = results.parse_run_dir(ok[0]["run_dir"]).specimen().particles.pos.shape[0]
     for col, seed in enumerate(seeds):
         ax, ax2 = axes[0, col], axes[1, col]
         curves = [(r["candidate"], r["run_dir"], "-") for r in ok if r["seed"] == seed]
         if before and (Path(before) / "current" / f"seed{seed}" / "status.json").exists():
             curves.append(("before", str(Path(before) / "current" / f"seed{seed}"), "--"))
         for name, run_dir, style in curves:
-            h = base.parse_run_dir(run_dir).history
+            h = results.parse_run_dir(run_dir).history
             e = h["axial_strain"].to_numpy() * 100
             ax.plot(e, h["axial_stress_Pa"].to_numpy() / 1e6, style, lw=1, label=name)
             nb = (h["bonds_broken_tension"] + h["bonds_broken_compression"]).to_numpy()

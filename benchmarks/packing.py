@@ -32,7 +32,7 @@ ROOT = HERE.parent
 
 CHILD = r"""
 import json, sys, time
-from geodem.scene import load_scene, parse_set
+from geodem.scene.schema import load_scene, parse_set
 from geodem.construct.packing import pack
 n, growth = int(sys.argv[1]), sys.argv[2]
 side = 25e-3 * (n / 1e4) ** (1 / 3)

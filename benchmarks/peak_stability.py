@@ -25,8 +25,8 @@ SAFETIES = (0.1, 0.2, 0.5)
 
 
 def _run(scene_path, out, overrides):
-    from geodem.run_job import run_scene
-    from geodem.scene import load_scene, parse_set
+    from geodem.workflows.run import run_scene
+    from geodem.scene.schema import load_scene, parse_set
     scene = load_scene(scene_path, parse_set(overrides))
     t0 = time.perf_counter()
     _, m = run_scene(scene, Path(scene_path).resolve().parent, out, progress=False)
@@ -64,8 +64,8 @@ def main(argv=None):
     base = [] if a.n is None else [f"packing.n_particles={a.n}"]
     spec = a.specimen
     if spec is None:
-        from geodem.run_job import get_specimen
-        from geodem.scene import load_scene, parse_set
+        from geodem.workflows.run import get_specimen
+        from geodem.scene.schema import load_scene, parse_set
         scene = load_scene(a.scene, parse_set(base))
         sp, _ = get_specimen(scene, Path(a.scene).resolve().parent, out / "build", progress=False)
         out.mkdir(parents=True, exist_ok=True)

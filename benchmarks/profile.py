@@ -299,7 +299,7 @@ def measure(fn):
 
 def example_scene(overrides=()):
     """The granite UCS example with ``overrides`` (``section.key=value``)."""
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
     return load_scene(EXAMPLES / EXAMPLE, parse_set(list(overrides)))
 
 
@@ -314,7 +314,7 @@ def granite_specimen(n, cache_dir, fresh=False):
     import hashlib
 
     from geodem.construct.specimen import build_specimen
-    from geodem.model import Specimen
+    from geodem.specimen import Specimen
     tag = hashlib.sha1((EXAMPLES / EXAMPLE).read_bytes()).hexdigest()[:10]
     path = Path(cache_dir) / f"specimen_granite_ucs_{n}_{tag}.npz"
     if path.exists() and not fresh:
@@ -334,7 +334,7 @@ def without_clusters(specimen):
     clusters), all of them breakable and of Eq. 2's stiffness.
     """
     from geodem.construct.specimen import bond_specimen
-    from geodem.model import Particles
+    from geodem.specimen import Particles
     p = specimen.particles
     parts = Particles(p.pos, p.radius, p.density, np.full(len(p), -1, np.int32))
     return bond_specimen(example_scene(["clusters.enabled=false"]), parts, specimen.geometry,
@@ -346,7 +346,7 @@ def loaded(specimen, overrides=()):
     from geodem.loadcases import loadcase_from_scene
     scene = example_scene(overrides)
     lc = loadcase_from_scene(scene, specimen)
-    return lc, base.params_from_scene(scene, specimen, lc)
+    return lc, scene_compile.params_from_scene(scene, specimen, lc)
 
 
 def elastic_simulation(specimen, lc, params, steps=300):

@@ -212,8 +212,8 @@ def specimen_path(out, test, n, seed):
 
 def build(out, test, n, seed):
     """The bonded specimen of (test, n, seed), built from the example once; its build time."""
-    from geodem.run_job import get_specimen
-    from geodem.scene import load_scene, parse_set
+    from geodem.workflows.run import get_specimen
+    from geodem.scene.schema import load_scene, parse_set
     path = specimen_path(out, test, n, seed)
     path.parent.mkdir(parents=True, exist_ok=True)
     scene = load_scene(EXAMPLES[test], parse_set(
@@ -229,7 +229,7 @@ def build(out, test, n, seed):
 
 
 def scene_of(out, c):
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
     spec = specimen_path(out, c["test"], c["n"], c["seed"])
     ov = {"packing.n_particles": c["n"], "run.seed": c["seed"], "solver.threads": 1,
           "specimen.source": str(spec), **PROTOCOL[c["test"]], **c["overrides"]}
@@ -239,7 +239,7 @@ def scene_of(out, c):
 def run_key(out, c):
     """Hash of the engine and the resolved scene, with OUT's path taken out (so that a
     runs.jsonl can be read again from another directory)."""
-    from geodem.scene import dump_scene
+    from geodem.scene.schema import dump_scene
     text = dump_scene(scene_of(out, c)).replace(str(Path(out).resolve()), "OUT")
     # A preset's name is no setting: the values it set are in the text (the
     # runs of runs.jsonl predate the examples naming a preset).
@@ -264,7 +264,7 @@ def _cpu():
 
 
 def run_case(out, c, key):
-    from geodem.run_job import run_scene
+    from geodem.workflows.run import run_scene
     scene = scene_of(out, c)
     run_dir = Path(out) / "runs" / f"{c['test']}_n{c['n']}_s{c['seed']}_{c['engine']}_{c['setting']}"
     rec = {"key": key, **c}
@@ -303,7 +303,7 @@ def warm_up(out, c, log=sys.stderr):
     """Compile and load the solver's kernels (and the figure code) before any run is timed:
     the first run of a process would otherwise carry ~10 s of numba start-up."""
     import dataclasses
-    from geodem.run_job import run_scene
+    from geodem.workflows.run import run_scene
     scene = scene_of(out, c)
     scene = scene.replace(test=dataclasses.replace(
         scene.test, max_steps=scene.test.settle_steps + 2 * scene.test.record_interval))

@@ -31,8 +31,8 @@ def main():
     ap.add_argument("--strain", type=float, default=0.005, help="max_strain of the run")
     ap.add_argument("--out", default=None, help="run directory (default: a temporary one)")
     a = ap.parse_args()
-    from geodem.run_job import run_scene
-    from geodem.scene import load_scene, parse_set
+    from geodem.workflows.run import run_scene
+    from geodem.scene.schema import load_scene, parse_set
     conf = "0 MPa" if a.mode == "ucs" else a.confinement
     sets = [f"specimen.source={Path(a.specimen).resolve()}", f"triaxial.confinement={conf}",
             f"test.max_strain={a.strain}", "test.stop=max_strain"]

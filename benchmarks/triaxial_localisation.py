@@ -28,7 +28,7 @@ def plate_spread(run_dir, strains):
     """Per strain: mean, sd, max and max/mean of the plates' lateral strains (all faces)."""
     import pandas as pd
 
-    from geodem.engines.base import parse_run_dir
+    from geodem.analysis.results import parse_run_dir
     res = parse_run_dir(run_dir)
     lc = res.loadcase
     width = {}
@@ -57,10 +57,10 @@ def main():
     ap.add_argument("--out", default="runs/triaxial_localisation")
     ap.add_argument("--figure", default=str(ROOT / "benchmarks" / "triaxial_localisation.png"))
     a = ap.parse_args()
-    from geodem.engines.base import read_json
+    from geodem.engines.rundir import read_json
     from geodem.report.triaxial import plot_profiles, profile_strains
-    from geodem.run_job import run_scene
-    from geodem.scene import load_scene, parse_set
+    from geodem.workflows.run import run_scene
+    from geodem.scene.schema import load_scene, parse_set
     out = Path(a.out)
     runs = {}
     if a.membrane_run:

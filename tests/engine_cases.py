@@ -3,14 +3,14 @@ import numpy as np
 
 from geodem.construct.lattice import E
 from geodem.geometry import Box
-from geodem.model import Bonds, Particles, Specimen
+from geodem.specimen import Bonds, Particles, Specimen
 from geodem.runtime import contract as C
 
 
 def params_for(specimen, alpha=1.5, variant="product", damping=0.7, mode="every", interval=1,
                timestep_safety=0.2, resolution="all", broken_contact="surface", count="all"):
     """Params of the lattice material (E of geodem.construct.lattice), local damping."""
-    from geodem.engines.base import stable_timestep
+    from geodem.scene.compile import stable_timestep
     return C.Params(
         schema=C.SCHEMA_VERSION,
         material=C.Material(density=2650.0, youngs_modulus=E, friction=0.0),

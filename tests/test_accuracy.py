@@ -1,11 +1,11 @@
-"""The accuracy presets of the scene (geodem/accuracy.py, geodem/data/accuracy.toml)."""
+"""The accuracy presets of the scene (geodem/scene/accuracy.py, geodem/data/accuracy.toml)."""
 import pytest
 
-from geodem.accuracy import accuracy_presets
+from geodem.scene.accuracy import accuracy_presets
 from geodem.errors import SceneError
-from geodem.params import section_to_dict
-from geodem.scene import SECTIONS, scene_doc
-from geodem.scene import scene_from_dict as _scene_from_dict
+from geodem.scene.fields import section_to_dict
+from geodem.scene.schema import SECTIONS, scene_doc
+from geodem.scene.schema import scene_from_dict as _scene_from_dict
 
 
 def scene_from_dict(data, overrides=None):
@@ -80,7 +80,7 @@ def test_a_resolved_scene_loads_again_as_the_same_scene(tmp_path, example, overr
     """What `geodem scene` prints and a run writes (scene.toml) is a scene file."""
     from pathlib import Path
 
-    from geodem.scene import dump_scene, load_scene, parse_set
+    from geodem.scene.schema import dump_scene, load_scene, parse_set
     src = Path(__file__).resolve().parents[1] / "examples" / example
     first = load_scene(src, parse_set(overrides))
     path = tmp_path / "scene.toml"
@@ -97,7 +97,7 @@ def test_the_scene_doc_lists_the_presets_with_what_they_measured():
 
 def test_a_preset_changes_the_specimen_key_only_through_its_values():
     """The preset's name shapes no specimen; its solver values may (the packing's step)."""
-    from geodem.run_job import build_key
+    from geodem.workflows.run import build_key
     for name, p in accuracy_presets().items():
         given = {}
         for (section, key), value in p.values.items():

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from geodem.batch import read_table, run_batch
+from geodem.workflows.batch import read_table, run_batch
 from geodem.errors import SceneError
 
 
@@ -52,7 +52,7 @@ def test_table_names_are_checked(tmp_path):
 
 
 def test_export_yade_table(tmp_path, scene):
-    from geodem.batch import export_yade_table
+    from geodem.workflows.batch import export_yade_table
     table = tmp_path / "table.csv"
     table.write_text("name,material.tensile_strength\na,600 MPa\n")
     path = export_yade_table(scene, table, tmp_path / "yb")

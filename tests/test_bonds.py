@@ -6,7 +6,7 @@ import pytest
 
 from geodem.construct.bonding import bond_statistics, bonded_pairs, make_bonds
 from geodem.construct.clusters import stamp_clusters
-from geodem.model import Bonds
+from geodem.specimen import Bonds
 from geodem.solver import forces
 from geodem.solver.simulation import Simulation
 

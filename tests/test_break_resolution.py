@@ -20,7 +20,7 @@ bond carries exactly the same force and overloads compare exactly.
 import numpy as np
 import pytest
 
-from geodem.model import Bonds
+from geodem.specimen import Bonds
 from geodem.solver import forces
 from geodem.solver.simulation import Simulation
 

@@ -12,7 +12,7 @@ order, with the same modes. No YADE needed.
 import numpy as np
 import pytest
 
-from geodem.model import Bonds
+from geodem.specimen import Bonds
 from geodem.runtime import contract as C
 
 from .engine_cases import numpy_breakage

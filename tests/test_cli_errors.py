@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from geodem.cli import main
+from geodem.cli.main import main
 from geodem.geometry import Box
 
 from .conftest import EXAMPLES, ROOT
@@ -18,7 +18,7 @@ from .conftest import EXAMPLES, ROOT
 
 @pytest.fixture
 def specimen_file(tmp_path):
-    from geodem.model import Particles, Specimen
+    from geodem.specimen import Particles, Specimen
     p = tmp_path / "good.npz"
     Specimen(Particles(np.zeros((2, 3)) + [[0, 0, 0], [1, 0, 0]], np.ones(2), 2650.0),
              geometry=Box(lower_corner=(0, 0, 0), size=(2, 1, 1)),
@@ -49,7 +49,7 @@ def test_damaged_specimen_files_are_one_line_errors(tmp_path, specimen_file, cap
 @pytest.mark.parametrize("damage,reason", [
     ("bond_index", "bond particle indices"), ("nan_radius", "radii must be finite")])
 def test_inconsistent_specimen_files_are_refused(tmp_path, damage, reason, capsys):
-    from geodem.model import Bonds, Particles, Specimen
+    from geodem.specimen import Bonds, Particles, Specimen
     pos = np.array([[0.0, 0, 0], [1.9e-3, 0, 0], [0, 1.9e-3, 0]])
     r = np.full(3, 1e-3)
     if damage == "nan_radius":
@@ -279,7 +279,7 @@ def test_a_killed_batch_leaves_no_worker(tmp_path, small_rock_scene):
 
 def test_help_of_every_command_prints(capsys):
     """argparse formats help strings with %: a bare "95 %" broke `geodem --help` once."""
-    from geodem.cli import build_parser, main
+    from geodem.cli.main import build_parser, main
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     for argv in [["--help"]] + [[name, "--help"] for name in sub.choices]:
         with pytest.raises(SystemExit) as exc:

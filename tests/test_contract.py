@@ -118,7 +118,7 @@ def test_old_schema_is_refused_with_a_clear_message(tmp_path):
 
 
 def test_recorded_old_run_directory_is_refused():
-    from geodem.engines.base import parse_run_dir
+    from geodem.analysis.results import parse_run_dir
     from geodem.errors import ParseError
     old = ROOT / "tests" / "data" / "schema1_run"
     with pytest.raises(ParseError, match="schema 1"):

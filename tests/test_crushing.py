@@ -9,7 +9,7 @@ from geodem.analysis.stress_strain import EXTRA_METRICS
 from geodem.construct.placement import place_on_platen, rotated, rotation_onto, support, width
 from geodem.construct.stones import ellipsoid_stone
 from geodem.errors import SceneError
-from geodem.model import Bonds, Particles, Specimen
+from geodem.specimen import Bonds, Particles, Specimen
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 #: A stone small enough for the suite: 100 particles cut from 350.
@@ -95,7 +95,7 @@ def test_crushing_measures_from_the_peak_row():
 @pytest.fixture(scope="module")
 def tiny_stone():
     from geodem.construct.specimen import build_specimen
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
     scene = load_scene(EXAMPLES / "ballast_crushing.toml", parse_set(TINY))
     return scene, build_specimen(scene, EXAMPLES)
 
@@ -127,7 +127,7 @@ def test_the_crushing_load_case_lays_the_platens_on_the_stone(tiny_stone):
 def test_crushing_needs_a_stone_and_a_stone_is_not_cut_again():
     from geodem.construct.specimen import build_specimen
     from geodem.loadcases import loadcase_from_scene
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
     scene = load_scene(EXAMPLES / "granite_ucs.toml",
                        parse_set(["test.kind=crushing", "packing.n_particles=60"]))
     with pytest.raises(SceneError, match="specimen.shape.*stone"):
@@ -160,7 +160,7 @@ def test_a_placed_stone_tilted_a_little_comes_back_to_the_same_rest(tiny_stone):
 
 
 def test_a_crushing_run_writes_its_measures_and_figures(tiny_stone, tmp_path):
-    from geodem.run_job import run_scene
+    from geodem.workflows.run import run_scene
     scene, _ = tiny_stone
     res, m = run_scene(scene, EXAMPLES, tmp_path / "run", progress=False)
     assert m["status"] == "ok", m

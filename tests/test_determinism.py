@@ -8,8 +8,9 @@ import numba
 import numpy as np
 import pytest
 
+from geodem.workflows.execute import run_written
 from geodem.construct.packing import pack
-from geodem.scene import scene_from_dict
+from geodem.scene.schema import scene_from_dict
 from geodem.solver import fire, integrate
 
 pytestmark = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
@@ -51,9 +52,10 @@ def test_packing_is_bit_identical_for_one_and_two_threads(small_packing_scene):
 
 def test_a_bonded_run_is_bit_identical_for_one_and_two_threads(tmp_path):
     from geodem.construct.specimen import build_specimen
-    from geodem.engines import base, reference
+    from geodem.engines import reference
+    from geodem.scene import compile as scene_compile
     from geodem.loadcases import loadcase_from_scene
-    from geodem.scene import dump_scene
+    from geodem.scene.schema import dump_scene
 
     def scene(threads):
         return scene_from_dict({
@@ -73,8 +75,8 @@ def test_a_bonded_run_is_bit_identical_for_one_and_two_threads(tmp_path):
         sp = build_specimen(sc)
         lc = loadcase_from_scene(sc, sp)
         rd = tmp_path / f"t{threads}"
-        reference.write(sp, lc, base.params_from_scene(sc, sp, lc), rd, dump_scene(sc))
-        histories.append(reference.run(rd, vtk=False).history)
+        reference.write(sp, lc, scene_compile.params_from_scene(sc, sp, lc), rd, dump_scene(sc))
+        histories.append(run_written(reference.ENGINE, rd, vtk=False).history)
     a, b = histories
     assert len(a) > 10 and a.equals(b)
     assert int(a["bonds_broken_tension"].iloc[-1]) > 0  # it got as far as breaking

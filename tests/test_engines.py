@@ -7,7 +7,8 @@ import sys
 import pytest
 
 from geodem.engines import ENGINES, PLANNED, engine_table, get_engine
-from geodem.engines.interface import Engine, Profile, run_engine
+from geodem.engines.interface import Engine, Profile
+from geodem.workflows.execute import read_result, run_engine
 from geodem.errors import EngineNotFound
 
 from .engine_cases import pair_case
@@ -41,7 +42,7 @@ def test_run_engine_runs_every_available_engine(tmp_path, name):
     assert res.finished and res.status.engine == name and res.metrics["engine"] == name
     assert res.metrics["bonds_broken_tension"] == 1
     assert (tmp_path / name / "status.json").exists()
-    assert eng.parse(tmp_path / name).metrics == res.metrics
+    assert read_result(eng, tmp_path / name).metrics == res.metrics
 
 
 def test_unknown_and_planned_engines_say_so():
@@ -72,7 +73,7 @@ def test_reference_engine_drives_a_pressure_plate_from_the_contract(tmp_path):
     import numpy as np
 
     from geodem.geometry import Box
-    from geodem.model import Bonds, Particles, Specimen
+    from geodem.specimen import Bonds, Particles, Specimen
     from geodem.runtime import contract as C
     r = 1e-3
     sp = Specimen(Particles(np.zeros((1, 3)), np.array([r]), 2650.0), Bonds.empty(),

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from geodem.cli import EXIT_NO_RESULT, main
+from geodem.cli.main import EXIT_NO_RESULT, main
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SHORT = ["packing.n_particles=200", "test.strain_rate=50", "test.max_steps=40000",
@@ -38,8 +38,8 @@ def test_example_runs(name, tmp_path, capsys):
     assert (rd / "stress_strain.png").exists() and (rd / "failure.png").exists()
     assert (rd / "particles_final.vtu").exists()
     # the specimen is cached: a second run reuses it
-    from geodem.run_job import get_specimen
-    from geodem.scene import load_scene, parse_set
+    from geodem.workflows.run import get_specimen
+    from geodem.scene.schema import load_scene, parse_set
     sc = load_scene(scene, parse_set([size] + SHORT))
     _, cached = get_specimen(sc, scene.parent, rd, progress=False)
     assert cached

@@ -40,10 +40,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from geodem.engines import base, liggghts, reference, yade
+from geodem.workflows.execute import run_written
+from geodem.engines import liggghts, reference, yade
+from geodem.scene import compile as scene_compile
 from geodem.errors import SceneError, UnstableRun
 from geodem.geometry import Box
-from geodem.model import Particles, Specimen
+from geodem.specimen import Particles, Specimen
 from geodem.runtime import laws
 
 from .conftest import EXAMPLES, edited_example, small_rock_text
@@ -61,7 +63,7 @@ def work(tmp_path_factory):
     """A folder with the small granite scene (scene.toml) and its bonded specimen
     (specimen.npz, packed and bonded once: ~10 s)."""
     from geodem.construct.specimen import build_specimen
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
     d = tmp_path_factory.mktemp("extremes")
     (d / "scene.toml").write_text(small_rock_text())
     sp = build_specimen(load_scene(d / "scene.toml", parse_set(["run.seed=2"])), d)
@@ -70,14 +72,14 @@ def work(tmp_path_factory):
 
 
 def _scene(work, *sets, source=None):
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
     src = source or work / "specimen.npz"
     return load_scene(work / "scene.toml", parse_set([f'specimen.source="{src}"', *sets]))
 
 
 def _run(work, name, *sets, source=None):
     """run_scene of the small scene on a bonded source: (Result, metrics)."""
-    from geodem.run_job import run_scene
+    from geodem.workflows.run import run_scene
     return run_scene(_scene(work, *sets, source=source), work, work / name, progress=False)
 
 
@@ -113,7 +115,7 @@ def _critical_safety(specimen, loadcase, youngs_modulus):
     A = K[free][:, :, free].reshape(3 * len(free), 3 * len(free))
     w = np.repeat(1.0 / np.sqrt(p.mass[free]), 3)
     omega2 = np.linalg.eigvalsh(w[:, None] * A * w[None, :])[-1]
-    return 2.0 / math.sqrt(omega2) / base.stable_timestep(specimen, youngs_modulus, 0.0, 1.0)
+    return 2.0 / math.sqrt(omega2) / scene_compile.stable_timestep(specimen, youngs_modulus, 0.0, 1.0)
 
 
 def _scaled(specimen, s):
@@ -147,7 +149,7 @@ def test_stiff_clusters_get_a_time_step_that_follows_the_factor(work, base_run):
     the critical one: that run raises UnstableRun (step 5100, the loading's
     start: overlap 1.65 of a radius) and writes no result.json.
     """
-    from geodem.run_job import run_scene
+    from geodem.workflows.run import run_scene
     _, m5 = base_run
     res100, m100 = _run(work, "factor_100", "clusters.stiffness_factor=100")
     for m in (m5, m100):
@@ -173,7 +175,7 @@ def test_stiff_clusters_get_a_time_step_that_follows_the_factor(work, base_run):
     p = sp100.particles
     unit_plain = float(laws.oscillation_time(
         p.mass, laws.stiffest_links(p.radius, E, 0.0, b.i, b.j, plain)).min())
-    unit = base.stable_timestep(sp100, E, 0.0, 1.0)
+    unit = scene_compile.stable_timestep(sp100, E, 0.0, 1.0)
     assert unit_plain / unit > 5.0                # measured 9.81
     sc = _scene(work, "clusters.stiffness_factor=100",
                 f"solver.timestep_safety={0.2 * unit_plain / unit!r}")
@@ -195,8 +197,8 @@ def test_a_size_ratio_of_2_6_packs_bonds_and_fails_stably(work, base_run):
     27.2 GPa, C0 147.5 MPa, kinetic over work before the peak 2.2e-4 (limit
     5e-4; at the scene's 50 1/s this stiffer specimen is not: 1.3e-3).
     """
-    from geodem.run_job import run_scene
-    from geodem.scene import load_scene, parse_set
+    from geodem.workflows.run import run_scene
+    from geodem.scene.schema import load_scene, parse_set
     sc = load_scene(work / "scene.toml", parse_set(["run.seed=2", "packing.half_width=0.45",
                                                         "test.strain_rate=20"]))
     res, m = run_scene(sc, work, work / "half_width_045", progress=False)
@@ -211,7 +213,7 @@ def test_a_size_ratio_of_2_6_packs_bonds_and_fails_stably(work, base_run):
     _finite_result(m)
     assert m["quasi_static"]["ok"], m["quasi_static"]
     E = sc.material.youngs_modulus
-    assert m["timestep_s"] == base.stable_timestep(sp, E, 0.0, sc.solver.timestep_safety)
+    assert m["timestep_s"] == scene_compile.stable_timestep(sp, E, 0.0, sc.solver.timestep_safety)
     assert m["timestep_s"] < 0.8 * base_run[1]["timestep_s"]
     assert _critical_safety(sp, res.loadcase, E) > 5 * sc.solver.timestep_safety
 
@@ -286,7 +288,7 @@ def test_time_step_near_the_critical_one_is_stable_and_above_it_unstable(work, b
     unstable. At 1.03 s_c both raise UnstableRun (step 5100), write no
     result.json, and ``geodem run`` exits 2 with the reason.
     """
-    from geodem.cli import main
+    from geodem.cli.main import main
     res0, _ = base_run
     E = _scene(work).material.youngs_modulus
     crit = _critical_safety(res0.specimen(), res0.loadcase, E)
@@ -362,7 +364,7 @@ ENGINES = [_engine_param("reference"),
 
 
 def _engine(name):
-    return {"reference": reference, "yade": yade, "liggghts": liggghts}[name]
+    return {"reference": reference, "yade": yade, "liggghts": liggghts}[name].ENGINE
 
 
 @pytest.mark.parametrize("engine", ENGINES)
@@ -383,8 +385,8 @@ def test_lengths_times_1000_and_1e_3_give_the_same_modulus_and_strength(tmp_path
     for s in (1.0, 1e3, 1e-3):
         sp = lattice_specimen(LATTICE_CELLS, r=1e-3 * s, jitter=0.01, cluster_every=3)
         lc = direct_tension(sp, loading_section(strain_rate=40.0 / s))
-        kw = {"vtk": False} if eng is reference else {}
-        m = eng.run(eng.write(sp, lc, params_for(sp, lc), tmp_path / f"{s:g}"), **kw).metrics
+        kw = {"vtk": False}
+        m = run_written(eng, eng.write(sp, lc, params_for(sp, lc), tmp_path / f"{s:g}"), **kw).metrics
         _finite_result(m)
         got[s] = m
     for s in (1e3, 1e-3):
@@ -437,7 +439,7 @@ def test_the_shared_loop_reports_a_blow_up_the_solver_did_not_check(tmp_path):
                                                             check_interval=10 ** 9))
     rd = reference.write(sp, lc, params, tmp_path / "rd")
     with pytest.raises(UnstableRun, match="of its radius in one step"):
-        reference.run(rd, vtk=False)
+        run_written(reference.ENGINE, rd, vtk=False)
     assert not (rd / "result.json").exists()
 
 
@@ -460,7 +462,7 @@ def test_an_unstable_engine_run_writes_no_result(tmp_path, engine):
     params = dataclasses.replace(params, timestep_s=5.0 * params.timestep_s)
     rd = eng.write(sp, lc, params, tmp_path / "rd")
     with pytest.raises(UnstableRun) as err:
-        eng.run(rd)
+        run_written(eng, rd)
     assert 0 < err.value.step < 2000
     assert not (rd / "result.json").exists()
     assert not (rd / "status.json").exists()
@@ -489,7 +491,7 @@ def triaxial_work(tmp_path_factory):
     """A folder with the shrunk triaxial scene (scene.toml) and its bonded specimen
     (specimen.npz, packed and bonded once: ~5 s)."""
     from geodem.construct.specimen import build_specimen
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
     d = tmp_path_factory.mktemp("confined")
     (d / "scene.toml").write_text(_triaxial_text())
     sp = build_specimen(load_scene(d / "scene.toml", parse_set([])), d)
@@ -593,8 +595,8 @@ def test_the_membrane_holds_a_confinement_far_above_the_strength(triaxial_work, 
     Time on one shared core: reference 7-11 s, YADE 23-47 s, LIGGGHTS 21-37
     s, nearly all of it its 32 plates' meshes (~50 us a plate and step: ~20 s).
     """
-    from geodem.run_job import run_scene
-    from geodem.scene import load_scene, parse_set
+    from geodem.workflows.run import run_scene
+    from geodem.scene.schema import load_scene, parse_set
     sets = [f'specimen.source="{triaxial_work / "specimen.npz"}"',
             f"triaxial.confinement={sigma_3!r}", "solver.threads=1"]
     if max_strain is not None:

@@ -29,7 +29,7 @@ def _grown_box(n=300, seed=0):
     """A box packing grown (Eq. 3) to a mean overlap of 1 %: jammed and far from rest."""
     from geodem.construct.domain import domain_walls
     from geodem.construct.packing import contact_time, initial_state
-    from geodem.scene import scene_from_dict
+    from geodem.scene.schema import scene_from_dict
     sc = scene_from_dict({"run": {"seed": seed},
                           "material": {"preset": "granite", "youngs_modulus": "10 GPa"},
                           "packing": {"n_particles": n, "size": ["8 mm", "8 mm", "8 mm"]}})
@@ -93,7 +93,7 @@ def test_fire_refuses_friction_and_growth():
 
 def test_pack_with_friction_and_fire_names_the_field(small_packing_scene):
     from geodem.construct.packing import pack
-    from geodem.scene import scene_from_dict
+    from geodem.scene.schema import scene_from_dict
     d = dict(small_packing_scene, material={"preset": "granite", "youngs_modulus": "10 GPa",
                                             "friction": 0.3})
     sc = scene_from_dict(d)

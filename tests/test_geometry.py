@@ -7,9 +7,8 @@ import pytest
 
 from geodem.construct.shapes import cut, cut_geometry, to_disc
 from geodem.errors import ParseError
-from geodem.geometry import (SHAPES, Box, ConvexPolyhedron, Cylinder, Disc, from_legacy_dict,
-                             geometry_from_dict, lattice_sites)
-from geodem.model import Bonds, Particles, Specimen
+from geodem.geometry import (SHAPES, Box, ConvexPolyhedron, Cylinder, Disc, from_legacy_dict, geometry_from_dict, lattice_sites)
+from geodem.specimen import Bonds, Particles, Specimen
 
 EPS = 1e-9
 UNIT_AXES = np.eye(3)
@@ -328,7 +327,7 @@ def test_a_bonded_source_is_cut_with_its_bonds(tmp_path):
     # particles (before, the cut of a bonded source was silently ignored).
     from geodem.construct.lattice import lattice_specimen
     from geodem.construct.specimen import build_specimen
-    from geodem.scene import scene_from_dict
+    from geodem.scene.schema import scene_from_dict
     src = lattice_specimen((4, 4, 4))
     src.save(tmp_path / "src.npz")
     scene = scene_from_dict({"material": {"preset": "granite"},

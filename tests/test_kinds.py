@@ -8,13 +8,13 @@ import types
 
 import pytest
 
-from geodem import kinds
+from geodem.loadcases import registry as kinds
 from geodem.analysis.stress_strain import EXTRA_METRICS
 from geodem.errors import GeodemError
-from geodem.kinds import KINDS, ReportRow, TestKind, get_kind
-from geodem.paper import PAPER_FILE, PaperTable, PaperValue, paper_entries, paper_table
+from geodem.loadcases.registry import KINDS, ReportRow, TestKind, get_kind
+from geodem.scene.paper import PAPER_FILE, PaperTable, PaperValue, paper_entries, paper_table
 from geodem.report.paper import format_table, paper_rows
-from geodem.scene import SECTIONS
+from geodem.scene.schema import SECTIONS
 
 try:
     import tomllib
@@ -75,12 +75,12 @@ def test_a_builder_that_disagrees_with_the_registry_is_refused(monkeypatch):
     spec = TestKind("pull", "pull", "fake_builders:pull", -1.0, True, (), (), ("e", "s"))
     monkeypatch.setitem(KINDS, "pull", spec)
     scene = types.SimpleNamespace(test=types.SimpleNamespace(kind="pull"))
-    with pytest.raises(GeodemError, match="sign \\+1; geodem.kinds says 'pull', -1"):
+    with pytest.raises(GeodemError, match="sign \\+1; geodem.loadcases.registry says 'pull', -1"):
         loadcase_from_scene(scene, None)
 
 
 def test_registry_paper_and_materials_import_no_numpy():
-    code = ("import sys, geodem.kinds, geodem.paper, geodem.materials, geodem.scene; "
+    code = ("import sys, geodem.loadcases.registry, geodem.scene.paper, geodem.scene.materials, geodem.scene.schema; "
             "bad = [m for m in ('numpy', 'numba', 'geodem.engines') if m in sys.modules]; "
             "assert not bad, bad")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -108,7 +108,7 @@ def test_the_papers_tables_are_there():
 
 
 def _raw(key):
-    """A paper.toml value read straight from the file, not through geodem.paper."""
+    """A paper.toml value read straight from the file, not through geodem.scene.paper."""
     with open(PAPER_FILE, "rb") as fh:
         node = tomllib.load(fh)
     for part in key.split("."):

@@ -15,6 +15,7 @@ import shutil
 import numpy as np
 import pytest
 
+from geodem.workflows.execute import run_written
 from geodem.analysis.compare import compare_results
 from geodem.construct.lattice import E
 from geodem.engines import liggghts, liggghts_deck, reference
@@ -35,8 +36,8 @@ CRITERIA = {"youngs_modulus_Pa": 0.01, "peak_stress_Pa": 0.05}
 
 
 def _both(tmp_path, sp, lc, params, engine=liggghts.ENGINE):
-    a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
-    b = engine.run(engine.write(sp, lc, params, tmp_path / "liggghts"))
+    a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
+    b = run_written(engine, engine.write(sp, lc, params, tmp_path / "liggghts"))
     return a, b
 
 
@@ -141,7 +142,7 @@ def test_failing_run_raises_run_failed_with_liggghts_error(tmp_path):
     deck = rd / liggghts_deck.DECK_FILE
     deck.write_text(deck.read_text() + "fix broken all no_such_style\n")
     with pytest.raises(RunFailed) as info:
-        liggghts.run(rd)
+        run_written(liggghts.ENGINE, rd)
     assert "ERROR" in info.value.log_tail and "no_such_style" in info.value.log_tail \
         or "Invalid fix style" in info.value.log_tail, info.value.log_tail
     assert not (rd / "result.json").exists()
@@ -162,7 +163,7 @@ def test_input_error_is_refused(tmp_path):
     text = (rd / "params.json").read_text().replace('"kind": "local"', '"kind": "viscous"')
     (rd / "params.json").write_text(text)
     with pytest.raises(RunFailed) as info:
-        liggghts.run(rd)
+        run_written(liggghts.ENGINE, rd)
     assert "driver rejected its input" in str(info.value) and "dashpot" in info.value.log_tail
 
 
@@ -223,7 +224,7 @@ def test_lattice_brazilian_agrees(tmp_path):
 @pytest.mark.slow
 def test_mpi_two_ranks_give_the_one_process_result(tmp_path):
     sp, lc, params = _tension_lattice()
-    one = liggghts.run(liggghts.write(sp, lc, params, tmp_path / "one"))
+    one = run_written(liggghts.ENGINE, liggghts.write(sp, lc, params, tmp_path / "one"))
     two_eng = liggghts.ENGINE.configured(ranks=2)
     two = two_eng.run(two_eng.write(sp, lc, params, tmp_path / "two"))
     assert "1 by 1 by 2 MPI processor grid" in (tmp_path / "two" / "log.txt").read_text()
@@ -250,7 +251,7 @@ def test_timeout_stops_the_driver(tmp_path):
     sp, lc, params = _tension_lattice()
     rd = liggghts.write(sp, lc, params, tmp_path / "rd")
     with pytest.raises(RunFailed, match="did not finish within 3 s"):
-        liggghts.run(rd, timeout=3)
+        run_written(liggghts.ENGINE, rd, timeout=3)
     assert not (rd / "result.json").exists()
 
 

@@ -5,13 +5,17 @@ import json
 import numpy as np
 import pytest
 
+from geodem.workflows.execute import read_result, run_written
 from geodem.construct.specimen import build_specimen
-from geodem.engines import base, reference
+from geodem.engines import reference
+from geodem.scene import compile as scene_compile
+from geodem.analysis import results
+from geodem.engines import rundir
 from geodem.errors import ParseError, SceneError, UnstableRun
 from geodem.geometry import Cylinder, Disc
 from geodem.loadcases import loadcase_from_scene
 from geodem.runtime import contract
-from geodem.scene import dump_scene, scene_from_dict
+from geodem.scene.schema import dump_scene, scene_from_dict
 
 SMALL = {
     "run": {"name": "small_rock", "seed": 2},
@@ -39,7 +43,7 @@ def specimen():
 def _write(tmp_path, specimen, **over):
     sc = _scene(**over)
     lc = loadcase_from_scene(sc, specimen)
-    pr = base.params_from_scene(sc, specimen, lc)
+    pr = scene_compile.params_from_scene(sc, specimen, lc)
     reference.write(specimen, lc, pr, tmp_path, dump_scene(sc))
     return lc, pr
 
@@ -84,7 +88,7 @@ def test_platens_frame_loads_between_seated_platens_at_the_box_faces(specimen):
     assert top.velocity[2] == pytest.approx(-50.0 * 12e-3) and lc.measure.length_m == 12e-3
     p = specimen.particles
     assert (p.pos[:, 2] - p.radius).min() < 0.0         # the ends do overlap the faces
-    pr = base.params_from_scene(_scene(), specimen, lc)
+    pr = scene_compile.params_from_scene(_scene(), specimen, lc)
     sim = reference.make_simulation(specimen, lc, pr)
     sim.advance(1)
     unseated = dataclasses.replace(lc, plates=tuple(dataclasses.replace(q, seated=False)
@@ -150,8 +154,8 @@ def test_cut_from_a_larger_packing():
 
 def test_ucs_run_writes_the_run_directory(tmp_path, specimen):
     _write(tmp_path, specimen)
-    res = reference.run(tmp_path)
-    for f in base.INPUT_FILES + ("history.csv", "breaks.csv", "result.json",
+    res = run_written(reference.ENGINE, tmp_path)
+    for f in rundir.INPUT_FILES + ("history.csv", "breaks.csv", "result.json",
                                  "particles_final.vtu", "bonds_final.vtu"):
         assert (tmp_path / f).exists(), f
     m = json.loads((tmp_path / "result.json").read_text())
@@ -161,9 +165,9 @@ def test_ucs_run_writes_the_run_directory(tmp_path, specimen):
               "n_particles", "n_bonds"):
         assert k in m, k
     assert m["peak_stress_Pa"] > 0 and m["youngs_modulus_Pa"] > 0
-    assert list(res.history.columns) == base.HISTORY_COLUMNS
+    assert list(res.history.columns) == rundir.HISTORY_COLUMNS
     br = res.breaks
-    assert list(br.columns) == base.BREAKS_COLUMNS
+    assert list(br.columns) == rundir.BREAKS_COLUMNS
     assert len(br) == m["bonds_broken_tension"] + m["bonds_broken_compression"] > 0
     assert set(br["mode"]) <= {"tension", "compression"}
     assert br["cluster_bond"].sum() == 0  # cluster bonds never break
@@ -184,11 +188,11 @@ def test_interrupted_run_leaves_history_and_no_result(tmp_path, specimen):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        reference.run(tmp_path, on_row=stop_after_three)
+        run_written(reference.ENGINE, tmp_path, on_row=stop_after_three)
     assert not (tmp_path / "result.json").exists()
     with pytest.raises(ParseError, match="did not finish"):
-        reference.parse(tmp_path)
-    res = base.parse_run_dir(tmp_path)
+        read_result(reference.ENGINE, tmp_path)
+    res = results.parse_run_dir(tmp_path)
     assert not res.finished and res.metrics is None
     assert len(res.history) == 3
     assert res.history["step"].tolist() == [r["step"] for r in rows]
@@ -198,14 +202,14 @@ def test_unstable_run_raises_and_writes_no_result(tmp_path, specimen):
     lc, pr = _write(tmp_path, specimen)
     contract.write(str(tmp_path), dataclasses.replace(pr, timestep_s=pr.timestep_s * 30.0))
     with pytest.raises(UnstableRun):
-        reference.run(tmp_path, vtk=False)
+        run_written(reference.ENGINE, tmp_path, vtk=False)
     assert not (tmp_path / "result.json").exists()
     assert "UNSTABLE" in (tmp_path / "log.txt").read_text()
 
 
 def test_direct_tension_breaks_mostly_in_tension(tmp_path, specimen):
     _write(tmp_path, specimen, test={"kind": "direct_tension", "max_strain": 0.012})
-    m = reference.run(tmp_path, vtk=False).metrics
+    m = run_written(reference.ENGINE, tmp_path, vtk=False).metrics
     assert m["tensile_strength_Pa"] == m["peak_stress_Pa"] > 0
     assert m["bonds_broken_tension"] > m["bonds_broken_compression"]
 

@@ -6,10 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from geodem.analysis.stress_strain import (SETTLE_FAILURE_FRACTION, Analysis, dynamic_ratio,
-                                           stress_strain_metrics)
+from geodem.analysis.stress_strain import (SETTLE_FAILURE_FRACTION, Analysis, dynamic_ratio, stress_strain_metrics)
 from geodem.errors import ParseError
-from geodem.kinds import KINDS
+from geodem.loadcases.registry import KINDS
 
 E = 60e9
 VOLUME = 2e-6
@@ -116,7 +115,7 @@ def test_poisson_ratio_is_positive_in_compression_and_tension(kind, sign):
 @pytest.mark.parametrize("kind", [k for k in KINDS if k not in ("crushing",
                                                                  "triaxial_compression")])
 def test_each_kind_gets_the_metrics_it_declares(kind):
-    """Extra metrics (the tensile strength) and the material strain follow geodem.kinds.
+    """Extra metrics (the tensile strength) and the material strain follow geodem.loadcases.registry.
     (Crushing reads its contact-area columns: tests/test_crushing.py.)"""
     spec = KINDS[kind]
     e, s, ke, br = brittle()
@@ -184,7 +183,7 @@ def test_analysis_settings_come_from_the_typed_load_case():
 
 
 def test_the_run_directory_doc_lists_the_history_columns():
-    from geodem.engines.base import HISTORY_COLUMNS
+    from geodem.engines.rundir import HISTORY_COLUMNS
     from .conftest import ROOT
     doc = (ROOT / "docs" / "run_directory.md").read_text()
     assert all(f"`{c}" in doc for c in HISTORY_COLUMNS)

@@ -5,7 +5,7 @@ import pytest
 
 from geodem.errors import ParseError
 from geodem.geometry import Box
-from geodem.model import Bonds, Particles, Specimen
+from geodem.specimen import Bonds, Particles, Specimen
 
 
 def test_specimen_npz_round_trip_is_lossless(tmp_path):
@@ -53,7 +53,7 @@ def test_inconsistent_arrays_are_rejected():
 def test_wall_gaps_read_specimen_geometries():
     # `geodem info` on a bonded specimen measured its walls from the
     # packing's shapes only and failed on a prism or disc.
-    from geodem.analysis.packing import packing_statistics
+    from geodem.construct.statistics import packing_statistics
     from geodem.construct.lattice import disc_specimen, lattice_specimen
     for sp in (lattice_specimen((3, 3, 6), 1e-3, 0.005, 1), disc_specimen()):
         g = sp.geometry

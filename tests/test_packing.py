@@ -5,7 +5,7 @@ import pytest
 
 from geodem.construct.packing import initial_state, pack
 from geodem.errors import GeodemError, UnstableRun
-from geodem.scene import scene_from_dict
+from geodem.scene.schema import scene_from_dict
 from geodem.solver import integrate
 
 from .helpers import run_cli
@@ -142,14 +142,14 @@ def test_cli_bad_scene_gives_clear_error_and_no_output(tmp_path):
 def test_help_is_fast_and_does_not_import_numba():
     import subprocess
     import sys
-    code = "import sys, geodem.cli; geodem.cli.build_parser(); print('numba' in sys.modules)"
+    code = "import sys, geodem.cli.main; geodem.cli.main.build_parser(); print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.stdout.strip() == "False"
 
 
 @pytest.mark.parametrize("name", ["packing_coordination", "packing_standard"])
 def test_example_packing_scenes_run_shortened(name):
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
 
     from .helpers import ROOT
     sc = load_scene(ROOT / "examples" / f"{name}.toml",

@@ -8,11 +8,11 @@ import json
 import numpy as np
 import pytest
 
-from geodem.cli import EXIT_NO_RESULT, main
+from geodem.cli.main import EXIT_NO_RESULT, main
 from geodem.errors import SceneError
-from geodem.model import Specimen
-from geodem.run_job import build_key
-from geodem.scene import load_scene, parse_set
+from geodem.specimen import Specimen
+from geodem.workflows.run import build_key
+from geodem.scene.schema import load_scene, parse_set
 
 
 def _run(scene, out, *sets, expect=0):
@@ -28,7 +28,7 @@ def _run(scene, out, *sets, expect=0):
 @pytest.fixture(scope="module")
 def bonded(tmp_path_factory):
     """(scene file, run directory) of one finished small run: its specimen.npz is a source."""
-    from geodem.cli import main as cli
+    from geodem.cli.main import main as cli
     from tests.conftest import small_rock_text
     d = tmp_path_factory.mktemp("bonded")
     scene = d / "scene.toml"
@@ -106,7 +106,7 @@ def test_rebond_keeps_the_sources_shape(bonded, tmp_path):
 
 
 def test_il1_with_gap_bonds_is_refused():
-    from geodem.scene import scene_from_dict
+    from geodem.scene.schema import scene_from_dict
     with pytest.raises(SceneError, match="bonds.tolerance"):
         scene_from_dict({"material": {"preset": "granite"},
                          "bonds": {"rest_length": "IL1", "tolerance": 0.03}})
@@ -115,7 +115,7 @@ def test_il1_with_gap_bonds_is_refused():
 def test_bonds_beyond_their_strength_at_t0_are_counted():
     from geodem.construct.specimen import _over_strength_warning
     from geodem.construct.bonding import make_bonds
-    from geodem.model import Particles
+    from geodem.specimen import Particles
     pos = np.array([[0, 0, 0], [1.9e-3, 0, 0], [0, 1.995e-3, 0]])
     parts = Particles(pos, np.full(3, 1e-3), 2650.0)
     b = make_bonds(pos, parts.radius, 350e9, 845e6, 2600e6, "IL1",

@@ -1,8 +1,8 @@
 import pytest
 
 from geodem.errors import SceneError
-from geodem.scene import dump_scene, load_scene, parse_set, scene_from_dict
-from geodem.units import parse_quantity
+from geodem.scene.schema import dump_scene, load_scene, parse_set, scene_from_dict
+from geodem.scene.units import parse_quantity
 
 #: The [material] every scene needs (no material value has a default).
 GRANITE = {"material": {"preset": "granite"}}

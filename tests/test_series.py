@@ -4,7 +4,7 @@ import math
 import pandas as pd
 import pytest
 
-from geodem.series import metric_statistics
+from geodem.workflows.series import metric_statistics
 
 
 def test_statistics_of_hand_values():
@@ -24,7 +24,7 @@ def test_statistics_of_hand_values():
 
 def test_a_two_seed_series_runs_resumes_and_refuses_bad_input(tmp_path, small_rock_scene,
                                                               capsys):
-    from geodem.cli import main
+    from geodem.cli.main import main
     out = tmp_path / "series"
     argv = ["series", str(small_rock_scene), "--seeds", "2", "-o", str(out), "--quiet"]
     assert main(argv) == 0

@@ -297,7 +297,7 @@ def _bonded_lattice(reverse=False, virial=True):
     """A bonded FCC prism with every fifth bond left out, so that some list
     pairs touch; squeezed at random, so that every bond pushes or pulls."""
     from geodem.construct.lattice import lattice_specimen
-    from geodem.model import Bonds
+    from geodem.specimen import Bonds
     sp = lattice_specimen((3, 3, 3), jitter=0.01)
     b = sp.bonds
     keep = np.arange(len(b)) % 5 != 0

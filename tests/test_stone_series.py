@@ -12,7 +12,7 @@ def test_a_three_stone_series_runs_resumes_and_writes_table2(tmp_path, capsys):
     """3 stones of 60 and 100 particles (packings of 350 made once per seed and shared
     by both counts): Table 2 with a Weibull fit per count and measure, the plots; a second
     call runs nothing again."""
-    from geodem.cli import main
+    from geodem.cli.main import main
     scene = tmp_path / "stones.toml"
     scene.write_text(SCENE.read_text().replace("n_particles = 2000", "n_particles = 350")
                      .replace("particles = 500", "particles = 100"))
@@ -54,7 +54,7 @@ def test_a_three_stone_series_runs_resumes_and_writes_table2(tmp_path, capsys):
 ])
 def test_bad_stone_series_input_is_refused_before_anything_runs(tmp_path, capsys, argv,
                                                                field):
-    from geodem.cli import main
+    from geodem.cli.main import main
     out = tmp_path / "never"
     assert main(["series", str(SCENE), *argv, "-o", str(out)]) == 2
     assert field in capsys.readouterr().err
@@ -62,7 +62,7 @@ def test_bad_stone_series_input_is_refused_before_anything_runs(tmp_path, capsys
 
 
 def test_a_stone_series_needs_a_crushing_scene(tmp_path, capsys):
-    from geodem.cli import main
+    from geodem.cli.main import main
     assert main(["series", str(EXAMPLES / "granite_ucs.toml"), "--stones", "3",
                  "-o", str(tmp_path / "x")]) == 2
     assert "crushing scene" in capsys.readouterr().err

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from geodem.envelope import friction_table, parse_confinements
+from geodem.workflows.envelope import friction_table, parse_confinements
 from geodem.errors import SceneError
 from geodem.loadcases.triaxial import plate_stiffness_scale
 from geodem.runtime import contract as C

@@ -2,8 +2,7 @@
 import numpy as np
 import pytest
 
-from geodem.analysis.weibull import (survival_probabilities, weibull_least_squares,
-                                     weibull_max_likelihood)
+from geodem.analysis.weibull import (survival_probabilities, weibull_least_squares, weibull_max_likelihood)
 
 
 def test_survival_probabilities_rank_by_eq_11():
@@ -50,7 +49,7 @@ def test_the_weibull_command_fits_a_csv_column_and_names_bad_input(tmp_path, cap
 
     import pandas as pd
 
-    from geodem.cli import main
+    from geodem.cli.main import main
     x = 60e6 * np.random.default_rng(1).weibull(2.5, 2000)
     csv = tmp_path / "series.csv"
     pd.DataFrame({"sigma_char": x, "seed": range(len(x))}).to_csv(csv, index=False)
@@ -72,7 +71,7 @@ def test_the_weibull_command_fits_a_csv_column_and_names_bad_input(tmp_path, cap
 def test_the_weibull_command_refuses_bad_options_before_fitting(tmp_path, capsys):
     import pandas as pd
 
-    from geodem.cli import main
+    from geodem.cli.main import main
     csv = tmp_path / "t.csv"
     pd.DataFrame({"sigma/MPa": [50.0, 60.0, 70.0, 80.0]}).to_csv(csv, index=False)
     assert main(["weibull", str(csv), "--column", "sigma/MPa"]) == 0

@@ -32,8 +32,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from geodem.workflows.execute import run_written
 from geodem.analysis.compare import compare_results
-from geodem.engines import base, reference, yade
+from geodem.engines import reference, yade
+from geodem.scene import compile as scene_compile
+from geodem.engines import rundir
 
 from .yade_support import disc_specimen, lattice_specimen, loading_section, needs_yade, params_for
 
@@ -82,17 +85,17 @@ def _assert(cmp, spread=(), with_modulus=True):
 
 
 def _run_all(tmp_path, sp, lc, params, perturb=0):
-    a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
-    b = yade.run(yade.write(sp, lc, params, tmp_path / "yade"))
+    a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
+    b = run_written(yade.ENGINE, yade.write(sp, lc, params, tmp_path / "yade"))
     spread = []
     for k in range(perturb):
         # An ensemble of reference runs that differ only by roundoff-sized
         # position noise: YADE should look like one more member of it.
-        sp2 = base.read_inputs(tmp_path / "reference")[0]
+        sp2 = rundir.read_inputs(tmp_path / "reference")[0]
         rng = np.random.default_rng(k)
         sp2.particles.pos = sp2.particles.pos * (1 + 1e-15 * rng.standard_normal(
             sp2.particles.pos.shape))
-        c = reference.run(reference.write(sp2, lc, params, tmp_path / f"perturbed_{k}"),
+        c = run_written(reference.ENGINE, reference.write(sp2, lc, params, tmp_path / f"perturbed_{k}"),
                           vtk=False)
         spread.append(compare_results(a, c))
     return compare_results(a, b), spread
@@ -101,11 +104,11 @@ def _run_all(tmp_path, sp, lc, params, perturb=0):
 def _example(example, overrides):
     from geodem.construct.specimen import build_specimen
     from geodem.loadcases import loadcase_from_scene
-    from geodem.scene import load_scene, parse_set
+    from geodem.scene.schema import load_scene, parse_set
     scene = load_scene(EXAMPLES / example, parse_set(overrides))
     sp = build_specimen(scene, EXAMPLES)
     lc = loadcase_from_scene(scene, sp)
-    return sp, lc, base.params_from_scene(scene, sp, lc)
+    return sp, lc, scene_compile.params_from_scene(scene, sp, lc)
 
 
 def test_lattice_brazilian_agrees(tmp_path):
@@ -160,8 +163,8 @@ def test_lattice_rest_length_contacts_agree(tmp_path):
     sp = lattice_specimen((2, 2, 3), jitter=0.01, cluster_every=3)
     lc = direct_tension(sp, loading_section(strain_rate=200.0))
     params = case_params(sp, broken_contact="rest_length")
-    a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
-    b = yade.run(yade.write(sp, lc, params, tmp_path / "yade"))
+    a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
+    b = run_written(yade.ENGINE, yade.write(sp, lc, params, tmp_path / "yade"))
     cols = ["step", "bond", "mode"]
     assert len(a.breaks) > 50
     assert b.breaks[cols].values.tolist() == a.breaks[cols].values.tolist()
@@ -183,7 +186,7 @@ def test_lattice_rest_length_contacts_agree(tmp_path):
     print(f"{kept} rest-length contacts, {on_at_break} on when they broke, {switches} kn switches")
     assert switches > on_at_break
     surface = dataclasses.replace(params, broken_contact="surface")
-    c = reference.run(reference.write(sp, lc, surface, tmp_path / "surface"), vtk=False)
+    c = run_written(reference.ENGINE, reference.write(sp, lc, surface, tmp_path / "surface"), vtk=False)
     n = min(len(c.history), len(a.history))
     assert np.abs(c.history["axial_force_N"].to_numpy()[:n] - fa[:n]).max() > 1e-2 * peak
 
@@ -217,8 +220,8 @@ def test_small_stone_crushing_agrees(tmp_path):
     sp, lc, params = _example("ballast_crushing.toml", ["packing.n_particles=350",
                                                         "stone.particles=100"])
     assert len(sp.particles) == 100
-    a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
-    b = yade.run(yade.write(sp, lc, params, tmp_path / "yade"))
+    a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
+    b = run_written(yade.ENGINE, yade.write(sp, lc, params, tmp_path / "yade"))
     ma, mb = a.metrics, b.metrics
     assert ma["status"] == mb["status"] == "ok"
     diff = {k: abs(mb[k] / ma[k] - 1) for k in ("peak_force_N", "contact_area_lower_m2",
@@ -255,9 +258,9 @@ def test_lattice_triaxial_membrane_agrees(tmp_path):
     assert all(p.finite and p.friction == 0 for p in lc.plates)
     params = params_for(sp, lc)
     t0 = time.perf_counter()
-    a = reference.run(reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
+    a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
     t1 = time.perf_counter()
-    b = yade.run(yade.write(sp, lc, params, tmp_path / "yade"))
+    b = run_written(yade.ENGINE, yade.write(sp, lc, params, tmp_path / "yade"))
     t2 = time.perf_counter()
     sa, sb = a.status, b.status
     assert sa.confinement_steps == sb.confinement_steps > 0

@@ -5,10 +5,11 @@ import subprocess
 import numpy as np
 import pytest
 
+from geodem.workflows.execute import read_result, run_written
 from geodem.engines import reference, yade
 from geodem.errors import RunFailed
 from geodem.geometry import Box
-from geodem.model import Bonds, Particles, Specimen
+from geodem.specimen import Bonds, Particles, Specimen
 from geodem.runtime.laws import contact_stiffness
 
 from .engine_cases import E, pair_case, params_for as case_params
@@ -90,10 +91,10 @@ def _both(tmp_path, sp, lc, params):
     for name, eng in (("reference", reference), ("yade", yade)):
         rd = eng.write(sp, lc, params, tmp_path / name)
         if name == "reference":
-            eng.run(rd, vtk=False)
+            run_written(eng, rd, vtk=False)
         else:
-            eng.run(rd)
-        out[name] = eng.parse(rd)
+            run_written(eng, rd)
+        out[name] = read_result(eng, rd)
     return out["reference"], out["yade"]
 
 
@@ -206,7 +207,7 @@ def test_text_fields_do_not_execute(tmp_path):
     rd = yade.write(sp, lc, params, tmp_path / "run", scene_text=scene)
     text = (rd / "driver.py").read_text()
     assert "touch" not in text and "49" not in text
-    res = yade.run(rd)
+    res = run_written(yade.ENGINE, rd)
     assert res.finished and res.loadcase.measure.name == payload
     assert not marker.exists()
 
@@ -219,7 +220,7 @@ def test_unknown_params_key_is_refused_by_the_runtime(tmp_path):
     d["note"] = "__import__('os')"
     (rd / "params.json").write_text(json.dumps(d))
     with pytest.raises(RunFailed) as info:
-        yade.run(rd)
+        run_written(yade.ENGINE, rd)
     assert info.value.returncode == yade.EXIT_INPUT
     assert "params.json: unknown key(s) note" in info.value.log_tail
 
@@ -229,7 +230,7 @@ def test_failing_run_raises_run_failed_with_log(tmp_path):
     rd = yade.write(sp, lc, params, tmp_path / "run")
     (rd / "specimen.npz").write_bytes(b"not an npz file")
     with pytest.raises(RunFailed) as info:
-        yade.run(rd)
+        run_written(yade.ENGINE, rd)
     err = info.value
     assert err.returncode not in (None, 0)
     assert str(rd.resolve()) in str(err)
@@ -242,7 +243,7 @@ def test_input_error_raises_run_failed(tmp_path):
     lc = dataclasses.replace(lc, measure=dataclasses.replace(lc.measure, name="no such group"))
     rd = yade.write(sp, lc, params, tmp_path / "run")
     with pytest.raises(RunFailed) as info:
-        yade.run(rd)
+        run_written(yade.ENGINE, rd)
     assert info.value.returncode == yade.EXIT_INPUT
     assert "no such group" in info.value.log_tail
 
@@ -260,5 +261,5 @@ def test_hand_run_then_geodem_finish(tmp_path):
     out = subprocess.run([sys.executable, "-m", "geodem", "finish", str(rd)],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
-    res = yade.parse(rd)
+    res = read_result(yade.ENGINE, rd)
     assert res.metrics["bonds_broken_tension"] == 1 and res.metrics["engine"] == "yade"

@@ -15,7 +15,7 @@ def loading_section(**kw):
     """A ``[test]`` section: the scene's defaults with these values (and ``kw``)."""
     import dataclasses
 
-    from geodem.scene_rock import LabTestSection
+    from geodem.scene.sections import LabTestSection
     d = dataclasses.asdict(LabTestSection())
     d.update(axis=2, end_layer=0.6, strain_rate=20.0, record_interval=50, stop="stress_drop",
              max_strain=0.02,
@@ -40,7 +40,7 @@ def triaxial_lattice(confinement=10e6, **test):
     [Pa], loaded to 0.5 % strain at 50 1/s after 1000 settle steps (``test`` overrides
     the ``[test]`` keys): (specimen, load case)."""
     from geodem.loadcases.triaxial import triaxial_compression
-    from geodem.scene_rock import TriaxialSection
+    from geodem.scene.sections import TriaxialSection
     sp = lattice_specimen((3, 3, 6), jitter=0.01, cluster_every=3)
     section = dict(strain_rate=50.0, max_strain=0.005, stop="max_strain", settle_steps=1000)
     section.update(test)

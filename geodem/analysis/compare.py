@@ -228,10 +228,10 @@ def main(args):
     import json
     from pathlib import Path
 
-    from ..engines import base
+    from . import results
     res = []
     for rd in (args.run_a, args.run_b):
-        r = base.parse_run_dir(rd)
+        r = results.parse_run_dir(rd)
         if not r.finished:
             from ..errors import ParseError
             raise ParseError(f"{rd}: no result.json (unfinished run)")

@@ -307,7 +307,7 @@ def run_failure_measures(result, specimen, metrics):
     ----------
     result : geodem.engines.base.Result
         Its history, breaks and load case.
-    specimen : geodem.model.Specimen
+    specimen : geodem.specimen.Specimen
         The specimen at the start: particle size, breakable bonds, and their
         centres for the chance baseline.
     metrics : dict

@@ -98,9 +98,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kinds import get_kind
-from ..runtime.stop import (SETTLE_FAILURE_FRACTION, breaks_needed,  # noqa: F401
-                            settle_failed, settled_kinetic)
+from ..loadcases.registry import get_kind
+from ..runtime.stop import (SETTLE_FAILURE_FRACTION, breaks_needed, settle_failed, settled_kinetic)
 
 
 @dataclass(frozen=True)
@@ -132,7 +131,7 @@ class Analysis:
 
 
 def loading_sign(kind):
-    """+1 or -1: the sign that turns ``kind``'s history into the loading sense (geodem.kinds)."""
+    """+1 or -1: the sign that turns ``kind``'s history into the loading sense (geodem.loadcases.registry)."""
     return get_kind(kind).loading_sign
 
 
@@ -152,7 +151,7 @@ def _over_contact(which):
     return metric
 
 
-#: Metrics a test kind may add (``geodem.kinds.TestKind.metrics``), each
+#: Metrics a test kind may add (``geodem.loadcases.registry.TestKind.metrics``), each
 #: from the common ones and the history row at the peak (None without one).
 EXTRA_METRICS = {
     # The strength of a tension or Brazilian test is its peak, under its name.

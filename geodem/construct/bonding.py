@@ -7,7 +7,7 @@ in the solver) is exceeded, and then the pair becomes a repulsive contact.
 """
 import numpy as np
 
-from ..model import Bonds
+from ..specimen import Bonds
 from ..runtime.laws import contact_stiffness
 
 
@@ -71,7 +71,7 @@ def make_bonds(pos, radius, youngs_modulus, tensile_strength, compressive_streng
 
     Returns
     -------
-    geodem.model.Bonds
+    geodem.specimen.Bonds
     """
     pos = np.asarray(pos, float)
     radius = np.asarray(radius, float)

@@ -7,7 +7,7 @@ rock (use :mod:`geodem.construct.specimen` for that).
 import numpy as np
 
 from ..geometry import Box, Disc
-from ..model import Particles, Specimen
+from ..specimen import Particles, Specimen
 from .bonding import make_bonds
 
 E = 3.5e11

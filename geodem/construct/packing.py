@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..analysis.packing import packing_statistics
+from .statistics import packing_statistics
 from ..errors import GeodemError, SceneError
 from ..geometry import domain_geometry, lattice_sites
-from ..model import Particles, Specimen
-from ..params import section_to_dict
+from ..specimen import Particles, Specimen
+from ..scene.fields import section_to_dict
 from ..solver.measure import unbalanced_force_ratio, unbonded_pairs
 from ..solver.integrate import grow
 from ..solver.simulation import Simulation
@@ -98,7 +98,7 @@ def pack(scene, progress=True, history_path=None):
 
     Parameters
     ----------
-    scene : geodem.scene.Scene
+    scene : geodem.scene.schema.Scene
     progress : bool
         Show a progress bar.
     history_path : path, optional

@@ -26,7 +26,7 @@ tips. Both engines then start from the same placed stone.
 """
 import numpy as np
 
-from ..model import Particles, Specimen
+from ..specimen import Particles, Specimen
 from ..geometry import ConvexPolyhedron
 
 #: Smoothing widths (over the mean radius) and largest turn per step [rad].

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..geometry import Box, ConvexPolyhedron, Cylinder, Disc
-from ..model import Particles, Specimen
+from ..specimen import Particles, Specimen
 
 #: ``[specimen] shape`` -> the geometry class of that specimen.
 SPECIMEN_SHAPES = {"prism": Box, "cylinder": Cylinder, "disc": Disc,

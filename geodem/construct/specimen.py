@@ -1,4 +1,4 @@
-"""Scene -> bonded :class:`~geodem.model.Specimen` (shape, clusters, bonds).
+"""Scene -> bonded :class:`~geodem.specimen.Specimen` (shape, clusters, bonds).
 
 The steps, in order: get a packing (pack it from ``[packing]`` or load
 ``[specimen] source``), take its shape (the packing domain, or a cut), turn a
@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParseError, SceneError
-from ..model import Particles, Specimen
-from ..params import section_to_dict
+from ..specimen import Particles, Specimen
+from ..scene.fields import section_to_dict
 from .bonding import bond_statistics, make_bonds
 from .clusters import stamp_clusters
 from .shapes import SPECIMEN_SHAPES, cut, cut_geometry, domain_shape, shape_word, to_disc
@@ -224,7 +224,7 @@ def build_specimen(scene, scene_dir=None, progress=False):
 
     Parameters
     ----------
-    scene : geodem.scene.Scene
+    scene : geodem.scene.schema.Scene
     scene_dir : path, optional
         Directory that a relative ``specimen.source`` is taken from.
     progress : bool

@@ -167,7 +167,7 @@ def scaled_specimen(specimen, stone, factor):
 
     Returns (Specimen, StoneShape).
     """
-    from ..model import Particles, Specimen
+    from ..specimen import Particles, Specimen
     if len(specimen.bonds):
         raise ValueError("scale the stone before bonding it: bond stiffness and strength "
                          "depend on the radii (Eq. 2/6)")

@@ -2,7 +2,7 @@
 
 Engines are imported lazily (``geodem --help`` stays fast, and YADE's
 module is only read when asked for). Run any of them with
-:func:`geodem.engines.interface.run_engine`.
+:func:`geodem.workflows.execute.run_engine`.
 """
 import importlib
 

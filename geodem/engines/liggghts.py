@@ -7,7 +7,7 @@ Recipe, machine, directory (DESIGN.md):
   properties.in, the plates' STL files, deck.in rendered from
   ``templates/liggghts/`` and ``liggghts_inputs/``; plain.in, the deck of a
   whole run without the driver) and the driver: ``driver.py``,
-  ``geodem_liggghts.py`` and ``liggghts_lib.py`` from ``liggghts_scripts/``
+  ``geodem_liggghts.py`` and ``liggghts_lib.py`` from ``liggghts_inputs/``
   and the shared runtime (``geodem_runtime/``). ``liggghts.json`` holds the
   driver's settings (:class:`~geodem.runtime.contract.LiggghtsRun`).
 - ``profile`` finds ``libliggghts.so.3`` (and ``mpirun`` for ``ranks > 1``).
@@ -32,13 +32,17 @@ from pathlib import Path
 from .. import __version__
 from ..errors import EngineNotFound, GeodemError, ParseError, RunFailed, UnstableRun
 from ..runtime import contract
-from ..runtime.liggghts_rules import unsupported, unsupported_settings
+from . import liggghts_rules
+from .liggghts_rules import unsupported, unsupported_settings
 from ..runtime.loop import EXIT_INPUT, EXIT_UNSTABLE, FINAL_STATE, load_specimen
-from . import base, liggghts_deck, rundir
+from . import external, liggghts_deck
+from . import rundir
 from .interface import Engine, Profile
 
 INSTALL_HINT = "install it with `apt-get update && apt-get install -y liggghts`"
 SCRIPTS = ("geodem_liggghts.py", "liggghts_lib.py")
+#: geodem/engines/liggghts_rules.py, as the driver imports it beside itself.
+RULES = "liggghts_rules.py"
 LIBRARY = "libliggghts.so.3"
 #: The driver's settings unless a caller gives others (``liggghts.json``).
 #: chunk_steps: measured in benchmarks/liggghts_chunk.py (README, "LIGGGHTS").
@@ -68,7 +72,7 @@ def find_library():
 
 def liggghts_version():
     """Debian's version of the LIGGGHTS library, or "unknown"."""
-    return rundir.dpkg_version("libliggghts3")
+    return external.dpkg_version("libliggghts3")
 
 
 def check_ranks(ranks):
@@ -147,21 +151,6 @@ def _stop(proc):
         proc.wait()
 
 
-def convert_snapshots(run_dir, spec):
-    """The driver's ``snapshot_*.npz`` and the final state as particles_*.vtu / bonds_*.vtu
-    (ParaView); the snapshots are removed once converted."""
-    import numpy as np
-    from ..report.vtk import write_state
-    run_dir = Path(run_dir)
-    snaps = [(s.stem[len("snapshot_"):], s) for s in sorted(run_dir.glob("snapshot_*.npz"))]
-    for tag, path in snaps + [("final", run_dir / FINAL_STATE)]:
-        with np.load(path) as d:
-            write_state(run_dir, tag, d["pos"], spec["radius"], spec["bond_i"], spec["bond_j"],
-                        d["intact"], d["bond_force"], spec["bond_breakable"], spec["cluster"])
-        if tag != "final":
-            path.unlink()
-
-
 class LiggghtsEngine(Engine):
     """LIGGGHTS-PUBLIC through its C library, driven from a Python process of its own."""
 
@@ -197,22 +186,22 @@ class LiggghtsEngine(Engine):
         """Write a self-contained LIGGGHTS run directory; return its path.
 
         Raises GeodemError, before writing anything, for what LIGGGHTS cannot
-        reproduce (:func:`geodem.runtime.liggghts_rules.unsupported`).
+        reproduce (:func:`geodem.engines.liggghts_rules.unsupported`).
         """
         why = unsupported(loadcase, params)
         if why:
             raise GeodemError(f"--engine liggghts: {why}")
-        run_dir = base.write_inputs(specimen, loadcase, params, run_dir, scene_text)
-        for old in run_dir.glob("snapshot_*.npz"):
-            old.unlink()
+        run_dir = rundir.write_inputs(specimen, loadcase, params, run_dir, scene_text)
         spec = load_specimen(str(run_dir))
         liggghts_deck.write_deck(run_dir, spec, loadcase, params, self.options)
         (run_dir / "driver.py").write_text(liggghts_deck.render("driver.py.j2"))
-        rundir.copy_scripts(run_dir, "liggghts_scripts", SCRIPTS)
-        rundir.copy_runtime(run_dir)
+        external.copy_scripts(run_dir, "liggghts_inputs", SCRIPTS)
+        # the rules the deck was written by, for the driver's check of a hand-edited run dir
+        shutil.copyfile(liggghts_rules.__file__, run_dir / RULES)
+        external.copy_runtime(run_dir)
         return run_dir
 
-    def execute(self, run_dir, progress=False, timeout=None, on_row=None, vtk=True):
+    def execute(self, run_dir, progress=False, timeout=None, on_row=None):
         """Run ``python driver.py`` (under mpirun for ``ranks > 1``).
 
         Raises
@@ -228,7 +217,7 @@ class LiggghtsEngine(Engine):
         """
         run_dir = Path(run_dir).resolve()
         find_library()
-        for name in ("driver.py", "deck.in", "data.lmp", "liggghts.json") + SCRIPTS:
+        for name in ("driver.py", "deck.in", "data.lmp", "liggghts.json", RULES) + SCRIPTS:
             if not (run_dir / name).exists():
                 raise ParseError(f"{run_dir}: no {name}; write the run directory with the "
                                  "LIGGGHTS engine first")
@@ -242,7 +231,7 @@ class LiggghtsEngine(Engine):
                 proc = subprocess.Popen(argv, cwd=run_dir, env=_env(),
                                         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                         stderr=subprocess.STDOUT, text=True, errors="replace",
-                                        preexec_fn=rundir.die_with_parent)
+                                        preexec_fn=external.die_with_parent)
             except OSError as exc:
                 raise EngineNotFound(f"cannot start {argv[0]}: {exc}") from None
             try:
@@ -250,24 +239,22 @@ class LiggghtsEngine(Engine):
             except BaseException:
                 _stop(proc)
                 raise
-        tail = rundir.log_tail(run_dir)
+        tail = external.log_tail(run_dir)
         if done is None:
             raise RunFailed(f"LIGGGHTS did not finish within {timeout} s", None, run_dir, tail)
         if proc.returncode == EXIT_UNSTABLE:
-            raise UnstableRun(rundir.unstable_step(tail),
+            raise UnstableRun(external.unstable_step(tail),
                               f"LIGGGHTS run in {run_dir} blew up (the UNSTABLE line "
                               f"below says how)\n{tail}")
         if proc.returncode != 0:
             what = "the LIGGGHTS driver rejected its input" if proc.returncode == EXIT_INPUT \
                 else "LIGGGHTS failed"
             raise RunFailed(what, proc.returncode, run_dir, tail)
-        if vtk:
-            convert_snapshots(run_dir, load_specimen(str(run_dir)))
 
 
 ENGINE = LiggghtsEngine()
-#: Module-level shortcuts (scripts, tests): the engine's own methods.
-write, run, parse = ENGINE.write, ENGINE.run, ENGINE.parse
+#: Module-level shortcut (scripts, tests): the engine's own method.
+write = ENGINE.write
 
 
 def available():

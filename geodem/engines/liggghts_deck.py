@@ -26,9 +26,8 @@ import numpy as np
 from .. import __version__
 from ..runtime import contract
 from ..runtime.laws import contact_stiffness
-from ..runtime.liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility,
-                                      servo_speed_limit, servo_target, skin)
-from . import rundir
+from .liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility, servo_speed_limit, servo_target, skin)
+from . import external
 
 DATA_FILE = "data.lmp"
 DECK_FILE = "deck.in"
@@ -193,7 +192,7 @@ def plain_steps(lc, dt):
 
 def render(template, **values):
     """A template of ``templates/liggghts`` with undefined variables refused."""
-    return rundir.render("liggghts", template, geodem_version=__version__, **values)
+    return external.render("liggghts", template, geodem_version=__version__, **values)
 
 
 def write_deck(run_dir, spec, lc, params, options):
@@ -233,7 +232,7 @@ def write_deck(run_dir, spec, lc, params, options):
     write_properties(run_dir / PROPERTIES_FILE, kn)
     inc = run_dir / INCLUDE_DIR
     shutil.rmtree(inc, ignore_errors=True)
-    shutil.copytree(rundir.data_dir(INCLUDE_DIR), inc)
+    shutil.copytree(external.data_dir(INCLUDE_DIR), inc)
     d = params.damping
     common = dict(n_particles=len(radius), n_bonds=len(spec["bond_i"]), n_types=len(class_r),
                   plates=plates, groups=groups)

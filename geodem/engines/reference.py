@@ -14,7 +14,7 @@ import numpy as np
 from .. import __version__
 from ..errors import EngineNotFound, SceneError, UnstableRun
 from ..runtime import loop
-from . import base
+from . import rundir
 from .interface import Engine, Profile
 
 
@@ -143,19 +143,10 @@ def make_simulation(specimen, loadcase, params):
     return sim
 
 
-def write_state_vtk(run_dir, tag, sim, cluster):
-    """Particles (coloured by broken-bond fraction) and intact bonds at this moment."""
-    from ..report.vtk import write_state
-    write_state(run_dir, tag, sim.pos, sim.radius, sim.bi, sim.bj, sim.intact, sim.bond_f,
-                sim.breakable, cluster, intact_bonds=sim.n_bonds, group=sim.group)
-
-
 class _Extras:
-    """The reference engine's own per-row extras: progress bar and VTK snapshots."""
+    """The reference engine's own per-row extra: the progress bar."""
 
-    def __init__(self, run_dir, sim, lc, cluster, progress, vtk, on_row):
-        self.run_dir, self.sim, self.cluster = run_dir, sim, cluster
-        self.vtk = sorted(lc.analysis.vtk_strains) if vtk else []
+    def __init__(self, lc, progress, on_row):
         self.max_strain = lc.stop.max_strain
         self.on_row = on_row
         self.bar = None
@@ -167,9 +158,6 @@ class _Extras:
     def __call__(self, row, e):
         if self.on_row is not None:
             self.on_row(row, e)
-        while self.vtk and e >= self.vtk[0]:
-            write_state_vtk(self.run_dir, f"strain_{self.vtk.pop(0):.5f}", self.sim,
-                            self.cluster)
         if self.bar is not None:
             self.bar.n = min(1000, int(1000 * e / self.max_strain))
             self.bar.set_postfix(stress=f"{row['axial_stress_Pa'] / 1e6:.1f} MPa",
@@ -196,22 +184,18 @@ class ReferenceEngine(Engine):
                        f"numba {numba}, Python {platform.python_version()}")
 
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):
-        return base.write_inputs(specimen, loadcase, params, run_dir, scene_text)
+        return rundir.write_inputs(specimen, loadcase, params, run_dir, scene_text)
 
-    def execute(self, run_dir, progress=False, timeout=None, on_row=None, vtk=True):
-        """Run in this process (``timeout`` is not supported and must be None).
-
-        ``vtk``: write VTK files at ``analysis.vtk_strains`` and at the end.
-        """
+    def execute(self, run_dir, progress=False, timeout=None, on_row=None):
+        """Run in this process (``timeout`` is not supported and must be None)."""
         if timeout is not None:
             raise ValueError("the reference engine runs in-process: no timeout")
         run_dir = Path(run_dir)
         loop.clear_outputs(str(run_dir))
-        specimen, lc, params = base.read_inputs(run_dir)
+        specimen, lc, params = rundir.read_inputs(run_dir)
         sim = make_simulation(specimen, lc, params)
         spec = loop.load_specimen(str(run_dir))
-        cluster = specimen.particles.cluster
-        extras = _Extras(run_dir, sim, lc, cluster, progress, vtk, on_row)
+        extras = _Extras(lc, progress, on_row)
         # Line-buffered: a killed run keeps its log up to the last line.
         with open(run_dir / "log.txt", "a", buffering=1) as log:
             log.write(f"reference engine: {sim.n} particles, {len(sim.bi)} bonds, "
@@ -227,11 +211,9 @@ class ReferenceEngine(Engine):
                 raise
             finally:
                 extras.close()
-        if vtk:
-            write_state_vtk(run_dir, "final", sim, cluster)
         run.finish()
 
 
 ENGINE = ReferenceEngine()
-#: Module-level shortcuts (scripts, tests): the engine's own methods.
-write, run, parse = ENGINE.write, ENGINE.run, ENGINE.parse
+#: Module-level shortcut (scripts, tests): the engine's own method.
+write = ENGINE.write

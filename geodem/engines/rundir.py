@@ -1,99 +1,125 @@
-"""What the engines that run in a process of their own (YADE, LIGGGHTS) share on the host.
+"""A run directory's files on the host (docs/run_directory.md): the inputs every engine
+reads, the status its runtime writes last, and the JSON helpers.
 
-Their scripts and templates (``yade_scripts/``, ``liggghts_scripts/``,
-``templates/``, ``liggghts_inputs/``) are found in the source tree or an
-installed wheel (:func:`data_dir`), the shared runtime is copied into their
-run directory as the package ``geodem_runtime/`` (:func:`copy_runtime`), and
-what went wrong is read from the tail of ``log.txt`` (:func:`log_tail`,
-:func:`unstable_step`).
+Inputs are written by :func:`write_inputs` (``specimen.npz``, the typed
+``loadcase.json`` / ``params.json`` of :mod:`geodem.runtime.contract` and
+``scene.toml``); every engine's runtime then writes the same outputs through
+:mod:`geodem.runtime.loop` (history.csv, breaks.csv, final_state.npz,
+status.json). Reading them back and judging them is :mod:`geodem.analysis.results`.
+Nothing here knows an engine.
 """
-import shutil
-import subprocess
+import json
+import math
+import os
 from pathlib import Path
 
-from ..errors import EngineNotFound
+import numpy as np
 
-#: The shared runtime (geodem/runtime/) is copied as this package.
-RUNTIME_PACKAGE = "geodem_runtime"
-LOG_TAIL_LINES = 30
+from ..errors import ParseError
+from ..runtime import contract, signals
+from ..runtime.loop import (CONFINEMENT_FILE, FINAL_STATE, PEAK_STATE, PLATES_FILE,
+                            SNAPSHOT_PREFIX)
 
-
-def data_dir(name):
-    """A data folder of geodem (``templates`` ...): in the source tree, or inside a wheel."""
-    here = Path(__file__).resolve().parent.parent
-    for cand in (here.parent / name, here / "_data" / name):
-        if cand.is_dir():
-            return cand
-    raise EngineNotFound(f"geodem's {name}/ folder is missing (broken installation)")
-
-
-def dpkg_version(package):
-    """Debian's version of ``package``, or "unknown" (no dpkg, or not installed by it)."""
-    dpkg = shutil.which("dpkg-query")
-    if dpkg is None:
-        return "unknown"
-    proc = subprocess.run([dpkg, "-W", "-f=${Version}", package], capture_output=True,
-                          text=True)
-    return proc.stdout.strip() if proc.returncode == 0 and proc.stdout.strip() else "unknown"
+HISTORY_COLUMNS = signals.HISTORY_COLUMNS
+BREAKS_COLUMNS = signals.BREAKS_COLUMNS
+INPUT_FILES = ("scene.toml", "specimen.npz", "loadcase.json", "params.json")
+OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, PEAK_STATE, PLATES_FILE,
+                CONFINEMENT_FILE,
+                "log.txt", contract.STATUS_FILE)
 
 
-def copy_runtime(run_dir):
-    """The shared runtime as the package ``geodem_runtime/`` of a run directory."""
-    src = Path(__file__).resolve().parent.parent / "runtime"
-    dst = Path(run_dir) / RUNTIME_PACKAGE
-    shutil.rmtree(dst, ignore_errors=True)
-    dst.mkdir()
-    for f in sorted(src.glob("*.py")):
-        shutil.copyfile(f, dst / f.name)
+def _json_default(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o) if math.isfinite(o) else None
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON-serialisable: {type(o).__name__}")
 
 
-def copy_scripts(run_dir, folder, names):
-    """Copy the engine's scripts ``names`` from geodem's ``folder`` into the run directory."""
-    src = data_dir(folder)
-    for name in names:
-        shutil.copyfile(src / name, Path(run_dir) / name)
+def write_json(path, data):
+    """Write JSON atomically (temporary file + rename)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "w") as fh:
+        json.dump(data, fh, indent=2, default=_json_default)
+        fh.write("\n")
+    os.replace(tmp, path)
 
 
-def log_tail(run_dir, lines=LOG_TAIL_LINES):
-    """The last ``lines`` lines of the run directory's log.txt ("" without one)."""
-    path = Path(run_dir) / "log.txt"
-    if not path.exists():
-        return ""
-    text = path.read_text(errors="replace").splitlines()
-    return "\n".join(text[-lines:])
-
-
-def unstable_step(tail):
-    """The step of a runtime's ``UNSTABLE step=N:`` line in ``tail`` (-1 without one)."""
-    for ln in tail.splitlines():
-        if "UNSTABLE step=" in ln:
-            try:
-                return int(ln.split("UNSTABLE step=")[1].split(":")[0])
-            except ValueError:
-                pass
-    return -1
-
-
-def render(folder, template, **values):
-    """A template of ``templates/<folder>`` with undefined variables refused."""
-    import jinja2
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(data_dir("templates") / folder)),
-                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
-                             autoescape=False)
-    return env.get_template(template).render(**values)
-
-
-def die_with_parent():
-    """``preexec_fn`` of an engine's process: SIGTERM it when geodem dies (Linux).
-
-    geodem stops its engine process on Ctrl-C and SIGTERM; this covers the
-    deaths it cannot handle (SIGKILL, a crash), where the process would run
-    on, re-parented to init, and write into the run directory unattended.
-    """
-    import ctypes
-    import signal
+def read_json(path):
     try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, int(signal.SIGTERM))      # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass                                    # not Linux: geodem's handlers only
+        with open(path) as fh:
+            return json.load(fh)
+    except FileNotFoundError:
+        raise ParseError(f"{path}: missing") from None
+    except json.JSONDecodeError as exc:
+        raise ParseError(f"{path}: not valid JSON ({exc})") from None
+
+
+def contract_read(call, *args):
+    """Run a contract read, raising geodem's ParseError (the runtime has its own class)."""
+    try:
+        return call(*args)
+    except contract.ParseError as exc:
+        raise ParseError(str(exc)) from None
+
+
+def clear_old_outputs(run_dir):
+    """Remove what an earlier run left in ``run_dir``: its outputs, figures, VTK and scene.toml.
+
+    ``specimen.npz`` stays: it is a cache keyed by how it was built
+    (:func:`geodem.workflows.run.get_specimen`), not a result. Called before a
+    run builds its specimen too, so that a run interrupted while packing
+    does not leave the earlier run's result.json looking like its own.
+    """
+    run_dir = Path(run_dir)
+    for name in OUTPUT_FILES + ("scene.toml",):
+        (run_dir / name).unlink(missing_ok=True)
+    for old in [f for pattern in ("*.vtu", "*.png", "*.stl", SNAPSHOT_PREFIX + "*.npz")
+                for f in run_dir.glob(pattern)]:
+        old.unlink()
+
+
+def write_inputs(specimen, loadcase, params, run_dir, scene_text=None):
+    """Write the input files of a run directory and clear old outputs.
+
+    Old outputs are removed so that a re-used directory never mixes a new
+    specimen with an old history or a stale result.json.
+    """
+    if not isinstance(loadcase, contract.LoadCase) or not isinstance(params, contract.Params):
+        raise TypeError("write_inputs takes a contract.LoadCase and a contract.Params")
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    clear_old_outputs(run_dir)
+    if scene_text is not None:
+        (run_dir / "scene.toml").write_text(scene_text)
+    tmp = run_dir / "specimen.part.npz"
+    specimen.save(tmp)
+    os.replace(tmp, run_dir / "specimen.npz")
+    contract.write(str(run_dir), loadcase, params)
+    return run_dir
+
+
+def read_inputs(run_dir):
+    """(Specimen, LoadCase, Params) of a run directory."""
+    from ..specimen import Specimen
+    run_dir = Path(run_dir)
+    if not (run_dir / "specimen.npz").exists():
+        raise ParseError(f"{run_dir}: no specimen.npz (not a run directory?)")
+    lc, params = contract_read(contract.read_inputs, str(run_dir))
+    return Specimen.load(run_dir / "specimen.npz"), lc, params
+
+
+def read_status(run_dir):
+    """The RunStatus of status.json; ParseError when the engine has not finished."""
+    path = Path(run_dir) / contract.STATUS_FILE
+    if not Path(run_dir).is_dir():
+        raise ParseError(f"{run_dir}: no such directory")
+    if not path.exists():
+        raise ParseError(f"{run_dir}: no {contract.STATUS_FILE}: the engine did not finish "
+                         "(interrupted, refused its input or unstable: see log.txt)")
+    return contract_read(contract.read, str(run_dir), contract.STATUS_FILE)

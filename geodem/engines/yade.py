@@ -15,7 +15,7 @@ Recipe, machine, directory (see DESIGN.md):
   no shell, and no ``yade`` executable, whose TCP prompt and XMLRPC server
   listen on every interface. The runtime writes the same outputs as every
   engine's; the host then computes ``result.json`` with the same code
-  (:func:`geodem.engines.interface.run_written`).
+  (:func:`geodem.workflows.execute.run_written`).
 """
 import os
 import shutil
@@ -26,14 +26,15 @@ from pathlib import Path
 from .. import __version__
 from ..errors import EngineNotFound, ParseError, RunFailed, UnstableRun
 from ..runtime.loop import EXIT_INPUT, EXIT_UNSTABLE
-from . import base, rundir
-from .rundir import log_tail
+from . import external
+from . import rundir
+from .external import log_tail
 from .interface import Engine, Profile
 
 INSTALL_HINT = "install it with `apt-get update && apt-get install -y yade`"
 #: The YADE backend, copied beside driver.py.
 RUNTIME_FILES = ("geodem_yade.py", "geodem_yade_platens.py")
-RUNTIME_PACKAGE = rundir.RUNTIME_PACKAGE
+RUNTIME_PACKAGE = external.RUNTIME_PACKAGE
 
 
 @dataclass(frozen=True)
@@ -82,12 +83,12 @@ def find_yade():
 
 def yade_version():
     """Debian's version of libyade, or "unknown" (YADE found by GEODEM_YADE_PY)."""
-    return rundir.dpkg_version("libyade")
+    return external.dpkg_version("libyade")
 
 
 def render_driver():
     """Text of ``driver.py``. Its only variable is geodem's version, JSON-quoted."""
-    return rundir.render("yade", "driver.py.j2", geodem_version=__version__)
+    return external.render("yade", "driver.py.j2", geodem_version=__version__)
 
 
 def command(run_dir, setup=None):
@@ -108,10 +109,10 @@ class YadeEngine(Engine):
 
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):
         """Write a self-contained YADE run directory; return its path."""
-        run_dir = base.write_inputs(specimen, loadcase, params, run_dir, scene_text)
+        run_dir = rundir.write_inputs(specimen, loadcase, params, run_dir, scene_text)
         (run_dir / "driver.py").write_text(render_driver())
-        rundir.copy_scripts(run_dir, "yade_scripts", RUNTIME_FILES)
-        rundir.copy_runtime(run_dir)
+        external.copy_scripts(run_dir, "yade_scripts", RUNTIME_FILES)
+        external.copy_runtime(run_dir)
         return run_dir
 
     def execute(self, run_dir, progress=False, timeout=None, on_row=None):
@@ -139,7 +140,7 @@ class YadeEngine(Engine):
                 proc = subprocess.run(command(run_dir, setup), cwd=run_dir, env=setup.env(),
                                       stdin=subprocess.DEVNULL, stdout=log,
                                       stderr=subprocess.STDOUT, timeout=timeout,
-                                      preexec_fn=rundir.die_with_parent)
+                                      preexec_fn=external.die_with_parent)
             except subprocess.TimeoutExpired:
                 raise RunFailed(f"YADE did not finish within {timeout} s", None, run_dir,
                                 log_tail(run_dir)) from None
@@ -148,7 +149,7 @@ class YadeEngine(Engine):
                                      f"{INSTALL_HINT}") from None
         tail = log_tail(run_dir)
         if proc.returncode == EXIT_UNSTABLE:
-            raise UnstableRun(rundir.unstable_step(tail),
+            raise UnstableRun(external.unstable_step(tail),
                               f"YADE run in {run_dir} blew up (the UNSTABLE line "
                               f"below says how)\n{tail}")
         if proc.returncode != 0:
@@ -158,7 +159,7 @@ class YadeEngine(Engine):
 
 ENGINE = YadeEngine()
 #: Module-level shortcuts (scripts, tests): the engine's own methods.
-write, run, parse = ENGINE.write, ENGINE.run, ENGINE.parse
+write = ENGINE.write
 
 
 def available():

@@ -3,8 +3,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import PackingDomain, as_points, axis_index, lateral_axes, positive, set_fields, \
-    vector
+from .base import (PackingDomain, as_points, axis_index, lateral_axes, positive, set_fields, vector)
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Geometry, PackingDomain, as_points, axis_index, lateral_axes, positive, \
-    set_fields, vector
+from .base import (Geometry, PackingDomain, as_points, axis_index, lateral_axes, positive, set_fields, vector)
 
 
 def _radial(rel, axis):

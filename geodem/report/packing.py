@@ -1,19 +1,13 @@
 """Figures of a packing like the paper's Fig. 1a (size distribution before and
 after inflation) and Fig. 1b (mean coordination against pressure and overlap)."""
+from .style import pyplot as _plt
 import numpy as np
 
-from ..paper import paper_value
+from ..scene.paper import paper_value
 
 #: The paper's final coordination numbers drawn on Fig. 1b (paper.toml keys).
 PAPER_FINALS = (("packing.mean_coordination_eq4", "paper, Eq. 4", ":"),
                 ("packing.mean_coordination_eq3", "paper, Eq. 3", "-."))
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
 
 def plot_size_distribution(path, radii_before, radii_after, title=""):
     """Cumulative number fraction against radius / mean radius, before and after."""

@@ -1,11 +1,11 @@
 """``geodem run``'s table: a test's metrics beside what the paper reports.
 
 Which rows a kind shows and which paper value each row compares with is
-declared with the kind (:mod:`geodem.kinds`); the paper's numbers come from
-``geodem/data/paper.toml`` (:mod:`geodem.paper`).
+declared with the kind (:mod:`geodem.loadcases.registry`); the paper's numbers come from
+``geodem/data/paper.toml`` (:mod:`geodem.scene.paper`).
 """
-from ..kinds import get_kind
-from ..paper import paper_value
+from ..loadcases.registry import get_kind
+from ..scene.paper import paper_value
 
 
 def paper_rows(metrics):
@@ -41,7 +41,7 @@ def failure_rows(metrics):
 
 
 #: The material the paper's reported values belong to unless a kind says
-#: otherwise (:attr:`geodem.kinds.TestKind.paper_material`).
+#: otherwise (:attr:`geodem.loadcases.registry.TestKind.paper_material`).
 PAPER_MATERIAL = "granite"
 
 
@@ -49,7 +49,7 @@ def is_paper_material(material, preset=PAPER_MATERIAL):
     """True when a scene's ``[material]`` section is the paper's ``preset``, value for value."""
     import dataclasses
 
-    from ..params import build_section
+    from ..scene.fields import build_section
     paper = build_section(type(material), "material", {"preset": preset})
     keys = [f.name for f in dataclasses.fields(material) if f.name != "preset"]
     return all(getattr(material, k) == getattr(paper, k) for k in keys)

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .tests import _plt
+from .style import pyplot as _plt
 
 LATERAL_FIGURE = "lateral_strain.png"
 
@@ -41,7 +41,7 @@ def face_profiles(run_dir, strains):
     """
     import pandas as pd
 
-    from ..engines.base import parse_run_dir
+    from ..analysis.results import parse_run_dir
     from ..runtime.loop import PLATES_FILE
     res = parse_run_dir(run_dir)
     lc = res.loadcase
@@ -117,7 +117,7 @@ def plot_profiles(path, runs, strains, title=""):
 
 def write_triaxial_figures(run_dir, metrics):
     """lateral_strain.png of a run with confining plates (Fig. 4 for one run)."""
-    from ..engines.base import parse_run_dir
+    from ..analysis.results import parse_run_dir
     res = parse_run_dir(run_dir)
     if not res.loadcase.pressure_plates or len(res.history) < 2:
         return None
@@ -164,7 +164,7 @@ def curves_figure(path, run_dirs):
 def envelope_figure(path, run_dirs, rows, friction):
     """Fig. 5b: peak and residual sigma_1 against sigma_3 with their Mohr-Coulomb lines,
     crack initiation beside 0.4 C0 + sigma_3."""
-    from ..engines.base import read_json
+    from ..engines.rundir import read_json
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.5))
     marks = (("peak_stress_Pa", "o", "peak", "C0"), ("residual_stress_Pa", "s", "residual", "C1"),

@@ -36,6 +36,9 @@ CONFINEMENT_FILE = "confinement.csv"
 #: Positions and plates at the row of the largest stress (load cases that
 #: record contact areas: the crushing test's Fig. 8a is drawn from it).
 PEAK_STATE = "peak_state.npz"
+#: ``snapshot_strain_<e>.npz``: positions and bonds at each of ``analysis.vtk_strains``,
+#: written by every engine's loop and turned into VTK by the host (geodem.report.vtk).
+SNAPSHOT_PREFIX = "snapshot_"
 
 
 class Unstable(Exception):
@@ -267,6 +270,7 @@ class Loop:
         self.plates_out = None
         # The stop rule and the analysis judge the deviator sigma_1 - sigma_3.
         self.offset = loadcase.confinement.pressure_Pa
+        self.snapshots = sorted(loadcase.analysis.vtk_strains)
 
     def _keep_peak(self, row):
         """Keep the state of the largest stress so far (:data:`PEAK_STATE`)."""
@@ -299,9 +303,17 @@ class Loop:
                                   + self.probe.plate_displacements().tolist()])
         if self.keep_peak:
             self._keep_peak(row)
+        while self.snapshots and self.lc.sign * strain >= self.snapshots[0]:
+            self._snapshot(f"strain_{self.snapshots.pop(0):.5f}")
         if self.on_row is not None:
             self.on_row(row, self.lc.sign * strain)
         return row
+
+    def _snapshot(self, tag):
+        """Positions and bond state now, as :data:`SNAPSHOT_PREFIX` ``tag`` ``.npz``."""
+        intact, force = self.b.bond_state()
+        np.savez(os.path.join(self.run_dir, f"{SNAPSHOT_PREFIX}{tag}.npz"),
+                 pos=self.b.positions(), intact=intact, bond_force=force)
 
     def _start(self):
         """Settle with the frame at rest, confine, then the history's first row."""

@@ -191,7 +191,7 @@ def bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable, intact, n_bond
     :func:`progressive_factor`; with ``alpha == 0`` the factor is 1 and no
     damage bookkeeping is read. Sets ``mode_out[b]`` to ``MODE_TENSION`` or
     ``MODE_COMPRESSION``; returns the number of flagged bonds. Over arrays,
-    so that a model's :class:`~geodem.model.Bonds` can be checked directly.
+    so that a model's :class:`~geodem.specimen.Bonds` can be checked directly.
     """
     m = bi.shape[0]
     count = 0

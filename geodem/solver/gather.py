@@ -19,8 +19,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .forces import (bond_elastic_force, contact_stiffness, outside,
-                     repulsive_force, sliding_friction)
+from .forces import (bond_elastic_force, contact_stiffness, outside, repulsive_force, sliding_friction)
 from .twins import serial_twin
 
 

@@ -107,7 +107,7 @@ _CHOICES = {"damping": tuple(_DAMPING), "broken_contact": tuple(_REST_CONTACT),
 def _check_settings(**kw):
     """Refuse a setting out of its range with a ValueError that names it.
 
-    The scene's own checks (:mod:`geodem.scene`) do not cover a Simulation
+    The scene's own checks (:mod:`geodem.scene.schema`) do not cover a Simulation
     built from Python, where a skin of zero or less would rebuild the
     neighbour list before every step without ever taking one.
     """
@@ -151,7 +151,7 @@ class Simulation:
         [kg/m^3].
     youngs_modulus : float
         E of Eq. 2 for unbonded contacts and walls [Pa].
-    bonds : geodem.model.Bonds, optional
+    bonds : geodem.specimen.Bonds, optional
         The bond network (its stiffness and strengths are used as given).
     walls : Walls, optional
         Complete before the Simulation is made (its arrays are used in place).
@@ -296,7 +296,7 @@ class Simulation:
 
     # -- set-up -----------------------------------------------------------
     def _bond_state(self, bonds, progressive, mass, bond_count):
-        from ..model import Bonds
+        from ..specimen import Bonds
         b = bonds if bonds is not None else Bonds.empty()
         self.bonds = b
         bi, bj = b.i.copy(), b.j.copy()

@@ -6,6 +6,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from geodem.workflows.execute import run_written
 from geodem.engines import yade
 from tests.engine_cases import pair_case
 
@@ -17,7 +18,7 @@ if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as tmp:
         sp, lc, params, k, L = pair_case(0.5)
         rd = yade.write(sp, lc, params, Path(tmp) / "run")
-        yade.run(rd)
+        run_written(yade.ENGINE, rd)
         shutil.rmtree(dst, ignore_errors=True)
         dst.mkdir()
         for name in KEEP:

@@ -9,8 +9,8 @@ import functools
 import json
 from dataclasses import dataclass
 
-from .data import DATA_DIR, read_toml
-from .errors import GeodemError, SceneError
+from ..data import DATA_DIR, read_toml
+from ..errors import GeodemError, SceneError
 
 MATERIALS_FILE = DATA_DIR / "materials.toml"
 

@@ -12,8 +12,8 @@ Stdlib only.
 import functools
 from dataclasses import dataclass
 
-from .data import DATA_DIR, read_toml
-from .errors import GeodemError, SceneError
+from ..data import DATA_DIR, read_toml
+from ..errors import GeodemError, SceneError
 
 ACCURACY_FILE = DATA_DIR / "accuracy.toml"
 

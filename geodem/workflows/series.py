@@ -3,7 +3,7 @@
 One result is an anecdote: the granite UCS at 500 particles gives C0 from
 154 to 218 MPa over three seeds. A series runs the scene with ``run.seed =
 1..N`` (and the same ``--set`` overrides) through the batch machinery
-(:mod:`geodem.batch`: resumable, in parallel), then writes
+(:mod:`geodem.workflows.batch`: resumable, in parallel), then writes
 ``series_summary.csv`` and ``series_summary.md``: for every numeric metric
 of ``result.json`` the number of runs that have it, mean, standard
 deviation, minimum, maximum and the 95 % confidence interval of the mean
@@ -13,7 +13,7 @@ import csv
 import math
 from pathlib import Path
 
-from .errors import SceneError
+from ..errors import SceneError
 
 SERIES_TABLE = "series_table.csv"
 SUMMARY_CSV = "series_summary.csv"
@@ -91,30 +91,13 @@ def write_table(out_dir, seeds, overrides):
     return path
 
 
-def parse_overrides(items, varied=("run.seed",)):
-    """``--set section.key=value`` items as {key: text}; a key the series varies itself
-    (``varied``) is refused."""
-    overrides = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or key.count(".") != 1:
-            raise SceneError("--set", f"{item!r} is not section.key=value")
-        overrides[key.strip()] = value.strip()
-    hint = {"run.seed": "--seeds or --stones", "stone.particles": "--particles",
-            "specimen.source": "a stone series packs each seed itself"}
-    for key in varied:
-        if key in overrides:
-            raise SceneError("--set", f"{key} is what a series varies ({hint.get(key, key)})")
-    return overrides
-
-
 def main(args):
     """``geodem series SCENE --seeds N [--set K=V] [--engine] [-j N] [-o OUT]``, or
-    ``--stones M [--particles N,...]`` (:mod:`geodem.stone_series`)."""
-    from .batch import _scene, run_batch
-    from .cli import output_dir
+    ``--stones M [--particles N,...]`` (:mod:`geodem.workflows.stones`)."""
+    from .batch import _scene, parse_overrides, run_batch
+    from .paths import output_dir
     if args.stones is not None:
-        from .stone_series import main as stones_main
+        from .stones import main as stones_main
         return stones_main(args)
     if args.particles is not None:
         raise SceneError("--particles", "is a setting of a stone series (--stones)")

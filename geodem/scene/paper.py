@@ -10,8 +10,8 @@ import functools
 import math
 from dataclasses import dataclass
 
-from .data import DATA_DIR, read_toml
-from .errors import GeodemError
+from ..data import DATA_DIR, read_toml
+from ..errors import GeodemError
 
 PAPER_FILE = DATA_DIR / "paper.toml"
 

@@ -17,7 +17,7 @@ import re
 import time
 from pathlib import Path
 
-from .errors import GeodemError, SceneError
+from ..errors import GeodemError, SceneError
 
 NAME_RE = re.compile(r"^[A-Za-z0-9_.-]{1,100}$")
 SUMMARY = "summary.csv"
@@ -53,7 +53,7 @@ def read_table(path):
 
 
 def _scene(scene_path, overrides):
-    from .scene import load_scene, parse_set
+    from ..scene.schema import load_scene, parse_set
     return load_scene(scene_path, parse_set([f"{k}={v}" for k, v in overrides.items()]))
 
 
@@ -66,7 +66,7 @@ def job_key(scene_path, overrides, engine):
     """Hash of the job's resolved scene (scene file and overrides) and engine."""
     import hashlib
 
-    from .scene import dump_scene
+    from ..scene.schema import dump_scene
     text = dump_scene(_scene(scene_path, overrides)) + f"\nengine={engine}"
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -86,7 +86,7 @@ def run_job(scene_path, overrides, run_dir, engine):
     """Run one job (in a worker process); return (status, metrics, wall time)."""
     import json
 
-    from .run_job import run_scene
+    from .run import run_scene
     t0 = time.perf_counter()
     try:
         key = job_key(scene_path, overrides, engine)
@@ -221,7 +221,7 @@ def write_summary(out_dir, keys, rows):
 
 def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=False):
     """Run every unfinished job of ``table``; write summary.csv; return its rows."""
-    from .engines.base import read_json
+    from ..engines.rundir import read_json
     keys, table_jobs = read_table(table)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -301,13 +301,14 @@ def export_yade_table(scene_path, table, out_dir):
     ``description`` and ``runDir`` (a repr()-quoted string: yade-batch
     evals table values); ``yade_batch_driver.py`` beside it runs one row.
     A directory run this way ends with ``status.json``; ``geodem finish
-    RUN_DIR`` (:func:`geodem.engines.interface.finish_executed`) then writes
+    RUN_DIR`` (:func:`geodem.workflows.execute.finish_executed`) then writes
     its result.json.
     """
-    from .engines import base, yade
-    from .loadcases import loadcase_from_scene
-    from .run_job import get_specimen
-    from .scene import dump_scene
+    from ..engines import yade
+    from ..scene import compile as scene_compile
+    from ..loadcases import loadcase_from_scene
+    from .run import get_specimen
+    from ..scene.schema import dump_scene
     keys, table_jobs = read_table(table)
     out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -317,7 +318,7 @@ def export_yade_table(scene_path, table, out_dir):
         rd = out_dir / name
         sp, _ = get_specimen(scene, Path(scene_path).resolve().parent, rd, progress=False)
         lc = loadcase_from_scene(scene, sp)
-        params = base.params_from_scene(scene, sp, lc)
+        params = scene_compile.params_from_scene(scene, sp, lc)
         yade.write(sp, lc, params, rd, scene_text=dump_scene(scene))
         lines.append(f"{name} {str(rd)!r}")
     (out_dir / "yade_batch_driver.py").write_text(YADE_BATCH_DRIVER)
@@ -328,7 +329,7 @@ def export_yade_table(scene_path, table, out_dir):
 
 def main(args):
     """``geodem batch`` (called by cli.py)."""
-    from .cli import output_dir
+    from .paths import output_dir
     out = output_dir(args, "_batch")
     if args.export_yade_table:
         path = export_yade_table(args.scene, args.table, out)
@@ -340,3 +341,20 @@ def main(args):
     failed = [r for r in rows if r["status"].startswith("failed")]
     print(f"summary: {out / SUMMARY} ({len(rows) - len(failed)} done, {len(failed)} failed)")
     return 1 if failed else 0
+
+
+def parse_overrides(items, varied=("run.seed",)):
+    """``--set section.key=value`` items as {key: text}; a key the series varies itself
+    (``varied``) is refused."""
+    overrides = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or key.count(".") != 1:
+            raise SceneError("--set", f"{item!r} is not section.key=value")
+        overrides[key.strip()] = value.strip()
+    hint = {"run.seed": "--seeds or --stones", "stone.particles": "--particles",
+            "specimen.source": "a stone series packs each seed itself"}
+    for key in varied:
+        if key in overrides:
+            raise SceneError("--set", f"{key} is what a series varies ({hint.get(key, key)})")
+    return overrides

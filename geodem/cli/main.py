@@ -8,8 +8,9 @@ import os
 import sys
 from pathlib import Path
 
-from . import __version__
-from .errors import GeodemError
+from .. import __version__
+from ..errors import GeodemError
+from ..workflows.paths import output_dir, run_dir_arg, writable_dir, writable_file  # noqa: F401
 
 #: Exit code of a run that finished but has no result (the specimen did not
 #: fail, or failed before the loading); 2 is bad input, 130 an interrupt.
@@ -24,78 +25,12 @@ def _add_scene_args(p):
 
 
 def _load(args):
-    from .errors import SceneError
-    from .scene import load_scene, parse_set
+    from ..errors import SceneError
+    from ..scene.schema import load_scene, parse_set
     if Path(args.scene).is_dir():
         raise SceneError("scene", f"{args.scene} is a directory: give a scene file (a run "
                          "directory keeps the scene it ran as scene.toml)")
     return load_scene(args.scene, parse_set(args.overrides))
-
-
-def writable_dir(path, what):
-    """Check, before any work, that files can be written in folder ``path``.
-
-    The folder is not created here (a refused run leaves nothing behind); a
-    probe file is written in it or in its nearest existing parent, so that
-    permissions and a read-only file system show up now rather than after a
-    long packing.
-    """
-    import tempfile
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise GeodemError(f"{what}: {path} is a file, not a folder")
-    probe = path
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir():
-        raise GeodemError(f"{what}: cannot create {path}: {probe} is a file")
-    try:
-        with tempfile.TemporaryFile(dir=probe):
-            pass
-    except OSError as exc:
-        raise GeodemError(f"{what}: cannot write in {probe}: {exc.strerror or exc}") from None
-    return path
-
-
-def run_dir_arg(path, what):
-    """:func:`writable_dir`, and refuse a folder that holds files but is no run directory.
-
-    A run clears its folder of an earlier run's outputs, figures and VTK files
-    (``*.png``, ``*.vtu``, ``*.stl``) and writes its own ``scene.toml``: in a
-    folder of the user's own (``-o .`` beside the scene, ``-o ~/Desktop``)
-    that would delete their files. A run directory is one that holds what
-    every run writes first (``specimen.npz``, ``loadcase.json`` or
-    ``params.json``); an empty or new folder is fine.
-    """
-    from .engines.base import INPUT_FILES
-    path = writable_dir(path, what)
-    if path.is_dir() and any(path.iterdir()):
-        markers = [n for n in INPUT_FILES if n != "scene.toml"]
-        if not any((path / n).exists() for n in markers):
-            raise GeodemError(f"{what}: {path} holds files but is no geodem run directory "
-                              f"(none of {', '.join(markers)}); a run would delete its "
-                              "*.png, *.vtu and *.stl files and write scene.toml there: "
-                              "give a new or empty folder, or a run directory")
-    return path
-
-
-def output_dir(args, suffix):
-    """The checked (:func:`writable_dir`) output folder of a many-run command: ``-o``, or
-    ``runs/<scene stem><suffix>``."""
-    return writable_dir(Path(args.output) if args.output
-                        else Path("runs") / (Path(args.scene).stem + suffix), "-o")
-
-
-def writable_file(path, what, suffix):
-    """Check that ``path`` names a file (not a folder) with ``suffix`` in a writable folder."""
-    path = Path(path)
-    if path.is_dir():
-        raise GeodemError(f"{what}: {path} is a folder; name the {suffix} file to write, "
-                          f"e.g. {path / ('packing' + suffix)}")
-    if path.suffix != suffix:
-        raise GeodemError(f"{what}: {path} must end in {suffix}")
-    writable_dir(path.parent, what)
-    return path
 
 
 def packing_outputs(out):
@@ -117,9 +52,9 @@ def cmd_pack(args):
 
     import pandas as pd
 
-    from .construct.packing import pack
-    from .report.packing import plot_coordination, plot_size_distribution
-    from .report.vtk import write_spheres
+    from ..construct.packing import pack
+    from ..report.packing import plot_coordination, plot_size_distribution
+    from ..report.vtk import write_spheres
 
     scene = _load(args)
     paths = packing_outputs(writable_file(args.output, "-o", ".npz"))
@@ -155,8 +90,8 @@ def _print_summary(d, quiet=False):
 
 
 def cmd_info(args):
-    from .analysis.packing import packing_statistics
-    from .model import Specimen
+    from ..construct.statistics import packing_statistics
+    from ..specimen import Specimen
 
     sp = Specimen.load(args.file)
     E = sp.info.get("youngs_modulus_Pa")
@@ -175,7 +110,7 @@ def cmd_info(args):
 
 
 def cmd_scene(args):
-    from .scene import dump_scene, scene_doc
+    from ..scene.schema import dump_scene, scene_doc
     if args.doc:
         print(scene_doc())
         return 0
@@ -185,7 +120,7 @@ def cmd_scene(args):
 
 
 def cmd_materials(args):
-    from .materials import materials_doc
+    from ..scene.materials import materials_doc
     print("\n".join(materials_doc()))
     return 0
 
@@ -193,7 +128,7 @@ def cmd_materials(args):
 def cmd_engines(args):
     import json as _json
 
-    from .engines import engine_table
+    from ..engines import engine_table
     rows = engine_table()
     if args.json:
         print(_json.dumps(rows, indent=2))
@@ -206,8 +141,8 @@ def cmd_engines(args):
 
 
 def cmd_finish(args):
-    from .engines.interface import finish_executed
-    from .report.tests import write_figures
+    from ..workflows.execute import finish_executed
+    from ..report.figures import write_figures
     res = finish_executed(args.run_dir, before_result=write_figures)
     print(f"result: {Path(args.run_dir) / 'result.json'} ({res.metrics['status']})")
     return 0
@@ -238,9 +173,9 @@ def _log_interrupt(run_dir):
 def cmd_run(args):
     import json as _json
 
-    from .report.paper import SINGLE_SEED_CAVEAT, format_table, is_paper_material, paper_rows
-    from .kinds import get_kind
-    from .run_job import run_scene, status_message
+    from ..report.paper import SINGLE_SEED_CAVEAT, format_table, is_paper_material, paper_rows
+    from ..loadcases.registry import get_kind
+    from ..workflows.run import run_scene, status_message
 
     scene = _load(args)
     engine = engine_from_args(args)
@@ -252,7 +187,7 @@ def cmd_run(args):
         _notify(message)
 
     if args.write_only:
-        from .run_job import write_scene
+        from ..workflows.run import write_scene
         run_dir = write_scene(scene, Path(args.scene).resolve().parent, out, engine,
                               progress=not args.quiet, notify=notify)
         print(f"run directory written (not run): {run_dir}")
@@ -299,7 +234,7 @@ ENGINE_HELP = ("reference (default), yade or liggghts; `geodem engines` says whi
 
 def engine_from_args(args):
     """The engine of ``--engine`` with ``--mpi``/``--chunk`` (LIGGGHTS' driver settings)."""
-    from .engines import get_engine
+    from ..engines import get_engine
     eng = get_engine(args.engine)
     changes = {k: v for k, v in (("ranks", args.mpi), ("chunk_steps", args.chunk))
                if v is not None}
@@ -343,7 +278,7 @@ def _add_many_run_parsers(sub):
     p.add_argument("--export-yade-table", action="store_true",
                    help="write YADE run directories and a yade-batch table instead of running")
     p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=_lazy("geodem.batch"))
+    p.set_defaults(func=_lazy("geodem.workflows.batch"))
 
     p = sub.add_parser("series", help="one scene over seeds 1..N (resumable): mean, sd and "
                                       "95 %% interval of every metric; or --stones: crushing "
@@ -359,7 +294,7 @@ def _add_many_run_parsers(sub):
     set_option(p)
     common(p, "series")
     p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=_lazy("geodem.series"))
+    p.set_defaults(func=_lazy("geodem.workflows.series"))
 
     p = sub.add_parser("envelope", help="a triaxial scene over confinements and seeds: peak "
                                         "and residual strength, crack initiation, Mohr-Coulomb "
@@ -374,7 +309,7 @@ def _add_many_run_parsers(sub):
     set_option(p)
     common(p, "envelope")
     p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=_lazy("geodem.envelope"))
+    p.set_defaults(func=_lazy("geodem.workflows.envelope"))
 
 
 def _add_analysis_parsers(sub):
@@ -431,7 +366,7 @@ def build_parser():
     p.add_argument("--shape-only", action="store_true",
                    help="the polyhedron alone, at stone.size (no packing)")
     p.add_argument("--json", action="store_true", help="print the measures as JSON")
-    p.set_defaults(func=_lazy("geodem.report.stone_cli"))
+    p.set_defaults(func=_lazy("geodem.cli.stone"))
 
     _add_many_run_parsers(sub)
     _add_analysis_parsers(sub)

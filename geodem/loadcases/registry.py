@@ -15,7 +15,7 @@ schema import it.
 import importlib
 from dataclasses import dataclass
 
-from .errors import GeodemError
+from ..errors import GeodemError
 
 
 @dataclass(frozen=True)
@@ -23,7 +23,7 @@ class ReportRow:
     """One row of a test's table: ``metric`` (a result.json key) times ``scale``.
 
     ``paper`` is the key of the paper.toml value it is compared with (read
-    through :mod:`geodem.paper`, scaled alike), or None where the paper
+    through :mod:`geodem.scene.paper`, scaled alike), or None where the paper
     reports none.
     """
     label: str

@@ -12,7 +12,7 @@ count are independent stones and the counts are paired by seed, which
 makes the trend with N less noisy than independent packings would.
 
 Packings (``packings/seed_K/packing.npz``) and runs (``N{N}_seed{K}/``) are
-resumable; the runs go through the batch machinery (:mod:`geodem.batch`).
+resumable; the runs go through the batch machinery (:mod:`geodem.workflows.batch`).
 Written: ``stones_table.csv`` (the batch table), ``summary.csv`` (every
 run), ``table2.csv`` and ``table2.md`` (per count: Weibull ``sigma_0``,
 ``m``, ``R^2`` of ``sigma_char``, ``p_min`` and ``p_avg`` by least squares,
@@ -25,7 +25,7 @@ import math
 import time
 from pathlib import Path
 
-from .errors import GeodemError, SceneError
+from ..errors import GeodemError, SceneError
 
 PACKINGS = "packings"
 PACKING_FILE = "packing.npz"
@@ -78,7 +78,7 @@ def _packing_key(scene_path, overrides):
     import hashlib
 
     from .batch import _scene
-    from .run_job import BUILD_SECTIONS
+    from .run import BUILD_SECTIONS
     scene = _scene(scene_path, overrides)
     text = "\n".join(f"{n}={getattr(scene, n)!r}" for n in BUILD_SECTIONS
                      if n in ("run", "material", "solver", "packing"))
@@ -86,11 +86,11 @@ def _packing_key(scene_path, overrides):
 
 
 def pack_job(scene_path, overrides, run_dir, engine):
-    """Worker job: the packing of one seed, written atomically (:func:`geodem.batch.run_parallel`)."""
+    """Worker job: the packing of one seed, written atomically (:func:`geodem.workflows.batch.run_parallel`)."""
     import os
 
     from .batch import _scene
-    from .construct.packing import pack
+    from ..construct.packing import pack
     t0 = time.perf_counter()
     try:
         res = pack(_scene(scene_path, overrides), progress=False)
@@ -173,7 +173,7 @@ def table2(rows, counts):
     The least-squares fit of Eq. 11 (the paper's), then the maximum-likelihood
     estimate with its 95 % intervals (``*_ml``, ``*_ml_lo``, ``*_ml_hi``).
     """
-    from .analysis.weibull import weibull_least_squares
+    from ..analysis.weibull import weibull_least_squares
     out = []
     for n in counts:
         ok = [r["metrics"] for r in rows if int(r["params"]["stone.particles"]) == n
@@ -197,7 +197,7 @@ def table2(rows, counts):
 def _ml_columns(prefix, values):
     """Maximum-likelihood modulus and scale [MPa] with their 95 % intervals (None where
     the values cannot be fitted)."""
-    from .analysis.weibull import weibull_max_likelihood
+    from ..analysis.weibull import weibull_max_likelihood
     ml = _fit(weibull_max_likelihood, values)
     keys = (f"m_{prefix}_ml", f"m_{prefix}_ml_lo", f"m_{prefix}_ml_hi", f"{prefix}_0_ml_MPa",
             f"{prefix}_0_ml_lo_MPa", f"{prefix}_0_ml_hi_MPa")
@@ -222,7 +222,7 @@ def _fmt(v):
 
 def write_table2(out, t2):
     """table2.csv and table2.md (ours, with the paper's row of the same count beside)."""
-    from .paper import paper_table
+    from ..scene.paper import paper_table
     cols = list(t2[0])
     with open(Path(out) / TABLE2_CSV, "w", newline="") as fh:
         w = csv.writer(fh)
@@ -261,8 +261,8 @@ def write_table2(out, t2):
 
 def weibull_figures(out, rows, counts):
     """weibull_N{N}.png: the three measures of each count (Fig. 8b); their paths."""
-    from .analysis.weibull import weibull_least_squares
-    from .report.weibull import weibull_plot_many
+    from ..analysis.weibull import weibull_least_squares
+    from ..report.weibull import weibull_plot_many
     paths = []
     for n in counts:
         ok = [r["metrics"] for r in rows if int(r["params"]["stone.particles"]) == n
@@ -283,8 +283,8 @@ def weibull_figures(out, rows, counts):
 def main(args):
     """``geodem series SCENE --stones M [--particles N,...] [--set] [--engine] [-j] [-o]``."""
     from .batch import _scene, run_batch
-    from .cli import output_dir
-    from .series import parse_overrides
+    from .paths import output_dir
+    from .batch import parse_overrides
     if args.stones < 2:
         raise SceneError("--stones", f"a Weibull fit needs at least 2 stones (got {args.stones})")
     overrides = parse_overrides(args.set, varied=("run.seed", "stone.particles",

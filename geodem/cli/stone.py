@@ -30,7 +30,7 @@ def shape_of(scene):
 
 def main(args):
     """``geodem stone SCENE [--set K=V] [-o DIR] [--shape-only] [--json]``."""
-    from ..cli import _load, writable_dir
+    from .main import _load, writable_dir
     scene = _load(args)
     if scene.specimen.shape != "stone":
         raise SceneError("specimen.shape", f"is {scene.specimen.shape!r}: geodem stone needs "
@@ -57,7 +57,7 @@ def main(args):
     mesh.export(out / "stone.stl")
     mesh.export(out / "stone.obj")
     if specimen is not None:
-        from .stones import stone_figure
+        from ..report.stones import stone_figure
         specimen.save(out / "specimen.npz")
         stone_figure(specimen, out / "stone.png")
     (out / "stone.json").write_text(json.dumps(info, indent=2) + "\n")

@@ -6,8 +6,8 @@ import dataclasses
 import hashlib
 from pathlib import Path
 
-from .errors import GeodemError
-from .scene import dump_scene
+from ..errors import GeodemError
+from ..scene.schema import dump_scene
 
 #: Sections that determine the bonded specimen (the cache key). The packing
 #: is integrated with ``[solver]``'s time step, damping and skin, so those
@@ -16,12 +16,12 @@ from .scene import dump_scene
 BUILD_SECTIONS = ("run", "material", "solver", "packing", "specimen", "stone", "bonds",
                   "clusters")
 #: The code that builds a specimen: a change in it changes the specimen.
-_BUILD_CODE = ("construct", "solver", "geometry", "model.py", "analysis/packing.py")
+_BUILD_CODE = ("construct", "solver", "geometry", "specimen.py")
 
 
 def _code_hash():
     h = hashlib.sha256()
-    root = Path(__file__).resolve().parent
+    root = Path(__file__).resolve().parent.parent
     for part in _BUILD_CODE:
         p = root / part
         for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
@@ -50,8 +50,8 @@ def get_specimen(scene, scene_dir, run_dir, progress=True):
     Returns (specimen, reused); ``specimen.info["reused"]`` says the same, so
     that it reaches result.json.
     """
-    from .construct.specimen import build_specimen
-    from .model import Specimen
+    from ..construct.specimen import build_specimen
+    from ..specimen import Specimen
     key = build_key(scene, scene_dir)
     cached = Path(run_dir) / "specimen.npz"
     if cached.is_file():
@@ -105,8 +105,8 @@ def scene_as_used(scene, specimen):
     ``[packing]``: that section is replaced by the one the source records,
     so that the run directory never shows a value that was not used.
     """
-    from .params import build_section
-    from .scene import SECTIONS
+    from ..scene.fields import build_section
+    from ..scene.schema import SECTIONS
     if not scene.specimen.source:
         return dump_scene(scene)
     recorded = specimen.info.get("scene_sections", {}).get("packing")
@@ -127,8 +127,8 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
     specimen is reused and what is wrong with it (bonds beyond their
     strength at t = 0, too few particles); result.json holds the same.
     """
-    from .engines.interface import run_engine
-    from .report.tests import write_figures
+    from .execute import run_engine
+    from ..report.figures import write_figures
     eng, specimen, loadcase, params, run_dir, cached, text = _prepare(
         scene, scene_dir, run_dir, engine, progress, notify, running=True)
     res = run_engine(eng, specimen, loadcase, params, run_dir, scene_text=text,
@@ -147,14 +147,15 @@ def write_scene(scene, scene_dir, run_dir=None, engine="reference", progress=Tru
 def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
     """Engine, specimen, load case, params and run directory of a scene (both above;
     ``running``: the run directory is run here, not only written)."""
-    from .engines import base, get_engine
-    from .loadcases import (ignored_settings, ignored_stone_settings,
-                            ignored_triaxial_settings, loadcase_from_scene)
+    from ..engines import get_engine
+    from ..scene import compile as scene_compile
+    from ..engines import rundir
+    from ..loadcases import (ignored_settings, ignored_stone_settings, ignored_triaxial_settings, loadcase_from_scene)
     eng = get_engine(engine) if isinstance(engine, str) else engine
     eng.check_scene(scene, running)     # before a packing that may take minutes
     run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
     if run_dir.is_dir():
-        base.clear_old_outputs(run_dir)
+        rundir.clear_old_outputs(run_dir)
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
     loadcase = loadcase_from_scene(scene, specimen)
     if notify is not None:
@@ -164,5 +165,5 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
         for w in (specimen.info.get("warnings", []) + ignored_settings(scene.test)
                   + ignored_stone_settings(scene) + ignored_triaxial_settings(scene)):
             notify(f"warning: {w}")
-    params = base.params_from_scene(scene, specimen, loadcase)
+    params = scene_compile.params_from_scene(scene, specimen, loadcase)
     return eng, specimen, loadcase, params, run_dir, cached, scene_as_used(scene, specimen)

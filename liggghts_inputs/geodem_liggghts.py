@@ -36,7 +36,7 @@ what LIGGGHTS-PUBLIC 3.8 cannot:
   membrane) are ``fix mesh/surface/stress/servo`` meshes, one per plate,
   moved at a speed proportional to their net force (a massless plate of
   the reference's point mass's response time,
-  :func:`geodem_runtime.liggghts_rules.servo_mobility`);
+  :func:`liggghts_rules.servo_mobility`);
   ``set_confinement`` sets each servo's target and gain.
 
 Not built: seated platens and frictional contacts, which the deck cannot
@@ -54,7 +54,7 @@ import numpy as np
 from geodem_runtime import contract, loop
 from geodem_runtime.breakage import BreakageEngine
 from geodem_runtime.laws import contact_stiffness
-from geodem_runtime.liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility,
+from liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility,
                                            servo_speed_limit, servo_target, unsupported)
 from liggghts_lib import Liggghts
 
@@ -71,7 +71,7 @@ class InputError(Exception):
 
 
 def refuse_unsupported(lc, params):
-    """InputError for what the LIGGGHTS engine does not model (geodem_runtime.liggghts_rules)."""
+    """InputError for what the LIGGGHTS engine does not model (liggghts_rules)."""
     why = unsupported(lc, params)
     if why:
         raise InputError(why)
@@ -246,7 +246,7 @@ class LiggghtsBackend(loop.BreakingBackend):
 
     def set_confinement(self, pressure):
         """Each pressure plate's servo target ``pressure x area`` and the gain that keeps
-        its mobility (:func:`geodem_runtime.liggghts_rules.servo_kp`)."""
+        its mobility (:func:`liggghts_rules.servo_kp`)."""
         for name, p in self.servos.items():
             target = servo_target(pressure * p.area_m2, p.pressure_Pa * p.area_m2)
             if self._targets.get(name) == target:
@@ -281,24 +281,6 @@ class LiggghtsBackend(loop.BreakingBackend):
         self._pre = True
 
 
-class Snapshots:
-    """Positions and bonds at ``analysis.vtk_strains`` (converted to VTK by the host, as
-    final_state.npz is at the end)."""
-
-    def __init__(self, run_dir, backend, lc):
-        self.run_dir, self.b = run_dir, backend
-        self.todo = sorted(lc.analysis.vtk_strains)
-
-    def __call__(self, row, strain):
-        while self.todo and strain >= self.todo[0]:
-            self.save(f"strain_{self.todo.pop(0):.5f}")
-
-    def save(self, tag):
-        intact, force = self.b.bond_state()
-        np.savez(os.path.join(self.run_dir, f"snapshot_{tag}.npz"), pos=self.b.positions(),
-                 intact=intact, bond_force=force)
-
-
 def main(run_dir, mpi=False):
     """Build, run and write the outputs of ``run_dir``; return the exit code."""
     from liggghts_lib import unbuffered_stdout
@@ -325,8 +307,7 @@ def main(run_dir, mpi=False):
     try:
         try:
             backend = LiggghtsBackend(lmp, spec, lc, params, opts, model)
-            snaps = Snapshots(out_dir, backend, lc)
-            run = loop.Loop(backend, lc, spec, out_dir, "liggghts", on_row=snaps, say=say)
+            run = loop.Loop(backend, lc, spec, out_dir, "liggghts", say=say)
             say(f"{backend.n} particles, {len(backend.breakage.bi)} bonds, dt = "
                 f"{backend.dt:.6g} s, {lmp.size} process(es), chunks of at most "
                 f"{opts.chunk_steps} steps")

@@ -46,7 +46,7 @@ def parse_quantity(value, kind, key="value"):
     SceneError
         If the string cannot be read or the unit is of another kind.
     """
-    from .errors import SceneError
+    from ..errors import SceneError
 
     if isinstance(value, bool):
         raise SceneError(key, f"expected a {kind} quantity, got a boolean")

@@ -1,6 +1,6 @@
 """Scene sections of the bonded rock model and its laboratory tests.
 
-Registered into :data:`geodem.scene.SECTIONS` by ``scene.py``; kept here so
+Registered into :data:`geodem.scene.schema.SECTIONS` by ``scene.py``; kept here so
 that the packing sections and the rock sections can grow independently.
 
 What is a material and what is the model: the values of the rock (density,
@@ -14,9 +14,9 @@ them, so they are defaults of the model, not of a material.
 """
 from dataclasses import dataclass
 
-from .errors import SceneError
-from .kinds import KINDS
-from .params import param
+from ..errors import SceneError
+from ..loadcases.registry import KINDS
+from .fields import param
 
 #: [bonds] keys of earlier scene files that are [material] keys now.
 MOVED_TO_MATERIAL = ("tensile_strength", "compressive_strength")

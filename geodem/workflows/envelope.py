@@ -3,7 +3,7 @@
 ``geodem envelope SCENE --confinement 0,1,10,50MPa [--seeds N] [--engine] [-j N]``
 packs one specimen per seed (shared by every confinement, so that the
 confinements are paired by specimen), runs every (confinement, seed) through
-the batch machinery (:mod:`geodem.batch`: resumable, in parallel), then
+the batch machinery (:mod:`geodem.workflows.batch`: resumable, in parallel), then
 writes
 
 - ``envelope.csv`` / ``.md``: per confinement the peak and residual
@@ -23,8 +23,8 @@ import re
 import time
 from pathlib import Path
 
-from .errors import GeodemError, SceneError
-from .units import parse_quantity
+from ..errors import GeodemError, SceneError
+from ..scene.units import parse_quantity
 
 ENVELOPE_CSV = "envelope.csv"
 FRICTION_CSV = "friction.csv"
@@ -79,7 +79,7 @@ def write_table(out, confinements, seeds, overrides, packings):
 
 def _mean_sd(values):
     """(mean, sd, n) of the values (None and non-finite left out), by
-    :func:`geodem.series.metric_statistics`."""
+    :func:`geodem.workflows.series.metric_statistics`."""
     from .series import metric_statistics
     st = metric_statistics([{"v": v} for v in values if v is not None]).get("v")
     return (None, None, 0) if st is None else (st["mean"], st["std"], st["n"])
@@ -88,7 +88,7 @@ def _mean_sd(values):
 def envelope_rows(results, confinements):
     """Per confinement: n runs with a result, mean and sd of each of :data:`COLUMNS`, and
     ``0.4 C0 + sigma_3`` where ``sigma_3 = 0`` was run. ``results``: {(s3, seed): metrics}."""
-    from .paper import paper_value
+    from ..scene.paper import paper_value
     ratio = paper_value("triaxial.crack_initiation_deviator_over_ucs").value
     rows = []
     for s3 in confinements:
@@ -112,7 +112,7 @@ def friction_table(results, confinements, key):
     The pairs and the fit take every seed's value; per pair the angle is also
     computed seed by seed (the confinements share each seed's specimen) and
     given as mean and sd over the seeds."""
-    from .analysis.envelope import from_line, mohr_coulomb
+    from ..analysis.envelope import from_line, mohr_coulomb
     pts = [(c, m[key]) for (c, _), m in sorted(results.items())
            if m.get("status") == "ok" and m.get(key) is not None]
     if len({c for c, _ in pts}) < 2:
@@ -146,7 +146,7 @@ def _fmt(v, scale=1.0, digits=4):
 
 def write_outputs(out, rows, friction):
     """envelope.csv, friction.csv and envelope.md."""
-    from .paper import paper_table
+    from ..scene.paper import paper_table
     out = Path(out)
     cols = ["sigma_3_Pa", "n_runs", "n_ok"] + [c for key, _ in COLUMNS
                                                for c in (key, key + "_sd")] + ["ci_expected_Pa"]
@@ -221,10 +221,10 @@ def write_outputs(out, rows, friction):
 def main(args):
     """``geodem envelope SCENE --confinement LIST [--seeds N] [--set] [--engine] [-j] [-o]``."""
     from .batch import _scene, run_batch
-    from .cli import output_dir
-    from .report.triaxial import envelope_figures
-    from .series import parse_overrides
-    from .stone_series import make_seed_packings, without_packing
+    from .paths import output_dir
+    from ..report.triaxial import envelope_figures
+    from .batch import parse_overrides
+    from .stones import make_seed_packings, without_packing
     confinements = parse_confinements(args.confinement)
     if args.seeds < 1:
         raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")

@@ -1,15 +1,9 @@
 """Figures of the laboratory tests: stress-strain with breaks (Fig. 2a style)
 and the failed specimen (Fig. 3b style). matplotlib with the Agg backend."""
+from .style import pyplot as _plt
 import numpy as np
 
-from ..kinds import get_kind
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+from ..loadcases.registry import get_kind
 
 
 def _break_rate_axis(ax, curves, kind, styles):
@@ -55,7 +49,7 @@ def plot_stress_strain(path, curves, kind, title=""):
     Parameters
     ----------
     curves : dict label -> history DataFrame (history.csv columns)
-    kind : load case kind (its sign and axis labels: geodem.kinds)
+    kind : load case kind (its sign and axis labels: geodem.loadcases.registry)
     """
     plt = _plt()
     spec = get_kind(kind)
@@ -136,7 +130,8 @@ def write_figures(run_dir, metrics=None):
     """stress_strain.png and failure.png of a run directory."""
     from pathlib import Path
 
-    from ..engines.base import FINAL_STATE, parse_run_dir
+    from ..engines.rundir import FINAL_STATE
+    from ..analysis.results import parse_run_dir
     from ..analysis.stress_strain import broken_fraction
     run_dir = Path(run_dir)
     res = parse_run_dir(run_dir)

@@ -3,7 +3,8 @@
 What the LIGGGHTS engine cannot reproduce (:func:`unsupported`): the host
 refuses such a run before writing anything
 (:meth:`geodem.engines.liggghts.LiggghtsEngine.write`), and the driver
-refuses a run directory edited by hand (``geodem_liggghts.py``); messages
+refuses a run directory edited by hand (``geodem_liggghts.py``, beside which
+this file is copied as ``liggghts_rules.py``); messages
 name the scene key, with the contract field behind it. And the deck's names
 of the load case's groups and plates (:func:`group_id`, :func:`plate_id`),
 and the pressure plates' servo settings (:func:`servo_kp`).
@@ -11,6 +12,11 @@ and the pressure plates' servo settings (:func:`servo_kp`).
 import math
 
 import numpy as np
+
+try:
+    from ..runtime.laws import contact_stiffness
+except ImportError:   # a copy beside the LIGGGHTS driver, in a run directory
+    from geodem_runtime.laws import contact_stiffness
 
 #: A servo plate's speed limit as a fraction of LIGGGHTS' bound ``skin / (2 dt)``.
 SERVO_SPEED_MARGIN = 0.9
@@ -58,7 +64,6 @@ def servo_mobility(plate, pos, radius, youngs_modulus):
     least the largest particle's). Stable while ``G K dt < 1``: the plate's
     ``K`` over its mass is far below a particle's (it is soft and heavier).
     """
-    from .laws import contact_stiffness
     pos = np.asarray(pos, float)
     radius = np.asarray(radius, float)
     n = np.asarray(plate.normal, float)

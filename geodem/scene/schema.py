@@ -13,11 +13,11 @@ from dataclasses import MISSING, dataclass
 
 
 from .accuracy import accuracy_doc, accuracy_presets, apply_accuracy
-from .data import tomllib
-from .errors import SceneError
-from .kinds import kinds_doc
+from ..data import tomllib
+from ..errors import SceneError
+from ..loadcases.registry import kinds_doc
 from .materials import materials_doc, required_material_hint, resolve_material
-from .params import build_section, param, section_doc, section_to_dict
+from .fields import build_section, param, section_doc, section_to_dict
 
 
 @dataclass(frozen=True)
@@ -153,7 +153,7 @@ SECTIONS = {
 }
 
 # The rock model's sections (specimen, bonds, clusters, progressive, test).
-from .scene_rock import ROCK_SECTIONS  # noqa: E402
+from .sections import ROCK_SECTIONS  # noqa: E402
 
 SECTIONS.update(ROCK_SECTIONS)
 

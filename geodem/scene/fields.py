@@ -9,7 +9,7 @@ naming the full key (``section.key``).
 import dataclasses
 import math
 
-from .errors import SceneError
+from ..errors import SceneError
 from .units import parse_quantity
 
 
@@ -108,7 +108,7 @@ def build_section(cls, name, table):
     if not isinstance(table, dict):
         raise SceneError(name, f"must be a table, got {type(table).__name__}")
     # A section may fill in values from elsewhere before they are checked
-    # (the material presets: geodem.scene.MaterialSection.prepare).
+    # (the material presets: geodem.scene.schema.MaterialSection.prepare).
     prepare = getattr(cls, "prepare", None)
     if prepare is not None:
         table = prepare(name, table)

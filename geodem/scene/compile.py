@@ -1,0 +1,40 @@
+"""The one compile step: a resolved scene and its specimen -> the contract's Params.
+
+Every value an engine reads (time step, damping, break check, solver
+settings) is derived here, once; engines and runtimes read the contract and
+never re-derive or re-default it.
+"""
+from ..runtime import contract, laws
+
+
+def stable_timestep(specimen, youngs_modulus, platen_scale=0.0, safety=0.2):
+    """``safety * min sqrt(m / k)`` over particles, k their stiffest possible link.
+
+    The reference solver's rule (:func:`geodem.runtime.laws.stiffest_links`),
+    so that every engine is given the same ``timestep_s``.
+    """
+    p, b = specimen.particles, specimen.bonds
+    k = laws.stiffest_links(p.radius, youngs_modulus, platen_scale, b.i, b.j, b.stiffness)
+    return float(safety * laws.oscillation_time(p.mass, k).min())
+
+
+def params_from_scene(scene, specimen, loadcase):
+    """The :class:`~geodem.runtime.contract.Params` of a scene."""
+    s, mat, pr, t, bo = scene.solver, scene.material, scene.progressive, scene.test, scene.breakage
+    scale = max([pl.stiffness_scale for pl in loadcase.plates], default=0.0)
+    coeff = s.local_damping if s.damping == "local" else (
+        s.viscous_damping if s.damping == "viscous" else 0.0)
+    C = contract
+    return C.Params(
+        schema=C.SCHEMA_VERSION,
+        material=C.Material(density=mat.density, youngs_modulus=mat.youngs_modulus,
+                            friction=mat.friction),
+        damping=C.Damping(kind=s.damping, coefficient=coeff),
+        timestep_s=stable_timestep(specimen, mat.youngs_modulus, scale, s.timestep_safety),
+        progressive=C.Progressive(alpha=pr.alpha, b=pr.b, variant=pr.variant, count=pr.count),
+        break_check=C.BreakCheck(mode="every", interval=int(t.break_check_interval),
+                                 near_fraction=0.9, resolution=bo.resolution),
+        broken_contact=bo.broken_contact,
+        solver=C.SolverSettings(timestep_safety=s.timestep_safety, skin=s.skin,
+                                check_interval=s.check_interval, max_overlap=s.max_overlap,
+                                threads=s.threads))
