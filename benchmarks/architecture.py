@@ -46,11 +46,18 @@ def module_name(path: Path, root: Path) -> str:
     return ".".join(parts)
 
 
-def imports_of(path: Path, name: str, modules: set[str]) -> set[str]:
+def imports_of(path: Path, name: str, modules: set[str], eager_only=False) -> set[str]:
+    """The geodem modules ``path`` imports (``eager_only``: at module level, not inside a
+    function: what importing it runs)."""
     tree = ast.parse(path.read_text(), filename=str(path))
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found = set()
-    for node in ast.walk(tree):
+    nodes = ast.walk(tree)
+    if eager_only:
+        nodes = [n for top in tree.body if not isinstance(top, (ast.FunctionDef, ast.ClassDef,
+                                                                  ast.AsyncFunctionDef))
+                 for n in ast.walk(top)]
+    for node in nodes:
         targets = []
         if isinstance(node, ast.Import):
             targets = [a.name for a in node.names]
@@ -113,9 +120,22 @@ def strongly_connected(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def measure(root: Path) -> dict:
     files = {module_name(p, root): p for p in sorted(root.rglob("*.py"))}
-    modules = set(files)
-    # a package's __init__ re-exports; count edges between files
-    graph = {m: imports_of(p, m, modules) for m, p in files.items()}
+    out = _graph_measures({m: imports_of(p, m, set(files)) for m, p in files.items()})
+    eager = _graph_measures({m: imports_of(p, m, set(files), True) for m, p in files.items()})
+    longest, most_params = _function_sizes(files)
+    return {
+        "files": len(files),
+        "lines": sum(len(p.read_text().splitlines()) for p in files.values()),
+        **out,
+        "eager_imports_only": {k: eager[k] for k in ("floors", "longest_chain", "circles")},
+        "top_level_files": sorted(p.name for p in root.glob("*.py")),
+        "longest_function": longest,
+        "most_parameters": most_params,
+    }
+
+
+def _graph_measures(graph):
+    """Floors (with the longest chain), circles and upward imports of an import graph."""
     # an import of a package means its __init__; importing a submodule also
     # runs the parent __init__s, but that is not a dependency the author wrote
     circles = [sorted(c) for c in strongly_connected(graph) if len(c) > 1]
@@ -139,18 +159,13 @@ def measure(root: Path) -> dict:
         f"{m} -> {d}" for m, deps in graph.items() for d in deps
         if layer_of(d) > layer_of(m)
     )
-    top_level = sorted(p.name for p in root.glob("*.py"))
-    longest, most_params = _function_sizes(files)
-    return {
-        "files": len(files),
-        "lines": sum(len(p.read_text().splitlines()) for p in files.values()),
-        "floors": max(floors.values()),
-        "circles": circles,
-        "upward_imports": upward,
-        "top_level_files": top_level,
-        "longest_function": longest,
-        "most_parameters": most_params,
-    }
+    top = max(floors, key=floors.get)
+    chain = [top]
+    while floors[chain[-1]] > 1:
+        chain.append(max((d for d in graph[chain[-1]]
+                          if component[d] != component[chain[-1]]), key=floors.get))
+    return {"floors": floors[top], "longest_chain": chain, "circles": circles,
+            "upward_imports": upward}
 
 
 def _function_sizes(files: dict[str, Path]):

@@ -37,7 +37,8 @@ import numpy as np  # noqa: E402
 
 from geodem.workflows.execute import run_written
 from geodem.construct.lattice import E, lattice_specimen  # noqa: E402
-from geodem.engines import base, liggghts, reference, yade  # noqa: E402
+from geodem.engines import liggghts, reference, yade  # noqa: E402
+from geodem.scene import compile as scene_compile  # noqa: E402
 from geodem.loadcases import uniaxial_compression  # noqa: E402
 from geodem.runtime import contract as C  # noqa: E402
 

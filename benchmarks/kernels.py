@@ -16,6 +16,7 @@ import numpy as np
 
 from geodem.solver import gather, integrate
 from geodem.solver.simulation import Simulation
+from geodem.solver.settings import Settings
 from geodem.solver.twins import one_thread
 from geodem.solver.walls import box_walls
 
@@ -28,7 +29,7 @@ def dense_system(n, seed=0):
     pos = g + rng.normal(0, 0.01 * h, g.shape)
     rad = 0.505 * h * (1 + 0.1 * (rng.random(len(g)) - 0.5))
     walls = box_walls([0, 0, 0], [m * h] * 3, 0.1)
-    return Simulation(pos, rad, 2650, 1e10, walls=walls, damping="local")
+    return Simulation(pos, rad, Settings(density=2650, youngs_modulus=1e10, damping="local"), walls=walls)
 
 
 def timeit(fn, reps):

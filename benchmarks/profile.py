@@ -84,7 +84,8 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import numba as nb  # noqa: E402  (after the thread count is fixed)
 import numpy as np  # noqa: E402
 
-from geodem.engines import base, reference  # noqa: E402
+from geodem.engines import reference  # noqa: E402
+from geodem.scene import compile as scene_compile  # noqa: E402
 from geodem.runtime import contract, loop  # noqa: E402
 from geodem.solver import forces, gather, integrate, simulation, wall_forces  # noqa: E402
 from geodem.solver.state import Control  # noqa: E402

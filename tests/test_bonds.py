@@ -4,11 +4,13 @@ import math
 import numpy as np
 import pytest
 
-from geodem.construct.bonding import bond_statistics, bonded_pairs, make_bonds
+from geodem.construct.bonding import bonded_pairs, make_bonds
+from geodem.specimen import bond_statistics
 from geodem.construct.clusters import stamp_clusters
 from geodem.specimen import Bonds
 from geodem.solver import forces
 from geodem.solver.simulation import Simulation
+from geodem.solver.settings import Settings
 
 E = 350e9
 RHO = 2650.0
@@ -28,7 +30,7 @@ def _pair_sim(gap=-0.004, rest="IL0", breakable=True, r2=R, **kw):
     pos = np.array([[0.0, 0, 0], [R + r2 + gap * R, 0, 0]])
     rad = np.array([R, r2])
     b = _bond(pos, rad, rest, breakable)
-    sim = Simulation(pos, rad, RHO, E, bonds=b, damping="none", **kw)
+    sim = Simulation(pos, rad, Settings(density=RHO, youngs_modulus=E, damping="none", **kw), bonds=b)
     return sim, b
 
 
@@ -182,7 +184,7 @@ def test_breaking_one_bond_weakens_the_neighbour_in_a_chain():
     pos = np.array([[0.0, 0, 0], [1.998e-3, 0, 0], [3.996e-3, 0, 0], [1.998e-3, 1.998e-3, 0]])
     rad = np.full(4, 1e-3)
     b = make_bonds(pos, rad, E, RMT, RMC, pairs=([0, 1, 1], [1, 2, 3]))
-    sim = Simulation(pos, rad, RHO, E, bonds=b, damping="none", progressive=(1.5, 4.0, "product"))
+    sim = Simulation(pos, rad, Settings(density=RHO, youngs_modulus=E, damping="none", alpha=1.5, b=4.0, variant="product"), bonds=b)
     assert sim.n_bonds0.tolist() == [1, 3, 1, 1]
     # break bond 0 by hand through the solver's own bookkeeping
     sim.intact[0] = False
@@ -206,7 +208,7 @@ def test_the_solver_breaks_a_bond_at_its_damaged_strength_after_counts_set_by_ha
     pos = np.array([[0.0, 0, 0], [1.998e-3, 0, 0], [3.996e-3, 0, 0], [1.998e-3, 1.998e-3, 0]])
     rad = np.full(4, 1e-3)
     b = make_bonds(pos, rad, E, RMT, RMC, pairs=([0, 1, 1], [1, 2, 3]))
-    sim = Simulation(pos, rad, RHO, E, bonds=b, damping="none", progressive=(1.5, 4.0, "product"))
+    sim = Simulation(pos, rad, Settings(density=RHO, youngs_modulus=E, damping="none", alpha=1.5, b=4.0, variant="product"), bonds=b)
     sim.advance(1)  # strengths derived once, undamaged
     sim.intact[0] = False
     sim.n_bonds[[0, 1]] -= 1
@@ -286,7 +288,7 @@ def test_il1_gives_the_internal_stress_it_should():
     for rest, expect_zero in (("IL0", True), ("IL1", False)):
         b = make_bonds(pos, rad, E, RMT, RMC, rest)
         assert len(b) == 3 * n * n * (n - 1)
-        sim = Simulation(pos, rad, RHO, E, bonds=b, damping="none")
+        sim = Simulation(pos, rad, Settings(density=RHO, youngs_modulus=E, damping="none"), bonds=b)
         top = np.nonzero(pos[:, 2] > (n - 1.5) * a)[0]
         bot = np.nonzero(pos[:, 2] < 0.5 * a)[0]
         g = np.zeros(len(pos), np.int32)
@@ -310,7 +312,7 @@ def test_modulus_of_a_bonded_cubic_lattice_matches_closed_form():
     a = 2 * r * (1 - 0.002)
     pos, rad = _cubic(n, a, r)
     b = make_bonds(pos, rad, E, RMT, RMC, "IL0")
-    sim = Simulation(pos, rad, RHO, E, bonds=b, damping="local", local_damping=0.7)
+    sim = Simulation(pos, rad, Settings(density=RHO, youngs_modulus=E, damping="local", damping_coefficient=0.7), bonds=b)
     top = np.nonzero(pos[:, 2] > (n - 1.5) * a)[0]
     bot = np.nonzero(pos[:, 2] < 0.5 * a)[0]
     g = np.zeros(len(pos), np.int32)

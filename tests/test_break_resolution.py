@@ -23,6 +23,7 @@ import pytest
 from geodem.specimen import Bonds
 from geodem.solver import forces
 from geodem.solver.simulation import Simulation
+from geodem.solver.settings import Settings
 
 from .engine_cases import numpy_breakage
 
@@ -56,9 +57,7 @@ def _chain(u, cluster_at=None):
 
 def _engines(pos, radius, bonds, resolution, alpha=0.0, count="all", interval=1):
     """The reference Simulation and the numpy engine (built as YADE builds it)."""
-    sim = Simulation(pos, radius, 2650.0, E, bonds=bonds, damping="local", local_damping=0.7,
-                     progressive=(alpha, 4.0, "product"), threads=1, bond_count=count,
-                     break_resolution=resolution, break_check_interval=interval)
+    sim = Simulation(pos, radius, Settings(density=2650.0, youngs_modulus=E, damping="local", alpha=alpha, b=4.0, variant="product", threads=1, bond_count=count, break_resolution=resolution, break_check_interval=interval, damping_coefficient=0.7), bonds=bonds)
     return sim, numpy_breakage(bonds, radius, alpha, count=count, resolution=resolution,
                                interval=interval)
 

@@ -47,10 +47,9 @@ def _network(seed, n_side=5):
                                                 (1.5, "sum", 3), (4.0, "product", 4)])
 def test_numpy_engine_breaks_what_the_kernel_breaks(alpha, variant, seed, resolution, count):
     from geodem.solver.simulation import Simulation
+    from geodem.solver.settings import Settings
     pos, radius, bonds = _network(seed)
-    sim = Simulation(pos, radius, 2650.0, 3.5e11, bonds=bonds, damping="local",
-                     local_damping=0.7, progressive=(alpha, 4.0, variant), threads=1,
-                     bond_count=count, break_resolution=resolution)
+    sim = Simulation(pos, radius, Settings(density=2650.0, youngs_modulus=3.5e11, damping="local", alpha=alpha, b=4.0, variant=variant, threads=1, bond_count=count, break_resolution=resolution, damping_coefficient=0.7), bonds=bonds)
     eng = numpy_breakage(bonds, radius, alpha, variant, count, resolution)
     assert (eng.count, eng.resolution) == (count, resolution)
     np.testing.assert_array_equal(eng.n0, sim.n_bonds0)

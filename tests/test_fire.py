@@ -6,6 +6,7 @@ from geodem.errors import SceneError
 from geodem.solver import fire
 from geodem.solver.measure import unbalanced_force_ratio
 from geodem.solver.simulation import Simulation
+from geodem.solver.settings import Settings
 
 E = 1e9
 RHO = 2650.0
@@ -34,8 +35,7 @@ def _grown_box(n=300, seed=0):
                           "material": {"preset": "granite", "youngs_modulus": "10 GPa"},
                           "packing": {"n_particles": n, "size": ["8 mm", "8 mm", "8 mm"]}})
     geometry, pos, rad = initial_state(sc, np.random.default_rng(seed))
-    sim = Simulation(pos, rad, RHO, 10e9, walls=domain_walls(geometry, 0.1), damping="local",
-                     local_damping=0.7)
+    sim = Simulation(pos, rad, Settings(density=RHO, youngs_modulus=10e9, damping="local", damping_coefficient=0.7), walls=domain_walls(geometry, 0.1))
     while sim.contact_stats()["mean_overlap_over_radius"] < 1e-2 or sim.contacts.mean() < 4:
         sim.growth_rate = 1e-3 / contact_time(sim.radius.mean(), RHO, 10e9)
         sim.dt = 0.2 * sim.critical_timestep()
@@ -45,8 +45,7 @@ def _grown_box(n=300, seed=0):
 
 
 def _copy(sim):
-    twin = Simulation(sim.pos, sim.radius, RHO, sim.E, walls=sim.walls, damping="local",
-                      local_damping=0.7)
+    twin = Simulation(sim.pos, sim.radius, Settings(density=RHO, youngs_modulus=sim.E, damping="local", damping_coefficient=0.7), walls=sim.walls)
     twin.vel[:] = sim.vel
     twin.dt = sim.dt
     return twin
@@ -81,10 +80,10 @@ def test_fire_relaxes_to_rest_in_fewer_steps_than_damping():
 
 
 def test_fire_refuses_friction_and_growth():
-    sim = Simulation(np.zeros((1, 3)), np.ones(1) * 1e-3, RHO, E, friction=0.5)
+    sim = Simulation(np.zeros((1, 3)), np.ones(1) * 1e-3, Settings(density=RHO, youngs_modulus=E, friction=0.5))
     with pytest.raises(ValueError, match="frictionless"):
         sim.start_fire()
-    sim = Simulation(np.zeros((1, 3)), np.ones(1) * 1e-3, RHO, E)
+    sim = Simulation(np.zeros((1, 3)), np.ones(1) * 1e-3, Settings(density=RHO, youngs_modulus=E))
     sim.start_fire()
     sim.growth_rate = 1.0
     with pytest.raises(ValueError, match="grow"):

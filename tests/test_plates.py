@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 from geodem.solver.simulation import Simulation
-from geodem.solver.walls import PLANE, Walls
+
+from geodem.solver.settings import Settings
+from geodem.solver.walls import Wall, PLANE, Walls
 
 E = 1e9
 RHO = 2650.0
@@ -13,8 +15,7 @@ R = 1e-3
 
 
 def _plate_sim(walls, pos=((0.0, 0.0, 0.05),), damping="none", **kw):
-    return Simulation(np.array(pos, float), np.full(len(pos), R), RHO, E, walls=walls,
-                      damping=damping, **kw)
+    return Simulation(np.array(pos, float), np.full(len(pos), R), Settings(density=RHO, youngs_modulus=E, damping=damping, **kw), walls=walls)
 
 
 @pytest.mark.parametrize("damping, factor", [("none", 1.0), ("local", 1.0 - 0.7)])
@@ -23,9 +24,9 @@ def test_a_free_plate_accelerates_as_pressure_times_area_over_mass(damping, fact
     particles') scales an accelerating force by ``1 - lambda``."""
     p, area, m = 2e5, 4e-6, 1e-4
     w = Walls()
-    w.add("plate", PLANE, [0, 0, 0], [0, 0, 1], half=(R, R), control="pressure", pressure=p,
-          area=area, mass=m)
-    sim = _plate_sim(w, damping=damping, local_damping=0.7)
+    w.add(Wall("plate", PLANE, [0, 0, 0], [0, 0, 1], half=(R, R), control="pressure", pressure=p,
+          area=area, mass=m))
+    sim = _plate_sim(w, damping=damping, damping_coefficient=0.7)
     n = 500
     sim.advance(n)
     a = factor * p * area / m
@@ -43,10 +44,10 @@ def test_a_pressure_plate_comes_to_rest_where_the_contact_carries_p_times_area()
     p, area, scale = 3e5, (2 * R) ** 2, 0.5
     mass = 5 * RHO * 4 / 3 * math.pi * R ** 3
     w = Walls()
-    w.add("floor", PLANE, [0, 0, 0], [0, 0, 1])
-    w.add("plate", PLANE, [0, 0, 2 * R], [0, 0, -1], scale, half=(R, R), control="pressure",
-          pressure=p, area=area, mass=mass)
-    sim = _plate_sim(w, pos=((0.0, 0.0, R),), damping="local", local_damping=0.7)
+    w.add(Wall("floor", PLANE, [0, 0, 0], [0, 0, 1]))
+    w.add(Wall("plate", PLANE, [0, 0, 2 * R], [0, 0, -1], scale, half=(R, R), control="pressure",
+          pressure=p, area=area, mass=mass))
+    sim = _plate_sim(w, pos=((0.0, 0.0, R),), damping="local", damping_coefficient=0.7)
     sim.advance(6000)
     f = p * area
     k = math.pi / 2 * E * R
@@ -62,8 +63,8 @@ def test_a_pressure_plate_comes_to_rest_where_the_contact_carries_p_times_area()
 def test_velocity_walls_move_as_prescribed_whatever_pushes_them():
     v = 0.05
     w = Walls()
-    w.add("piston", PLANE, [0, 0, -0.999 * R], [0, 0, 1], velocity=(0, 0, v))
-    w.add("fixed", PLANE, [0, 0, 0.999 * R], [0, 0, -1])
+    w.add(Wall("piston", PLANE, [0, 0, -0.999 * R], [0, 0, 1], velocity=(0, 0, v)))
+    w.add(Wall("fixed", PLANE, [0, 0, 0.999 * R], [0, 0, -1]))
     sim = _plate_sim(w, pos=((0.0, 0.0, 0.0),), damping="local")
     n = 400
     sim.advance(n)
@@ -81,11 +82,11 @@ def test_velocity_walls_move_as_prescribed_whatever_pushes_them():
 def test_plates_fail_loudly_on_an_incomplete_or_mixed_control():
     w = Walls()
     with pytest.raises(ValueError, match="mass > 0 and area > 0"):
-        w.add("a", PLANE, [0, 0, 0], [0, 0, 1], control="pressure", pressure=1e5, area=1e-6)
+        w.add(Wall("a", PLANE, [0, 0, 0], [0, 0, 1], control="pressure", pressure=1e5, area=1e-6))
     with pytest.raises(ValueError, match="control='pressure'"):
-        w.add("b", PLANE, [0, 0, 0], [0, 0, 1], mass=1.0)
+        w.add(Wall("b", PLANE, [0, 0, 0], [0, 0, 1], mass=1.0))
     with pytest.raises(ValueError, match="control must be one of"):
-        w.add("c", PLANE, [0, 0, 0], [0, 0, 1], control="force")
+        w.add(Wall("c", PLANE, [0, 0, 0], [0, 0, 1], control="force"))
     assert len(w) == 0
 
 
@@ -96,7 +97,7 @@ def test_a_seated_plane_starts_at_zero_force_and_pushes_from_the_start_gap():
     forces = {}
     for seated in (False, True):
         w = Walls()
-        w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], seated=seated)
+        w.add(Wall("floor", PLANE, [0, 0, 0], [0, 0, 1], seated=seated))
         # the second sphere is clear of the floor: seating leaves it alone
         sim = _plate_sim(w, pos=((0.0, 0.0, R - over), (5 * R, 0.0, 1.5 * R)))
         sim.advance(1)
@@ -108,7 +109,7 @@ def test_a_seated_plane_starts_at_zero_force_and_pushes_from_the_start_gap():
     assert forces[True] == 0.0
     # pushed 0.05 r further into the seated floor: k times that
     w = Walls()
-    w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], seated=True)
+    w.add(Wall("floor", PLANE, [0, 0, 0], [0, 0, 1], seated=True))
     sim = _plate_sim(w, pos=((0.0, 0.0, R - over),))
     sim.pos[0, 2] -= 0.05 * R
     sim.advance(1)
@@ -126,7 +127,7 @@ def test_a_particle_sliding_on_a_plane_feels_coulomb_friction():
     for v, expect in ((1.0, mu * k * over), (1e-3 * mu * k * over / c,
                                              1e-3 * mu * k * over)):
         w = Walls()
-        w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], friction=mu)
+        w.add(Wall("floor", PLANE, [0, 0, 0], [0, 0, 1], friction=mu))
         sim = _plate_sim(w, pos=((0.0, 0.0, R - over),))
         sim.set_groups([1], [[0, 0, 0], [v, 0, 0]])
         sim.advance(2)       # the frame's velocity is the particle's from the 2nd step
@@ -140,7 +141,7 @@ def test_wall_friction_spins_a_free_sphere_as_it_slides():
     brakes it, and its torque ``(-r n) x F_t`` spins it towards rolling (omega_y > 0,
     as ``v_x = r omega_y`` without slip)."""
     w = Walls()
-    w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], friction=0.5, seated=True)
+    w.add(Wall("floor", PLANE, [0, 0, 0], [0, 0, 1], friction=0.5, seated=True))
     sim = _plate_sim(w, pos=((0.0, 0.0, R - 0.01 * R),))
     sim.pos[0, 2] -= 0.01 * R          # pressed against the seated floor
     sim.state.particles.vel[0] = [1.0, 0.0, 0.0]
@@ -153,7 +154,7 @@ def test_wall_friction_spins_a_free_sphere_as_it_slides():
 def test_seating_and_friction_are_checked():
     w = Walls()
     with pytest.raises(ValueError, match="friction must be >= 0"):
-        w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], friction=-0.1)
+        w.add(Wall("floor", PLANE, [0, 0, 0], [0, 0, 1], friction=-0.1))
     from geodem.solver.walls import CYLINDER
     with pytest.raises(ValueError, match="only a plane can be seated"):
-        w.add("mantle", CYLINDER, [0, 0, 0], [0, 0, 1], radius=1.0, seated=True)
+        w.add(Wall("mantle", CYLINDER, [0, 0, 0], [0, 0, 1], radius=1.0, seated=True))

@@ -4,7 +4,7 @@ import math
 import pandas as pd
 import pytest
 
-from geodem.workflows.series import metric_statistics
+from geodem.workflows.tables import metric_statistics
 
 
 def test_statistics_of_hand_values():

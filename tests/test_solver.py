@@ -7,7 +7,8 @@ import pytest
 from geodem.errors import UnstableRun
 from geodem.solver.neighbors import NEIGHBOUR_CAPACITY, bond_csr, build_neighbors
 from geodem.solver.simulation import Simulation
-from geodem.solver.walls import PLANE, Walls
+from geodem.solver.settings import Settings
+from geodem.solver.walls import Wall, PLANE, Walls
 
 E = 1e9
 RHO = 2650.0
@@ -50,7 +51,8 @@ def test_bond_csr_lists_each_particles_bonds_first_as_i_then_as_j():
 
 def _pair(gap_fraction=-0.01, **kw):
     pos = np.array([[0.0, 0, 0], [2 * R * (1 + gap_fraction), 0, 0]])
-    return Simulation(pos, np.full(2, R), RHO, E, damping=kw.pop("damping", "none"), **kw)
+    kw.setdefault("damping", "none")
+    return Simulation(pos, np.full(2, R), Settings(density=RHO, youngs_modulus=E, **kw))
 
 
 def test_contact_force_is_eq1_eq2():
@@ -73,7 +75,7 @@ def test_contact_forces_without_and_with_the_branch_on_touching_agree_to_the_bit
     n = 300
     pos = rng.random((n, 3)) * 0.012
     rad = 0.6e-3 + 0.4e-3 * rng.random(n)
-    sim = Simulation(pos, rad, RHO, E, damping="none")
+    sim = Simulation(pos, rad, Settings(density=RHO, youngs_modulus=E, damping="none"))
     sim.set_groups(np.ones(n, np.int32), np.zeros((2, 3)))  # held: the same positions
     sim.advance(1)  # no contacts counted yet: the tested path
     first = (sim.force.copy(), sim.contacts.copy(), sim.max_ov.copy(), sim.virial.copy())
@@ -86,7 +88,7 @@ def test_elastic_collision_conserves_energy_and_viscous_restitution():
     # The force is clamped at zero (no attraction), which raises e slightly
     # above the linear-oscillator value at large zeta; at 0.05 they agree.
     for damping, zeta in (("none", 0.0), ("viscous", 0.05)):
-        sim = _pair(0.001, damping=damping, viscous_damping=zeta)
+        sim = _pair(0.001, damping=damping, damping_coefficient=zeta)
         v0 = 0.5
         sim.vel[0, 0], sim.vel[1, 0] = v0, -v0
         sim.advance(4000)
@@ -98,14 +100,13 @@ def test_elastic_collision_conserves_energy_and_viscous_restitution():
 
 def test_local_damping_brings_a_clamped_particle_to_rest():
     w = Walls()
-    w.add("floor", PLANE, [0, 0, 0], [0, 0, 1])
-    w.add("roof", PLANE, [0, 0, 1.98 * R], [0, 0, -1])
-    sim = Simulation(np.array([[0.0, 0, 0.995 * R]]), [R], RHO, E, walls=w, damping="local",
-                     local_damping=0.7)
+    w.add(Wall("floor", PLANE, [0, 0, 0], [0, 0, 1]))
+    w.add(Wall("roof", PLANE, [0, 0, 1.98 * R], [0, 0, -1]))
+    sim = Simulation(np.array([[0.0, 0, 0.995 * R]]), [R], Settings(density=RHO, youngs_modulus=E, damping="local", damping_coefficient=0.7), walls=w)
     sim.advance(3000)
     assert sim.pos[0, 2] == pytest.approx(0.99 * R, rel=1e-9)
     assert sim.kinetic_energy() < 1e-25
-    undamped = Simulation(np.array([[0.0, 0, 0.995 * R]]), [R], RHO, E, walls=w, damping="none")
+    undamped = Simulation(np.array([[0.0, 0, 0.995 * R]]), [R], Settings(density=RHO, youngs_modulus=E, damping="none"), walls=w)
     undamped.advance(3000)
     assert undamped.kinetic_energy() > 1e-12
 
@@ -130,9 +131,9 @@ def test_local_damping_is_yades_factor_to_the_bit():
 
 def test_wall_contact_and_reaction():
     w = Walls()
-    w.add("floor", PLANE, [0, 0, 0], [0, 0, 1], stiffness_scale=0.5)
+    w.add(Wall("floor", PLANE, [0, 0, 0], [0, 0, 1], stiffness_scale=0.5))
     pos = np.array([[0.0, 0.0, 0.99 * R]])
-    sim = Simulation(pos, [R], RHO, E, walls=w, damping="none")
+    sim = Simulation(pos, [R], Settings(density=RHO, youngs_modulus=E, damping="none"), walls=w)
     sim.advance(1)
     f = 0.5 * math.pi / 2 * E * R * 0.01 * R
     assert sim.force[0, 2] == pytest.approx(f, rel=1e-3)
@@ -142,24 +143,24 @@ def test_wall_contact_and_reaction():
 
 def test_finite_plate_only_touches_inside_its_extent():
     w = Walls()
-    w.add("plate", PLANE, [0, 0, 0], [0, 0, 1], half=(R, R))
+    w.add(Wall("plate", PLANE, [0, 0, 0], [0, 0, 1], half=(R, R)))
     pos = np.array([[0.0, 0.0, 0.99 * R], [5 * R, 0.0, 0.99 * R]])
-    sim = Simulation(pos, [R, R], RHO, E, walls=w, damping="none")
+    sim = Simulation(pos, [R, R], Settings(density=RHO, youngs_modulus=E, damping="none"), walls=w)
     sim.advance(1)
     assert sim.wall_contacts.tolist() == [1, 0]
 
 
 def test_moving_wall_pushes_particle():
     w = Walls()
-    w.add("piston", PLANE, [0, 0, -R], [0, 0, 1], velocity=(0, 0, 0.1))
-    sim = Simulation(np.array([[0.0, 0, 0.5 * R]]), [R], RHO, E, walls=w, damping="local")
+    w.add(Wall("piston", PLANE, [0, 0, -R], [0, 0, 1], velocity=(0, 0, 0.1)))
+    sim = Simulation(np.array([[0.0, 0, 0.5 * R]]), [R], Settings(density=RHO, youngs_modulus=E, damping="local"), walls=w)
     sim.advance(20000)
     assert sim.pos[0, 2] > 0.5 * R + 0.5 * 20000 * sim.dt * 0.1
 
 
 def test_kinematic_group_moves_with_its_velocity():
     pos = np.array([[0.0, 0, 0], [3 * R, 0, 0]])
-    sim = Simulation(pos, [R, R], RHO, E)
+    sim = Simulation(pos, [R, R], Settings(density=RHO, youngs_modulus=E))
     sim.set_groups(np.array([1, 0]), np.array([[0, 0, 0], [0.2, 0, 0]]))
     sim.advance(100)
     assert sim.pos[0, 0] == pytest.approx(0.2 * 100 * sim.dt)
@@ -169,8 +170,7 @@ def test_kinematic_group_moves_with_its_velocity():
 def test_too_large_time_step_raises_unstable_run():
     rng = np.random.default_rng(1)
     pos = rng.random((200, 3)) * 0.006
-    sim = Simulation(pos, np.full(200, 0.55e-3), RHO, E, damping="none",
-                     timestep_safety=8.0, check_interval=10)
+    sim = Simulation(pos, np.full(200, 0.55e-3), Settings(density=RHO, youngs_modulus=E, damping="none", timestep_safety=8.0, check_interval=10))
     with pytest.raises(UnstableRun) as err:
         sim.advance(5000)
     assert err.value.step > 0
@@ -178,7 +178,7 @@ def test_too_large_time_step_raises_unstable_run():
 
 
 def test_time_step_follows_stiffest_contact_and_lightest_particle():
-    sim = Simulation(np.array([[0.0, 0, 0], [1.0, 0, 0]]), [R, 2 * R], RHO, E)
+    sim = Simulation(np.array([[0.0, 0, 0], [1.0, 0, 0]]), [R, 2 * R], Settings(density=RHO, youngs_modulus=E))
     m = RHO * 4 / 3 * math.pi * R ** 3
     k = math.pi / 2 * E * 1.5 * R
     assert sim.critical_timestep() == pytest.approx(math.sqrt(m / k))
@@ -188,7 +188,7 @@ def test_friction_spins_a_sliding_sphere():
     # two spheres in contact, one sliding over the other (no gravity: pressed
     # together by an initial overlap); friction must create spin and torque
     pos = np.array([[0.0, 0, 0], [0.0, 0, 1.99 * R]])
-    sim = Simulation(pos, [R, R], RHO, E, friction=0.5, damping="none")
+    sim = Simulation(pos, [R, R], Settings(density=RHO, youngs_modulus=E, friction=0.5, damping="none"))
     sim.vel[1, 0] = 0.1
     sim.advance(5)
     assert abs(sim.omega[1, 1]) > 0 and abs(sim.omega[0, 1]) > 0
@@ -207,11 +207,10 @@ def _bonded_pull():
     rad = R * (1 + 0.05 * (rng.random(96) - 0.5))
     b = make_bonds(pos, rad, 5 * E, 2.5e6, 60e6, tolerance=0.05)
     w = Walls()
-    w.add("side", PLANE, [-R * 1.02, 0, 0], [1, 0, 0], 0.5, velocity=(0.02, 0, 0))
-    w.add("plate", PLANE, [0, 3.99 * R * 1.98 + R * 1.01, 0], [0, -1, 0], 1.0,
-          half=(3 * R, 3 * R))
-    sim = Simulation(pos, rad, RHO, E, bonds=b, walls=w, friction=0.3, damping="local",
-                     local_damping=0.7, progressive=(1.5, 4.0, "product"))
+    w.add(Wall("side", PLANE, [-R * 1.02, 0, 0], [1, 0, 0], 0.5, velocity=(0.02, 0, 0)))
+    w.add(Wall("plate", PLANE, [0, 3.99 * R * 1.98 + R * 1.01, 0], [0, -1, 0], 1.0,
+          half=(3 * R, 3 * R)))
+    sim = Simulation(pos, rad, Settings(density=RHO, youngs_modulus=E, friction=0.3, damping="local", alpha=1.5, b=4.0, variant="product", damping_coefficient=0.7), bonds=b, walls=w)
     z = pos[:, 2]
     sim.set_groups(np.where(z < 0.5 * R, 1, np.where(z > 9.5 * R, 2, 0)),
                    np.array([[0, 0, 0], [0, 0, 0], [0, 0, 0.1]]))
@@ -228,10 +227,10 @@ def _growing_in_a_cylinder():
     pos = g + rng.normal(0, 0.05 * R, g.shape)
     rad = 0.8 * R * (1 + 0.1 * rng.random(len(pos)))
     w = Walls()
-    w.add("mantle", CYLINDER, [0, 0, 0], [0, 0, 1], 0.5, radius=6 * R)
-    w.add("bottom", PLANE, [0, 0, 0.5 * R], [0, 0, 1], 0.5)
-    w.add("top", PLANE, [0, 0, 9.5 * R], [0, 0, -1], 0.5, velocity=(0, 0, -0.01))
-    sim = Simulation(pos, rad, RHO, E, walls=w, damping="viscous", viscous_damping=0.1)
+    w.add(Wall("mantle", CYLINDER, [0, 0, 0], [0, 0, 1], 0.5, radius=6 * R))
+    w.add(Wall("bottom", PLANE, [0, 0, 0.5 * R], [0, 0, 1], 0.5))
+    w.add(Wall("top", PLANE, [0, 0, 9.5 * R], [0, 0, -1], 0.5, velocity=(0, 0, -0.01)))
+    sim = Simulation(pos, rad, Settings(density=RHO, youngs_modulus=E, damping="viscous", damping_coefficient=0.1), walls=w)
     sim.growth_rate = 100.0
     sim.c_hat = 8.0
     sim.count_wall_contacts = True
@@ -305,7 +304,7 @@ def _bonded_lattice(reverse=False, virial=True):
     bonds = Bonds(b.i[order], b.j[order], b.rest_length[order], b.stiffness[order],
                   b.f_tension[order], b.f_compression[order], b.breakable[order])
     pos = sp.particles.pos + np.random.default_rng(5).normal(0, 1e-6, sp.particles.pos.shape)
-    return Simulation(pos, sp.particles.radius, RHO, E, bonds=bonds, virial=virial)
+    return Simulation(pos, sp.particles.radius, Settings(density=RHO, youngs_modulus=E, virial=virial), bonds=bonds)
 
 
 def test_the_elastic_pass_and_the_general_pass_agree_to_the_bit():
@@ -361,13 +360,16 @@ def test_mean_pressure_needs_the_virial_summed():
 
 @pytest.mark.parametrize("setting, value", [("skin", 0.0), ("skin", -1.0), ("damping", "Local"),
                                             ("broken_contact", "x"), ("threads", -1),
-                                            ("timestep_safety", 0.0), ("local_damping", 1.0),
-                                            ("break_resolution", "best")])
+                                            ("timestep_safety", 0.0), ("timestep", 0.0),
+                                            ("damping_coefficient", 1.0),
+                                            ("break_resolution", "best"), ("variant", "max")])
 def test_a_simulation_refuses_a_setting_out_of_range_by_name(setting, value):
     """From Python as from a scene: a skin of zero or less used to rebuild the
-    neighbour list before every step without taking one (advance never returned)."""
+    neighbour list before every step without taking one (advance never returned).
+    A local damping coefficient of 1 stops every particle dead."""
+    kw = {"damping": "local"} if setting == "damping_coefficient" else {}
     with pytest.raises(ValueError, match=f"Simulation {setting}: must be"):
-        _pair(**{setting: value})
+        _pair(**kw, **{setting: value})
     with pytest.raises(ValueError, match="volume must be > 0"):
         _pair().mean_pressure(0.0)
 

@@ -13,7 +13,8 @@ from geodem.errors import SceneError
 from geodem.loadcases.triaxial import plate_stiffness_scale
 from geodem.runtime import contract as C
 from geodem.solver.simulation import Simulation
-from geodem.solver.walls import PLANE, Walls
+from geodem.solver.settings import Settings
+from geodem.solver.walls import Wall, PLANE, Walls
 
 from .conftest import EXAMPLES, edited_example
 from .helpers import run_cli
@@ -34,10 +35,9 @@ def test_a_plate_on_a_rigid_block_carries_the_pressure_it_is_loaded_with():
         area, mass = side ** 2, 5 * RHO * 4 / 3 * math.pi * R ** 3
         scale = plate_stiffness_scale(p, 0.05, E)
         w = Walls()
-        w.add("plate", PLANE, [0, 0, R], [0, 0, -1], scale, half=(side / 2, side / 2),
-              tangent=(1, 0, 0), control="pressure", pressure=p, area=area, mass=mass)
-        sim = Simulation(pos, np.full(9, R), RHO, E, walls=w, damping="local",
-                         local_damping=0.7)
+        w.add(Wall("plate", PLANE, [0, 0, R], [0, 0, -1], scale, half=(side / 2, side / 2),
+              tangent=(1, 0, 0), control="pressure", pressure=p, area=area, mass=mass))
+        sim = Simulation(pos, np.full(9, R), Settings(density=RHO, youngs_modulus=E, damping="local", damping_coefficient=0.7), walls=w)
         sim.set_groups(np.ones(9, np.int32), np.zeros((2, 3)))
         sim.advance(20000)
         assert sim.wall_force[0, 2] == pytest.approx(p * area, rel=1e-4)
@@ -54,10 +54,10 @@ def test_a_finite_plate_touches_only_the_centres_it_covers():
     """Two particles under a plate of half width 1.5 r: the one whose centre lies outside
     it is not pushed, whatever its overlap with the plane."""
     w = Walls()
-    w.add("plate", PLANE, [0, 0, 0.9 * R], [0, 0, -1], 1.0, half=(1.5 * R, 1.5 * R),
-          tangent=(1, 0, 0))
+    w.add(Wall("plate", PLANE, [0, 0, 0.9 * R], [0, 0, -1], 1.0, half=(1.5 * R, 1.5 * R),
+          tangent=(1, 0, 0)))
     pos = np.array([(0.0, 0.0, 0.0), (4 * R, 0.0, 0.0)])
-    sim = Simulation(pos, np.full(2, R), RHO, E, walls=w, damping="none")
+    sim = Simulation(pos, np.full(2, R), Settings(density=RHO, youngs_modulus=E, damping="none"), walls=w)
     sim.advance(1)
     assert sim.force[0, 2] < 0.0 and sim.force[1].tolist() == [0.0, 0.0, 0.0]
 

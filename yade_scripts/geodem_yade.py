@@ -83,6 +83,7 @@ from geodem_runtime import contract, loop
 from geodem_yade_platens import MembranePlates, PythonPlates, handled_here
 from geodem_runtime.breakage import BreakageEngine
 from geodem_runtime.laws import contact_stiffness
+from yade_rules import unsupported
 
 
 class InputError(Exception):
@@ -96,14 +97,9 @@ class YadeBackend(loop.BreakingBackend):
         self.spec, self.lc, self.params = spec, lc, params
         self.dt = params.timestep_s
         self.E = params.material.youngs_modulus
-        if params.material.friction != 0.0:
-            # YADE's Coulomb contact has an elastic shear spring; the
-            # reference's is viscously regularised: they would not agree.
-            raise InputError("material.friction > 0 is not reproduced in YADE (the reference "
-                             "solver's friction is viscously regularised); use friction = 0")
-        if params.damping.kind not in ("local", "none"):
-            raise InputError(f"damping.kind {params.damping.kind!r}: YADE's bonds have no "
-                             "dashpot; only 'local' (Cundall) or 'none' can be reproduced")
+        why = unsupported(params)
+        if why:
+            raise InputError(why)
         self.n = len(spec["radius"])
         self.radius = spec["radius"].astype(np.float64)
         self.mass = float(spec["density"]) * 4.0 / 3.0 * math.pi * self.radius ** 3

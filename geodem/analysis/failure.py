@@ -48,6 +48,7 @@ The Brazilian test's "strain" is platen travel over D: its strains here
 ``peak_strain``.
 """
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -203,10 +204,24 @@ def _first_below(s, row, level):
     return row + 1 + int(below[0]) if len(below) else None
 
 
+@dataclass(frozen=True)
+class FailureOptions:
+    """How the failure process is read (see the module doc).
+
+    ``first_fraction``: ``localisation["first"]`` is that of the first breaks,
+    up to this fraction of the breakable bonds: the process zone as it forms,
+    before the debris of a collapse (which breaks everything within a wave
+    transit) hides it.
+    """
+    recovery_tolerance: float = 0.02
+    post_peak_fraction: float = 0.8
+    band_widths: tuple = (1.0, 2.0)
+    first_fraction: float = 0.1
+
+
 def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_breakable,
                      kind="uniaxial_compression", break_steps=None, reference=None,
-                     calm_rows=None, recovery_tolerance=0.02, post_peak_fraction=0.8,
-                     band_widths=(1.0, 2.0), first_fraction=0.1, **localisation_kw):
+                     calm_rows=None, options=FailureOptions(), **localisation_kw):
     """The failure-process measures of one run (``result.json``'s ``failure``).
 
     Parameters
@@ -219,12 +234,9 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
         :func:`~geodem.analysis.stress_strain.stress_strain_metrics` of the
         run: its ``peak_stress_Pa``, ``peak_strain`` and
         ``crack_initiation_stress_Pa`` (None where the run did not fail).
-    axis : int
-        The loading axis.
-    mean_diameter : float
-        Mean particle diameter [m]: the band widths are multiples of it.
-    n_breakable : int
-        Breakable bonds of the specimen.
+    axis, mean_diameter, n_breakable : int, float, int
+        The loading axis; the mean particle diameter [m] (the band widths are
+        multiples of it); the specimen's breakable bonds.
     kind : str
         Load case kind (its loading sign).
     break_steps : (B,) array_like, optional
@@ -233,13 +245,8 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     reference, calm_rows : optional
         The chance cloud (:func:`localisation`); the quasi-static rows
         (:func:`quasi_static_rows`) the arrest is read on, default all.
-    recovery_tolerance, post_peak_fraction, band_widths :
-        See the module doc; ``localisation_kw`` go to :func:`localisation`.
-    first_fraction : float
-        ``localisation["first"]`` is that of the first breaks, up to this
-        fraction of the breakable bonds: the process zone as it forms, before
-        the debris of a collapse (which breaks everything within a wave
-        transit) hides it.
+    options : FailureOptions
+        ``localisation_kw`` go to :func:`localisation`.
 
     Returns
     -------
@@ -252,10 +259,11 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
         :func:`localisation` dicts, or None) and ``settings``. Values a run
         does not have (no failure, no breaks) are None.
     """
-    settings = {"post_peak_fraction": float(post_peak_fraction),
-                "recovery_tolerance": float(recovery_tolerance),
-                "band_widths_diameters": [float(w) for w in band_widths],
-                "mean_diameter_m": float(mean_diameter), "first_fraction": float(first_fraction),
+    o = options
+    settings = {"post_peak_fraction": float(o.post_peak_fraction),
+                "recovery_tolerance": float(o.recovery_tolerance),
+                "band_widths_diameters": [float(w) for w in o.band_widths],
+                "mean_diameter_m": float(mean_diameter), "first_fraction": float(o.first_fraction),
                 "baseline": "the breakable bonds"
                 if reference is not None else "uniform in the breaks' bounding box"}
     if history is None or len(history) == 0:
@@ -268,10 +276,10 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
 
     out = _empty_measures(fraction(-1), settings)
     pts = np.asarray(breaks_positions, dtype=float).reshape(-1, 3)
-    bands = dict(widths=band_widths, diameter=float(mean_diameter), axis=int(axis),
+    bands = dict(widths=o.band_widths, diameter=float(mean_diameter), axis=int(axis),
                  reference=reference, **localisation_kw)
     out["localisation"]["final"] = _band_set(pts, **bands)
-    n_first = int(math.ceil(first_fraction * nb))
+    n_first = int(math.ceil(o.first_fraction * nb))
     if 0 < n_first < len(pts):
         out["localisation"]["first"] = _band_set(pts[:n_first], **bands)
     peak, e_peak = metrics.get("peak_stress_Pa"), metrics.get("peak_strain")
@@ -281,7 +289,7 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     ci = metrics.get("crack_initiation_stress_Pa")
     out["crack_initiation_over_peak"] = float(ci / peak) if ci is not None else None
     out["broken_fraction_at_peak"] = fraction(ip)
-    k = _first_below(s, ip, post_peak_fraction * peak)
+    k = _first_below(s, ip, o.post_peak_fraction * peak)
     if k is not None:
         out["broken_fraction_at_80_post_peak"] = fraction(k)
         out["strain_at_80_post_peak"] = float(e[k])
@@ -293,7 +301,7 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
         # frame sees the drop: then the two sets are one (and cost once).
         out["localisation"]["at_80_post_peak"] = (
             out["localisation"]["final"] if upto.all() else _band_set(pts[upto], **bands))
-    arrest = first_arrest(e, s, ip, peak, recovery_tolerance, calm_rows)
+    arrest = first_arrest(e, s, ip, peak, o.recovery_tolerance, calm_rows)
     if arrest is not None:
         out.update({"arrest_stress_Pa": arrest[1], "arrest_strain": arrest[2],
                     "stress_drop_at_arrest": float(1.0 - arrest[1] / peak)})

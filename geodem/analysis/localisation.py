@@ -188,6 +188,18 @@ def _chance_excess(n, ref, width, box, coarse, refine, rng, samples):
     return float(np.mean(out))
 
 
+def _chance_cloud(pts, box, reference, rng):
+    """(box, cloud): a uniform cloud in ``box`` (default the points' bounding box), or the
+    ``reference`` points (a seeded subset of ``_N_REFERENCE`` where there are more)."""
+    if reference is None:
+        box = (pts.min(axis=0), pts.max(axis=0)) if box is None else box
+        return box, rng.uniform(box[0], box[1], size=(_N_REFERENCE, 3))
+    ref = np.asarray(reference, dtype=float).reshape(-1, 3)
+    if len(ref) > _N_REFERENCE:
+        ref = ref[np.sort(rng.choice(len(ref), size=_N_REFERENCE, replace=False))]
+    return None, ref
+
+
 def localisation(points, band_width, axis=2, box=None, reference=None, n_directions=1000,
                  refine=True, seed=0, chance_samples=None, min_points=10):
     """The planar band of ``band_width`` where ``points`` are most concentrated, against chance.
@@ -248,13 +260,7 @@ def localisation(points, band_width, axis=2, box=None, reference=None, n_directi
     if len(pts) < max(min_points, 3) or not band_width > 0 or not np.isfinite(pts).all():
         return out
     rng = np.random.default_rng(seed)
-    if reference is None:
-        box = (pts.min(axis=0), pts.max(axis=0)) if box is None else box
-        ref = rng.uniform(box[0], box[1], size=(_N_REFERENCE, 3))
-    else:
-        box, ref = None, np.asarray(reference, dtype=float).reshape(-1, 3)
-        if len(ref) > _N_REFERENCE:
-            ref = ref[np.sort(rng.choice(len(ref), size=_N_REFERENCE, replace=False))]
+    box, ref = _chance_cloud(pts, box, reference, rng)
     centre = ref.mean(axis=0)       # one origin for both clouds: offsets compare
     ref = ref - centre
     coarse = _Binned(ref, hemisphere_directions(n_directions), band_width)

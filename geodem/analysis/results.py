@@ -94,7 +94,7 @@ def compute_metrics(run_dir, status, extra=None):
     """
     from ..analysis.failure import run_failure_measures
     from ..analysis.stress_strain import (STATUS_CONFINEMENT_NOT_REACHED, Analysis, empty_metrics, stress_strain_metrics)
-    from ..construct.bonding import bond_statistics
+    from ..specimen import bond_statistics
     from ..loadcases.common import loading_frame
     res = parse_run_dir(run_dir)
     lc = res.loadcase

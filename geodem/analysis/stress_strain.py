@@ -95,6 +95,7 @@ How each number is measured
 """
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -370,35 +371,53 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     if history is None or len(history) == 0:
         return empty_metrics(STATUS_NO_DATA)
     spec = get_kind(kind)
-    sg = spec.loading_sign
-    e = sg * history["axial_strain"].to_numpy(float)
-    offset = float(settings.confinement_Pa)
-    s = sg * history["axial_stress_Pa"].to_numpy(float) - offset
-    bt = history["bonds_broken_tension"].to_numpy(np.int64)
-    bc = history["bonds_broken_compression"].to_numpy(np.int64)
-    bcl = history["bonds_broken_cluster"].to_numpy(np.int64)
-    total = bt + bc
-    counts = (total[0], bt[-1], bc[-1], bcl[-1])
-    if settle_failed(int(total[0]), n_breakable):
+    c = _curves(history, spec.loading_sign, float(settings.confinement_Pa))
+    counts = (c.total[0], c.bt[-1], c.bc[-1], c.bcl[-1])
+    if settle_failed(int(c.total[0]), n_breakable):
         return empty_metrics(STATUS_FAILED_BEFORE_LOADING, counts)
     if len(history) < 2:
         return empty_metrics(STATUS_NO_DATA, counts)
     ke = history["kinetic_energy_nonaffine_J"].to_numpy(float)
-    ke = np.maximum(ke - settled_kinetic(e[0], ke[0]), 0.0)
-    ratio = dynamic_ratio(e, s, ke, volume)
+    ke = np.maximum(ke - settled_kinetic(c.e[0], ke[0]), 0.0)
+    ratio = dynamic_ratio(c.e, c.s, ke, volume)
     calm = np.nonzero(ratio <= settings.dynamic_ratio)[0]
     if len(calm) == 0:
         return empty_metrics(STATUS_NO_DATA, counts)
+    return _metrics(history, spec, settings, c, ratio, calm, n_breakable)
+
+
+class _Curves(NamedTuple):
+    """A history's columns in the loading sense: strain, deviator, break counts."""
+    e: np.ndarray
+    s: np.ndarray
+    bt: np.ndarray
+    bc: np.ndarray
+    bcl: np.ndarray
+    total: np.ndarray
+    offset: float
+
+
+def _curves(history, sign, offset):
+    bt = history["bonds_broken_tension"].to_numpy(np.int64)
+    bc = history["bonds_broken_compression"].to_numpy(np.int64)
+    return _Curves(sign * history["axial_strain"].to_numpy(float),
+                   sign * history["axial_stress_Pa"].to_numpy(float) - offset,
+                   bt, bc, history["bonds_broken_cluster"].to_numpy(np.int64), bt + bc, offset)
+
+
+def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
+    """:func:`stress_strain_metrics` of a history with calm rows ``calm``."""
+    e, s, offset = c.e, c.s, c.offset
     ip = int(calm[np.argmax(s[calm])])
     peak, e_peak = float(s[ip]), float(e[ip])
-    loading = total - total[0]
+    loading = c.total - c.total[0]
     need = breaks_needed(settings.crack_initiation_fraction, n_breakable)
     # A drop with fewer breaks than crack initiation needs is a seating or
     # settling transient (or one weak link), not the failure of the specimen.
     failed = bool(np.any(s[ip + 1:] < settings.drop_fraction * peak)) and loading[-1] >= need
     sel, s_base, span = _modulus_rows(s, calm, ip, settings.modulus_window)
     lo, hi = settings.modulus_window
-    E, c = _slope(e, s, sel)
+    E, c0 = _slope(e, s, sel)
     nu, e_mid = _middle_third_fits(history, spec, s, sel)
     quasi = _quasi_static(ratio, s, sel, ip, s_base, span, loading, settings.quasi_static_limit)
     nu = _num(nu)
@@ -411,7 +430,7 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         "youngs_modulus_Pa": None if travel else _num(E),
         "youngs_modulus_mid_Pa": None if travel else _num(e_mid),
         # The elastic line at zero strain: the IL1 preload, ~0 for IL0.
-        "initial_stress_Pa": None if travel or not ok else _num(c),
+        "initial_stress_Pa": None if travel or not ok else _num(c0),
         "peak_stress_Pa": peak if failed else None,
         "peak_stress_raw_Pa": float(np.max(s)) if failed else None,
         "max_stress_Pa": peak,
@@ -419,7 +438,7 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         # where the frame starts to carry load (a stone's platens: bouncing
         # before it); a property of how the test starts, not of the material
         "load_onset_strain": _load_onset(e, s, ip) if failed else None,
-        "breakage_strain": float(e_peak + c / E) if failed and ok and not travel else None,
+        "breakage_strain": float(e_peak + c0 / E) if failed and ok and not travel else None,
         "crack_initiation_stress_Pa": _num(_crack_initiation(s, calm, loading, need, ip))
         if failed else None,
         "poisson_ratio": None if travel else nu,
@@ -427,7 +446,7 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         "warnings": warnings,
         "final_strain": float(e[-1]),
         "final_stress_Pa": float(s[-1]),
-        **_break_counts(bt, bc, bcl, ip),
+        **_break_counts(c.bt, c.bc, c.bcl, ip),
         "modulus_window": [float(lo), float(hi)],
         "crack_initiation_fraction": float(settings.crack_initiation_fraction),
         "dynamic_ratio": float(settings.dynamic_ratio),

@@ -294,7 +294,8 @@ def _add_many_run_parsers(sub):
     set_option(p)
     common(p, "series")
     p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=_lazy("geodem.workflows.series"))
+    p.set_defaults(func=lambda a: _lazy("geodem.workflows.stones" if a.stones is not None
+                                        else "geodem.workflows.series")(a))
 
     p = sub.add_parser("envelope", help="a triaxial scene over confinements and seeds: peak "
                                         "and residual strength, crack initiation, Mohr-Coulomb "

@@ -97,30 +97,3 @@ def make_bonds(pos, radius, youngs_modulus, tensile_strength, compressive_streng
     return Bonds(i, j, rest, k, ft, fc, breakable)
 
 
-def cluster_bond_mask(bonds, cluster):
-    """True for bonds whose two particles lie in the same cluster."""
-    cluster = np.asarray(cluster)
-    return (cluster[bonds.i] >= 0) & (cluster[bonds.i] == cluster[bonds.j])
-
-
-def bond_statistics(bonds, n_particles, cluster=None):
-    """Numbers that describe a bond network (reported beside E and C0).
-
-    ``mean_bond_coordination`` is ``2 M / N`` over all particles; a network of
-    normal-only springs is rigid only above 6 (Maxwell counting in 3-D).
-    """
-    deg = bonds.coordination(n_particles)
-    out = {
-        "n_particles": int(n_particles),
-        "n_bonds": int(len(bonds)),
-        "mean_bond_coordination": float(2.0 * len(bonds) / n_particles) if n_particles else 0.0,
-        "unbonded_particles": int(np.sum(deg == 0)),
-        "n_breakable_bonds": int(bonds.breakable.sum()),
-    }
-    if cluster is not None:
-        cl = np.asarray(cluster)
-        inside = cluster_bond_mask(bonds, cl) if len(bonds) else np.zeros(0, bool)
-        out["n_cluster_bonds"] = int(inside.sum())
-        out["n_clusters"] = int(len(np.unique(cl[cl >= 0])))
-        out["free_fraction"] = float(np.mean(cl < 0)) if len(cl) else 0.0
-    return out

@@ -25,6 +25,7 @@ from ..specimen import Particles, Specimen
 from ..scene.fields import section_to_dict
 from ..solver.measure import unbalanced_force_ratio, unbonded_pairs
 from ..solver.integrate import grow
+from ..solver.settings import Settings
 from ..solver.simulation import Simulation
 from .domain import domain_walls
 from .sizes import relative_radii
@@ -147,12 +148,13 @@ def _packing_simulation(scene, geometry, pos, radius):
     if p.relax_method == "fire" and mat.friction > 0:
         raise SceneError("packing.relax_method", "'fire' relaxes frictionless packings only; "
                          f"material.friction is {mat.friction}: use 'damped'")
-    sim = Simulation(pos, radius, mat.density, mat.youngs_modulus,
-                     walls=domain_walls(geometry, p.wall_stiffness),
-                     friction=mat.friction, damping=s.damping, local_damping=s.local_damping,
-                     viscous_damping=s.viscous_damping, timestep_safety=s.timestep_safety,
-                     skin=s.skin, check_interval=s.check_interval, max_overlap=s.max_overlap,
-                     threads=s.threads)
+    settings = Settings(density=mat.density, youngs_modulus=mat.youngs_modulus,
+                        friction=mat.friction, damping=s.damping,
+                        damping_coefficient=s.damping_coefficient,
+                        timestep_safety=s.timestep_safety, skin=s.skin,
+                        check_interval=s.check_interval, max_overlap=s.max_overlap,
+                        threads=s.threads)
+    sim = Simulation(pos, radius, settings, walls=domain_walls(geometry, p.wall_stiffness))
     sim.c_hat = p.c_hat if p.growth == "coordination" else np.inf
     sim.count_wall_contacts = p.count_wall_contacts
     return sim

@@ -13,7 +13,8 @@ import numpy as np
 from ..errors import ParseError, SceneError
 from ..specimen import Particles, Specimen
 from ..scene.fields import section_to_dict
-from .bonding import bond_statistics, make_bonds
+from ..specimen import bond_statistics
+from .bonding import make_bonds
 from .clusters import stamp_clusters
 from .shapes import SPECIMEN_SHAPES, cut, cut_geometry, domain_shape, shape_word, to_disc
 

@@ -10,9 +10,8 @@ for all of them.
 """
 import abc
 from dataclasses import dataclass
-from pathlib import Path
 
-from ..errors import EngineNotFound, ParseError
+from ..errors import EngineNotFound
 from . import rundir
 
 

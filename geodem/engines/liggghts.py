@@ -24,25 +24,20 @@ import dataclasses
 import os
 import re
 import shutil
-import subprocess
 import sys
-import threading
 from pathlib import Path
 
-from .. import __version__
-from ..errors import EngineNotFound, GeodemError, ParseError, RunFailed, UnstableRun
+from ..errors import EngineNotFound, GeodemError, ParseError
 from ..runtime import contract
-from . import liggghts_rules
+from ..runtime.loop import load_specimen
+from . import external, liggghts_deck, liggghts_rules, rundir
 from .liggghts_rules import unsupported, unsupported_settings
-from ..runtime.loop import EXIT_INPUT, EXIT_UNSTABLE, FINAL_STATE, load_specimen
-from . import external, liggghts_deck
-from . import rundir
 from .interface import Engine, Profile
 
 INSTALL_HINT = "install it with `apt-get update && apt-get install -y liggghts`"
 SCRIPTS = ("geodem_liggghts.py", "liggghts_lib.py")
 #: geodem/engines/liggghts_rules.py, as the driver imports it beside itself.
-RULES = "liggghts_rules.py"
+RULES = Path(liggghts_rules.__file__).name
 LIBRARY = "libliggghts.so.3"
 #: The driver's settings unless a caller gives others (``liggghts.json``).
 #: chunk_steps: measured in benchmarks/liggghts_chunk.py (README, "LIGGGHTS").
@@ -111,46 +106,6 @@ def _env():
     return env
 
 
-def _pump(proc, log, timeout):
-    """Copy the driver's output into ``log`` without LIGGGHTS' per-chunk lines.
-
-    Returns the number of lines left out, or None when the driver was killed
-    at ``timeout`` seconds (a timer, so that a driver that hangs silently is
-    killed too).
-    """
-    timer, fired = None, []
-
-    def expire():
-        fired.append(True)
-        _stop(proc)
-    if timeout is not None:
-        timer = threading.Timer(timeout, expire)
-        timer.start()
-    dropped = 0
-    try:
-        for line in proc.stdout:
-            if CHATTER.match(line):
-                dropped += 1
-            else:
-                log.write(line)
-                log.flush()
-        proc.wait()
-    finally:
-        if timer is not None:
-            timer.cancel()
-    return None if fired else dropped
-
-
-def _stop(proc):
-    """End the driver: SIGTERM first, so that mpirun can take its ranks down, then SIGKILL."""
-    proc.terminate()
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
-
-
 class LiggghtsEngine(Engine):
     """LIGGGHTS-PUBLIC through its C library, driven from a Python process of its own."""
 
@@ -195,10 +150,7 @@ class LiggghtsEngine(Engine):
         spec = load_specimen(str(run_dir))
         liggghts_deck.write_deck(run_dir, spec, loadcase, params, self.options)
         (run_dir / "driver.py").write_text(liggghts_deck.render("driver.py.j2"))
-        external.copy_scripts(run_dir, "liggghts_inputs", SCRIPTS)
-        # the rules the deck was written by, for the driver's check of a hand-edited run dir
-        shutil.copyfile(liggghts_rules.__file__, run_dir / RULES)
-        external.copy_runtime(run_dir)
+        external.install_driver(run_dir, "liggghts_inputs", SCRIPTS, liggghts_rules)
         return run_dir
 
     def execute(self, run_dir, progress=False, timeout=None, on_row=None):
@@ -226,31 +178,7 @@ class LiggghtsEngine(Engine):
         except contract.ParseError as exc:
             raise ParseError(str(exc)) from None
         argv = command(run_dir, ranks)
-        with open(run_dir / "log.txt", "w") as log:
-            try:
-                proc = subprocess.Popen(argv, cwd=run_dir, env=_env(),
-                                        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                        stderr=subprocess.STDOUT, text=True, errors="replace",
-                                        preexec_fn=external.die_with_parent)
-            except OSError as exc:
-                raise EngineNotFound(f"cannot start {argv[0]}: {exc}") from None
-            try:
-                done = _pump(proc, log, timeout)
-            except BaseException:
-                _stop(proc)
-                raise
-        tail = external.log_tail(run_dir)
-        if done is None:
-            raise RunFailed(f"LIGGGHTS did not finish within {timeout} s", None, run_dir, tail)
-        if proc.returncode == EXIT_UNSTABLE:
-            raise UnstableRun(external.unstable_step(tail),
-                              f"LIGGGHTS run in {run_dir} blew up (the UNSTABLE line "
-                              f"below says how)\n{tail}")
-        if proc.returncode != 0:
-            what = "the LIGGGHTS driver rejected its input" if proc.returncode == EXIT_INPUT \
-                else "LIGGGHTS failed"
-            raise RunFailed(what, proc.returncode, run_dir, tail)
-
+        external.run_driver(argv, run_dir, _env(), timeout, "LIGGGHTS", drop=CHATTER)
 
 ENGINE = LiggghtsEngine()
 #: Module-level shortcut (scripts, tests): the engine's own method.

@@ -103,36 +103,24 @@ class ReferenceBackend(loop.Backend):
 
 def make_simulation(specimen, loadcase, params):
     """A :class:`~geodem.solver.simulation.Simulation` set up for the load case."""
+    from ..solver.settings import Settings
     from ..solver.simulation import Simulation
-    from ..solver.walls import PLANE, Walls
+    from ..solver.walls import PLANE, Wall, Walls
 
-    mat, dmp, pr, sv, bc = (params.material, params.damping, params.progressive,
-                            params.solver, params.break_check)
     walls = Walls()
     for pl in loadcase.plates:
         pressure = dict(pressure=pl.pressure_Pa, area=pl.area_m2, mass=pl.mass_kg) \
             if pl.control == "pressure" else {}
         finite = dict(half=pl.half_extents, tangent=pl.tangent) if pl.finite else {}
-        walls.add(pl.name, PLANE, pl.point, pl.normal, pl.stiffness_scale,
+        walls.add(Wall(pl.name, PLANE, pl.point, pl.normal, pl.stiffness_scale,
                   velocity=pl.velocity, control=pl.control, friction=pl.friction,
-                  seated=pl.seated, **pressure, **finite)
-    if bc.mode not in ("every", "none"):
-        raise SceneError("params.break_check.mode", "the reference engine checks breakage "
-                         "every `interval` steps (mode 'every')")
+                  seated=pl.seated, **pressure, **finite))
     p = specimen.particles
-    sim = Simulation(p.pos, p.radius, mat.density, mat.youngs_modulus,
-                     bonds=specimen.bonds, walls=walls, friction=mat.friction,
-                     damping=dmp.kind,
-                     local_damping=dmp.coefficient if dmp.kind == "local" else 0.0,
-                     viscous_damping=dmp.coefficient if dmp.kind == "viscous" else 0.0,
-                     timestep_safety=sv.timestep_safety, skin=sv.skin,
-                     progressive=(pr.alpha, pr.b, pr.variant),
-                     check_interval=sv.check_interval, max_overlap=sv.max_overlap,
-                     threads=sv.threads,
-                     break_check_interval=bc.interval if bc.mode == "every" else 0,
-                     bond_count=pr.count, break_resolution=bc.resolution,
-                     broken_contact=params.broken_contact, virial=False)
-    sim.dt = params.timestep_s
+    try:
+        settings = Settings.from_params(params)
+    except ValueError as exc:
+        raise SceneError("params.break_check.mode", str(exc)) from None
+    sim = Simulation(p.pos, p.radius, settings, bonds=specimen.bonds, walls=walls)
     if loadcase.groups:
         g = np.zeros(sim.n, np.int32)
         gv = np.zeros((len(loadcase.groups) + 1, 3))

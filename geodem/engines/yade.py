@@ -24,16 +24,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .. import __version__
-from ..errors import EngineNotFound, ParseError, RunFailed, UnstableRun
-from ..runtime.loop import EXIT_INPUT, EXIT_UNSTABLE
-from . import external
-from . import rundir
-from .external import log_tail
+from ..errors import EngineNotFound, GeodemError, ParseError
+from . import external, rundir, yade_rules
 from .interface import Engine, Profile
 
 INSTALL_HINT = "install it with `apt-get update && apt-get install -y yade`"
 #: The YADE backend, copied beside driver.py.
 RUNTIME_FILES = ("geodem_yade.py", "geodem_yade_platens.py")
+#: geodem/engines/yade_rules.py, as the driver imports it beside itself.
+RULES = Path(yade_rules.__file__).name
 RUNTIME_PACKAGE = external.RUNTIME_PACKAGE
 
 
@@ -91,6 +90,11 @@ def render_driver():
     return external.render("yade", "driver.py.j2", geodem_version=__version__)
 
 
+def render_batch_driver():
+    """``yade_batch_driver.py``: runs the run directory of one row of a yade-batch table."""
+    return external.render("yade", "batch_driver.py.j2", geodem_version=__version__)
+
+
 def command(run_dir, setup=None):
     """argv of the YADE process (for the README and tests)."""
     setup = setup or find_yade()
@@ -107,12 +111,23 @@ class YadeEngine(Engine):
         return Profile(self.name, yade_version(), setup.python,
                        f"YADE modules in {setup.yade_py}")
 
+    def check_scene(self, scene, running=True):
+        why = yade_rules.unsupported_settings(scene.material.friction, scene.solver.damping)
+        if why:
+            raise GeodemError(f"--engine yade: {why}")
+
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):
-        """Write a self-contained YADE run directory; return its path."""
+        """Write a self-contained YADE run directory; return its path.
+
+        Raises GeodemError, before writing anything, for what YADE cannot
+        reproduce (:func:`geodem.engines.yade_rules.unsupported`).
+        """
+        why = yade_rules.unsupported(params)
+        if why:
+            raise GeodemError(f"--engine yade: {why}")
         run_dir = rundir.write_inputs(specimen, loadcase, params, run_dir, scene_text)
         (run_dir / "driver.py").write_text(render_driver())
-        external.copy_scripts(run_dir, "yade_scripts", RUNTIME_FILES)
-        external.copy_runtime(run_dir)
+        external.install_driver(run_dir, "yade_scripts", RUNTIME_FILES, yade_rules)
         return run_dir
 
     def execute(self, run_dir, progress=False, timeout=None, on_row=None):
@@ -131,31 +146,12 @@ class YadeEngine(Engine):
         """
         run_dir = Path(run_dir).resolve()
         setup = find_yade()
-        for name in ("driver.py",) + RUNTIME_FILES + (f"{RUNTIME_PACKAGE}/loop.py",):
+        for name in ("driver.py", RULES) + RUNTIME_FILES + (f"{RUNTIME_PACKAGE}/loop.py",):
             if not (run_dir / name).exists():
                 raise ParseError(f"{run_dir}: no {name}; write the run directory with the "
                                  "YADE engine first")
-        with open(run_dir / "log.txt", "w") as log:
-            try:
-                proc = subprocess.run(command(run_dir, setup), cwd=run_dir, env=setup.env(),
-                                      stdin=subprocess.DEVNULL, stdout=log,
-                                      stderr=subprocess.STDOUT, timeout=timeout,
-                                      preexec_fn=external.die_with_parent)
-            except subprocess.TimeoutExpired:
-                raise RunFailed(f"YADE did not finish within {timeout} s", None, run_dir,
-                                log_tail(run_dir)) from None
-            except OSError as exc:
-                raise EngineNotFound(f"cannot start {setup.python}: {exc}; "
-                                     f"{INSTALL_HINT}") from None
-        tail = log_tail(run_dir)
-        if proc.returncode == EXIT_UNSTABLE:
-            raise UnstableRun(external.unstable_step(tail),
-                              f"YADE run in {run_dir} blew up (the UNSTABLE line "
-                              f"below says how)\n{tail}")
-        if proc.returncode != 0:
-            what = "rejected its input" if proc.returncode == EXIT_INPUT else "failed"
-            raise RunFailed(f"YADE {what}", proc.returncode, run_dir, tail)
-
+        external.run_driver(command(run_dir, setup), run_dir, setup.env(), timeout, "YADE",
+                            hint=INSTALL_HINT)
 
 ENGINE = YadeEngine()
 #: Module-level shortcuts (scripts, tests): the engine's own methods.

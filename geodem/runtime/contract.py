@@ -15,6 +15,8 @@ import json
 import math
 import os
 
+from .fields import declare
+
 #: Version of loadcase.json and params.json. 1: the unversioned dicts of
 #: geodem 0.1 (before issue 9); 2: this module; 3: the failure-process
 #: readings (``stop.rule``, ``progressive.count``, ``break_check.resolution``,
@@ -43,8 +45,9 @@ class ParseError(ValueError):
 
 
 def _field(kind, doc, choices=None):
-    """A contract field: ``kind`` is float/int/bool/str/vec3/floats/ints, a class or (class,)."""
-    return dataclasses.field(metadata={"kind": kind, "doc": doc, "choices": choices})
+    """A contract field (required): ``kind`` is float/int/bool/str/vec3/floats/ints, a class
+    or (class,)."""
+    return declare(doc, kind, choices)
 
 
 def _convert(value, kind, where, choices):

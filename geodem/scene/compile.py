@@ -1,10 +1,19 @@
-"""The one compile step: a resolved scene and its specimen -> the contract's Params.
+"""The one compile step: a resolved scene and its specimen -> the contract.
 
-Every value an engine reads (time step, damping, break check, solver
-settings) is derived here, once; engines and runtimes read the contract and
-never re-derive or re-default it.
+:func:`compile_run` gives the :class:`~geodem.runtime.contract.LoadCase` (the
+test kind's builder, :mod:`geodem.loadcases`) and the
+:class:`~geodem.runtime.contract.Params` (time step, damping, break check,
+solver settings). Every value an engine reads is derived here, once;
+engines and runtimes read the contract and never re-derive or re-default it.
 """
 from ..runtime import contract, laws
+
+
+def compile_run(scene, specimen):
+    """(LoadCase, Params) of ``scene`` for ``specimen``: what every engine is given."""
+    from ..loadcases import loadcase_from_scene
+    loadcase = loadcase_from_scene(scene, specimen)
+    return loadcase, params_from_scene(scene, specimen, loadcase)
 
 
 def stable_timestep(specimen, youngs_modulus, platen_scale=0.0, safety=0.2):
@@ -22,14 +31,12 @@ def params_from_scene(scene, specimen, loadcase):
     """The :class:`~geodem.runtime.contract.Params` of a scene."""
     s, mat, pr, t, bo = scene.solver, scene.material, scene.progressive, scene.test, scene.breakage
     scale = max([pl.stiffness_scale for pl in loadcase.plates], default=0.0)
-    coeff = s.local_damping if s.damping == "local" else (
-        s.viscous_damping if s.damping == "viscous" else 0.0)
     C = contract
     return C.Params(
         schema=C.SCHEMA_VERSION,
         material=C.Material(density=mat.density, youngs_modulus=mat.youngs_modulus,
                             friction=mat.friction),
-        damping=C.Damping(kind=s.damping, coefficient=coeff),
+        damping=C.Damping(kind=s.damping, coefficient=s.damping_coefficient),
         timestep_s=stable_timestep(specimen, mat.youngs_modulus, scale, s.timestep_safety),
         progressive=C.Progressive(alpha=pr.alpha, b=pr.b, variant=pr.variant, count=pr.count),
         break_check=C.BreakCheck(mode="every", interval=int(t.break_check_interval),

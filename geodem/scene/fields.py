@@ -10,6 +10,7 @@ import dataclasses
 import math
 
 from ..errors import SceneError
+from ..runtime.fields import declare
 from .units import parse_quantity
 
 
@@ -32,12 +33,8 @@ def param(default, doc, kind=None, choices=None, low=None, high=None,
     type : type, optional
         Python type for non-quantity values (int, bool, str, list).
     """
-    meta = dict(doc=doc, kind=kind, choices=choices, low=low, high=high,
-                low_open=low_open, high_open=high_open, type=type)
-    if isinstance(default, (list, dict)):
-        return dataclasses.field(default_factory=lambda d=default: list(d) if isinstance(d, list) else dict(d),
-                                 metadata=meta)
-    return dataclasses.field(default=default, metadata=meta)
+    return declare(doc, kind, choices, default, low=low, high=high, low_open=low_open,
+                   high_open=high_open, type=type)
 
 
 def _check_bounds(full, x, m):

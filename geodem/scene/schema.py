@@ -15,6 +15,7 @@ from dataclasses import MISSING, dataclass
 from .accuracy import accuracy_doc, accuracy_presets, apply_accuracy
 from ..data import tomllib
 from ..errors import SceneError
+from ..runtime.contract import DAMPING_KINDS
 from ..loadcases.registry import kinds_doc
 from .materials import materials_doc, required_material_hint, resolve_material
 from .fields import build_section, param, section_doc, section_to_dict
@@ -62,7 +63,7 @@ class SolverSection:
                           choices=("",) + tuple(accuracy_presets()))
     timestep_safety: float = param(0.2, "time step = safety * sqrt(m_min/k_max)", low=0,
                                    low_open=True)
-    damping: str = param("local", "damping model", choices=("local", "viscous", "none"))
+    damping: str = param("local", "damping model", choices=DAMPING_KINDS)
     local_damping: float = param(0.7, "Cundall local damping coefficient (damping = local)",
                                  low=0.0, high=1.0, high_open=True)
     viscous_damping: float = param(0.05, "critical damping ratio of the contact dashpot "
@@ -73,6 +74,13 @@ class SolverSection:
     check_interval: int = param(100, "steps between stability checks", type=int, low=1)
     max_overlap: float = param(0.5, "an overlap above this fraction of the smaller radius "
                                     "is reported as unstable", low=0, low_open=True, high=2.0)
+
+    @property
+    def damping_coefficient(self):
+        """The coefficient of the chosen damping (0 for none): the contract's and the
+        packing's ``Damping(kind, coefficient)`` are read from here."""
+        return {"local": self.local_damping, "viscous": self.viscous_damping,
+                "none": 0.0}[self.damping]
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,8 @@ them, so they are defaults of the model, not of a material.
 from dataclasses import dataclass
 
 from ..errors import SceneError
+from ..runtime.contract import (BOND_COUNTS, BREAK_RESOLUTIONS, BROKEN_CONTACTS,
+                                PROGRESSIVE_VARIANTS, STOP_RULES)
 from ..loadcases.registry import KINDS
 from .fields import param
 
@@ -132,10 +134,10 @@ class ProgressiveSection:
     b: float = param(4.0, "maximal exponent b of Eq. 8 (paper: 4 with clusters, section 2.3)",
                      low=0.0)
     variant: str = param("product", "Eq. 7 with the product or the (weaker) sum of bond counts",
-                         choices=("product", "sum"))
+                         choices=PROGRESSIVE_VARIANTS)
     count: str = param("all", "n_c of Eq. 7/8: all bonds of a particle (its coordination "
                               "number at t = 0, as the paper says) or its breakable ones only",
-                       choices=("all", "breakable"))
+                       choices=BOND_COUNTS)
 
 
 @dataclass(frozen=True)
@@ -148,12 +150,12 @@ class BreakageSection:
                                                "from min(L, r_i + r_j) (rest_length: an IL0 "
                                                "pair stays as relaxed as its bond was) or from "
                                                "the sphere surfaces (surface)",
-                                choices=("rest_length", "surface"))
+                                choices=BROKEN_CONTACTS)
     resolution: str = param("all", "bonds over strength at one check: all break (counts of "
                                    "the step's start); cascade: re-checked with the new counts "
                                    "at the same positions; worst: only the most overloaded; "
                                    "worst_per_particle: the most overloaded at each particle",
-                            choices=("all", "cascade", "worst", "worst_per_particle"))
+                            choices=BREAK_RESOLUTIONS)
 
 
 @dataclass(frozen=True)
@@ -177,7 +179,7 @@ class LabTestSection:
                                  high=1.0)
     stop: str = param("stress_drop", "stress_drop: stop at the failure (or max_strain); "
                                      "max_strain: always load to max_strain (post-peak curve)",
-                      choices=("stress_drop", "max_strain"))
+                      choices=STOP_RULES)
     min_strain_after_peak: float = param(0.0005, "... and the strain is this far past the peak",
                                          low=0.0)
     max_steps: int = param(2_000_000, "step budget", type=int, low=1)

@@ -7,7 +7,6 @@ list, or stop. Nothing here knows about packings or load cases: those drive a
 Simulation through :meth:`Simulation.advance` and the public arrays.
 """
 import math
-import numbers
 
 import numba as nb
 import numpy as np
@@ -19,6 +18,7 @@ from . import fire, forces, gather, integrate, wall_forces
 from .measure import contact_statistics
 from .neighbors import bond_csr, build_neighbors
 from .state import BondState, BreakLog, Control, Law, Neighbours, ParticleState, State, Stats
+from .settings import Settings
 from .twins import one_thread
 from .walls import Walls
 
@@ -99,34 +99,6 @@ _DAMPING = {"none": integrate.DAMP_NONE, "local": integrate.DAMP_LOCAL,
             "viscous": integrate.DAMP_VISCOUS}
 #: Where a broken bond's contact pushes from: whether from ``min(L, r_i + r_j)``.
 _REST_CONTACT = {"surface": False, "rest_length": True}
-#: The Simulation's settings that take one of a few names.
-_CHOICES = {"damping": tuple(_DAMPING), "broken_contact": tuple(_REST_CONTACT),
-            "break_resolution": tuple(forces.RESOLUTIONS)}
-
-
-def _check_settings(**kw):
-    """Refuse a setting out of its range with a ValueError that names it.
-
-    The scene's own checks (:mod:`geodem.scene.schema`) do not cover a Simulation
-    built from Python, where a skin of zero or less would rebuild the
-    neighbour list before every step without ever taking one.
-    """
-    def need(name, ok, what):
-        if not ok:
-            raise ValueError(f"Simulation {name}: must be {what}, got {kw[name]!r}")
-
-    for name, choices in _CHOICES.items():
-        need(name, kw[name] in choices, "one of " + ", ".join(map(repr, choices)))
-    for name in ("density", "youngs_modulus", "timestep_safety", "skin", "max_overlap"):
-        need(name, isinstance(kw[name], numbers.Real) and 0 < kw[name] < math.inf,
-             "a finite number > 0")
-    need("local_damping", 0 <= kw["local_damping"] < 1, "in [0, 1)")
-    need("viscous_damping", 0 <= kw["viscous_damping"] < math.inf, "a finite number >= 0")
-    for name, low in (("threads", 0), ("check_interval", 1), ("break_check_interval", 0)):
-        need(name, isinstance(kw[name], numbers.Integral) and kw[name] >= low,
-             f"an integer >= {low}")
-
-
 def _view(group, name):
     """A read-only attribute for one array of the grouped state: the array itself, not a copy."""
     def get(self):
@@ -147,44 +119,15 @@ class Simulation:
     ----------
     pos, radius : arrays
         Particle centres (N, 3) and radii (N) [m]; copied.
-    density : float
-        [kg/m^3].
-    youngs_modulus : float
-        E of Eq. 2 for unbonded contacts and walls [Pa].
+    settings : geodem.solver.settings.Settings
+        Material, damping, failure law and numerics (a load case's come from
+        its contract, :meth:`Settings.from_params`). With ``virial`` off (a
+        test of a bonded specimen: 5 ns a particle-step less on the granite
+        example) :meth:`mean_pressure` raises.
     bonds : geodem.specimen.Bonds, optional
         The bond network (its stiffness and strengths are used as given).
     walls : Walls, optional
         Complete before the Simulation is made (its arrays are used in place).
-    friction : float
-        Coulomb coefficient of unbonded contacts (0: no tangential force, no rotation).
-    damping : {"local", "viscous", "none"}
-    local_damping : float
-        Cundall coefficient.
-    viscous_damping : float
-        Critical damping ratio of every contact, bond and wall dashpot.
-    timestep_safety : float
-        ``dt = safety * sqrt(m_min / k_max)``.
-    skin : float
-        Verlet skin as a fraction of the mean radius.
-    progressive : tuple (alpha, b, variant), optional
-        Eq. 7/8; ``alpha = 0`` switches damage off (no bookkeeping).
-    check_interval, max_overlap : stability checks (see SolverSection).
-    threads : int
-        numba threads (0 = all).
-    break_check_interval : int
-        Steps between two breakage checks (0: never).
-    bond_count : {"all", "breakable"}
-        Which bonds are a particle's ``n_c`` in Eq. 7/8.
-    break_resolution : {"all", "cascade", "worst", "worst_per_particle"}
-        How the bonds over strength at one check break
-        (:data:`geodem.runtime.contract.BREAK_RESOLUTIONS`).
-    broken_contact : {"surface", "rest_length"}
-        Where the contact that replaces a broken bond starts pushing.
-    virial : bool
-        Sum each particle's virial in every step (``track_virial``): the
-        :meth:`mean_pressure` of a packing. A test of a bonded specimen has
-        no use for it (off: 5 ns a particle-step less on the granite
-        example), and :meth:`mean_pressure` then raises.
     """
 
     pos = _view("particles", "pos")
@@ -235,47 +178,41 @@ class Simulation:
         """The particles' push on each wall at the last step (``walls.force``, (W, 3))."""
         return self.walls.force
 
-    def __init__(self, pos, radius, density, youngs_modulus, bonds=None, walls=None,
-                 friction=0.0, damping="local", local_damping=0.7, viscous_damping=0.0,
-                 timestep_safety=0.2, skin=0.3, progressive=(0.0, 4.0, "product"),
-                 check_interval=100, max_overlap=0.5, threads=0, break_check_interval=1,
-                 bond_count="all", break_resolution="all", broken_contact="surface",
-                 virial=True):
-        _check_settings(density=density, youngs_modulus=youngs_modulus, damping=damping,
-                        local_damping=local_damping, viscous_damping=viscous_damping,
-                        timestep_safety=timestep_safety, skin=skin, threads=threads,
-                        check_interval=check_interval, max_overlap=max_overlap,
-                        break_check_interval=break_check_interval,
-                        break_resolution=break_resolution, broken_contact=broken_contact)
-        if threads:
-            nb.set_num_threads(min(int(threads), nb.config.NUMBA_NUM_THREADS))
+    def __init__(self, pos, radius, settings, bonds=None, walls=None):
+        if not isinstance(settings, Settings):
+            raise TypeError("Simulation takes a geodem.solver.settings.Settings, not "
+                            f"{type(settings).__name__}")
+        s = self.settings = settings
+        if s.threads:
+            nb.set_num_threads(min(int(s.threads), nb.config.NUMBA_NUM_THREADS))
         pos = np.array(pos, dtype=np.float64, order="C")
         radius = np.array(radius, dtype=np.float64)
         n = len(radius)
         self.n = n
-        self.density = float(density)
+        self.density = float(s.density)
         mass = self.density * (4.0 / 3.0) * np.pi * radius ** 3
         particles = ParticleState(pos, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)),
                                   np.zeros((n, 3)), radius, mass, 1.0 / mass,
                                   np.zeros(n, np.int32), np.zeros((1, 3)))
-        self.E = float(youngs_modulus)
-        self.mu = float(friction)
-        self.damping_name = damping
-        self.damping = _DAMPING[damping]
-        self.lam = float(local_damping) if damping == "local" else 0.0
-        self.zeta = float(viscous_damping) if damping == "viscous" else 0.0
-        self.safety = float(timestep_safety)
-        self.skin_fraction = float(skin)
-        self.check_interval = int(check_interval)
-        self.max_overlap = float(max_overlap)
-        self.break_check_interval = int(break_check_interval)
+        self.E = float(s.youngs_modulus)
+        self.mu = float(s.friction)
+        self.damping_name = s.damping
+        self.damping = _DAMPING[s.damping]
+        self.lam = s.local_damping
+        self.zeta = s.viscous_damping
+        self.safety = float(s.timestep_safety)
+        self.skin_fraction = float(s.skin)
+        self.check_interval = int(s.check_interval)
+        self.max_overlap = float(s.max_overlap)
+        self.break_check_interval = int(s.break_check_interval)
         self.walls = walls if walls is not None else Walls()
         if self.walls.seated.any():
             # seated planes start relaxed against the particles as they are now
             self.walls.seat_on(pos, radius)
-        self.resolution = forces.RESOLUTIONS[break_resolution]
-        self.rest_contact = _REST_CONTACT[broken_contact]
-        bond_state, breaks = self._bond_state(bonds, progressive, mass, bond_count)
+        self.resolution = forces.RESOLUTIONS[s.break_resolution]
+        self.rest_contact = _REST_CONTACT[s.broken_contact]
+        bond_state, breaks = self._bond_state(bonds, (s.alpha, s.b, s.variant), mass,
+                                              s.bond_count)
         # zeroed again at each rebuild
         stats = Stats(np.zeros(n, np.int32), np.zeros(n, np.int32), np.zeros(n), np.zeros(n))
         self.state = State(particles, bond_state, breaks, None, stats)
@@ -285,10 +222,11 @@ class Simulation:
         self.growth_rate = 0.0
         self.c_hat = np.inf
         self.count_wall_contacts = False
-        self.track_virial = bool(virial)
+        self.track_virial = bool(s.virial)
         # whether steps ran since the virial was last summed
         self._virial_stale = False
-        self.dt = self.critical_timestep() * self.safety
+        self.dt = float(s.timestep) if s.timestep is not None \
+            else self.critical_timestep() * self.safety
         self._fire = None
         # size of the system at the start, to tell a blow-up from motion
         self._extent0 = float(np.ptp(pos, axis=0).max() + 2.0 * radius.max()) if n else 1.0
@@ -462,5 +400,5 @@ class Simulation:
             raise ValueError(f"mean_pressure: volume must be > 0, got {volume!r}")
         if self._virial_stale:
             raise RuntimeError("mean_pressure: the last steps ran with track_virial = False "
-                               "(Simulation(virial=False)), which does not sum the virial")
+                               "(Settings(virial=False)), which does not sum the virial")
         return float(self.virial.sum() / (3.0 * volume))

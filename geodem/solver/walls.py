@@ -44,6 +44,94 @@ def _rows(n):
     return field(default_factory=lambda: np.zeros((0,) + n))
 
 
+@dataclass(frozen=True)
+class Wall:
+    """One wall, checked as it is made; :meth:`Walls.add` appends it.
+
+    Attributes
+    ----------
+    name : str
+    kind : {PLANE, CYLINDER}
+    point, normal : 3-vectors
+        A point of the wall and its normal into the specimen (normalised by
+        :meth:`frame`); a cylinder's axis point and direction.
+    stiffness_scale : float
+        Contact stiffness over Eq. 2's ``pi/2 E r_i``.
+    radius : float
+        Cylinder radius [m].
+    velocity : 3-vector
+        Prescribed velocity (``"velocity"`` control), start velocity
+        (``"pressure"`` control) [m/s].
+    half : (float, float)
+        Half extents of a finite plate along ``t1``, ``t2`` [m].
+    control : {"velocity", "pressure"}
+    pressure, area, mass : float
+        ``"pressure"`` control only (a plane): the plate is a point mass
+        ``mass`` [kg] pushed into the specimen by ``pressure * area`` [N].
+    friction : float
+        Coulomb coefficient of the wall's contacts (the law of the particle
+        contacts, :func:`geodem.runtime.laws.wall_contact_velocity`).
+    seated : bool
+        A plane whose contacts start relaxed: :meth:`Walls.seat_on` measures
+        each particle's contact from its gap at the start.
+    tangent : 3-vector, optional
+        ``t1`` of a finite plate (unit, normal to ``normal``); ``t2 = n x t1``.
+        Default: a unit vector normal to ``normal``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown control, a pressure-controlled cylinder or a
+        pressure-controlled plate without a positive mass and area, or a
+        velocity-controlled wall given a pressure, area or mass.
+    """
+    name: str
+    kind: int
+    point: tuple
+    normal: tuple
+    stiffness_scale: float = 1.0
+    radius: float = 0.0
+    velocity: tuple = (0, 0, 0)
+    half: tuple = (np.inf, np.inf)
+    control: str = "velocity"
+    pressure: float = 0.0
+    area: float = 0.0
+    mass: float = 0.0
+    friction: float = 0.0
+    seated: bool = False
+    tangent: tuple = None
+
+    def __post_init__(self):
+        name, kind, control, mass, area = self.name, self.kind, self.control, self.mass, self.area
+        if control not in CONTROLS:
+            raise ValueError(f"wall {name!r}: control must be one of {sorted(CONTROLS)}, "
+                             f"not {control!r}")
+        if control == "pressure" and (kind != PLANE or not (mass > 0 and area > 0)):
+            raise ValueError(f"wall {name!r}: a pressure-controlled wall is a plane with "
+                             f"mass > 0 and area > 0 (got kind {kind}, mass {mass}, area {area})")
+        if self.seated and kind != PLANE:
+            raise ValueError(f"wall {name!r}: only a plane can be seated")
+        if not self.friction >= 0.0:
+            raise ValueError(f"wall {name!r}: friction must be >= 0, not {self.friction}")
+        if control == "velocity" and (self.pressure or area or mass):
+            raise ValueError(f"wall {name!r}: pressure, area and mass are for "
+                             "control='pressure'; a velocity-controlled wall moves as prescribed")
+        self.frame()
+
+    def frame(self):
+        """The unit normal and the unit in-plane ``t1``."""
+        normal = np.asarray(self.normal, float)
+        normal = normal / np.linalg.norm(normal)
+        if self.tangent is None:
+            helper = np.array([1.0, 0, 0]) if abs(normal[0]) < 0.9 else np.array([0, 1.0, 0])
+            t1 = np.cross(normal, helper)
+        else:
+            t1 = np.asarray(self.tangent, float)
+            if abs(t1 @ normal) > 1e-9 * np.linalg.norm(t1):
+                raise ValueError(f"wall {self.name!r}: the tangent must be normal to the normal")
+        return normal, t1 / np.linalg.norm(t1)
+
+
 @dataclass
 class Walls:
     """The walls of a system, one row each (see :data:`WallState` for the columns)."""
@@ -68,93 +156,32 @@ class Walls:
     def __len__(self):
         return len(self.kind)
 
-    def add(self, name, kind, point, normal, stiffness_scale=1.0, radius=0.0, velocity=(0, 0, 0),
-            half=(np.inf, np.inf), control="velocity", pressure=0.0, area=0.0, mass=0.0,
-            friction=0.0, seated=False, tangent=None):
-        """Append one wall; return its index.
-
-        Parameters
-        ----------
-        name : str
-        kind : {PLANE, CYLINDER}
-        point, normal : 3-vectors
-            A point of the wall and its normal into the specimen (normalised
-            here); a cylinder's axis point and direction.
-        stiffness_scale : float
-            Contact stiffness over Eq. 2's ``pi/2 E r_i``.
-        radius : float
-            Cylinder radius [m].
-        velocity : 3-vector
-            Prescribed velocity (``"velocity"`` control), start velocity
-            (``"pressure"`` control) [m/s].
-        half : (float, float)
-            Half extents of a finite plate along ``t1``, ``t2`` [m].
-        tangent : 3-vector, optional
-            ``t1`` of a finite plate (unit, normal to ``normal``); ``t2 = n x
-            t1``. Default: a unit vector normal to ``normal``.
-        control : {"velocity", "pressure"}
-        pressure, area, mass : float
-            ``"pressure"`` control only (a plane): the plate is a point mass
-            ``mass`` [kg] pushed into the specimen by ``pressure * area`` [N].
-        friction : float
-            Coulomb coefficient of the wall's contacts (the law of the
-            particle contacts, :func:`geodem.runtime.laws.wall_contact_velocity`).
-        seated : bool
-            A plane whose contacts start relaxed: :meth:`seat_on` measures
-            each particle's contact from its gap at the start.
-
-        Raises
-        ------
-        ValueError
-            On an unknown control, a pressure-controlled cylinder or a
-            pressure-controlled plate without a positive mass and area, or a
-            velocity-controlled wall given a pressure, area or mass.
-        """
-        if control not in CONTROLS:
-            raise ValueError(f"wall {name!r}: control must be one of {sorted(CONTROLS)}, "
-                             f"not {control!r}")
-        if control == "pressure" and (kind != PLANE or not (mass > 0 and area > 0)):
-            raise ValueError(f"wall {name!r}: a pressure-controlled wall is a plane with "
-                             f"mass > 0 and area > 0 (got kind {kind}, mass {mass}, area {area})")
-        if seated and kind != PLANE:
-            raise ValueError(f"wall {name!r}: only a plane can be seated")
-        if not friction >= 0.0:
-            raise ValueError(f"wall {name!r}: friction must be >= 0, not {friction}")
-        if control == "velocity" and (pressure or area or mass):
-            raise ValueError(f"wall {name!r}: pressure, area and mass are for "
-                             "control='pressure'; a velocity-controlled wall moves as prescribed")
-        normal = np.asarray(normal, float)
-        normal = normal / np.linalg.norm(normal)
-        if tangent is None:
-            helper = np.array([1.0, 0, 0]) if abs(normal[0]) < 0.9 else np.array([0, 1.0, 0])
-            t1 = np.cross(normal, helper)
-        else:
-            t1 = np.asarray(tangent, float)
-            if abs(t1 @ normal) > 1e-9 * np.linalg.norm(t1):
-                raise ValueError(f"wall {name!r}: the tangent must be normal to the normal")
-        t1 = t1 / np.linalg.norm(t1)
-        t2 = np.cross(normal, t1)
+    def add(self, wall):
+        """Append one :class:`Wall`; return its index."""
+        if not isinstance(wall, Wall):
+            raise TypeError(f"Walls.add takes a Wall, not {type(wall).__name__}")
+        n, t1 = wall.frame()
 
         def app(a, v):
             return np.concatenate([a, np.asarray(v, float).reshape((1,) + a.shape[1:])])
 
-        self.kind = np.append(self.kind, kind).astype(np.int64)
-        self.point = app(self.point, point)
-        self.normal = app(self.normal, normal)
-        self.velocity = app(self.velocity, velocity)
-        self.stiffness_scale = np.append(self.stiffness_scale, stiffness_scale)
-        self.radius = np.append(self.radius, radius)
+        self.kind = np.append(self.kind, wall.kind).astype(np.int64)
+        self.point = app(self.point, wall.point)
+        self.normal = app(self.normal, n)
+        self.velocity = app(self.velocity, wall.velocity)
+        self.stiffness_scale = np.append(self.stiffness_scale, wall.stiffness_scale)
+        self.radius = np.append(self.radius, wall.radius)
         self.t1 = app(self.t1, t1)
-        self.t2 = app(self.t2, t2)
-        self.half = app(self.half, np.minimum(np.asarray(half, float), 2.0 * UNBOUNDED))
-        self.control = np.append(self.control, CONTROLS[control]).astype(np.int64)
-        self.mass = np.append(self.mass, mass)
-        self.force_ext = app(self.force_ext, float(pressure) * float(area) * normal)
+        self.t2 = app(self.t2, np.cross(n, t1))
+        self.half = app(self.half, np.minimum(np.asarray(wall.half, float), 2.0 * UNBOUNDED))
+        self.control = np.append(self.control, CONTROLS[wall.control]).astype(np.int64)
+        self.mass = np.append(self.mass, wall.mass)
+        self.force_ext = app(self.force_ext, float(wall.pressure) * float(wall.area) * n)
         self.force = app(self.force, np.zeros(3))
-        self.friction = np.append(self.friction, float(friction))
-        self.seated = np.append(self.seated, bool(seated))
+        self.friction = np.append(self.friction, float(wall.friction))
+        self.seated = np.append(self.seated, bool(wall.seated))
         self.seat = np.zeros((len(self.kind), 0))
-        self.names.append(name)
+        self.names.append(wall.name)
         return len(self.kind) - 1
 
     def seat_on(self, pos, radius):
@@ -187,8 +214,8 @@ def box_walls(lo, hi, stiffness_scale=1.0):
     for axis, label in enumerate("xyz"):
         n = np.zeros(3)
         n[axis] = 1.0
-        w.add(f"{label}-", PLANE, lo, n, stiffness_scale)
-        w.add(f"{label}+", PLANE, hi, -n, stiffness_scale)
+        w.add(Wall(f"{label}-", PLANE, lo, n, stiffness_scale))
+        w.add(Wall(f"{label}+", PLANE, hi, -n, stiffness_scale))
     return w
 
 
@@ -198,7 +225,7 @@ def cylinder_walls(center_bottom, diameter, height, axis=2, stiffness_scale=1.0)
     a = np.zeros(3)
     a[axis] = 1.0
     c = np.asarray(center_bottom, float)
-    w.add("mantle", CYLINDER, c, a, stiffness_scale, radius=0.5 * diameter)
-    w.add("bottom", PLANE, c, a, stiffness_scale)
-    w.add("top", PLANE, c + height * a, -a, stiffness_scale)
+    w.add(Wall("mantle", CYLINDER, c, a, stiffness_scale, radius=0.5 * diameter))
+    w.add(Wall("bottom", PLANE, c, a, stiffness_scale))
+    w.add(Wall("top", PLANE, c + height * a, -a, stiffness_scale))
     return w

@@ -12,12 +12,14 @@ directory and the equivalent ``yade-batch`` table (see :func:`export_yade_table`
 """
 import csv
 import math
-import multiprocessing
 import re
 import time
 from pathlib import Path
 
 from ..errors import GeodemError, SceneError
+from .tables import write_csv
+from .pool import run_parallel
+from .run import scene_with
 
 NAME_RE = re.compile(r"^[A-Za-z0-9_.-]{1,100}$")
 SUMMARY = "summary.csv"
@@ -52,11 +54,6 @@ def read_table(path):
     return keys, jobs
 
 
-def _scene(scene_path, overrides):
-    from ..scene.schema import load_scene, parse_set
-    return load_scene(scene_path, parse_set([f"{k}={v}" for k, v in overrides.items()]))
-
-
 #: What a finished job ran: its resolved scene's hash and its engine. A job
 #: whose scene file or overrides changed since is run again, not skipped.
 JOB_FILE = "job.json"
@@ -67,7 +64,7 @@ def job_key(scene_path, overrides, engine):
     import hashlib
 
     from ..scene.schema import dump_scene
-    text = dump_scene(_scene(scene_path, overrides)) + f"\nengine={engine}"
+    text = dump_scene(scene_with(scene_path, overrides)) + f"\nengine={engine}"
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -93,7 +90,7 @@ def run_job(scene_path, overrides, run_dir, engine):
         Path(run_dir).mkdir(parents=True, exist_ok=True)
         (Path(run_dir) / JOB_FILE).write_text(json.dumps({"key": key, "overrides": overrides,
                                                            "engine": engine}) + "\n")
-        scene = _scene(scene_path, overrides)
+        scene = scene_with(scene_path, overrides)
         _, metrics = run_scene(scene, Path(scene_path).resolve().parent, run_dir, engine,
                                progress=False)
         st = metrics["status"]
@@ -102,92 +99,6 @@ def run_job(scene_path, overrides, run_dir, engine):
         kind = type(exc).__name__ if isinstance(exc, GeodemError) else f"bug {type(exc).__name__}"
         first = (str(exc).splitlines() or [""])[0]
         return f"failed: {kind}: {first}", {}, time.perf_counter() - t0
-
-
-def _die_with_parent(parent_pid):
-    """Make this worker end when the batch process ends, however it ends.
-
-    Linux delivers SIGTERM at the parent's death (prctl PR_SET_PDEATHSIG);
-    elsewhere, and as a backstop, a thread notices the parent is gone.
-    """
-    import ctypes
-    import os
-    import signal
-    import threading
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
-    if os.getppid() != parent_pid:   # the parent died before prctl took effect
-        os._exit(1)
-
-    def watch():
-        while os.getppid() == parent_pid:
-            time.sleep(1.0)
-        os._exit(1)
-
-    threading.Thread(target=watch, daemon=True).start()
-
-
-def _worker(queue, parent_pid, name, scene_path, overrides, run_dir, engine, job):
-    """Process body of one job: the parent decides about interrupts, not the worker."""
-    import signal
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with_parent(parent_pid)
-    queue.put((name,) + job(scene_path, overrides, run_dir, engine))
-
-
-def run_parallel(jobs, out_dir, scene_path, engine, n_proc, on_done, job=run_job):
-    """Run ``jobs`` [(name, overrides)] in at most ``n_proc`` worker processes.
-
-    ``job(scene_path, overrides, run_dir, engine) -> (status, metrics, wall)``
-    is what each worker does (a module-level function: the workers are
-    spawned); :func:`run_job` by default.
-
-    ``on_done(name, status, metrics, wall)`` is called as each job ends. On
-    Ctrl-C (SIGINT to the batch process or its process group) the running
-    workers are terminated at once and queued jobs never start; their run
-    directories keep what was written (no result.json), so a re-run redoes
-    exactly them. A worker also ends when the batch process is killed.
-    """
-    import os
-    import queue as queue_mod
-    # spawn, not fork: a parent that has run numba's OpenMP kernels
-    # cannot fork safely (the workers die with a broken pool).
-    ctx = multiprocessing.get_context("spawn")
-    results = ctx.Queue()
-    pending = list(jobs)
-    running = {}
-    try:
-        while pending or running:
-            while pending and len(running) < max(1, int(n_proc)):
-                name, ov = pending.pop(0)
-                proc = ctx.Process(target=_worker, args=(results, os.getpid(), name,
-                                                         str(scene_path), ov,
-                                                         str(Path(out_dir) / name), engine,
-                                                         job),
-                                   daemon=True)
-                proc.start()
-                running[name] = proc
-            try:
-                name, status, metrics, wall = results.get(timeout=0.5)
-            except queue_mod.Empty:
-                for name, proc in list(running.items()):
-                    if not proc.is_alive() and results.empty():
-                        proc.join()
-                        del running[name]
-                        on_done(name, f"failed: worker exited with code {proc.exitcode}",
-                                {}, None)
-                continue
-            running.pop(name).join()
-            on_done(name, status, metrics, wall)
-    finally:
-        for proc in running.values():
-            proc.terminate()
-        for proc in running.values():
-            proc.join(timeout=10)
-            if proc.is_alive():
-                proc.kill()
 
 
 def _scalar(v):
@@ -203,20 +114,13 @@ def write_summary(out_dir, keys, rows):
                 metric_keys.append(k)
     # "job_status" (done, failed, not run) beside result.json's own "status".
     cols = ["job"] + keys + ["job_status", "batch_wall_time_s"] + metric_keys
-    path = Path(out_dir) / SUMMARY
-    tmp = path.with_name(SUMMARY + ".part")
-    with open(tmp, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for r in rows:
-            m = r["metrics"]
-            w.writerow([r["job"]] + [r["params"].get(k, "") for k in keys]
-                       + [r["status"], "" if r["wall"] is None else f"{r['wall']:.3f}"]
-                       + ["" if m.get(k) is None or (isinstance(m.get(k), float)
-                                                      and not math.isfinite(m[k]))
-                          else m[k] for k in metric_keys])
-    tmp.replace(path)
-    return path
+    return write_csv(Path(out_dir) / SUMMARY, cols, (
+        [r["job"]] + [r["params"].get(k, "") for k in keys]
+        + [r["status"], "" if r["wall"] is None else f"{r['wall']:.3f}"]
+        + ["" if r["metrics"].get(k) is None or (isinstance(r["metrics"].get(k), float)
+                                                  and not math.isfinite(r["metrics"][k]))
+           else r["metrics"][k] for k in metric_keys]
+        for r in rows))
 
 
 def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=False):
@@ -226,7 +130,7 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     for _, ov in table_jobs:       # reject a bad table before anything runs
-        _scene(scene_path, ov)
+        scene_with(scene_path, ov)
     rows = {}
     todo = []
     changed = 0
@@ -259,7 +163,7 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
 
     old_term = signal.signal(signal.SIGTERM, terminate)
     try:
-        run_parallel(todo, out_dir, scene_path, engine, jobs, done)
+        run_parallel(todo, out_dir, scene_path, engine, jobs, done, job=run_job)
     except KeyboardInterrupt:
         # What finished is in the summary; the rest reruns on the next call.
         for name, ov in table_jobs:
@@ -275,25 +179,6 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
     return ordered
 
 
-YADE_BATCH_DRIVER = '''#!/usr/bin/env python3
-# yade-batch driver written by geodem: runs the run directory named in the
-# table's runDir column. The table is eval'd by YADE; geodem writes only
-# repr()-quoted directory names there (job names are [A-Za-z0-9_.-]).
-#   yade-batch yade_batch_table.txt yade_batch_driver.py
-# Ports: yade-batch serves HTTP on 0.0.0.0:9080 and every yade job listens on
-# TCP 9000+ (Python prompt) and 21000+ (XMLRPC), unauthenticated. Prefer
-# `geodem batch`, which runs the same directories without any port.
-import os, sys
-from yade import utils
-utils.readParamsFromTable(runDir=".", noTableOk=True)
-from yade.params import table
-run_dir = os.path.abspath(table.runDir)
-sys.path.insert(0, run_dir)
-import geodem_yade
-sys.exit(geodem_yade.main(run_dir))
-'''
-
-
 def export_yade_table(scene_path, table, out_dir):
     """Write every job's YADE run directory and a yade-batch table over them.
 
@@ -305,8 +190,7 @@ def export_yade_table(scene_path, table, out_dir):
     its result.json.
     """
     from ..engines import yade
-    from ..scene import compile as scene_compile
-    from ..loadcases import loadcase_from_scene
+    from ..scene.compile import compile_run
     from .run import get_specimen
     from ..scene.schema import dump_scene
     keys, table_jobs = read_table(table)
@@ -314,14 +198,13 @@ def export_yade_table(scene_path, table, out_dir):
     out_dir.mkdir(parents=True, exist_ok=True)
     lines = ["description runDir"]
     for name, ov in table_jobs:
-        scene = _scene(scene_path, ov)
+        scene = scene_with(scene_path, ov)
         rd = out_dir / name
         sp, _ = get_specimen(scene, Path(scene_path).resolve().parent, rd, progress=False)
-        lc = loadcase_from_scene(scene, sp)
-        params = scene_compile.params_from_scene(scene, sp, lc)
+        lc, params = compile_run(scene, sp)
         yade.write(sp, lc, params, rd, scene_text=dump_scene(scene))
         lines.append(f"{name} {str(rd)!r}")
-    (out_dir / "yade_batch_driver.py").write_text(YADE_BATCH_DRIVER)
+    (out_dir / "yade_batch_driver.py").write_text(yade.render_batch_driver())
     path = out_dir / "yade_batch_table.txt"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -17,13 +17,13 @@ writes
   (mean and sd), with the paper's Table 1 beside;
 - ``curves.png`` (Fig. 5a) and ``envelope.png`` (Fig. 5b).
 """
-import csv
 import math
 import re
 import time
 from pathlib import Path
 
 from ..errors import GeodemError, SceneError
+from .tables import write_csv, write_job_table
 from ..scene.units import parse_quantity
 
 ENVELOPE_CSV = "envelope.csv"
@@ -66,21 +66,16 @@ def job_name(sigma_3, seed):
 def write_table(out, confinements, seeds, overrides, packings):
     """The batch table: one job per (confinement, seed), the seed's packing as its source."""
     keys = ["run.seed", "triaxial.confinement", "specimen.source"] + list(overrides)
-    path = Path(out) / "envelope_table.csv"
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["name"] + keys)
-        for s3 in confinements:
-            for k in seeds:
-                w.writerow([job_name(s3, k), k, f"{s3:.9g} Pa", str(packings[k])]
-                           + [overrides[x] for x in keys[3:]])
-    return path
+    return write_job_table(Path(out) / "envelope_table.csv", keys,
+                           ((job_name(s3, k), [k, f"{s3:.9g} Pa", str(packings[k])]
+                             + [overrides[x] for x in keys[3:]])
+                            for s3 in confinements for k in seeds))
 
 
 def _mean_sd(values):
     """(mean, sd, n) of the values (None and non-finite left out), by
-    :func:`geodem.workflows.series.metric_statistics`."""
-    from .series import metric_statistics
+    :func:`geodem.workflows.tables.metric_statistics`."""
+    from .tables import metric_statistics
     st = metric_statistics([{"v": v} for v in values if v is not None]).get("v")
     return (None, None, 0) if st is None else (st["mean"], st["std"], st["n"])
 
@@ -150,26 +145,19 @@ def write_outputs(out, rows, friction):
     out = Path(out)
     cols = ["sigma_3_Pa", "n_runs", "n_ok"] + [c for key, _ in COLUMNS
                                                for c in (key, key + "_sd")] + ["ci_expected_Pa"]
-    with open(out / ENVELOPE_CSV, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for r in rows:
-            w.writerow([_fmt(r[c], digits=9) if isinstance(r[c], float) else r[c]
-                        for c in cols])
+    write_csv(out / ENVELOPE_CSV, cols,
+              ([_fmt(r[c], digits=9) if isinstance(r[c], float) else r[c] for c in cols]
+               for r in rows))
     fcols = ["strength", "sigma_3_lo_Pa", "sigma_3_hi_Pa", "slope", "friction_angle_deg",
              "cohesion_Pa", "seed_angle_mean_deg", "seed_angle_sd_deg", "seed_pairs",
              "r_squared"]
-    with open(out / FRICTION_CSV, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(fcols)
-        for name, mc in friction.items():
-            if mc is None:
-                continue
-            for p in mc["pairs"] + [dict(mc["fit"], sigma_3_lo_Pa=rows[0]["sigma_3_Pa"],
-                                         sigma_3_hi_Pa=rows[-1]["sigma_3_Pa"], fit=True)]:
-                w.writerow([name + (" (fit over all)" if p.get("fit") else "")]
-                           + [_fmt(p.get(c), digits=9) if isinstance(p.get(c), float)
-                              else p.get(c, "") for c in fcols[1:]])
+    write_csv(out / FRICTION_CSV, fcols,
+              ([name + (" (fit over all)" if p.get("fit") else "")]
+               + [_fmt(p.get(c), digits=9) if isinstance(p.get(c), float) else p.get(c, "")
+                  for c in fcols[1:]]
+               for name, mc in friction.items() if mc is not None
+               for p in mc["pairs"] + [dict(mc["fit"], sigma_3_lo_Pa=rows[0]["sigma_3_Pa"],
+                                            sigma_3_hi_Pa=rows[-1]["sigma_3_Pa"], fit=True)]))
     t1 = paper_table("triaxial.friction_angle")
     # Table 1's rows are read as the pairs of neighbouring confinements of
     # Fig. 5b ending at them: 1 MPa the pair 0-1 MPa, 10 MPa the pair 1-10 MPa.
@@ -220,17 +208,18 @@ def write_outputs(out, rows, friction):
 
 def main(args):
     """``geodem envelope SCENE --confinement LIST [--seeds N] [--set] [--engine] [-j] [-o]``."""
-    from .batch import _scene, run_batch
+    from .batch import run_batch
+    from .run import scene_with
     from .paths import output_dir
     from ..report.triaxial import envelope_figures
     from .batch import parse_overrides
-    from .stones import make_seed_packings, without_packing
+    from .packings import make_seed_packings, without_packing
     confinements = parse_confinements(args.confinement)
     if args.seeds < 1:
         raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")
     overrides = parse_overrides(args.set, varied=("run.seed", "triaxial.confinement",
                                                   "specimen.source"))
-    scene = _scene(args.scene, overrides)
+    scene = scene_with(args.scene, overrides)
     if scene.test.kind != "triaxial_compression":
         raise SceneError("test.kind", f"an envelope needs a triaxial scene (test.kind = "
                          f"'triaxial_compression'; this one: {scene.test.kind!r})")

@@ -29,6 +29,12 @@ def _code_hash():
     return h.hexdigest()
 
 
+def scene_with(scene_path, overrides):
+    """The scene file ``scene_path`` with ``overrides`` {section.key: text} applied."""
+    from ..scene.schema import load_scene, parse_set
+    return load_scene(scene_path, parse_set([f"{k}={v}" for k, v in overrides.items()]))
+
+
 def build_key(scene, scene_dir):
     """Hash of everything that shapes the specimen: scene sections, source file, code."""
     # neither the thread count nor the accuracy preset's name shapes it (a
@@ -148,16 +154,16 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
     """Engine, specimen, load case, params and run directory of a scene (both above;
     ``running``: the run directory is run here, not only written)."""
     from ..engines import get_engine
-    from ..scene import compile as scene_compile
     from ..engines import rundir
-    from ..loadcases import (ignored_settings, ignored_stone_settings, ignored_triaxial_settings, loadcase_from_scene)
+    from ..loadcases import ignored_settings, ignored_stone_settings, ignored_triaxial_settings
+    from ..scene.compile import compile_run
     eng = get_engine(engine) if isinstance(engine, str) else engine
     eng.check_scene(scene, running)     # before a packing that may take minutes
     run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
     if run_dir.is_dir():
         rundir.clear_old_outputs(run_dir)
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
-    loadcase = loadcase_from_scene(scene, specimen)
+    loadcase, params = compile_run(scene, specimen)
     if notify is not None:
         if cached:
             notify(f"reusing the specimen in {run_dir / 'specimen.npz'} (built from the same "
@@ -165,5 +171,4 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
         for w in (specimen.info.get("warnings", []) + ignored_settings(scene.test)
                   + ignored_stone_settings(scene) + ignored_triaxial_settings(scene)):
             notify(f"warning: {w}")
-    params = scene_compile.params_from_scene(scene, specimen, loadcase)
     return eng, specimen, loadcase, params, run_dir, cached, scene_as_used(scene, specimen)

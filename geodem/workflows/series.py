@@ -9,11 +9,11 @@ of ``result.json`` the number of runs that have it, mean, standard
 deviation, minimum, maximum and the 95 % confidence interval of the mean
 (Student's t).
 """
-import csv
 import math
 from pathlib import Path
 
 from ..errors import SceneError
+from .tables import metric_statistics, write_csv, write_job_table
 
 SERIES_TABLE = "series_table.csv"
 SUMMARY_CSV = "series_summary.csv"
@@ -24,34 +24,6 @@ HEADLINE = ("youngs_modulus_Pa", "youngs_modulus_mid_Pa", "peak_stress_Pa",
             "compression_break_fraction", "poisson_ratio", "wall_time_s")
 
 
-def metric_statistics(rows, confidence=0.95):
-    """{metric: {n, mean, std, min, max, ci_low, ci_high}} over the runs' numeric metrics.
-
-    ``rows`` are result.json dicts; a metric missing, None, non-finite or not
-    a number in a run is left out for that run (``n`` says how many have
-    it). With one value the spread and interval are None.
-    """
-    from scipy.stats import t
-    values = {}
-    for m in rows:
-        for k, v in m.items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                continue
-            if math.isfinite(v):
-                values.setdefault(k, []).append(float(v))
-    out = {}
-    for k, vs in values.items():
-        n = len(vs)
-        mean = sum(vs) / n
-        std = math.sqrt(sum((v - mean) ** 2 for v in vs) / (n - 1)) if n > 1 else None
-        half = float(t.ppf(0.5 + 0.5 * confidence, n - 1)) * std / math.sqrt(n) \
-            if n > 1 else None
-        out[k] = {"n": n, "mean": mean, "std": std, "min": min(vs), "max": max(vs),
-                  "ci_low": None if half is None else mean - half,
-                  "ci_high": None if half is None else mean + half}
-    return out
-
-
 def _fmt(v):
     return "" if v is None else f"{v:.6g}"
 
@@ -60,14 +32,9 @@ def write_statistics(out_dir, stats, n_runs, n_ok):
     """series_summary.csv and .md (the Markdown with the runs counted)."""
     cols = ["metric", "n", "mean", "std", "min", "max", "ci95_low", "ci95_high"]
     order = [k for k in HEADLINE if k in stats] + sorted(k for k in stats if k not in HEADLINE)
-    path = Path(out_dir) / SUMMARY_CSV
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for k in order:
-            s = stats[k]
-            w.writerow([k, s["n"]] + [_fmt(s[c]) for c in ("mean", "std", "min", "max",
-                                                            "ci_low", "ci_high")])
+    path = write_csv(Path(out_dir) / SUMMARY_CSV, cols,
+                     ([k, stats[k]["n"]] + [_fmt(stats[k][c]) for c in (
+                         "mean", "std", "min", "max", "ci_low", "ci_high")] for k in order))
     md = [f"{n_ok} of {n_runs} runs with a result (the others are left out)", "",
           "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for k in order:
@@ -82,23 +49,16 @@ def write_table(out_dir, seeds, overrides):
     """The batch table of the series: ``seed_K`` jobs with ``run.seed`` and the overrides
     (which must not set ``run.seed`` themselves)."""
     keys = ["run.seed"] + list(overrides)
-    path = Path(out_dir) / SERIES_TABLE
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["name"] + keys)
-        for s in seeds:
-            w.writerow([f"seed_{s}", s] + [overrides[k] for k in keys[1:]])
-    return path
+    return write_job_table(Path(out_dir) / SERIES_TABLE, keys,
+                           ((f"seed_{s}", [s] + [overrides[k] for k in keys[1:]]) for s in seeds))
 
 
 def main(args):
-    """``geodem series SCENE --seeds N [--set K=V] [--engine] [-j N] [-o OUT]``, or
-    ``--stones M [--particles N,...]`` (:mod:`geodem.workflows.stones`)."""
-    from .batch import _scene, parse_overrides, run_batch
+    """``geodem series SCENE --seeds N [--set K=V] [--engine] [-j N] [-o OUT]`` (with
+    ``--stones M``, the CLI runs :mod:`geodem.workflows.stones` instead)."""
+    from .batch import parse_overrides, run_batch
+    from .run import scene_with
     from .paths import output_dir
-    if args.stones is not None:
-        from .stones import main as stones_main
-        return stones_main(args)
     if args.particles is not None:
         raise SceneError("--particles", "is a setting of a stone series (--stones)")
     if args.seeds < 1:
@@ -106,7 +66,7 @@ def main(args):
     overrides = parse_overrides(args.set)
     out = output_dir(args, "_series")
     # a bad scene or override is refused before the folder exists
-    _scene(args.scene, {**overrides, "run.seed": "1"})
+    scene_with(args.scene, {**overrides, "run.seed": "1"})
     out.mkdir(parents=True, exist_ok=True)
     table = write_table(out, range(1, args.seeds + 1), overrides)
     rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)

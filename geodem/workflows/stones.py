@@ -20,17 +20,14 @@ Eq. 11, with the mean contact area, breakage strain and compression-break
 share; the paper's row beside ours in the Markdown) and
 ``weibull_N{N}.png`` (Fig. 8b).
 """
-import csv
 import math
 import time
 from pathlib import Path
 
 from ..errors import GeodemError, SceneError
+from .tables import write_csv, write_job_table
+from .packings import make_seed_packings, without_packing
 
-PACKINGS = "packings"
-PACKING_FILE = "packing.npz"
-#: Beside each packing: the hash of the scene values that made it.
-PACKING_KEY = "packing.key"
 STONES_TABLE = "stones_table.csv"
 TABLE2_CSV = "table2.csv"
 TABLE2_MD = "table2.md"
@@ -73,38 +70,6 @@ def _packing_overrides(scene, overrides, seed, n_max):
             "packing.size": size}
 
 
-def _packing_key(scene_path, overrides):
-    """Hash of what shapes a seed's packing (the sections geodem run keys specimens by)."""
-    import hashlib
-
-    from .batch import _scene
-    from .run import BUILD_SECTIONS
-    scene = _scene(scene_path, overrides)
-    text = "\n".join(f"{n}={getattr(scene, n)!r}" for n in BUILD_SECTIONS
-                     if n in ("run", "material", "solver", "packing"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def pack_job(scene_path, overrides, run_dir, engine):
-    """Worker job: the packing of one seed, written atomically (:func:`geodem.workflows.batch.run_parallel`)."""
-    import os
-
-    from .batch import _scene
-    from ..construct.packing import pack
-    t0 = time.perf_counter()
-    try:
-        res = pack(_scene(scene_path, overrides), progress=False)
-        out = Path(run_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        tmp = out / "packing.part.npz"
-        res.specimen.save(tmp)
-        os.replace(tmp, out / PACKING_FILE)
-        (out / PACKING_KEY).write_text(_packing_key(scene_path, overrides) + "\n")
-        return "done", {"n_particles": len(res.specimen.particles)}, time.perf_counter() - t0
-    except Exception as exc:  # noqa: BLE001 - reported per seed, the others go on
-        return f"failed: {type(exc).__name__}: {exc}", {}, time.perf_counter() - t0
-
-
 def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
     """The packing of every seed that has none yet; {seed: path}. A failed one is an error."""
     asked = {k: _packing_overrides(scene, overrides, k, n_max) for k in seeds}
@@ -116,55 +81,13 @@ def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
         f"largest count {n_max})")
 
 
-def without_packing(overrides):
-    """The overrides of runs that read their packing from ``specimen.source``: its
-    ``[packing]`` values would only be recorded there, not used."""
-    return {k: v for k, v in overrides.items() if not k.startswith("packing.")}
-
-
-def make_seed_packings(scene_path, asked, out, jobs, quiet, what):
-    """The packing of the scene with ``asked[seed]`` overrides for every seed that has none
-    with these values yet (in ``out/packings/seed_K``); {seed: path}. A failed one is an
-    error; ``what`` starts the progress line."""
-    from .batch import run_parallel
-    folder = Path(out) / PACKINGS
-    seeds = list(asked)
-    paths = {k: (folder / f"seed_{k}" / PACKING_FILE).resolve() for k in seeds}
-
-    def made(k):
-        key = paths[k].parent / PACKING_KEY
-        return paths[k].exists() and key.exists() and \
-            key.read_text().strip() == _packing_key(scene_path, asked[k])
-    todo = [(f"seed_{k}", asked[k]) for k in seeds if not made(k)]
-    failed = []
-    if not quiet:
-        print(f"{what}; {len(seeds) - len(todo)} of {len(seeds)} made with these values")
-
-    def done(name, status, metrics, wall):
-        if not quiet:
-            print(f"  packing {name}: {status}" + ("" if wall is None else f" ({wall:.1f} s)"),
-                  flush=True)
-        if status != "done":
-            failed.append(f"{name}: {status}")
-
-    run_parallel(todo, folder, scene_path, "reference", jobs, done, job=pack_job)
-    if failed:
-        raise GeodemError("packings failed, no specimen was run: " + "; ".join(failed))
-    return paths
-
-
 def write_stones_table(out, seeds, counts, overrides, packings):
     """The batch table: one row per (count, seed)."""
     keys = ["run.seed", "stone.particles", "specimen.source"] + list(overrides)
-    path = Path(out) / STONES_TABLE
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["name"] + keys)
-        for n in counts:
-            for k in seeds:
-                w.writerow([f"N{n}_seed{k}", k, n, str(packings[k])]
-                           + [overrides[x] for x in keys[3:]])
-    return path
+    return write_job_table(Path(out) / STONES_TABLE, keys,
+                           ((f"N{n}_seed{k}", [k, n, str(packings[k])]
+                             + [overrides[x] for x in keys[3:]])
+                            for n in counts for k in seeds))
 
 
 def table2(rows, counts):
@@ -224,11 +147,7 @@ def write_table2(out, t2):
     """table2.csv and table2.md (ours, with the paper's row of the same count beside)."""
     from ..scene.paper import paper_table
     cols = list(t2[0])
-    with open(Path(out) / TABLE2_CSV, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for r in t2:
-            w.writerow([_fmt(r[c]) for c in cols])
+    write_csv(Path(out) / TABLE2_CSV, cols, ([_fmt(r[c]) for c in cols] for r in t2))
     paper = paper_table("crushing.strength_statistics")
     by_n = {int(r[0]): r for r in paper.rows}
     head = ["N", "stones", "sigma_0", "m", "R^2", "p_min,0", "m", "R^2", "p_avg,0", "m",
@@ -282,14 +201,15 @@ def weibull_figures(out, rows, counts):
 
 def main(args):
     """``geodem series SCENE --stones M [--particles N,...] [--set] [--engine] [-j] [-o]``."""
-    from .batch import _scene, run_batch
+    from .batch import run_batch
+    from .run import scene_with
     from .paths import output_dir
     from .batch import parse_overrides
     if args.stones < 2:
         raise SceneError("--stones", f"a Weibull fit needs at least 2 stones (got {args.stones})")
     overrides = parse_overrides(args.set, varied=("run.seed", "stone.particles",
                                                   "specimen.source"))
-    scene = _scene(args.scene, overrides)
+    scene = scene_with(args.scene, overrides)
     if scene.specimen.shape != "stone" or scene.test.kind != "crushing":
         raise SceneError("--stones", "needs a crushing scene: specimen.shape = 'stone' and "
                          f"test.kind = 'crushing' (this one: {scene.specimen.shape!r}, "

@@ -1,0 +1,128 @@
+"""What a :class:`~geodem.solver.simulation.Simulation` runs with: one record, checked once.
+
+A load case's settings come from the contract (:meth:`Settings.from_params`,
+the only place params.json is turned into solver settings); a packing or a
+test builds one directly. The choice lists are the contract's.
+"""
+import math
+import numbers
+from dataclasses import dataclass
+
+from ..runtime import contract
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The solver's material, damping, failure law and numerics.
+
+    Attributes
+    ----------
+    density, youngs_modulus : float
+        Particle density [kg/m^3] and E of Eq. 2 [Pa].
+    friction : float
+        Coulomb coefficient of unbonded contacts.
+    damping : str
+        One of ``contract.DAMPING_KINDS``; ``damping_coefficient`` is Cundall's
+        coefficient (local) or the critical damping ratio (viscous).
+    timestep_safety : float
+        ``dt = safety sqrt(m_min / k_max)`` where ``timestep`` is None.
+    timestep : float or None
+        The time step [s] as given (a load case's ``params.timestep_s``).
+    skin : float
+        Verlet skin over the mean radius.
+    alpha, b, variant, bond_count : float, float, str, str
+        Eq. 7/8 (``contract.Progressive``); ``alpha = 0``: no damage.
+    check_interval, max_overlap : int, float
+        Steps between stability checks; the overlap over radius reported as unstable.
+    threads : int
+        numba threads (0 = all).
+    break_check_interval : int
+        Steps between bond checks (0: never).
+    break_resolution, broken_contact : str
+        ``contract.BREAK_RESOLUTIONS``, ``contract.BROKEN_CONTACTS``.
+    virial : bool
+        Sum the virial (a packing's mean pressure needs it; a load case does not).
+    """
+    density: float
+    youngs_modulus: float
+    friction: float = 0.0
+    damping: str = "local"
+    damping_coefficient: float = 0.7
+    timestep_safety: float = 0.2
+    timestep: float = None
+    skin: float = 0.3
+    alpha: float = 0.0
+    b: float = 4.0
+    variant: str = "product"
+    bond_count: str = "all"
+    check_interval: int = 100
+    max_overlap: float = 0.5
+    threads: int = 0
+    break_check_interval: int = 1
+    break_resolution: str = "all"
+    broken_contact: str = "surface"
+    virial: bool = True
+
+    def __post_init__(self):
+        # The scene's checks do not cover a Simulation built from Python, where
+        # e.g. a skin <= 0 would rebuild the neighbour list forever.
+        for name, choices in (("damping", contract.DAMPING_KINDS),
+                              ("variant", contract.PROGRESSIVE_VARIANTS),
+                              ("bond_count", contract.BOND_COUNTS),
+                              ("break_resolution", contract.BREAK_RESOLUTIONS),
+                              ("broken_contact", contract.BROKEN_CONTACTS)):
+            self._need(name, getattr(self, name) in choices,
+                       "one of " + ", ".join(map(repr, choices)))
+        for name in ("density", "youngs_modulus", "timestep_safety", "skin", "max_overlap"):
+            v = getattr(self, name)
+            self._need(name, isinstance(v, numbers.Real) and 0 < v < math.inf,
+                       "a finite number > 0")
+        if self.timestep is not None:
+            self._need("timestep", isinstance(self.timestep, numbers.Real)
+                       and 0 < self.timestep < math.inf, "a finite number > 0")
+        c = self.damping_coefficient
+        if self.damping == "local":
+            self._need("damping_coefficient", 0 <= c < 1, "in [0, 1) for local damping")
+        elif self.damping == "viscous":
+            self._need("damping_coefficient", 0 <= c < math.inf, "a finite number >= 0")
+        for name, low in (("threads", 0), ("check_interval", 1), ("break_check_interval", 0)):
+            v = getattr(self, name)
+            self._need(name, isinstance(v, numbers.Integral) and v >= low,
+                       f"an integer >= {low}")
+
+    def _need(self, name, ok, what):
+        if not ok:
+            raise ValueError(f"Simulation {name}: must be {what}, got {getattr(self, name)!r}")
+
+    @property
+    def local_damping(self):
+        """Cundall's coefficient (0 unless ``damping == "local"``)."""
+        return float(self.damping_coefficient) if self.damping == "local" else 0.0
+
+    @property
+    def viscous_damping(self):
+        """The critical damping ratio (0 unless ``damping == "viscous"``)."""
+        return float(self.damping_coefficient) if self.damping == "viscous" else 0.0
+
+    @classmethod
+    def from_params(cls, params):
+        """The settings of a load case's :class:`~geodem.runtime.contract.Params`.
+
+        The reference engine checks bonds every ``interval`` steps or never
+        (``break_check.mode`` "every" or "none"); the time step is the
+        contract's, not derived again.
+        """
+        mat, dmp, pr, sv, bc = (params.material, params.damping, params.progressive,
+                                params.solver, params.break_check)
+        if bc.mode not in ("every", "none"):
+            raise ValueError("params.break_check.mode: the reference engine checks breakage "
+                             "every `interval` steps (mode 'every') or never ('none')")
+        return cls(density=mat.density, youngs_modulus=mat.youngs_modulus,
+                   friction=mat.friction, damping=dmp.kind, damping_coefficient=dmp.coefficient,
+                   timestep_safety=sv.timestep_safety, timestep=params.timestep_s, skin=sv.skin,
+                   alpha=pr.alpha, b=pr.b, variant=pr.variant, bond_count=pr.count,
+                   check_interval=sv.check_interval, max_overlap=sv.max_overlap,
+                   threads=sv.threads,
+                   break_check_interval=bc.interval if bc.mode == "every" else 0,
+                   break_resolution=bc.resolution, broken_contact=params.broken_contact,
+                   virial=False)
