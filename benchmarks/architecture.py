@@ -23,7 +23,7 @@ LAYERS = [
     ("runtime",),
     ("geometry",),
     ("specimen",),
-    ("loadcases.registry",),   # the test kinds' declarations: the scene's choices
+    ("scene.kinds",),   # the test kinds' declarations: the scene's choices
     ("scene",),                # the schema, its fields, units and presets
     ("solver",),
     ("construct",),

@@ -8,10 +8,10 @@ import types
 
 import pytest
 
-from geodem.loadcases import registry as kinds
+from geodem.scene import kinds
 from geodem.analysis.stress_strain import EXTRA_METRICS
 from geodem.errors import GeodemError
-from geodem.loadcases.registry import KINDS, ReportRow, TestKind, get_kind
+from geodem.scene.kinds import KINDS, ReportRow, TestKind, get_kind
 from geodem.scene.paper import PAPER_FILE, PaperTable, PaperValue, paper_entries, paper_table
 from geodem.report.paper import format_table, paper_rows
 from geodem.scene.schema import SECTIONS
@@ -47,8 +47,8 @@ def test_the_scene_offers_exactly_the_registered_kinds():
 
 def test_signs_and_metrics_of_the_kinds():
     assert [get_kind(k).loading_sign for k in KINDS] == [1.0, -1.0, 1.0, 1.0, 1.0]
-    assert [get_kind(k).metrics for k in KINDS][:3] == [(), ("tensile_strength_Pa",),
-                                                        ("tensile_strength_Pa",)]
+    assert [get_kind(k).metrics for k in KINDS][:3] == [(), ("specimen_tensile_strength_Pa",),
+                                                        ("specimen_tensile_strength_Pa",)]
     assert {"sigma_char_Pa", "p_min_Pa", "p_avg_Pa", "breakage_strain"} <= \
         set(get_kind("crushing").metrics)
     assert [get_kind(k).strain_is_material for k in KINDS] == [True, True, False, False, True]
@@ -75,12 +75,12 @@ def test_a_builder_that_disagrees_with_the_registry_is_refused(monkeypatch):
     spec = TestKind("pull", "pull", "fake_builders:pull", -1.0, True, (), (), ("e", "s"))
     monkeypatch.setitem(KINDS, "pull", spec)
     scene = types.SimpleNamespace(test=types.SimpleNamespace(kind="pull"))
-    with pytest.raises(GeodemError, match="sign \\+1; geodem.loadcases.registry says 'pull', -1"):
+    with pytest.raises(GeodemError, match="sign \\+1; geodem.scene.kinds says 'pull', -1"):
         loadcase_from_scene(scene, None)
 
 
 def test_registry_paper_and_materials_import_no_numpy():
-    code = ("import sys, geodem.loadcases.registry, geodem.scene.paper, geodem.scene.materials, geodem.scene.schema; "
+    code = ("import sys, geodem.scene.kinds, geodem.scene.paper, geodem.scene.materials, geodem.scene.schema; "
             "bad = [m for m in ('numpy', 'numba', 'geodem.engines') if m in sys.modules]; "
             "assert not bad, bad")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -155,7 +155,7 @@ def test_the_table_text_per_kind(kind, expected):
 
 def test_a_missing_metric_is_an_error_not_a_blank():
     m = _metrics("brazilian")
-    del m["tensile_strength_Pa"]
+    del m["specimen_tensile_strength_Pa"]
     with pytest.raises(KeyError):
         paper_rows(m)
 

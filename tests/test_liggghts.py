@@ -226,7 +226,7 @@ def test_mpi_two_ranks_give_the_one_process_result(tmp_path):
     sp, lc, params = _tension_lattice()
     one = run_written(liggghts.ENGINE, liggghts.write(sp, lc, params, tmp_path / "one"))
     two_eng = liggghts.ENGINE.configured(ranks=2)
-    two = two_eng.run(two_eng.write(sp, lc, params, tmp_path / "two"))
+    two = run_written(two_eng, two_eng.write(sp, lc, params, tmp_path / "two"))
     assert "1 by 1 by 2 MPI processor grid" in (tmp_path / "two" / "log.txt").read_text()
     _agree(one, two)
     assert len(one.breaks) > 100 and len(two.breaks) > 100
@@ -248,10 +248,17 @@ def test_granite_ucs_agrees(tmp_path):
 @needs_liggghts
 @pytest.mark.engine
 def test_timeout_stops_the_driver(tmp_path):
-    sp, lc, params = _tension_lattice()
-    rd = liggghts.write(sp, lc, params, tmp_path / "rd")
+    """A run of ~20 s (the tension lattice at a tenth of its rate: the whole run took 2.1 s
+    at 20 1/s, so a 3 s limit no longer expired) stopped at 3 s."""
+    import time
+    from geodem.loadcases import direct_tension
+    sp, _, _ = _tension_lattice()
+    lc = direct_tension(sp, loading_section(strain_rate=2.0))
+    rd = liggghts.write(sp, lc, params_for(sp, lc), tmp_path / "rd")
+    t0 = time.perf_counter()
     with pytest.raises(RunFailed, match="did not finish within 3 s"):
         run_written(liggghts.ENGINE, rd, timeout=3)
+    assert time.perf_counter() - t0 < 10.0
     assert not (rd / "result.json").exists()
 
 

@@ -210,7 +210,7 @@ def test_unstable_run_raises_and_writes_no_result(tmp_path, specimen):
 def test_direct_tension_breaks_mostly_in_tension(tmp_path, specimen):
     _write(tmp_path, specimen, test={"kind": "direct_tension", "max_strain": 0.012})
     m = run_written(reference.ENGINE, tmp_path, vtk=False).metrics
-    assert m["tensile_strength_Pa"] == m["peak_stress_Pa"] > 0
+    assert m["specimen_tensile_strength_Pa"] == m["peak_stress_Pa"] > 0
     assert m["bonds_broken_tension"] > m["bonds_broken_compression"]
 
 

@@ -110,7 +110,7 @@ def test_dumped_scene_reloads_to_the_same_material(tmp_path):
 
 def test_every_example_names_the_paper_material_of_its_test():
     """Granite for the rock tests, the ballast stones' solid for crushing (section 4.2)."""
-    from geodem.loadcases.registry import get_kind
+    from geodem.scene.kinds import get_kind
     for path in sorted(EXAMPLES.glob("*.toml")):
         scene = load_scene(path)
         preset = get_kind(scene.test.kind).paper_material
@@ -131,7 +131,7 @@ def test_cli_lists_the_presets(capsys):
 
 def test_the_paper_column_is_shown_for_the_papers_granite_only():
     """A ballast (or modified granite) run is never printed beside the granite's numbers."""
-    from geodem.loadcases.registry import get_kind
+    from geodem.scene.kinds import get_kind
     from geodem.report.paper import format_table, is_paper_material
     from geodem.scene.schema import scene_from_dict
     assert is_paper_material(scene_from_dict({"material": {"preset": "granite"}}).material)

@@ -8,7 +8,7 @@ import pytest
 
 from geodem.analysis.stress_strain import (SETTLE_FAILURE_FRACTION, Analysis, dynamic_ratio, stress_strain_metrics)
 from geodem.errors import ParseError
-from geodem.loadcases.registry import KINDS
+from geodem.scene.kinds import KINDS
 
 E = 60e9
 VOLUME = 2e-6
@@ -109,13 +109,13 @@ def test_poisson_ratio_is_positive_in_compression_and_tension(kind, sign):
     m = stress_strain_metrics(h, kind, SETTINGS, 1000, VOLUME)
     assert m["poisson_ratio"] == pytest.approx(0.2, rel=1e-9)
     if kind == "direct_tension":
-        assert m["tensile_strength_Pa"] == pytest.approx(E * 0.003)
+        assert m["specimen_tensile_strength_Pa"] == pytest.approx(E * 0.003)
 
 
 @pytest.mark.parametrize("kind", [k for k in KINDS if k not in ("crushing",
                                                                  "triaxial_compression")])
 def test_each_kind_gets_the_metrics_it_declares(kind):
-    """Extra metrics (the tensile strength) and the material strain follow geodem.loadcases.registry.
+    """Extra metrics (the tensile strength) and the material strain follow geodem.scene.kinds.
     (Crushing reads its contact-area columns: tests/test_crushing.py.)"""
     spec = KINDS[kind]
     e, s, ke, br = brittle()

@@ -8,7 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from geodem.cli.main import EXIT_NO_RESULT, main
+from geodem.cli.common import EXIT_NO_RESULT
+from geodem.cli.main import main
 from geodem.errors import SceneError
 from geodem.specimen import Specimen
 from geodem.workflows.run import build_key

@@ -5,6 +5,7 @@ import subprocess
 import numpy as np
 import pytest
 
+from geodem.runtime.loop import EXIT_INPUT
 from geodem.workflows.execute import read_result, run_written
 from geodem.engines import reference, yade
 from geodem.errors import RunFailed
@@ -88,12 +89,9 @@ def test_single_bond_breaks_at_same_force(tmp_path, v, mode):
 def _both(tmp_path, sp, lc, params):
     """The parsed results of the reference solver and of YADE on the same inputs."""
     out = {}
-    for name, eng in (("reference", reference), ("yade", yade)):
+    for name, eng in (("reference", reference.ENGINE), ("yade", yade.ENGINE)):
         rd = eng.write(sp, lc, params, tmp_path / name)
-        if name == "reference":
-            run_written(eng, rd, vtk=False)
-        else:
-            run_written(eng, rd)
+        run_written(eng, rd, vtk=False)
         out[name] = read_result(eng, rd)
     return out["reference"], out["yade"]
 
@@ -221,7 +219,7 @@ def test_unknown_params_key_is_refused_by_the_runtime(tmp_path):
     (rd / "params.json").write_text(json.dumps(d))
     with pytest.raises(RunFailed) as info:
         run_written(yade.ENGINE, rd)
-    assert info.value.returncode == yade.EXIT_INPUT
+    assert info.value.returncode == EXIT_INPUT
     assert "params.json: unknown key(s) note" in info.value.log_tail
 
 
@@ -244,7 +242,7 @@ def test_input_error_raises_run_failed(tmp_path):
     rd = yade.write(sp, lc, params, tmp_path / "run")
     with pytest.raises(RunFailed) as info:
         run_written(yade.ENGINE, rd)
-    assert info.value.returncode == yade.EXIT_INPUT
+    assert info.value.returncode == EXIT_INPUT
     assert "no such group" in info.value.log_tail
 
 

@@ -99,7 +99,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..loadcases.registry import get_kind
+from ..scene.kinds import get_kind
 from ..runtime.stop import (SETTLE_FAILURE_FRACTION, breaks_needed, settle_failed, settled_kinetic)
 
 
@@ -132,7 +132,7 @@ class Analysis:
 
 
 def loading_sign(kind):
-    """+1 or -1: the sign that turns ``kind``'s history into the loading sense (geodem.loadcases.registry)."""
+    """+1 or -1: the sign that turns ``kind``'s history into the loading sense (geodem.scene.kinds)."""
     return get_kind(kind).loading_sign
 
 
@@ -152,11 +152,11 @@ def _over_contact(which):
     return metric
 
 
-#: Metrics a test kind may add (``geodem.loadcases.registry.TestKind.metrics``), each
+#: Metrics a test kind may add (``geodem.scene.kinds.TestKind.metrics``), each
 #: from the common ones and the history row at the peak (None without one).
 EXTRA_METRICS = {
     # The strength of a tension or Brazilian test is its peak, under its name.
-    "tensile_strength_Pa": lambda m, row: m["peak_stress_Pa"],
+    "specimen_tensile_strength_Pa": lambda m, row: m["peak_stress_Pa"],
     # Crushing (geodem.loadcases.crushing): stress = F / d0^2, strain = platen
     # travel / d0, so Eq. 10's F / d^2 at failure is the peak over (1 - e)^2.
     "peak_force_N": _peak_row_value("axial_force_N"),
@@ -364,7 +364,7 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         ``status``, ``youngs_modulus_Pa``, ``initial_stress_Pa``,
         ``peak_stress_Pa``, ``peak_strain``, ``breakage_strain``,
         ``crack_initiation_stress_Pa``, ``poisson_ratio``, ``quasi_static``,
-        break counts and fractions, ``warnings``, and ``tensile_strength_Pa``
+        break counts and fractions, ``warnings``, and ``specimen_tensile_strength_Pa``
         for tension and Brazilian tests. Values that do not exist for this run
         are None.
     """

@@ -10,11 +10,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import GeodemError
-from ..workflows.paths import output_dir, run_dir_arg, writable_dir, writable_file  # noqa: F401
-
-#: Exit code of a run that finished but has no result (the specimen did not
-#: fail, or failed before the loading); 2 is bad input, 130 an interrupt.
-EXIT_NO_RESULT = 3
+from .signals import interrupt_code, listen_to_ctrl_c
 
 
 def _add_scene_args(p):
@@ -22,130 +18,6 @@ def _add_scene_args(p):
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a scene value (repeatable), e.g. --set packing.c_hat=6")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-
-
-def _load(args):
-    from ..errors import SceneError
-    from ..scene.schema import load_scene, parse_set
-    if Path(args.scene).is_dir():
-        raise SceneError("scene", f"{args.scene} is a directory: give a scene file (a run "
-                         "directory keeps the scene it ran as scene.toml)")
-    return load_scene(args.scene, parse_set(args.overrides))
-
-
-def packing_outputs(out):
-    """Paths of the files ``geodem pack -o OUT.npz`` writes beside OUT.npz."""
-    out = Path(out)
-    stem = out.with_suffix("")
-    return {
-        "specimen": out,
-        "history": Path(f"{stem}_history.csv"),
-        "sizes": Path(f"{stem}_sizes.csv"),
-        "fig1a": Path(f"{stem}_fig1a.png"),
-        "fig1b": Path(f"{stem}_fig1b.png"),
-        "vtk": Path(f"{stem}.vtu"),
-    }
-
-
-def cmd_pack(args):
-    import os
-
-    import pandas as pd
-
-    from ..construct.packing import pack
-    from ..report.packing import plot_coordination, plot_size_distribution
-    from ..report.vtk import write_spheres
-
-    scene = _load(args)
-    paths = packing_outputs(writable_file(args.output, "-o", ".npz"))
-    paths["specimen"].parent.mkdir(parents=True, exist_ok=True)
-    res = pack(scene, progress=not args.quiet, history_path=paths["history"])
-    sp = res.specimen
-    pd.DataFrame({"radius_before_m": res.radii_before,
-                  "radius_after_m": sp.particles.radius}).to_csv(paths["sizes"], index=False)
-    label = f"Eq. 4, c_hat = {scene.packing.c_hat:g}" if scene.packing.growth == "coordination" \
-        else "Eq. 3"
-    plot_size_distribution(paths["fig1a"], res.radii_before, sp.particles.radius,
-                           f"{scene.run.name}: size distribution ({label})")
-    plot_coordination(paths["fig1b"], {label: res.history}, f"{scene.run.name}: coordination")
-    write_spheres(paths["vtk"], sp.particles.pos, sp.particles.radius,
-                  coordination=res.coordination)
-    # The specimen is written last and atomically: its presence means "finished".
-    tmp = paths["specimen"].with_name(paths["specimen"].name + ".part.npz")
-    sp.save(tmp)
-    os.replace(tmp, paths["specimen"])
-    summary = {k: v for k, v in res.statistics.items()}
-    summary["wall_time_s"] = round(res.wall_time_s, 2)
-    summary["steps"] = sp.info["steps"]
-    _print_summary(summary, args.quiet)
-    return 0
-
-
-def _print_summary(d, quiet=False):
-    width = max(len(k) for k in d)
-    for k, v in d.items():
-        if isinstance(v, float):
-            v = f"{v:.6g}"
-        print(f"{k:<{width}}  {v}")
-
-
-def cmd_info(args):
-    from ..construct.statistics import packing_statistics
-    from ..specimen import Specimen
-
-    sp = Specimen.load(args.file)
-    E = sp.info.get("youngs_modulus_Pa")
-    if E is None:
-        raise GeodemError(f"{args.file}: the specimen does not record the contact modulus")
-    stats = packing_statistics(sp.particles.pos, sp.particles.radius, sp.geometry, E)
-    stats.pop("coordination_per_particle")
-    stats["n_bonds"] = len(sp.bonds)
-    if len(sp.bonds):
-        stats["mean_bond_coordination"] = 2.0 * len(sp.bonds) / len(sp.particles)
-    if args.json:
-        print(json.dumps(stats, indent=2))
-    else:
-        _print_summary(stats)
-    return 0
-
-
-def cmd_scene(args):
-    from ..scene.schema import dump_scene, scene_doc
-    if args.doc:
-        print(scene_doc())
-        return 0
-    scene = _load(args)
-    print(dump_scene(scene))
-    return 0
-
-
-def cmd_materials(args):
-    from ..scene.materials import materials_doc
-    print("\n".join(materials_doc()))
-    return 0
-
-
-def cmd_engines(args):
-    import json as _json
-
-    from ..engines import engine_table
-    rows = engine_table()
-    if args.json:
-        print(_json.dumps(rows, indent=2))
-        return 0
-    for r in rows:
-        state = f"available, {r['version']}" if r["available"] else "not available"
-        print(f"{r['engine']:10s} {state}")
-        print(f"{'':10s} {r['details']}" + (f" ({r['executable']})" if r["executable"] else ""))
-    return 0
-
-
-def cmd_finish(args):
-    from ..workflows.execute import finish_executed
-    from ..report.figures import write_figures
-    res = finish_executed(args.run_dir, before_result=write_figures)
-    print(f"result: {Path(args.run_dir) / 'result.json'} ({res.metrics['status']})")
-    return 0
 
 
 INFO_HELP = """Conventions: mean_coordination = 2 x particle-particle contacts / N;
@@ -156,103 +28,17 @@ overlaps are over the pair's mean radius (mean) and the smaller radius (max);
 mean_pressure_Pa = sum F d / (3 V) over particle contacts."""
 
 
-def _notify(message):
-    print(f"geodem: {message}", file=sys.stderr)
-
-
-def _log_interrupt(run_dir):
-    """End log.txt with the interrupt, so that the log says why the run is unfinished."""
-    log = Path(run_dir) / "log.txt"
-    if log.is_file():
-        sep = "" if log.read_bytes().endswith(b"\n") else "\n"
-        with open(log, "a") as fh:
-            fh.write(f"{sep}interrupted (Ctrl-C / SIGINT or SIGTERM): unfinished, no "
-                     "result.json\n")
-
-
-def cmd_run(args):
-    import json as _json
-
-    from ..report.paper import SINGLE_SEED_CAVEAT, format_table, is_paper_material, paper_rows
-    from ..loadcases.registry import get_kind
-    from ..workflows.run import run_scene, status_message
-
-    scene = _load(args)
-    engine = engine_from_args(args)
-    out = run_dir_arg(args.output or Path("runs") / scene.run.name, "-o")
-    told = []
-
-    def notify(message):
-        told.append(message)
-        _notify(message)
-
-    if args.write_only:
-        from ..workflows.run import write_scene
-        run_dir = write_scene(scene, Path(args.scene).resolve().parent, out, engine,
-                              progress=not args.quiet, notify=notify)
-        print(f"run directory written (not run): {run_dir}")
-        return 0
-    try:
-        res, m = run_scene(scene, Path(args.scene).resolve().parent, out, engine,
-                           progress=not args.quiet, notify=notify)
-    except KeyboardInterrupt as exc:
-        _log_interrupt(out)
-        if Path(out).is_dir():
-            print(f"geodem: interrupted; {out} keeps what was written so far (unfinished: no "
-                  "result.json)", file=sys.stderr)
-        else:
-            print(f"geodem: interrupted before anything was written to {out}", file=sys.stderr)
-        return _interrupt_code(exc)
-    # The specimen's warnings were told before the run; the analysis's come now.
-    for w in m["warnings"]:
-        if f"warning: {w}" not in told:
-            _notify(f"warning: {w}")
-    problem = status_message(m)
-    if args.json:
-        # stdout holds the JSON alone, so that it can be piped into a parser.
-        print(_json.dumps(m, indent=2))
-    else:
-        print(f"run directory: {res.run_dir}")
-        if m.get("loading_frame"):
-            print(f"loading frame: {m['loading_frame']}")
-        if not problem:
-            paper = is_paper_material(scene.material, get_kind(scene.test.kind).paper_material)
-            print(format_table(m, paper_material=paper))
-            if paper and any(ref is not None for _, _, ref in paper_rows(m)):
-                print(SINGLE_SEED_CAVEAT)
-    if problem:
-        # A finished run without the asked-for quantity: no table of numbers
-        # that could be read as a result.
-        _notify(f"no result: {problem}")
-        return EXIT_NO_RESULT
-    return 0
-
-
 ENGINE_HELP = ("reference (default), yade or liggghts; `geodem engines` says which are "
                "available")
 
 
-def engine_from_args(args):
-    """The engine of ``--engine`` with ``--mpi``/``--chunk`` (LIGGGHTS' driver settings)."""
-    from ..engines import get_engine
-    eng = get_engine(args.engine)
-    changes = {k: v for k, v in (("ranks", args.mpi), ("chunk_steps", args.chunk))
-               if v is not None}
-    if changes:
-        if args.engine != "liggghts":
-            raise GeodemError(f"--mpi and --chunk are LIGGGHTS' options, not {args.engine}'s "
-                              "(use --engine liggghts)")
-        bad = [f"--{'mpi' if k == 'ranks' else k.split('_')[0]} {v}" for k, v in changes.items()
-               if v < 1]
-        if bad:
-            raise GeodemError(f"{', '.join(bad)}: must be at least 1")
-        eng = eng.configured(**changes)
-    return eng
-
-
-def _lazy(module):
-    """A subcommand's function ``module.main``, imported only when it runs."""
-    return lambda a: __import__(module, fromlist=["main"]).main(a)
+def _lazy(module, function="main"):
+    """A subcommand's function ``geodem.cli.<module>.<function>``, imported only when it runs
+    (``geodem --help`` stays fast: numba and the engines load with the command)."""
+    def call(args):
+        import importlib
+        return getattr(importlib.import_module(f"geodem.cli.{module}"), function)(args)
+    return call
 
 
 def set_option(p):
@@ -278,7 +64,7 @@ def _add_many_run_parsers(sub):
     p.add_argument("--export-yade-table", action="store_true",
                    help="write YADE run directories and a yade-batch table instead of running")
     p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=_lazy("geodem.workflows.batch"))
+    p.set_defaults(func=_lazy("batch"))
 
     p = sub.add_parser("series", help="one scene over seeds 1..N (resumable): mean, sd and "
                                       "95 %% interval of every metric; or --stones: crushing "
@@ -294,8 +80,7 @@ def _add_many_run_parsers(sub):
     set_option(p)
     common(p, "series")
     p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=lambda a: _lazy("geodem.workflows.stones" if a.stones is not None
-                                        else "geodem.workflows.series")(a))
+    p.set_defaults(func=lambda a: _lazy("stones" if a.stones is not None else "series")(a))
 
     p = sub.add_parser("envelope", help="a triaxial scene over confinements and seeds: peak "
                                         "and residual strength, crack initiation, Mohr-Coulomb "
@@ -310,7 +95,7 @@ def _add_many_run_parsers(sub):
     set_option(p)
     common(p, "envelope")
     p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=_lazy("geodem.workflows.envelope"))
+    p.set_defaults(func=_lazy("envelope"))
 
 
 def _add_analysis_parsers(sub):
@@ -320,7 +105,7 @@ def _add_analysis_parsers(sub):
     p.add_argument("run_b")
     p.add_argument("--json", action="store_true", help="print a JSON object")
     p.add_argument("--png", default=None, help="overlay PNG (default: RUN_B/compare_stress_strain.png)")
-    p.set_defaults(func=_lazy("geodem.analysis.compare"))
+    p.set_defaults(func=_lazy("compare"))
 
     p = sub.add_parser("weibull", help="Weibull modulus and scale of a column of strengths "
                                        "(Eq. 11), with a plot")
@@ -330,7 +115,7 @@ def _add_analysis_parsers(sub):
                    help="level of the maximum-likelihood intervals (default 0.95)")
     p.add_argument("--png", help="plot path (default: beside the table)")
     p.add_argument("--json", action="store_true", help="print the fits as JSON")
-    p.set_defaults(func=_lazy("geodem.report.weibull"))
+    p.set_defaults(func=_lazy("weibull"))
 
 
 def build_parser():
@@ -341,7 +126,7 @@ def build_parser():
     p = sub.add_parser("pack", help="build a dense packing by inflation")
     _add_scene_args(p)
     p.add_argument("-o", "--output", required=True, help="output specimen file (.npz)")
-    p.set_defaults(func=cmd_pack)
+    p.set_defaults(func=_lazy("pack", "cmd_pack"))
 
     p = sub.add_parser("run", help="build the bonded specimen and run the scene's test")
     _add_scene_args(p)
@@ -357,7 +142,7 @@ def build_parser():
                         "plain.in, a deck for a LIGGGHTS of your own, without the driver)")
     p.add_argument("--json", action="store_true",
                    help="print result.json alone on stdout (no table)")
-    p.set_defaults(func=cmd_run)
+    p.set_defaults(func=_lazy("run", "cmd_run"))
 
     p = sub.add_parser("stone", help="the scene's ballast stone: STL/OBJ mesh, shape "
                                      "measures and, unless --shape-only, its bonded particles")
@@ -367,7 +152,7 @@ def build_parser():
     p.add_argument("--shape-only", action="store_true",
                    help="the polyhedron alone, at stone.size (no packing)")
     p.add_argument("--json", action="store_true", help="print the measures as JSON")
-    p.set_defaults(func=_lazy("geodem.cli.stone"))
+    p.set_defaults(func=_lazy("stone"))
 
     _add_many_run_parsers(sub)
     _add_analysis_parsers(sub)
@@ -376,62 +161,31 @@ def build_parser():
                        description=INFO_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", help="specimen .npz")
     p.add_argument("--json", action="store_true", help="print a JSON object")
-    p.set_defaults(func=cmd_info)
+    p.set_defaults(func=_lazy("inspect", "cmd_info"))
 
     p = sub.add_parser("scene", help="validate a scene and print it resolved, or --doc")
     p.add_argument("scene", nargs="?", help="scene file")
     p.add_argument("--set", dest="overrides", action="append", default=[])
     p.add_argument("--doc", action="store_true",
                    help="document every scene key, the material presets and the test kinds")
-    p.set_defaults(func=cmd_scene)
+    p.set_defaults(func=_lazy("inspect", "cmd_scene"))
 
     p = sub.add_parser("materials", help="the material presets a scene can name, with sources")
-    p.set_defaults(func=cmd_materials)
+    p.set_defaults(func=_lazy("inspect", "cmd_materials"))
 
     p = sub.add_parser("finish", help="write result.json of a run directory an engine ran by "
                                       "hand (python3 driver.py)")
     p.add_argument("run_dir", type=Path)
-    p.set_defaults(func=cmd_finish)
+    p.set_defaults(func=_lazy("run", "cmd_finish"))
 
     p = sub.add_parser("engines", help="each engine: available here, its version, or why not")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
-    p.set_defaults(func=cmd_engines)
+    p.set_defaults(func=_lazy("inspect", "cmd_engines"))
     return parser
 
 
-def _listen_to_ctrl_c():
-    """Take SIGINT as Ctrl-C even where the parent blocked or ignored it.
-
-    A process inherits its signal mask and ignored signals through exec
-    (a whole pytest session blocked SIGINT for its children, so that
-    ``geodem`` never saw it); Ctrl-C must stop a run wherever it started.
-    """
-    import signal
-    import threading
-    if threading.current_thread() is not threading.main_thread():
-        return              # main() called from a thread: signals are the caller's
-    if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _terminated)
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM (``kill``, ``timeout``, a batch scheduler): stopped as Ctrl-C is, so that an
-    engine's process is taken down and the run directory keeps what was written."""
-
-
-def _terminated(signum, frame):
-    raise Terminated()
-
-
-def _interrupt_code(exc):
-    """The exit status of an interrupted command: 128 + the signal's number."""
-    return 143 if isinstance(exc, Terminated) else 130
-
-
 def main(argv=None):
-    _listen_to_ctrl_c()
+    listen_to_ctrl_c()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -451,7 +205,7 @@ def main(argv=None):
         return 2
     except KeyboardInterrupt as exc:
         print("geodem: interrupted; files written so far are kept", file=sys.stderr)
-        return _interrupt_code(exc)
+        return interrupt_code(exc)
 
 
 if __name__ == "__main__":

@@ -30,8 +30,9 @@ def shape_of(scene):
 
 def main(args):
     """``geodem stone SCENE [--set K=V] [-o DIR] [--shape-only] [--json]``."""
-    from .main import _load, writable_dir
-    scene = _load(args)
+    from ..workflows.paths import writable_dir
+    from .common import load_args
+    scene = load_args(args)
     if scene.specimen.shape != "stone":
         raise SceneError("specimen.shape", f"is {scene.specimen.shape!r}: geodem stone needs "
                          "a stone scene (shape = 'stone', the [stone] section)")

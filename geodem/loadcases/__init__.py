@@ -3,23 +3,14 @@
 A load case says which particles are glued to the loading frame, which rigid
 platens exist, how they move, how force and strain are measured and when to
 stop. Engines turn it into their own commands; none of it is engine-specific.
-Which builder serves which ``[test] kind`` is declared in :mod:`geodem.loadcases.registry`.
+Which builder serves which ``[test] kind`` is declared in :mod:`geodem.scene.kinds`.
 """
 from ..errors import GeodemError
-from .registry import get_kind
-
-#: The builders, imported on first use: the registry below them is stdlib only
-#: (the scene schema and ``geodem --help`` import it without numpy).
-_BUILDERS = {"brazilian": "brazilian", "crushing": "crushing",
-             "triaxial_compression": "triaxial", "direct_tension": "uniaxial",
-             "uniaxial": "uniaxial", "uniaxial_compression": "uniaxial"}
-
-
-def __getattr__(name):
-    if name in _BUILDERS:
-        import importlib
-        return getattr(importlib.import_module(f".{_BUILDERS[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+from ..scene.kinds import get_kind
+from .brazilian import brazilian
+from .crushing import crushing
+from .triaxial import triaxial_compression
+from .uniaxial import direct_tension, uniaxial, uniaxial_compression
 
 
 def loadcase_from_scene(scene, specimen):
@@ -30,7 +21,7 @@ def loadcase_from_scene(scene, specimen):
     # read back: they must be the registry's.
     if (lc.kind, lc.sign) != (kind.name, kind.loading_sign):
         raise GeodemError(f"the {kind.name} builder {kind.builder} wrote kind {lc.kind!r}, "
-                          f"sign {lc.sign:+g}; geodem.loadcases.registry says {kind.name!r}, "
+                          f"sign {lc.sign:+g}; geodem.scene.kinds says {kind.name!r}, "
                           f"{kind.loading_sign:+g}")
     return lc
 

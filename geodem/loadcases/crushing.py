@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..geometry import ConvexPolyhedron
-from .registry import get_kind
+from ..scene.kinds import get_kind
 from ..runtime.signals import CRUSHING_SIGNALS
 from .common import loadcase, velocity_plate
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..geometry import Box, Cylinder
-from .registry import get_kind
+from ..scene.kinds import get_kind
 from ..runtime import contract as C
 from .common import loadcase, velocity_plate
 

@@ -3,7 +3,7 @@ and the failed specimen (Fig. 3b style). matplotlib with the Agg backend."""
 from .style import pyplot as _plt
 import numpy as np
 
-from ..loadcases.registry import get_kind
+from ..scene.kinds import get_kind
 
 
 def _break_rate_axis(ax, curves, kind, styles):
@@ -49,7 +49,7 @@ def plot_stress_strain(path, curves, kind, title=""):
     Parameters
     ----------
     curves : dict label -> history DataFrame (history.csv columns)
-    kind : load case kind (its sign and axis labels: geodem.loadcases.registry)
+    kind : load case kind (its sign and axis labels: geodem.scene.kinds)
     """
     plt = _plt()
     spec = get_kind(kind)

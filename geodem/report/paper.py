@@ -1,10 +1,10 @@
 """``geodem run``'s table: a test's metrics beside what the paper reports.
 
 Which rows a kind shows and which paper value each row compares with is
-declared with the kind (:mod:`geodem.loadcases.registry`); the paper's numbers come from
+declared with the kind (:mod:`geodem.scene.kinds`); the paper's numbers come from
 ``geodem/data/paper.toml`` (:mod:`geodem.scene.paper`).
 """
-from ..loadcases.registry import get_kind
+from ..scene.kinds import get_kind
 from ..scene.paper import paper_value
 
 
@@ -41,7 +41,7 @@ def failure_rows(metrics):
 
 
 #: The material the paper's reported values belong to unless a kind says
-#: otherwise (:attr:`geodem.loadcases.registry.TestKind.paper_material`).
+#: otherwise (:attr:`geodem.scene.kinds.TestKind.paper_material`).
 PAPER_MATERIAL = "granite"
 
 

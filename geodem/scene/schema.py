@@ -16,7 +16,7 @@ from .accuracy import accuracy_doc, accuracy_presets, apply_accuracy
 from ..data import tomllib
 from ..errors import SceneError
 from ..runtime.contract import DAMPING_KINDS
-from ..loadcases.registry import kinds_doc
+from .kinds import kinds_doc
 from .materials import materials_doc, required_material_hint, resolve_material
 from .fields import build_section, param, section_doc, section_to_dict
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from ..errors import SceneError
 from ..runtime.contract import (BOND_COUNTS, BREAK_RESOLUTIONS, BROKEN_CONTACTS,
                                 PROGRESSIVE_VARIANTS, STOP_RULES)
-from ..loadcases.registry import KINDS
+from .kinds import KINDS
 from .fields import param
 
 #: [bonds] keys of earlier scene files that are [material] keys now.

@@ -210,22 +210,6 @@ def export_yade_table(scene_path, table, out_dir):
     return path
 
 
-def main(args):
-    """``geodem batch`` (called by cli.py)."""
-    from .paths import output_dir
-    out = output_dir(args, "_batch")
-    if args.export_yade_table:
-        path = export_yade_table(args.scene, args.table, out)
-        driver = path.parent / "yade_batch_driver.py"
-        print(f"yade-batch table: {path}\n  yade-batch {path} {driver}\n"
-              "  (yade-batch opens ports 9080 (HTTP), 9000+ and 21000+ per job)")
-        return 0
-    rows = run_batch(args.scene, args.table, out, args.engine, args.jobs, args.quiet)
-    failed = [r for r in rows if r["status"].startswith("failed")]
-    print(f"summary: {out / SUMMARY} ({len(rows) - len(failed)} done, {len(failed)} failed)")
-    return 1 if failed else 0
-
-
 def parse_overrides(items, varied=("run.seed",)):
     """``--set section.key=value`` items as {key: text}; a key the series varies itself
     (``varied``) is refused."""

@@ -155,9 +155,9 @@ register(TestKind(
     builder="geodem.loadcases.uniaxial:direct_tension",
     loading_sign=-1.0,
     strain_is_material=True,
-    metrics=("tensile_strength_Pa",),
+    metrics=("specimen_tensile_strength_Pa",),
     report_rows=(
-        ReportRow("tensile strength [MPa]", "tensile_strength_Pa", 1e-6),
+        ReportRow("tensile strength [MPa]", "specimen_tensile_strength_Pa", 1e-6),
         # The paper reports E in compression only; normal springs are as
         # stiff in tension, so the same E is expected.
         ReportRow("E [GPa]", "youngs_modulus_Pa", 1e-9, _E_PAPER),
@@ -173,9 +173,9 @@ register(TestKind(
     builder="geodem.loadcases.brazilian:brazilian",
     loading_sign=1.0,
     strain_is_material=False,
-    metrics=("tensile_strength_Pa",),
+    metrics=("specimen_tensile_strength_Pa",),
     report_rows=(
-        ReportRow("T_B [MPa]", "tensile_strength_Pa", 1e-6, "brazilian.tensile_strength"),
+        ReportRow("T_B [MPa]", "specimen_tensile_strength_Pa", 1e-6, "brazilian.tensile_strength"),
         ReportRow("compression breaks [%]", "compression_break_fraction", 100),
     ),
     axis_labels=("platen travel / D [%]", "2F / (pi D t) [MPa]"),

@@ -1,0 +1,37 @@
+"""What the commands share: loading a scene with its --set overrides, the engine asked
+for, the exit code of a run without a result."""
+from pathlib import Path
+
+from ..errors import GeodemError
+
+
+#: Exit code of a run that finished but has no result (the specimen did not
+#: fail, or failed before the loading); 2 is bad input, 130 an interrupt.
+EXIT_NO_RESULT = 3
+
+
+def load_args(args):
+    from ..errors import SceneError
+    from ..scene.schema import load_scene, parse_set
+    if Path(args.scene).is_dir():
+        raise SceneError("scene", f"{args.scene} is a directory: give a scene file (a run "
+                         "directory keeps the scene it ran as scene.toml)")
+    return load_scene(args.scene, parse_set(args.overrides))
+
+
+def engine_from_args(args):
+    """The engine of ``--engine`` with ``--mpi``/``--chunk`` (LIGGGHTS' driver settings)."""
+    from ..engines import get_engine
+    eng = get_engine(args.engine)
+    changes = {k: v for k, v in (("ranks", args.mpi), ("chunk_steps", args.chunk))
+               if v is not None}
+    if changes:
+        if args.engine != "liggghts":
+            raise GeodemError(f"--mpi and --chunk are LIGGGHTS' options, not {args.engine}'s "
+                              "(use --engine liggghts)")
+        bad = [f"--{'mpi' if k == 'ranks' else k.split('_')[0]} {v}" for k, v in changes.items()
+               if v < 1]
+        if bad:
+            raise GeodemError(f"{', '.join(bad)}: must be at least 1")
+        eng = eng.configured(**changes)
+    return eng

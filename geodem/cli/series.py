@@ -1,0 +1,38 @@
+"""``geodem series SCENE --seeds N``: one scene over seeds 1..N (resumable)."""
+from pathlib import Path
+
+from ..errors import SceneError
+from ..workflows.series import HEADLINE, SUMMARY_MD, write_statistics, write_table
+from ..workflows.tables import metric_statistics
+
+
+def main(args):
+    """``geodem series SCENE --seeds N [--set K=V] [--engine] [-j N] [-o OUT]`` (with
+    ``--stones M``, the CLI runs :mod:`geodem.workflows.stones` instead)."""
+    from ..workflows.batch import parse_overrides, run_batch
+    from ..workflows.run import scene_with
+    from ..workflows.paths import output_dir
+    if args.particles is not None:
+        raise SceneError("--particles", "is a setting of a stone series (--stones)")
+    if args.seeds < 1:
+        raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")
+    overrides = parse_overrides(args.set)
+    out = output_dir(args, "_series")
+    # a bad scene or override is refused before the folder exists
+    scene_with(args.scene, {**overrides, "run.seed": "1"})
+    out.mkdir(parents=True, exist_ok=True)
+    table = write_table(out, range(1, args.seeds + 1), overrides)
+    rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
+    ok = [r["metrics"] for r in rows if r["metrics"].get("status") == "ok"]
+    stats = metric_statistics(ok)
+    path = write_statistics(out, stats, len(rows), len(ok))
+    print(f"{len(ok)} of {len(rows)} runs with a result; mean, sd and 95 % interval of the "
+          "mean:")
+    for k in HEADLINE:
+        s = stats.get(k)
+        if s:
+            spread = "" if s["std"] is None else (f" +- {s['std']:.4g}  [{s['ci_low']:.4g}, "
+                                                  f"{s['ci_high']:.4g}]")
+            print(f"  {k:30s} {s['mean']:.4g}{spread}  (n = {s['n']})")
+    print(f"summary: {path} and {Path(out) / SUMMARY_MD}")
+    return 0 if ok else 1

@@ -1,0 +1,63 @@
+"""``geodem series SCENE --stones M [--particles N,...]``: the crushing strength of M stones
+per particle count, with Weibull fits (Table 2)."""
+import time
+from pathlib import Path
+
+from ..errors import GeodemError, SceneError
+from ..workflows.packings import without_packing
+from ..workflows.stones import (MIN_PACKING_RATIO, TABLE2_MD, _fmt, make_packings, parse_counts,
+                                table2, weibull_figures, write_stones_table, write_table2)
+
+
+def main(args):
+    """``geodem series SCENE --stones M [--particles N,...] [--set] [--engine] [-j] [-o]``."""
+    from ..workflows.batch import run_batch
+    from ..workflows.run import scene_with
+    from ..workflows.paths import output_dir
+    from ..workflows.batch import parse_overrides
+    if args.stones < 2:
+        raise SceneError("--stones", f"a Weibull fit needs at least 2 stones (got {args.stones})")
+    overrides = parse_overrides(args.set, varied=("run.seed", "stone.particles",
+                                                  "specimen.source"))
+    scene = scene_with(args.scene, overrides)
+    if scene.specimen.shape != "stone" or scene.test.kind != "crushing":
+        raise SceneError("--stones", "needs a crushing scene: specimen.shape = 'stone' and "
+                         f"test.kind = 'crushing' (this one: {scene.specimen.shape!r}, "
+                         f"{scene.test.kind!r})")
+    if scene.specimen.source:
+        raise SceneError("specimen.source", "a stone series packs for every seed itself: "
+                         "leave specimen.source empty")
+    counts = parse_counts(args.particles, scene.stone.particles)
+    ratio = scene.packing.n_particles / scene.stone.particles
+    if ratio < MIN_PACKING_RATIO:
+        raise SceneError("packing.n_particles", f"{scene.packing.n_particles} packing particles "
+                         f"for stone.particles = {scene.stone.particles}: a series packs "
+                         f"{ratio:.3g} per stone particle of its largest count, and a stone "
+                         f"needs about 4 (at least {MIN_PACKING_RATIO}); raise "
+                         "packing.n_particles to about 4 x stone.particles of the scene")
+    out = output_dir(args, "_stones")
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = list(range(1, args.stones + 1))
+    t0 = time.perf_counter()
+    packings = make_packings(args.scene, scene, overrides, seeds, max(counts), out,
+                             args.jobs, args.quiet)
+    stone_overrides = without_packing(overrides)
+    table = write_stones_table(out, seeds, counts, stone_overrides, packings)
+    rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
+    t2 = table2(rows, counts)
+    if not any(r["n_stones"] for r in t2):
+        raise GeodemError(f"no stone gave a result; why each failed is in {out / 'summary.csv'} "
+                          "(job_status)")
+    path = write_table2(out, t2)
+    figs = weibull_figures(out, rows, counts)
+    print(f"{sum(r['n_stones'] for r in t2)} of {len(rows)} stones crushed with a result in "
+          f"{time.perf_counter() - t0:.0f} s; Weibull fits (least squares, Eq. 11):")
+    for r in t2:
+        print(f"  N = {r['n_particles']:5d} ({r['n_stones']} stones): sigma_0 = "
+              f"{_fmt(r['sigma_0_MPa'])} MPa, m = {_fmt(r['m_sigma'])}, R^2 = "
+              f"{_fmt(r['r2_sigma'])}; p_min,0 = {_fmt(r['p_min_0_MPa'])}, p_avg,0 = "
+              f"{_fmt(r['p_avg_0_MPa'])} MPa; contact area {_fmt(r['contact_area_mean_mm2'])}"
+              f" mm^2, breakage strain {_fmt(r['breakage_strain_pct'])} %")
+    print(f"table: {path} and {Path(out) / TABLE2_MD}; plots: "
+          + ", ".join(str(p) for p in figs))
+    return 0 if all(r["n_stones"] for r in t2) else 1
