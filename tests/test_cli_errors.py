@@ -265,6 +265,21 @@ def test_ctrl_c_stops_a_batch_within_seconds(tmp_path, small_rock_scene):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_sigterm_stops_a_batch_with_143_and_its_summary(tmp_path, small_rock_scene):
+    """``kill PID`` ends a batch as Ctrl-C does, with 128 + SIGTERM (it exited 130: the batch
+    raised a plain KeyboardInterrupt of its own)."""
+    proc = _batch(tmp_path, small_rock_scene)
+    _wait_for(tmp_path / "b" / "j0" / "history.csv")
+    workers = [c for c in _children(proc.pid)]
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143 and "interrupted" in err and "Traceback" not in err
+    time.sleep(0.5)
+    assert workers and not any(_alive(w) for w in workers)
+    assert "interrupted" in (tmp_path / "b" / "summary.csv").read_text()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_a_killed_batch_leaves_no_worker(tmp_path, small_rock_scene):
     proc = _batch(tmp_path, small_rock_scene, jobs=1)
     _wait_for(tmp_path / "b" / "j0" / "history.csv")
@@ -320,3 +335,23 @@ def test_sigterm_takes_the_liggghts_driver_down(tmp_path, small_rock_scene, rank
         time.sleep(0.2)
     assert _processes_in(rd) == []
     assert (rd / "history.csv").exists() and not (rd / "result.json").exists()
+
+
+@pytest.mark.parametrize("name", ["../../escape", "a/b", "a\nb", ".", "..", ""])
+def test_a_run_name_that_is_a_path_is_refused(tmp_path, name, capsys, monkeypatch):
+    """``run.name`` names runs/<name>: a separator or '..' wrote outside runs/, a newline a
+    scene.toml that could not be read back."""
+    monkeypatch.chdir(tmp_path)
+    code = main(["run", str(EXAMPLES / "granite_ucs.toml"), "--set", f"run.name={name}"])
+    err = _one_line_error(capsys, code)
+    assert "run.name" in err
+    assert not any(tmp_path.rglob("*")), "a refused run leaves nothing behind"
+
+
+def test_a_utf16_scene_is_one_line_naming_the_file(tmp_path, capsys):
+    scene = tmp_path / "utf16.toml"
+    scene.write_bytes((EXAMPLES / "granite_ucs.toml").read_text().encode("utf-16"))
+    for command in (["scene", str(scene)], ["run", str(scene), "-o", str(tmp_path / "r")]):
+        err = _one_line_error(capsys, main(command))
+        assert str(scene) in err and "UTF-16" in err
+    assert not (tmp_path / "r").exists()

@@ -156,3 +156,48 @@ def test_two_particles_are_no_specimen(tmp_path, capsys):
                  "--quiet", "--set", "packing.n_particles=2"]) == 2
     assert "test.end_layer" in capsys.readouterr().err
     assert not (tmp_path / "r" / "result.json").exists()
+
+
+def test_a_hand_edited_cached_specimen_is_rebuilt_not_reused(small_rock_scene, tmp_path,
+                                                             capsys):
+    """Halving the bonds' tensile strength in runs/X/specimen.npz used to be reused as 'built
+    from the same scene' (C0 166 -> 77 MPa, scene.toml still 845 MPa)."""
+    out = tmp_path / "run"
+    m1 = _run(small_rock_scene, out)
+    sp = Specimen.load(out / "specimen.npz")
+    sp.bonds.f_tension[:] *= 0.5
+    sp.save(out / "specimen.npz")
+    m2 = _run(small_rock_scene, out)
+    assert m2["specimen"]["reused"] is False
+    assert "reusing the specimen" not in capsys.readouterr().err
+    assert m2["specimen"]["fingerprint"] == m1["specimen"]["fingerprint"]
+
+
+def test_a_folder_of_the_users_with_a_specimen_file_is_not_cleared(bonded, tmp_path, capsys):
+    """A folder that holds a specimen.npz (a packing copied in) is no run directory: a run
+    used to delete the user's .png and .vtu there and overwrite specimen.npz, exit 0."""
+    _, run = bonded
+    mine = tmp_path / "mywork"
+    mine.mkdir()
+    (mine / "specimen.npz").write_bytes((run / "specimen.npz").read_bytes())
+    (mine / "my_figure.png").write_bytes(b"png")
+    (mine / "my_packing.vtu").write_bytes(b"vtu")
+    code = main(["run", str(run / "scene.toml"), "-o", str(mine), "--quiet"])
+    assert code == 2 and "no geodem run directory" in capsys.readouterr().err
+    assert sorted(p.name for p in mine.iterdir()) == ["my_figure.png", "my_packing.vtu",
+                                                     "specimen.npz"]
+    assert (mine / "specimen.npz").read_bytes() == (run / "specimen.npz").read_bytes()
+
+
+def test_a_batch_refuses_a_folder_with_the_users_summary(small_rock_scene, tmp_path, capsys):
+    """`geodem batch -o DIR` overwrote the user's DIR/summary.csv."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "summary.csv").write_text("my,numbers\n1,2\n")
+    table = tmp_path / "table.csv"
+    table.write_text("name,run.seed\na,1\n")
+    code = main(["batch", str(small_rock_scene), "--table", str(table), "-o", str(out),
+                 "--quiet"])
+    assert code == 2 and "no geodem study folder" in capsys.readouterr().err
+    assert (out / "summary.csv").read_text() == "my,numbers\n1,2\n"
+    assert sorted(p.name for p in out.iterdir()) == ["summary.csv"]

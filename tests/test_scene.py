@@ -91,7 +91,7 @@ def test_dump_and_load_round_trip(tmp_path):
     s = scene_from_dict({**GRANITE,
                          "packing": {"c_hat": 7.5, "growth": "standard",
                                      "size": ["10 mm", "10 mm", "20 mm"]},
-                         "run": {"name": 'quote " and \\ backslash'}})
+                         "specimen": {"source": 'quote " and \\ backslash.npz'}})
     p = tmp_path / "s.toml"
     p.write_text(dump_scene(s))
     assert load_scene(p) == s

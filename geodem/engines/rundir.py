@@ -22,6 +22,9 @@ from ..runtime.loop import (CONFINEMENT_FILE, FINAL_STATE, PEAK_STATE, PLATES_FI
 
 HISTORY_COLUMNS = signals.HISTORY_COLUMNS
 BREAKS_COLUMNS = signals.BREAKS_COLUMNS
+#: Written first into every run directory: only a folder that holds it (or is new or
+#: empty) is geodem's to clear (geodem.workflows.paths.check_run_dir).
+RUN_MARKER = ".geodem-run"
 INPUT_FILES = ("scene.toml", "specimen.npz", "loadcase.json", "params.json")
 OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, PEAK_STATE, PLATES_FILE,
                 CONFINEMENT_FILE,
@@ -94,6 +97,7 @@ def write_inputs(specimen, loadcase, params, run_dir, scene_text=None):
         raise TypeError("write_inputs takes a contract.LoadCase and a contract.Params")
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / RUN_MARKER).touch()
     clear_old_outputs(run_dir)
     if scene_text is not None:
         (run_dir / "scene.toml").write_text(scene_text)

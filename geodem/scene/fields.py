@@ -8,10 +8,21 @@ naming the full key (``section.key``).
 """
 import dataclasses
 import math
+import re
 
 from ..errors import SceneError
 from ..runtime.fields import declare
 from .units import parse_quantity
+
+
+#: A name that becomes a folder or file name (``run.name``, a batch job): a safe
+#: alphabet, so that it can be neither a path (no separator, no ``..``) nor code.
+SAFE_NAME = re.compile(r"^[A-Za-z0-9_.-]{1,100}$")
+
+
+def safe_name(name):
+    """Whether ``name`` may become a folder name (:data:`SAFE_NAME`, not ``.`` or ``..``)."""
+    return bool(SAFE_NAME.match(name)) and name not in (".", "..")
 
 
 def param(default, doc, kind=None, choices=None, low=None, high=None,

@@ -18,13 +18,20 @@ from ..errors import SceneError
 from ..runtime.contract import DAMPING_KINDS
 from .kinds import kinds_doc
 from .materials import materials_doc, required_material_hint, resolve_material
-from .fields import build_section, param, section_doc, section_to_dict
+from .fields import build_section, param, safe_name, section_doc, section_to_dict
 
 
 @dataclass(frozen=True)
 class RunSection:
-    name: str = param("geodem", "name of the job, used in file names", type=str)
+    name: str = param("geodem", "name of the job, used in file names (runs/<name>): letters, "
+                                "digits, _ . -", type=str)
     seed: int = param(1, "seed of the one random generator of the scene", type=int, low=0)
+
+    def check(self, name):
+        if not safe_name(self.name):
+            raise SceneError(f"{name}.name", f"{self.name!r} must be 1-100 of the characters "
+                             "A-Z a-z 0-9 _ . - (it names the run directory runs/<name>: no "
+                             "path separator, no '..', no control character)")
 
 
 # No material value has a default: a scene names a preset (materials.toml)
@@ -251,6 +258,16 @@ def load_scene(path, overrides=None):
         raise SceneError(str(path), "scene file not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(str(path), f"not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        # TOML is UTF-8; an editor may have saved UTF-16 (it starts with a byte-order mark)
+        bom = " (it starts with a UTF-16 byte-order mark: save it as UTF-8)" \
+            if exc.object[:2] in (b"\xff\xfe", b"\xfe\xff") else ""
+        raise SceneError(str(path), f"not UTF-8 text{bom}: {exc.reason} at byte "
+                                    f"{exc.start}") from None
+    except IsADirectoryError:
+        raise SceneError(str(path), "is a directory, not a scene file") from None
+    except OSError as exc:
+        raise SceneError(str(path), f"cannot be read: {exc.strerror or exc}") from None
     return scene_from_dict(data, overrides)
 
 

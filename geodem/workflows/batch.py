@@ -12,16 +12,16 @@ directory and the equivalent ``yade-batch`` table (see :func:`export_yade_table`
 """
 import csv
 import math
-import re
 import time
 from pathlib import Path
 
 from ..errors import GeodemError, SceneError
+from ..scene.fields import safe_name
 from .tables import write_csv
 from .pool import run_parallel
+from .paths import STUDY_MARKER, check_run_dir, claim
 from .run import scene_with
 
-NAME_RE = re.compile(r"^[A-Za-z0-9_.-]{1,100}$")
 SUMMARY = "summary.csv"
 
 
@@ -44,7 +44,7 @@ def read_table(path):
         name = (row.get("name") or f"job_{n:03d}").strip()
         # Names become directory names and yade-batch table entries: keep
         # them to a safe alphabet, so they can be neither paths nor code.
-        if not NAME_RE.match(name) or name in (".", ".."):
+        if not safe_name(name):
             raise SceneError("--table", f"row {n + 1}: job name {name!r} must match "
                              "[A-Za-z0-9_.-]+")
         if name in seen:
@@ -87,7 +87,7 @@ def run_job(scene_path, overrides, run_dir, engine):
     t0 = time.perf_counter()
     try:
         key = job_key(scene_path, overrides, engine)
-        Path(run_dir).mkdir(parents=True, exist_ok=True)
+        claim(check_run_dir(run_dir, f"job {Path(run_dir).name}"))
         (Path(run_dir) / JOB_FILE).write_text(json.dumps({"key": key, "overrides": overrides,
                                                            "engine": engine}) + "\n")
         scene = scene_with(scene_path, overrides)
@@ -127,10 +127,9 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
     """Run every unfinished job of ``table``; write summary.csv; return its rows."""
     from ..engines.rundir import read_json
     keys, table_jobs = read_table(table)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     for _, ov in table_jobs:       # reject a bad table before anything runs
         scene_with(scene_path, ov)
+    out_dir = claim(out_dir, STUDY_MARKER)
     rows = {}
     todo = []
     changed = 0
@@ -156,24 +155,17 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
             print(f"  {name}: {status}" + ("" if wall is None else f" ({wall:.1f} s)"),
                   flush=True)
 
-    import signal
-
-    def terminate(signum, frame):
-        raise KeyboardInterrupt   # SIGTERM ends a batch as Ctrl-C does, summary included
-
-    old_term = signal.signal(signal.SIGTERM, terminate)
     try:
         run_parallel(todo, out_dir, scene_path, engine, jobs, done, job=run_job)
     except KeyboardInterrupt:
-        # What finished is in the summary; the rest reruns on the next call.
+        # Ctrl-C, or SIGTERM through the command's handler (geodem.cli.signals: exit
+        # 143, not 130): what finished is in the summary; the rest reruns next time.
         for name, ov in table_jobs:
             rows.setdefault(name, {"job": name, "params": ov,
                                    "status": "not finished (interrupted)",
                                    "metrics": {}, "wall": None})
         write_summary(out_dir, keys, [rows[name] for name, _ in table_jobs])
         raise
-    finally:
-        signal.signal(signal.SIGTERM, old_term)
     ordered = [rows[name] for name, _ in table_jobs]
     write_summary(out_dir, keys, ordered)
     return ordered
@@ -194,8 +186,7 @@ def export_yade_table(scene_path, table, out_dir):
     from .run import get_specimen
     from ..scene.schema import dump_scene
     keys, table_jobs = read_table(table)
-    out_dir = Path(out_dir).resolve()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = claim(Path(out_dir).resolve(), STUDY_MARKER)
     lines = ["description runDir"]
     for name, ov in table_jobs:
         scene = scene_with(scene_path, ov)

@@ -57,8 +57,9 @@ def make_seed_packings(scene_path, asked, out, jobs, quiet, what):
     """The packing of the scene with ``asked[seed]`` overrides for every seed that has none
     with these values yet (in ``out/packings/seed_K``); {seed: path}. A failed one is an
     error; ``what`` starts the progress line."""
+    from .paths import STUDY_MARKER, claim
     from .pool import run_parallel
-    folder = Path(out) / PACKINGS
+    folder = claim(out, STUDY_MARKER) / PACKINGS
     seeds = list(asked)
     paths = {k: (folder / f"seed_{k}" / PACKING_FILE).resolve() for k in seeds}
 

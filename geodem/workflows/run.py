@@ -54,7 +54,9 @@ def get_specimen(scene, scene_dir, run_dir, progress=True):
     """The bonded specimen, reused from ``run_dir/specimen.npz`` when built from the same inputs.
 
     Returns (specimen, reused); ``specimen.info["reused"]`` says the same, so
-    that it reaches result.json.
+    that it reaches result.json. A cache whose content no longer has the
+    fingerprint it was built with (edited by hand, or by another tool) is
+    rebuilt, not reused under the scene's name.
     """
     from ..construct.specimen import build_specimen
     from ..specimen import Specimen
@@ -65,11 +67,13 @@ def get_specimen(scene, scene_dir, run_dir, progress=True):
             sp = Specimen.load(cached)
         except GeodemError:  # an unreadable cache is rebuilt
             sp = None
-        if sp is not None and sp.info.get("build_key") == key:
+        if sp is not None and sp.info.get("build_key") == key \
+                and sp.info.get("built_fingerprint") == sp.fingerprint():
             sp.info["reused"] = True
             return sp, True
     sp = build_specimen(scene, scene_dir, progress=progress)
     sp.info["build_key"] = key
+    sp.info["built_fingerprint"] = sp.fingerprint()
     sp.info["reused"] = False
     return sp, False
 
@@ -155,13 +159,15 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
     ``running``: the run directory is run here, not only written)."""
     from ..engines import get_engine
     from ..engines import rundir
+    from .paths import check_run_dir, claim
     from ..loadcases import ignored_settings, ignored_stone_settings, ignored_triaxial_settings
     from ..scene.compile import compile_run
     eng = get_engine(engine) if isinstance(engine, str) else engine
     eng.check_scene(scene, running)     # before a packing that may take minutes
-    run_dir = Path(run_dir) if run_dir else Path("runs") / scene.run.name
-    if run_dir.is_dir():
-        rundir.clear_old_outputs(run_dir)
+    run_dir = check_run_dir(Path(run_dir) if run_dir else Path("runs") / scene.run.name,
+                            "run directory")
+    claim(run_dir)              # marked first: a run interrupted while packing stays ours
+    rundir.clear_old_outputs(run_dir)
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
     loadcase, params = compile_run(scene, specimen)
     if notify is not None:
