@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .geometry import Geometry, from_legacy_dict, geometry_from_dict
+from .runtime.laws import sphere_mass
 
 #: 2: ``geometry`` is ``Geometry.to_dict``; 1: the old shape-keyed dict (read
 #: by :func:`geodem.geometry.from_legacy_dict`).
@@ -54,7 +55,7 @@ class Particles:
 
     @property
     def mass(self):
-        return self.density * (4.0 / 3.0) * np.pi * self.radius ** 3
+        return sphere_mass(self.density, self.radius)
 
     def subset(self, index):
         """The particles selected by a boolean mask or index array."""

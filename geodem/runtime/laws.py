@@ -1,11 +1,16 @@
-"""The contact law and the time-step rule, written once for every engine.
+"""The contact and bond laws and the time-step rule, written once for every engine.
 
 Arithmetic only (standard library; :func:`stiffest_links` takes numpy
-arrays): each law works on floats and, element by element, on numpy
-arrays, and the reference solver compiles the same functions with numba
-(``numba.njit(inline="always")(contact_stiffness)``), so that the reference
-solver, the packing, the bond network and the YADE runtime (which gets a
-copy of this file) cannot drift apart.
+arrays): each law works on floats and, unless its docstring says scalars
+only, element by element on numpy arrays, and the reference solver compiles
+the same functions with numba (``numba.njit(inline="always")(contact_stiffness)``),
+so that the reference solver, the packing, the bond network and the YADE
+and LIGGGHTS runtimes (which get a copy of this file) cannot drift apart:
+Eq. 2 (:func:`contact_stiffness`), Eq. 6 (:func:`breaks_in_tension`,
+:func:`breaks_in_compression`, :func:`break_mode`, and as an interval
+:func:`force_limits` / :func:`outside`), Eq. 7/8
+(:func:`progressive_factor`), a sphere's mass (:func:`sphere_mass`) and
+Cundall's local damping (:func:`local_damping`).
 
 The order of the operations is part of the law: the solver's results are
 compared bit for bit between versions, and ``(s pi / 2) E r`` and
@@ -41,6 +46,171 @@ def contact_stiffness(youngs_modulus, r_ij, scale=1.0):
         [N/m].
     """
     return scale * 0.5 * math.pi * youngs_modulus * r_ij
+
+
+def sphere_mass(density, radius):
+    """Mass of a sphere, ``rho 4/3 pi r^3`` [kg].
+
+    Evaluated as ``((rho (4/3)) pi) r**3``. numpy evaluates ``r**3`` on an
+    array with its own ``pow`` and numba compiles it as ``(r r) r``: the
+    two may differ in the last bit, which is why the reference solver takes
+    every particle's mass from this function in numpy (the packing's growth
+    kernel, :func:`geodem.solver.integrate.grow`, multiplies ``r`` in one
+    factor at a time, see there).
+
+    Parameters
+    ----------
+    density : float
+        [kg/m^3].
+    radius : float or array
+        [m].
+
+    Returns
+    -------
+    float or array
+        [kg].
+    """
+    return density * (4.0 / 3.0) * math.pi * radius ** 3
+
+
+#: Eq. 6's modes, as the bond-breakage logs record them (0: the bond holds).
+MODE_NONE = 0
+MODE_TENSION = 1
+MODE_COMPRESSION = 2
+
+
+def breaks_in_tension(f, strength_tension):
+    """Eq. 6 in tension: the bond is pulled (``f < 0``) at or over its strength.
+
+    ``f`` is the bond's elastic force, positive in compression;
+    ``strength_tension`` its (damaged) tensile strength as a force,
+    ``R_mT pi r_ij^2`` times :func:`progressive_factor`. ``&``, not ``and``:
+    no branch, and element by element on numpy arrays. A zero force breaks
+    nothing, whatever the strength.
+    """
+    return (f < 0.0) & (-f >= strength_tension)
+
+
+def breaks_in_compression(f, strength_compression):
+    """Eq. 6 in compression: the bond is pushed (``f > 0``) at or over its strength.
+
+    As :func:`breaks_in_tension`, with ``R_mC pi r_ij^2`` times the factor.
+    """
+    return (f > 0.0) & (f >= strength_compression)
+
+
+def break_mode(f, strength_tension, strength_compression):
+    """Eq. 6: the mode in which a bond of elastic force ``f`` breaks, or MODE_NONE.
+
+    Scalars only. Parameters as :func:`breaks_in_tension` and
+    :func:`breaks_in_compression`; returns :data:`MODE_TENSION`,
+    :data:`MODE_COMPRESSION` or :data:`MODE_NONE` where the bond holds.
+    """
+    if breaks_in_tension(f, strength_tension):
+        return MODE_TENSION
+    if breaks_in_compression(f, strength_compression):
+        return MODE_COMPRESSION
+    return MODE_NONE
+
+
+#: The least positive double: a strength of zero (or less) is the limit
+#: ``-+TINY``, so that ``f <= -TINY`` is ``f < 0`` (see :func:`force_limits`).
+TINY = 5e-324
+
+
+def force_limits(strength_tension, strength_compression):
+    """Eq. 6 as an interval: ``(lo, hi)`` with :func:`break_mode` not MODE_NONE exactly
+    where ``f <= lo`` or ``f >= hi`` (:func:`outside`).
+
+    ``lo = -st``: a force at or below it is a pull (``f < 0``) at or over the
+    strength, since ``st > 0``; a strength of zero or less is taken as
+    :data:`TINY`, whose negative the least pull reaches and ``-0.0`` does not
+    (a zero force breaks nothing, as in :func:`break_mode`). Scalars only;
+    ``tests/test_bonds.py`` checks the equivalence on the edge cases.
+    """
+    return -max(strength_tension, TINY), max(strength_compression, TINY)
+
+
+def outside(f, lo, hi):
+    """Whether ``f`` is outside the open interval ``(lo, hi)`` of :func:`force_limits`
+    (false for NaN), without a branch: the bond breaks by Eq. 6.
+
+    The reference solver's bond pass tests every bond in every step this
+    way, with the limits taken once per break (two comparisons instead of
+    four, and no branch on whether a bond is pulled or pushed, which
+    changes from bond to bond and step to step).
+    """
+    return (f <= lo) | (f >= hi)
+
+
+def progressive_factor(n_i, n_j, n_i0, n_j0, alpha, bmax, sum_variant):
+    """Eq. 7/8: a bond's strength over its undamaged one, from its particles' intact bonds.
+
+    ``(n_i n_j / (n_i0 n_j0))^a`` (or ``((n_i + n_j) / (n_i0 + n_j0))^a``
+    with ``sum_variant``), ``a = min(alpha (nb_i + nb_j), b)``, ``nb`` the
+    broken bonds ``n(0) - n``; exactly 1 while none broke (no power taken).
+    Scalars only (the numpy engine calls it once per distinct set of counts,
+    :class:`geodem.runtime.breakage.BreakageEngine`).
+
+    Parameters
+    ----------
+    n_i, n_j : int
+        Intact bonds of the two particles now (``progressive.count`` says which).
+    n_i0, n_j0 : int
+        The same at t = 0.
+    alpha, bmax : float
+        Eq. 8's ``alpha`` and ``b``.
+    sum_variant : bool
+        Eq. 7 with the sum in place of the product.
+
+    Returns
+    -------
+    float
+        The factor that Eq. 6's strengths are multiplied by.
+    """
+    broken = (n_i0 - n_i) + (n_j0 - n_j)
+    if broken <= 0:
+        return 1.0
+    a = min(alpha * broken, bmax)
+    if sum_variant:
+        ratio = (n_i + n_j) / (n_i0 + n_j0)
+    else:
+        ratio = (n_i * n_j) / (n_i0 * n_j0)
+    return ratio ** a
+
+
+def local_damping_factors(lam):
+    """Cundall's local damping factors ``(1 - lam, 1 + lam)``: what a force is multiplied by
+    while it accelerates the motion and while it brakes it (:func:`local_damping`).
+
+    ``lam`` is the damping coefficient in [0, 1). Also the numbers the
+    LIGGGHTS deck is written with (:mod:`geodem.engines.liggghts_deck`).
+    """
+    return 1.0 - lam, 1.0 + lam
+
+
+def local_damping(f, v, im, dt, lam):
+    """Cundall's local damping of one force component, exactly as YADE's NewtonIntegrator.
+
+    The force ``f`` on a degree of freedom of velocity ``v`` and inverse mass
+    ``im`` is scaled by ``1 - lam sign(s)``, ``s = f (v + f im dt/2)``:
+    reduced while it accelerates the motion, increased while it brakes it,
+    unchanged where ``s = 0`` (``sign(0) = 0``, as YADE's ``math::sign``).
+    Scalars only.
+
+    ``f (1 - lam sign(s))`` is ``f (1 - lam)``, ``f (1 + lam)`` or ``f``, the
+    same bits (``lam * +-1`` and ``1 - (-lam)`` are exact): two selects of
+    loop-invariant factors instead of the sign as a float times lam
+    (integration 12.6 -> 10.7 ns a particle on the granite example). Not
+    branches: the sign flips from step to step and particle to particle.
+    Written as one nested conditional, the selects compiled to branches,
+    which a state at rest predicts and a moving one does not (the whole
+    step 10 ns slower).
+    """
+    s = f * (v + 0.5 * dt * f * im)
+    accelerating, braking = local_damping_factors(lam)
+    up = accelerating if s > 0.0 else 1.0
+    return f * (braking if s < 0.0 else up)
 
 
 def seated_gap(radius, gap):

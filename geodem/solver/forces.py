@@ -4,16 +4,20 @@ Sign convention: for a pair (i, j) the unit normal ``n`` points from i to j;
 the overlap ``delta`` is positive in compression; a positive normal force
 pushes the particles apart (force on i is ``-F n``).
 """
+import functools
+import inspect
 import math
 
 import numba as nb
 import numpy as np
+from numba import extending
 
 from ..runtime import laws
 
-MODE_NONE = 0
-MODE_TENSION = 1
-MODE_COMPRESSION = 2
+#: Eq. 6's modes (:data:`geodem.runtime.laws.MODE_TENSION` ...).
+MODE_NONE = laws.MODE_NONE
+MODE_TENSION = laws.MODE_TENSION
+MODE_COMPRESSION = laws.MODE_COMPRESSION
 
 #: How the bonds over strength at one check break (contract.BREAK_RESOLUTIONS).
 RESOLVE_ALL = 0
@@ -23,9 +27,31 @@ RESOLVE_WORST_PER_PARTICLE = 3
 RESOLUTIONS = {"all": RESOLVE_ALL, "cascade": RESOLVE_CASCADE, "worst": RESOLVE_WORST,
                "worst_per_particle": RESOLVE_WORST_PER_PARTICLE}
 
+
+def _as_numba_sees_it(law):
+    """Register ``law`` as numba's (inlined) implementation of the plain function."""
+    def typer(*args):
+        return law
+    extending.overload(law, inline="always")(functools.wraps(law)(typer))
+
+
+# Every law, so that a law which calls another (break_mode calls
+# breaks_in_tension) compiles: runtime/ imports no numba, and its functions
+# call each other as plain Python functions, which numba types by these.
+for _law in vars(laws).values():
+    if inspect.isfunction(_law) and _law.__module__ == laws.__name__:
+        _as_numba_sees_it(_law)
+
+
+def law_kernel(law):
+    """A law of :mod:`geodem.runtime.laws` as a kernel inlines it:
+    ``numba.njit(inline="always")(law)``, the same arithmetic as in numpy."""
+    return nb.njit(inline="always")(law)
+
+
 #: Eq. 2, the one definition (:func:`geodem.runtime.laws.contact_stiffness`).
-contact_stiffness = nb.njit(inline="always")(laws.contact_stiffness)
-regularised_coulomb = nb.njit(inline="always")(laws.regularised_coulomb)
+contact_stiffness = law_kernel(laws.contact_stiffness)
+regularised_coulomb = law_kernel(laws.regularised_coulomb)
 
 
 @nb.njit(inline="always")
@@ -49,22 +75,8 @@ def bond_elastic_force(k, rest, d):
     return k * (rest - d)
 
 
-@nb.njit(inline="always")
-def progressive_factor(n_i, n_j, n_i0, n_j0, alpha, bmax, sum_variant):
-    """Eq. 7/8: a bond's strength over its undamaged one, from its particles' intact bonds.
-
-    ``(n_i n_j / n_i0 n_j0)^a`` (or ``((n_i + n_j) / (n_i0 + n_j0))^a``) with
-    ``a = min(alpha (nb_i + nb_j), b)``, nb the broken bonds; 1 while none broke.
-    """
-    broken = (n_i0 - n_i) + (n_j0 - n_j)
-    if broken <= 0:
-        return 1.0
-    a = min(alpha * broken, bmax)
-    if sum_variant:
-        ratio = (n_i + n_j) / (n_i0 + n_j0)
-    else:
-        ratio = (n_i * n_j) / (n_i0 * n_j0)
-    return ratio ** a
+#: Eq. 7/8 (:func:`geodem.runtime.laws.progressive_factor`).
+progressive_factor = law_kernel(laws.progressive_factor)
 
 
 @nb.njit(inline="always")
@@ -76,62 +88,16 @@ def damage_factor(i, j, count, count0, alpha, bmax, sum_variant):
     return 1.0
 
 
-@nb.njit(inline="always")
-def _tension_over(f, strength_tension):
-    """Eq. 6 in tension: pulled (``f < 0``) at or over the strength; ``&``, not ``and``: no branch."""
-    return (f < 0.0) & (-f >= strength_tension)
-
-
-@nb.njit(inline="always")
-def _compression_over(f, strength_compression):
-    """Eq. 6 in compression: pushed (``f > 0``) at or over the strength (no branch)."""
-    return (f > 0.0) & (f >= strength_compression)
-
-
-@nb.njit(inline="always")
-def mode_at(f, strength_tension, strength_compression):
-    """Eq. 6: the mode in which a bond of elastic force ``f`` (positive in compression)
-    breaks at these (damaged) strengths, or MODE_NONE where it holds."""
-    if _tension_over(f, strength_tension):
-        return MODE_TENSION
-    if _compression_over(f, strength_compression):
-        return MODE_COMPRESSION
-    return MODE_NONE
-
-
-#: The least positive double: a strength of zero (or less) is the limit
-#: ``-+TINY``, so that ``f <= -TINY`` is ``f < 0`` (see :func:`force_limits`).
-TINY = 5e-324
-
-
-@nb.njit(inline="always")
-def force_limits(strength_tension, strength_compression):
-    """Eq. 6 as an interval: ``(lo, hi)`` with :func:`mode_at` not MODE_NONE exactly
-    where ``f <= lo`` or ``f >= hi``.
-
-    ``lo = -st``: a force at or below it is a pull (``f < 0``) at or over the
-    strength, since ``st > 0``; a strength of zero or less is taken as
-    :data:`TINY`, whose negative the least pull reaches and ``-0.0`` does not
-    (a zero force breaks nothing, as in :func:`mode_at`).
-    """
-    return -max(strength_tension, TINY), max(strength_compression, TINY)
-
-
-@nb.njit(inline="always")
-def outside(f, lo, hi):
-    """Whether ``f`` is outside the open interval ``(lo, hi)`` of :func:`force_limits`
-    (false for NaN), without a branch.
-
-    For the bond pass's check of every bond in every step: whether a bond
-    is pulled or pushed changes from bond to bond and step to step, and
-    :func:`mode_at`'s branches on it were mispredicted at a cost of ~10 ns a
-    particle-step on the granite example (the check cost 15 ns in a moving
-    step, 5 once branch-free; kernels timed on a state that does not move
-    repeat one pattern, which the predictor learns, and never showed it).
-    Two comparisons with limits taken once per break instead of four with
-    the strengths: 2 ns a particle-step less.
-    """
-    return (f <= lo) | (f >= hi)
+#: Eq. 6, the one definition (:mod:`geodem.runtime.laws`): the mode in which a
+#: bond of elastic force ``f`` (positive in compression) breaks at these
+#: (damaged) strengths, or MODE_NONE where it holds (``mode_at(f, st, sc)``);
+#: and as an interval, tested branch-free by the bond pass in every step.
+breaks_in_tension = law_kernel(laws.breaks_in_tension)
+breaks_in_compression = law_kernel(laws.breaks_in_compression)
+mode_at = law_kernel(laws.break_mode)
+TINY = laws.TINY
+force_limits = law_kernel(laws.force_limits)
+outside = law_kernel(laws.outside)
 
 
 @nb.njit(inline="always")

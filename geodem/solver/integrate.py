@@ -4,6 +4,8 @@ import math
 import numba as nb
 import numpy as np
 
+from ..runtime import laws
+from .forces import law_kernel
 from .twins import serial_twin
 from .walls import PRESSURE
 
@@ -27,24 +29,9 @@ def sum_blocks(part):
     return total
 
 
-@nb.njit(inline="always")
-def local_damping(f, v, im, dt, lam):
-    """Cundall's local damping of one force component, exactly as YADE's NewtonIntegrator.
-
-    The force ``f`` on a degree of freedom of velocity ``v`` and inverse mass
-    ``im`` is scaled by ``1 - lam sign(f (v + f im dt/2))``: reduced while it
-    accelerates the motion, increased while it brakes it.
-    """
-    s = f * (v + 0.5 * dt * f * im)
-    # f (1 - lam sign(s)) is f (1 - lam), f (1 + lam) or f, the same bits
-    # (lam * +-1 and 1 - (-lam) are exact): two selects of loop-invariant
-    # factors instead of the sign as a float times lam (integration 12.6 ->
-    # 10.7 ns a particle on the granite example). Not branches: the sign flips
-    # from step to step and particle to particle. Written as one nested
-    # conditional, the selects compiled to branches, which a state at rest
-    # predicts and a moving one does not (the whole step 10 ns slower).
-    up = (1.0 - lam) if s > 0.0 else 1.0
-    return f * ((1.0 + lam) if s < 0.0 else up)
+#: Cundall's local damping, the one definition (:func:`geodem.runtime.laws.local_damping`,
+#: the same bits as YADE's NewtonIntegrator; its docstring says why two selects).
+local_damping = law_kernel(laws.local_damping)
 
 
 def _leapfrog(p, nl, law, dt):
@@ -177,6 +164,10 @@ def grow(radius, mass, inv_mass, density, contacts, wall_contacts, count_walls, 
         if g > 0.0:
             radius[i] *= 1.0 + g * dt
             r = radius[i]
+            # laws.sphere_mass multiplied out one factor of r at a time, the
+            # order the packings were recorded with: the law's ``r ** 3`` is
+            # ``(r r) r`` here, which differs in the last bit for ~40 % of the
+            # radii and changes every packing (tests/test_laws.py bounds the gap).
             mass[i] = density * (4.0 / 3.0) * math.pi * r * r * r
             inv_mass[i] = 1.0 / mass[i]
         maxdr = max(maxdr, radius[i] - radius_ref[i])

@@ -254,7 +254,7 @@ class Simulation:
         n = len(radius)
         self.n = n
         self.density = float(density)
-        mass = self.density * (4.0 / 3.0) * np.pi * radius ** 3
+        mass = laws.sphere_mass(self.density, radius)
         particles = ParticleState(pos, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)),
                                   np.zeros((n, 3)), radius, mass, 1.0 / mass,
                                   np.zeros(n, np.int32), np.zeros((1, 3)))
