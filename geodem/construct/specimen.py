@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParseError, SceneError
+from ..runtime.laws import breaks_in_compression, breaks_in_tension
 from ..specimen import Particles, Specimen
 from ..scene.fields import section_to_dict
 from .bonding import bond_statistics, make_bonds
@@ -128,7 +129,8 @@ def _over_strength_warning(bonds, particles):
         return None
     d = np.linalg.norm(particles.pos[bonds.j] - particles.pos[bonds.i], axis=1)
     f = bonds.stiffness * (bonds.rest_length - d)
-    over = bonds.breakable & ((-f >= bonds.f_tension) | (f >= bonds.f_compression))
+    over = bonds.breakable & (breaks_in_tension(f, bonds.f_tension)
+                              | breaks_in_compression(f, bonds.f_compression))
     n = int(over.sum())
     if n == 0:
         return None

@@ -27,11 +27,10 @@ the flagged bonds break is ``resolution`` (``params.break_check.resolution``,
 """
 import numpy as np
 
+from . import laws
 from .contract import BOND_COUNTS, BREAK_RESOLUTIONS
+from .laws import MODE_COMPRESSION, MODE_NONE, MODE_TENSION  # noqa: F401 (re-exported)
 
-MODE_NONE = 0
-MODE_TENSION = 1
-MODE_COMPRESSION = 2
 MODE_NAMES = {MODE_TENSION: "tension", MODE_COMPRESSION: "compression"}
 
 
@@ -181,25 +180,33 @@ class BreakageEngine:
     def _judge(self, a, f):
         """Bonds ``a`` with elastic forces ``f``: (tension, compression) flags, and
         their damaged strengths (tension, compression) by the counts now."""
-        i = self.bi[a]
-        j = self.bj[a]
-        factor = 1.0
-        if self.alpha > 0.0:
-            ni, nj = self.n[i], self.n[j]
-            ni0, nj0 = self.n0[i], self.n0[j]
-            broken = (ni0 - ni) + (nj0 - nj)
-            expo = np.minimum(self.alpha * broken, self.bmax)
-            if self.sum_variant:
-                ratio = (ni + nj) / (ni0 + nj0)
-            else:
-                ratio = (ni * nj) / (ni0 * nj0)
-            # broken == 0 gives exponent 0 and factor 1, as in the reference.
-            factor = np.where(broken > 0, ratio ** expo, 1.0)
+        factor = self._factors(self.bi[a], self.bj[a]) if self.alpha > 0.0 else 1.0
         st = self.ft[a] * factor
         sc = self.fc[a] * factor
-        tens = (f < 0.0) & (-f >= st)
-        comp = (f > 0.0) & (f >= sc)
-        return tens, comp, st, sc
+        return (laws.breaks_in_tension(f, st), laws.breaks_in_compression(f, sc), st, sc)
+
+    def _factors(self, i, j):
+        """Eq. 7/8's :func:`~geodem.runtime.laws.progressive_factor` of the bonds of particles
+        ``i, j`` by the counts now.
+
+        The law is scalar (numba compiles the same function for the reference
+        solver): it is called once per distinct ``(n_i, n_j, n_i0, n_j0)``,
+        of which a specimen has a few hundred at most, so that every factor
+        has the kernel's bits (Python's float power is the C library's
+        ``pow``, as numba's).
+        """
+        ni, nj, ni0, nj0 = self.n[i], self.n[j], self.n0[i], self.n0[j]
+        base = int(self.n0.max()) + 1           # 0 <= n <= n0 < base
+        keys, inverse = np.unique(((ni * base + nj) * base + ni0) * base + nj0,
+                                  return_inverse=True)
+        values = np.empty(len(keys))
+        for q, key in enumerate(keys.tolist()):
+            key, b0 = divmod(key, base)
+            key, a0 = divmod(key, base)
+            a, b = divmod(key, base)
+            values[q] = laws.progressive_factor(a, b, a0, b0, self.alpha, self.bmax,
+                                                self.sum_variant)
+        return values[inverse.reshape(-1)]
 
     def _keep_worst(self, idx, f, tens, st, sc, i, j):
         """Of the flagged positions ``idx`` (into the checked bonds), those ``resolution``
