@@ -68,7 +68,6 @@ Modelling choices (the reference solver's, so that both engines agree):
 - Cundall local damping is ``NewtonIntegrator.damping`` (the reference solver
   copies it); the time step is ``params.timestep_s``.
 """
-import math
 import sys
 
 import numpy as np
@@ -82,7 +81,7 @@ from yade import (O, CohFrictMat, ForceResetter, InsertionSortCollider, Bo1_Sphe
 from geodem_runtime import contract, loop
 from geodem_yade_platens import MembranePlates, PythonPlates, handled_here
 from geodem_runtime.breakage import BreakageEngine
-from geodem_runtime.laws import contact_stiffness
+from geodem_runtime.laws import contact_stiffness, sphere_mass
 
 
 class InputError(Exception):
@@ -106,7 +105,7 @@ class YadeBackend(loop.BreakingBackend):
                              "dashpot; only 'local' (Cundall) or 'none' can be reproduced")
         self.n = len(spec["radius"])
         self.radius = spec["radius"].astype(np.float64)
-        self.mass = float(spec["density"]) * 4.0 / 3.0 * math.pi * self.radius ** 3
+        self.mass = sphere_mass(float(spec["density"]), self.radius)
         self.breakage = BreakageEngine.from_inputs(spec, params)
         r, bi, bj = self.radius, self.breakage.bi, self.breakage.bj
         self.k_contact = contact_stiffness(self.E, 0.5 * (r[bi] + r[bj]))
