@@ -30,7 +30,8 @@ what LIGGGHTS-PUBLIC 3.8 cannot:
   ``s``, or from ``min(L, s)``) with the exact ``k = pi/2 E r_ij`` instead of
   its radius class's ``k_n``. The regime is the one at the start of a chunk.
 - **Local damping** is in the deck (``fix addforce`` of atom-style
-  variables, the reference's formula); **glued groups** are ``fix setforce``
+  variables of the law, geodem_runtime.laws.local_damping, with the host's
+  factors: ``liggghts_deck.damping_increments``); **glued groups** are ``fix setforce``
   groups moved by ``velocity set``; **plates** are meshes moved by
   ``fix move/mesh linear/variable``; **pressure plates** (the triaxial
   membrane) are ``fix mesh/surface/stress/servo`` meshes, one per plate,
@@ -43,7 +44,6 @@ Not built: seated platens and frictional contacts, which the deck cannot
 give the reference's law (refused as input errors).
 """
 import dataclasses
-import math
 import os
 import shutil
 import sys
@@ -53,7 +53,7 @@ import numpy as np
 
 from geodem_runtime import contract, loop
 from geodem_runtime.breakage import BreakageEngine
-from geodem_runtime.laws import contact_stiffness
+from geodem_runtime.laws import contact_stiffness, sphere_mass
 from liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility,
                                            servo_speed_limit, servo_target, unsupported)
 from liggghts_lib import Liggghts
@@ -136,7 +136,7 @@ class LiggghtsBackend(loop.BreakingBackend):
         self.dt = params.timestep_s
         self.n = len(spec["radius"])
         r = spec["radius"].astype(np.float64)
-        self.mass = float(spec["density"]) * 4.0 / 3.0 * math.pi * r ** 3
+        self.mass = sphere_mass(float(spec["density"]), r)
         chk = params.break_check
         self.checking = chk.mode != "none"
         if chk.mode == "every" and chk.interval == 1:

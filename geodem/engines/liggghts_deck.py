@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import __version__
 from ..runtime import contract
-from ..runtime.laws import contact_stiffness
+from ..runtime.laws import contact_stiffness, local_damping_factors
 from .liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility, servo_speed_limit, servo_target, skin)
 from . import external
 
@@ -190,6 +190,23 @@ def plain_steps(lc, dt):
     return int(min(lc.stop.max_steps, to_strain))
 
 
+def damping_increments(damping):
+    """The deck's local damping: ``{"accelerating": ..., "braking": ...}``, or ``""`` for none.
+
+    What ``fix addforce`` adds to a force component per unit force, as
+    ``repr`` strings: :func:`geodem.runtime.laws.local_damping_factors` less
+    one, ``-lambda`` while the force accelerates the motion and ``+lambda``
+    while it brakes it. LIGGGHTS takes the sign of ``s = F (v + F/m dt/2)``
+    in every step (an atom-style variable: the deck's one formula), adding
+    nothing where ``s = 0``, as :func:`~geodem.runtime.laws.local_damping`.
+    ``damping`` is the contract's :class:`~geodem.runtime.contract.Damping`.
+    """
+    if damping.kind != "local" or not damping.coefficient > 0:
+        return ""
+    accelerating, braking = local_damping_factors(float(damping.coefficient))
+    return {"accelerating": _r(accelerating - 1.0), "braking": _r(braking - 1.0)}
+
+
 def render(template, **values):
     """A template of ``templates/liggghts`` with undefined variables refused."""
     return external.render("liggghts", template, geodem_version=__version__, **values)
@@ -233,14 +250,13 @@ def write_deck(run_dir, spec, lc, params, options):
     inc = run_dir / INCLUDE_DIR
     shutil.rmtree(inc, ignore_errors=True)
     shutil.copytree(external.data_dir(INCLUDE_DIR), inc)
-    d = params.damping
     common = dict(n_particles=len(radius), n_bonds=len(spec["bond_i"]), n_types=len(class_r),
                   plates=plates, groups=groups)
     (run_dir / DECK_FILE).write_text(render(
         "deck.in.j2", skin=_r(skin(params, radius)),
         ghost_cutoff=_r(2.0 * (2.0 * radius.max() + skin(params, radius))),
         dt=_r(params.timestep_s), half_dt=_r(0.5 * params.timestep_s),
-        local_damping=_r(d.coefficient) if d.kind == "local" and d.coefficient > 0 else "",
+        local_damping=damping_increments(params.damping),
         **common))
     (run_dir / PLAIN_DECK_FILE).write_text(render(
         "plain.in.j2", settle_steps=int(lc.settle_steps), record_interval=int(lc.record_interval),
