@@ -8,7 +8,7 @@ from pathlib import Path
 
 from geodem.workflows.execute import run_written
 from geodem.engines import yade
-from tests.engine_cases import pair_case
+from tests.engines.conftest import bonded_pair_case as pair_case
 
 KEEP = ("loadcase.json", "params.json", "history.csv", "breaks.csv", "status.json",
         "result.json", "log.txt")

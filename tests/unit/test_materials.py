@@ -1,6 +1,7 @@
 """Material presets: named, cited, overridable; no material value is a silent default."""
 import dataclasses
 import re
+from pathlib import Path
 
 import pytest
 
@@ -9,8 +10,7 @@ from geodem.errors import SceneError
 from geodem.scene.materials import material_presets
 from geodem.scene.schema import (MaterialSection, dump_scene, load_scene, parse_set, scene_from_dict)
 
-from tests.conftest import EXAMPLES
-
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 MATERIAL_KEYS = [f.name for f in dataclasses.fields(MaterialSection) if f.name != "preset"]
 #: Every value of the paper must say where in it: a section, table, figure or equation.
 CITATION = re.compile(r"\b(section \d|Table \d|Fig\. \d|Eq\. \d)")

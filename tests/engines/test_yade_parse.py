@@ -8,7 +8,7 @@ from geodem.workflows.execute import read_result
 from geodem.engines import yade
 from geodem.errors import ParseError
 
-DATA = Path(__file__).parent / "data" / "yade_pair_tension"
+DATA = Path(__file__).resolve().parents[1] / "data" / "yade_pair_tension"
 
 
 @pytest.fixture

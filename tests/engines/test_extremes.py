@@ -9,11 +9,11 @@ on a specimen of its own).
 The runs go through the scene, as a user's do (``[clusters]
 stiffness_factor``, ``[packing] half_width``, ``[material]
 youngs_modulus``, ``[solver] timestep_safety``): one 150-particle granite
-specimen (:func:`tests.conftest.small_rock_text`, seed 2: bond coordination
+specimen (tests/conftest.py's ``small_rock_text``, seed 2: bond coordination
 5.4, E 17.6 GPa, C0 107 MPa at 0.77 % strain) is packed once and reused as
 a bonded ``specimen.source``, which takes the scene's bond properties. Where a
 criterion is tighter than that floppy specimen's roundoff allows (see
-"Roundoff" below), a bonded FCC lattice of :mod:`tests.yade_support` (144
+"Roundoff" below), a bonded FCC lattice of geodem.construct.lattice (144
 particles, bond coordination 8.6, rigid) stands in.
 
 The critical time step is measured independently of the solver's rule: the
@@ -48,24 +48,22 @@ from geodem.geometry import Box
 from geodem.specimen import Particles, Specimen
 from geodem.runtime import laws
 
-from .conftest import EXAMPLES, edited_example, small_rock_text
-from .test_liggghts import needs_liggghts
-from .yade_support import lattice_specimen, loading_section, needs_yade, params_for
+from geodem.construct.lattice import lattice_specimen
 
 #: the lattice of the engine and bond-modulus tests: 3 x 3 x 4 FCC cells, 144
-#: particles, clusters in every third cell (as tests/test_liggghts.py's)
+#: particles, clusters in every third cell (as tests/engines/test_liggghts.py's)
 LATTICE_CELLS = (3, 3, 4)
 
 
 # -- helpers -------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def work(tmp_path_factory):
+def work(tmp_path_factory, small_rock_text):
     """A folder with the small granite scene (scene.toml) and its bonded specimen
     (specimen.npz, packed and bonded once: ~10 s)."""
     from geodem.construct.specimen import build_specimen
     from geodem.scene.schema import load_scene, parse_set
     d = tmp_path_factory.mktemp("extremes")
-    (d / "scene.toml").write_text(small_rock_text())
+    (d / "scene.toml").write_text(small_rock_text)
     sp = build_specimen(load_scene(d / "scene.toml", parse_set(["run.seed=2"])), d)
     sp.save(d / "specimen.npz")
     return d
@@ -270,7 +268,8 @@ def test_specimen_modulus_is_linear_in_the_bond_modulus(work, lattice_source):
 
 # -- 4. the time step near and above the critical one ------------------------------
 def test_time_step_near_the_critical_one_is_stable_and_above_it_unstable(work, base_run,
-                                                                         tmp_path):
+                                                                         tmp_path,
+                                                                         small_rock_text):
     """``solver.timestep_safety`` against the network's critical safety s_c.
 
     s_c = 1.248 on this specimen (the rule's default 0.2 is 6.2 times below).
@@ -312,7 +311,7 @@ def test_time_step_near_the_critical_one_is_stable_and_above_it_unstable(work, b
         assert not (work / name / "result.json").exists()
         assert "UNSTABLE" in (work / name / "log.txt").read_text()
     scene = tmp_path / "scene.toml"
-    scene.write_text(small_rock_text())
+    scene.write_text(small_rock_text)
     code = main(["run", str(scene), "-o", str(tmp_path / "cli"), "--quiet",
                  "--set", f'specimen.source="{work / "specimen.npz"}"',
                  "--set", f"solver.timestep_safety={1.03 * crit!r}"])
@@ -359,8 +358,8 @@ def _engine_param(name, *marks):
 
 
 ENGINES = [_engine_param("reference"),
-           _engine_param("yade", needs_yade, pytest.mark.engine, pytest.mark.slow),
-           _engine_param("liggghts", needs_liggghts, pytest.mark.engine, pytest.mark.slow)]
+           _engine_param("yade", pytest.mark.yade, pytest.mark.engine, pytest.mark.slow),
+           _engine_param("liggghts", pytest.mark.liggghts, pytest.mark.engine, pytest.mark.slow)]
 
 
 def _engine(name):
@@ -368,7 +367,9 @@ def _engine(name):
 
 
 @pytest.mark.parametrize("engine", ENGINES)
-def test_lengths_times_1000_and_1e_3_give_the_same_modulus_and_strength(tmp_path, engine):
+def test_lengths_times_1000_and_1e_3_give_the_same_modulus_and_strength(tmp_path, engine,
+                                                                       loading_section,
+                                                                       params_for):
     """The 144-particle lattice pulled apart at 40 1/s, r = 1 mm, 1 m and 1 um (strain
     rate 40, 0.04 and 40 000 1/s), each engine against itself.
 
@@ -386,7 +387,7 @@ def test_lengths_times_1000_and_1e_3_give_the_same_modulus_and_strength(tmp_path
         sp = lattice_specimen(LATTICE_CELLS, r=1e-3 * s, jitter=0.01, cluster_every=3)
         lc = direct_tension(sp, loading_section(strain_rate=40.0 / s))
         kw = {"vtk": False}
-        m = run_written(eng, eng.write(sp, lc, params_for(sp, lc), tmp_path / f"{s:g}"), **kw).metrics
+        m = run_written(eng, eng.write(sp, lc, params_for(sp), tmp_path / f"{s:g}"), **kw).metrics
         _finite_result(m)
         got[s] = m
     for s in (1e3, 1e-3):
@@ -424,7 +425,8 @@ def test_the_stability_rule_is_relative():
     assert "non-finite" in instability(np.full((2, 3), np.nan), np.zeros((2, 3)), r, dt)
 
 
-def test_the_shared_loop_reports_a_blow_up_the_solver_did_not_check(tmp_path):
+def test_the_shared_loop_reports_a_blow_up_the_solver_did_not_check(tmp_path, loading_section,
+                                                                   params_for):
     """The reference solver with its own stability scan switched off
     (``check_interval`` beyond the run) at five times the stable step: the
     shared loop's row check stops it with UnstableRun (measured: at step 450,
@@ -433,7 +435,7 @@ def test_the_shared_loop_reports_a_blow_up_the_solver_did_not_check(tmp_path):
     from geodem.loadcases import direct_tension
     sp = lattice_specimen(LATTICE_CELLS, jitter=0.01, cluster_every=3)
     lc = direct_tension(sp, loading_section(strain_rate=40.0))
-    params = params_for(sp, lc)
+    params = params_for(sp)
     params = dataclasses.replace(params, timestep_s=5.0 * params.timestep_s,
                                  solver=dataclasses.replace(params.solver,
                                                             check_interval=10 ** 9))
@@ -444,7 +446,7 @@ def test_the_shared_loop_reports_a_blow_up_the_solver_did_not_check(tmp_path):
 
 
 @pytest.mark.parametrize("engine", ENGINES)
-def test_an_unstable_engine_run_writes_no_result(tmp_path, engine):
+def test_an_unstable_engine_run_writes_no_result(tmp_path, engine, loading_section, params_for):
     """The 144-particle lattice at five times the stable step, on every engine.
 
     Before the shared loop judged every row, YADE ran this to its end with
@@ -458,7 +460,7 @@ def test_an_unstable_engine_run_writes_no_result(tmp_path, engine):
     eng = _engine(engine)
     sp = lattice_specimen(LATTICE_CELLS, jitter=0.01, cluster_every=3)
     lc = direct_tension(sp, loading_section(strain_rate=40.0))
-    params = params_for(sp, lc)
+    params = params_for(sp)
     params = dataclasses.replace(params, timestep_s=5.0 * params.timestep_s)
     rd = eng.write(sp, lc, params, tmp_path / "rd")
     with pytest.raises(UnstableRun) as err:
@@ -469,10 +471,10 @@ def test_an_unstable_engine_run_writes_no_result(tmp_path, engine):
 
 
 # -- 6. high confinement -----------------------------------------------------------
-def _triaxial_text():
+def _triaxial_text(edited_example):
     """The triaxial example shrunk to 200 particles in a 5 x 5 x 10 mm prism (32 plates).
 
-    The bonds at 6 % tolerance, as tests/test_triaxial.py's (a rigid network:
+    The bonds at 6 % tolerance, as tests/workflows/test_triaxial.py's (a rigid network:
     mean bond coordination above 6), the settle phase cut to 1000 steps; the
     pressure ramp keeps its 50 wave transits (what a user runs).
     """
@@ -487,13 +489,13 @@ def _triaxial_text():
 
 
 @pytest.fixture(scope="module")
-def triaxial_work(tmp_path_factory):
+def triaxial_work(tmp_path_factory, edited_example):
     """A folder with the shrunk triaxial scene (scene.toml) and its bonded specimen
     (specimen.npz, packed and bonded once: ~5 s)."""
     from geodem.construct.specimen import build_specimen
     from geodem.scene.schema import load_scene, parse_set
     d = tmp_path_factory.mktemp("confined")
-    (d / "scene.toml").write_text(_triaxial_text())
+    (d / "scene.toml").write_text(_triaxial_text(edited_example))
     sp = build_specimen(load_scene(d / "scene.toml", parse_set([])), d)
     sp.save(d / "specimen.npz")
     return d
@@ -543,9 +545,9 @@ CONFINED = [
     pytest.param("reference", 50e6, None, id="reference-50MPa"),
     pytest.param("reference", 200e6, None, id="reference-200MPa"),
     pytest.param("yade", 200e6, 1e-3, id="yade-200MPa",
-                 marks=[needs_yade, pytest.mark.engine, pytest.mark.slow]),
+                 marks=[pytest.mark.yade, pytest.mark.engine, pytest.mark.slow]),
     pytest.param("liggghts", 200e6, 1e-3, id="liggghts-200MPa",
-                 marks=[needs_liggghts, pytest.mark.engine, pytest.mark.slow]),
+                 marks=[pytest.mark.liggghts, pytest.mark.engine, pytest.mark.slow]),
 ]
 
 

@@ -24,7 +24,6 @@ from geodem.specimen import Bonds
 from geodem.solver import forces
 from geodem.solver.simulation import Simulation
 
-from .engine_cases import numpy_breakage
 
 E = 3.5e11
 R = 2.0 ** -10                 # radius [m] (~1 mm), exact in binary
@@ -54,34 +53,43 @@ def _chain(u, cluster_at=None):
     return pos, np.full(len(pos), R), bonds
 
 
-def _engines(pos, radius, bonds, resolution, alpha=0.0, count="all", interval=1):
-    """The reference Simulation and the numpy engine (built as YADE builds it)."""
-    sim = Simulation(pos, radius, 2650.0, E, bonds=bonds, damping="local", local_damping=0.7,
-                     progressive=(alpha, 4.0, "product"), threads=1, bond_count=count,
-                     break_resolution=resolution, break_check_interval=interval)
-    return sim, numpy_breakage(bonds, radius, alpha, count=count, resolution=resolution,
-                               interval=interval)
+@pytest.fixture
+def engines(numpy_breakage):
+    """A function: the reference Simulation and the numpy engine (built as YADE builds
+    it) on ``(pos, radius, bonds, resolution, alpha=0.0, count="all", interval=1)``."""
+    def build(pos, radius, bonds, resolution, alpha=0.0, count="all", interval=1):
+        sim = Simulation(pos, radius, 2650.0, E, bonds=bonds, damping="local",
+                         local_damping=0.7, progressive=(alpha, 4.0, "product"), threads=1,
+                         bond_count=count, break_resolution=resolution,
+                         break_check_interval=interval)
+        return sim, numpy_breakage(bonds, radius, alpha, count=count, resolution=resolution,
+                                   interval=interval)
+    return build
 
 
-def _static_checks(u, resolution, checks, alpha=0.0, count="all", cluster_at=None):
-    """Bonds broken at each of ``checks`` checks at the same positions, by the kernel and by
-    the numpy engine (asserted equal, with their modes)."""
-    pos, radius, bonds = _chain(u, cluster_at)
-    sim, eng = _engines(pos, radius, bonds, resolution, alpha, count)
-    out = []
-    logged = 0
-    for step in range(checks):
-        forces.break_bonds(sim.pos, sim.state.bonds, sim.state.breaks, sim.law(), step)
-        b, st, mode = sim.breaks_since(logged)
-        logged += len(b)
-        nb, nmode = eng.check(step, pos)
-        assert np.array_equal(b, nb), (resolution, step, b, nb)
-        assert np.all(mode == forces.MODE_TENSION) and np.all(nmode == forces.MODE_TENSION)
-        assert np.all(st == step)
-        out.append(b.tolist())
-    np.testing.assert_array_equal(eng.intact, sim.intact)
-    np.testing.assert_array_equal(eng.n, sim.n_bonds)
-    return out
+@pytest.fixture
+def static_checks(engines):
+    """A function ``(u, resolution, checks, alpha=0.0, count="all", cluster_at=None)``:
+    bonds broken at each of ``checks`` checks at the same positions, by the kernel and
+    by the numpy engine (asserted equal, with their modes)."""
+    def run(u, resolution, checks, alpha=0.0, count="all", cluster_at=None):
+        pos, radius, bonds = _chain(u, cluster_at)
+        sim, eng = engines(pos, radius, bonds, resolution, alpha, count)
+        out = []
+        logged = 0
+        for step in range(checks):
+            forces.break_bonds(sim.pos, sim.state.bonds, sim.state.breaks, sim.law(), step)
+            b, st, mode = sim.breaks_since(logged)
+            logged += len(b)
+            nb, nmode = eng.check(step, pos)
+            assert np.array_equal(b, nb), (resolution, step, b, nb)
+            assert np.all(mode == forces.MODE_TENSION) and np.all(nmode == forces.MODE_TENSION)
+            assert np.all(st == step)
+            out.append(b.tolist())
+        np.testing.assert_array_equal(eng.intact, sim.intact)
+        np.testing.assert_array_equal(eng.n, sim.n_bonds)
+        return out
+    return run
 
 
 # Overloads: three bonds over strength at the first check; bond 0 the worst,
@@ -92,36 +100,36 @@ U = [1.3, 0.8, 0.8, 1.2, 1.1, 0.8, 0.6, 0.4]
 @pytest.mark.parametrize("resolution,first", [("all", [0, 3, 4]), ("cascade", [0, 3, 4]),
                                               ("worst", [0]),
                                               ("worst_per_particle", [0, 3])])
-def test_one_check_without_damage(resolution, first):
+def test_one_check_without_damage(static_checks, resolution, first):
     # alpha = 0: nothing weakens, so what does not break now never breaks at
     # these positions; cascade is "all".
-    got = _static_checks(U, resolution, 4)
+    got = static_checks(U, resolution, 4)
     assert got[0] == first
     if resolution in ("all", "cascade"):
         assert got[1:] == [[], [], []]
 
 
-def test_worst_breaks_one_bond_per_check_most_overloaded_first():
+def test_worst_breaks_one_bond_per_check_most_overloaded_first(static_checks):
     # At fixed positions the overloaded bonds go one check at a time, worst first.
-    assert _static_checks(U, "worst", 4) == [[0], [3], [4], []]
+    assert static_checks(U, "worst", 4) == [[0], [3], [4], []]
     # worst_per_particle: bond 4 waits for bond 3, its worse neighbour.
-    assert _static_checks(U, "worst_per_particle", 3) == [[0, 3], [4], []]
+    assert static_checks(U, "worst_per_particle", 3) == [[0, 3], [4], []]
 
 
-def test_ties_go_to_the_lowest_bond_index():
+def test_ties_go_to_the_lowest_bond_index(static_checks):
     # bonds 0 and 1 share particle 1 and are overloaded exactly alike
-    assert _static_checks([1.2, 1.2, 0.5, 1.2], "worst", 1) == [[0]]
-    assert _static_checks([1.2, 1.2, 0.5, 1.2], "worst_per_particle", 1) == [[0, 3]]
+    assert static_checks([1.2, 1.2, 0.5, 1.2], "worst", 1) == [[0]]
+    assert static_checks([1.2, 1.2, 0.5, 1.2], "worst_per_particle", 1) == [[0, 3]]
 
 
-def test_cascade_breaks_in_one_check_what_all_breaks_in_three():
+def test_cascade_breaks_in_one_check_what_all_breaks_in_three(static_checks):
     # alpha = 1: a particle that lost one of its two bonds halves the strength
     # of its other bond (Eq. 7/8: (1 * 2 / (2 * 2))^1), so a bond at 0.8 of
     # its strength is then at 1.6, and one at 0.6 at 1.2 once its neighbour
     # went (bond 7, at 0.4 -> 0.8, survives).
     waves = [[0, 3, 4], [1, 2, 5], [6], []]
-    assert _static_checks(U, "all", 4, alpha=1.0) == waves
-    assert _static_checks(U, "cascade", 2, alpha=1.0) == [[0, 3, 4, 1, 2, 5, 6], []]
+    assert static_checks(U, "all", 4, alpha=1.0) == waves
+    assert static_checks(U, "cascade", 2, alpha=1.0) == [[0, 3, 4, 1, 2, 5, 6], []]
 
 
 @pytest.mark.parametrize("count,cascade", [
@@ -130,8 +138,8 @@ def test_cascade_breaks_in_one_check_what_all_breaks_in_three():
     ("all", [0, 3, 4, 1, 2, 5]),
     # breakable bonds only: particle 6 has lost one of two, bond 6 is at 1.2
     ("breakable", [0, 3, 4, 1, 2, 5, 6])])
-def test_count_decides_what_a_cluster_bond_is_worth(count, cascade):
-    got = _static_checks(U, "cascade", 2, alpha=1.0, count=count, cluster_at=6)
+def test_count_decides_what_a_cluster_bond_is_worth(static_checks, count, cascade):
+    got = static_checks(U, "cascade", 2, alpha=1.0, count=count, cluster_at=6)
     assert got == [cascade, []]
 
 
@@ -140,36 +148,40 @@ def test_count_decides_what_a_cluster_bond_is_worth(count, cascade):
 U_DYN = [0.8, 1.005, 1.3, 1.01, 0.8]
 
 
-def _pull(resolution, steps=300):
-    """Run the held chain; return the break log (bond, step) and the bond forces at step 1."""
-    pos, radius, bonds = _chain(U_DYN)
-    sim, eng = _engines(pos, radius, bonds, resolution)
-    group = np.zeros(len(pos), np.int32)
-    group[[0, len(pos) - 1]] = 1
-    sim.set_groups(group, np.zeros((2, 3)))
-    f1 = None
-    logged = 0
-    for step in range(steps):
-        before = sim.pos.copy()
-        sim.advance(1)
-        if step == 1:
-            f1 = -sim.bond_f.copy()            # tension at the check of step 1
-        b, st, _ = sim.breaks_since(logged)
-        logged += len(b)
-        nb, _ = eng.check(step, before)
-        assert np.array_equal(b, nb), (resolution, step)
-    b, st, _ = sim.breaks_since(0)
-    return b.tolist(), st.tolist(), f1
+@pytest.fixture
+def pull(engines):
+    """A function ``(resolution, steps=300)``: run the held chain; return the break log
+    (bond, step) and the bond forces at step 1."""
+    def run(resolution, steps=300):
+        pos, radius, bonds = _chain(U_DYN)
+        sim, eng = engines(pos, radius, bonds, resolution)
+        group = np.zeros(len(pos), np.int32)
+        group[[0, len(pos) - 1]] = 1
+        sim.set_groups(group, np.zeros((2, 3)))
+        f1 = None
+        logged = 0
+        for step in range(steps):
+            before = sim.pos.copy()
+            sim.advance(1)
+            if step == 1:
+                f1 = -sim.bond_f.copy()            # tension at the check of step 1
+            b, st, _ = sim.breaks_since(logged)
+            logged += len(b)
+            nb, _ = eng.check(step, before)
+            assert np.array_equal(b, nb), (resolution, step)
+        b, st, _ = sim.breaks_since(0)
+        return b.tolist(), st.tolist(), f1
+    return run
 
 
-def test_worst_lets_the_chain_unload_before_the_next_check():
-    b_all, st_all, _ = _pull("all")
+def test_worst_lets_the_chain_unload_before_the_next_check(pull):
+    b_all, st_all, _ = pull("all")
     assert b_all == [1, 2, 3] and st_all == [0, 0, 0]      # all at once
-    b_w, st_w, f1 = _pull("worst")
+    b_w, st_w, f1 = pull("worst")
     assert b_w == [2] and st_w == [0]                       # the worst only
     # One step after bond 2 broke, bonds 1 and 3 were already below their
     # strengths (they had been above by 0.5 % and 1 %), and stayed so.
     strength = F / np.asarray(U_DYN)
     assert np.all(f1[[1, 3]] < strength[[1, 3]])
     assert np.all(f1[[1, 3]] > 0.98 * F)
-    assert _pull("worst_per_particle")[:2] == ([2], [0])
+    assert pull("worst_per_particle")[:2] == ([2], [0])

@@ -12,10 +12,9 @@ from geodem.geometry import Box
 from geodem.specimen import Bonds, Particles, Specimen
 from geodem.runtime.laws import contact_stiffness
 
-from .engine_cases import E, pair_case, params_for as case_params
-from .yade_support import lattice_specimen, needs_yade, params_for
+from geodem.construct.lattice import E, lattice_specimen
 
-pytestmark = [pytest.mark.engine, needs_yade]
+pytestmark = [pytest.mark.engine, pytest.mark.yade]
 
 NETWORK_SCRIPT = """
 import os, sys
@@ -34,17 +33,16 @@ np.savez(os.path.join(HERE, "network.npz"), i=i, j=j, kn=kn, rest=rest,
 """
 
 
-def _uniaxial(specimen):
+def _uniaxial(specimen, loading_section):
     from geodem.loadcases import uniaxial_compression
-    from .yade_support import loading_section
     return uniaxial_compression(specimen, loading_section())
 
 
 @pytest.mark.parametrize("rest_length", ["IL0", "IL1"])
-def test_bond_network_equals_specimen(tmp_path, rest_length):
+def test_bond_network_equals_specimen(tmp_path, rest_length, params_for, loading_section):
     sp = lattice_specimen((3, 3, 3), rest_length=rest_length, cluster_every=5)
-    lc = _uniaxial(sp)
-    rd = yade.write(sp, lc, params_for(sp, lc), tmp_path / "run")
+    lc = _uniaxial(sp, loading_section)
+    rd = yade.write(sp, lc, params_for(sp), tmp_path / "run")
     (rd / "network.py").write_text(NETWORK_SCRIPT)
     setup = yade.find_yade()
     proc = subprocess.run([setup.python, str(rd / "network.py")], cwd=rd, env=setup.env(),
@@ -65,7 +63,7 @@ def test_bond_network_equals_specimen(tmp_path, rest_length):
 
 
 @pytest.mark.parametrize("v,mode", [(0.5, "tension"), (-0.5, "compression")])
-def test_single_bond_breaks_at_same_force(tmp_path, v, mode):
+def test_single_bond_breaks_at_same_force(tmp_path, v, mode, pair_case):
     sp, lc, params, k, L = pair_case(v)
     out = dict(zip(("reference", "yade"), _both(tmp_path, sp, lc, params)))
     br_ref, br_y = out["reference"].breaks, out["yade"].breaks
@@ -105,7 +103,7 @@ def _same_breaks(a, b):
 
 @pytest.mark.parametrize("broken_contact", ["surface", "rest_length"])
 @pytest.mark.parametrize("v", [0.5, -0.5])
-def test_broken_pair_contact_agrees(tmp_path, v, broken_contact):
+def test_broken_pair_contact_agrees(tmp_path, v, broken_contact, pair_case):
     """The IL0 pair (L < r_i + r_j) past its break: the contact that replaces the bond.
 
     Every step is recorded. The row of step n + 1 holds the forces of step n;
@@ -140,7 +138,8 @@ def test_broken_pair_contact_agrees(tmp_path, v, broken_contact):
         assert (expected == 0.0) == (broken_contact == "rest_length")
 
 
-def _chain_case(v, strength, interval, resolution, broken_contact, max_strain=0.005):
+def _chain_case(pair_case, params_for, v, strength, interval, resolution, broken_contact,
+                max_strain=0.005):
     """Six IL0 particles in a line along z (radii 1 and 1.1 mm, L = 2.05 mm), the ends
     moved as pair_case's; bond b has pair_case's strengths times ``strength[b]``."""
     _, lc, _, _, _ = pair_case(v)
@@ -164,13 +163,13 @@ def _chain_case(v, strength, interval, resolution, broken_contact, max_strain=0.
         measure=dataclasses.replace(lc.measure, length_m=(n - 1) * L),
         stop=dataclasses.replace(lc.stop, rule="max_strain", max_strain=max_strain),
         strain_rate_per_s=abs(v) / ((n - 1) * L))
-    params = case_params(sp, alpha=0.0, interval=interval, resolution=resolution,
+    params = params_for(sp, alpha=0.0, interval=interval, resolution=resolution,
                          broken_contact=broken_contact)
     return sp, lc, params
 
 
 @pytest.mark.parametrize("broken_contact", ["surface", "rest_length"])
-def test_worst_resolution_agrees(tmp_path, broken_contact):
+def test_worst_resolution_agrees(tmp_path, broken_contact, pair_case, params_for):
     """A chain pulled apart, checked every 50 steps: at the first check where bonds are
     over strength, three are (bonds 1, 2, 3; bond 2 the weakest). "all" breaks the
     three, "worst" only bond 2, after which the chain is unloaded and nothing else
@@ -179,7 +178,8 @@ def test_worst_resolution_agrees(tmp_path, broken_contact):
     strength = (1.0, 0.975, 0.96, 0.97, 1.0)
     got = {}
     for res in ("all", "worst"):
-        sp, lc, params = _chain_case(0.5, strength, 50, res, broken_contact)
+        sp, lc, params = _chain_case(pair_case, params_for, 0.5, strength, 50, res,
+                                     broken_contact)
         ref_res, y_res = _both(tmp_path / res, sp, lc, params)
         _same_breaks(ref_res, y_res)
         h_r, h_y = ref_res.history, y_res.history
@@ -198,7 +198,7 @@ def test_worst_resolution_agrees(tmp_path, broken_contact):
         assert len(got["all"]) == 3
 
 
-def test_text_fields_do_not_execute(tmp_path):
+def test_text_fields_do_not_execute(tmp_path, pair_case):
     marker = tmp_path / "PWNED"
     payload = f"x'); import os; os.system('touch {marker}'); ('"
     code = f"__import__('os').system('touch {marker}')"
@@ -212,7 +212,7 @@ def test_text_fields_do_not_execute(tmp_path):
     assert not marker.exists()
 
 
-def test_unknown_params_key_is_refused_by_the_runtime(tmp_path):
+def test_unknown_params_key_is_refused_by_the_runtime(tmp_path, pair_case):
     import json
     sp, lc, params, k, L = pair_case(0.5)
     rd = yade.write(sp, lc, params, tmp_path / "run")
@@ -225,7 +225,7 @@ def test_unknown_params_key_is_refused_by_the_runtime(tmp_path):
     assert "params.json: unknown key(s) note" in info.value.log_tail
 
 
-def test_failing_run_raises_run_failed_with_log(tmp_path):
+def test_failing_run_raises_run_failed_with_log(tmp_path, pair_case):
     sp, lc, params, k, L = pair_case(0.5)
     rd = yade.write(sp, lc, params, tmp_path / "run")
     (rd / "specimen.npz").write_bytes(b"not an npz file")
@@ -238,7 +238,7 @@ def test_failing_run_raises_run_failed_with_log(tmp_path):
     assert not (rd / "result.json").exists()
 
 
-def test_input_error_raises_run_failed(tmp_path):
+def test_input_error_raises_run_failed(tmp_path, pair_case):
     sp, lc, params, k, L = pair_case(0.5)
     lc = dataclasses.replace(lc, measure=dataclasses.replace(lc.measure, name="no such group"))
     rd = yade.write(sp, lc, params, tmp_path / "run")
@@ -248,7 +248,7 @@ def test_input_error_raises_run_failed(tmp_path):
     assert "no such group" in info.value.log_tail
 
 
-def test_hand_run_then_geodem_finish(tmp_path):
+def test_hand_run_then_geodem_finish(tmp_path, pair_case):
     """The README's hand route: python3 driver.py, then geodem finish writes result.json."""
     import sys
     sp, lc, params, k, L = pair_case(0.5)

@@ -17,21 +17,12 @@ import pytest
 
 from geodem.workflows.execute import run_written
 from geodem.analysis.compare import compare_results
-from geodem.construct.lattice import E
+from geodem.construct.lattice import E, disc_specimen, lattice_specimen
 from geodem.engines import liggghts, liggghts_deck, reference
 from geodem.errors import RunFailed
 from geodem.runtime.laws import contact_stiffness
 from geodem.runtime.loop import load_specimen
 
-from .engine_cases import pair_case
-from .yade_support import (disc_specimen, lattice_specimen, loading_section, params_for,
-                           triaxial_lattice)
-
-needs_liggghts = pytest.mark.skipif(
-    not liggghts.available(), reason="LIGGGHTS is not installed (apt-get install -y liggghts): "
-                                     "libliggghts.so.3 not found")
-needs_mpirun = pytest.mark.skipif(shutil.which("mpirun") is None,
-                                  reason="mpirun (Open MPI) is not installed")
 CRITERIA = {"youngs_modulus_Pa": 0.01, "peak_stress_Pa": 0.05}
 
 
@@ -41,13 +32,13 @@ def _both(tmp_path, sp, lc, params, engine=liggghts.ENGINE):
     return a, b
 
 
-def test_data_file_round_trips_the_specimen(tmp_path):
+def test_data_file_round_trips_the_specimen(tmp_path, params_for, loading_section):
     from geodem.loadcases import direct_tension
     sp = lattice_specimen((3, 3, 4), jitter=0.02, cluster_every=3)
     rng = np.random.default_rng(3)        # radii of every size, not only the lattice's
     sp.particles.radius = sp.particles.radius * (1 + 0.2 * rng.uniform(-1, 1, len(sp.particles)))
     case = direct_tension(sp, loading_section())
-    params = params_for(sp, case)
+    params = params_for(sp)
     rd = liggghts.write(sp, case, params, tmp_path / "rd")
     spec = load_specimen(str(rd))
     back = liggghts_deck.read_data(rd / liggghts_deck.DATA_FILE)
@@ -77,10 +68,10 @@ def test_radius_classes_keep_every_pair_within_tolerance(half_width):
         assert len(cr) == 1
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
 @pytest.mark.parametrize("v,mode", [(0.5, "tension"), (-0.5, "compression")])
-def test_single_bond_breaks_at_same_force(tmp_path, v, mode):
+def test_single_bond_breaks_at_same_force(tmp_path, v, mode, pair_case):
     sp, lc, params, k, L = pair_case(v)
     a, b = _both(tmp_path, sp, lc, params)
     assert len(a.breaks) == len(b.breaks) == 1
@@ -95,11 +86,11 @@ def test_single_bond_breaks_at_same_force(tmp_path, v, mode):
     np.testing.assert_allclose(h["axial_force_N"], k * (L - d), rtol=1e-9, atol=1e-9 * strength)
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
 @pytest.mark.parametrize("broken_contact", ["surface", "rest_length"])
 @pytest.mark.parametrize("v", [0.5, -0.5])
-def test_overlapping_bonded_pair_gets_the_models_force(tmp_path, v, broken_contact):
+def test_overlapping_bonded_pair_gets_the_models_force(tmp_path, v, broken_contact, pair_case):
     """pair_case's bond (L = 2.05 mm < r_i + r_j = 2.1 mm) overlaps all along: LIGGGHTS alone
     would add k_n (r_i + r_j - d) to it. Before the break the force is k (L - d), after it
     the model's contact, with the exact k = pi/2 E r_ij, as in the reference, step by step."""
@@ -134,9 +125,9 @@ def test_overlapping_bonded_pair_gets_the_models_force(tmp_path, v, broken_conta
                                rtol=1e-9, atol=1e-9 * strength)
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
-def test_failing_run_raises_run_failed_with_liggghts_error(tmp_path):
+def test_failing_run_raises_run_failed_with_liggghts_error(tmp_path, pair_case):
     sp, lc, params, _, _ = pair_case(0.5)
     rd = liggghts.write(sp, lc, params, tmp_path / "rd")
     deck = rd / liggghts_deck.DECK_FILE
@@ -148,9 +139,9 @@ def test_failing_run_raises_run_failed_with_liggghts_error(tmp_path):
     assert not (rd / "result.json").exists()
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
-def test_input_error_is_refused(tmp_path):
+def test_input_error_is_refused(tmp_path, pair_case):
     """Refused before anything is written; a run directory edited by hand, by the driver."""
     from geodem.errors import GeodemError
     sp, lc, params, _, _ = pair_case(0.5)
@@ -181,19 +172,20 @@ def _agree(a, b, with_modulus=True, curve=0.02):
     return got
 
 
-def _tension_lattice():
+@pytest.fixture
+def tension_lattice(loading_section, params_for):
     """A 384-particle IL0 lattice with clusters pulled apart: (specimen, load case, params)."""
     from geodem.loadcases import direct_tension
     sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
     lc = direct_tension(sp, loading_section(strain_rate=20.0))
-    return sp, lc, params_for(sp, lc)
+    return sp, lc, params_for(sp)
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
 @pytest.mark.slow
-def test_lattice_tension_agrees(tmp_path):
-    sp, lc, params = _tension_lattice()
+def test_lattice_tension_agrees(tmp_path, tension_lattice):
+    sp, lc, params = tension_lattice
     a, b = _both(tmp_path, sp, lc, params)
     got = _agree(a, b)
     assert got["curve"] < 1e-3          # measured 2.2e-4 (E 1.3e-5, peak 1.6e-6)
@@ -205,25 +197,25 @@ def test_lattice_tension_agrees(tmp_path):
     assert not list((tmp_path / "liggghts").glob("snapshot_*.npz"))
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
 @pytest.mark.slow
-def test_lattice_brazilian_agrees(tmp_path):
+def test_lattice_brazilian_agrees(tmp_path, params_for, loading_section):
     """The disc between two mesh platens (fix mesh/surface/stress moved by move/mesh)."""
     from geodem.loadcases import brazilian
     sp = disc_specimen((2, 8, 8), cluster_every=3)
     lc = brazilian(sp, loading_section(max_strain=0.03, strain_rate=20.0))
-    a, b = _both(tmp_path, sp, lc, params_for(sp, lc))
+    a, b = _both(tmp_path, sp, lc, params_for(sp))
     got = _agree(a, b, with_modulus=False)
     assert got["curve"] < 1e-3          # measured 2.1e-4 (peak 3.5e-5)
 
 
-@needs_liggghts
-@needs_mpirun
+@pytest.mark.liggghts
+@pytest.mark.mpirun
 @pytest.mark.engine
 @pytest.mark.slow
-def test_mpi_two_ranks_give_the_one_process_result(tmp_path):
-    sp, lc, params = _tension_lattice()
+def test_mpi_two_ranks_give_the_one_process_result(tmp_path, tension_lattice):
+    sp, lc, params = tension_lattice
     one = run_written(liggghts.ENGINE, liggghts.write(sp, lc, params, tmp_path / "one"))
     two_eng = liggghts.ENGINE.configured(ranks=2)
     two = two_eng.run(two_eng.write(sp, lc, params, tmp_path / "two"))
@@ -232,33 +224,32 @@ def test_mpi_two_ranks_give_the_one_process_result(tmp_path):
     assert len(one.breaks) > 100 and len(two.breaks) > 100
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
 @pytest.mark.slow
-def test_granite_ucs_agrees(tmp_path):
+def test_granite_ucs_agrees(tmp_path, example_case):
     """The granite example shrunk to ~500 particles (IL0 bonds that overlap, two radius
     classes, clusters, progressive failure), at its own loading rate."""
-    from .test_yade_agreement import _example
-    sp, lc, params = _example("granite_ucs.toml", ["packing.n_particles=500",
+    sp, lc, params = example_case("granite_ucs.toml", ["packing.n_particles=500",
                                                        "test.stop=stress_drop"])
     a, b = _both(tmp_path, sp, lc, params)
     _agree(a, b)                       # measured: E 2.2e-6, peak 1.9e-3, curve 3.3e-4
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
-def test_timeout_stops_the_driver(tmp_path):
-    sp, lc, params = _tension_lattice()
+def test_timeout_stops_the_driver(tmp_path, tension_lattice):
+    sp, lc, params = tension_lattice
     rd = liggghts.write(sp, lc, params, tmp_path / "rd")
     with pytest.raises(RunFailed, match="did not finish within 3 s"):
         run_written(liggghts.ENGINE, rd, timeout=3)
     assert not (rd / "result.json").exists()
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
 @pytest.mark.slow
-def test_lattice_triaxial_membrane_agrees(tmp_path):
+def test_lattice_triaxial_membrane_agrees(tmp_path, params_for, triaxial_lattice):
     """Triaxial compression at 10 MPa in a membrane of 32 pressure plates, each a
     ``fix mesh/surface/stress/servo`` mesh: the settle phase, the confining ramp with
     the axial servo and the loading through the lattice's collapse.
@@ -274,7 +265,7 @@ def test_lattice_triaxial_membrane_agrees(tmp_path):
     p3 = 10e6
     sp, lc = triaxial_lattice(p3)
     assert len(lc.pressure_plates) == len(lc.plates) == 32
-    a, b = _both(tmp_path, sp, lc, params_for(sp, lc))
+    a, b = _both(tmp_path, sp, lc, params_for(sp))
     assert "mesh/surface/stress/servo" in (tmp_path / "liggghts" / "deck.in").read_text()
     sa, sb = a.status, b.status
     assert sa.stop_reason == sb.stop_reason == "max_strain"
@@ -301,10 +292,10 @@ def test_lattice_triaxial_membrane_agrees(tmp_path):
     assert peak_diff < 0.05
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
 @pytest.mark.slow
-def test_small_stone_crushing_agrees(tmp_path):
+def test_small_stone_crushing_agrees(tmp_path, example_case):
     """The crushing example shrunk to a stone of 100 particles between two mesh platens
     (fix mesh/surface/stress moved by move/mesh), at its own rate: peak force within 10 %
     (issue 12's goal, as for YADE) and the contact areas about the peak within 5 %.
@@ -315,8 +306,7 @@ def test_small_stone_crushing_agrees(tmp_path):
     LIGGGHTS the other). So the areas compared are the medians over the 21 rows
     about the peak. Measured: peak force 1.6e-2; median areas lower 3.8e-4,
     upper 1.3e-3 (at the peak row alone: 0.20 and 1.8e-3)."""
-    from .test_yade_agreement import _example
-    sp, lc, params = _example("ballast_crushing.toml", ["packing.n_particles=350",
+    sp, lc, params = example_case("ballast_crushing.toml", ["packing.n_particles=350",
                                                         "stone.particles=100"])
     assert len(sp.particles) == 100
     a, b = _both(tmp_path, sp, lc, params)
@@ -333,9 +323,9 @@ def test_small_stone_crushing_agrees(tmp_path):
     assert diff["contact_area_lower_m2"] < 0.05 and diff["contact_area_upper_m2"] < 0.05
 
 
-@needs_liggghts
+@pytest.mark.liggghts
 @pytest.mark.engine
-def test_plain_deck_runs_in_liggghts_alone(tmp_path):
+def test_plain_deck_runs_in_liggghts_alone(tmp_path, params_for, triaxial_lattice):
     """``plain.in`` (the write-only mode's deck, no driver) runs in the ``liggghts``
     executable, with the servo membrane plates too, and dumps the particles every
     record interval from the end of the settle steps."""
@@ -344,7 +334,7 @@ def test_plain_deck_runs_in_liggghts_alone(tmp_path):
     if exe is None:
         pytest.skip("the liggghts executable is not installed (apt-get install -y liggghts)")
     sp, lc = triaxial_lattice(10e6, settle_steps=100, max_steps=400)
-    rd = liggghts.write(sp, lc, params_for(sp, lc), tmp_path / "rd")
+    rd = liggghts.write(sp, lc, params_for(sp), tmp_path / "rd")
     (rd / "vtk").mkdir()
     done = subprocess.run([exe, "-in", liggghts_deck.PLAIN_DECK_FILE, "-log", "none"],
                           cwd=rd, capture_output=True, text=True, timeout=120)
@@ -356,6 +346,6 @@ def test_plain_deck_runs_in_liggghts_alone(tmp_path):
     # Without the stop rule, the deck loads to max_strain, not through the whole budget.
     import math
     big = dataclasses.replace(lc, stop=dataclasses.replace(lc.stop, max_steps=10 ** 9))
-    dt = params_for(sp, lc).timestep_s
+    dt = params_for(sp).timestep_s
     assert liggghts_deck.plain_steps(big, dt) == math.ceil(0.005 / (50.0 * dt))
     assert liggghts_deck.plain_steps(lc, dt) == 400

@@ -13,7 +13,8 @@ import pytest
 from geodem.cli.main import main
 from geodem.geometry import Box
 
-from .conftest import EXAMPLES, ROOT
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = ROOT / "examples"
 
 
 @pytest.fixture

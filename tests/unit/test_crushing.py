@@ -11,7 +11,7 @@ from geodem.construct.stones import ellipsoid_stone
 from geodem.errors import SceneError
 from geodem.specimen import Bonds, Particles, Specimen
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 #: A stone small enough for the suite: 100 particles cut from 350.
 TINY = ["packing.n_particles=350", "stone.particles=100"]
 

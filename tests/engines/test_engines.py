@@ -11,8 +11,6 @@ from geodem.engines.interface import Engine, Profile
 from geodem.workflows.execute import read_result, run_engine
 from geodem.errors import EngineNotFound
 
-from .engine_cases import pair_case
-
 SIGNATURES = {"profile": [], "write": ["specimen", "loadcase", "params", "run_dir", "scene_text"],
               "execute": ["run_dir", "progress", "timeout", "on_row"], "read": ["run_dir"]}
 
@@ -32,7 +30,7 @@ def test_every_engine_implements_the_interface(name):
 
 
 @pytest.mark.parametrize("name", list(ENGINES))
-def test_run_engine_runs_every_available_engine(tmp_path, name):
+def test_run_engine_runs_every_available_engine(tmp_path, pair_case, name):
     eng = get_engine(name)
     ok, why = eng.available()
     if not ok:
@@ -65,7 +63,7 @@ def test_geodem_engines_lists_every_engine():
         assert r["details"]
 
 
-def test_reference_engine_drives_a_pressure_plate_from_the_contract(tmp_path):
+def test_reference_engine_drives_a_pressure_plate_from_the_contract(tmp_path, pair_case):
     """A plate under pressure control, written in loadcase.json, settles on a sphere
     that rests on a fixed plate: the force it reads is the pressure times its area."""
     import dataclasses
@@ -102,7 +100,7 @@ def test_reference_engine_drives_a_pressure_plate_from_the_contract(tmp_path):
 
 
 @pytest.mark.parametrize("name", list(ENGINES))
-def test_every_engine_runs_without_a_break_check(tmp_path, name):
+def test_every_engine_runs_without_a_break_check(tmp_path, pair_case, name):
     """break_check.mode = "none": an elastic run, no bond broken, 0 checks in status.json
     (the reference engine used to divide by its interval, 0, after the loop)."""
     import dataclasses

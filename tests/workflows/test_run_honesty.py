@@ -26,13 +26,12 @@ def _run(scene, out, *sets, expect=0):
 
 
 @pytest.fixture(scope="module")
-def bonded(tmp_path_factory):
+def bonded(tmp_path_factory, small_rock_text):
     """(scene file, run directory) of one finished small run: its specimen.npz is a source."""
     from geodem.cli.main import main as cli
-    from tests.conftest import small_rock_text
     d = tmp_path_factory.mktemp("bonded")
     scene = d / "scene.toml"
-    scene.write_text(small_rock_text())
+    scene.write_text(small_rock_text)
     assert cli(["run", str(scene), "-o", str(d / "run"), "--quiet"]) == 0
     return scene, d / "run"
 
@@ -149,9 +148,8 @@ def test_a_specimen_failed_before_loading_is_no_result(small_rock_scene, tmp_pat
     assert "before the loading" in capsys.readouterr().err
 
 
-def test_two_particles_are_no_specimen(tmp_path, capsys):
-    from tests.conftest import EXAMPLES
-    assert main(["run", str(EXAMPLES / "granite_ucs.toml"), "-o", str(tmp_path / "r"),
+def test_two_particles_are_no_specimen(tmp_path, capsys, examples_dir):
+    assert main(["run", str(examples_dir / "granite_ucs.toml"), "-o", str(tmp_path / "r"),
                  "--quiet", "--set", "packing.n_particles=2"]) == 2
     assert "test.end_layer" in capsys.readouterr().err
     assert not (tmp_path / "r" / "result.json").exists()

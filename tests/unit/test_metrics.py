@@ -174,18 +174,16 @@ def test_a_residual_strength_that_has_not_levelled_off_is_warned_about():
     assert any("not levelled off" in w for w in m["warnings"])
 
 
-def test_analysis_settings_come_from_the_typed_load_case():
-    from .test_contract import loadcase
-    lc = loadcase()
+def test_analysis_settings_come_from_the_typed_load_case(contract_loadcase):
+    lc = contract_loadcase
     lc = dataclasses.replace(lc, analysis=dataclasses.replace(lc.analysis,
                                                               quasi_static_limit=1e-3))
     assert Analysis.from_loadcase(lc) == SETTINGS
 
 
-def test_the_run_directory_doc_lists_the_history_columns():
+def test_the_run_directory_doc_lists_the_history_columns(repo_root):
     from geodem.engines.rundir import HISTORY_COLUMNS
-    from .conftest import ROOT
-    doc = (ROOT / "docs" / "run_directory.md").read_text()
+    doc = (repo_root / "docs" / "run_directory.md").read_text()
     assert all(f"`{c}" in doc for c in HISTORY_COLUMNS)
 
 
@@ -307,11 +305,11 @@ def test_crack_initiation_reached_after_the_peak_is_the_peak():
     assert m["crack_initiation_stress_Pa"] == m["peak_stress_Pa"]
 
 
-def test_compare_names_the_failure_readings_that_differ_and_compares_the_failure_block():
+def test_compare_names_the_failure_readings_that_differ_and_compares_the_failure_block(
+        contract_loadcase, contract_params, contract_plate):
     from types import SimpleNamespace as NS
     from geodem.analysis.compare import comparison_warnings, failure_value, model_differences
-    from tests.test_contract import params
-    pa = params()
+    pa = contract_params
     pb = dataclasses.replace(pa, broken_contact="rest_length",
                              progressive=dataclasses.replace(pa.progressive, count="breakable"))
     assert model_differences(pa, pa) == []
@@ -320,10 +318,9 @@ def test_compare_names_the_failure_readings_that_differ_and_compares_the_failure
     m = {"n_particles": 300, "specimen": {"build_key": "k"}, "status": "ok"}
     w = comparison_warnings(NS(metrics=m, params=pa), NS(metrics=m, params=pb))
     assert len(w) == 1 and "different models" in w[0] and "broken_contact" in w[0]
-    from tests.test_contract import _plate, loadcase
-    la = loadcase()
+    la = contract_loadcase
     lb = dataclasses.replace(la, groups=(), plates=tuple(
-        dataclasses.replace(_plate(n, z, nz), seated=True, friction=0.5)
+        dataclasses.replace(contract_plate(n, z, nz), seated=True, friction=0.5)
         for n, z, nz in (("bottom", 0.0, 1.0), ("top", 0.04, -1.0))))
     w = comparison_warnings(NS(metrics=m, params=pa, loadcase=la),
                             NS(metrics=m, params=pa, loadcase=lb))

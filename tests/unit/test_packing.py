@@ -8,8 +8,6 @@ from geodem.errors import GeodemError, UnstableRun
 from geodem.scene.schema import scene_from_dict
 from geodem.solver import integrate
 
-from .helpers import run_cli
-
 
 def _scene(base, **packing):
     d = {k: dict(v) for k, v in base.items()}
@@ -109,7 +107,7 @@ def test_unstable_time_step_raises(small_packing_scene):
         pack(scene_from_dict(d), progress=False)
 
 
-def test_cli_pack_and_info(tmp_path, small_packing_scene):
+def test_cli_pack_and_info(tmp_path, small_packing_scene, run_cli):
     scene = tmp_path / "s.toml"
     scene.write_text('[material]\npreset = "granite"\nyoungs_modulus = "10 GPa"\n'
                      '[packing]\nn_particles = 300\n'
@@ -129,7 +127,7 @@ def test_cli_pack_and_info(tmp_path, small_packing_scene):
     assert info["n_particles"] == 300
 
 
-def test_cli_bad_scene_gives_clear_error_and_no_output(tmp_path):
+def test_cli_bad_scene_gives_clear_error_and_no_output(tmp_path, run_cli):
     scene = tmp_path / "s.toml"
     scene.write_text("[packing]\nhalf_width = 0.7\n")
     out = tmp_path / "p.npz"
@@ -148,11 +146,9 @@ def test_help_is_fast_and_does_not_import_numba():
 
 
 @pytest.mark.parametrize("name", ["packing_coordination", "packing_standard"])
-def test_example_packing_scenes_run_shortened(name):
+def test_example_packing_scenes_run_shortened(name, examples_dir):
     from geodem.scene.schema import load_scene, parse_set
-
-    from .helpers import ROOT
-    sc = load_scene(ROOT / "examples" / f"{name}.toml",
+    sc = load_scene(examples_dir / f"{name}.toml",
                     parse_set(["packing.n_particles=300", 'packing.size=["8 mm","8 mm","8 mm"]']))
     res = pack(sc, progress=False)
     assert res.statistics["n_particles"] == 300

@@ -6,7 +6,7 @@ import pytest
 
 from geodem.cli.main import EXIT_NO_RESULT, main
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 SHORT = ["packing.n_particles=200", "test.strain_rate=50", "test.max_steps=40000",
          "test.settle_steps=500", "solver.threads=1"]
 SIZES = {"granite_brazilian": 'packing.size=["8 mm", "3 mm"]'}

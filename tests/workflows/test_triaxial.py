@@ -1,4 +1,4 @@
-"""Triaxial compression (issue 11): pressure plates, the confining phase, the membrane's
+"""Triaxial compression: pressure plates, the confining phase, the membrane's
 signals, the envelope's inputs and outputs, and sigma_3 = 0 as the uniaxial test."""
 import json
 import math
@@ -15,8 +15,6 @@ from geodem.runtime import contract as C
 from geodem.solver.simulation import Simulation
 from geodem.solver.walls import PLANE, Walls
 
-from .conftest import EXAMPLES, edited_example
-from .helpers import run_cli
 
 E = 350e9
 RHO = 2650.0
@@ -62,9 +60,8 @@ def test_a_finite_plate_touches_only_the_centres_it_covers():
     assert sim.force[0, 2] < 0.0 and sim.force[1].tolist() == [0.0, 0.0, 0.0]
 
 
-def test_the_contract_checks_finite_plates_and_the_confinement():
-    from .test_contract import loadcase
-    lc = loadcase()
+def test_the_contract_checks_finite_plates_and_the_confinement(contract_loadcase):
+    lc = contract_loadcase
     d = lc.to_dict()
     d["plates"][0]["half_extents"] = [1e-3]
     with pytest.raises(C.ParseError, match="half_extents"):
@@ -125,57 +122,67 @@ def test_the_envelope_table_recovers_a_known_friction_angle_per_pair_and_per_see
 
 
 # -- runs ---------------------------------------------------------------------------
-def _scene_text(confinement, **test):
-    """The triaxial example shrunk to 150 particles, loaded only a little."""
-    text = edited_example("granite_triaxial", (
-        ("n_particles = 1000", "n_particles = 150"),
-        ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
-        ('accuracy = "balanced"', 'timestep_safety = 0.2'),
-        ("[test]\n", '[test]\nstrain_rate = "50 1/s"\n'),
-        ('confinement = "10 MPa"', f'confinement = "{confinement}"'),
-        # a rigid bond network at 150 particles (bond coordination above 6):
-        # at 3 % a floppy one creeps under sigma_3 and confines slowly
-        ("tolerance = 0.03 ", "tolerance = 0.06 ")))
-    for k, v in test.items():
-        line = re.compile(rf"^{k} = .*$", re.M)
-        text = line.sub(f"{k} = {v}", text) if line.search(text) else \
-            text.replace("[test]\n", f"[test]\n{k} = {v}\n")
-    return text
+@pytest.fixture(scope="session")
+def scene_text(edited_example):
+    """A function ``(confinement, **test)``: the triaxial example shrunk to 150 particles,
+    loaded only a little (``test``: ``[test]`` keys set or added)."""
+    def text_of(confinement, **test):
+        text = edited_example("granite_triaxial", (
+            ("n_particles = 1000", "n_particles = 150"),
+            ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
+            ('accuracy = "balanced"', 'timestep_safety = 0.2'),
+            ("[test]\n", '[test]\nstrain_rate = "50 1/s"\n'),
+            ('confinement = "10 MPa"', f'confinement = "{confinement}"'),
+            # a rigid bond network at 150 particles (bond coordination above 6):
+            # at 3 % a floppy one creeps under sigma_3 and confines slowly
+            ("tolerance = 0.03 ", "tolerance = 0.06 ")))
+        for k, v in test.items():
+            line = re.compile(rf"^{k} = .*$", re.M)
+            text = line.sub(f"{k} = {v}", text) if line.search(text) else \
+                text.replace("[test]\n", f"[test]\n{k} = {v}\n")
+        return text
+    return text_of
 
 
 @pytest.fixture(scope="module")
-def specimen_file(tmp_path_factory):
+def specimen_file(tmp_path_factory, scene_text, run_cli):
     """One bonded 150-particle prism shared by the runs below (specimen.source)."""
     d = tmp_path_factory.mktemp("triaxial")
-    (d / "scene.toml").write_text(_scene_text("0 MPa", max_strain=1e-4))
+    (d / "scene.toml").write_text(scene_text("0 MPa", max_strain=1e-4))
     r = run_cli("run", d / "scene.toml", "-o", d / "first")
     # loaded too little to fail: "no result", but the bonded specimen is written
     assert r.returncode == 3 and "no result" in r.stderr, r.stderr
     return d / "first" / "specimen.npz"
 
 
-def _run(tmp, name, confinement, source, membrane="plates", result=True, **test):
-    text = _scene_text(confinement, **test).replace(
-        "[specimen]\n", f"[specimen]\nsource = \"{source}\"\n").replace(
-        'membrane = "plates"', f'membrane = "{membrane}"')
-    (tmp / f"{name}.toml").write_text(text)
-    r = run_cli("run", tmp / f"{name}.toml", "-o", tmp / name)
-    if result:
-        assert r.returncode == 0, r.stdout + r.stderr
-    else:   # loaded too little to fail: the history is what is checked
-        assert r.returncode == 3 and "no result" in r.stderr, r.stdout + r.stderr
-    return tmp / name
+@pytest.fixture
+def run_triaxial(scene_text, run_cli):
+    """A function ``(tmp, name, confinement, source, membrane="plates", result=True,
+    **test)``: ``geodem run`` of the shrunk scene on the bonded ``source`` in
+    ``tmp/name``, exit 0 asserted (``result=False``: exit 3, no result); the run dir."""
+    def run(tmp, name, confinement, source, membrane="plates", result=True, **test):
+        text = scene_text(confinement, **test).replace(
+            "[specimen]\n", f"[specimen]\nsource = \"{source}\"\n").replace(
+            'membrane = "plates"', f'membrane = "{membrane}"')
+        (tmp / f"{name}.toml").write_text(text)
+        r = run_cli("run", tmp / f"{name}.toml", "-o", tmp / name)
+        if result:
+            assert r.returncode == 0, r.stdout + r.stderr
+        else:   # loaded too little to fail: the history is what is checked
+            assert r.returncode == 3 and "no result" in r.stderr, r.stdout + r.stderr
+        return tmp / name
+    return run
 
 
 @pytest.mark.parametrize("membrane", ["plates", "walls"])
 def test_the_confining_phase_reaches_sigma_3_and_the_overlap_does_not_depend_on_it(
-        tmp_path, specimen_file, membrane):
+        tmp_path, specimen_file, membrane, run_triaxial):
     """Before the axial loading (history row 0) the confining stress measured on the
     plates and the axial stress are within 1 % of sigma_3 (the tolerance); the mean
     overlap of the particles touching the plates is the same at 2 and 20 MPa."""
     overlaps = {}
     for p in (2, 20):
-        rd = _run(tmp_path, f"{membrane}_{p}", f"{p} MPa", specimen_file,
+        rd = run_triaxial(tmp_path, f"{membrane}_{p}", f"{p} MPa", specimen_file,
                   membrane=membrane, result=False, max_strain=2e-5, record_interval=20)
         h = pd.read_csv(rd / "history.csv")
         first = h.iloc[0]
@@ -221,10 +228,11 @@ def _mean_overlap(rd, lc):
     return float(np.mean(out))
 
 
-def test_zero_confinement_is_the_uniaxial_test(tmp_path, specimen_file):
+def test_zero_confinement_is_the_uniaxial_test(tmp_path, specimen_file, run_triaxial, scene_text,
+                                               run_cli):
     """sigma_3 = 0: no plate, no confining phase, the uniaxial history bit for bit."""
-    tri = _run(tmp_path, "tri0", "0 MPa", specimen_file, result=False, max_strain=1e-3)
-    ucs_text = _scene_text("0 MPa", max_strain=1e-3).replace(
+    tri = run_triaxial(tmp_path, "tri0", "0 MPa", specimen_file, result=False, max_strain=1e-3)
+    ucs_text = scene_text("0 MPa", max_strain=1e-3).replace(
         'kind = "triaxial_compression"', 'kind = "uniaxial_compression"').replace(
         "[specimen]\n", f"[specimen]\nsource = \"{specimen_file}\"\n")
     ucs_text = ucs_text[:ucs_text.index("[triaxial]")]
@@ -241,11 +249,11 @@ def test_zero_confinement_is_the_uniaxial_test(tmp_path, specimen_file):
 
 
 def test_a_confined_run_to_strain_gives_sigma_1_metrics_and_the_figure(tmp_path,
-                                                                       specimen_file):
+                                                                       specimen_file, run_triaxial):
     """10 MPa through the peak: sigma_1 = deviator + sigma_3, the residual strength, the
     measured confinement at the peak, lateral_strain.png, and the membrane's lateral
     strain growing with the axial strain."""
-    rd = _run(tmp_path, "tri10", "10 MPa", specimen_file, max_strain=0.006)
+    rd = run_triaxial(tmp_path, "tri10", "10 MPa", specimen_file, max_strain=0.006)
     m = json.loads((rd / "result.json").read_text())
     assert m["status"] == "ok", m.get("warnings")
     assert m["peak_stress_Pa"] == pytest.approx(m["deviator_peak_Pa"] + 10e6)
@@ -257,8 +265,8 @@ def test_a_confined_run_to_strain_gives_sigma_1_metrics_and_the_figure(tmp_path,
     assert (h["confining_stress_Pa"].iloc[1:] > 0).all()
 
 
-def test_the_envelope_refuses_a_scene_that_is_not_triaxial(tmp_path):
-    r = run_cli("envelope", EXAMPLES / "granite_ucs.toml", "--confinement", "0,1MPa",
+def test_the_envelope_refuses_a_scene_that_is_not_triaxial(tmp_path, run_cli, examples_dir):
+    r = run_cli("envelope", examples_dir / "granite_ucs.toml", "--confinement", "0,1MPa",
                 "-o", tmp_path / "env")
     assert r.returncode != 0 and "triaxial" in r.stderr
     assert not (tmp_path / "env").exists()

@@ -15,7 +15,6 @@ import pytest
 from geodem.specimen import Bonds
 from geodem.runtime import contract as C
 
-from .engine_cases import numpy_breakage
 
 
 def _network(seed, n_side=5):
@@ -45,7 +44,8 @@ def _network(seed, n_side=5):
 @pytest.mark.parametrize("resolution", C.BREAK_RESOLUTIONS)
 @pytest.mark.parametrize("alpha,variant,seed", [(0.0, "product", 1), (1.5, "product", 2),
                                                 (1.5, "sum", 3), (4.0, "product", 4)])
-def test_numpy_engine_breaks_what_the_kernel_breaks(alpha, variant, seed, resolution, count):
+def test_numpy_engine_breaks_what_the_kernel_breaks(numpy_breakage, alpha, variant, seed,
+                                                    resolution, count):
     from geodem.solver.simulation import Simulation
     pos, radius, bonds = _network(seed)
     sim = Simulation(pos, radius, 2650.0, 3.5e11, bonds=bonds, damping="local",

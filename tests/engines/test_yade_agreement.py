@@ -27,22 +27,17 @@ Two kinds of specimen:
   (a break sets off an elastic transient of a few records).
 """
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from geodem.workflows.execute import run_written
 from geodem.analysis.compare import compare_results
+from geodem.construct.lattice import disc_specimen, lattice_specimen
 from geodem.engines import reference, yade
-from geodem.scene import compile as scene_compile
 from geodem.engines import rundir
 
-from .yade_support import disc_specimen, lattice_specimen, loading_section, needs_yade, params_for
-
-pytestmark = [pytest.mark.engine, pytest.mark.slow, needs_yade]
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+pytestmark = [pytest.mark.engine, pytest.mark.slow, pytest.mark.yade]
 CRITERIA = {"youngs_modulus_Pa": 0.01, "peak_stress_Pa": 0.05, "curve": 0.02}
 
 
@@ -101,55 +96,45 @@ def _run_all(tmp_path, sp, lc, params, perturb=0):
     return compare_results(a, b), spread
 
 
-def _example(example, overrides):
-    from geodem.construct.specimen import build_specimen
-    from geodem.loadcases import loadcase_from_scene
-    from geodem.scene.schema import load_scene, parse_set
-    scene = load_scene(EXAMPLES / example, parse_set(overrides))
-    sp = build_specimen(scene, EXAMPLES)
-    lc = loadcase_from_scene(scene, sp)
-    return sp, lc, scene_compile.params_from_scene(scene, sp, lc)
-
-
-def test_lattice_brazilian_agrees(tmp_path):
+def test_lattice_brazilian_agrees(tmp_path, params_for, loading_section):
     from geodem.loadcases import brazilian
     sp = disc_specimen((2, 8, 8), cluster_every=3)
     lc = brazilian(sp, loading_section(max_strain=0.03, strain_rate=20.0))
-    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc), perturb=0)
+    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp), perturb=0)
     _assert(cmp, with_modulus=False)
 
 
-def test_lattice_tension_agrees(tmp_path):
+def test_lattice_tension_agrees(tmp_path, params_for, loading_section):
     from geodem.loadcases import direct_tension
     sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
     lc = direct_tension(sp, loading_section(strain_rate=20.0))
-    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc), perturb=0)
+    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp), perturb=0)
     _assert(cmp)
 
 
-def test_granite_ucs_agrees(tmp_path):
+def test_granite_ucs_agrees(tmp_path, example_case):
     # The example at its own loading rate, shrunk to ~500 particles.
-    sp, lc, params = _example("granite_ucs.toml", ["packing.n_particles=500",
+    sp, lc, params = example_case("granite_ucs.toml", ["packing.n_particles=500",
                                                        "test.stop=stress_drop"])
     assert 400 <= len(sp.particles) <= 600
     cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
     _assert(cmp, spread)
 
 
-def test_granite_brazilian_agrees(tmp_path):
+def test_granite_brazilian_agrees(tmp_path, example_case):
     # 300 particles: the disc seats for ~1.5 % of platen travel before it
     # cracks, and YADE takes ~1 ms a step at 500; at twice the example's rate
     # (20 1/s, half the steps) the test takes 410 s instead of about 660 s,
     # and the engines still agree as the reference agrees with itself (peak
     # 1.1e-4, curve 4.6 % against 4.9 % within the perturbed ensemble).
-    sp, lc, params = _example("granite_brazilian.toml", ["packing.n_particles=300",
+    sp, lc, params = example_case("granite_brazilian.toml", ["packing.n_particles=300",
                                                          "test.strain_rate=20"])
     assert 250 <= len(sp.particles) <= 350
     cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
     _assert(cmp, spread, with_modulus=False)     # no E for the Brazilian test
 
 
-def test_lattice_rest_length_contacts_agree(tmp_path):
+def test_lattice_rest_length_contacts_agree(tmp_path, params_for, loading_section):
     """broken_contact = "rest_length" on an IL0 lattice pulled apart fast (76 % of its
     bonds have L < r_i + r_j): YADE keeps those broken bonds as contacts whose kn it
     switches on (d < L) and off every step. Same breaks (step, bond, mode) as the
@@ -159,10 +144,9 @@ def test_lattice_rest_length_contacts_agree(tmp_path):
     and the surface contact would have given another curve."""
     import re
     from geodem.loadcases import direct_tension
-    from .engine_cases import params_for as case_params
     sp = lattice_specimen((2, 2, 3), jitter=0.01, cluster_every=3)
     lc = direct_tension(sp, loading_section(strain_rate=200.0))
-    params = case_params(sp, broken_contact="rest_length")
+    params = params_for(sp, broken_contact="rest_length")
     a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
     b = run_written(yade.ENGINE, yade.write(sp, lc, params, tmp_path / "yade"))
     cols = ["step", "bond", "mode"]
@@ -191,7 +175,7 @@ def test_lattice_rest_length_contacts_agree(tmp_path):
     assert np.abs(c.history["axial_force_N"].to_numpy()[:n] - fa[:n]).max() > 1e-2 * peak
 
 
-def test_lattice_between_seated_frictional_platens_agrees(tmp_path):
+def test_lattice_between_seated_frictional_platens_agrees(tmp_path, params_for, loading_section):
     """frame = "platens": YADE's seated, frictional platens are a Python engine with the
     reference's law (geodem_yade_platens). The box is cut 0.05 r into the end layers,
     so the seated platens start on overlapping particles at zero force; friction 0.5
@@ -207,17 +191,17 @@ def test_lattice_between_seated_frictional_platens_agrees(tmp_path):
     lc = uniaxial_compression(sp, loading_section(strain_rate=50.0, frame="platens",
                                                   platen_friction=0.5))
     assert [p.seated for p in lc.plates] == [True, True] and lc.groups == ()
-    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp, lc), perturb=0)
+    cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp), perturb=0)
     _assert(cmp)
 
 
-def test_small_stone_crushing_agrees(tmp_path):
+def test_small_stone_crushing_agrees(tmp_path, example_case):
     """The crushing example shrunk to a stone of 100 particles (packing of 350), at its
     own rate: peak force within 10 % (issue 12), and the contact areas at the peak
     within 5 %. Measured: peak force 1.3e-2, areas 1e-3, curve 4 % of the peak (the
     stone chatters between the platens while it seats, where the engines' roundoff
     differs first)."""
-    sp, lc, params = _example("ballast_crushing.toml", ["packing.n_particles=350",
+    sp, lc, params = example_case("ballast_crushing.toml", ["packing.n_particles=350",
                                                         "stone.particles=100"])
     assert len(sp.particles) == 100
     a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
@@ -231,7 +215,7 @@ def test_small_stone_crushing_agrees(tmp_path):
     assert diff["contact_area_lower_m2"] < 0.05 and diff["contact_area_upper_m2"] < 0.05
 
 
-def test_lattice_triaxial_membrane_agrees(tmp_path):
+def test_lattice_triaxial_membrane_agrees(tmp_path, params_for, triaxial_lattice):
     """Triaxial compression at 10 MPa in a membrane of 32 pressure plates (finite,
     frictionless, soft, each a point mass free along its normal): in YADE each plate is
     a body that NewtonIntegrator moves with the particles' Cundall damping, its contacts
@@ -251,12 +235,11 @@ def test_lattice_triaxial_membrane_agrees(tmp_path):
     import time
     import pandas as pd
 
-    from .yade_support import triaxial_lattice
     p3 = 10e6
     sp, lc = triaxial_lattice(p3)
     assert len(lc.pressure_plates) == len(lc.plates) == 32
     assert all(p.finite and p.friction == 0 for p in lc.plates)
-    params = params_for(sp, lc)
+    params = params_for(sp)
     t0 = time.perf_counter()
     a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"), vtk=False)
     t1 = time.perf_counter()

@@ -81,7 +81,7 @@ def test_a_resolved_scene_loads_again_as_the_same_scene(tmp_path, example, overr
     from pathlib import Path
 
     from geodem.scene.schema import dump_scene, load_scene, parse_set
-    src = Path(__file__).resolve().parents[1] / "examples" / example
+    src = Path(__file__).resolve().parents[2] / "examples" / example
     first = load_scene(src, parse_set(overrides))
     path = tmp_path / "scene.toml"
     path.write_text(dump_scene(first))
