@@ -6,6 +6,7 @@ import sys
 
 import pytest
 
+from geodem import engines
 from geodem.engines import ENGINES, PLANNED, engine_table, get_engine
 from geodem.engines.interface import Engine, Profile
 from geodem.workflows.execute import read_result, run_engine
@@ -43,12 +44,25 @@ def test_run_engine_runs_every_available_engine(tmp_path, pair_case, name):
     assert read_result(eng, tmp_path / name).metrics == res.metrics
 
 
-def test_unknown_and_planned_engines_say_so():
-    with pytest.raises(EngineNotFound, match="unknown engine"):
+def test_an_unknown_engine_is_refused_with_the_known_ones():
+    known = ", ".join(ENGINES)
+    with pytest.raises(EngineNotFound, match=rf"^unknown engine 'pfc3d' \(known: {known}\)$"):
         get_engine("pfc3d")
-    for name in PLANNED:
-        with pytest.raises(EngineNotFound, match="not built yet"):
-            get_engine(name)
+
+
+def test_a_planned_engine_is_refused_with_its_message_and_listed_as_unavailable(monkeypatch):
+    """No engine is planned today (PLANNED is empty), so one is planned here: get_engine
+    refuses it with PLANNED's message, not as unknown, and the engine table lists it
+    after the registered engines, unavailable, with that message as its details."""
+    why = "pfc3d: planned, not built yet"
+    monkeypatch.setitem(engines.PLANNED, "pfc3d", why)
+    with pytest.raises(EngineNotFound) as info:
+        get_engine("pfc3d")
+    assert str(info.value) == why
+    rows = engine_table()
+    assert [r["engine"] for r in rows] == list(ENGINES) + ["pfc3d"]
+    assert rows[-1] == {"engine": "pfc3d", "available": False, "version": None,
+                        "executable": None, "details": why}
 
 
 def test_geodem_engines_lists_every_engine():
