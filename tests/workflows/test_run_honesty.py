@@ -1,4 +1,4 @@
-"""No silently wrong numbers: what a run reuses, applies, refuses and reports (issue 8).
+"""No silently wrong numbers: what a run reuses, applies, refuses and reports.
 
 Each test reproduces a run that used to exit 0 with a confident, wrong
 result, on a 150-particle version of the granite UCS example.
@@ -16,11 +16,13 @@ from geodem.scene.schema import load_scene, parse_set
 
 
 def _run(scene, out, *sets, expect=0):
+    """``geodem run scene -o out --quiet --set ...``: its result.json (None where it wrote
+    none), the command's exit code asserted to be ``expect``."""
     args = ["run", str(scene), "-o", str(out), "--quiet"]
     for s in sets:
         args += ["--set", s]
     code = main(args)
-    assert expect is None or code == expect
+    assert code == expect, f"exit code {code}, expected {expect}"
     return json.loads((out / "result.json").read_text()) if (out / "result.json").exists() \
         else None
 
@@ -48,7 +50,7 @@ def test_a_reused_specimen_is_said_so(small_rock_scene, tmp_path, capsys):
     out = tmp_path / "run"
     m1 = _run(small_rock_scene, out)
     assert m1["specimen"]["reused"] is False
-    main(["run", str(small_rock_scene), "-o", str(out)])
+    assert main(["run", str(small_rock_scene), "-o", str(out)]) == 0
     m2 = json.loads((out / "result.json").read_text())
     assert m2["specimen"]["reused"] is True
     printed = capsys.readouterr()
@@ -56,7 +58,11 @@ def test_a_reused_specimen_is_said_so(small_rock_scene, tmp_path, capsys):
     # one run beside the paper's numbers: the table says a seed is an anecdote
     assert "one seed" in printed.out and "geodem series" in printed.out
     # another time step packs another specimen: not reused
-    m3 = _run(small_rock_scene, out, "solver.timestep_safety=0.3", expect=None)
+    # (on the specimen packed at this step the stress does not fall to half its
+    # maximum by the scene's max_strain -- measured: 149 MPa, 6 bonds broken -- so
+    # the run has no result and exits 3; what is checked here is the specimen)
+    m3 = _run(small_rock_scene, out, "solver.timestep_safety=0.3", expect=EXIT_NO_RESULT)
+    assert m3["status"] == "no_failure"
     assert m3["specimen"]["reused"] is False
     assert m3["specimen"]["build_key"] != m1["specimen"]["build_key"]
 
@@ -72,8 +78,7 @@ def test_a_bonded_source_takes_the_scenes_bond_properties(bonded, tmp_path):
     assert np.array_equal(sp.bonds.i, orig.bonds.i)
     rij = 0.5 * (sp.particles.radius[sp.bonds.i] + sp.particles.radius[sp.bonds.j])
     assert np.allclose(sp.bonds.f_tension, 300e6 * np.pi * rij ** 2, rtol=1e-12)
-    stiff = _run(scene, tmp_path / "stiff", src, 'material.youngs_modulus="700 GPa"',
-                 expect=None)
+    stiff = _run(scene, tmp_path / "stiff", src, 'material.youngs_modulus="700 GPa"')
     assert stiff["youngs_modulus_Pa"] > 1.2 * base["youngs_modulus_Pa"]
     sp2 = Specimen.load(tmp_path / "stiff" / "specimen.npz")
     assert np.allclose(sp2.bonds.stiffness, 2 * orig.bonds.stiffness, rtol=1e-12)
@@ -98,9 +103,11 @@ def test_a_bonded_source_refuses_another_network(bonded, tmp_path):
 def test_rebond_keeps_the_sources_shape(bonded, tmp_path):
     scene, run = bonded
     m = _run(scene, tmp_path / "rb", f'specimen.source="{run / "specimen.npz"}"',
-             "specimen.rebond=true", "bonds.tolerance=0.0", expect=None)
-    # overlapping pairs only: fewer bonds (150 particles then make a floppy network)
-    assert m["status"] in ("ok", "no_failure") and m["n_bonds"] < json.loads(
+             "specimen.rebond=true", "bonds.tolerance=0.0", expect=EXIT_NO_RESULT)
+    # overlapping pairs only: fewer bonds, and 150 particles then make a floppy network
+    # (bond coordination 5.1) that does not fail by the scene's max_strain (measured:
+    # 47 MPa at most, one bond broken by 1.2 % strain): no result, exit 3
+    assert m["status"] == "no_failure" and m["n_bonds"] < json.loads(
         (run / "result.json").read_text())["n_bonds"]
 
 
