@@ -86,7 +86,7 @@ def test_single_bond_breaks_at_same_force(tmp_path, v, mode, pair_case):
 def _both(tmp_path, sp, lc, params):
     """The parsed results of the reference solver and of YADE on the same inputs."""
     out = {}
-    for name, eng in (("reference", reference), ("yade", yade)):
+    for name, eng in (("reference", reference.ENGINE), ("yade", yade.ENGINE)):
         rd = eng.write(sp, lc, params, tmp_path / name)
         if name == "reference":
             run_written(eng, rd, vtk=False)
@@ -232,9 +232,14 @@ def test_failing_run_raises_run_failed_with_log(tmp_path, pair_case):
     with pytest.raises(RunFailed) as info:
         run_written(yade.ENGINE, rd)
     err = info.value
-    assert err.returncode not in (None, 0)
+    # an unreadable specimen is an input error: the driver's exit code for it, its one
+    # line (measured: "geodem_yade: input error: Cannot load file containing pickled
+    # data when allow_pickle=False", numpy's words after the colon), no traceback
+    assert err.returncode == yade.EXIT_INPUT
+    assert str(err).startswith(f"YADE rejected its input (exit code {yade.EXIT_INPUT})")
     assert str(rd.resolve()) in str(err)
-    assert "Traceback" in err.log_tail or "error" in err.log_tail.lower()
+    assert "geodem_yade: input error: " in err.log_tail
+    assert "Traceback" not in err.log_tail
     assert not (rd / "result.json").exists()
 
 
