@@ -1,4 +1,4 @@
-"""Every rock example scene runs (shortened) through ``geodem run``."""
+"""Every rock example scene runs (shortened) through ``geodem run`` and ends as it should."""
 import json
 from pathlib import Path
 
@@ -10,14 +10,24 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 SHORT = ["packing.n_particles=200", "test.strain_rate=50", "test.max_steps=40000",
          "test.settle_steps=500", "solver.threads=1"]
 SIZES = {"granite_brazilian": 'packing.size=["8 mm", "3 mm"]'}
-# Shortened to 40 000 steps, these need not reach failure (the IL1 specimen of
-# 200 particles is weakened by its preload, the disc seats for ~1 % travel,
-# the triaxial specimen is confined first).
-MAY_NOT_FAIL = ("granite_ucs_il1", "granite_brazilian", "granite_triaxial")
+#: What each example ends with, shrunk so (200 particles, at most 40 000 steps at
+#: 50 1/s). Run in full, every one fails ("ok"; outputs of the current code). Shrunk,
+#: two do not, and say so ("no_failure", exit 3), far from the edge either way:
+#: - granite_ucs_il1: bonded on its overlapping pairs only (tolerance 0, as IL1
+#:   needs), 200 particles give a bond coordination of 4.6 (5.46 in full), far below the 6 a
+#:   normal-only network needs to be rigid: it carries under 5 MPa as a mechanism and no
+#:   bond breaks by the 0.92 % strain of the last step (the 23 MPa maximum it reports
+#:   is the preload's transient at step 0). In full: 98 MPa at 0.54 %.
+#: - granite_brazilian: the disc seats on the platens for ~1 % travel before it
+#:   carries load; 40 000 steps reach 0.76 %, at 2 MPa, no bond broken. In full:
+#:   17.7 MPa at 1.08 %.
+#: The other three fail well inside the budget (C0 143 MPa at 0.28 %, tension
+#: 121 MPa at 0.21 %, triaxial sigma_1 175 MPa at 0.48 %).
+STATUS = {"granite_ucs": "ok", "granite_ucs_il1": "no_failure", "granite_tension": "ok",
+          "granite_brazilian": "no_failure", "granite_triaxial": "ok"}
 
 
-@pytest.mark.parametrize("name", ["granite_ucs", "granite_ucs_il1", "granite_tension",
-                                  "granite_brazilian", "granite_triaxial"])
+@pytest.mark.parametrize("name", list(STATUS))
 def test_example_runs(name, tmp_path, capsys):
     scene = EXAMPLES / f"{name}.toml"
     size = SIZES.get(name, 'packing.size=["5 mm", "5 mm", "10 mm"]')
@@ -28,11 +38,14 @@ def test_example_runs(name, tmp_path, capsys):
     rd = tmp_path / name
     m = json.loads((rd / "result.json").read_text())
     captured = capsys.readouterr()
-    if name in MAY_NOT_FAIL and code == EXIT_NO_RESULT:
-        # Shortened, the run may end before the specimen fails: it says so.
-        assert m["status"] == "no_failure" and "did not fail" in captured.err
+    assert m["status"] == STATUS[name]
+    if STATUS[name] == "no_failure":
+        # the step budget ran out before the specimen failed, and the run says so
+        assert code == EXIT_NO_RESULT and m["stop_reason"] == "max_steps"
+        assert "did not fail" in captured.err and "stop: max_steps" in captured.err
+        assert m["peak_stress_Pa"] is None
     else:
-        assert code == 0 and m["status"] == "ok"
+        assert code == 0 and m["peak_stress_Pa"] > 0
         assert "paper" in captured.out and "mean bond coordination" in captured.out
     assert m["n_particles"] > 0 and m["steps"] > 0
     assert (rd / "stress_strain.png").exists() and (rd / "failure.png").exists()
