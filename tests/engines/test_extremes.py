@@ -1,4 +1,4 @@
-"""Stability and correctness at the extremes (issue 14), as tests.
+"""Stability and correctness at the extremes, as tests.
 
 SPEC.md section 11: "Numerical stability at the extremes: very stiff or very
 soft bonds, wide size ratios, high confinement, time steps near the critical

@@ -298,7 +298,7 @@ def test_lattice_triaxial_membrane_agrees(tmp_path, params_for, triaxial_lattice
 def test_small_stone_crushing_agrees(tmp_path, example_case):
     """The crushing example shrunk to a stone of 100 particles between two mesh platens
     (fix mesh/surface/stress moved by move/mesh), at its own rate: peak force within 10 %
-    (issue 12's goal, as for YADE) and the contact areas about the peak within 5 %.
+    (as for YADE) and the contact areas about the peak within 5 %.
 
     The area of a single row is a coin flip on this stone: one particle rattles at
     zero overlap on the lower platen, and the row-to-row area switches between 8.05e-4

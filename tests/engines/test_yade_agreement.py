@@ -1,7 +1,7 @@
-"""Reference solver and YADE on identical specimens agree (issue 4's acceptance numbers).
+"""Reference solver and YADE on identical specimens agree (to the acceptance criteria below).
 
 Same packing, bonds, clusters, progressive failure, Cundall damping and time
-step. Criteria (issue 4): E within 1 %, curves within 2 % of the peak up to
+step. Criteria: E within 1 %, curves within 2 % of the peak up to
 80 % of the peak, peak within 5 %, bonds broken by mode at the peak within
 10 % (or one bond, for counts below ten), counted in both runs at the
 reference's peak strain.
@@ -180,7 +180,7 @@ def test_lattice_between_seated_frictional_platens_agrees(tmp_path, params_for, 
     reference's law (geodem_yade_platens). The box is cut 0.05 r into the end layers,
     so the seated platens start on overlapping particles at zero force; friction 0.5
     holds the end faces as the lattice bulges (torques, rotations). Same curves.
-    (Zero force at the start on a seated plane: tests/test_plates.py.)"""
+    (Zero force at the start on a seated plane: tests/unit/test_plates.py.)"""
     from geodem.geometry import Box
     from geodem.loadcases import uniaxial_compression
     sp = lattice_specimen((3, 3, 5), jitter=0.01, cluster_every=3)
@@ -197,7 +197,7 @@ def test_lattice_between_seated_frictional_platens_agrees(tmp_path, params_for, 
 
 def test_small_stone_crushing_agrees(tmp_path, example_case):
     """The crushing example shrunk to a stone of 100 particles (packing of 350), at its
-    own rate: peak force within 10 % (issue 12), and the contact areas at the peak
+    own rate: peak force within 10 %, and the contact areas at the peak
     within 5 %. Measured: peak force 1.3e-2, areas 1e-3, curve 4 % of the peak (the
     stone chatters between the platens while it seats, where the engines' roundoff
     differs first)."""

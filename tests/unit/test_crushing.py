@@ -1,4 +1,4 @@
-"""Single-stone crushing (issue 12): placement, the load case, its measures, a run."""
+"""Single-stone crushing: placement, the load case, its measures, a run."""
 import math
 from pathlib import Path
 

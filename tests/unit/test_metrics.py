@@ -116,7 +116,7 @@ def test_poisson_ratio_is_positive_in_compression_and_tension(kind, sign):
                                                                  "triaxial_compression")])
 def test_each_kind_gets_the_metrics_it_declares(kind):
     """Extra metrics (the tensile strength) and the material strain follow geodem.loadcases.registry.
-    (Crushing reads its contact-area columns: tests/test_crushing.py.)"""
+    (Crushing reads its contact-area columns: tests/unit/test_crushing.py.)"""
     spec = KINDS[kind]
     e, s, ke, br = brittle()
     h = history(e, s, ke, br, lateral=0.2 * e * spec.loading_sign, sign=spec.loading_sign)
