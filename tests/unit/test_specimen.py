@@ -1,3 +1,4 @@
+"""The bonded specimen (geodem/specimen.py): its npz file, its checks, its geometry."""
 import json
 
 import numpy as np
