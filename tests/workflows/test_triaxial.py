@@ -268,5 +268,6 @@ def test_a_confined_run_to_strain_gives_sigma_1_metrics_and_the_figure(tmp_path,
 def test_the_envelope_refuses_a_scene_that_is_not_triaxial(tmp_path, run_cli, examples_dir):
     r = run_cli("envelope", examples_dir / "granite_ucs.toml", "--confinement", "0,1MPa",
                 "-o", tmp_path / "env")
-    assert r.returncode != 0 and "triaxial" in r.stderr
+    assert r.returncode == 2
+    assert "an envelope needs a triaxial scene" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "env").exists()
