@@ -202,7 +202,7 @@ def test_lattice_tension_agrees(tmp_path, tension_lattice):
 @pytest.mark.slow
 def test_lattice_brazilian_agrees(tmp_path, params_for, loading_section):
     """The disc between two mesh platens (fix mesh/surface/stress moved by move/mesh)."""
-    from geodem.loadcases import brazilian
+    from geodem.loadcases.brazilian import brazilian
     sp = disc_specimen((2, 8, 8), cluster_every=3)
     lc = brazilian(sp, loading_section(max_strain=0.03, strain_rate=20.0))
     a, b = _both(tmp_path, sp, lc, params_for(sp))
@@ -218,7 +218,7 @@ def test_mpi_two_ranks_give_the_one_process_result(tmp_path, tension_lattice):
     sp, lc, params = tension_lattice
     one = run_written(liggghts.ENGINE, liggghts.write(sp, lc, params, tmp_path / "one"))
     two_eng = liggghts.ENGINE.configured(ranks=2)
-    two = two_eng.run(two_eng.write(sp, lc, params, tmp_path / "two"))
+    two = run_written(two_eng, two_eng.write(sp, lc, params, tmp_path / "two"))
     assert "1 by 1 by 2 MPI processor grid" in (tmp_path / "two" / "log.txt").read_text()
     _agree(one, two)
     assert len(one.breaks) > 100 and len(two.breaks) > 100

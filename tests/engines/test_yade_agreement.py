@@ -97,7 +97,7 @@ def _run_all(tmp_path, sp, lc, params, perturb=0):
 
 
 def test_lattice_brazilian_agrees(tmp_path, params_for, loading_section):
-    from geodem.loadcases import brazilian
+    from geodem.loadcases.brazilian import brazilian
     sp = disc_specimen((2, 8, 8), cluster_every=3)
     lc = brazilian(sp, loading_section(max_strain=0.03, strain_rate=20.0))
     cmp, _ = _run_all(tmp_path, sp, lc, params_for(sp), perturb=0)
