@@ -4,7 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from geodem.cli.main import EXIT_NO_RESULT, main
+from geodem.cli.common import EXIT_NO_RESULT
+from geodem.cli.main import main
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 SHORT = ["packing.n_particles=200", "test.strain_rate=50", "test.max_steps=40000",
