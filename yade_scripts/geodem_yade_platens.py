@@ -84,8 +84,9 @@ class PythonPlates:
                 st = O.bodies[i].state
                 v, om = st.vel, st.angVel
                 ri = float(self.radius[i])
-                vc0, vc1, vc2 = wall_contact_velocity(ri, v[0], v[1], v[2], om[0], om[1], om[2],
-                                                      u0, u1, u2, n0, n1, n2)
+                vc0, vc1, vc2 = wall_contact_velocity(ri, (v[0], v[1], v[2]),
+                                                      (om[0], om[1], om[2]), (u0, u1, u2),
+                                                      (n0, n1, n2))
                 g0, g1, g2, _ = regularised_coulomb(mu * f, 2.0 * math.sqrt(k * float(
                     self.mass[i])), -vc0, -vc1, -vc2, n0, n1, n2)
                 if g0 or g1 or g2:

@@ -219,6 +219,23 @@ class FailureOptions:
     first_fraction: float = 0.1
 
 
+def _settings_record(o, mean_diameter, bond_baseline):
+    """``failure["settings"]`` of result.json: how the measures were read."""
+    return {"post_peak_fraction": float(o.post_peak_fraction),
+            "recovery_tolerance": float(o.recovery_tolerance),
+            "band_widths_diameters": [float(w) for w in o.band_widths],
+            "mean_diameter_m": float(mean_diameter), "first_fraction": float(o.first_fraction),
+            "baseline": "the breakable bonds" if bond_baseline
+            else "uniform in the breaks' bounding box"}
+
+
+def _final_and_first_bands(loc, pts, bands, n_first):
+    """``loc["final"]`` of all breaks and ``loc["first"]`` of the first ``n_first``."""
+    loc["final"] = _band_set(pts, **bands)
+    if 0 < n_first < len(pts):
+        loc["first"] = _band_set(pts[:n_first], **bands)
+
+
 def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_breakable,
                      kind="uniaxial_compression", break_steps=None, reference=None,
                      calm_rows=None, options=FailureOptions(), **localisation_kw):
@@ -251,21 +268,15 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     Returns
     -------
     dict
-        ``crack_initiation_over_peak``, ``broken_fraction_at_peak``,
-        ``broken_fraction_at_80_post_peak``, ``strain_at_80_post_peak``,
-        ``broken_fraction_final``, ``arrest_stress_Pa``, ``arrest_strain``,
-        ``stress_drop_at_arrest``, ``localisation`` (``final`` and
-        ``at_80_post_peak`` and ``first``, each ``{"band_1d": ..., "band_2d": ...}`` of
-        :func:`localisation` dicts, or None) and ``settings``. Values a run
-        does not have (no failure, no breaks) are None.
+        ``crack_initiation_over_peak``, ``broken_fraction_at_peak``, ``_at_80_post_peak``
+        and ``_final``, ``strain_at_80_post_peak``, ``arrest_stress_Pa``,
+        ``arrest_strain``, ``stress_drop_at_arrest``, ``localisation`` (``final``,
+        ``at_80_post_peak``, ``first``: each ``{"band_1d", "band_2d"}`` of
+        :func:`localisation` dicts, or None) and ``settings``; None where a run
+        has no such value (no failure, no breaks).
     """
     o = options
-    settings = {"post_peak_fraction": float(o.post_peak_fraction),
-                "recovery_tolerance": float(o.recovery_tolerance),
-                "band_widths_diameters": [float(w) for w in o.band_widths],
-                "mean_diameter_m": float(mean_diameter), "first_fraction": float(o.first_fraction),
-                "baseline": "the breakable bonds"
-                if reference is not None else "uniform in the breaks' bounding box"}
+    settings = _settings_record(o, mean_diameter, reference is not None)
     if history is None or len(history) == 0:
         return _empty_measures(None, settings)
     e, s, total = _loading_curves(history, kind)
@@ -278,10 +289,7 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     pts = np.asarray(breaks_positions, dtype=float).reshape(-1, 3)
     bands = dict(widths=o.band_widths, diameter=float(mean_diameter), axis=int(axis),
                  reference=reference, **localisation_kw)
-    out["localisation"]["final"] = _band_set(pts, **bands)
-    n_first = int(math.ceil(o.first_fraction * nb))
-    if 0 < n_first < len(pts):
-        out["localisation"]["first"] = _band_set(pts[:n_first], **bands)
+    _final_and_first_bands(out["localisation"], pts, bands, int(math.ceil(o.first_fraction * nb)))
     peak, e_peak = metrics.get("peak_stress_Pa"), metrics.get("peak_strain")
     if peak is None or e_peak is None or not peak > 0:
         return out       # no failure: no peak to measure the process from

@@ -52,69 +52,59 @@ class BreakageEngine:
 
     Parameters
     ----------
-    bi, bj : (M,) int arrays
-        Bonded particles (i < j), equal to the body ids in YADE.
-    rest, stiffness, f_tension, f_compression : (M,) float arrays
-        Rest length L [m], k [N/m], undamaged breaking forces [N].
-    breakable : (M,) bool
-        False for cluster bonds, which are never checked.
-    n_particles : int
-    alpha, bmax : float
-        Eq. 8 parameters; ``alpha == 0`` switches damage off (factor 1, no
-        bookkeeping read).
-    sum_variant : bool
-        Eq. 7 with ``n_i + n_j`` instead of ``n_i n_j``.
-    mode : {"every", "adaptive"}
-        ``every``: check when ``step % interval == 0`` (the reference
-        solver's rule). ``adaptive``: check every step while some bond is
-        above ``near_fraction`` of its strength or a bond broke at the last
-        check, otherwise every ``interval`` steps.
-    interval : int
-    near_fraction : float
-    count : {"all", "breakable"}
-        Which bonds are a particle's ``n_c`` (Eq. 7/8): all, or breakable only.
-    resolution : {"all", "cascade", "worst", "worst_per_particle"}
-        Which of the bonds over strength at one check break (module docstring).
+    spec : mapping
+        The specimen.npz arrays (:func:`geodem.runtime.loop.load_specimen`):
+        ``bond_i``, ``bond_j`` (i < j, equal to the body ids in YADE),
+        ``bond_rest_length`` L [m], ``bond_stiffness`` k [N/m],
+        ``bond_f_tension``, ``bond_f_compression`` (undamaged breaking forces
+        [N]), ``bond_breakable`` (False for cluster bonds, never checked) and
+        ``radius`` (the particle count).
+    progressive : contract.Progressive
+        Eq. 7/8: ``alpha == 0`` switches damage off (factor 1, no bookkeeping
+        read); ``variant`` "sum" takes ``n_i + n_j`` instead of ``n_i n_j``;
+        ``count`` which bonds are a particle's ``n_c`` (all, or breakable only).
+    check : contract.BreakCheck
+        ``mode`` "every": check when ``step % interval == 0`` (the reference
+        solver's rule); "adaptive": every step while some bond is above
+        ``near_fraction`` of its strength or a bond broke at the last check,
+        otherwise every ``interval`` steps; "none" builds an engine that is
+        never called. ``resolution``: which of the bonds over strength at one
+        check break (module docstring).
     """
 
     @classmethod
     def from_inputs(cls, spec, params):
         """The engine of a run directory: ``spec`` the specimen.npz arrays, ``params`` a
         :class:`~geodem.runtime.contract.Params`."""
-        pr, chk = params.progressive, params.break_check
-        mode = "every" if chk.mode == "none" else chk.mode   # built but never called
-        return cls(spec["bond_i"], spec["bond_j"], spec["bond_rest_length"],
-                   spec["bond_stiffness"], spec["bond_f_tension"], spec["bond_f_compression"],
-                   spec["bond_breakable"], len(spec["radius"]), alpha=pr.alpha, bmax=pr.b,
-                   sum_variant=pr.variant == "sum", mode=mode, interval=chk.interval,
-                   near_fraction=chk.near_fraction, count=pr.count, resolution=chk.resolution)
+        return cls(spec, params.progressive, params.break_check)
 
-    def __init__(self, bi, bj, rest, stiffness, f_tension, f_compression, breakable,
-                 n_particles, alpha=0.0, bmax=4.0, sum_variant=False, mode="adaptive",
-                 interval=10, near_fraction=0.9, count="all", resolution="all"):
-        self.bi = np.asarray(bi, dtype=np.int64)
-        self.bj = np.asarray(bj, dtype=np.int64)
-        self.rest = np.asarray(rest, dtype=np.float64)
-        self.k = np.asarray(stiffness, dtype=np.float64)
-        self.ft = np.asarray(f_tension, dtype=np.float64)
-        self.fc = np.asarray(f_compression, dtype=np.float64)
-        self.breakable = np.asarray(breakable, dtype=bool)
+    def __init__(self, spec, progressive, check):
+        self.bi = np.asarray(spec["bond_i"], dtype=np.int64)
+        self.bj = np.asarray(spec["bond_j"], dtype=np.int64)
+        self.rest = np.asarray(spec["bond_rest_length"], dtype=np.float64)
+        self.k = np.asarray(spec["bond_stiffness"], dtype=np.float64)
+        self.ft = np.asarray(spec["bond_f_tension"], dtype=np.float64)
+        self.fc = np.asarray(spec["bond_f_compression"], dtype=np.float64)
+        self.breakable = np.asarray(spec["bond_breakable"], dtype=bool)
         self.intact = np.ones(len(self.bi), dtype=bool)
+        resolution, count = check.resolution, progressive.count
         if resolution not in BREAK_RESOLUTIONS:
             raise ValueError("break_check.resolution must be one of "
                              f"{', '.join(BREAK_RESOLUTIONS)}, not {resolution!r}")
         self.count = count
         self.resolution = resolution
-        self.n0 = initial_bond_counts(self.bi, self.bj, self.breakable, n_particles, count)
+        self.n0 = initial_bond_counts(self.bi, self.bj, self.breakable, len(spec["radius"]),
+                                      count)
         self.n = self.n0.copy()
-        self.alpha = float(alpha)
-        self.bmax = float(bmax)
-        self.sum_variant = bool(sum_variant)
+        self.alpha = float(progressive.alpha)
+        self.bmax = float(progressive.b)
+        self.sum_variant = progressive.variant == "sum"
+        mode = "every" if check.mode == "none" else check.mode
         if mode not in ("every", "adaptive"):
             raise ValueError(f"break_check.mode must be 'every' or 'adaptive', not {mode!r}")
         self.mode = mode
-        self.interval = max(1, int(interval))
-        self.near = float(near_fraction)
+        self.interval = max(1, int(check.interval))
+        self.near = float(check.near_fraction)
         self.next_check = 0
         self.n_checks = 0
         # Only breakable bonds are ever checked: cluster bonds cost nothing.

@@ -244,17 +244,18 @@ def regularised_coulomb(f_max, c, vc0, vc1, vc2, n0, n1, n2):
     return ft * vt0 / vt, ft * vt1 / vt, ft * vt2 / vt, vt
 
 
-def wall_contact_velocity(ri, v0, v1, v2, w0, w1, w2, u0, u1, u2, n0, n1, n2):
+def wall_contact_velocity(ri, v, w, u, n):
     """Velocity of a particle's contact point on a wall, relative to the wall.
 
     ``v`` and ``w`` are the particle's velocity and angular velocity, ``u``
     the wall's velocity, ``n`` the wall's unit normal into the specimen (the
-    contact point is at ``-r_i n``): ``v + w x (-r_i n) - u``. The friction
-    on the particle is minus :func:`regularised_coulomb` of it, with
-    ``c = 2 sqrt(k m_i)``.
+    contact point is at ``-r_i n``), each a 3-tuple: ``v + w x (-r_i n) - u``.
+    The friction on the particle is minus :func:`regularised_coulomb` of it,
+    with ``c = 2 sqrt(k m_i)``.
     """
-    return (v0 - ri * (w1 * n2 - w2 * n1) - u0, v1 - ri * (w2 * n0 - w0 * n2) - u1,
-            v2 - ri * (w0 * n1 - w1 * n0) - u2)
+    return (v[0] - ri * (w[1] * n[2] - w[2] * n[1]) - u[0],
+            v[1] - ri * (w[2] * n[0] - w[0] * n[2]) - u[1],
+            v[2] - ri * (w[0] * n[1] - w[1] * n[0]) - u[2])
 
 
 #: The stability rule that goes with the time-step rule: a particle that moves

@@ -149,16 +149,21 @@ def damaged_strengths(b, law):
 
 
 @nb.njit(parallel=True, cache=True)
-def bond_breakage_check(pos, bi, bj, rest, kb, ft, fc, breakable, intact, n_bonds, n_bonds0,
-                        alpha, bmax, sum_variant, mode_out):
+def bond_breakage_check(pos, bonds, counts, progressive, mode_out):
     """Flag bonds whose elastic force exceeds their strength (Eq. 6-8).
 
-    The strength of a bond is its undamaged force times
-    :func:`progressive_factor`; with ``alpha == 0`` the factor is 1 and no
-    damage bookkeeping is read. Sets ``mode_out[b]`` to ``MODE_TENSION`` or
-    ``MODE_COMPRESSION``; returns the number of flagged bonds. Over arrays,
-    so that a model's :class:`~geodem.specimen.Bonds` can be checked directly.
+    ``bonds`` is ``(i, j, rest, k, f_tension, f_compression, breakable,
+    intact)``, ``counts`` the particles' ``(n_bonds, n_bonds0)`` and
+    ``progressive`` ``(alpha, b_max, sum_variant)``: tuples of arrays, so that
+    a model's :class:`~geodem.specimen.Bonds` can be checked directly. The
+    strength of a bond is its undamaged force times :func:`progressive_factor`;
+    with ``alpha == 0`` the factor is 1 and no damage bookkeeping is read.
+    Sets ``mode_out[b]`` to ``MODE_TENSION`` or ``MODE_COMPRESSION``; returns
+    the number of flagged bonds.
     """
+    bi, bj, rest, kb, ft, fc, breakable, intact = bonds
+    n_bonds, n_bonds0 = counts
+    alpha, bmax, sum_variant = progressive
     m = bi.shape[0]
     count = 0
     for b in nb.prange(m):
@@ -263,9 +268,10 @@ def break_bonds(pos, b, log, law, step):
     being judged again at the next check, after the particles have moved.
     """
     while True:
-        flagged = bond_breakage_check(pos, b.i, b.j, b.rest, b.k, b.f_tension,
-                                      b.f_compression, b.breakable, b.intact, b.count,
-                                      b.count0, law.alpha, law.b_max, law.sum_variant, b.mode)
+        flagged = bond_breakage_check(pos, (b.i, b.j, b.rest, b.k, b.f_tension,
+                                            b.f_compression, b.breakable, b.intact),
+                                      (b.count, b.count0),
+                                      (law.alpha, law.b_max, law.sum_variant), b.mode)
         if flagged == 0:
             return
         if law.resolution == RESOLVE_WORST and flagged > 1:
@@ -278,14 +284,17 @@ def break_bonds(pos, b, log, law, step):
 
 
 @nb.njit(inline="always")
-def sliding_friction(f_max, c, ri, rj, omega, i, j, vr0, vr1, vr2, n0, n1, n2):
+def sliding_friction(f_max, c, ri, rj, omega, i, j, vr, n):
     """History-free Coulomb friction, viscously regularised (Haff & Werner 1986).
 
     The tangential force on i is ``min(f_max, c v_t)`` along the sliding
     velocity ``v_t`` of j relative to i at the contact point (``c`` the
-    contact's critical dashpot, ``f_max = mu F_n``). Returns its components
-    and ``|v_t|``; the force is meaningless when ``|v_t| = 0``.
+    contact's critical dashpot, ``f_max = mu F_n``; ``vr`` the relative
+    velocity and ``n`` the unit normal, 3-tuples). Returns its components and
+    ``|v_t|``; the force is meaningless when ``|v_t| = 0``.
     """
+    vr0, vr1, vr2 = vr
+    n0, n1, n2 = n
     wx = ri * omega[i, 0] + rj * omega[j, 0]
     wy = ri * omega[i, 1] + rj * omega[j, 1]
     wz = ri * omega[i, 2] + rj * omega[j, 2]

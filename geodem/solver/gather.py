@@ -109,7 +109,7 @@ def contact_push(i, j, ref, pos, vel, omega, radius, mass, law):
     if mu > 0.0 and f > 0.0:
         ri = radius[i]
         g0, g1, g2, vt = sliding_friction(mu * f, 2.0 * math.sqrt(k * meff), ri, radius[j],
-                                          omega, i, j, vr0, vr1, vr2, n0, n1, n2)
+                                          omega, i, j, (vr0, vr1, vr2), (n0, n1, n2))
         if vt > 0.0:
             fx += g0
             fy += g1
@@ -275,13 +275,16 @@ def _bond_gather(i, push, i_first, pb_start, pb_mid, pb_bond, by_i, virial):
 
 
 @nb.njit(inline="always")
-def _broken_pairs(i, acc, pb_start, pb_partner, pb_bond, intact, rest, rest_contact, pos, vel,
-                  omega, radius, mass, contact_law):
+def _broken_pairs(i, acc, pairs, motion, rest_contact, contact_law):
     """Add the contacts of particle ``i``'s broken bonds' pairs to its sums ``acc``.
 
+    ``pairs`` is the bond CSR ``(p_start, p_partner, p_bond)`` with the bonds'
+    ``intact`` and ``rest``; ``motion`` is ``(pos, vel, omega, radius, mass)``.
     A pair pushes from ``min(L, r_i + r_j)`` with ``rest_contact`` (an IL0
     pair stays as relaxed as its bond left it), else from the surfaces.
     """
+    pb_start, pb_partner, pb_bond, intact, rest = pairs
+    pos, vel, omega, radius, mass = motion
     for q in range(pb_start[i], pb_start[i + 1]):
         bid = _index(pb_bond, q)
         if not intact[bid]:
@@ -348,8 +351,8 @@ def general_pass(p, b, nl, law, stats, virial, broken):
         # over the list, has no test of where its pair comes from
         acc = (fx, fy, fz, 0.0, 0.0, 0.0, vir, 0, 0.0)
         if broken and count[i] < count0[i]:
-            acc = _broken_pairs(i, acc, pb_start, pb_partner, pb_bond, intact, rest,
-                                rest_contact, pos, vel, omega, radius, mass, contact_law)
+            acc = _broken_pairs(i, acc, (pb_start, pb_partner, pb_bond, intact, rest),
+                                (pos, vel, omega, radius, mass), rest_contact, contact_law)
         acc = _list_contacts(i, acc, nstart, nbr, pos, vel, omega, radius, mass, contact_law,
                              elastic, contacts[i] > 0)
         fx, fy, fz, tx, ty, tz, vir, nc, mo = acc

@@ -76,16 +76,19 @@ def _bonded(i, j, pb_start, pb_partner):
 
 
 @nb.njit(cache=True)
-def _visit(i, skin, cell_of, cstart, order, spos, srad, dims, pb_start, pb_partner, k0, limit,
-           nbr):
+def _visit(i, skin, grid, bonded, k0, limit, nbr):
     """Count particle ``i``'s unbonded neighbours, listing them from ``nbr[k0]`` up to
     ``nbr[limit - 1]`` (those past it are counted, not listed).
 
-    ``spos, srad`` are the positions and radii in cell order (``order``):
-    for each of the 3 x 3 columns around ``i``'s cell, the three cells along
-    z are one contiguous run of them, read in a stream. The neighbours come
-    out in the order of a cell-by-cell scan.
+    ``grid`` is ``(cell_of, cstart, order, spos, srad, dims)``: ``spos, srad``
+    are the positions and radii in cell order (``order``): for each of the
+    3 x 3 columns around ``i``'s cell, the three cells along z are one
+    contiguous run of them, read in a stream. The neighbours come out in the
+    order of a cell-by-cell scan. ``bonded`` is the bond CSR ``(p_start,
+    p_partner)``: bonded pairs are no neighbours.
     """
+    cell_of, cstart, order, spos, srad, dims = grid
+    pb_start, pb_partner = bonded
     c = cell_of[i]
     cz = c % dims[2]
     cy = (c // dims[2]) % dims[1]
@@ -153,9 +156,10 @@ def build_neighbors(pos, radius, skin, pb_start, pb_partner):
     # for it (a dense packing of size ratio 1.7 has 16 at most, 9.3 on average).
     counts = np.zeros(n + 1, np.int64)
     rows = np.empty((n, NEIGHBOUR_CAPACITY), np.int32)
+    grid = (cell_of, cstart, order, spos, srad, dims)
+    bonded = (pb_start, pb_partner)
     for i in nb.prange(n):
-        counts[i + 1] = _visit(i, skin, cell_of, cstart, order, spos, srad, dims,
-                               pb_start, pb_partner, 0, NEIGHBOUR_CAPACITY, rows[i])
+        counts[i + 1] = _visit(i, skin, grid, bonded, 0, NEIGHBOUR_CAPACITY, rows[i])
     for i in range(n):
         counts[i + 1] += counts[i]
     nbr = np.empty(counts[n], np.int32)
@@ -165,8 +169,7 @@ def build_neighbors(pos, radius, skin, pb_start, pb_partner):
             for q in range(m):
                 nbr[counts[i] + q] = rows[i, q]
         else:
-            _visit(i, skin, cell_of, cstart, order, spos, srad, dims, pb_start, pb_partner,
-                   counts[i], counts[i + 1], nbr)
+            _visit(i, skin, grid, bonded, counts[i], counts[i + 1], nbr)
     return counts, nbr
 
 

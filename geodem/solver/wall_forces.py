@@ -3,6 +3,12 @@
 Walls are :class:`geodem.solver.walls.Walls`, handed to the kernels as one
 :data:`~geodem.solver.walls.WallState`; the laws are the particle contacts'
 (:mod:`geodem.solver.forces`, :mod:`geodem.runtime.laws`).
+
+:func:`wall_contacts` unpacks the wall columns once and writes the plane's
+geometry out in the pair loop; its helpers take scalars and 3-tuples only: a
+helper taking the arrays cost numba a reference count per array and call even
+inlined (130 ns a pair: 230 us a step for the 543 plate contacts of the
+triaxial membrane against 10 us now).
 """
 import math
 
@@ -16,16 +22,27 @@ from .walls import PLANE, UNBOUNDED
 wall_contact_velocity = nb.njit(inline="always")(laws.wall_contact_velocity)
 
 
+@nb.njit(inline="always")
+def _wall_friction(mu, f, k, m, ri, v, w, u, n):
+    """The Coulomb force of a wall contact (scalars and 3-tuples only: see the module doc)."""
+    vc0, vc1, vc2 = wall_contact_velocity(ri, v, w, u, n)
+    # the particle's friction opposes its contact point's sliding
+    g0, g1, g2, _ = regularised_coulomb(mu * f, 2.0 * math.sqrt(k * m), -vc0, -vc1, -vc2,
+                                        n[0], n[1], n[2])
+    return g0, g1, g2
 
 
 @nb.njit(inline="always")
-def _wall_friction(mu, f, k, m, ri, v0, v1, v2, w0, w1, w2, u0, u1, u2, n0, n1, n2):
-    """The Coulomb force of a wall contact (scalars only: see :func:`wall_contacts`)."""
-    vc0, vc1, vc2 = wall_contact_velocity(ri, v0, v1, v2, w0, w1, w2, u0, u1, u2, n0, n1, n2)
-    # the particle's friction opposes its contact point's sliding
-    g0, g1, g2, _ = regularised_coulomb(mu * f, 2.0 * math.sqrt(k * m), -vc0, -vc1, -vc2,
-                                        n0, n1, n2)
-    return g0, g1, g2
+def _plane_overlap(r, n, gap, t1, t2, half):
+    """Overlap with a plane whose contact starts at ``gap`` from it (``r_i``, or a seated
+    plane's seat), 0 where a finite plate's ``half`` extents along ``t1``, ``t2`` do not
+    cover the centre (``r`` from the plate's point)."""
+    delta = gap - (r[0] * n[0] + r[1] * n[1] + r[2] * n[2])
+    if delta > 0.0 and half[0] < UNBOUNDED:
+        if abs(r[0] * t1[0] + r[1] * t1[1] + r[2] * t1[2]) > half[0] or \
+                abs(r[0] * t2[0] + r[1] * t2[1] + r[2] * t2[2]) > half[1]:
+            return 0.0
+    return delta
 
 
 @nb.njit(inline="always")
@@ -58,11 +75,6 @@ def wall_contacts(p, walls, nl, law, stats):
     :func:`~geodem.solver.forces.particle_forces` zeroed). Adds to ``p.force``,
     writes the push on each wall (``walls.force``) and the wall contacts of
     each particle.
-
-    The wall columns are unpacked once and the plane's geometry is written
-    out in the pair loop: a helper taking the arrays cost numba a reference
-    count per array and call even inlined (130 ns a pair: 230 us a step for
-    the 543 plate contacts of the triaxial membrane against 10 us now).
     """
     pos, vel, radius, mass, force = p.pos, p.vel, p.radius, p.mass, p.force
     omega, torque = p.omega, p.torque
@@ -74,10 +86,7 @@ def wall_contacts(p, walls, nl, law, stats):
     kind, point, normal, wrad, half = walls.kind, walls.point, walls.normal, walls.radius, \
         walls.half
     t1, t2, seated, seat = walls.t1, walls.t2, walls.seated, walls.seat
-    for w in range(wall_force.shape[0]):
-        wall_force[w, 0] = 0.0
-        wall_force[w, 1] = 0.0
-        wall_force[w, 2] = 0.0
+    wall_force[:, :] = 0.0
     # Only particles on the wall list can touch a wall; the rest were zeroed
     # at the last rebuild.
     for q in range(pw_i.shape[0]):
@@ -92,14 +101,10 @@ def wall_contacts(p, walls, nl, law, stats):
         n1 = normal[w, 1]
         n2 = normal[w, 2]
         if kind[w] == PLANE:
-            if seated[w]:
-                delta = seat[w, i] - (r0 * n0 + r1 * n1 + r2 * n2)
-            else:
-                delta = radius[i] - (r0 * n0 + r1 * n1 + r2 * n2)
-            if delta > 0.0 and half[w, 0] < UNBOUNDED:
-                if abs(r0 * t1[w, 0] + r1 * t1[w, 1] + r2 * t1[w, 2]) > half[w, 0] or \
-                        abs(r0 * t2[w, 0] + r1 * t2[w, 1] + r2 * t2[w, 2]) > half[w, 1]:
-                    continue
+            delta = _plane_overlap((r0, r1, r2), (n0, n1, n2),
+                                   seat[w, i] if seated[w] else radius[i],
+                                   (t1[w, 0], t1[w, 1], t1[w, 2]), (t2[w, 0], t2[w, 1], t2[w, 2]),
+                                   (half[w, 0], half[w, 1]))
         else:
             delta, n0, n1, n2 = _cylinder_overlap(r0, r1, r2, n0, n1, n2, radius[i], wrad[w])
         if delta <= 0.0:
@@ -115,9 +120,10 @@ def wall_contacts(p, walls, nl, law, stats):
         g2 = 0.0
         if wfric[w] > 0.0 and f > 0.0:
             ri = radius[i]
-            g0, g1, g2 = _wall_friction(wfric[w], f, k, mass[i], ri, vel[i, 0], vel[i, 1],
-                                        vel[i, 2], omega[i, 0], omega[i, 1], omega[i, 2],
-                                        wvel[w, 0], wvel[w, 1], wvel[w, 2], n0, n1, n2)
+            g0, g1, g2 = _wall_friction(wfric[w], f, k, mass[i], ri,
+                                        (vel[i, 0], vel[i, 1], vel[i, 2]),
+                                        (omega[i, 0], omega[i, 1], omega[i, 2]),
+                                        (wvel[w, 0], wvel[w, 1], wvel[w, 2]), (n0, n1, n2))
             # torque = (-r_i n) x F_t
             torque[i, 0] -= ri * (n1 * g2 - n2 * g1)
             torque[i, 1] -= ri * (n2 * g0 - n0 * g2)
