@@ -245,7 +245,7 @@ def test_timeout_stops_the_driver(tmp_path, tension_lattice, loading_section, pa
     from geodem.loadcases import direct_tension
     sp = tension_lattice[0]
     lc = direct_tension(sp, loading_section(strain_rate=2.0))
-    rd = liggghts.write(sp, lc, params_for(sp, lc), tmp_path / "rd")
+    rd = liggghts.write(sp, lc, params_for(sp), tmp_path / "rd")
     t0 = time.perf_counter()
     with pytest.raises(RunFailed, match="did not finish within 3 s"):
         run_written(liggghts.ENGINE, rd, timeout=3)

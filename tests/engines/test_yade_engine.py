@@ -233,8 +233,8 @@ def test_failing_run_raises_run_failed_with_log(tmp_path, pair_case):
     # an unreadable specimen is an input error: the driver's exit code for it, its one
     # line (measured: "geodem_yade: input error: Cannot load file containing pickled
     # data when allow_pickle=False", numpy's words after the colon), no traceback
-    assert err.returncode == yade.EXIT_INPUT
-    assert str(err).startswith(f"YADE rejected its input (exit code {yade.EXIT_INPUT})")
+    assert err.returncode == EXIT_INPUT
+    assert str(err).startswith(f"the YADE driver rejected its input (exit code {EXIT_INPUT})")
     assert str(rd.resolve()) in str(err)
     assert "geodem_yade: input error: " in err.log_tail
     assert "Traceback" not in err.log_tail
