@@ -37,7 +37,7 @@ loaded machine (compare ``full`` with ``full_again`` in part 2).
    accounts for (the dispatch of ``_advance`` with its ~60 arrays, Python
    between chunks, kernels evicting each other's data from the caches) is
    visible. Specimens: the granite UCS example as
-   ``tests/test_yade_agreement.py`` builds it (``examples/granite_ucs.toml``,
+   ``tests/engines/test_yade_agreement.py`` builds it (``examples/granite_ucs.toml``,
    1000 particles; packed once, then cached under ``-o``) and a larger one,
    a bonded FCC lattice (:mod:`geodem.construct.lattice`, 4800 particles,
    bond coordination 12, no clusters, built in milliseconds) or, with

@@ -40,7 +40,7 @@ SCRIPTS = ("geodem_liggghts.py", "liggghts_lib.py")
 RULES = Path(liggghts_rules.__file__).name
 LIBRARY = "libliggghts.so.3"
 #: The driver's settings unless a caller gives others (``liggghts.json``).
-#: chunk_steps: measured in benchmarks/liggghts_chunk.py (README, "LIGGGHTS").
+#: chunk_steps: the driver checks bonds every chunk_steps steps (docs/liggghts_engine.md).
 DEFAULTS = contract.LiggghtsRun(schema=contract.SCHEMA_VERSION, chunk_steps=20,
                                 stiffness_tolerance=0.005, purge_steps=200, ranks=1)
 #: Lines LIGGGHTS prints for every chunk's ``run`` and ``delete_bonds``: not kept in log.txt.

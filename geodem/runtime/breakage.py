@@ -4,7 +4,7 @@ numpy only, for the engines whose own bond laws cannot break a bond by
 Eq. 6-8 (YADE; LIGGGHTS): the engine hands in positions and turns the bonds
 this engine flags into plain contacts. The reference solver does the same
 arithmetic inside its numba kernel (``geodem.solver.forces``);
-``tests/test_breakage_equivalence.py`` checks that both flag the same bonds
+``tests/engines/test_breakage_equivalence.py`` checks that both flag the same bonds
 with the same modes.
 
 The order of operations follows the reference solver: at the start of step

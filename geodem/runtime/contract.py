@@ -8,7 +8,7 @@ stdlib only: it is copied into every YADE (and LIGGGHTS) run directory with
 the rest of :mod:`geodem.runtime` and imported there.
 
 ``docs/run_directory.md`` is generated from the field documentation here
-(:func:`markdown`; ``tests/test_contract.py`` checks it is up to date).
+(:func:`markdown`; ``tests/unit/test_contract.py`` checks it is up to date).
 """
 import dataclasses
 import json

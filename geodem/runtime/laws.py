@@ -126,7 +126,7 @@ def force_limits(strength_tension, strength_compression):
     strength, since ``st > 0``; a strength of zero or less is taken as
     :data:`TINY`, whose negative the least pull reaches and ``-0.0`` does not
     (a zero force breaks nothing, as in :func:`break_mode`). Scalars only;
-    ``tests/test_bonds.py`` checks the equivalence on the edge cases.
+    ``tests/unit/test_bonds.py`` checks the equivalence on the edge cases.
     """
     return -max(strength_tension, TINY), max(strength_compression, TINY)
 

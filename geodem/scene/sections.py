@@ -143,7 +143,7 @@ class ProgressiveSection:
 @dataclass(frozen=True)
 class BreakageSection:
     """How a bond breaks and what it leaves (not part of the specimen: no rebuild)."""
-    # benchmarks/failure_process.py (README, "The failure process"): with
+    # benchmarks/failure_process.py (docs/failure_process.md): with
     # "surface" every broken IL0 bond of the examples pushes with k delta_0,
     # about a bond's tensile strength, and the UCS specimen disintegrates.
     broken_contact: str = param("rest_length", "the contact that replaces a broken bond pushes "

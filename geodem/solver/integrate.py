@@ -167,7 +167,7 @@ def grow(radius, mass, inv_mass, density, contacts, wall_contacts, count_walls, 
             # laws.sphere_mass multiplied out one factor of r at a time, the
             # order the packings were recorded with: the law's ``r ** 3`` is
             # ``(r r) r`` here, which differs in the last bit for ~40 % of the
-            # radii and changes every packing (tests/test_laws.py bounds the gap).
+            # radii and changes every packing (tests/unit/test_laws.py bounds the gap).
             mass[i] = density * (4.0 / 3.0) * math.pi * r * r * r
             inv_mass[i] = 1.0 / mass[i]
         maxdr = max(maxdr, radius[i] - radius_ref[i])

@@ -12,7 +12,7 @@ from ..scene.schema import dump_scene
 #: Sections that determine the bonded specimen (the cache key). The packing
 #: is integrated with ``[solver]``'s time step, damping and skin, so those
 #: shape it too; ``solver.threads`` does not (the solver is bit-identical for
-#: any thread count, see tests/test_determinism.py).
+#: any thread count, see tests/engines/test_determinism.py).
 BUILD_SECTIONS = ("run", "material", "solver", "packing", "specimen", "stone", "bonds",
                   "clusters")
 #: The code that builds a specimen: a change in it changes the specimen.

@@ -53,7 +53,7 @@ def test_eq6_mode_is_one_law_in_numba_python_and_numpy():
     # a zero force breaks nothing, even at a zero strength
     assert laws.break_mode(0.0, 0.0, 0.0) == laws.break_mode(-0.0, 0.0, 0.0) == laws.MODE_NONE
     # the interval form decides alike where the strengths are positive (the
-    # bond pass's test; zero strengths are tests/test_bonds.py's)
+    # bond pass's test; zero strengths are tests/unit/test_bonds.py's)
     pos = (st > 0) & (sc > 0) & np.isfinite(st) & np.isfinite(sc)
     out = np.zeros(int(pos.sum()), np.bool_)
     _limits_outside(f[pos], st[pos], sc[pos], out)
