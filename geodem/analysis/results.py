@@ -105,6 +105,7 @@ def compute_metrics(run_dir, status, extra=None):
     else:
         m = stress_strain_metrics(res.history, lc.kind, Analysis.from_loadcase(lc),
                                   int(sp.bonds.breakable.sum()), ms.area_m2 * ms.length_m)
+    _check_modulus_bound(m, sp, lc, res.params)
     st = bond_statistics(sp.bonds, len(sp.particles), sp.particles.cluster)
     m.update({k: st[k] for k in ("n_particles", "n_bonds", "mean_bond_coordination",
                                  "n_breakable_bonds", "n_cluster_bonds", "n_clusters",
@@ -132,6 +133,50 @@ def compute_metrics(run_dir, status, extra=None):
               "mean_bond_coordination": 2.0 * status.n_bonds / max(status.n_particles, 1)})
     m.update(extra or {})
     return m
+
+
+def _free_span(specimen, loadcase):
+    """The slab between the glued groups along the axis (the whole specimen without)."""
+    z = specimen.particles.pos[:, int(loadcase.axis)]
+    if len(loadcase.groups) != 2:
+        return float(z.min()), float(z.max()), 1.0
+    lo, hi = sorted((np.asarray(g.particles, np.int64) for g in loadcase.groups),
+                    key=lambda idx: float(z[idx].mean()))
+    return float(z[lo].max()), float(z[hi].min()), loadcase.measure.length_m
+
+
+#: The affine bound holds for a uniform network; a region's own modulus may exceed the
+#: bound of its springs by what its neighbours carry: judged with this margin.
+BOUND_MARGIN = 1.1
+
+
+def _check_modulus_bound(m, specimen, loadcase, params):
+    """A modulus above the affine bound of the springs where it is measured is no result:
+    the status says so (a packing pushed through its walls gave 475 GPa from bonds of
+    E_b = 350)."""
+    from .bounds import affine_modulus
+    from .stress_strain import STATUS_IMPOSSIBLE_MODULUS
+    if m.get("youngs_modulus_mid_Pa") is None and m.get("youngs_modulus_Pa") is None:
+        return
+    axis, area, E = int(loadcase.axis), loadcase.measure.area_m2, params.material.youngs_modulus
+    z = specimen.particles.pos[:, axis]
+    z0, z1 = float(z.min()), float(z.max())
+    third = (z0 + (z1 - z0) / 3.0, z1 - (z1 - z0) / 3.0)
+    lo, hi, length = _free_span(specimen, loadcase)
+    # the frame's modulus is read over ``length``, of which only ``hi - lo`` deforms
+    limits = {"youngs_modulus_mid_Pa": affine_modulus(specimen, axis, E, third, area),
+              "youngs_modulus_Pa": affine_modulus(specimen, axis, E, (lo, hi), area)
+              * max(length, hi - lo) / (hi - lo) if hi > lo else float("inf")}
+    m["youngs_modulus_bound_Pa"] = limits["youngs_modulus_mid_Pa"]
+    over = [(k, m[k], limits[k]) for k in limits
+            if m.get(k) is not None and m[k] > BOUND_MARGIN * limits[k]]
+    if over:
+        m["status"] = STATUS_IMPOSSIBLE_MODULUS
+        m["warnings"].append("; ".join(f"{k} = {v / 1e9:.4g} GPa exceeds {lim / 1e9:.4g} GPa"
+                                       for k, v, lim in over)
+                             + ", the most the springs where it is measured can give (their "
+                             "affine bound): the run measured its frame or a broken packing, "
+                             "not the rock")
 
 
 def finish(run_dir, status, before_result=None, extra=None):

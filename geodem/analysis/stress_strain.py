@@ -222,6 +222,17 @@ STATUS_NO_FAILURE = "no_failure"
 STATUS_FAILED_BEFORE_LOADING = "failed_before_loading"
 STATUS_NO_DATA = "no_data"
 STATUS_CONFINEMENT_NOT_REACHED = "confinement_not_reached"
+#: The peak came within the first rows of the loading: the bonds gave way at once
+#: (a strength without its unit, 845 Pa, broke 81 % of them at 2e-5 strain).
+STATUS_FAILED_AT_ONSET = "failed_at_onset"
+#: A modulus above the affine bound of the bond network (geodem.analysis.bounds).
+STATUS_IMPOSSIBLE_MODULUS = "impossible_modulus"
+#: Rows before the peak that the loading needs for the peak to be a strength; and
+#: the fraction of the breakable bonds that, broken within as many rows of the
+#: loading, is a failure at its onset (the 845 Pa run broke 81 % at 2e-5 strain;
+#: a rock's first bonds break near 0.7 of its peak, hundreds of rows in).
+MIN_ROWS_BEFORE_PEAK = 3
+ONSET_BREAK_FRACTION = 0.5
 
 
 def dynamic_ratio(e, s, kinetic, volume):
@@ -377,6 +388,9 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
         return empty_metrics(STATUS_FAILED_BEFORE_LOADING, counts)
     if len(history) < 2:
         return empty_metrics(STATUS_NO_DATA, counts)
+    early = c.total[min(MIN_ROWS_BEFORE_PEAK, len(c.total) - 1)] - c.total[0]
+    if early > ONSET_BREAK_FRACTION * n_breakable:
+        return _failed_at_onset(c, None)
     ke = history["kinetic_energy_nonaffine_J"].to_numpy(float)
     ke = np.maximum(ke - settled_kinetic(c.e[0], ke[0]), 0.0)
     ratio = dynamic_ratio(c.e, c.s, ke, volume)
@@ -405,6 +419,13 @@ def _curves(history, sign, offset):
                    bt, bc, history["bonds_broken_cluster"].to_numpy(np.int64), bt + bc, offset)
 
 
+def _failed_at_onset(c, max_stress):
+    """The metrics of a specimen whose bonds gave way as the loading began."""
+    out = empty_metrics(STATUS_FAILED_AT_ONSET, (c.total[0], c.bt[-1], c.bc[-1], c.bcl[-1]))
+    out.update(max_stress_Pa=max_stress, final_strain=float(c.e[-1]))
+    return out
+
+
 def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
     """:func:`stress_strain_metrics` of a history with calm rows ``calm``."""
     e, s, offset = c.e, c.s, c.offset
@@ -415,6 +436,8 @@ def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
     # A drop with fewer breaks than crack initiation needs is a seating or
     # settling transient (or one weak link), not the failure of the specimen.
     failed = bool(np.any(s[ip + 1:] < settings.drop_fraction * peak)) and loading[-1] >= need
+    if failed and ip <= MIN_ROWS_BEFORE_PEAK:        # the peak among the first rows
+        return _failed_at_onset(c, peak + offset)
     sel, s_base, span = _modulus_rows(s, calm, ip, settings.modulus_window)
     lo, hi = settings.modulus_window
     E, c0 = _slope(e, s, sel)
@@ -425,9 +448,14 @@ def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
     nu = nu if nu is not None and -1.0 <= nu <= 0.5 else None
     travel = not spec.strain_is_material   # platen travel (Brazilian): no material strain
     ok = math.isfinite(E) and E > 0
+    if not ok and not travel:
+        warnings.append(f"the elastic line's slope {E:.3g} Pa is not a positive modulus: "
+                        "E and the breakage strain are not reported")
+    # the strain from the unloaded state: with an IL1 preload it begins before the run
+    e_break = float(e_peak + c0 / E) if failed and ok and not travel else None
     out = {
         "status": STATUS_OK if failed else STATUS_NO_FAILURE,
-        "youngs_modulus_Pa": None if travel else _num(E),
+        "youngs_modulus_Pa": None if travel or not ok else _num(E),
         "youngs_modulus_mid_Pa": None if travel else _num(e_mid),
         # The elastic line at zero strain: the IL1 preload, ~0 for IL0.
         "initial_stress_Pa": None if travel or not ok else _num(c0),
@@ -438,7 +466,7 @@ def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
         # where the frame starts to carry load (a stone's platens: bouncing
         # before it); a property of how the test starts, not of the material
         "load_onset_strain": _load_onset(e, s, ip) if failed else None,
-        "breakage_strain": float(e_peak + c0 / E) if failed and ok and not travel else None,
+        "breakage_strain": e_break,
         "crack_initiation_stress_Pa": _num(_crack_initiation(s, calm, loading, need, ip))
         if failed else None,
         "poisson_ratio": None if travel else nu,

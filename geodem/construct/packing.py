@@ -139,7 +139,41 @@ def pack(scene, progress=True, history_path=None):
         what = "reach the growth target" if phase == "grow" else "relax to rest"
         raise GeodemError(f"packing.max_steps: the packing did not {what} within "
                           f"{p.max_steps} steps; raise max_steps or growth_rate")
-    return _result(scene, sim, geometry, history, radii_start, n_increments, t_start)
+    result = _result(scene, sim, geometry, history, radii_start, n_increments, t_start)
+    why = overshoot(result.specimen, result.statistics, p)
+    if why:
+        raise GeodemError(f"packing: {why}; the packing is refused (a specimen made from it "
+                          "would be stiffer and stronger than its bonds allow): lower "
+                          "packing.growth_rate, or narrow the radius distribution")
+    return result
+
+
+#: A relaxed packing whose mean overlap exceeds its target this many times has
+#: overshot it (growth_rate = 1 reached 6-7 times the target, with particle
+#: centres pushed through the walls); the packings of the examples end within
+#: 5 % of it, below.
+OVERSHOOT_FACTOR = 3.0
+
+
+def overshoot(specimen, stats, packing):
+    """Why a relaxed packing is not one (a message), or None.
+
+    Inflation must not overshoot its target: no particle centre outside the
+    domain (an overlap of a whole radius with a wall), and, with the overlap
+    target, a mean overlap within :data:`OVERSHOOT_FACTOR` of it.
+    """
+    p = specimen.particles
+    outside = int(np.count_nonzero(~specimen.geometry.contains(p.pos)))
+    if outside:
+        return (f"{outside} of {len(p)} particle centres ended outside the domain (pushed "
+                "through its walls while growing)")
+    if packing.stop == "overlap":
+        got = stats["mean_overlap_over_radius"]
+        if got > OVERSHOOT_FACTOR * packing.target_overlap:
+            return (f"the mean overlap {got:.3g} of the mean radius is "
+                    f"{got / packing.target_overlap:.1f} times packing.target_overlap "
+                    f"{packing.target_overlap:g} (the growth overshot it)")
+    return None
 
 
 def _packing_simulation(scene, geometry, pos, radius):

@@ -30,6 +30,10 @@ from .common import loadcase, velocity_plate
 #: none, the "specimen" is the frame itself (two particles gave E = 1440 GPa).
 #: Small specimens are warned about (geodem.construct.specimen), not refused.
 MIN_FREE_PARTICLES = 1
+#: The free length between the glued layers, in mean particle diameters, below
+#: which a test measures its frame: test.end_layer = 4 on a 300-particle 20 mm
+#: prism glued ~19 of the 20 mm and gave E 358 GPa (above the bonds' 350).
+MIN_FREE_DIAMETERS = 3.0
 
 
 def _prism_or_cylinder(specimen):
@@ -50,6 +54,15 @@ def end_layers(specimen, axis, thickness):
     top = np.nonzero(hi - z < thickness)[0]
     if len(bottom) == 0 or len(top) == 0 or np.intersect1d(bottom, top).size:
         raise SceneError("test.end_layer", "the end layers are empty or overlap")
+    d = 2.0 * float(specimen.particles.radius.mean())
+    free_length = float(hi - lo) - 2.0 * thickness
+    if free_length < MIN_FREE_DIAMETERS * d:
+        raise SceneError("test.end_layer", f"the glued end layers ({thickness * 1e3:.3g} mm "
+                         f"each) leave {max(free_length, 0.0) * 1e3:.3g} of the specimen's "
+                         f"{float(hi - lo) * 1e3:.3g} mm free to deform, "
+                         f"{max(free_length, 0.0) / d:.2g} mean particle diameters (at least "
+                         f"{MIN_FREE_DIAMETERS} needed): the test would measure the glued "
+                         "ends, not the rock; use thinner layers or more particles")
     free = len(pos) - len(bottom) - len(top)
     if free < MIN_FREE_PARTICLES:
         raise SceneError("test.end_layer", f"the glued end layers hold {len(pos) - free} of "

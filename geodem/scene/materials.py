@@ -86,6 +86,46 @@ def resolve_material(section, table):
     return out
 
 
+#: A material value further than this many decades from every preset's is likely
+#: given without its unit (``tensile_strength = 845``: 845 Pa, not 845 MPa;
+#: ``density = 2.65``: kg/m^3, not g/cm^3).
+UNIT_SLIP_DECADES = 2.5
+_UNIT_NAMES = {"pressure": {1e3: "kPa", 1e6: "MPa", 1e9: "GPa"},
+               "density": {1e3: "g/cm^3"}}
+
+
+def unit_warnings(material, kinds):
+    """Warnings for ``material`` values (a built ``[material]`` section) orders of magnitude
+    from every preset's, with the unit that brings them among the presets.
+
+    ``kinds``: {key: quantity kind} of the section's numeric keys that have units.
+    """
+    import math
+
+    from .units import parse_quantity
+    out = []
+    for key, kind in kinds.items():
+        v = getattr(material, key)
+        known = [parse_quantity(m.values[key].value, kind, key)
+                 for m in material_presets().values() if key in m.values]
+        known = [x for x in known if x > 0]
+        if not known or not v > 0:
+            continue
+        decades = min(abs(math.log10(v / x)) for x in known)
+        if decades <= UNIT_SLIP_DECADES:
+            continue
+        names = _UNIT_NAMES.get(kind, {})
+        # a bare number in the unit people say (845 for 845 MPa) reads as SI
+        fit = [(f, u) for f, u in names.items()
+               if v < 1e4 and min(abs(math.log10(v * f / x)) for x in known) < 1.0]
+        hint = f": did you mean {v:g} {fit[0][1]}?" if fit else ""
+        presets = ", ".join(f"{m.name} {m.values[key].value}" for m in material_presets().values()
+                            if key in m.values)
+        out.append(f"material.{key} = {v:g} in SI is {decades:.0f} orders of magnitude from "
+                   f"every preset's ({presets}){hint}")
+    return out
+
+
 def required_material_hint(section):
     """What to do about a material value that neither the scene nor a preset gives."""
     return (f"give it, or name a preset that gives every material value ({section}.preset "

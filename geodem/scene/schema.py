@@ -8,6 +8,7 @@ SI. ``[material]`` names a preset of ``geodem/data/materials.toml``
 (``preset = "granite"``) or gives every value: material values have no
 defaults.
 """
+import dataclasses
 import math
 from dataclasses import MISSING, dataclass
 
@@ -17,7 +18,7 @@ from ..data import tomllib
 from ..errors import SceneError
 from ..runtime.contract import DAMPING_KINDS
 from .kinds import kinds_doc
-from .materials import materials_doc, required_material_hint, resolve_material
+from .materials import materials_doc, required_material_hint, resolve_material, unit_warnings
 from .fields import build_section, param, safe_name, section_doc, section_to_dict
 
 
@@ -56,6 +57,11 @@ class MaterialSection:
     def prepare(cls, name, table):
         """The scene's table with its preset's values where it gives none (see materials.py)."""
         return resolve_material(name, table)
+
+    def unit_warnings(self):
+        """Values orders of magnitude from every preset's: a unit left out? (materials.py)"""
+        return unit_warnings(self, {f.name: f.metadata["kind"] for f in dataclasses.fields(self)
+                                    if f.metadata["kind"] in ("pressure", "density")})
 
     @classmethod
     def explain_required(cls, name):

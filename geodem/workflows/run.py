@@ -93,6 +93,12 @@ STATUS_MESSAGES = {
                                "loading",
     "no_data": "the run recorded no usable history (fewer than two rows, or every row "
                "dynamic)",
+    "failed_at_onset": "the specimen failed at the onset of the loading: its bonds gave way "
+                       "within the first rows ({broken} of {breakable} breakable bonds broken "
+                       "by the end); no modulus or strength is a property of the rock. Are "
+                       "the strengths in the right unit (geodem scene shows them in SI)?",
+    "impossible_modulus": "the measured modulus exceeds what the specimen's bonds can give "
+                          "(see the warning): the run measured its frame or a broken packing",
 }
 
 
@@ -105,7 +111,9 @@ def status_message(metrics):
     return STATUS_MESSAGES[st].format(
         max=(mx or 0.0) / 1e6, strain=100 * (metrics.get("final_strain") or 0.0),
         stop=metrics.get("stop_reason"), before=metrics.get("bonds_broken_before_loading"),
-        breakable=metrics.get("n_breakable_bonds"))
+        breakable=metrics.get("n_breakable_bonds"),
+        broken=(metrics.get("bonds_broken_tension") or 0)
+        + (metrics.get("bonds_broken_compression") or 0))
 
 
 def scene_as_used(scene, specimen):
@@ -174,7 +182,8 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
         if cached:
             notify(f"reusing the specimen in {run_dir / 'specimen.npz'} (built from the same "
                    "scene, source and code)")
-        for w in (specimen.info.get("warnings", []) + ignored_settings(scene.test)
+        for w in (scene.material.unit_warnings() + specimen.info.get("warnings", [])
+                  + ignored_settings(scene.test)
                   + ignored_stone_settings(scene) + ignored_triaxial_settings(scene)):
             notify(f"warning: {w}")
     return eng, specimen, loadcase, params, run_dir, cached, scene_as_used(scene, specimen)

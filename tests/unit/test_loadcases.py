@@ -223,3 +223,17 @@ def test_scene_errors_name_the_key():
         _scene(clusters={"stamp_radius": [3.0, 1.0]})
     with pytest.raises(SceneError, match="specimen.cut_size"):
         _scene(specimen={"shape": "prism", "cut": True, "cut_size": ["1 mm"]})
+
+
+def test_end_layers_that_glue_nearly_the_whole_specimen_are_refused(specimen):
+    """test.end_layer = 4 on a 300-particle 20 mm prism left ~2 diameters free and gave
+    E 358 GPa, C0 743 MPa, status ok: the test measured its glued frame."""
+    d = 2.0 * float(specimen.particles.radius.mean())
+    lo, hi = specimen.geometry.extent(2)
+    free = lambda layer: float(hi - lo) - 2.0 * layer * d  # noqa: E731
+    fine = 1.0
+    assert free(fine) > 3.0 * d
+    loadcase_from_scene(_scene(test={"end_layer": fine}), specimen)
+    too_thick = (float(hi - lo) / d - 2.9) / 2.0       # leaves 2.9 diameters
+    with pytest.raises(SceneError, match="test.end_layer.*mean particle diameters"):
+        loadcase_from_scene(_scene(test={"end_layer": too_thick}), specimen)

@@ -122,7 +122,10 @@ def test_each_kind_gets_the_metrics_it_declares(kind):
     h = history(e, s, ke, br, lateral=0.2 * e * spec.loading_sign, sign=spec.loading_sign)
     m = stress_strain_metrics(h, kind, SETTINGS, 1000, VOLUME)
     assert m["peak_stress_Pa"] == pytest.approx(E * 0.003)
-    extra = set(m) - set(stress_strain_metrics(h, "uniaxial_compression", SETTINGS, 1000,
+    # the keys of the same curve in the compression sense (this history's own sign
+    # read as compression peaks at zero stress: a failure at the onset, no metrics)
+    plain = history(e, s, ke, br, lateral=0.2 * e)
+    extra = set(m) - set(stress_strain_metrics(plain, "uniaxial_compression", SETTINGS, 1000,
                                                VOLUME))
     assert extra == set(spec.metrics)
     for name in spec.metrics:
@@ -358,3 +361,20 @@ def test_a_run_without_peak_is_compared_over_the_whole_curves():
            metrics={"peak_strain": None, "max_stress_Pa": float(sa.max())})
     b = NS(history=history(e, sb, 0 * e), loadcase=lc, metrics={"peak_strain": None})
     assert curve_difference(a, b) == pytest.approx(0.5, rel=1e-12)
+
+
+def test_bonds_that_give_way_as_the_loading_begins_are_a_failure_at_onset():
+    """Half the breakable bonds broken within the first rows is no rock's failure (845 Pa
+    strengths broke 81 % of them at 2e-5 strain): no modulus, no strength."""
+    e, s, ke, br = brittle()
+    early = br.copy()
+    early[3:] = 600                          # 600 of 1000 broken by the fourth row
+    m = stress_strain_metrics(history(e, s, ke, early), "uniaxial_compression", SETTINGS,
+                              1000, VOLUME)
+    assert m["status"] == "failed_at_onset"
+    assert m["youngs_modulus_Pa"] is None and m["peak_stress_Pa"] is None
+    late = br.copy()
+    late[150:] = 600                         # the same breaks half way up: not at the onset
+    m = stress_strain_metrics(history(e, s, ke, late), "uniaxial_compression", SETTINGS,
+                              1000, VOLUME)
+    assert m["status"] != "failed_at_onset"

@@ -200,3 +200,27 @@ def test_damped_relaxation_reaches_rest_too(small_packing_scene):
     res = pack(sc, progress=False)
     assert res.history.unbalanced_force_ratio.iloc[-1] < sc.packing.relax_tolerance
     assert res.statistics["mean_overlap_over_radius"] >= 0.95 * sc.packing.target_overlap
+
+
+@pytest.mark.parametrize("sets", [["packing.growth_rate=1"],
+                                  ["packing.distribution=table",
+                                   "packing.radius_table=[[0.2,0.5],[3.0,0.5]]"]])
+def test_a_packing_that_overshoots_its_target_is_refused(examples_dir, sets):
+    """growth_rate = 1, or a 15:1 bimodal table, pushed 16 (6) of 300 centres through the
+    walls at 6-7 times the target overlap; the specimen made of it gave E 266 GPa (its
+    middle third 475 GPa, above E_b = 350) and 'status ok'."""
+    from geodem.scene.schema import load_scene, parse_set
+    sc = load_scene(examples_dir / "packing_coordination.toml",
+                    parse_set(["packing.n_particles=300"] + sets))
+    with pytest.raises(GeodemError, match="outside the domain|overshot"):
+        pack(sc, progress=False)
+
+
+def test_the_examples_packing_is_not_refused(examples_dir):
+    from geodem.construct.packing import overshoot
+    from geodem.scene.schema import load_scene, parse_set
+    sc = load_scene(examples_dir / "packing_coordination.toml",
+                    parse_set(["packing.n_particles=300"]))
+    res = pack(sc, progress=False)
+    assert overshoot(res.specimen, res.statistics, sc.packing) is None
+    assert res.statistics["mean_overlap_over_radius"] < 1.1 * sc.packing.target_overlap

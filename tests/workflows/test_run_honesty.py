@@ -206,3 +206,38 @@ def test_a_batch_refuses_a_folder_with_the_users_summary(small_rock_scene, tmp_p
     assert code == 2 and "no geodem study folder" in capsys.readouterr().err
     assert (out / "summary.csv").read_text() == "my,numbers\n1,2\n"
     assert sorted(p.name for p in out.iterdir()) == ["summary.csv"]
+
+
+def test_a_strength_without_its_unit_is_warned_about_and_fails_at_onset(bonded, tmp_path,
+                                                                         capsys):
+    """`material.tensile_strength=845` (845 Pa) broke 81 % of the bonds at 2e-5 strain and
+    was reported 'ok' with E 6.2 MPa, C0 0.54 MPa and a breakage strain of 5.86 % in a run
+    that ended at 1.2 %."""
+    scene, run = bonded
+    out = tmp_path / "ts845"
+    code = main(["run", str(scene), "-o", str(out), "--quiet",
+                 "--set", f'specimen.source="{run / "specimen.npz"}"',
+                 "--set", "material.tensile_strength=845"])
+    err = capsys.readouterr().err
+    assert "material.tensile_strength = 845" in err and "did you mean 845 MPa?" in err
+    assert code == EXIT_NO_RESULT and "failed at the onset of the loading" in err
+    m = json.loads((out / "result.json").read_text())
+    assert m["status"] == "failed_at_onset"
+    assert m["youngs_modulus_Pa"] is None and m["peak_stress_Pa"] is None
+    assert m["breakage_strain"] is None
+
+
+def test_a_modulus_above_what_the_bonds_can_give_is_no_result(bonded):
+    """E above the affine (Voigt) bound of the bonds and contacts is impossible: a packing
+    pushed through its walls gave 475 GPa from bonds of E_b = 350 GPa, 'status ok'."""
+    from geodem.analysis import results
+    _, run = bonded
+    m = json.loads((run / "result.json").read_text())
+    assert 0 < m["youngs_modulus_mid_Pa"] < m["youngs_modulus_bound_Pa"]
+    assert 0 < m["youngs_modulus_Pa"] < m["youngs_modulus_bound_Pa"]
+    res = results.parse_run_dir(run)
+    fake = dict(m, youngs_modulus_mid_Pa=1.2 * m["youngs_modulus_bound_Pa"], status="ok",
+                warnings=[])
+    results._check_modulus_bound(fake, res.specimen(), res.loadcase, res.params)
+    assert fake["status"] == "impossible_modulus"
+    assert "affine bound" in fake["warnings"][-1]
