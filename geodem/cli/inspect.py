@@ -39,6 +39,9 @@ def cmd_scene(args):
     if args.doc:
         print(scene_doc())
         return 0
+    if args.scene is None:
+        raise GeodemError("scene: give a scene file to validate and print resolved, or --doc "
+                          "for every key")
     scene = load_args(args)
     print(dump_scene(scene))
     return 0

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import GeodemError
-from .signals import interrupt_code, listen_to_ctrl_c
+from .signals import interrupt_code, interrupt_of, listen_to_ctrl_c
 
 
 def _add_scene_args(p):
@@ -61,6 +61,7 @@ def _add_many_run_parsers(sub):
     p.add_argument("scene", help="scene file (TOML)")
     p.add_argument("--table", required=True, help="CSV: columns are --set keys, optional 'name'")
     common(p, "batch")
+    set_option(p)
     p.add_argument("--export-yade-table", action="store_true",
                    help="write YADE run directories and a yade-batch table instead of running")
     p.add_argument("--quiet", action="store_true")
@@ -203,9 +204,12 @@ def main(argv=None):
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"geodem: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt as exc:
+    except (KeyboardInterrupt, SystemError) as exc:
+        intr = interrupt_of(exc)
+        if intr is None:
+            raise
         print("geodem: interrupted; files written so far are kept", file=sys.stderr)
-        return interrupt_code(exc)
+        return interrupt_code(intr)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from ..workflows.paths import run_dir_arg
 from .common import EXIT_NO_RESULT, engine_from_args, load_args
-from .signals import interrupt_code as _interrupt_code
+from .signals import interrupt_code as _interrupt_code, interrupt_of
 
 
 def cmd_finish(args):
@@ -50,12 +50,19 @@ def cmd_run(args):
         from ..workflows.run import write_scene
         run_dir = write_scene(scene, Path(args.scene).resolve().parent, out, engine,
                               progress=not args.quiet, notify=notify)
-        print(f"run directory written (not run): {run_dir}")
+        how = ("geodem run SCENE -o RUN_DIR (it reuses the specimen there)"
+               if engine.name == "reference" else
+               "cd RUN_DIR && python3 driver.py (the command line is in the driver's header)")
+        print(f"run directory written (not run): {run_dir}\n  run it: {how}\n  then: geodem "
+              "finish RUN_DIR writes result.json and the figures")
         return 0
     try:
         res, m = run_scene(scene, Path(args.scene).resolve().parent, out, engine,
                            progress=not args.quiet, notify=notify)
-    except KeyboardInterrupt as exc:
+    except (KeyboardInterrupt, SystemError) as exc:
+        if interrupt_of(exc) is None:
+            raise
+        exc = interrupt_of(exc)
         _log_interrupt(out)
         if Path(out).is_dir():
             print(f"geodem: interrupted; {out} keeps what was written so far (unfinished: no "

@@ -31,3 +31,17 @@ def _terminated(signum, frame):
 def interrupt_code(exc):
     """The exit status of an interrupted command: 128 + the signal's number."""
     return 143 if isinstance(exc, Terminated) else 130
+
+
+def interrupt_of(exc):
+    """The KeyboardInterrupt (Ctrl-C, or :class:`Terminated`) behind ``exc``, or None.
+
+    Inside a numba dispatch (which unpickles cached kernels in Python) the
+    interrupt surfaces as a SystemError "returned a result with an exception
+    set", the interrupt its context.
+    """
+    if isinstance(exc, KeyboardInterrupt):
+        return exc
+    cause = exc.__cause__ or exc.__context__
+    return cause if isinstance(exc, SystemError) and isinstance(cause, KeyboardInterrupt) \
+        else None

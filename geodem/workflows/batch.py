@@ -123,10 +123,24 @@ def write_summary(out_dir, keys, rows):
         for r in rows))
 
 
-def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=False):
-    """Run every unfinished job of ``table``; write summary.csv; return its rows."""
-    from ..engines.rundir import read_json
+def read_jobs(table, overrides=None):
+    """(keys, jobs) of ``table`` with the ``overrides`` {section.key: text} every job takes
+    (``--set``); a key set both ways is refused, so no job's value is silently replaced."""
     keys, table_jobs = read_table(table)
+    overrides = dict(overrides or {})
+    both = sorted(set(overrides) & set(keys))
+    if both:
+        raise SceneError("--set", f"{', '.join(both)} is a column of the table too: give it "
+                         "in one place")
+    return list(overrides) + keys, [(name, {**overrides, **ov}) for name, ov in table_jobs]
+
+
+def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=False,
+              overrides=None):
+    """Run every unfinished job of ``table`` (each with ``overrides``); write summary.csv;
+    return its rows."""
+    from ..engines.rundir import read_json
+    keys, table_jobs = read_jobs(table, overrides)
     for _, ov in table_jobs:       # reject a bad table before anything runs
         scene_with(scene_path, ov)
     out_dir = claim(out_dir, STUDY_MARKER)
@@ -171,7 +185,7 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
     return ordered
 
 
-def export_yade_table(scene_path, table, out_dir):
+def export_yade_table(scene_path, table, out_dir, overrides=None):
     """Write every job's YADE run directory and a yade-batch table over them.
 
     Returns the path of ``yade_batch_table.txt``. The table has the columns
@@ -185,7 +199,7 @@ def export_yade_table(scene_path, table, out_dir):
     from ..scene.compile import compile_run
     from .run import get_specimen
     from ..scene.schema import dump_scene
-    keys, table_jobs = read_table(table)
+    keys, table_jobs = read_jobs(table, overrides)
     out_dir = claim(Path(out_dir).resolve(), STUDY_MARKER)
     lines = ["description runDir"]
     for name, ov in table_jobs:

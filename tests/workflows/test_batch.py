@@ -63,3 +63,25 @@ def test_export_yade_table(tmp_path, scene):
         assert (tmp_path / "yb" / "a" / f).exists()
     assert (tmp_path / "yb" / "yade_batch_driver.py").exists()
     assert not os.path.exists(tmp_path / "yb" / "a" / "result.json")
+
+
+def test_a_batch_takes_set_for_every_job_and_refuses_a_key_set_twice(tmp_path, scene, capsys):
+    """`geodem batch ... --set K=V` was an unrecognised argument, though every other command
+    that reads a scene takes it."""
+    import json
+
+    from geodem.cli.main import main
+    table = tmp_path / "table.csv"
+    table.write_text("name,progressive.alpha\na,0\n")
+    out = tmp_path / "b"
+    assert main(["batch", str(scene), "--table", str(table), "-o", str(out), "--quiet",
+                 "--set", "material.tensile_strength=700 MPa"]) == 0
+    job = json.loads((out / "a" / "job.json").read_text())
+    assert job["overrides"] == {"material.tensile_strength": "700 MPa",
+                                "progressive.alpha": "0"}
+    assert "tensile_strength = 700000000.0" in (out / "a" / "scene.toml").read_text()
+    with open(out / "summary.csv") as fh:
+        assert next(csv.DictReader(fh))["material.tensile_strength"] == "700 MPa"
+    code = main(["batch", str(scene), "--table", str(table), "-o", str(out), "--quiet",
+                 "--set", "progressive.alpha=1"])
+    assert code == 2 and "progressive.alpha is a column of the table" in capsys.readouterr().err

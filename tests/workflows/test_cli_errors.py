@@ -356,3 +356,41 @@ def test_a_utf16_scene_is_one_line_naming_the_file(tmp_path, capsys):
         err = _one_line_error(capsys, main(command))
         assert str(scene) in err and "UTF-16" in err
     assert not (tmp_path / "r").exists()
+
+
+def _numba_style_interrupt(interrupt):
+    """What Ctrl-C inside a numba dispatch raises: a SystemError, the interrupt its context."""
+    try:
+        try:
+            raise interrupt
+        except KeyboardInterrupt:
+            raise SystemError("CPUDispatcher(<function build_neighbors>) returned a result "
+                              "with an exception set")
+    except SystemError as exc:
+        return exc
+
+
+@pytest.mark.parametrize("interrupt, code", [("int", 130), ("term", 143)])
+def test_an_interrupt_inside_a_numba_dispatch_exits_as_an_interrupt(monkeypatch, capsys,
+                                                                    interrupt, code):
+    """2 of ~20 Ctrl-C / SIGTERM during a run ended with a SystemError traceback, exit 1."""
+    from geodem.cli import inspect
+    from geodem.cli.signals import Terminated
+    exc = _numba_style_interrupt(KeyboardInterrupt() if interrupt == "int" else Terminated())
+
+    def interrupted(args):
+        raise exc
+    monkeypatch.setattr(inspect, "cmd_materials", interrupted)
+    assert main(["materials"]) == code
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "Traceback" not in err
+
+
+def test_another_system_error_is_not_taken_for_an_interrupt():
+    from geodem.cli.signals import interrupt_of
+    assert interrupt_of(SystemError("a real bug")) is None
+
+
+def test_scene_without_a_file_is_one_line(capsys):
+    err = _one_line_error(capsys, main(["scene"]))
+    assert "--doc" in err
