@@ -98,11 +98,31 @@ def command(run_dir, ranks=1):
     return [mpirun, "-np", str(ranks), "--oversubscribe", "--bind-to", "none"] + extra + argv
 
 
-def _env():
+#: Open MPI's settings for the driver and its ranks: shared memory between the
+#: ranks of this machine, and what must use TCP (the runtime's out-of-band
+#: channel, a TCP transport if ever picked) bound to the loopback interface, so
+#: that no process of a run listens on a network interface (by default the
+#: driver listened on 0.0.0.0:1024 and orted on ephemeral ports of every
+#: interface, with or without --mpi).
+MPI_LOOPBACK_ONLY = {
+    "OMPI_MCA_btl": "self,vader",
+    "OMPI_MCA_btl_tcp_if_include": "lo",
+    "OMPI_MCA_oob_tcp_if_include": "lo",
+    "OMPI_MCA_btl_vader_single_copy_mechanism": "none",
+}
+#: One process (no --mpi): the library's MPI_Init starts no orted (Open MPI's
+#: singleton otherwise forks one, listening on every interface).
+MPI_SINGLETON = {"OMPI_MCA_ess_singleton_isolated": "1"}
+
+
+def _env(ranks=1):
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
     env["OMP_NUM_THREADS"] = "1"
     env["PYTHONDONTWRITEBYTECODE"] = "1"
     env["PYTHONUNBUFFERED"] = "1"
+    env.update(MPI_LOOPBACK_ONLY)
+    if ranks == 1:
+        env.update(MPI_SINGLETON)
     return env
 
 
@@ -178,7 +198,7 @@ class LiggghtsEngine(Engine):
         except contract.ParseError as exc:
             raise ParseError(str(exc)) from None
         argv = command(run_dir, ranks)
-        external.run_driver(argv, run_dir, _env(), timeout, "LIGGGHTS", drop=CHATTER)
+        external.run_driver(argv, run_dir, _env(ranks), timeout, "LIGGGHTS", drop=CHATTER)
 
 ENGINE = LiggghtsEngine()
 #: Module-level shortcut (scripts, tests): the engine's own method.

@@ -11,6 +11,7 @@ with step ``n + 1`` of the reference.
 """
 import dataclasses
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -356,3 +357,71 @@ def test_plain_deck_runs_in_liggghts_alone(tmp_path, params_for, triaxial_lattic
     dt = params_for(sp).timestep_s
     assert liggghts_deck.plain_steps(big, dt) == math.ceil(0.005 / (50.0 * dt))
     assert liggghts_deck.plain_steps(lc, dt) == 400
+
+
+def _descendants(pid):
+    """PIDs of ``pid``'s descendant processes (Linux /proc)."""
+    parent = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            parent[int(stat.parent.name)] = int(fields[1])
+        except (OSError, ValueError, IndexError):
+            pass
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        kids = [c for c, pp in parent.items() if pp == p]
+        out.update(kids)
+        todo.extend(kids)
+    return out
+
+
+def _public_listeners(pids):
+    """``ss -ltnp`` lines of ``pids`` that listen on an address other than loopback."""
+    import re
+    import subprocess
+    out = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True).stdout
+    found = []
+    for line in out.splitlines():
+        local = line.split()[3]
+        owners = {int(p) for p in re.findall(r"pid=(\d+)", line)}
+        if owners & pids and not (local.startswith("127.") or local.startswith("[::1]")):
+            found.append(line)
+    return found
+
+
+@pytest.mark.liggghts
+@pytest.mark.skipif(shutil.which("ss") is None, reason="needs ss (iproute2)")
+def test_a_liggghts_run_listens_on_no_network_interface(tmp_path, tension_lattice,
+                                                        loading_section, params_for):
+    """Without --mpi the driver listened on 0.0.0.0:1024 and [::]:1024 and its orted on
+    ephemeral ports of every interface: now no process of the run listens at all beyond
+    loopback (Open MPI's TCP transport off, the singleton without an orted)."""
+    import os
+    import threading
+    import time
+    from geodem.loadcases import direct_tension
+    sp = tension_lattice[0]
+    lc = direct_tension(sp, loading_section(strain_rate=2.0))
+    rd = liggghts.write(sp, lc, params_for(sp), tmp_path / "rd")
+    errors = []
+
+    def run():
+        try:
+            run_written(liggghts.ENGINE, rd, timeout=6)
+        except RunFailed as exc:
+            errors.append(exc)
+    t = threading.Thread(target=run)
+    t.start()
+    seen, polls = [], 0
+    while t.is_alive():
+        kids = _descendants(os.getpid())
+        if kids:
+            polls += 1
+            seen += _public_listeners(kids)
+        time.sleep(0.3)
+    t.join()
+    assert polls >= 3, "the driver was never seen running"
+    assert errors and "did not finish within 6 s" in str(errors[0])
+    assert seen == [], seen
