@@ -231,6 +231,15 @@ class Specimen:
             return "radii must be finite and positive"
         if not (np.isfinite(p.density) and p.density > 0):
             return f"density must be finite and positive, got {p.density}"
+        if n and self.geometry is not None:
+            # a centre further out than a diameter is no part of this specimen (one
+            # particle moved to x = 1000 made the failure analysis ask for 24 GB)
+            gap = self.geometry.distance_to_boundary(p.pos)
+            out = np.nonzero(gap < -2.0 * float(p.radius.max()))[0]
+            if len(out):
+                return (f"{len(out)} particle(s) lie outside the specimen's "
+                        f"{self.geometry.shape} by more than a diameter (the first: particle "
+                        f"{int(out[0])} at {np.round(p.pos[out[0]], 6).tolist()})")
         if len(b):
             if b.i.min() < 0 or b.j.min() < 0 or max(b.i.max(), b.j.max()) >= n:
                 return f"bond particle indices outside 0..{n - 1}"

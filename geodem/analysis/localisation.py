@@ -68,6 +68,11 @@ def _windows(idx, n_bins, weight):
     return (cs[:, _SUB:] - cs[:, :-_SUB]) * weight
 
 
+#: The most bins a cloud may span along a normal: a specimen is some tens of band
+#: widths long, so the (normals x bins) table stays within tens of megabytes.
+_MAX_BINS = 20_000
+
+
 class _Binned:
     """The chance cloud binned along each of a set of normals, at ``width / _SUB``.
 
@@ -82,7 +87,12 @@ class _Binned:
         self.normals, self.h = normals, width / _SUB
         p = _project(normals, ref)
         self.lo = p.min(axis=1) - _SUB * self.h
-        self.n_bins = int(np.ceil((p.max(axis=1) - self.lo).max() / self.h)) + _SUB + 1
+        span = float((p.max(axis=1) - self.lo).max() / self.h)
+        if not span < _MAX_BINS:
+            # one misplaced point made this (normals x bins) table ask for 24 GB
+            raise ValueError(f"the cloud spans {span:.3g} band widths / {_SUB}: more than "
+                             f"{_MAX_BINS} bins (a point far outside the specimen?)")
+        self.n_bins = int(np.ceil(span)) + _SUB + 1
         self.windows = _windows(self.bins(p), self.n_bins, 1.0 / len(ref))
 
     def bins(self, proj, rows=slice(None)):

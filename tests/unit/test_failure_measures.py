@@ -271,3 +271,26 @@ def test_break_rate_counts_every_break_of_the_loading_once():
     e = -h["axial_strain"].to_numpy()
     assert r["counts"][np.searchsorted(r["edges"], e[-10], side="right") - 1] == 90
     assert break_rate(h.iloc[:1]) is None
+
+
+def test_a_point_far_outside_bounds_the_search_instead_of_exhausting_memory():
+    """One particle at x = 1000 m in a 10 mm specimen made the band search allocate 24 GB."""
+    from geodem.analysis.localisation import localisation
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(0, 0.01, (200, 3))
+    ref = rng.uniform(0, 0.01, (500, 3))
+    ref[5, 0] = 1000.0
+    with pytest.raises(ValueError, match="far outside the specimen"):
+        localisation(pts, 1e-3, reference=ref)
+
+
+def test_a_specimen_with_a_particle_far_outside_its_shape_is_refused(tmp_path):
+    from geodem.errors import GeodemError
+    from geodem.geometry import Box
+    from geodem.specimen import Particles, Specimen
+    pos = np.array([[0.001, 0.001, 0.001], [0.002, 0.001, 0.001], [1000.0, 0.001, 0.001]])
+    sp = Specimen(Particles(pos, np.full(3, 5e-4), 2650.0),
+                  geometry=Box(lower_corner=(0, 0, 0), size=(0.01, 0.01, 0.01)))
+    sp.save(tmp_path / "far.npz")
+    with pytest.raises(GeodemError, match="outside the specimen's box by more than a diameter"):
+        Specimen.load(tmp_path / "far.npz")

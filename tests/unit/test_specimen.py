@@ -73,7 +73,8 @@ def test_a_specimen_needs_a_geometry_object():
 
 def _save_format_1(path, geometry):
     """A specimen file as written before the geometry classes (format 1)."""
-    p, b = Particles(np.zeros((1, 3)) + 0.5, np.full(1, 0.1), 2650.0), Bonds.empty()
+    # a point inside all three shapes of the test below
+    p, b = Particles(np.array([[0.15, 0.25, 0.35]]), np.full(1, 0.05), 2650.0), Bonds.empty()
     np.savez_compressed(
         path, format_version=1, pos=p.pos, radius=p.radius, density=p.density,
         cluster=p.cluster, bond_i=b.i, bond_j=b.j, bond_rest_length=b.rest_length,
