@@ -54,6 +54,7 @@ import numpy as np
 from geodem_runtime import contract, loop
 from geodem_runtime.breakage import BreakageEngine
 from geodem_runtime.laws import contact_stiffness, sphere_mass
+from geodem_runtime.stability import instability
 from liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility,
                                            servo_speed_limit, servo_target, unsupported)
 from liggghts_lib import Liggghts
@@ -154,6 +155,11 @@ class LiggghtsBackend(loop.BreakingBackend):
         self.mobility = {p.name: servo_mobility(p, spec["pos"], r, params.material.youngs_modulus)
                          for p in lc.pressure_plates}
         self.free = loop.free_particles(lc, self.n)
+        self.radius = r
+        # judged between chunks too, not only at history rows: a run above the critical
+        # time step grew LIGGGHTS' neighbour lists to 6 GB without reaching one
+        self.check_every = max(1, int(params.solver.check_interval))
+        self._next_stability = self.check_every
         self._step = 0
         self._pos_step = -1
         self._breaks = []
@@ -192,6 +198,12 @@ class LiggghtsBackend(loop.BreakingBackend):
             for name, v in self.plate_v.items():
                 self.point[name] = self.point[name] + v * (n * self.dt)
             self._step += n
+            if self._step >= self._next_stability:
+                self._next_stability = self._step + self.check_every
+                why = instability(self.positions(), self.lmp.gather("v", 3), self.radius,
+                                  self.dt)
+                if why is not None:
+                    raise loop.Unstable(self._step, why)
 
     def _until_check(self):
         eng = self.breakage

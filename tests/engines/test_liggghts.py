@@ -425,3 +425,24 @@ def test_a_liggghts_run_listens_on_no_network_interface(tmp_path, tension_lattic
     assert polls >= 3, "the driver was never seen running"
     assert errors and "did not finish within 6 s" in str(errors[0])
     assert seen == [], seen
+
+
+@pytest.mark.liggghts
+def test_an_unstable_time_step_is_found_between_chunks(tmp_path, tension_lattice,
+                                                       loading_section, params_for):
+    """solver.timestep_safety = 1.2 ran 600 s without a history row (the driver at 6.3 GB),
+    where the reference and YADE raise UnstableRun in seconds: the settle phase has no
+    rows, and the rows were the only place the driver looked."""
+    import time
+
+    from geodem.errors import UnstableRun
+    from geodem.loadcases import direct_tension
+    sp = tension_lattice[0]
+    lc = direct_tension(sp, loading_section(settle_steps=20000))
+    rd = liggghts.write(sp, lc, params_for(sp, timestep_safety=1.2), tmp_path / "rd")
+    t0 = time.perf_counter()
+    with pytest.raises(UnstableRun, match="moved .* of its radius in one step|non-finite"):
+        run_written(liggghts.ENGINE, rd, timeout=120)
+    assert time.perf_counter() - t0 < 30.0
+    assert not (rd / "history.csv").exists() or len((rd / "history.csv").read_text()
+                                                     .splitlines()) <= 1
