@@ -11,7 +11,7 @@ from ..workflows.envelope import (ENVELOPE_CSV, ENVELOPE_MD, FRICTION_CSV, envel
 def main(args):
     """``geodem envelope SCENE --confinement LIST [--seeds N] [--set] [--engine] [-j] [-o]``."""
     from ..workflows.batch import run_batch
-    from ..workflows.run import scene_with
+    from ..scene.schema import scene_with
     from ..workflows.paths import output_dir
     from ..report.triaxial import envelope_figures
     from ..workflows.batch import parse_overrides

@@ -10,7 +10,7 @@ def main(args):
     """``geodem series SCENE --seeds N [--set K=V] [--engine] [-j N] [-o OUT]`` (with
     ``--stones M``, the CLI runs :mod:`geodem.workflows.stones` instead)."""
     from ..workflows.batch import parse_overrides, run_batch
-    from ..workflows.run import scene_with
+    from ..scene.schema import scene_with
     from ..workflows.paths import output_dir
     if args.particles is not None:
         raise SceneError("--particles", "is a setting of a stone series (--stones)")

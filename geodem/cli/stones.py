@@ -12,7 +12,7 @@ from ..workflows.stones import (MIN_PACKING_RATIO, TABLE2_MD, _fmt, make_packing
 def main(args):
     """``geodem series SCENE --stones M [--particles N,...] [--set] [--engine] [-j] [-o]``."""
     from ..workflows.batch import run_batch
-    from ..workflows.run import scene_with
+    from ..scene.schema import scene_with
     from ..workflows.paths import output_dir
     from ..workflows.batch import parse_overrides
     if args.stones < 2:

@@ -7,7 +7,8 @@ from functools import singledispatch
 
 import numpy as np
 
-from ..geometry import Box, Cylinder
+from ..geometry.box import Box
+from ..geometry.cylinder import Cylinder
 from ..solver.walls import box_walls, cylinder_walls
 
 

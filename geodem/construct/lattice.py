@@ -6,7 +6,8 @@ rock (use :mod:`geodem.construct.specimen` for that).
 """
 import numpy as np
 
-from ..geometry import Box, Disc
+from ..geometry.box import Box
+from ..geometry.cylinder import Disc
 from ..specimen import Particles, Specimen
 from .bonding import make_bonds
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from .statistics import packing_statistics
 from ..errors import GeodemError, SceneError
-from ..geometry import domain_geometry, lattice_sites
+from ..geometry.domain import domain_geometry, lattice_sites
 from ..specimen import Particles, Specimen
 from ..scene.fields import section_to_dict
 from ..solver.measure import unbalanced_force_ratio, unbonded_pairs

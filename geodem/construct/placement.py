@@ -27,7 +27,7 @@ tips. Both engines then start from the same placed stone.
 import numpy as np
 
 from ..specimen import Particles, Specimen
-from ..geometry import ConvexPolyhedron
+from ..geometry.polyhedron import ConvexPolyhedron
 
 #: Smoothing widths (over the mean radius) and largest turn per step [rad].
 _STAGES = ((0.3, 1e-2), (0.03, 1e-3), (0.003, 1e-4))

@@ -10,7 +10,9 @@ loading frame by :func:`to_disc`.
 import numpy as np
 
 from ..errors import SceneError
-from ..geometry import Box, ConvexPolyhedron, Cylinder, Disc
+from ..geometry.box import Box
+from ..geometry.cylinder import Cylinder, Disc
+from ..geometry.polyhedron import ConvexPolyhedron
 from ..specimen import Particles, Specimen
 
 #: ``[specimen] shape`` -> the geometry class of that specimen.

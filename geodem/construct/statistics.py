@@ -18,25 +18,13 @@ Conventions (also printed by ``geodem info --help``):
   ``sum F d / V`` over particle-particle contacts, ``F = pi/2 E r_ij delta``.
 """
 import numpy as np
-from scipy.spatial import cKDTree
 
+from ..specimen import touching_pairs  # noqa: F401 (the packing measures' pairs)
 from ..runtime.laws import contact_stiffness
 from ..solver.measure import non_rattlers
 
 INTERIOR_DEPTH = 3.0  # in mean radii
 RATTLER_CONTACTS = 4
-
-
-def touching_pairs(pos, radius):
-    """Pairs (i < j) with ``|x_i - x_j| < r_i + r_j`` (k-d tree, for saved packings)."""
-    tree = cKDTree(pos)
-    pairs = tree.query_pairs(2.0 * radius.max(), output_type="ndarray")
-    if len(pairs) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    i, j = pairs[:, 0], pairs[:, 1]
-    d = np.linalg.norm(pos[j] - pos[i], axis=1)
-    keep = d < radius[i] + radius[j]
-    return i[keep], j[keep]
 
 
 def wall_contact_counts(geometry, pos, radius):

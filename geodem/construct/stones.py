@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import ConvexPolyhedron
+from ..geometry.polyhedron import ConvexPolyhedron
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ the Brazilian tensile stress ``2 F / (pi D t)`` directly.
 import numpy as np
 
 from ..errors import SceneError
-from ..geometry import Disc
+from ..geometry.cylinder import Disc
 from ..scene.kinds import get_kind
 from ..runtime import contract as C
 from .common import loadcase, velocity_plate

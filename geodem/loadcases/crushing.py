@@ -17,7 +17,7 @@ broken. Each history row records both platens' contact areas
 import numpy as np
 
 from ..errors import SceneError
-from ..geometry import ConvexPolyhedron
+from ..geometry.polyhedron import ConvexPolyhedron
 from ..scene.kinds import get_kind
 from ..runtime.signals import CRUSHING_SIGNALS
 from .common import loadcase, velocity_plate

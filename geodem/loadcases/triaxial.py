@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from ..errors import SceneError
-from ..geometry import Box
+from ..geometry.box import Box
 from ..runtime import contract as C
 from ..runtime.signals import TRIAXIAL_SIGNALS
 from .uniaxial import uniaxial

@@ -21,7 +21,8 @@ platens' distance.
 import numpy as np
 
 from ..errors import SceneError
-from ..geometry import Box, Cylinder
+from ..geometry.box import Box
+from ..geometry.cylinder import Cylinder
 from ..scene.kinds import get_kind
 from ..runtime import contract as C
 from .common import loadcase, velocity_plate

@@ -277,6 +277,11 @@ def load_scene(path, overrides=None):
     return scene_from_dict(data, overrides)
 
 
+def scene_with(scene_path, overrides):
+    """The scene file ``scene_path`` with ``overrides`` {section.key: text} applied."""
+    return load_scene(scene_path, parse_set([f"{k}={v}" for k, v in overrides.items()]))
+
+
 def _toml_value(v):
     if isinstance(v, bool):
         return "true" if v else "false"

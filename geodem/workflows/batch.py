@@ -20,7 +20,7 @@ from ..scene.fields import safe_name
 from .tables import write_csv
 from .pool import run_parallel
 from .paths import STUDY_MARKER, check_run_dir, claim
-from .run import scene_with
+from ..scene.schema import scene_with
 
 SUMMARY = "summary.csv"
 

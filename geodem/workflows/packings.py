@@ -19,11 +19,10 @@ def _packing_key(scene_path, overrides):
     """Hash of what shapes a seed's packing (the sections geodem run keys specimens by)."""
     import hashlib
 
-    from .run import scene_with
-    from .run import BUILD_SECTIONS
+    from ..scene.schema import scene_with
+    from ..construct.sections import PACKING_SECTIONS
     scene = scene_with(scene_path, overrides)
-    text = "\n".join(f"{n}={getattr(scene, n)!r}" for n in BUILD_SECTIONS
-                     if n in ("run", "material", "solver", "packing"))
+    text = "\n".join(f"{n}={getattr(scene, n)!r}" for n in PACKING_SECTIONS)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -31,7 +30,7 @@ def pack_job(scene_path, overrides, run_dir, engine):
     """Worker job: the packing of one seed, written atomically (:func:`geodem.workflows.pool.run_parallel`)."""
     import os
 
-    from .run import scene_with
+    from ..scene.schema import scene_with
     from ..construct.packing import pack
     t0 = time.perf_counter()
     try:

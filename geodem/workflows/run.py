@@ -6,6 +6,7 @@ import dataclasses
 import hashlib
 from pathlib import Path
 
+from ..construct.sections import PACKING_SECTIONS
 from ..errors import GeodemError
 from ..scene.schema import dump_scene
 
@@ -13,8 +14,7 @@ from ..scene.schema import dump_scene
 #: is integrated with ``[solver]``'s time step, damping and skin, so those
 #: shape it too; ``solver.threads`` does not (the solver is bit-identical for
 #: any thread count, see tests/engines/test_determinism.py).
-BUILD_SECTIONS = ("run", "material", "solver", "packing", "specimen", "stone", "bonds",
-                  "clusters")
+BUILD_SECTIONS = PACKING_SECTIONS + ("specimen", "stone", "bonds", "clusters")
 #: The code that builds a specimen: a change in it changes the specimen.
 _BUILD_CODE = ("construct", "solver", "geometry", "specimen.py")
 
@@ -27,12 +27,6 @@ def _code_hash():
         for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
             h.update(f.read_bytes())
     return h.hexdigest()
-
-
-def scene_with(scene_path, overrides):
-    """The scene file ``scene_path`` with ``overrides`` {section.key: text} applied."""
-    from ..scene.schema import load_scene, parse_set
-    return load_scene(scene_path, parse_set([f"{k}={v}" for k, v in overrides.items()]))
 
 
 def build_key(scene, scene_dir):
