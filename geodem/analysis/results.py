@@ -120,6 +120,7 @@ def compute_metrics(run_dir, status, extra=None):
         m["failure"] = None
         m["warnings"].append(f"failure measures not computed ({type(exc).__name__}: {exc})")
     m["kind"] = lc.kind
+    m["accuracy_preset"] = _accuracy_preset(run_dir)
     m["loading_frame"] = loading_frame(lc)
     if lc.kind == "uniaxial_compression" and not lc.groups and m["youngs_modulus_Pa"]:
         mid = m["youngs_modulus_mid_Pa"]
@@ -133,6 +134,21 @@ def compute_metrics(run_dir, status, extra=None):
               "mean_bond_coordination": 2.0 * status.n_bonds / max(status.n_particles, 1)})
     m.update(extra or {})
     return m
+
+
+def _accuracy_preset(run_dir):
+    """The ``solver.accuracy`` preset the run's scene.toml names, or None (none, or a run
+    directory written without a scene)."""
+    from ..data import tomllib
+    path = Path(run_dir) / "scene.toml"
+    if not path.is_file():
+        return None
+    try:
+        with open(path, "rb") as fh:
+            name = tomllib.load(fh).get("solver", {}).get("accuracy", "")
+    except (tomllib.TOMLDecodeError, OSError):
+        return None
+    return name or None
 
 
 def _free_span(specimen, loadcase):

@@ -1,4 +1,6 @@
 """``geodem batch SCENE --table T``: one run per row of a parameter table (resumable)."""
+import shlex
+
 from ..workflows.batch import SUMMARY, export_yade_table, parse_overrides, run_batch
 
 
@@ -10,7 +12,8 @@ def main(args):
     if args.export_yade_table:
         path = export_yade_table(args.scene, args.table, out, overrides)
         driver = path.parent / "yade_batch_driver.py"
-        print(f"yade-batch table: {path}\n  yade-batch {path} {driver}\n"
+        print(f"yade-batch table: {path}\n  yade-batch {shlex.quote(str(path))} "
+              f"{shlex.quote(str(driver))}\n"
               "  (yade-batch opens ports 9080 (HTTP), 9000+ and 21000+ per job)")
         return 0
     rows = run_batch(args.scene, args.table, out, args.engine, args.jobs, args.quiet, overrides)

@@ -241,3 +241,12 @@ def test_a_modulus_above_what_the_bonds_can_give_is_no_result(bonded):
     results._check_modulus_bound(fake, res.specimen(), res.loadcase, res.params)
     assert fake["status"] == "impossible_modulus"
     assert "affine bound" in fake["warnings"][-1]
+
+
+def test_result_json_names_the_accuracy_preset(bonded, tmp_path):
+    """result.json did not say which accuracy preset (speed against error) a run used."""
+    from geodem.analysis import results
+    _, run = bonded
+    assert json.loads((run / "result.json").read_text())["accuracy_preset"] is None
+    (tmp_path / "scene.toml").write_text('[solver]\naccuracy = "balanced"\n')
+    assert results._accuracy_preset(tmp_path) == "balanced"
