@@ -281,16 +281,3 @@ def bond_statistics(bonds, n_particles, cluster=None):
         out["n_clusters"] = int(len(np.unique(cl[cl >= 0])))
         out["free_fraction"] = float(np.mean(cl < 0)) if len(cl) else 0.0
     return out
-
-
-def touching_pairs(pos, radius):
-    """Pairs (i < j) with ``|x_i - x_j| < r_i + r_j`` (k-d tree, for saved packings)."""
-    from scipy.spatial import cKDTree
-    tree = cKDTree(pos)
-    pairs = tree.query_pairs(2.0 * radius.max(), output_type="ndarray")
-    if len(pairs) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    i, j = pairs[:, 0], pairs[:, 1]
-    d = np.linalg.norm(pos[j] - pos[i], axis=1)
-    keep = d < radius[i] + radius[j]
-    return i[keep], j[keep]

@@ -37,7 +37,7 @@ def affine_modulus(specimen, axis, youngs_modulus, span=None, area=None):
     float
         ``inf`` where the springs' tensor is singular (a network that is no solid).
     """
-    from ..specimen import touching_pairs
+    from ..geometry.spheres import touching_pairs
     p, b = specimen.particles, specimen.bonds
     ci, cj = touching_pairs(p.pos, p.radius)
     if len(b):

@@ -10,7 +10,7 @@ from .signals import interrupt_code as _interrupt_code, interrupt_of
 
 def cmd_finish(args):
     from ..workflows.execute import finish_executed
-    from ..report.figures import write_figures
+    from ..workflows.run import write_figures
     res = finish_executed(args.run_dir, before_result=write_figures)
     print(f"result: {Path(args.run_dir) / 'result.json'} ({res.metrics['status']})")
     return 0

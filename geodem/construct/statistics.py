@@ -19,7 +19,7 @@ Conventions (also printed by ``geodem info --help``):
 """
 import numpy as np
 
-from ..specimen import touching_pairs  # noqa: F401 (the packing measures' pairs)
+from ..geometry.spheres import touching_pairs
 from ..runtime.laws import contact_stiffness
 from ..solver.measure import non_rattlers
 

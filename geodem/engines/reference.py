@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..errors import EngineNotFound, SceneError, UnstableRun
-from ..runtime import loop
+from ..errors import EngineNotFound, ParseError, SceneError, UnstableRun
+from ..runtime import contract, loop
 from . import rundir
 from .interface import Engine, Profile
 
@@ -101,6 +101,16 @@ class ReferenceBackend(loop.Backend):
         return -(-self.sim.step // every) if every > 0 and len(self.sim.bi) else 0
 
 
+def read_inputs(run_dir):
+    """(Specimen, LoadCase, Params) of a run directory."""
+    from ..specimen import Specimen
+    run_dir = Path(run_dir)
+    if not (run_dir / "specimen.npz").exists():
+        raise ParseError(f"{run_dir}: no specimen.npz (not a run directory?)")
+    lc, params = rundir.contract_read(contract.read_inputs, str(run_dir))
+    return Specimen.load(run_dir / "specimen.npz"), lc, params
+
+
 def make_simulation(specimen, loadcase, params):
     """A :class:`~geodem.solver.simulation.Simulation` set up for the load case."""
     from ..solver.settings import Settings
@@ -180,7 +190,7 @@ class ReferenceEngine(Engine):
             raise ValueError("the reference engine runs in-process: no timeout")
         run_dir = Path(run_dir)
         loop.clear_outputs(str(run_dir))
-        specimen, lc, params = rundir.read_inputs(run_dir)
+        specimen, lc, params = read_inputs(run_dir)
         sim = make_simulation(specimen, lc, params)
         spec = loop.load_specimen(str(run_dir))
         extras = _Extras(lc, progress, on_row)

@@ -108,16 +108,6 @@ def write_inputs(specimen, loadcase, params, run_dir, scene_text=None):
     return run_dir
 
 
-def read_inputs(run_dir):
-    """(Specimen, LoadCase, Params) of a run directory."""
-    from ..specimen import Specimen
-    run_dir = Path(run_dir)
-    if not (run_dir / "specimen.npz").exists():
-        raise ParseError(f"{run_dir}: no specimen.npz (not a run directory?)")
-    lc, params = contract_read(contract.read_inputs, str(run_dir))
-    return Specimen.load(run_dir / "specimen.npz"), lc, params
-
-
 def read_status(run_dir):
     """The RunStatus of status.json; ParseError when the engine has not finished."""
     path = Path(run_dir) / contract.STATUS_FILE

@@ -124,34 +124,3 @@ def plot_failure(path, pos, radius, broken_fraction, axis=2, title=""):
     fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=130)
     plt.close(fig)
-
-
-def write_figures(run_dir, metrics=None):
-    """stress_strain.png and failure.png of a run directory."""
-    from pathlib import Path
-
-    from ..engines.rundir import FINAL_STATE
-    from ..analysis.results import parse_run_dir
-    from ..analysis.stress_strain import broken_fraction
-    run_dir = Path(run_dir)
-    res = parse_run_dir(run_dir)
-    kind = res.loadcase.kind
-    m = metrics or res.metrics or {}
-    title = f"{run_dir.name}: {get_kind(kind).label}"
-    if m.get("mean_bond_coordination") is not None:
-        title += f", bond coordination {m['mean_bond_coordination']:.2f}"
-    plot_stress_strain(run_dir / "stress_strain.png", {"": res.history}, kind, title)
-    fs = run_dir / FINAL_STATE
-    if fs.exists():
-        sp = res.specimen()
-        with np.load(fs) as d:
-            frac = broken_fraction(len(sp.particles), sp.bonds.i, sp.bonds.j, d["intact"])
-            pos = d["pos"]
-        plot_failure(run_dir / "failure.png", pos, sp.particles.radius, frac,
-                     int(res.loadcase.axis), title)
-    if kind == "crushing":
-        from .stones import write_crushing_figures
-        write_crushing_figures(run_dir, res.specimen())
-    if res.loadcase.pressure_plates:
-        from .triaxial import write_triaxial_figures
-        write_triaxial_figures(run_dir, m)

@@ -140,7 +140,6 @@ def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True,
     strength at t = 0, too few particles); result.json holds the same.
     """
     from .execute import run_engine
-    from ..report.figures import write_figures
     eng, specimen, loadcase, params, run_dir, cached, text = _prepare(
         scene, scene_dir, run_dir, engine, progress, notify, running=True)
     res = run_engine(eng, specimen, loadcase, params, run_dir, scene_text=text,
@@ -181,3 +180,38 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
                   + ignored_stone_settings(scene) + ignored_triaxial_settings(scene)):
             notify(f"warning: {w}")
     return eng, specimen, loadcase, params, run_dir, cached, scene_as_used(scene, specimen)
+
+
+def write_figures(run_dir, metrics=None):
+    """The figures of a finished run: stress_strain.png and failure.png of every run, and
+    its kind's own (a stone's crushing, a triaxial membrane); the drawing is
+    :mod:`geodem.report`'s."""
+    import numpy as np
+
+    from ..scene.kinds import get_kind
+    from ..engines.rundir import FINAL_STATE
+    from ..report.figures import plot_failure, plot_stress_strain
+    from ..analysis.results import parse_run_dir
+    from ..analysis.stress_strain import broken_fraction
+    run_dir = Path(run_dir)
+    res = parse_run_dir(run_dir)
+    kind = res.loadcase.kind
+    m = metrics or res.metrics or {}
+    title = f"{run_dir.name}: {get_kind(kind).label}"
+    if m.get("mean_bond_coordination") is not None:
+        title += f", bond coordination {m['mean_bond_coordination']:.2f}"
+    plot_stress_strain(run_dir / "stress_strain.png", {"": res.history}, kind, title)
+    fs = run_dir / FINAL_STATE
+    if fs.exists():
+        sp = res.specimen()
+        with np.load(fs) as d:
+            frac = broken_fraction(len(sp.particles), sp.bonds.i, sp.bonds.j, d["intact"])
+            pos = d["pos"]
+        plot_failure(run_dir / "failure.png", pos, sp.particles.radius, frac,
+                     int(res.loadcase.axis), title)
+    if kind == "crushing":
+        from ..report.stones import write_crushing_figures
+        write_crushing_figures(run_dir, res.specimen())
+    if res.loadcase.pressure_plates:
+        from ..report.triaxial import write_triaxial_figures
+        write_triaxial_figures(run_dir, m)

@@ -86,7 +86,7 @@ def _run_all(tmp_path, sp, lc, params, perturb=0):
     for k in range(perturb):
         # An ensemble of reference runs that differ only by roundoff-sized
         # position noise: YADE should look like one more member of it.
-        sp2 = rundir.read_inputs(tmp_path / "reference")[0]
+        sp2 = reference.read_inputs(tmp_path / "reference")[0]
         rng = np.random.default_rng(k)
         sp2.particles.pos = sp2.particles.pos * (1 + 1e-15 * rng.standard_normal(
             sp2.particles.pos.shape))
