@@ -204,7 +204,7 @@ def main(argv=None):
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"geodem: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, SystemError) as exc:
+    except (KeyboardInterrupt, Exception) as exc:
         intr = interrupt_of(exc)
         if intr is None:
             raise

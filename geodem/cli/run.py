@@ -59,7 +59,7 @@ def cmd_run(args):
     try:
         res, m = run_scene(scene, Path(args.scene).resolve().parent, out, engine,
                            progress=not args.quiet, notify=notify)
-    except (KeyboardInterrupt, SystemError) as exc:
+    except (KeyboardInterrupt, Exception) as exc:
         if interrupt_of(exc) is None:
             raise
         exc = interrupt_of(exc)

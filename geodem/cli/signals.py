@@ -36,12 +36,15 @@ def interrupt_code(exc):
 def interrupt_of(exc):
     """The KeyboardInterrupt (Ctrl-C, or :class:`Terminated`) behind ``exc``, or None.
 
-    Inside a numba dispatch (which unpickles cached kernels in Python) the
-    interrupt surfaces as a SystemError "returned a result with an exception
-    set", the interrupt its context.
+    Inside numba (a dispatch that unpickles cached kernels, or a compilation on a
+    cold cache) the interrupt surfaces wrapped: a SystemError "returned a result
+    with an exception set", or the compiler's own error, the interrupt in its
+    chain of causes.
     """
-    if isinstance(exc, KeyboardInterrupt):
-        return exc
-    cause = exc.__cause__ or exc.__context__
-    return cause if isinstance(exc, SystemError) and isinstance(cause, KeyboardInterrupt) \
-        else None
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None

@@ -389,6 +389,13 @@ def test_an_interrupt_inside_a_numba_dispatch_exits_as_an_interrupt(monkeypatch,
 def test_another_system_error_is_not_taken_for_an_interrupt():
     from geodem.cli.signals import interrupt_of
     assert interrupt_of(SystemError("a real bug")) is None
+    try:                 # a compiler's error raised from the interrupt (a cold numba cache)
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as intr:
+            raise RuntimeError("Failed in nopython mode pipeline") from intr
+    except RuntimeError as exc:
+        assert isinstance(interrupt_of(exc), KeyboardInterrupt)
 
 
 def test_scene_without_a_file_is_one_line(capsys):
