@@ -119,6 +119,8 @@ def compute_metrics(run_dir, status, extra=None):
     except Exception as exc:  # noqa: BLE001 - a measure's bug must not cost the result
         m["failure"] = None
         m["warnings"].append(f"failure measures not computed ({type(exc).__name__}: {exc})")
+    if m["confinement_Pa"] is None:          # a run without a result: its sigma_3 still
+        m["confinement_Pa"] = float(lc.confinement.pressure_Pa)
     m["kind"] = lc.kind
     m["accuracy_preset"] = _accuracy_preset(run_dir)
     m["loading_frame"] = loading_frame(lc)

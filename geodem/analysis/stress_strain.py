@@ -387,7 +387,8 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     if settle_failed(int(c.total[0]), n_breakable):
         return empty_metrics(STATUS_FAILED_BEFORE_LOADING, counts)
     if len(history) < 2:
-        return empty_metrics(STATUS_NO_DATA, counts)
+        return dict(empty_metrics(STATUS_NO_DATA, counts),
+                    no_data_reason=f"{len(history)} history row(s): the run stopped at once")
     early = c.total[min(MIN_ROWS_BEFORE_PEAK, len(c.total) - 1)] - c.total[0]
     if early > ONSET_BREAK_FRACTION * n_breakable:
         return _failed_at_onset(c, None)
@@ -396,7 +397,12 @@ def stress_strain_metrics(history, kind, settings, n_breakable, volume):
     ratio = dynamic_ratio(c.e, c.s, ke, volume)
     calm = np.nonzero(ratio <= settings.dynamic_ratio)[0]
     if len(calm) == 0:
-        return empty_metrics(STATUS_NO_DATA, counts)
+        return dict(empty_metrics(STATUS_NO_DATA, counts), no_data_reason=(
+            f"every one of the {len(history)} rows is dynamic: the specimen's kinetic energy "
+            "never fell below analysis.dynamic_ratio of the frame's work "
+            f"(largest stress {float(np.max(c.s)) / 1e6:.3g} MPa), so the specimen carries "
+            "no load the frame can measure: is its bond network connected from end to end "
+            "(a few tens of particles rarely are), or is the loading far too fast?"))
     return _metrics(history, spec, settings, c, ratio, calm, n_breakable)
 
 
@@ -449,8 +455,20 @@ def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
     travel = not spec.strain_is_material   # platen travel (Brazilian): no material strain
     ok = math.isfinite(E) and E > 0
     if not ok and not travel:
-        warnings.append(f"the elastic line's slope {E:.3g} Pa is not a positive modulus: "
-                        "E and the breakage strain are not reported")
+        if len(sel) < 2:
+            warnings.append(f"E and the breakage strain are not reported: {len(sel)} "
+                            "quasi-static row(s) in the modulus window (a row is quasi-static "
+                            "while its kinetic energy is below analysis.dynamic_ratio of the "
+                            "frame's work); the loading is too fast for this specimen: lower "
+                            "test.strain_rate")
+        else:
+            warnings.append(f"the elastic line's slope {E:.3g} Pa is not a positive modulus: "
+                            "E and the breakage strain are not reported")
+    ci = _num(_crack_initiation(s, calm, loading, need, ip)) if failed else None
+    if failed and ci is None and loading[-1] >= need:
+        warnings.append("crack initiation is not reported: no quasi-static row before the "
+                        "bonds reached analysis.crack_initiation_fraction of breaks; lower "
+                        "test.strain_rate")
     # the strain from the unloaded state: with an IL1 preload it begins before the run
     e_break = float(e_peak + c0 / E) if failed and ok and not travel else None
     out = {
@@ -467,8 +485,7 @@ def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
         # before it); a property of how the test starts, not of the material
         "load_onset_strain": _load_onset(e, s, ip) if failed else None,
         "breakage_strain": e_break,
-        "crack_initiation_stress_Pa": _num(_crack_initiation(s, calm, loading, need, ip))
-        if failed else None,
+        "crack_initiation_stress_Pa": ci,
         "poisson_ratio": None if travel else nu,
         "quasi_static": quasi,
         "warnings": warnings,

@@ -79,14 +79,13 @@ STATUS_MESSAGES = {
                   "breaking; no peak strength exists. Load it further (test.max_strain, "
                   "test.max_steps) or check that the bonds can break at these strains",
     "failed_before_loading": "the specimen failed before the loading started: "
-                             "{before} of {breakable} breakable bonds broke while it settled "
-                             "(bonds beyond their strength at t = 0?); the run stopped there",
+                             "{before} of {breakable} breakable bonds broke {phase}; the run "
+                             "stopped there",
     "confinement_not_reached": "the confining phase did not reach sigma_3 within "
                                "triaxial.tolerance in its time budget (see log.txt: the axial "
                                "and lateral stress it ended at); the run stopped before the "
                                "loading",
-    "no_data": "the run recorded no usable history (fewer than two rows, or every row "
-               "dynamic)",
+    "no_data": "the run recorded no usable history: {reason}",
     "failed_at_onset": "the specimen failed at the onset of the loading: its bonds gave way "
                        "within the first rows ({broken} of {breakable} breakable bonds broken "
                        "by the end); no modulus or strength is a property of the rock. Are "
@@ -107,7 +106,17 @@ def status_message(metrics):
         stop=metrics.get("stop_reason"), before=metrics.get("bonds_broken_before_loading"),
         breakable=metrics.get("n_breakable_bonds"),
         broken=(metrics.get("bonds_broken_tension") or 0)
-        + (metrics.get("bonds_broken_compression") or 0))
+        + (metrics.get("bonds_broken_compression") or 0),
+        reason=metrics.get("no_data_reason") or "fewer than two rows, or every row dynamic",
+        phase=_phase_before_loading(metrics.get("confinement_Pa")))
+
+
+def _phase_before_loading(confinement):
+    """Where a specimen that failed before its loading was: settling, or being confined."""
+    if confinement:
+        return (f"while it settled and was confined to sigma_3 = {confinement / 1e6:.4g} MPa "
+                "(the confining ramp: a confinement beyond what its bonds bear?)")
+    return "while it settled (bonds beyond their strength at t = 0?)"
 
 
 def scene_as_used(scene, specimen):

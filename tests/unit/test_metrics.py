@@ -378,3 +378,36 @@ def test_bonds_that_give_way_as_the_loading_begins_are_a_failure_at_onset():
     m = stress_strain_metrics(history(e, s, ke, late), "uniaxial_compression", SETTINGS,
                               1000, VOLUME)
     assert m["status"] != "failed_at_onset"
+
+
+def test_metrics_withheld_for_a_fast_loading_say_why():
+    """test.strain_rate = 200: E, crack initiation and the breakage strain were withheld
+    with no reason given (the rows they are read on were dynamic)."""
+    e, s, ke, br = brittle()
+    br = br.copy()
+    br[100:] = 100                             # cracking from a third of the peak on
+    dyn = ke.copy()
+    dyn[:160] *= 1e4                           # every row up to half the peak dynamic
+    m = stress_strain_metrics(history(e, s, dyn, br), "uniaxial_compression", SETTINGS,
+                              1000, VOLUME)
+    assert m["status"] == "ok" and m["crack_initiation_stress_Pa"] is None
+    assert any("crack initiation is not reported" in w for w in m["warnings"])
+    dyn = ke.copy()
+    dyn[:299] *= 1e4                           # only the peak's rows quasi-static
+    m = stress_strain_metrics(history(e, s, dyn, br), "uniaxial_compression", SETTINGS,
+                              1000, VOLUME)
+    assert m["youngs_modulus_Pa"] is None and m["breakage_strain"] is None
+    assert any("E and the breakage strain are not reported" in w and "strain_rate" in w
+               for w in m["warnings"])
+
+
+def test_a_history_with_every_row_dynamic_says_the_specimen_carries_no_load():
+    """A 50-particle UCS said 'no usable history (fewer than two rows, or every row
+    dynamic)' with 839 rows: the cause, a specimen that carries no load, is named."""
+    from geodem.workflows.run import status_message
+    e, s, ke, br = brittle(quasi=1.0)
+    m = stress_strain_metrics(history(e, s, ke, br), "uniaxial_compression", SETTINGS,
+                              1000, VOLUME)
+    assert m["status"] == "no_data"
+    assert "every one of the 311 rows is dynamic" in m["no_data_reason"]
+    assert "carries no load" in status_message(m)

@@ -250,3 +250,13 @@ def test_result_json_names_the_accuracy_preset(bonded, tmp_path):
     assert json.loads((run / "result.json").read_text())["accuracy_preset"] is None
     (tmp_path / "scene.toml").write_text('[solver]\naccuracy = "balanced"\n')
     assert results._accuracy_preset(tmp_path) == "balanced"
+
+
+def test_a_failure_before_the_loading_names_the_confining_ramp():
+    """triaxial.confinement = 1 GPa broke the bonds during the confining ramp, and the message
+    said 'while it settled (bonds beyond their strength at t = 0?)'."""
+    from geodem.workflows.run import status_message
+    m = {"status": "failed_before_loading", "bonds_broken_before_loading": 900,
+         "n_breakable_bonds": 1000, "confinement_Pa": 1e9}
+    assert "confined to sigma_3 = 1000 MPa" in status_message(m)
+    assert "while it settled (bonds" in status_message(dict(m, confinement_Pa=0.0))
