@@ -219,6 +219,20 @@ class Specimen:
             raise ParseError(f"{path}: not a valid specimen: {problem}")
         return sp
 
+    def cut(self, geometry):
+        """The part of this specimen inside ``geometry``: a new Specimen.
+
+        Keeps the particles whose centre lies inside (or on the boundary) and
+        the bonds between two kept particles, renumbered; the new specimen's
+        geometry is ``geometry`` and its info a copy of this one's.
+        """
+        keep = geometry.contains(self.particles.pos)
+        index = np.full(len(keep), -1, np.int64)
+        index[keep] = np.arange(int(keep.sum()))
+        b = self.bonds
+        bonds = b.subset(keep[b.i] & keep[b.j], particle_map=index)
+        return Specimen(self.particles.subset(keep), bonds, geometry, dict(self.info))
+
     def problem(self):
         """What makes this specimen unusable (a sentence), or None.
 

@@ -91,21 +91,6 @@ def cut_geometry(pos, shape, size, axis=2):
     return g
 
 
-def cut(specimen, geometry):
-    """The part of ``specimen`` inside ``geometry``: a new Specimen.
-
-    Keeps the particles whose centre lies inside (or on the boundary) and
-    the bonds between two kept particles, renumbered; the new specimen's
-    geometry is ``geometry`` and its info a copy of the original's.
-    """
-    keep = geometry.contains(specimen.particles.pos)
-    index = np.full(len(keep), -1, np.int64)
-    index[keep] = np.arange(int(keep.sum()))
-    b = specimen.bonds
-    bonds = b.subset(keep[b.i] & keep[b.j], particle_map=index)
-    return Specimen(specimen.particles.subset(keep), bonds, geometry, dict(specimen.info))
-
-
 # A proper rotation for each cylinder axis that turns it onto x and leaves a
 # lateral axis on z: new[:, k] = sign[k] * rel[:, source[k]].
 _TO_DISC_FRAME = {

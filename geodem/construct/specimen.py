@@ -17,7 +17,7 @@ from ..scene.fields import section_to_dict
 from ..specimen import bond_statistics
 from .bonding import make_bonds
 from .clusters import stamp_clusters
-from .shapes import SPECIMEN_SHAPES, cut, cut_geometry, domain_shape, shape_word, to_disc
+from .shapes import SPECIMEN_SHAPES, cut_geometry, domain_shape, shape_word, to_disc
 
 #: Keys that decide which pairs are bonded and which particles form clusters:
 #: a bonded source keeps its own network, so the scene may not ask for another.
@@ -58,7 +58,7 @@ def shaped_specimen(scene, packing):
     if shape == "stone":
         return stone_specimen(scene, packing)
     if sp.cut:
-        shaped = cut(packing, cut_geometry(packing.particles.pos, shape, sp.cut_size))
+        shaped = packing.cut(cut_geometry(packing.particles.pos, shape, sp.cut_size))
     elif packing.info.get("kind") == "bonded_specimen":
         if shape != "auto" and type(geometry) is not SPECIMEN_SHAPES[shape]:
             raise SceneError("specimen.shape", f"the source is a {shape_word(geometry)} "

@@ -184,7 +184,7 @@ def stone_from_packing(specimen, stone, n_particles, centre=None):
     The stone is centred on ``centre`` (default: the middle of the
     particles' extent) and scaled about it by the smallest factor at which
     ``n_particles`` particle centres lie inside its planes (the inside
-    criterion of :func:`geodem.construct.shapes.cut`); their bonds and
+    criterion of :meth:`geodem.specimen.Specimen.cut`); their bonds and
     clusters come with them.
 
     Returns
@@ -199,7 +199,6 @@ def stone_from_packing(specimen, stone, n_particles, centre=None):
         Where ``n_particles`` is not positive, or the packing is too small:
         the scaled stone would reach beyond the particles' extent.
     """
-    from .shapes import cut
     pos = specimen.particles.pos
     if isinstance(n_particles, bool) or not isinstance(n_particles, (int, np.integer)) \
             or not 0 < n_particles <= len(pos):
@@ -232,4 +231,4 @@ def stone_from_packing(specimen, stone, n_particles, centre=None):
         raise ValueError(f"the packing is too small for a stone of {n_particles} particles: "
                          "the scaled stone reaches beyond the particles' extent (use a "
                          "larger packing)")
-    return cut(specimen, shape.polyhedron), shape
+    return specimen.cut(shape.polyhedron), shape

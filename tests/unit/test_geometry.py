@@ -5,7 +5,7 @@ from itertools import product
 import numpy as np
 import pytest
 
-from geodem.construct.shapes import cut, cut_geometry, to_disc
+from geodem.construct.shapes import cut_geometry, to_disc
 from geodem.errors import ParseError
 from geodem.geometry import (SHAPES, Box, ConvexPolyhedron, Cylinder, Disc, from_legacy_dict, geometry_from_dict, lattice_sites)
 from geodem.specimen import Bonds, Particles, Specimen
@@ -272,7 +272,7 @@ def test_cut_keeps_the_particles_inside_and_their_bonds(axis):
     sp = _bonded_grid()
     cyl = cut_geometry(sp.particles.pos, "cylinder", [3.0, 3.0], axis=axis)
     assert cyl.axis == axis and cyl.base_centre[axis] == pytest.approx(0.5)
-    part = cut(sp, cyl)
+    part = sp.cut(cyl)
     keep = cyl.contains(sp.particles.pos)
     assert len(part.particles) == keep.sum() == 9 * 3   # 3 x 3 (corners at 1.41 < 1.5), 3 layers
     assert np.array_equal(part.particles.pos, sp.particles.pos[keep])
@@ -293,7 +293,7 @@ def test_cut_prism_is_centred_and_refuses_what_does_not_fit():
     sp = _bonded_grid()
     box = cut_geometry(sp.particles.pos, "prism", [2.0, 2.0, 4.0])
     assert box.lower_corner == (1.0, 1.0, 0.0) and box.size == (2.0, 2.0, 4.0)
-    assert len(cut(sp, box).particles) == 3 * 3 * 5
+    assert len(sp.cut(box).particles) == 3 * 3 * 5
     with pytest.raises(SceneError, match="specimen.cut_size"):
         cut_geometry(sp.particles.pos, "prism", [5.0, 1.0, 1.0])
 
@@ -302,7 +302,7 @@ def test_cut_prism_is_centred_and_refuses_what_does_not_fit():
 def test_to_disc_turns_any_cylinder_onto_x(axis):
     sp = _bonded_grid()
     cyl = cut_geometry(sp.particles.pos, "disc", [3.0, 1.0], axis=axis)
-    part = cut(sp, cyl)
+    part = sp.cut(cyl)
     turned, disc = to_disc(part.particles, cyl)
     assert (disc.axis, disc.load_axis, disc.centre) == (0, 2, (0.0, 0.0, 0.0))
     assert disc.contains(turned.pos).all()
