@@ -116,6 +116,12 @@ def _add_analysis_parsers(sub):
                    help="level of the maximum-likelihood intervals (default 0.95)")
     p.add_argument("--png", help="plot path (default: beside the table)")
     p.add_argument("--json", action="store_true", help="print the fits as JSON")
+    p.add_argument("--where", action="append", metavar="COLUMN=VALUE",
+                   help="fit only the rows with this value (repeatable), e.g. "
+                        "--where stone.particles=700 in a stone series' summary.csv")
+    p.add_argument("--drop-survivors", action="store_true",
+                   help="fit the rows that have a strength and leave out those that have "
+                        "none (runs that did not fail: the fit is then biased to the weaker)")
     p.set_defaults(func=_lazy("weibull"))
 
 

@@ -53,7 +53,9 @@ def main(args):
     print(f"{sum(r['n_stones'] for r in t2)} of {len(rows)} stones crushed with a result in "
           f"{time.perf_counter() - t0:.0f} s; Weibull fits (least squares, Eq. 11):")
     for r in t2:
-        print(f"  N = {r['n_particles']:5d} ({r['n_stones']} stones): sigma_0 = "
+        survivors = (f", {r['n_survivors']} did not fail: left out, the fit favours the "
+                     "weaker" if r["n_survivors"] else "")
+        print(f"  N = {r['n_particles']:5d} ({r['n_stones']} stones{survivors}): sigma_0 = "
               f"{_fmt(r['sigma_0_MPa'])} MPa, m = {_fmt(r['m_sigma'])}, R^2 = "
               f"{_fmt(r['r2_sigma'])}; p_min,0 = {_fmt(r['p_min_0_MPa'])}, p_avg,0 = "
               f"{_fmt(r['p_avg_0_MPa'])} MPa; contact area {_fmt(r['contact_area_mean_mm2'])}"

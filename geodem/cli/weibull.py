@@ -20,13 +20,20 @@ def main(args):
     else:
         safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", args.column)
         png = Path(args.table).with_name(f"{Path(args.table).stem}.{safe}.weibull.png")
-    values = read_strengths(args.table, args.column)
+    where = []
+    for item in args.where or []:
+        col, sep, value = item.partition("=")
+        if not sep or not col.strip():
+            raise GeodemError(f"--where {item!r}: must be COLUMN=VALUE")
+        where.append((col.strip(), value.strip()))
+    values, dropped = read_strengths(args.table, args.column, where, args.drop_survivors)
     try:
         ls = weibull_least_squares(values)
         ml = weibull_max_likelihood(values, args.confidence)
     except ValueError as exc:
         raise GeodemError(f"{args.table}: column {args.column!r}: {exc}") from None
-    out = {"column": args.column, "n": ls["n"], "least_squares": ls, "max_likelihood": ml}
+    out = {"column": args.column, "n": ls["n"], "left_out": dropped, "least_squares": ls,
+           "max_likelihood": ml}
     weibull_plot(values, ls, png, args.column)
     out["plot"] = str(png)
     if args.json:
@@ -34,7 +41,9 @@ def main(args):
         return 0
     lo, hi = ml["modulus_ci"]
     slo, shi = ml["sigma_0_ci"]
-    print(f"{args.column}: {ls['n']} values")
+    print(f"{args.column}: {ls['n']} values" + (
+        f" ({dropped} rows without one left out: the fit is biased to the weaker specimens)"
+        if dropped else ""))
     print(f"least squares (Eq. 11): m = {ls['modulus']:.4g}, sigma_0 = {ls['sigma_0']:.5g}, "
           f"R^2 = {ls['r_squared']:.4f}")
     print(f"maximum likelihood:     m = {ml['modulus']:.4g} [{lo:.4g}, {hi:.4g}], "

@@ -6,8 +6,20 @@ from pathlib import Path
 from ..errors import GeodemError
 
 
-def read_strengths(path, column):
-    """The finite values of ``column`` in the CSV ``path``; errors name the file and column."""
+def read_strengths(path, column, where=(), drop_survivors=False):
+    """The values of ``column`` in the CSV ``path`` (its rows matching every ``where``
+    ``(column, value)``), and how many rows had none.
+
+    A row without a strength is a stone (a run) that did not fail: a survivor,
+    whose strength is only known to exceed what it was loaded to. Fitting
+    without it biases the fit to the weaker specimens (sigma_0 too low, m too
+    high where survivors are many), so such rows are refused unless
+    ``drop_survivors``. Errors name the file and column.
+
+    Returns
+    -------
+    (values, n_dropped)
+    """
     import pandas as pd
     p = Path(path)
     if not p.exists():
@@ -18,13 +30,22 @@ def read_strengths(path, column):
         table = pd.read_csv(p)
     except (ValueError, pd.errors.ParserError) as exc:
         raise GeodemError(f"{p}: not a CSV table ({exc})") from None
-    if column not in table:
-        raise GeodemError(f"{p}: no column {column!r} (columns: {', '.join(map(str, table))})")
+    for col in [column] + [c for c, _ in where]:
+        if col not in table:
+            raise GeodemError(f"{p}: no column {col!r} (columns: {', '.join(map(str, table))})")
+    for col, value in where:
+        table = table[table[col].astype(str) == str(value)]
+    if len(table) == 0:
+        raise GeodemError(f"{p}: no row has " + ", ".join(f"{c} = {v}" for c, v in where))
     values = pd.to_numeric(table[column], errors="coerce")
     bad = int(values.isna().sum())
-    if bad:
-        raise GeodemError(f"{p}: column {column!r} has {bad} empty or non-numeric value(s)")
-    return values.to_numpy(float)
+    if bad and not drop_survivors:
+        raise GeodemError(f"{p}: column {column!r} has {bad} empty or non-numeric value(s) of "
+                          f"{len(values)}: runs that did not fail (survivors, stronger than "
+                          "they were loaded to) or failed runs; fitting without them biases "
+                          "the fit to the weaker ones: give --drop-survivors to fit the rest "
+                          "anyway")
+    return values.dropna().to_numpy(float), bad
 
 
 def weibull_plot(values, fit, path, label):

@@ -99,9 +99,12 @@ def table2(rows, counts):
     from ..analysis.weibull import weibull_least_squares
     out = []
     for n in counts:
-        ok = [r["metrics"] for r in rows if int(r["params"]["stone.particles"]) == n
-              and r["metrics"].get("status") == "ok"]
-        row = {"n_particles": n, "n_stones": len(ok)}
+        mine = [r["metrics"] for r in rows if int(r["params"]["stone.particles"]) == n]
+        ok = [m for m in mine if m.get("status") == "ok"]
+        # a stone that did not fail is stronger than it was loaded to: left out of the
+        # fits (not censored), it biases them to the weaker stones; counted here
+        row = {"n_particles": n, "n_stones": len(ok),
+               "n_survivors": sum(m.get("status") == "no_failure" for m in mine)}
         for metric, prefix, _ in MEASURES:
             vals = [m[metric] for m in ok if m.get(metric) is not None]
             fit = _fit(weibull_least_squares, vals)
@@ -150,7 +153,7 @@ def write_table2(out, t2):
     write_csv(Path(out) / TABLE2_CSV, cols, ([_fmt(r[c]) for c in cols] for r in t2))
     paper = paper_table("crushing.strength_statistics")
     by_n = {int(r[0]): r for r in paper.rows}
-    head = ["N", "stones", "sigma_0", "m", "R^2", "p_min,0", "m", "R^2", "p_avg,0", "m",
+    head = ["N", "stones", "did not fail", "sigma_0", "m", "R^2", "p_min,0", "m", "R^2", "p_avg,0", "m",
             "R^2", "area [mm^2]", "e_b [%]", "comp. [%]", "wall [s]"]
     md = ["Weibull fits by least squares (Eq. 11); stresses in MPa. `paper`: Table 2 of the "
           "paper (20 stones a row).", "", "| | " + " | ".join(head) + " |",
@@ -160,7 +163,8 @@ def write_table2(out, t2):
         md.append("| geodem | " + " | ".join(_fmt(r[c]) for c in main_cols) + " |")
         p = by_n.get(r["n_particles"])
         if p is not None:
-            vals = [p[0], None] + [p[k] / 1e6 if k in (1, 4, 7) else p[k] for k in range(1, 10)]
+            vals = [p[0], None, None] + [p[k] / 1e6 if k in (1, 4, 7) else p[k]
+                                         for k in range(1, 10)]
             md.append("| paper | " + " | ".join(_fmt(v) for v in vals) + " | 600 (N >= 500) "
                       "| 4 (N >= 500) | 30 | |")
     md += ["", "Maximum likelihood, 95 % intervals (MPa):", "",

@@ -85,3 +85,29 @@ def test_the_weibull_command_refuses_bad_options_before_fitting(tmp_path, capsys
     assert "not a file" in capsys.readouterr().err
     lo, hi = weibull_max_likelihood([50.0, 60.0])["modulus_ci"]
     assert 0 < lo < hi
+
+
+def test_the_weibull_command_fits_one_count_and_refuses_survivors_unless_asked(tmp_path,
+                                                                               capsys):
+    """The README's advice named table2.csv, which has no sigma_char_Pa column, and stones
+    that did not fail dropped out silently: --where picks one count's rows of a series'
+    summary.csv, a row without a strength is refused (survivors bias the fit) unless
+    --drop-survivors, which says how many it left out."""
+    import json
+
+    from geodem.cli.main import main
+    rng = np.random.default_rng(3)
+    s = 50e6 * rng.weibull(3.0, 30)
+    csv = tmp_path / "summary.csv"
+    rows = [f"N{n}_{k},{n},{float(v)!r}" for k, (n, v) in enumerate(zip([300] * 10 + [700] * 20, s))]
+    rows[12] = "N700_12,700,"                          # a stone that did not fail
+    csv.write_text("job,stone.particles,sigma_char_Pa\n" + "\n".join(rows) + "\n")
+    args = ["weibull", str(csv), "--column", "sigma_char_Pa", "--png", str(tmp_path / "w.png")]
+    assert main(args + ["--where", "stone.particles=300", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["n"] == 10
+    assert main(args + ["--where", "stone.particles=700"]) == 2
+    assert "survivors" in capsys.readouterr().err
+    assert main(args + ["--where", "stone.particles=700", "--drop-survivors"]) == 0
+    assert "19 values (1 rows without one left out" in capsys.readouterr().out
+    assert main(args + ["--where", "stone.particles=1000"]) == 2
+    assert "no row has stone.particles = 1000" in capsys.readouterr().err
