@@ -3,6 +3,7 @@ result.json of a run directory an engine ran by hand."""
 import sys
 from pathlib import Path
 
+from ..errors import GeodemError
 from ..workflows.paths import run_dir_arg
 from .common import EXIT_NO_RESULT, engine_from_args, load_args
 from .signals import interrupt_code as _interrupt_code, interrupt_of
@@ -61,6 +62,10 @@ def cmd_run(args):
                            progress=not args.quiet, notify=notify)
     except (KeyboardInterrupt, Exception) as exc:
         if interrupt_of(exc) is None:
+            if isinstance(exc, OSError) and not exc.filename:
+                # a write that failed on its own (a full disk): name where it was writing
+                raise GeodemError(f"{out}: {exc.strerror or exc} (writing the run directory; "
+                                  "what was written so far is kept)") from None
             raise
         exc = interrupt_of(exc)
         _log_interrupt(out)

@@ -401,3 +401,19 @@ def test_another_system_error_is_not_taken_for_an_interrupt():
 def test_scene_without_a_file_is_one_line(capsys):
     err = _one_line_error(capsys, main(["scene"]))
     assert "--doc" in err
+
+
+def test_a_full_disk_names_the_run_directory(tmp_path, small_rock_scene, capsys,
+                                             monkeypatch):
+    """'No space left on device' came without a path: the write that failed carries none."""
+    import errno
+
+    from geodem.workflows import run as run_workflow
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(run_workflow, "run_scene", full)
+    out = tmp_path / "run"
+    err = _one_line_error(capsys, main(["run", str(small_rock_scene), "-o", str(out),
+                                        "--quiet"]))
+    assert str(out) in err and "No space left on device" in err
