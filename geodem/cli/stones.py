@@ -1,5 +1,6 @@
 """``geodem series SCENE --stones M [--particles N,...]``: the crushing strength of M stones
 per particle count, with Weibull fits (Table 2)."""
+import math
 import time
 from pathlib import Path
 
@@ -17,8 +18,9 @@ def main(args):
     from ..workflows.batch import parse_overrides
     if args.stones < 2:
         raise SceneError("--stones", f"a Weibull fit needs at least 2 stones (got {args.stones})")
-    overrides = parse_overrides(args.set, varied=("run.seed", "stone.particles",
-                                                  "specimen.source"))
+    # stone.particles may be set: with --particles it is the count packing.n_particles
+    # is meant for (the series scales the packing from it to its largest count)
+    overrides = parse_overrides(args.set, varied=("run.seed", "specimen.source"))
     scene = scene_with(args.scene, overrides)
     if scene.specimen.shape != "stone" or scene.test.kind != "crushing":
         raise SceneError("--stones", "needs a crushing scene: specimen.shape = 'stone' and "
@@ -30,18 +32,22 @@ def main(args):
     counts = parse_counts(args.particles, scene.stone.particles)
     ratio = scene.packing.n_particles / scene.stone.particles
     if ratio < MIN_PACKING_RATIO:
+        n_max = max(counts)
         raise SceneError("packing.n_particles", f"{scene.packing.n_particles} packing particles "
                          f"for stone.particles = {scene.stone.particles}: a series packs "
-                         f"{ratio:.3g} per stone particle of its largest count, and a stone "
-                         f"needs about 4 (at least {MIN_PACKING_RATIO}); raise "
-                         "packing.n_particles to about 4 x stone.particles of the scene")
+                         f"{ratio:.3g} per stone particle, {math.ceil(ratio * n_max)} for its "
+                         f"largest stones of {n_max}, and a stone needs about 4 (at least "
+                         f"{MIN_PACKING_RATIO}); raise packing.n_particles, or set "
+                         "stone.particles to the count packing.n_particles is meant for "
+                         f"(--set stone.particles={n_max})")
     out = output_dir(args, "_stones")
     out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(1, args.stones + 1))
     t0 = time.perf_counter()
     packings = make_packings(args.scene, scene, overrides, seeds, max(counts), out,
                              args.jobs, args.quiet)
-    stone_overrides = without_packing(overrides)
+    stone_overrides = {k: v for k, v in without_packing(overrides).items()
+                       if k != "stone.particles"}      # each job's count is set per row
     table = write_stones_table(out, seeds, counts, stone_overrides, packings)
     rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
     t2 = table2(rows, counts)

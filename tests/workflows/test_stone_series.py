@@ -19,8 +19,14 @@ def test_a_three_stone_series_runs_resumes_and_writes_table2(tmp_path, capsys):
     out = tmp_path / "stones"
     argv = ["series", str(scene), "--stones", "3", "--particles", "100,60",
             "-j", "2", "-o", str(out), "--quiet"]
-    assert main(argv + ["--set", "stone.particles=100"]) == 2
-    assert "stone.particles is what a series varies (--particles)" in capsys.readouterr().err
+    # a packing too small for the largest count is refused with what to set; stone.particles
+    # may be set: it is the count packing.n_particles is meant for
+    assert main(argv + ["--set", "packing.n_particles=200"]) == 2
+    err = capsys.readouterr().err
+    assert "200 for its largest stones of 100" in err and "--set stone.particles=100" in err
+    assert main(argv + ["--set", "packing.n_particles=200", "--set", "stone.particles=50",
+                        "--set", "run.seed=2"]) == 2
+    assert "run.seed is what a series varies" in capsys.readouterr().err
     assert main(argv) == 0
     t2 = pd.read_csv(out / "table2.csv")
     assert t2["n_particles"].tolist() == [60, 100] and (t2["n_stones"] == 3).all()
