@@ -83,7 +83,9 @@ class SolverSection:
                                          "(damping = viscous)", low=0.0)
     skin: float = param(0.3, "Verlet skin as a fraction of the mean radius", low=0,
                         low_open=True, high=5.0)
-    threads: int = param(0, "numba threads (0 = all cores)", type=int, low=0)
+    threads: int = param(0, "numba threads (0 = auto: one below 5000 particles or on a busy "
+                            "machine, every core otherwise; a study's runs take one each)",
+                         type=int, low=0)
     check_interval: int = param(100, "steps between stability checks", type=int, low=1)
     max_overlap: float = param(0.5, "an overlap above this fraction of the smaller radius "
                                     "is reported as unstable", low=0, low_open=True, high=2.0)

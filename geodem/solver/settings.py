@@ -6,9 +6,40 @@ test builds one directly. The choice lists are the contract's.
 """
 import math
 import numbers
+import os
 from dataclasses import dataclass
 
 from ..runtime import contract
+
+
+#: ``threads = 0`` (auto) steps on more than one thread only from this many particles
+#: on, and only while the machine has an idle core for each thread. Measured on 2
+#: cores (benchmarks/threads.py, benchmarks/results/threads.json): on an idle machine
+#: two threads give 1.5x at 10^3 particles and 1.9x from 4 800 on; beside one busy
+#: process they give 0.40x at 10^3 and 0.89-0.96x from 4 800 on (OpenMP's threads
+#: spin at every barrier for the one whose core is taken). A passive wait policy
+#: made two threads 0.17x at 10^3 on an idle machine (threads_passive.json).
+AUTO_PARALLEL_PARTICLES = 5000
+
+
+def auto_threads(n_particles, cores=None, load=None):
+    """The threads of ``threads = 0``: 1 below :data:`AUTO_PARALLEL_PARTICLES` or while
+    the last minute's load leaves fewer idle cores than threads; else every core.
+
+    ``cores`` and ``load`` default to numba's thread count and ``os.getloadavg()``.
+    """
+    if cores is None:
+        import numba
+        cores = numba.config.NUMBA_NUM_THREADS
+    if n_particles < AUTO_PARALLEL_PARTICLES or cores <= 1:
+        return 1
+    if load is None:
+        try:
+            load = os.getloadavg()[0]
+        except OSError:                  # no load average here: assume the worst
+            return 1
+    idle = int(cores - load + 0.5)
+    return max(1, min(cores, idle))
 
 
 @dataclass(frozen=True)
@@ -35,7 +66,7 @@ class Settings:
     check_interval, max_overlap : int, float
         Steps between stability checks; the overlap over radius reported as unstable.
     threads : int
-        numba threads (0 = all).
+        numba threads (0 = auto: :func:`auto_threads`).
     break_check_interval : int
         Steps between bond checks (0: never).
     break_resolution, broken_contact : str

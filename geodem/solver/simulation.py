@@ -18,7 +18,7 @@ from . import fire, forces, gather, integrate, wall_forces
 from .measure import contact_statistics
 from .neighbors import bond_csr, build_neighbors
 from .state import BondState, BreakLog, Control, Law, Neighbours, ParticleState, State, Stats
-from .settings import Settings
+from .settings import Settings, auto_threads
 from .twins import one_thread
 from .walls import Walls
 
@@ -183,8 +183,10 @@ class Simulation:
             raise TypeError("Simulation takes a geodem.solver.settings.Settings, not "
                             f"{type(settings).__name__}")
         s = self.settings = settings
-        if s.threads:
-            nb.set_num_threads(min(int(s.threads), nb.config.NUMBA_NUM_THREADS))
+        # set every time: numba's thread count is the process's, and an earlier
+        # Simulation's setting must not decide this one's
+        threads = int(s.threads) or auto_threads(len(radius))
+        nb.set_num_threads(max(1, min(threads, nb.config.NUMBA_NUM_THREADS)))
         pos = np.array(pos, dtype=np.float64, order="C")
         radius = np.array(radius, dtype=np.float64)
         n = len(radius)

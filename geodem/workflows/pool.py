@@ -36,8 +36,12 @@ def _die_with_parent(parent_pid):
 
 def _worker(queue, parent_pid, name, scene_path, overrides, run_dir, engine, job):
     """Process body of one job: the parent decides about interrupts, not the worker."""
+    import os
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # the workers share the machine's cores: one thread each (numba reads this when
+    # a job first loads it), or spinning OpenMP threads wait for each other's cores
+    os.environ["NUMBA_NUM_THREADS"] = "1"
     _die_with_parent(parent_pid)
     queue.put((name,) + job(scene_path, overrides, run_dir, engine))
 

@@ -386,3 +386,29 @@ def test_a_rotating_system_takes_the_pass_that_zeroes_the_torques():
     p.torque[:] = np.nan
     gather.particle_forces(p, b, nl, law, stats, False, True)
     assert np.array_equal(p.torque, np.zeros_like(p.torque))
+
+
+def test_auto_threads_take_one_below_the_size_or_on_a_busy_machine():
+    """threads = 0 was 'all cores': on a 2-core machine beside one busy process two threads
+    stepped at 0.40x one thread at 10^3 particles, 0.89-0.96x from 4 800 on
+    (benchmarks/results/threads.json); a 300-particle packing took 50.6 s against 0.27."""
+    from geodem.solver.settings import AUTO_PARALLEL_PARTICLES, auto_threads
+    big = AUTO_PARALLEL_PARTICLES
+    assert auto_threads(300, cores=2, load=0.0) == 1
+    assert auto_threads(big, cores=2, load=0.0) == 2          # an idle machine
+    assert auto_threads(big, cores=2, load=1.0) == 1          # one core taken
+    assert auto_threads(big, cores=8, load=3.2) == 5
+    assert auto_threads(big, cores=1, load=0.0) == 1
+
+
+def test_a_simulation_sets_its_own_thread_count():
+    """threads = 0 after an earlier Simulation(threads=1) left numba at one thread."""
+    import numba
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread here")
+    _pair(threads=2)
+    assert numba.get_num_threads() == 2
+    _pair(threads=1)
+    assert numba.get_num_threads() == 1
+    _pair()                                 # auto, 2 particles: one
+    assert numba.get_num_threads() == 1

@@ -85,3 +85,20 @@ def test_a_batch_takes_set_for_every_job_and_refuses_a_key_set_twice(tmp_path, s
     code = main(["batch", str(scene), "--table", str(table), "-o", str(out), "--quiet",
                  "--set", "progressive.alpha=1"])
     assert code == 2 and "progressive.alpha is a column of the table" in capsys.readouterr().err
+
+
+def report_threads(scene_path, overrides, run_dir, engine):
+    """A worker job (module level: the pool spawns its workers) reporting its thread limit."""
+    import os
+    return "done", {"NUMBA_NUM_THREADS": os.environ.get("NUMBA_NUM_THREADS")}, 0.0
+
+
+def test_a_studys_workers_step_on_one_thread_each(tmp_path, scene):
+    """`batch -j 2` of a scene without a threads key took 106 s against 11.7: each worker's
+    numba spun two threads on a machine of two cores."""
+    from geodem.workflows.pool import run_parallel
+    got = {}
+    run_parallel([("a", {}), ("b", {})], tmp_path, scene, "reference", 2,
+                 lambda name, status, metrics, wall: got.update({name: metrics}),
+                 job=report_threads)
+    assert got == {"a": {"NUMBA_NUM_THREADS": "1"}, "b": {"NUMBA_NUM_THREADS": "1"}}
