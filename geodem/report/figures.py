@@ -84,15 +84,29 @@ def plot_stress_strain(path, curves, kind, title=""):
     plt.close(fig)
 
 
-def plot_failure(path, pos, radius, broken_fraction, axis=2, title=""):
+def plot_failure(path, pos, radius, broken_fraction, axis=2, title="", bounds=None):
     """The failed specimen: particles coloured by their fraction of broken bonds.
 
     Two views: a 3-D scatter and a slab through the middle (a section along
-    the loading axis), where a localised fracture shows as a band.
+    the loading axis), where a localised fracture shows as a band. With
+    ``bounds`` (the specimen's lower and upper corners before the test), the
+    fragments thrown further than a tenth of its size beyond them are not
+    drawn but counted in the title: a few of them stretched the main job's
+    axes to 50 mm for a 10 mm specimen. Returns how many were left out.
     """
     plt = _plt()
     pos = np.asarray(pos)
     frac = np.asarray(broken_fraction)
+    radius = np.asarray(radius)
+    n_out = 0
+    if bounds is not None:
+        lo, hi = (np.asarray(b, float) for b in bounds)
+        margin = 0.1 * float((hi - lo).max())
+        keep = np.all((pos >= lo - margin) & (pos <= hi + margin), axis=1)
+        n_out = int(np.count_nonzero(~keep))
+        pos, frac, radius = pos[keep], frac[keep], radius[keep]
+        if n_out:
+            title = f"{title} ({n_out} fragment particle(s) thrown off the specimen: not drawn)"
     fig = plt.figure(figsize=(9, 4.6))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     order = np.argsort(frac)  # damaged particles drawn last, on top
@@ -115,7 +129,7 @@ def plot_failure(path, pos, radius, broken_fraction, axis=2, title=""):
     mid = np.abs(depth - np.median(depth)) < 0.25 * np.ptp(depth)
     o = np.argsort(frac[mid])
     ax2.scatter(pos[mid, lat[0]][o] * 1e3, pos[mid, axis][o] * 1e3, c=frac[mid][o],
-                s=size[mid][o] * 2.0, cmap="inferno_r", vmin=0, vmax=1, edgecolors="none")
+                s=size[mid][o], cmap="inferno_r", vmin=0, vmax=1, edgecolors="none")
     ax2.set_aspect("equal")
     ax2.set_xlabel(f"{'xyz'[lat[0]]} [mm]")
     ax2.set_ylabel(f"{'xyz'[axis]} [mm]")
@@ -124,3 +138,4 @@ def plot_failure(path, pos, radius, broken_fraction, axis=2, title=""):
     fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=130)
     plt.close(fig)
+    return n_out

@@ -216,8 +216,9 @@ def write_figures(run_dir, metrics=None):
         with np.load(fs) as d:
             frac = broken_fraction(len(sp.particles), sp.bonds.i, sp.bonds.j, d["intact"])
             pos = d["pos"]
+        p0 = sp.particles.pos
         plot_failure(run_dir / "failure.png", pos, sp.particles.radius, frac,
-                     int(res.loadcase.axis), title)
+                     int(res.loadcase.axis), title, bounds=(p0.min(axis=0), p0.max(axis=0)))
     if kind == "crushing":
         from ..report.stones import write_crushing_figures
         write_crushing_figures(run_dir, res.specimen())

@@ -110,3 +110,16 @@ def test_a_damaged_geometry_is_a_parse_error(tmp_path):
     np.savez(tmp_path / "t.npz", **arrays)
     with pytest.raises(ParseError, match="t.npz.*missing key 'lower_corner'"):
         Specimen.load(tmp_path / "t.npz")
+
+
+def test_the_failure_figure_leaves_out_far_fragments_and_counts_them(tmp_path):
+    """The main job's failure.png spanned 50 mm for a 10 mm specimen (ejected fragments)."""
+    from geodem.report.figures import plot_failure
+    rng = np.random.default_rng(0)
+    pos = rng.uniform(0, 0.01, (200, 3))
+    before = (pos.min(axis=0), pos.max(axis=0))
+    pos[7] = [0.05, 0.0, 0.0]                    # thrown 40 mm off
+    n_out = plot_failure(tmp_path / "f.png", pos, np.full(200, 2e-4), np.zeros(200),
+                         bounds=before)
+    assert n_out == 1 and (tmp_path / "f.png").stat().st_size > 0
+    assert plot_failure(tmp_path / "g.png", pos, np.full(200, 2e-4), np.zeros(200)) == 0
