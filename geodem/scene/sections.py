@@ -204,10 +204,13 @@ class LabTestSection:
                                        "kinetic energy is at most this fraction of the frame's "
                                        "work (leaves out the impact spike of a collapse)",
                                  low=0, low_open=True)
-    # benchmarks/peak_stability.py, granite UCS at 1000 particles: the ratio
-    # grows as the rate squared; 3.4e-4 at 40 1/s (peak +2.2 %, E -1.3 %
-    # against 5 1/s), 7.4e-4 at 80 1/s (peak +5.9 %, E -9 %).
-    quasi_static_limit: float = param(5e-4, "a run is quasi-static when, before the peak "
+    # The granite UCS example at 1000 particles, seeds 1 and 2, against 5 1/s (the
+    # accurate preset): the ratio grows as the rate squared and the peak's error as its
+    # square root, about 5.5 sqrt(ratio): 10 1/s 1.2e-5 / 5.6e-5 (C0 +1.8 / +2.3 %),
+    # 20 1/s 6.1e-5 / 1.5e-4 (+3.6 / +7.1 %), 40 1/s 2.7e-4 / 4.4e-4 (+8.0 / +12.7 %).
+    # 6e-5 passes the runs within the balanced preset's stated C0 error (2.2 %) and no
+    # other; the old 5e-4 passed 40 1/s at +8 %.
+    quasi_static_limit: float = param(6e-5, "a run is quasi-static when, before the peak "
                                             "(rows above half of it, before the first break), "
                                             "the kinetic energy relative to the frame's motion "
                                             "is below this fraction of the frame's work "

@@ -69,10 +69,17 @@ def work(tmp_path_factory, small_rock_text):
     return d
 
 
+#: These runs judge stability at 50 1/s, far from the accuracy of the scene default
+#: (6e-5 passes only peaks within ~2 % of the converged one): the limit they check
+#: "quasi-static" against is the one they were measured with.
+STABILITY_QUASI_STATIC_LIMIT = "test.quasi_static_limit=5e-4"
+
+
 def _scene(work, *sets, source=None):
     from geodem.scene.schema import load_scene, parse_set
     src = source or work / "specimen.npz"
-    return load_scene(work / "scene.toml", parse_set([f'specimen.source="{src}"', *sets]))
+    return load_scene(work / "scene.toml", parse_set([f'specimen.source="{src}"',
+                                                      STABILITY_QUASI_STATIC_LIMIT, *sets]))
 
 
 def _run(work, name, *sets, source=None):
@@ -198,7 +205,8 @@ def test_a_size_ratio_of_2_6_packs_bonds_and_fails_stably(work, base_run):
     from geodem.workflows.run import run_scene
     from geodem.scene.schema import load_scene, parse_set
     sc = load_scene(work / "scene.toml", parse_set(["run.seed=2", "packing.half_width=0.45",
-                                                        "test.strain_rate=20"]))
+                                                    STABILITY_QUASI_STATIC_LIMIT,
+                                                    "test.strain_rate=20"]))
     res, m = run_scene(sc, work, work / "half_width_045", progress=False)
     sp = res.specimen()
     r = sp.particles.radius

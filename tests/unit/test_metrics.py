@@ -411,3 +411,16 @@ def test_a_history_with_every_row_dynamic_says_the_specimen_carries_no_load():
     assert m["status"] == "no_data"
     assert "every one of the 311 rows is dynamic" in m["no_data_reason"]
     assert "carries no load" in status_message(m)
+
+
+def test_the_quasi_static_limit_passes_only_peaks_within_the_balanced_presets_error():
+    """40 1/s was 'quasi-static' (2.7e-4 against 5e-4) at C0 +8 % of 5 1/s. Measured on the
+    granite UCS example (1000 particles, seeds 1 and 2; kinetic over work before the peak,
+    C0 against 5 1/s): 10 1/s 1.2e-5 / 5.6e-5 (+1.8 / +2.3 %), 20 1/s 6.1e-5 / 1.5e-4
+    (+3.6 / +7.1 %), 40 1/s 2.7e-4 / 4.4e-4 (+8.0 / +12.7 %). The balanced preset states
+    C0 within 2.2 %: the limit passes the 10 1/s runs and none of the others."""
+    from geodem.scene.sections import LabTestSection
+    limit = LabTestSection().quasi_static_limit
+    within = [1.2e-5, 5.6e-5]
+    beyond = [6.1e-5, 1.5e-4, 2.7e-4, 4.4e-4]
+    assert all(r <= limit for r in within) and all(r > limit for r in beyond)
