@@ -1,9 +1,11 @@
 """Figures of a packing like the paper's Fig. 1a (size distribution before and
 after inflation) and Fig. 1b (mean coordination against pressure and overlap)."""
-from .style import pyplot as _plt
+import textwrap
+
 import numpy as np
 
 from ..scene.paper import paper_value
+from .style import pyplot as _plt
 
 #: The paper's final coordination numbers drawn on Fig. 1b (paper.toml keys).
 PAPER_FINALS = (("packing.mean_coordination_eq4", "paper, Eq. 4", ":"),
@@ -18,7 +20,8 @@ def plot_size_distribution(path, radii_before, radii_after, title=""):
         ax.plot(x, np.arange(1, len(x) + 1) / len(x), label=label)
     ax.set_xlabel("radius / mean radius")
     ax.set_ylabel("cumulative number fraction")
-    ax.set_title(title or "size distribution (cf. Fig. 1a)")
+    # a scene's name and growth law make a long title: wrapped, it stays inside the figure
+    ax.set_title(textwrap.fill(title or "size distribution (cf. Fig. 1a)", 55), fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()

@@ -75,9 +75,9 @@ def contact_figure(peak_state, radius, path, title=""):
     ax.autoscale_view()
     ax.set_xlabel("in-plane x [mm]")
     ax.set_ylabel("in-plane y [mm]")
-    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.06), ncol=1)
-    ax.set_title(title or f"contact areas at the largest force (step {step})", fontsize=9,
-                 pad=40)
+    # the legend under the axes: above them it covered the title
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1)
+    ax.set_title(title or f"contact areas at the largest force (step {step})", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
