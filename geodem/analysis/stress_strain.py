@@ -503,10 +503,27 @@ def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
             out[k] += offset
     out["confinement_Pa"] = offset
     out["deviator_peak_Pa"] = peak if failed else None
-    row = history.iloc[ip] if failed else None
+    row = _peak_row(history, ip) if failed else None
     for name in spec.metrics:
         out[name] = EXTRA_METRICS[name](out, row)
     return out
+
+
+#: Rows each side of the peak whose median is the contact areas' value there: a single
+#: row's area flips with one particle at zero overlap (a crushed stone's 2-particle
+#: contact halved from one row to the next).
+AREA_WINDOW_ROWS = 2
+AREA_COLUMNS = ("contact_area_lower_m2", "contact_area_upper_m2")
+
+
+def _peak_row(history, ip):
+    """The history row at the peak, its contact areas the median of the rows around it."""
+    row = history.iloc[ip].copy()
+    window = history.iloc[max(0, ip - AREA_WINDOW_ROWS): ip + AREA_WINDOW_ROWS + 1]
+    for col in AREA_COLUMNS:
+        if col in history.columns:
+            row[col] = float(np.median(window[col].to_numpy(float)))
+    return row
 
 
 #: The stress metrics reported as sigma_1 (the analysis works on the deviator).

@@ -179,3 +179,22 @@ def test_a_crushing_run_writes_its_measures_and_figures(tiny_stone, tmp_path):
     mesh = trimesh.load(tmp_path / "run" / "stone.stl")
     assert mesh.is_watertight and mesh.volume == pytest.approx(
         math.pi / 6 * 0.05 ** 3, rel=1e-6)
+
+
+def test_the_contact_areas_at_the_peak_are_a_median_of_the_rows_around_it():
+    """One history row's area flipped with one particle at zero overlap (a 2-particle
+    contact halved from one row to the next): the metric takes the median of the rows
+    around the peak, not the peak row alone."""
+    import pandas as pd
+
+    from geodem.analysis.stress_strain import _peak_row
+    n = 11
+    h = pd.DataFrame({"axial_force_N": np.linspace(0, 1e5, n),
+                      "contact_area_lower_m2": np.full(n, 1.2e-4),
+                      "contact_area_upper_m2": np.full(n, 1.25e-4)})
+    h.loc[8, "contact_area_lower_m2"] = 0.6e-4            # the peak row's flip
+    row = _peak_row(h, 8)
+    assert row["contact_area_lower_m2"] == pytest.approx(1.2e-4)
+    assert row["contact_area_upper_m2"] == pytest.approx(1.25e-4)
+    assert row["axial_force_N"] == h.loc[8, "axial_force_N"]
+    assert h.loc[8, "contact_area_lower_m2"] == 0.6e-4    # the history itself untouched
