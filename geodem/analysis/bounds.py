@@ -17,15 +17,34 @@ from ..runtime.laws import contact_stiffness
 _VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 
 
-def affine_modulus(specimen, axis, youngs_modulus, span=None, area=None):
+def springs(specimen, youngs_modulus):
+    """(i, j, k) of the specimen's springs: its bonds and the unbonded pairs touching at the
+    start, these of Eq. 2's stiffness with the contacts' ``youngs_modulus``."""
+    from ..geometry.spheres import touching_pairs
+    p, b = specimen.particles, specimen.bonds
+    ci, cj = touching_pairs(p.pos, p.radius)
+    if len(b):
+        # a pair as one integer key (i < j in both lists), so numpy finds the bonded ones
+        n = len(p)
+        key = np.minimum(b.i, b.j).astype(np.int64) * n + np.maximum(b.i, b.j)
+        free = ~np.isin(ci.astype(np.int64) * n + cj, key)
+        ci, cj = ci[free], cj[free]
+    i = np.concatenate([b.i, ci]).astype(np.int64)
+    j = np.concatenate([b.j, cj]).astype(np.int64)
+    k = np.concatenate([b.stiffness,
+                        contact_stiffness(youngs_modulus, 0.5 * (p.radius[ci] + p.radius[cj]))])
+    return i, j, k
+
+
+def affine_modulus(specimen, axis, spring_set, span=None, area=None):
     """The affine upper bound of the specimen's Young's modulus along ``axis`` [Pa].
 
     Parameters
     ----------
     specimen : geodem.specimen.Specimen
     axis : int
-    youngs_modulus : float
-        E of the contacts (Eq. 2), for the unbonded pairs touching at the start.
+    spring_set : (i, j, k)
+        The springs (:func:`springs`), found once for every slab asked.
     span, area : (float, float), float, optional
         A slab ``lo <= x_axis < hi`` of cross-section ``area`` (the springs whose
         midpoints lie in it, over its volume): the bound of what is measured
@@ -37,17 +56,8 @@ def affine_modulus(specimen, axis, youngs_modulus, span=None, area=None):
     float
         ``inf`` where the springs' tensor is singular (a network that is no solid).
     """
-    from ..geometry.spheres import touching_pairs
-    p, b = specimen.particles, specimen.bonds
-    ci, cj = touching_pairs(p.pos, p.radius)
-    if len(b):
-        bonded = {(int(i), int(j)) for i, j in zip(np.minimum(b.i, b.j), np.maximum(b.i, b.j))}
-        free = np.array([(int(i), int(j)) not in bonded for i, j in zip(ci, cj)], bool)
-        ci, cj = ci[free], cj[free]
-    i = np.concatenate([b.i, ci]).astype(np.int64)
-    j = np.concatenate([b.j, cj]).astype(np.int64)
-    k = np.concatenate([b.stiffness,
-                        contact_stiffness(youngs_modulus, 0.5 * (p.radius[ci] + p.radius[cj]))])
+    p = specimen.particles
+    i, j, k = spring_set
     d = p.pos[j] - p.pos[i]
     length = np.linalg.norm(d, axis=1)
     keep = length > 0

@@ -154,10 +154,11 @@ def _accuracy_preset(run_dir):
 
 
 def _free_span(specimen, loadcase):
-    """The slab between the glued groups along the axis (the whole specimen without)."""
+    """The slab between the glued groups along the axis and the length the frame's strain
+    is read over (without glued groups: the whole specimen, read over itself)."""
     z = specimen.particles.pos[:, int(loadcase.axis)]
     if len(loadcase.groups) != 2:
-        return float(z.min()), float(z.max()), 1.0
+        return float(z.min()), float(z.max()), float(z.max() - z.min())
     lo, hi = sorted((np.asarray(g.particles, np.int64) for g in loadcase.groups),
                     key=lambda idx: float(z[idx].mean()))
     return float(z[lo].max()), float(z[hi].min()), loadcase.measure.length_m
@@ -172,7 +173,7 @@ def _check_modulus_bound(m, specimen, loadcase, params):
     """A modulus above the affine bound of the springs where it is measured is no result:
     the status says so (a packing pushed through its walls gave 475 GPa from bonds of
     E_b = 350)."""
-    from .bounds import affine_modulus
+    from .bounds import affine_modulus, springs
     from .stress_strain import STATUS_IMPOSSIBLE_MODULUS
     if m.get("youngs_modulus_mid_Pa") is None and m.get("youngs_modulus_Pa") is None:
         return
@@ -181,9 +182,10 @@ def _check_modulus_bound(m, specimen, loadcase, params):
     z0, z1 = float(z.min()), float(z.max())
     third = (z0 + (z1 - z0) / 3.0, z1 - (z1 - z0) / 3.0)
     lo, hi, length = _free_span(specimen, loadcase)
+    found = springs(specimen, E)
     # the frame's modulus is read over ``length``, of which only ``hi - lo`` deforms
-    limits = {"youngs_modulus_mid_Pa": affine_modulus(specimen, axis, E, third, area),
-              "youngs_modulus_Pa": affine_modulus(specimen, axis, E, (lo, hi), area)
+    limits = {"youngs_modulus_mid_Pa": affine_modulus(specimen, axis, found, third, area),
+              "youngs_modulus_Pa": affine_modulus(specimen, axis, found, (lo, hi), area)
               * max(length, hi - lo) / (hi - lo) if hi > lo else float("inf")}
     m["youngs_modulus_bound_Pa"] = limits["youngs_modulus_mid_Pa"]
     over = [(k, m[k], limits[k]) for k in limits

@@ -61,20 +61,20 @@ def cmd_run(args):
         res, m = run_scene(scene, Path(args.scene).resolve().parent, out, engine,
                            progress=not args.quiet, notify=notify)
     except (KeyboardInterrupt, Exception) as exc:
-        if interrupt_of(exc) is None:
+        intr = interrupt_of(exc)
+        if intr is None:
             if isinstance(exc, OSError) and not exc.filename:
                 # a write that failed on its own (a full disk): name where it was writing
                 raise GeodemError(f"{out}: {exc.strerror or exc} (writing the run directory; "
                                   "what was written so far is kept)") from None
             raise
-        exc = interrupt_of(exc)
         _log_interrupt(out)
         if Path(out).is_dir():
             print(f"geodem: interrupted; {out} keeps what was written so far (unfinished: no "
                   "result.json)", file=sys.stderr)
         else:
             print(f"geodem: interrupted before anything was written to {out}", file=sys.stderr)
-        return _interrupt_code(exc)
+        return _interrupt_code(intr)
     # The specimen's warnings were told before the run; the analysis's come now.
     for w in m["warnings"]:
         if f"warning: {w}" not in told:

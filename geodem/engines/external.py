@@ -1,7 +1,7 @@
 """What the engines that run in a process of their own (YADE, LIGGGHTS) share on the host.
 
 Their scripts and templates (``yade_scripts/``, ``liggghts_inputs/``,
-``templates/``, ``liggghts_inputs/``) are found in the source tree or an
+``templates/``) are found in the source tree or an
 installed wheel (:func:`data_dir`), the shared runtime is copied into their
 run directory as the package ``geodem_runtime/`` (:func:`copy_runtime`), and
 what went wrong is read from the tail of ``log.txt`` (:func:`log_tail`,

@@ -78,7 +78,6 @@ def finish_executed(run_dir, before_result=None):
     rundir.contract_read(rundir.contract.read_inputs, str(run_dir))
     status = rundir.read_status(run_dir)
     engine = get_engine(status.engine)
-    engine.read(run_dir)
     convert_snapshots(run_dir)
     results.finish(run_dir, status, before_result)
     return read_result(engine, run_dir)

@@ -12,17 +12,15 @@ from pathlib import Path
 def _die_with_parent(parent_pid):
     """Make this worker end when the batch process ends, however it ends.
 
-    Linux delivers SIGTERM at the parent's death (prctl PR_SET_PDEATHSIG);
-    elsewhere, and as a backstop, a thread notices the parent is gone.
+    Linux delivers SIGTERM at the parent's death (the engines' own
+    :func:`geodem.engines.external.die_with_parent`); elsewhere, and as a
+    backstop, a thread notices the parent is gone.
     """
-    import ctypes
     import os
-    import signal
     import threading
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
+
+    from ..engines.external import die_with_parent
+    die_with_parent()
     if os.getppid() != parent_pid:   # the parent died before prctl took effect
         os._exit(1)
 

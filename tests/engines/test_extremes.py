@@ -559,6 +559,50 @@ CONFINED = [
 ]
 
 
+def _assert_confined_hydrostatically(rd, h, sigma_3, tol):
+    """The confining phase: hydrostatic all the way, elastic, the plates at rest before it,
+    and sigma_3 reached, hydrostatic, in the history's first row; returns the ramp's lag."""
+    conf = pd.read_csv(rd / "confinement.csv")
+    # (LIGGGHTS 1.2e-3: its tiles' edges touch the next tile's outermost particles;
+    # plates started at the box's faces: 0.076)
+    assert abs(conf["lateral_strain_plates"].iloc[0]) < 1e-2
+    ramp = conf[conf["target_Pa"] > 0]
+    lag = {col: float((ramp[col] - ramp["target_Pa"]).abs().max()) / sigma_3
+           for col in ("confining_stress_Pa", "axial_stress_Pa")}
+    assert all(v < 0.15 for v in lag.values()), lag
+    first = h.iloc[0]
+    assert first["axial_strain"] == 0.0
+    assert first["bonds_broken_tension"] == first["bonds_broken_compression"] == 0
+    # the state the loading starts from: sigma_3 reached and hydrostatic
+    assert first["confining_stress_Pa"] == pytest.approx(sigma_3, rel=tol)
+    assert first["axial_stress_Pa"] == pytest.approx(sigma_3, rel=tol)
+    return lag
+
+
+def _assert_held_in_the_membrane(rd, loadcase, radius):
+    """Nothing squeezed out of the membrane; returns each plate's largest overlap / r."""
+    uncovered, overlap = _membrane_hold(rd, loadcase, radius)
+    assert len(uncovered) == 4
+    assert all(v == 0 for v in uncovered.values()), uncovered
+    assert all(v < 0.5 for v in overlap.values()), overlap
+    return overlap
+
+
+def _assert_loaded_with_sigma_3_held(h, m, sigma_3):
+    """The loading: a finite, positive deviator, with sigma_3 held up to its peak (the
+    brittle failure after it shakes the plates' masses by a few per cent); returns it."""
+    deviator = h["axial_stress_Pa"].to_numpy() - h["confining_stress_Pa"].to_numpy()
+    assert h["axial_strain"].iloc[-1] > 5e-4
+    assert 0 < deviator[-1] < 10 * sigma_3
+    to_peak = h["confining_stress_Pa"].to_numpy()[:int(np.argmax(deviator)) + 1]
+    np.testing.assert_allclose(to_peak, sigma_3, rtol=0.02)
+    if m["status"] == "ok":
+        assert 0 < m["deviator_peak_Pa"] < 10 * sigma_3
+        assert m["peak_stress_Pa"] == pytest.approx(m["deviator_peak_Pa"] + sigma_3)
+        assert m["confining_stress_at_peak_Pa"] == pytest.approx(sigma_3, rel=0.02)
+    return deviator
+
+
 @pytest.mark.parametrize("engine, sigma_3, max_strain", CONFINED)
 def test_the_membrane_holds_a_confinement_far_above_the_strength(triaxial_work, engine,
                                                                  sigma_3, max_strain):
@@ -621,40 +665,12 @@ def test_the_membrane_holds_a_confinement_far_above_the_strength(triaxial_work, 
     assert res.status.confinement_steps > 0
     h = res.history
     assert np.isfinite(h.to_numpy(float)).all()
-    # the confining phase: hydrostatic all the way, elastic, the plates at rest before it
-    conf = pd.read_csv(rd / "confinement.csv")
-    # (LIGGGHTS 1.2e-3: its tiles' edges touch the next tile's outermost particles;
-    # plates started at the box's faces: 0.076)
-    assert abs(conf["lateral_strain_plates"].iloc[0]) < 1e-2
-    ramp = conf[conf["target_Pa"] > 0]
-    lag = {col: float((ramp[col] - ramp["target_Pa"]).abs().max()) / sigma_3
-           for col in ("confining_stress_Pa", "axial_stress_Pa")}
-    assert all(v < 0.15 for v in lag.values()), lag
+    lag = _assert_confined_hydrostatically(rd, h, sigma_3, tol)
     first = h.iloc[0]
-    assert first["axial_strain"] == 0.0
-    assert first["bonds_broken_tension"] == first["bonds_broken_compression"] == 0
-    # the state the loading starts from: sigma_3 reached and hydrostatic
-    assert first["confining_stress_Pa"] == pytest.approx(sigma_3, rel=tol)
-    assert first["axial_stress_Pa"] == pytest.approx(sigma_3, rel=tol)
     assert m["confinement_Pa"] == sigma_3
-    # nothing squeezed out of the membrane
     sp = res.specimen()
-    radius = sp.particles.radius
-    uncovered, overlap = _membrane_hold(rd, res.loadcase, radius)
-    assert len(uncovered) == 4
-    assert all(v == 0 for v in uncovered.values()), uncovered
-    assert all(v < 0.5 for v in overlap.values()), overlap
-    # the loading: a finite, positive deviator, with sigma_3 held up to its peak (the
-    # brittle failure after it shakes the plates' masses by a few per cent)
-    deviator = h["axial_stress_Pa"].to_numpy() - h["confining_stress_Pa"].to_numpy()
-    assert h["axial_strain"].iloc[-1] > 5e-4
-    assert 0 < deviator[-1] < 10 * sigma_3
-    to_peak = h["confining_stress_Pa"].to_numpy()[:int(np.argmax(deviator)) + 1]
-    np.testing.assert_allclose(to_peak, sigma_3, rtol=0.02)
-    if m["status"] == "ok":
-        assert 0 < m["deviator_peak_Pa"] < 10 * sigma_3
-        assert m["peak_stress_Pa"] == pytest.approx(m["deviator_peak_Pa"] + sigma_3)
-        assert m["confining_stress_at_peak_Pa"] == pytest.approx(sigma_3, rel=0.02)
+    overlap = _assert_held_in_the_membrane(rd, res.loadcase, sp.particles.radius)
+    deviator = _assert_loaded_with_sigma_3_held(h, m, sigma_3)
     # the plates' own oscillation is far slower than the step
     margin = _plate_critical_step(res.loadcase, sp, sc.material.youngs_modulus) \
         / m["timestep_s"]
