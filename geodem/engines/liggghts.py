@@ -30,7 +30,7 @@ from pathlib import Path
 from ..errors import EngineNotFound, GeodemError, ParseError
 from ..runtime import contract
 from ..runtime.loop import load_specimen
-from . import external, liggghts_deck, liggghts_rules, rundir
+from . import external, liggghts_deck, liggghts_rules, netns, rundir
 from .liggghts_rules import unsupported, unsupported_settings
 from .interface import Engine, Profile
 
@@ -95,7 +95,10 @@ def command(run_dir, ranks=1):
         raise EngineNotFound("--mpi needs mpirun (Open MPI); install it with "
                              "`apt-get install -y openmpi-bin`")
     extra = ["--allow-run-as-root"] if hasattr(os, "geteuid") and os.geteuid() == 0 else []
-    return [mpirun, "-np", str(ranks), "--oversubscribe", "--bind-to", "none"] + extra + argv
+    launch = [mpirun, "-np", str(ranks), "--oversubscribe", "--bind-to", "none"] + extra + argv
+    # mpirun's PMIx server listens on every interface, whatever its settings: a private
+    # network namespace is the one way to keep it off the network (engines/netns.py).
+    return netns.isolated(launch) if netns.available() else launch
 
 
 #: Open MPI's settings for the driver and its ranks: shared memory between the
@@ -123,6 +126,8 @@ def _env(ranks=1):
     env.update(MPI_LOOPBACK_ONLY)
     if ranks == 1:
         env.update(MPI_SINGLETON)
+    elif netns.available():
+        env.update(netns.NAMESPACE_ENV)
     return env
 
 
@@ -198,6 +203,8 @@ class LiggghtsEngine(Engine):
         except contract.ParseError as exc:
             raise ParseError(str(exc)) from None
         argv = command(run_dir, ranks)
+        if ranks > 1 and not netns.available():
+            print(f"warning: {netns.fallback_warning()}", file=sys.stderr)
         external.run_driver(argv, run_dir, _env(ranks), timeout, "LIGGGHTS", drop=CHATTER)
 
 ENGINE = LiggghtsEngine()

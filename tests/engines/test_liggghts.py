@@ -391,6 +391,38 @@ def _public_listeners(pids):
     return found
 
 
+def _watch_run(engine, rd, timeout):
+    """Run ``rd`` in a thread; poll its processes: (listeners beyond loopback, polls,
+    whether a process ran in another network namespace, the run's error)."""
+    import os
+    import threading
+    import time
+    errors = []
+
+    def run():
+        try:
+            run_written(engine, rd, timeout=timeout)
+        except RunFailed as exc:
+            errors.append(exc)
+    own_ns = os.readlink("/proc/self/ns/net")
+    t = threading.Thread(target=run)
+    t.start()
+    seen, polls, other_ns = [], 0, False
+    while t.is_alive():
+        kids = _descendants(os.getpid())
+        if kids:
+            polls += 1
+            seen += _public_listeners(kids)
+            for k in kids:
+                try:
+                    other_ns |= os.readlink(f"/proc/{k}/ns/net") != own_ns
+                except OSError:
+                    pass
+        time.sleep(0.3)
+    t.join()
+    return seen, polls, other_ns, errors
+
+
 @pytest.mark.liggghts
 @pytest.mark.skipif(shutil.which("ss") is None, reason="needs ss (iproute2)")
 def test_a_liggghts_run_listens_on_no_network_interface(tmp_path, tension_lattice,
@@ -398,33 +430,55 @@ def test_a_liggghts_run_listens_on_no_network_interface(tmp_path, tension_lattic
     """Without --mpi the driver listened on 0.0.0.0:1024 and [::]:1024 and its orted on
     ephemeral ports of every interface: now no process of the run listens at all beyond
     loopback (Open MPI's TCP transport off, the singleton without an orted)."""
-    import os
-    import threading
-    import time
     from geodem.loadcases import direct_tension
     sp = tension_lattice[0]
     lc = direct_tension(sp, loading_section(strain_rate=2.0))
     rd = liggghts.write(sp, lc, params_for(sp), tmp_path / "rd")
-    errors = []
-
-    def run():
-        try:
-            run_written(liggghts.ENGINE, rd, timeout=6)
-        except RunFailed as exc:
-            errors.append(exc)
-    t = threading.Thread(target=run)
-    t.start()
-    seen, polls = [], 0
-    while t.is_alive():
-        kids = _descendants(os.getpid())
-        if kids:
-            polls += 1
-            seen += _public_listeners(kids)
-        time.sleep(0.3)
-    t.join()
+    seen, polls, _, errors = _watch_run(liggghts.ENGINE, rd, 6)
     assert polls >= 3, "the driver was never seen running"
     assert errors and "did not finish within 6 s" in str(errors[0])
     assert seen == [], seen
+
+
+@pytest.mark.liggghts
+@pytest.mark.mpirun
+@pytest.mark.skipif(shutil.which("ss") is None, reason="needs ss (iproute2)")
+def test_an_mpi_run_listens_on_no_network_interface(tmp_path, tension_lattice,
+                                                    loading_section, params_for):
+    """With --mpi 2, mpirun's PMIx server listened on 0.0.0.0 and [::] (Open MPI 4.1.4
+    binds it to the wildcard whatever its settings): mpirun now runs in a network
+    namespace of its own, so nothing of the run listens on this host's interfaces."""
+    from geodem.engines import netns
+    from geodem.loadcases import direct_tension
+    if not netns.available():
+        pytest.skip("unprivileged user namespaces are off here (`unshare -rn` refused)")
+    sp = tension_lattice[0]
+    lc = direct_tension(sp, loading_section(strain_rate=2.0))
+    two = liggghts.ENGINE.configured(ranks=2)
+    rd = two.write(sp, lc, params_for(sp), tmp_path / "rd")
+    seen, polls, other_ns, errors = _watch_run(two, rd, 8)
+    assert polls >= 3, "the driver was never seen running"
+    assert errors and "did not finish within 8 s" in str(errors[0])
+    assert other_ns, "mpirun ran in this host's network namespace"
+    assert seen == [], seen
+    assert "1 by 1 by 2 MPI processor grid" in (rd / "log.txt").read_text()
+
+
+def test_without_a_namespace_mpirun_runs_plain_and_says_why(monkeypatch):
+    """Where user namespaces are refused, --mpi still runs (mpirun unwrapped) and the
+    warning names the open listener."""
+    import os
+    from geodem.engines import netns
+    if shutil.which("mpirun") is None or (os.cpu_count() or 1) < 2:
+        pytest.skip("needs mpirun (Open MPI) and two cores")
+    monkeypatch.setattr(netns, "available", lambda: False)
+    argv = liggghts.command("/x", 2)
+    assert Path(argv[0]).name == "mpirun"
+    assert liggghts._env(2).get("OMPI_ALLOW_RUN_AS_ROOT") == os.environ.get("OMPI_ALLOW_RUN_AS_ROOT")
+    assert "every interface" in netns.fallback_warning()
+    monkeypatch.setattr(netns, "available", lambda: True)
+    argv = liggghts.command("/x", 2)
+    assert Path(argv[0]).name == "unshare" and "-rn" in argv and "mpirun" in argv[5]
 
 
 @pytest.mark.liggghts
