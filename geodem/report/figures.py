@@ -1,5 +1,6 @@
 """Figures of the laboratory tests: stress-strain with breaks (Fig. 2a style)
 and the failed specimen (Fig. 3b style). matplotlib with the Agg backend."""
+from .style import points_per_unit, section_circles
 from .style import pyplot as _plt
 import numpy as np
 
@@ -110,9 +111,8 @@ def plot_failure(path, pos, radius, broken_fraction, axis=2, title="", bounds=No
     fig = plt.figure(figsize=(9, 4.6))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     order = np.argsort(frac)  # damaged particles drawn last, on top
-    # marker area in points^2: ~ particle diameter on a 4-inch axis
-    span = float(np.ptp(pos, axis=0).max()) + 1e-12
-    size = (2.0 * np.asarray(radius) / span * 260.0) ** 2
+    span = float(np.ptp(pos, axis=0).max()) * 1e3 + 1e-12
+    size = (2.0 * radius * 1e3 * points_per_unit(ax, fig, span)) ** 2
     sc = ax.scatter(pos[order, 0] * 1e3, pos[order, 1] * 1e3, pos[order, 2] * 1e3,
                     c=frac[order], s=size[order], cmap="inferno_r", vmin=0, vmax=1,
                     depthshade=False, edgecolors="none")
@@ -128,9 +128,8 @@ def plot_failure(path, pos, radius, broken_fraction, axis=2, title="", bounds=No
     depth = pos[:, lat[1]]
     mid = np.abs(depth - np.median(depth)) < 0.25 * np.ptp(depth)
     o = np.argsort(frac[mid])
-    ax2.scatter(pos[mid, lat[0]][o] * 1e3, pos[mid, axis][o] * 1e3, c=frac[mid][o],
-                s=size[mid][o], cmap="inferno_r", vmin=0, vmax=1, edgecolors="none")
-    ax2.set_aspect("equal")
+    section_circles(ax2, pos[mid, lat[0]][o] * 1e3, pos[mid, axis][o] * 1e3,
+                    radius[mid][o] * 1e3, frac[mid][o], "inferno_r", 0.0, 1.0)
     ax2.set_xlabel(f"{'xyz'[lat[0]]} [mm]")
     ax2.set_ylabel(f"{'xyz'[axis]} [mm]")
     ax2.set_title("central slab (half the depth)", fontsize=8)

@@ -10,11 +10,13 @@ def stone_figure(specimen, path, title=""):
     p = specimen.particles
     c = p.pos.mean(axis=0)
     dist = np.linalg.norm(p.pos - c, axis=1)
-    # marker areas in proportion to the particles' sections, a few hundred
-    # particles staying apart
-    size = 60.0 * (p.radius / p.radius.mean()) ** 2 * min(1.0, 300.0 / len(p.radius)) ** 0.5
+    from .style import points_per_unit, section_circles
     fig = plt.figure(figsize=(11, 4.8))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
+    # markers of the particles' own diameter on this axes (the 3-D view's are
+    # sized in points; the slab's are true circles)
+    span = 1e3 * float(np.ptp(p.pos, axis=0).max())
+    size = (2e3 * p.radius * points_per_unit(ax, fig, span)) ** 2
     sc = ax.scatter(*(1e3 * p.pos.T), c=1e3 * dist, s=size, cmap="viridis", depthshade=False)
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
@@ -22,13 +24,12 @@ def stone_figure(specimen, path, title=""):
     ax.set_box_aspect(np.maximum(np.ptp(p.pos, axis=0), 1e-12))
     ax2 = fig.add_subplot(1, 2, 2)
     slab = np.abs(p.pos[:, 1] - c[1]) < 0.25 * np.ptp(p.pos[:, 1])
-    ax2.scatter(1e3 * p.pos[slab, 0], 1e3 * p.pos[slab, 2], c=1e3 * dist[slab],
-                s=size[slab], cmap="viridis")
-    ax2.set_aspect("equal")
+    section_circles(ax2, 1e3 * p.pos[slab, 0], 1e3 * p.pos[slab, 2], 1e3 * p.radius[slab],
+                    1e3 * dist[slab], "viridis", float(1e3 * dist.min()), float(1e3 * dist.max()))
     ax2.set_title("central slab (half the depth)", fontsize=9)
     ax2.set_xlabel("x [mm]")
     ax2.set_ylabel("z [mm]")
-    fig.subplots_adjust(left=0.02, right=0.86, wspace=0.3)
+    fig.subplots_adjust(left=0.02, right=0.86, wspace=0.5)
     fig.colorbar(sc, ax=[ax, ax2], label="distance from the centre [mm]", shrink=0.8)
     fig.suptitle(title or f"stone: {len(p.radius)} particles", fontsize=10)
     fig.savefig(path, dpi=110)

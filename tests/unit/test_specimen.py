@@ -123,3 +123,23 @@ def test_the_failure_figure_leaves_out_far_fragments_and_counts_them(tmp_path):
                          bounds=before)
     assert n_out == 1 and (tmp_path / "f.png").stat().st_size > 0
     assert plot_failure(tmp_path / "g.png", pos, np.full(200, 2e-4), np.zeros(200)) == 0
+
+
+def test_a_slab_draws_particles_to_scale_with_few_ticks():
+    """failure.png's and stone.png's slabs drew markers sized in points (not to scale), and
+    a narrow slab's ticks overlapped: circles now take the particles' own diameters in
+    data units, and each axis keeps at most six ticks."""
+    from geodem.report.style import pyplot, section_circles
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(3, 6))
+    x, y, r = np.array([0.0, 3.0, 9.0]), np.array([0.0, 10.0, 20.0]), np.array([0.5, 1.0, 2.0])
+    coll = section_circles(ax, x, y, r, np.array([0.0, 0.5, 1.0]), "viridis", 0.0, 1.0)
+    fig.canvas.draw()
+    # the collection's widths are the diameters in data units, whatever the figure size
+    np.testing.assert_allclose(coll.get_widths(), 2.0 * r)
+    assert ax.get_xlim() == (-0.5, 11.0) and ax.get_ylim() == (-0.5, 22.0)
+    for axis in (ax.xaxis, ax.yaxis):
+        inside = [t for t in axis.get_majorticklocs()
+                  if axis.get_view_interval()[0] <= t <= axis.get_view_interval()[1]]
+        assert len(inside) <= 6
+    plt.close(fig)
