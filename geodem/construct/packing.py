@@ -282,7 +282,6 @@ def _result(scene, sim, geometry, history, radii_start, n_increments, t_start):
     rows = pd.DataFrame(history.rows, columns=HISTORY_COLUMNS)
     stats = _statistics(sim, geometry)
     coordination = stats.pop("coordination_per_particle")
-    stats["mean_pressure_Pa"] = sim.mean_pressure(geometry.volume())
     info = {
         "kind": "packing", "scene": scene.run.name, "seed": scene.run.seed,
         "growth": p.growth, "c_hat": p.c_hat if p.growth == "coordination" else None,

@@ -125,6 +125,11 @@ def test_cli_pack_and_info(tmp_path, small_packing_scene, run_cli):
                 "mean_overlap_over_radius", "max_overlap_over_radius", "mean_pressure_Pa"):
         assert key in info
     assert info["n_particles"] == 300
+    # pack printed the solver's virial of the step before (7.0978e8 against info's
+    # 7.0976e8 on the packing example): both now measure the saved positions
+    from geodem.specimen import Specimen
+    saved = Specimen.load(out).info["statistics"]
+    assert saved["mean_pressure_Pa"] == pytest.approx(info["mean_pressure_Pa"], rel=1e-12)
 
 
 def test_cli_bad_scene_gives_clear_error_and_no_output(tmp_path, run_cli):
