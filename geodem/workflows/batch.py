@@ -123,6 +123,18 @@ def write_summary(out_dir, keys, rows):
         for r in rows))
 
 
+def _previous_walls(summary):
+    """{job: batch_wall_time_s} of an earlier summary.csv: a resumed batch keeps the wall
+    times of the jobs it skips (their cost is part of the study's)."""
+    import csv
+    try:
+        with open(summary, newline="", encoding="utf-8") as f:
+            return {r["job"]: float(r["batch_wall_time_s"]) for r in csv.DictReader(f)
+                    if r.get("batch_wall_time_s")}
+    except (OSError, KeyError, ValueError):
+        return {}
+
+
 def read_jobs(table, overrides=None):
     """(keys, jobs) of ``table`` with the ``overrides`` {section.key: text} every job takes
     (``--set``); a key set both ways is refused, so no job's value is silently replaced."""
@@ -147,11 +159,12 @@ def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=Fals
     rows = {}
     todo = []
     changed = 0
+    walls = _previous_walls(out_dir / SUMMARY)
     for name, ov in table_jobs:
         rd = out_dir / name
         if finished_as_asked(rd, job_key(scene_path, ov, engine)):
             rows[name] = {"job": name, "params": ov, "status": "done (skipped: finished)",
-                          "metrics": read_json(rd / "result.json"), "wall": None}
+                          "metrics": read_json(rd / "result.json"), "wall": walls.get(name)}
         else:
             changed += (rd / "result.json").exists()
             todo.append((name, ov))

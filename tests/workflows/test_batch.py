@@ -24,6 +24,8 @@ def test_interrupted_batch_does_not_repeat_finished_jobs(tmp_path, scene):
     # "done" or "done (no_failure)": finished either way (150 floppy particles)
     assert all(r["status"].startswith("done") for r in rows)
     first = {n: (out / n / "result.json").stat().st_mtime_ns for n in ("weak", "strong")}
+    with open(out / "summary.csv") as fh:
+        weak_wall = next(csv.DictReader(fh))["batch_wall_time_s"]
     # Interrupt "strong": an unfinished job has no result.json.
     (out / "strong" / "result.json").unlink()
     rows = run_batch(scene, table, out, "reference", jobs=1, quiet=True)
@@ -34,6 +36,8 @@ def test_interrupted_batch_does_not_repeat_finished_jobs(tmp_path, scene):
     with open(out / "summary.csv") as fh:
         summary = list(csv.DictReader(fh))
     assert [s["job"] for s in summary] == ["weak", "strong"]
+    # the skipped job keeps its wall time (it was blank)
+    assert summary[0]["batch_wall_time_s"] == weak_wall and float(weak_wall) > 0
     assert summary[0]["material.tensile_strength"] == "600 MPa"
     for s in summary:
         assert float(s["max_stress_Pa"]) > 0 and s["engine"] == "reference"
