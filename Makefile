@@ -7,7 +7,7 @@ MAIN_SCENE ?= examples/granite_ucs.toml
 .PHONY: install run test engines benchmarks
 
 install:
-	$(PIP) install -q -c constraints.txt -e ".[test]"
+	$(PIP) install -q -c constraints.txt -e ".[test,studies]"
 
 # The main job on the reference solver (no engine needed).
 run: install

@@ -97,6 +97,52 @@ def _add_many_run_parsers(sub):
     common(p, "envelope")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_lazy("envelope"))
+    _add_study_parsers(sub, common)
+
+
+RESPONSE_HELP = ("a result.json metric (peak_stress_Pa, failure.crack_initiation_over_peak, "
+                 "or E, C0, T_B, nu, ci_over_peak, ...), optionally @SCENE for another "
+                 "test's scene, or phi[LO,HI]@TRIAXIAL_SCENE: the friction angle between two "
+                 "confinements")
+
+
+def _add_study_parsers(sub, common):
+    """``calibrate`` and ``sensitivity``: many points of a parameter space over seeds."""
+    p = sub.add_parser("calibrate", help="fit free scene keys so that the mean over seeds "
+                                         "meets target metrics (resumable)")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--target", action="append", required=True, metavar="NAME[@SCENE]=VALUE",
+                   help="a target (repeatable): " + RESPONSE_HELP + "; e.g. E=65GPa C0=200MPa")
+    p.add_argument("--free", action="append", required=True, metavar="KEY[=LO:HI]",
+                   help="a key to calibrate (repeatable): material.youngs_modulus and "
+                        "material.strengths (R_mT and R_mC at their ratio) scale exactly "
+                        "and need no range; any other numeric key needs LO:HI")
+    p.add_argument("--seeds", type=int, default=5, help="seeds per point (default 5)")
+    p.add_argument("--tolerance", type=float, default=0.02,
+                   help="relative tolerance of every target (default 0.02)")
+    p.add_argument("--trials", type=int, default=20,
+                   help="optuna trials over the keys without a scaling (default 20)")
+    set_option(p)
+    common(p, "calibration")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_lazy("calibrate"))
+
+    p = sub.add_parser("sensitivity", help="Morris elementary effects of scene keys on failure "
+                                           "responses (SALib; resumable)")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--vary", action="append", required=True, metavar="KEY=LO:HI",
+                   help="a key and its range (repeatable), e.g. progressive.alpha=0:3")
+    p.add_argument("--response", action="append", default=None, metavar="NAME[@SCENE]",
+                   help="a response (repeatable; default: the failure responses of the "
+                        "scene's test): " + RESPONSE_HELP)
+    p.add_argument("--seeds", type=int, default=2, help="seeds per point (default 2)")
+    p.add_argument("--trajectories", type=int, default=4,
+                   help="Morris trajectories (default 4: (keys + 1) x 4 points)")
+    p.add_argument("--levels", type=int, default=4, help="Morris grid levels (default 4)")
+    set_option(p)
+    common(p, "sensitivity")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_lazy("sensitivity"))
 
 
 def _add_analysis_parsers(sub):

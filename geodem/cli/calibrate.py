@@ -1,0 +1,48 @@
+"""``geodem calibrate SCENE --target NAME=VALUE ... --free KEY[=LO:HI] ...``."""
+import shlex
+import sys
+
+from ..errors import SceneError
+
+
+def main(args):
+    """Calibrate the free keys of a scene to targets over seeds (geodem.workflows.calibrate)."""
+    import functools
+
+    from ..scene.schema import scene_with
+    from ..workflows.batch import parse_overrides
+    from ..workflows.calibrate import Calibration, parse_target, write_outputs
+    from ..workflows.measure import measure
+    from ..workflows.paths import STUDY_MARKER, claim, output_dir
+    from ..workflows.space import parse_parameter
+    if args.seeds < 1:
+        raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")
+    if not 0 < args.tolerance < 1:
+        raise SceneError("--tolerance", f"a relative tolerance in (0, 1), got {args.tolerance}")
+    if args.trials < 1:
+        raise SceneError("--trials", f"at least one trial (got {args.trials})")
+    base = parse_overrides(args.set)
+    scene = scene_with(args.scene, {**base, "run.seed": "1"})
+    targets = [parse_target(t, args.scene) for t in args.target]
+    if len({t.response.name for t in targets}) < len(targets):
+        raise SceneError("--target", "a response is targeted twice")
+    params = [parse_parameter(f, scene) for f in args.free]
+    out = output_dir(args, "_calibration")
+    seeds = list(range(1, args.seeds + 1))
+    run = functools.partial(measure, responses=[t.response for t in targets], seeds=seeds,
+                            out=out, engine=args.engine, jobs=args.jobs)
+    notify = (lambda *_: None) if args.quiet else (lambda line: print(line, flush=True))
+    cal = Calibration(scene, targets, params, run, out, args.tolerance, args.trials,
+                      base=base, notify=notify)
+    claim(out, STUDY_MARKER)
+    print(f"calibrate: {len(targets)} target(s), {len(params)} free key(s), seeds 1..{args.seeds}"
+          f" on {args.engine}; {len(cal.log.rows)} evaluation(s) already in {out}")
+    outcome = cal.run()
+    command = "geodem " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    scene_file, table, plot = write_outputs(cal, outcome, args.scene, command, seeds)
+    print(f"{outcome.status} after {outcome.n_evaluations} evaluation(s); best: "
+          + cal.describe(outcome.best))
+    if outcome.explanation:
+        print(outcome.explanation)
+    print(f"calibrated scene: {scene_file}\ntable: {table}\nplot: {plot}")
+    return 0 if outcome.status == "reached" else 1

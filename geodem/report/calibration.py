@@ -1,0 +1,31 @@
+"""Figures of a study: a calibration's convergence, a sensitivity's Morris screening."""
+import numpy as np
+
+from .style import pyplot as _plt
+
+
+def plot_convergence(path, evaluations, targets, tolerance):
+    """Each target's mean over seeds (95 % interval as bars) against the evaluation, with
+    the target and its tolerance band."""
+    plt = _plt()
+    n = len(targets)
+    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n + 0.6), sharex=True, squeeze=False)
+    x = np.array([e.index for e in evaluations])
+    for ax, t in zip(axes[:, 0], targets):
+        st = [e.stats[t.response.name] for e in evaluations]
+        mean = np.array([np.nan if s.mean is None else s.mean for s in st])
+        half = np.array([np.nan if s.half is None else s.half for s in st])
+        ax.errorbar(x, mean, yerr=np.nan_to_num(half), fmt="o-", ms=4, capsize=3,
+                    label="mean over seeds (95 % interval)")
+        ax.axhline(t.value, color="k", lw=1, label="target")
+        ax.axhspan(t.value * (1 - tolerance), t.value * (1 + tolerance), color="0.85",
+                   label=f"tolerance {tolerance:.0%}")
+        ax.set_ylabel(t.response.name, fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0, 0].legend(fontsize=7, loc="best")
+    axes[-1, 0].set_xlabel("evaluation")
+    axes[-1, 0].xaxis.get_major_locator().set_params(integer=True)
+    fig.suptitle("calibration", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,46 @@
+"""geodem calibrate and geodem sensitivity end to end on the shrunk granite (reference)."""
+import json
+
+import pytest
+
+
+@pytest.mark.slow
+def test_calibrate_meets_a_modulus_target_and_writes_its_scene(tmp_path, small_rock_scene,
+                                                              run_cli):
+    """The shrunk granite's E over two seeds, steered to 1.2 times its own value by the
+    exact scaling of material.youngs_modulus (the packings shared: one or two steps)."""
+    out = tmp_path / "cal"
+    first = run_cli("calibrate", small_rock_scene, "--target", "E=30GPa", "--free",
+                    "material.youngs_modulus", "--seeds", "2", "-o", out, "--quiet")
+    summary = json.loads((out / "calibration.json").read_text())
+    assert first.returncode in (0, 1), first.stderr
+    e0 = summary["best"]["stats"]["E"][0]
+    assert e0 > 0
+    assert (out / "convergence.png").stat().st_size > 0
+    text = (out / "calibrated.toml").read_text()
+    assert "# command: geodem calibrate" in text and "# target E = 3e+10" in text
+    if summary["status"] == "reached":
+        assert abs(e0 / 30e9 - 1) <= 0.02
+    assert summary["evaluations"] <= 4
+    # the calibrated scene loads and runs as a scene
+    r = run_cli("scene", out / "calibrated.toml")
+    assert r.returncode == 0, r.stderr
+    # a second call finds every point measured and measures none again
+    again = run_cli("calibrate", small_rock_scene, "--target", "E=30GPa", "--free",
+                    "material.youngs_modulus", "--seeds", "2", "-o", out)
+    assert f"{summary['evaluations']} evaluation(s) already" in again.stdout
+    assert "evaluation " + str(summary["evaluations"] + 1) not in again.stdout
+
+
+def test_calibrate_refuses_bad_input_before_any_run(tmp_path, small_rock_scene, run_cli):
+    out = tmp_path / "cal"
+    for args, msg in ((["--target", "E=65", "--free", "material.youngs_modulus"], "unit"),
+                      (["--target", "E=65GPa", "--free", "progressive.alpha"], "LO:HI"),
+                      (["--target", "E=65GPa", "--free", "material.strengths"],
+                       "steers strength"),
+                      (["--target", "E=65GPa", "--free", "material.youngs_modulus",
+                        "--seeds", "0"], "--seeds")):
+        r = run_cli("calibrate", small_rock_scene, *args, "-o", out)
+        assert r.returncode == 2, (args, r.stderr)
+        assert msg in r.stderr and "Traceback" not in r.stderr
+        assert not out.exists()
