@@ -29,3 +29,33 @@ def plot_convergence(path, evaluations, targets, tolerance):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_morris(path, names, results):
+    """mu* against sigma per response (Morris): keys far right matter, keys high above the
+    diagonal act through interactions or non-linearly."""
+    plt = _plt()
+    shown = {r: res for r, res in results.items() if res is not None}
+    n = max(1, len(shown))
+    cols = min(3, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
+    for ax, (r, res) in zip(axes.flat, shown.items()):
+        ms, sg = np.asarray(res["mu_star"]), np.asarray(res["sigma"])
+        ax.scatter(ms, sg, s=18)
+        for x, y, name in zip(ms, sg, names):
+            ax.annotate(name, (x, y), fontsize=6, xytext=(3, 2), textcoords="offset points")
+        top = float(max(ms.max(), sg.max(), 1e-30)) * 1.15
+        ax.plot([0, top], [0, top], color="0.7", lw=0.8)
+        ax.set_xlim(0, top)
+        ax.set_ylim(0, top)
+        ax.set_title(r, fontsize=8)
+        ax.set_xlabel("mu*", fontsize=8)
+        ax.set_ylabel("sigma", fontsize=8)
+        ax.tick_params(labelsize=6)
+    for ax in list(axes.flat)[len(shown):]:
+        ax.set_visible(False)
+    fig.suptitle("Morris screening: mu* (importance) and sigma (interaction)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
