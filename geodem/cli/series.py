@@ -28,7 +28,16 @@ def main(args):
     path = write_statistics(out, stats, len(rows), len(ok))
     print(f"{len(ok)} of {len(rows)} runs with a result; mean, sd and 95 % interval of the "
           "mean:")
-    for k in HEADLINE:
+    shown = set()
+    if ok:
+        from ..report.paper import format_series_table, is_paper_material
+        from ..scene.kinds import get_kind
+        scene = scene_with(args.scene, {**overrides, "run.seed": "1"})
+        kind = get_kind(scene.test.kind)
+        print(format_series_table(stats, kind.name, is_paper_material(
+            scene.material, kind.paper_material)))
+        shown = {r.metric for r in kind.table_rows()}
+    for k in (k for k in HEADLINE if k not in shown):
         s = stats.get(k)
         if s:
             spread = "" if s["std"] is None else (f" +- {s['std']:.4g}  [{s['ci_low']:.4g}, "

@@ -46,13 +46,20 @@ PAPER_MATERIAL = "granite"
 
 
 def is_paper_material(material, preset=PAPER_MATERIAL):
-    """True when a scene's ``[material]`` section is the paper's ``preset``, value for value."""
+    """True when a scene's ``[material]`` section is the paper's ``preset``, value for value,
+    or a preset calibrated to meet its values (``stands_for``), unchanged."""
     import dataclasses
 
     from ..scene.fields import build_section
-    paper = build_section(type(material), "material", {"preset": preset})
+    from ..scene.materials import material_presets
+    candidates = [preset] + [m.name for m in material_presets().values()
+                             if m.stands_for == preset]
     keys = [f.name for f in dataclasses.fields(material) if f.name != "preset"]
-    return all(getattr(material, k) == getattr(paper, k) for k in keys)
+    for name in candidates:
+        ref = build_section(type(material), "material", {"preset": name})
+        if all(getattr(material, k) == getattr(ref, k) for k in keys):
+            return True
+    return False
 
 
 #: Printed under a table that compares one run with the paper.
@@ -79,4 +86,33 @@ def format_table(metrics, paper_material=True):
     if not paper_material:
         lines.append(f"(the paper's values are for its {preset} (material.preset = "
                      f"'{preset}' unchanged); this run's material differs)")
+    return "\n".join(lines)
+
+
+def format_series_table(stats, kind, paper_material=True):
+    """A series' means over seeds beside the paper: label, mean, the 95 % interval of the
+    mean, the seeds' range, and the paper's value (the kind's rows of :func:`paper_rows`).
+
+    ``stats``: :func:`geodem.workflows.tables.metric_statistics` of the runs.
+    """
+    rows = []
+    for row in get_kind(kind).table_rows():
+        s = stats.get(row.metric)
+        ref = None if row.paper is None else paper_value(row.paper).value * row.scale
+        rows.append((row.label, s, row.scale, ref))
+    w = max([28] + [len(r[0]) for r in rows])
+    lines = [f"{'':{w}s} {'mean':>9s} {'95 % interval':>19s} {'seeds range':>19s} "
+             f"{'paper':>8s}"]
+    for label, s, scale, ref in rows:
+        if s is None:
+            cells = ("-", "", "")
+        else:
+            ci = "" if s["ci_low"] is None else \
+                f"[{s['ci_low'] * scale:.3g}, {s['ci_high'] * scale:.3g}]"
+            cells = (f"{s['mean'] * scale:.3g}", ci,
+                     f"{s['min'] * scale:.3g} .. {s['max'] * scale:.3g}")
+        b = "-" if ref is None or not paper_material else f"{ref:.3g}"
+        lines.append(f"{label:{w}s} {cells[0]:>9s} {cells[1]:>19s} {cells[2]:>19s} {b:>8s}")
+    if not paper_material:
+        lines.append("(the paper's values are for its granite; this material differs)")
     return "\n".join(lines)

@@ -15,32 +15,62 @@ from ..errors import GeodemError, SceneError
 MATERIALS_FILE = DATA_DIR / "materials.toml"
 
 
+#: Where a preset value comes from: the paper (``cite``), geodem's pick where the paper
+#: gives none (``own_choice``), or a ``geodem calibrate`` study (``calibrated``).
+SOURCES = ("cite", "own_choice", "calibrated")
+#: What a calibrated preset's ``[NAME.calibration]`` table records (its provenance).
+CALIBRATION_KEYS = ("targets", "scene", "particles", "seeds", "result", "command", "date")
+
+
 @dataclass(frozen=True)
 class PresetValue:
     """A preset's raw value (SI number or quantity string) and where it comes from."""
     value: object
-    cite: str          # "section 3.1: ..." or "geodem's own choice: ..."
+    cite: str          # "section 3.1: ...", "geodem's own choice: ..." or the study's target
     own_choice: bool   # True where the paper gives no value
+    source: str = "cite"
 
 
 @dataclass(frozen=True)
 class Material:
-    """A named preset: ``values`` maps each [material] key to a PresetValue."""
+    """A named preset: ``values`` maps each [material] key to a PresetValue.
+
+    A calibrated preset also names the preset whose paper values it is calibrated to meet
+    (``stands_for``: a run with it is read against the paper's numbers) and its
+    ``calibration`` record (:data:`CALIBRATION_KEYS`)."""
     name: str
     description: str
     values: dict
+    stands_for: str = ""
+    calibration: dict = None
 
 
 def _value(where, d):
-    if not isinstance(d, dict) or "value" not in d or len(set(d) & {"cite", "own_choice"}) != 1 \
-            or set(d) - {"value", "cite", "own_choice"}:
-        raise GeodemError(f"{where}: a preset value is a table with 'value' and either "
-                          "'cite' (the paper) or 'own_choice' (why geodem picked it)")
-    own = "own_choice" in d
-    text = d["own_choice"] if own else d["cite"]
+    if not isinstance(d, dict) or "value" not in d or len(set(d) & set(SOURCES)) != 1 \
+            or set(d) - {"value", *SOURCES}:
+        raise GeodemError(f"{where}: a preset value is a table with 'value' and one of "
+                          "'cite' (the paper), 'own_choice' (why geodem picked it) or "
+                          "'calibrated' (what a geodem calibrate study fitted it to)")
+    source = next(k for k in SOURCES if k in d)
+    text = d[source]
     if not isinstance(text, str) or not text.strip():
         raise GeodemError(f"{where}: empty citation")
-    return PresetValue(d["value"], text, own)
+    return PresetValue(d["value"], text, source == "own_choice", source)
+
+
+def _calibration(where, table, values):
+    """The checked calibration record of a preset (None for a preset of the paper's)."""
+    cal = table.get("calibration")
+    calibrated = any(v.source == "calibrated" for v in values.values())
+    if cal is None:
+        if calibrated:
+            raise GeodemError(f"{where}: calibrated values need a [calibration] table")
+        return None
+    if not isinstance(cal, dict) or sorted(cal) != sorted(CALIBRATION_KEYS):
+        raise GeodemError(f"{where}.calibration: needs exactly {', '.join(CALIBRATION_KEYS)}")
+    if not isinstance(cal["particles"], int) or cal["particles"] < 1:
+        raise GeodemError(f"{where}.calibration.particles: a particle count")
+    return dict(cal)
 
 
 @functools.lru_cache(maxsize=None)
@@ -48,13 +78,38 @@ def material_presets():
     """{name: Material} of materials.toml, in file order."""
     data = read_toml(MATERIALS_FILE)
     out = {}
+    meta = ("description", "stands_for", "calibration")
     for name, table in data.items():
         where = f"{MATERIALS_FILE.name}: [{name}]"
         if not isinstance(table, dict) or not isinstance(table.get("description"), str):
             raise GeodemError(f"{where}: a preset needs a description")
-        values = {k: _value(f"{where} {k}", v) for k, v in table.items() if k != "description"}
-        out[name] = Material(name, table["description"], values)
+        values = {k: _value(f"{where} {k}", v) for k, v in table.items() if k not in meta}
+        stands = table.get("stands_for", "")
+        if stands and stands not in data:
+            raise GeodemError(f"{where}.stands_for: no preset {stands!r}")
+        out[name] = Material(name, table["description"], values, stands,
+                             _calibration(where, table, values))
     return out
+
+
+#: A calibrated preset used at a particle count further than this fraction from the
+#: one it was calibrated at is warned about: E and C0 move with the resolution.
+RESOLUTION_SLACK = 0.2
+
+
+def resolution_warning(material, n_particles):
+    """A warning where ``material`` (a built section) names a calibrated preset and the
+    scene packs ``n_particles`` far from the count it was calibrated at; else None."""
+    preset = material_presets().get(material.preset)
+    if preset is None or preset.calibration is None or n_particles is None:
+        return None
+    n0 = preset.calibration["particles"]
+    if abs(n_particles - n0) <= RESOLUTION_SLACK * n0:
+        return None
+    return (f"material.preset = {preset.name!r} was calibrated at {n0} particles "
+            f"({preset.calibration['scene']}); at {n_particles} the specimen's E and C0 differ "
+            "(they grow with the particle count at a fixed size: docs/calibration.md): "
+            "calibrate again at this resolution (geodem calibrate)")
 
 
 def resolve_material(section, table):
@@ -139,7 +194,12 @@ def materials_doc():
     for m in material_presets().values():
         lines.append(f"{m.name}: {m.description}")
         width = max(len(k) for k in m.values)
+        if m.calibration:
+            c = m.calibration
+            lines.append(f"  calibrated to {c['targets']} on {c['scene']} at {c['particles']} "
+                         f"particles, seeds {c['seeds']}, {c['date']}: {c['result']}")
         for key, pv in m.values.items():
-            src = f"geodem's own choice: {pv.cite}" if pv.own_choice else f"paper, {pv.cite}"
+            src = {"own_choice": f"geodem's own choice: {pv.cite}",
+                   "calibrated": f"calibrated: {pv.cite}"}.get(pv.source, f"paper, {pv.cite}")
             lines.append(f"  {key:<{width}} = {json.dumps(pv.value):<16}  # {src}")
     return lines

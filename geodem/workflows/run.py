@@ -184,11 +184,22 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
         if cached:
             notify(f"reusing the specimen in {run_dir / 'specimen.npz'} (built from the same "
                    "scene, source and code)")
-        for w in (scene.material.unit_warnings() + specimen.info.get("warnings", [])
+        for w in (scene.material.unit_warnings() + _resolution_warnings(scene, specimen)
+                  + specimen.info.get("warnings", [])
                   + ignored_settings(scene.test)
                   + ignored_stone_settings(scene) + ignored_triaxial_settings(scene)):
             notify(f"warning: {w}")
     return eng, specimen, loadcase, params, run_dir, cached, scene_as_used(scene, specimen)
+
+
+def _resolution_warnings(scene, specimen):
+    """A calibrated material used at another particle count (scene/materials.py); a stone
+    keeps its packing's particle size, so its count says nothing of the resolution."""
+    from ..scene.materials import resolution_warning
+    if scene.specimen.shape == "stone":
+        return []
+    w = resolution_warning(scene.material, len(specimen.particles))
+    return [w] if w else []
 
 
 def write_figures(run_dir, metrics=None):

@@ -34,12 +34,12 @@ def test_presets_load_with_the_papers_values(name, E, rmt, rmc):
 
 def test_every_preset_gives_every_material_value_and_cites_it():
     presets = material_presets()
-    assert list(presets) == ["granite", "ballast"]
+    assert list(presets)[:2] == ["granite", "granite_calibrated"]
     for p in presets.values():
         assert sorted(p.values) == sorted(MATERIAL_KEYS), p.name
         assert p.description.strip()
         for key, pv in p.values.items():
-            if pv.own_choice:
+            if pv.own_choice or pv.source == "calibrated":
                 assert len(pv.cite) > 20, (p.name, key)   # says why
             else:
                 assert CITATION.search(pv.cite), (p.name, key, pv.cite)
@@ -78,7 +78,7 @@ def test_without_a_preset_a_missing_value_is_named_with_the_presets(missing):
 
 
 def test_a_scene_without_material_is_refused_not_granite():
-    with pytest.raises(SceneError, match=r"material\.density: is required.*granite, ballast"):
+    with pytest.raises(SceneError, match=r"material\.density: is required.*granite, granite_calibrated, ballast"):
         scene_from_dict({"packing": {"n_particles": 100}})
 
 
@@ -86,7 +86,7 @@ def test_an_unknown_preset_lists_the_presets():
     with pytest.raises(SceneError) as err:
         scene_from_dict({"material": {"preset": "basalt"}})
     assert err.value.key == "material.preset"
-    assert "'basalt'" in str(err.value) and "granite, ballast" in str(err.value)
+    assert "'basalt'" in str(err.value) and "granite, granite_calibrated, ballast" in str(err.value)
 
 
 def test_a_bad_value_is_named_before_missing_ones():
@@ -144,3 +144,22 @@ def test_the_paper_column_is_shown_for_the_papers_granite_only():
     assert any(line.split()[-1] == "200" for line in shown)           # C0 of the paper
     assert all(line.split()[-1] == "-" for line in hidden[1:-1])
     assert "differs" in hidden[-1]
+
+
+def test_a_calibrated_preset_records_its_study_and_warns_at_another_resolution():
+    from geodem.scene.materials import resolution_warning
+    cal = material_presets()["granite_calibrated"]
+    assert cal.stands_for == "granite" and cal.calibration["particles"] == 1000
+    assert "geodem calibrate" in cal.calibration["command"]
+    assert any(v.source == "calibrated" for v in cal.values.values())
+    m = scene_from_dict({"material": {"preset": "granite_calibrated"}}).material
+    assert resolution_warning(m, 1000) is None and resolution_warning(m, 1150) is None
+    assert "calibrated at 1000 particles" in resolution_warning(m, 4000)
+    paper = scene_from_dict({"material": {"preset": "granite"}}).material
+    assert resolution_warning(paper, 4000) is None
+    # a run with it is read against the paper's granite values
+    from geodem.report.paper import is_paper_material
+    assert is_paper_material(m) and is_paper_material(paper)
+    changed = scene_from_dict({"material": {"preset": "granite_calibrated",
+                                            "youngs_modulus": "300 GPa"}}).material
+    assert not is_paper_material(changed)
