@@ -55,7 +55,7 @@ class TestKind:
         breakage strain exist.
     metrics : tuple of str
         Metrics the analysis adds for this kind (names of
-        :data:`geodem.analysis.stress_strain.EXTRA_METRICS`).
+        :data:`geodem.analysis.kind_metrics.EXTRA_METRICS`).
     report_rows : tuple of ReportRow
         The kind's rows of ``geodem run``'s table, before :data:`COMMON_ROWS`.
     axis_labels : (str, str)

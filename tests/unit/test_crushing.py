@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from geodem.analysis.stress_strain import EXTRA_METRICS
+from geodem.analysis.kind_metrics import EXTRA_METRICS
 from geodem.construct.placement import place_on_platen, rotated, rotation_onto, support, width
 from geodem.construct.stones import ellipsoid_stone
 from geodem.errors import SceneError
@@ -187,13 +187,13 @@ def test_the_contact_areas_at_the_peak_are_a_median_of_the_rows_around_it():
     around the peak, not the peak row alone."""
     import pandas as pd
 
-    from geodem.analysis.stress_strain import _peak_row
+    from geodem.analysis.kind_metrics import peak_row
     n = 11
     h = pd.DataFrame({"axial_force_N": np.linspace(0, 1e5, n),
                       "contact_area_lower_m2": np.full(n, 1.2e-4),
                       "contact_area_upper_m2": np.full(n, 1.25e-4)})
     h.loc[8, "contact_area_lower_m2"] = 0.6e-4            # the peak row's flip
-    row = _peak_row(h, 8)
+    row = peak_row(h, 8)
     assert row["contact_area_lower_m2"] == pytest.approx(1.2e-4)
     assert row["contact_area_upper_m2"] == pytest.approx(1.25e-4)
     assert row["axial_force_N"] == h.loc[8, "axial_force_N"]

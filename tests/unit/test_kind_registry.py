@@ -9,7 +9,7 @@ import types
 import pytest
 
 from geodem.scene import kinds
-from geodem.analysis.stress_strain import EXTRA_METRICS
+from geodem.analysis.kind_metrics import EXTRA_METRICS
 from geodem.errors import GeodemError
 from geodem.scene.kinds import KINDS, ReportRow, TestKind, get_kind
 from geodem.scene.paper import PAPER_FILE, PaperTable, PaperValue, paper_entries, paper_table
