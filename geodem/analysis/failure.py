@@ -9,6 +9,11 @@ peak (the largest quasi-static stress) and crack initiation stress.
 
 How each number is measured
 ---------------------------
+- **Crack stresses over the peak**: ``crack_initiation_over_peak`` (the
+  bond count), ``crack_initiation_volumetric_over_peak``,
+  ``crack_damage_over_peak`` and ``first_break_over_peak``: the metrics'
+  stresses (:mod:`geodem.analysis.cracking`) over its peak, both sigma_1;
+  None where the stress is (see ``crack_measure_reasons``).
 - **Broken fractions**: bonds broken (tension + compression, settling
   included, as ``bonds_broken_at_peak``) over the specimen's breakable
   bonds, at the peak row, at the *80 % post-peak row* (the first row after
@@ -53,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..runtime.stop import settled_kinetic
+from .cracking import RATIO_KEYS
 from .localisation import localisation
 from .stress_strain import dynamic_ratio, loading_sign
 
@@ -179,7 +185,7 @@ def _band_set(points, widths, diameter, axis, reference, **kw):
 
 
 def _empty_measures(broken_final, settings):
-    keys = ("crack_initiation_over_peak", "broken_fraction_at_peak",
+    keys = ("crack_initiation_over_peak", *RATIO_KEYS.values(), "broken_fraction_at_peak",
             "broken_fraction_at_80_post_peak", "strain_at_80_post_peak", "arrest_stress_Pa",
             "arrest_strain", "stress_drop_at_arrest")
     out = {k: None for k in keys}
@@ -196,6 +202,14 @@ def _loading_curves(history, kind):
              + history["bonds_broken_compression"].to_numpy(np.int64))
     return (sg * history["axial_strain"].to_numpy(float),
             sg * history["axial_stress_Pa"].to_numpy(float), total)
+
+
+def _over_peak(metrics, peak):
+    """{ratio key: crack stress / peak} of the bond-count crack initiation and of
+    :data:`~geodem.analysis.cracking.RATIO_KEYS` (None where the stress is)."""
+    pairs = (("crack_initiation_stress_Pa", "crack_initiation_over_peak"), *RATIO_KEYS.items())
+    return {ratio: None if metrics.get(key) is None else float(metrics[key] / peak)
+            for key, ratio in pairs}
 
 
 def _first_below(s, row, level):
@@ -250,7 +264,8 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     metrics : dict
         :func:`~geodem.analysis.stress_strain.stress_strain_metrics` of the
         run: its ``peak_stress_Pa``, ``peak_strain`` and
-        ``crack_initiation_stress_Pa`` (None where the run did not fail).
+        ``crack_initiation_stress_Pa`` and the other crack stresses (None
+        where the run did not fail or the measure is withheld).
     axis, mean_diameter, n_breakable : int, float, int
         The loading axis; the mean particle diameter [m] (the band widths are
         multiples of it); the specimen's breakable bonds.
@@ -268,7 +283,8 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     Returns
     -------
     dict
-        ``crack_initiation_over_peak``, ``broken_fraction_at_peak``, ``_at_80_post_peak``
+        ``crack_initiation_over_peak`` and the other ``*_over_peak`` (module
+        doc), ``broken_fraction_at_peak``, ``_at_80_post_peak``
         and ``_final``, ``strain_at_80_post_peak``, ``arrest_stress_Pa``,
         ``arrest_strain``, ``stress_drop_at_arrest``, ``localisation`` (``final``,
         ``at_80_post_peak``, ``first``: each ``{"band_1d", "band_2d"}`` of
@@ -294,8 +310,7 @@ def failure_measures(history, breaks_positions, metrics, axis, mean_diameter, n_
     if peak is None or e_peak is None or not peak > 0:
         return out       # no failure: no peak to measure the process from
     ip = _row_of(e, s, peak, e_peak)
-    ci = metrics.get("crack_initiation_stress_Pa")
-    out["crack_initiation_over_peak"] = float(ci / peak) if ci is not None else None
+    out.update(_over_peak(metrics, peak))
     out["broken_fraction_at_peak"] = fraction(ip)
     k = _first_below(s, ip, o.post_peak_fraction * peak)
     if k is not None:

@@ -81,13 +81,10 @@ How each number is measured
 - **Poisson's ratio** outside [-1, 0.5] is not reported (None, with a
   warning): a stable isotropic solid has none, and a middle third that does
   not deform as one body (a sub-isostatic or damaged network) gives any.
-- **Crack initiation stress**: the stress of the first row where the
-  number of bonds broken during the loading reaches
-  ``crack_initiation_fraction`` (default 0.5 %) of the specimen's breakable
-  bonds (at least one bond): the onset of sustained cracking rather than the
-  first isolated break. Where that row is dynamic (cracking starts as the
-  collapse), the stress of the last quasi-static row before it; where it
-  comes after the peak, the peak (a falling-branch stress is no initiation).
+- **Crack initiation** (``crack_initiation_stress_Pa``: ``crack_initiation_fraction``
+  of the breakable bonds broken), the **first break**, and Martin's crack
+  initiation and crack damage read off the middle third's volumetric strain:
+  :mod:`geodem.analysis.cracking`.
 - **Break counts** at the end of the run and at the peak (bonds broken
   while settling, ``bonds_broken_before_loading``, included), and the
   fraction of compressive breaks among all breaks (``compression_break_fraction``, end
@@ -101,6 +98,8 @@ import numpy as np
 
 from ..scene.kinds import get_kind
 from ..runtime.stop import (SETTLE_FAILURE_FRACTION, breaks_needed, settle_failed, settled_kinetic)
+from .cracking import (CRACK_STRESS_KEYS, Loading, breaks_reached, compaction_warning,
+                       crack_measures)
 from .kind_metrics import EXTRA_METRICS, peak_row
 
 
@@ -205,8 +204,10 @@ def empty_metrics(status, counts=(0, 0, 0, 0)):
             "peak_stress_raw_Pa", "peak_strain", "load_onset_strain", "breakage_strain", "crack_initiation_stress_Pa", "poisson_ratio",
             "max_stress_Pa", "compression_break_fraction", "compression_break_fraction_at_peak",
             "quasi_static", "final_strain", "final_stress_Pa", "residual_stress_Pa",
-            "confinement_Pa", "deviator_peak_Pa")
+            "confinement_Pa", "deviator_peak_Pa", "crack_volumetric_strain_at_peak"
+            ) + CRACK_STRESS_KEYS
     out = {k: None for k in keys}
+    out["crack_measure_reasons"] = dict.fromkeys(CRACK_STRESS_KEYS, f"no result ({status})")
     before, tension, compression, cluster = (int(c) for c in counts)
     out.update({"status": status, "bonds_broken_before_loading": before,
                 "bonds_broken_tension": tension, "bonds_broken_compression": compression,
@@ -268,16 +269,6 @@ def _load_onset(e, s, ip):
     return float(e[below[-1]]) if len(below) else float(e[0])
 
 
-def _crack_initiation(s, calm, loading, need, ip):
-    if loading[-1] < need:
-        return math.nan
-    # Cracking that reaches the threshold only after the peak started as
-    # the collapse: crack initiation is the peak, never a falling-branch row.
-    k = min(int(np.argmax(loading >= need)), ip)
-    before = calm[calm <= k]
-    return float(s[before[-1]]) if len(before) else math.nan
-
-
 def _break_counts(bt, bc, bcl, ip):
     """Bonds broken by mode (settling included), at the end and at the peak row ``ip``."""
     total = bt + bc
@@ -290,6 +281,33 @@ def _break_counts(bt, bc, bcl, ip):
         "bonds_broken_at_peak": int(total[ip]),
         "compression_break_fraction_at_peak": float(bc[ip] / total[ip]) if total[ip] else None,
     }
+
+
+def _modulus_warning(E, sel):
+    """Why E and the breakage strain are not reported (``E`` not a positive number)."""
+    if len(sel) < 2:
+        return (f"E and the breakage strain are not reported: {len(sel)} quasi-static "
+                "row(s) in the modulus window (a row is quasi-static while its kinetic "
+                "energy is below analysis.dynamic_ratio of the frame's work); the loading "
+                "is too fast for this specimen: lower test.strain_rate")
+    return (f"the elastic line's slope {E:.3g} Pa is not a positive modulus: E and the "
+            "breakage strain are not reported")
+
+
+def _cracking(history, spec, rows, need, elastic, failed, quasi_ok, warnings):
+    """``crack_initiation_stress_Pa`` (``need`` bonds broken) and the other crack measures
+    of :mod:`geodem.analysis.cracking`, as deviators; their warnings into ``warnings``."""
+    ci = _num(breaks_reached(rows, need)) if failed else None
+    if failed and ci is None:
+        warnings.append("crack initiation is not reported: no quasi-static row before the "
+                        "bonds reached analysis.crack_initiation_fraction of breaks; lower "
+                        "test.strain_rate")
+    out = {"crack_initiation_stress_Pa": ci,
+           **crack_measures(history, spec, rows, elastic, failed, quasi_ok)}
+    compaction = compaction_warning(out)
+    if compaction:
+        warnings.append(compaction)
+    return out
 
 
 def _warnings(nu, quasi):
@@ -410,20 +428,9 @@ def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
     travel = not spec.strain_is_material   # platen travel (Brazilian): no material strain
     ok = math.isfinite(E) and E > 0
     if not ok and not travel:
-        if len(sel) < 2:
-            warnings.append(f"E and the breakage strain are not reported: {len(sel)} "
-                            "quasi-static row(s) in the modulus window (a row is quasi-static "
-                            "while its kinetic energy is below analysis.dynamic_ratio of the "
-                            "frame's work); the loading is too fast for this specimen: lower "
-                            "test.strain_rate")
-        else:
-            warnings.append(f"the elastic line's slope {E:.3g} Pa is not a positive modulus: "
-                            "E and the breakage strain are not reported")
-    ci = _num(_crack_initiation(s, calm, loading, need, ip)) if failed else None
-    if failed and ci is None and loading[-1] >= need:
-        warnings.append("crack initiation is not reported: no quasi-static row before the "
-                        "bonds reached analysis.crack_initiation_fraction of breaks; lower "
-                        "test.strain_rate")
+        warnings.append(_modulus_warning(E, sel))
+    cracks = _cracking(history, spec, Loading(s, loading, calm, ip, sel), need,
+                       (None if travel else _num(e_mid), nu), failed, quasi["ok"], warnings)
     # the strain from the unloaded state: with an IL1 preload it begins before the run
     e_break = float(e_peak + c0 / E) if failed and ok and not travel else None
     out = {
@@ -440,7 +447,7 @@ def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
         # before it); a property of how the test starts, not of the material
         "load_onset_strain": _load_onset(e, s, ip) if failed else None,
         "breakage_strain": e_break,
-        "crack_initiation_stress_Pa": ci,
+        **cracks,
         "poisson_ratio": None if travel else nu,
         "quasi_static": quasi,
         "warnings": warnings,
@@ -466,7 +473,8 @@ def _metrics(history, spec, settings, c, ratio, calm, n_breakable):
 
 #: The stress metrics reported as sigma_1 (the analysis works on the deviator).
 STRESS_KEYS = ("initial_stress_Pa", "peak_stress_Pa", "peak_stress_raw_Pa", "max_stress_Pa",
-               "crack_initiation_stress_Pa", "final_stress_Pa", "residual_stress_Pa")
+               "crack_initiation_stress_Pa", "final_stress_Pa", "residual_stress_Pa"
+               ) + CRACK_STRESS_KEYS
 #: The residual strength is the mean stress over this last fraction of the
 #: strain after the peak (a run loaded on to its max_strain); it is warned
 #: about where the mean over twice that fraction differs by more than

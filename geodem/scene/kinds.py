@@ -64,6 +64,10 @@ class TestKind:
         Scene sections beyond ``[test]`` the builder takes, as keyword
         arguments of those names (the triaxial test's ``triaxial`` and
         ``material``).
+    volumetric : bool
+        A compression test whose history's middle third has a lateral strain:
+        the crack measures read off its volumetric strain (Martin's crack
+        initiation and crack damage, :mod:`geodem.analysis.cracking`) exist.
     paper_material : str
         The material preset (``geodem/data/materials.toml``) of the paper's
         values in this kind's table: granite (section 3), the ballast
@@ -81,6 +85,7 @@ class TestKind:
     axis_labels: tuple
     paper_material: str = "granite"
     reads: tuple = ()
+    volumetric: bool = False
 
     def build(self, specimen, test, **sections):
         """The load case of ``test`` (a ``[test]`` section) for ``specimen``; ``sections``
@@ -147,6 +152,7 @@ register(TestKind(
                   "uniaxial_compression.compression_break_fraction"),
     ),
     axis_labels=("axial strain [%]", "axial stress [MPa]"),
+    volumetric=True,
 ))
 
 register(TestKind(
@@ -227,6 +233,7 @@ register(TestKind(
     ),
     axis_labels=("axial strain [%]", "axial stress sigma_1 [MPa]"),
     reads=("triaxial", "material"),
+    volumetric=True,
 ))
 
 

@@ -52,6 +52,8 @@ def test_signs_and_metrics_of_the_kinds():
     assert {"sigma_char_Pa", "p_min_Pa", "p_avg_Pa", "breakage_strain"} <= \
         set(get_kind("crushing").metrics)
     assert [get_kind(k).strain_is_material for k in KINDS] == [True, True, False, False, True]
+    # Martin's volumetric crack measures: the compression tests of a middle third
+    assert [get_kind(k).volumetric for k in KINDS] == [True, False, False, False, True]
     assert get_kind("triaxial_compression").reads == ("triaxial", "material")
 
 
