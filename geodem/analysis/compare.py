@@ -11,11 +11,12 @@ import sys
 
 import numpy as np
 
+from .cracking import CRACK_STRESS_KEYS
 from .stress_strain import loading_sign
 
 #: Metrics compared by default (the rest of result.json is provenance).
 METRICS = ("youngs_modulus_Pa", "peak_stress_Pa", "peak_strain", "crack_initiation_stress_Pa",
-           "breakage_strain", "bonds_broken_at_peak", "bonds_broken_tension",
+           *CRACK_STRESS_KEYS, "breakage_strain", "bonds_broken_at_peak", "bonds_broken_tension",
            "bonds_broken_compression", "compression_break_fraction_at_peak", "steps",
            "wall_time_s")
 

@@ -20,7 +20,7 @@ def paper_rows(metrics):
     for row in get_kind(metrics["kind"]).table_rows():
         v = metrics[row.metric]
         ref = None if row.paper is None else paper_value(row.paper).value
-        rows.append((row.label, None if v is None else v * row.scale,
+        rows.append((row.text(metrics), None if v is None else v * row.scale,
                      None if ref is None else ref * row.scale))
     return rows + failure_rows(metrics)
 
@@ -30,12 +30,17 @@ def failure_rows(metrics):
     f = metrics.get("failure")
     if not f:
         return []
-    # s_ci = 0.4 C0 + s_3 (section 3.2.2): 0.4 of the peak where s_3 = 0.
+    # s_ci = 0.4 C0 + s_3 (section 3.2.2): 0.4 of the peak where s_3 = 0. The
+    # paper's experiments read it off strains, as the crack volumetric strain does.
     ci_ref = paper_value("triaxial.crack_initiation_deviator_over_ucs").value \
         if metrics["kind"] == "uniaxial_compression" else None
     final = (f["localisation"]["final"] or {}).get("band_2d") or {}
     broken = f["broken_fraction_final"]
-    return [("crack initiation / peak", f["crack_initiation_over_peak"], ci_ref),
+    bonds = f"crack initiation ({metrics['crack_initiation_fraction']:.2%} bonds) / peak"
+    volumetric = [("crack initiation (crack vol. strain) / peak",
+                   f["crack_initiation_volumetric_over_peak"], ci_ref)] \
+        if get_kind(metrics["kind"]).volumetric else []
+    return [(bonds, f["crack_initiation_over_peak"], ci_ref), *volumetric,
             ("bonds broken at the end [%]", None if broken is None else 100 * broken, None),
             ("damage band excess", final.get("excess"), None)]
 

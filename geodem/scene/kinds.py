@@ -24,12 +24,18 @@ class ReportRow:
 
     ``paper`` is the key of the paper.toml value it is compared with (read
     through :mod:`geodem.scene.paper`, scaled alike), or None where the paper
-    reports none.
+    reports none. ``label`` may name result.json keys in braces, a setting the
+    row's definition depends on (``{crack_initiation_fraction:.2%}``): the
+    table shows the run's value (:meth:`text`).
     """
     label: str
     metric: str
     scale: float
     paper: str | None = None
+
+    def text(self, metrics):
+        """The label with the result.json values it names (``metrics``) filled in."""
+        return self.label.format_map(metrics) if "{" in self.label else self.label
 
 
 @dataclass(frozen=True)
@@ -134,6 +140,19 @@ def get_kind(name):
 
 _E_PAPER = "uniaxial_compression.youngs_modulus"
 
+
+def _crack_rows(stress):
+    """The crack-initiation rows of a compression test, each naming its definition
+    (geodem.analysis.cracking); ``stress`` names the stress (" sigma_1" under
+    confinement). The bond count's label gives the run's crack_initiation_fraction."""
+    return (ReportRow(f"crack initiation{stress} ({{crack_initiation_fraction:.2%}} bonds) [MPa]",
+                      "crack_initiation_stress_Pa", 1e-6),
+            ReportRow(f"crack initiation{stress} (crack vol. strain) [MPa]",
+                      "crack_initiation_volumetric_stress_Pa", 1e-6),
+            ReportRow(f"crack damage{stress} (vol. strain reversal) [MPa]",
+                      "crack_damage_stress_Pa", 1e-6),
+            ReportRow(f"first break{stress} [MPa]", "first_break_stress_Pa", 1e-6))
+
 register(TestKind(
     name="uniaxial_compression",
     label="uniaxial compression",
@@ -147,7 +166,7 @@ register(TestKind(
         ReportRow("C0 [MPa]", "peak_stress_Pa", 1e-6, "uniaxial_compression.peak_stress"),
         ReportRow("breakage strain [%]", "breakage_strain", 100,
                   "uniaxial_compression.breakage_strain"),
-        ReportRow("crack initiation [MPa]", "crack_initiation_stress_Pa", 1e-6),
+        *_crack_rows(""),
         ReportRow("compression breaks [%]", "compression_break_fraction", 100,
                   "uniaxial_compression.compression_break_fraction"),
     ),
@@ -227,7 +246,7 @@ register(TestKind(
         ReportRow("peak sigma_1 [MPa]", "peak_stress_Pa", 1e-6),
         ReportRow("peak deviator [MPa]", "deviator_peak_Pa", 1e-6),
         ReportRow("residual sigma_1 [MPa]", "residual_stress_Pa", 1e-6),
-        ReportRow("crack initiation sigma_1 [MPa]", "crack_initiation_stress_Pa", 1e-6),
+        *_crack_rows(" sigma_1"),
         ReportRow("E [GPa]", "youngs_modulus_Pa", 1e-9, _E_PAPER),
         ReportRow("compression breaks [%]", "compression_break_fraction", 100),
     ),

@@ -32,6 +32,10 @@ ENVELOPE_MD = "envelope.md"
 #: What the per-confinement table reads of each run's result.json.
 COLUMNS = (("peak_stress_Pa", "peak sigma_1"), ("residual_stress_Pa", "residual sigma_1"),
            ("crack_initiation_stress_Pa", "crack initiation sigma_1"),
+           ("crack_initiation_volumetric_stress_Pa",
+            "crack initiation sigma_1 (crack volumetric strain)"),
+           ("crack_damage_stress_Pa", "crack damage sigma_1"),
+           ("first_break_stress_Pa", "first break sigma_1"),
            ("deviator_peak_Pa", "peak deviator"),
            ("confining_stress_at_peak_Pa", "sigma_3 measured at the peak"),
            ("youngs_modulus_Pa", "E"))

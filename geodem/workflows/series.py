@@ -20,7 +20,9 @@ SUMMARY_CSV = "series_summary.csv"
 SUMMARY_MD = "series_summary.md"
 #: Metrics shown first in the printed table (all are in the files).
 HEADLINE = ("youngs_modulus_Pa", "youngs_modulus_mid_Pa", "peak_stress_Pa",
-            "specimen_tensile_strength_Pa", "crack_initiation_stress_Pa", "breakage_strain",
+            "specimen_tensile_strength_Pa", "crack_initiation_stress_Pa",
+            "crack_initiation_volumetric_stress_Pa", "crack_damage_stress_Pa",
+            "first_break_stress_Pa", "breakage_strain",
             "compression_break_fraction", "poisson_ratio", "wall_time_s")
 
 

@@ -200,6 +200,17 @@ def test_a_compactive_departure_is_reported_with_a_warning():
     assert any("compactive" in w for w in m["warnings"])
 
 
+def test_the_bond_count_label_gives_the_runs_fraction():
+    from geodem.report.paper import paper_rows
+    from geodem.scene.kinds import get_kind
+    m = {"kind": "uniaxial_compression", "crack_initiation_fraction": 0.05}
+    m.update({row.metric: 1.0 for row in get_kind("uniaxial_compression").table_rows()})
+    labels = [label for label, _, _ in paper_rows(m)]
+    assert "crack initiation (5.00% bonds) [MPa]" in labels
+    assert {"crack initiation (crack vol. strain) [MPa]",
+            "crack damage (vol. strain reversal) [MPa]", "first break [MPa]"} <= set(labels)
+
+
 def test_a_granite_ucs_run_orders_its_crack_stresses(examples_dir, tmp_path):
     """The granite UCS example (1000 particles: smaller prisms are sub-isostatic, with no
     Poisson's ratio) loaded to the stress drop: first break and Martin's crack

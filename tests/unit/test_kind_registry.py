@@ -120,7 +120,7 @@ def _raw(key):
 
 def _metrics(kind):
     """result.json-like metrics with a number for every row of ``kind``."""
-    m = {"kind": kind}
+    m = {"kind": kind, "crack_initiation_fraction": 0.005}
     for n, row in enumerate(get_kind(kind).table_rows()):
         m[row.metric] = 0.001 * (n + 1)
     return m
@@ -128,9 +128,10 @@ def _metrics(kind):
 
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_the_report_shows_the_papers_values_from_the_data_file(kind):
-    rows = paper_rows(_metrics(kind))
+    m = _metrics(kind)
+    rows = paper_rows(m)
     spec = get_kind(kind).table_rows()
-    assert [r[0] for r in rows] == [s.label for s in spec]
+    assert [r[0] for r in rows] == [s.text(m) for s in spec]
     for (label, ours, ref), s in zip(rows, spec):
         assert ours == pytest.approx(0.001 * (spec.index(s) + 1) * s.scale)
         if s.paper is None:
@@ -141,7 +142,10 @@ def test_the_report_shows_the_papers_values_from_the_data_file(kind):
 
 @pytest.mark.parametrize("kind,expected", [
     ("uniaxial_compression", {"E [GPa]": "65", "C0 [MPa]": "200", "breakage strain [%]": "0.3",
-                              "crack initiation [MPa]": "-", "compression breaks [%]": "40",
+                              "crack initiation (0.50% bonds) [MPa]": "-",
+                              "crack initiation (crack vol. strain) [MPa]": "-",
+                              "crack damage (vol. strain reversal) [MPa]": "-",
+                              "first break [MPa]": "-", "compression breaks [%]": "40",
                               "mean bond coordination": "6.6"}),
     ("direct_tension", {"tensile strength [MPa]": "-", "E [GPa]": "65",
                         "compression breaks [%]": "20", "mean bond coordination": "6.6"}),
@@ -150,7 +154,7 @@ def test_the_report_shows_the_papers_values_from_the_data_file(kind):
 ])
 def test_the_table_text_per_kind(kind, expected):
     lines = format_table(_metrics(kind)).splitlines()[1:]
-    paper = {line[:28].strip(): line.split()[-1] for line in lines}
+    paper = {label: ref for label, _, ref in (line.rsplit(None, 2) for line in lines)}
     assert {k: paper[k] for k in expected} == expected
     assert list(paper)[-2:] == ["peak strain [%]", "wall time [s]"]
 
@@ -167,13 +171,15 @@ def test_the_table_says_how_the_specimen_failed():
     the broken fraction and the band excess end the table; a run without it has no such rows."""
     from geodem.report.paper import failure_rows
     band = {"band_2d": {"excess": 0.21}}
-    m = {"kind": "uniaxial_compression", "failure": {
-        "crack_initiation_over_peak": 0.9, "broken_fraction_final": 0.43,
-        "localisation": {"final": band}}}
+    m = {"kind": "uniaxial_compression", "crack_initiation_fraction": 0.005, "failure": {
+        "crack_initiation_over_peak": 0.9, "crack_initiation_volumetric_over_peak": 0.6,
+        "broken_fraction_final": 0.43, "localisation": {"final": band}}}
     rows = {label: (ours, ref) for label, ours, ref in failure_rows(m)}
-    assert rows["crack initiation / peak"] == (0.9, 0.4)
+    assert rows["crack initiation (0.50% bonds) / peak"] == (0.9, 0.4)
+    assert rows["crack initiation (crack vol. strain) / peak"] == (0.6, 0.4)
     assert rows["bonds broken at the end [%]"] == (43.0, None)
     assert rows["damage band excess"] == (0.21, None)
-    m["kind"] = "direct_tension"
+    m["kind"] = "direct_tension"      # no paper value; no volumetric strain in tension
     assert failure_rows(m)[0][2] is None
+    assert not any("vol. strain" in label for label, _, _ in failure_rows(m))
     assert failure_rows({"kind": "uniaxial_compression", "failure": None}) == []
