@@ -44,10 +44,11 @@ How each number is measured
   ``CRACK_STRAIN_TOLERANCE`` (5 %) times its value at the peak, on the side
   of that value, and the next one beyond it; the stress where the strain
   crosses the band's edge, interpolated linearly between the two (so the
-  number does not move with the history's row spacing). Withheld where the
-  linear stage's own scatter (the largest crack volumetric strain over the
-  elastic window) reaches the band: no departure stands out before the
-  peak.
+  number does not move with the history's row spacing). The band is never
+  narrower than the linear stage's own scatter (the largest crack
+  volumetric strain over the elastic window, where it is zero on average);
+  withheld where the value at the peak lies within that scatter: no
+  departure stands out before the peak.
 - **Crack damage** (``crack_damage_stress_Pa``, sigma_cd): the stress where
   ``eps_v`` reverses, i.e. the row of its largest value (most compaction)
   among the quasi-static rows up to the peak; withheld where that is the peak
@@ -141,15 +142,17 @@ def volumetric_initiation(eps_v, rows, youngs_modulus, poisson_ratio):
         return None, None, "fewer than two quasi-static rows in the elastic window"
     cv = crack_volumetric_strain(eps_v, rows.s, youngs_modulus, poisson_ratio, rows.window)
     at_peak = float(cv[rows.ip])
+    # The linear stage's own scatter: a middle third of a few hundred
+    # particles wanders by ~2e-5 with no bond broken (seed 2 of the granite
+    # example); a band inside it would call that wander a departure.
     scatter = float(np.max(np.abs(cv[rows.window])))
-    band = CRACK_STRAIN_TOLERANCE * abs(at_peak)
+    band = max(CRACK_STRAIN_TOLERANCE * abs(at_peak), scatter)
     floor = STRAIN_RESOLUTION * abs(float(eps_v[rows.ip]))
-    if band <= scatter or abs(at_peak) <= floor:
+    if abs(at_peak) <= max(scatter, floor):
         return None, at_peak, (
-            f"the crack volumetric strain at the peak ({at_peak:.3g}) is too small against "
-            f"the linear stage's own scatter ({scatter:.3g}): no departure from zero "
-            f"stands out before the peak (band {CRACK_STRAIN_TOLERANCE:g} of its value "
-            "at the peak)")
+            f"the crack volumetric strain at the peak ({at_peak:.3g}) is within the linear "
+            f"stage's own scatter ({scatter:.3g}): no departure from zero stands out "
+            "before the peak")
     pre = rows.calm[rows.calm <= rows.ip]
     y = np.sign(at_peak) * cv[pre]            # toward the peak's value positive
     inside = np.nonzero(y <= band)[0]         # the window's rows are among them

@@ -91,6 +91,26 @@ def test_crack_initiation_from_the_crack_volumetric_strain_finds_a_known_onset(r
     assert "crack_initiation_volumetric_stress_Pa" not in m["crack_measure_reasons"]
 
 
+def test_the_band_is_never_inside_the_linear_stages_own_wander():
+    """The middle third's volumetric strain wanders in the linear stage (here two
+    periods of a cosine, 0.2 of the dilation at the peak, over the elastic window: no
+    bias of E or nu): the departure is where the dilation leaves that wander, not where
+    it reaches 5 % of its value at the peak, and a dilation within it is none."""
+    onset, amount, wander = 0.6 * PEAK, 2e-4, 0.2 * 2e-4
+
+    def dilation(s):
+        window = (s >= 0.1 * PEAK) & (s <= 0.5 * PEAK)
+        cosine = wander * np.cos(2 * np.pi * (s - 0.1 * PEAK) / (0.2 * PEAK)) * window
+        return dilating(onset, amount, 1.0)(s) + cosine
+    m = metrics(ucs(301, dilation))
+    assert m["crack_initiation_volumetric_stress_Pa"] == pytest.approx(
+        onset + 0.2 * (PEAK - onset), abs=0.01 * PEAK)
+    m = metrics(ucs(301, lambda s: dilation(s) - dilating(onset, 0.9 * amount, 1.0)(s)))
+    assert m["crack_initiation_volumetric_stress_Pa"] is None
+    assert "within the linear stage's own scatter" in m["crack_measure_reasons"][
+        "crack_initiation_volumetric_stress_Pa"]
+
+
 def test_the_onset_does_not_move_with_the_row_spacing():
     onset = 0.6 * PEAK
     got = [metrics(ucs(rows, dilating(onset, 2e-4, 1.0)))["crack_initiation_volumetric_stress_Pa"]
