@@ -75,7 +75,8 @@ import numpy as np
 #: departure by eye on a plot whose scale is set by the pre-peak curve; one
 #: twentieth of that scale is a departure such a plot shows, and as a fraction
 #: of the curve's own size the criterion holds whatever the specimen's strains
-#: and however many rows record them.
+#: and however many rows record them (never inside the linear stage's own
+#: scatter, though: volumetric_initiation).
 CRACK_STRAIN_TOLERANCE = 0.05
 #: A crack volumetric strain at the peak below this fraction of the middle
 #: third's axial strain there is the float roundoff of the strains, not a

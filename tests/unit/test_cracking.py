@@ -167,6 +167,23 @@ def test_the_failure_block_gives_each_crack_stress_over_the_peak():
     assert f["first_break_over_peak"] == pytest.approx(200 / 300)
 
 
+def test_under_confinement_the_elastic_part_is_of_the_deviator_and_the_stresses_sigma_1():
+    """A triaxial history is the same curves shifted by sigma_3 = 10 MPa (the strains
+    count from the confined state): the elastic volumetric strain is of sigma_1 -
+    sigma_3, so each crack stress is the unconfined one plus sigma_3."""
+    import dataclasses
+    breaks = np.full(301, 3)
+    breaks[200:] = 4
+    h = ucs(301, reversing(), breaks=breaks)
+    base = metrics(h)
+    confined = h.assign(axial_stress_Pa=h["axial_stress_Pa"] + 10e6)
+    m = stress_strain_metrics(confined, "triaxial_compression",
+                              dataclasses.replace(SETTINGS, confinement_Pa=10e6), BREAKABLE,
+                              VOLUME)
+    for key in CRACK_STRESS_KEYS:
+        assert m[key] == pytest.approx(base[key] + 10e6, rel=1e-9), key
+
+
 @pytest.mark.parametrize("kind", ["brazilian", "direct_tension"])
 def test_no_volumetric_measures_where_the_test_is_no_compression(kind):
     m = metrics(ucs(301, dilating(0.6 * PEAK, 2e-4, 1.0),
