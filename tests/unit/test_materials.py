@@ -137,7 +137,7 @@ def test_the_paper_column_is_shown_for_the_papers_granite_only():
     assert is_paper_material(scene_from_dict({"material": {"preset": "granite"}}).material)
     for table in ({"preset": "ballast"}, {"preset": "granite", "youngs_modulus": "300 GPa"}):
         assert not is_paper_material(scene_from_dict({"material": table}).material)
-    m = {"kind": "uniaxial_compression"}
+    m = {"kind": "uniaxial_compression", "crack_initiation_fraction": 0.005}   # a label names it
     m.update({row.metric: 1.0 for row in get_kind("uniaxial_compression").table_rows()})
     shown = format_table(m, paper_material=True).splitlines()
     hidden = format_table(m, paper_material=False).splitlines()
