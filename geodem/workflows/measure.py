@@ -36,6 +36,9 @@ ALIASES = {
     "C0": "peak_stress_Pa", "UCS": "peak_stress_Pa", "T_B": "specimen_tensile_strength_Pa",
     "residual": "residual_stress_Pa",
     "ci_over_peak": "failure.crack_initiation_over_peak",
+    "ci_vol_over_peak": "failure.crack_initiation_volumetric_over_peak",
+    "cd_over_peak": "failure.crack_damage_over_peak",
+    "first_break_over_peak": "failure.first_break_over_peak",
     "bonds_at_peak": "bonds_broken_at_peak",
     "compression_share": "compression_break_fraction",
 }

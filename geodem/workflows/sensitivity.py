@@ -20,10 +20,12 @@ from .measure import parse_response
 DEFAULT_RESPONSES = {
     "uniaxial_compression": (
         "youngs_modulus_Pa", "poisson_ratio", "peak_stress_Pa",
-        "failure.crack_initiation_over_peak", "bonds_broken_at_peak", "residual_stress_Pa",
-        "compression_break_fraction"),
+        "failure.first_break_over_peak", "failure.crack_initiation_over_peak",
+        "failure.crack_initiation_volumetric_over_peak", "failure.crack_damage_over_peak",
+        "bonds_broken_at_peak", "residual_stress_Pa", "compression_break_fraction"),
     "triaxial_compression": (
-        "youngs_modulus_Pa", "peak_stress_Pa", "failure.crack_initiation_over_peak",
+        "youngs_modulus_Pa", "peak_stress_Pa", "failure.first_break_over_peak",
+        "failure.crack_initiation_over_peak", "failure.crack_initiation_volumetric_over_peak",
         "bonds_broken_at_peak", "residual_stress_Pa", "compression_break_fraction"),
     "brazilian": ("specimen_tensile_strength_Pa",),
     "direct_tension": ("specimen_tensile_strength_Pa", "youngs_modulus_Pa"),
