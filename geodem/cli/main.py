@@ -41,6 +41,17 @@ def _lazy(module, function="main"):
     return call
 
 
+def _positive_int(text):
+    """An argparse type: an integer of at least 1 (``-j 0`` ran with "0 processes")."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"an integer, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"at least 1, got {n}")
+    return n
+
+
 def set_option(p):
     """``--set SECTION.KEY=VALUE`` of the commands that run a scene many times."""
     p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
@@ -51,7 +62,8 @@ def _add_many_run_parsers(sub):
     """``batch`` and ``series``: many runs of a scene, resumable, in parallel."""
     def common(p, folder):
         p.add_argument("--engine", default="reference", help=ENGINE_HELP)
-        p.add_argument("-j", "--jobs", type=int, default=1, help="parallel processes")
+        p.add_argument("-j", "--jobs", type=_positive_int, default=1,
+                       help="parallel processes (at least 1)")
         p.add_argument("-o", "--output", default=None,
                        help=f"{folder} folder (default: runs/<scene>_{folder}"
                             + (", runs/<scene>_stones with --stones)" if folder == "series"

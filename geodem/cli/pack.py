@@ -21,6 +21,22 @@ def packing_outputs(out):
     }
 
 
+def _refuse_to_replace(path):
+    """A packing may replace an earlier packing of ``geodem pack``, not another file (a
+    bonded specimen, a user's npz): that overwrote a run's specimen without a word."""
+    from ..errors import GeodemError
+    from ..specimen import Specimen
+    if not path.exists():
+        return
+    try:
+        old = Specimen.load(path)
+    except GeodemError:
+        old = None
+    if old is None or old.info.get("kind") != "packing" or len(old.bonds):
+        raise GeodemError(f"-o: {path} exists and is no packing of geodem pack (a bonded "
+                          "specimen, or another file): name another file, or remove it first")
+
+
 def cmd_pack(args):
     import os
 
@@ -32,6 +48,7 @@ def cmd_pack(args):
 
     scene = load_args(args)
     paths = packing_outputs(writable_file(args.output, "-o", ".npz"))
+    _refuse_to_replace(paths["specimen"])
     paths["specimen"].parent.mkdir(parents=True, exist_ok=True)
     res = pack(scene, progress=not args.quiet, history_path=paths["history"])
     sp = res.specimen

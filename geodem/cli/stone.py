@@ -30,14 +30,16 @@ def shape_of(scene):
 
 def main(args):
     """``geodem stone SCENE [--set K=V] [-o DIR] [--shape-only] [--json]``."""
-    from ..workflows.paths import writable_dir
+    from ..workflows.paths import check_run_dir, claim, writable_dir
     from .common import load_args
     scene = load_args(args)
     if scene.specimen.shape != "stone":
         raise SceneError("specimen.shape", f"is {scene.specimen.shape!r}: geodem stone needs "
                          "a stone scene (shape = 'stone', the [stone] section)")
-    out = writable_dir(Path(args.output) if args.output
-                       else Path("runs") / f"{scene.run.name}_stone", "-o")
+    # a folder of the user's own is refused, as a run's is: this writes specimen.npz,
+    # stone.png and stone.stl there (they deleted a user's files of those names)
+    out = check_run_dir(writable_dir(Path(args.output) if args.output
+                                     else Path("runs") / f"{scene.run.name}_stone", "-o"), "-o")
     if args.shape_only:
         shape = shape_of(scene)
         info = {**shape.measures(), "semi_axes_m": list(shape.semi_axes)}
@@ -51,7 +53,7 @@ def main(args):
         info = dict(specimen.info["stone"])
         info.update(n_particles=len(specimen.particles), n_bonds=len(specimen.bonds))
         mesh = trimesh.convex.convex_hull(specimen.geometry.vertices())
-    out.mkdir(parents=True, exist_ok=True)
+    claim(out)
     # a bonded stone written here before belongs to another call: no stale files
     for name in ("stone.stl", "stone.obj", "stone.json", "specimen.npz", "stone.png"):
         (out / name).unlink(missing_ok=True)

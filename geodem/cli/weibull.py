@@ -13,19 +13,21 @@ def main(args):
     from ..analysis.weibull import weibull_least_squares, weibull_max_likelihood
     if not 0.0 < args.confidence < 1.0:
         raise GeodemError(f"--confidence must lie between 0 and 1 (got {args.confidence})")
-    if args.png:
-        png = Path(args.png)
-        if png.suffix.lower() != ".png":
-            raise GeodemError(f"--png {args.png}: the plot's name must end in .png")
-    else:
-        safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", args.column)
-        png = Path(args.table).with_name(f"{Path(args.table).stem}.{safe}.weibull.png")
     where = []
     for item in args.where or []:
         col, sep, value = item.partition("=")
         if not sep or not col.strip():
             raise GeodemError(f"--where {item!r}: must be COLUMN=VALUE")
         where.append((col.strip(), value.strip()))
+    if args.png:
+        png = Path(args.png)
+        if png.suffix.lower() != ".png":
+            raise GeodemError(f"--png {args.png}: the plot's name must end in .png")
+    else:
+        # the rows chosen are part of the name: two --where selections wrote one file
+        chosen = "".join(f".{c}={v}" for c, v in where)
+        safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", args.column + chosen)
+        png = Path(args.table).with_name(f"{Path(args.table).stem}.{safe}.weibull.png")
     values, dropped = read_strengths(args.table, args.column, where, args.drop_survivors)
     try:
         ls = weibull_least_squares(values)
@@ -34,7 +36,8 @@ def main(args):
         raise GeodemError(f"{args.table}: column {args.column!r}: {exc}") from None
     out = {"column": args.column, "n": ls["n"], "left_out": dropped, "least_squares": ls,
            "max_likelihood": ml}
-    weibull_plot(values, ls, png, args.column)
+    weibull_plot(values, ls, png, args.column, title=", ".join(f"{c} = {v}" for c, v in where)
+                 or None)
     out["plot"] = str(png)
     if args.json:
         print(json.dumps(out, indent=2))

@@ -145,7 +145,27 @@ def pack(scene, progress=True, history_path=None):
         raise GeodemError(f"packing: {why}; the packing is refused (a specimen made from it "
                           "would be stiffer and stronger than its bonds allow): lower "
                           "packing.growth_rate, or narrow the radius distribution")
+    missed = missed_porosity(result.statistics["porosity"], p)
+    if missed:
+        raise GeodemError(missed)
     return result
+
+
+#: How far (absolute) a packing at rest may end from its target porosity.
+POROSITY_TOLERANCE = 0.01
+
+
+def missed_porosity(porosity, p):
+    """Why a packing stopped by porosity is not the one asked for (else None): a target
+    looser than a packing can be at rest ends where the relaxed packing jams (0.6 asked,
+    0.4375 built without a word)."""
+    if p.stop != "porosity" or abs(porosity - p.target_porosity) <= POROSITY_TOLERANCE:
+        return None
+    return (f"packing.target_porosity: asked {p.target_porosity:g}, the packing at rest has "
+            f"{porosity:.4f} (a packing at rest of these radii is held no looser than where its "
+            "spheres jam). Ask for a "
+            f"porosity below about {porosity + POROSITY_TOLERANCE:.2f}, or stop by overlap "
+            "or pressure")
 
 
 #: A relaxed packing whose mean overlap exceeds its target this many times has

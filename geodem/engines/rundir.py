@@ -31,6 +31,15 @@ OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, PEAK_ST
                 "log.txt", contract.STATUS_FILE)
 
 
+#: The figures a run writes (workflows/run.py, report/), and the patterns of its VTK,
+#: stone and snapshot files: what a rerun clears. A user's own files beside them (a
+#: plot, an export) are not geodem's to delete.
+FIGURES = ("stress_strain.png", "failure.png", "contact_areas.png", "stone.png",
+           "lateral_strain.png", "compare_stress_strain.png")
+WRITTEN_PATTERNS = ("particles_*.vtu", "bonds_*.vtu", "stone.stl", "stone.obj",
+                    SNAPSHOT_PREFIX + "*.npz")
+
+
 def _json_default(o):
     if isinstance(o, (np.integer,)):
         return int(o)
@@ -75,15 +84,14 @@ def clear_old_outputs(run_dir):
     """Remove what an earlier run left in ``run_dir``: its outputs, figures, VTK and scene.toml.
 
     ``specimen.npz`` stays: it is a cache keyed by how it was built
-    (:func:`geodem.workflows.run.get_specimen`), not a result. Called before a
-    run builds its specimen too, so that a run interrupted while packing
-    does not leave the earlier run's result.json looking like its own.
+    (:func:`geodem.workflows.run.get_specimen`), not a result. Called when a run
+    writes its inputs, after its scene, specimen and load case were accepted: a
+    refused run leaves the earlier run's results as they were.
     """
     run_dir = Path(run_dir)
-    for name in OUTPUT_FILES + ("scene.toml",):
+    for name in OUTPUT_FILES + FIGURES + ("scene.toml",):
         (run_dir / name).unlink(missing_ok=True)
-    for old in [f for pattern in ("*.vtu", "*.png", "*.stl", SNAPSHOT_PREFIX + "*.npz")
-                for f in run_dir.glob(pattern)]:
+    for old in [f for pattern in WRITTEN_PATTERNS for f in run_dir.glob(pattern)]:
         old.unlink()
 
 

@@ -1,6 +1,6 @@
 """Figures of the laboratory tests: stress-strain with breaks (Fig. 2a style)
 and the failed specimen (Fig. 3b style). matplotlib with the Agg backend."""
-from .style import points_per_unit, section_circles
+from .style import few_ticks_3d, points_per_unit, section_circles
 from .style import pyplot as _plt
 import numpy as np
 
@@ -119,6 +119,7 @@ def plot_failure(path, pos, radius, broken_fraction, axis=2, title="", bounds=No
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
     ax.set_zlabel("z [mm]")
+    few_ticks_3d(ax)
     try:
         ax.set_box_aspect(np.ptp(pos, axis=0) + 1e-12)
     except Exception:  # noqa: BLE001 - older matplotlib: keep the default aspect

@@ -10,7 +10,7 @@ def stone_figure(specimen, path, title=""):
     p = specimen.particles
     c = p.pos.mean(axis=0)
     dist = np.linalg.norm(p.pos - c, axis=1)
-    from .style import points_per_unit, section_circles
+    from .style import few_ticks_3d, points_per_unit, section_circles
     fig = plt.figure(figsize=(11, 4.8))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     # markers of the particles' own diameter on this axes (the 3-D view's are
@@ -21,6 +21,7 @@ def stone_figure(specimen, path, title=""):
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
     ax.set_zlabel("z [mm]")
+    few_ticks_3d(ax)
     ax.set_box_aspect(np.maximum(np.ptp(p.pos, axis=0), 1e-12))
     ax2 = fig.add_subplot(1, 2, 2)
     slab = np.abs(p.pos[:, 1] - c[1]) < 0.25 * np.ptp(p.pos[:, 1])

@@ -47,3 +47,11 @@ def points_per_unit(ax, fig, span):
     width_in = min(box.width * fig.get_figwidth(), box.height * fig.get_figheight())
     # the projected cube takes ~0.7 of its axes' box
     return 0.7 * width_in * 72.0 / max(float(span), 1e-12)
+
+
+def few_ticks_3d(ax, n=4):
+    """At most ``n`` ticks on each axis of a 3-D view (a 10 mm depth got one a millimetre,
+    labels run together)."""
+    from matplotlib.ticker import MaxNLocator
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(nbins=n))

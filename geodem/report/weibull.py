@@ -48,9 +48,10 @@ def read_strengths(path, column, where=(), drop_survivors=False):
     return values.dropna().to_numpy(float), bad
 
 
-def weibull_plot(values, fit, path, label):
-    """ln ln(1/P_s) against ln(stress), the least-squares line (the paper's Fig. 8b)."""
-    weibull_plot_many([(label, values, fit)], path)
+def weibull_plot(values, fit, path, label, title=None):
+    """ln ln(1/P_s) against ln(stress), the least-squares line (the paper's Fig. 8b);
+    ``title`` says which rows were fitted."""
+    weibull_plot_many([(label, values, fit)], path, title)
 
 
 def weibull_plot_many(series, path, title=None):

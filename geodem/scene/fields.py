@@ -103,6 +103,25 @@ def convert_value(full, value, m):
     return value
 
 
+def _check_shape(full, value, f):
+    """A list where the key holds a list (its default is one), one value where it holds one:
+    ``packing.size = "10 mm"`` or ``triaxial.confinement = [1, 2]`` failed deep in a run."""
+    if f.default is not dataclasses.MISSING:
+        default = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        default = f.default_factory()
+    else:
+        default = 0.0          # the required keys (the material's) are single values
+    if default is None:
+        return
+    listed = isinstance(value, (list, tuple))
+    if isinstance(default, tuple) and not listed:
+        example = list(default) if default else "[...]"
+        raise SceneError(full, f"must be a list (like {example}), got {value!r}")
+    if not isinstance(default, tuple) and listed:
+        raise SceneError(full, f"must be a single value, got a list {list(value)!r}")
+
+
 def build_section(cls, name, table):
     """Build the dataclass ``cls`` of section ``name`` from a TOML table.
 
@@ -127,6 +146,7 @@ def build_section(cls, name, table):
         if key not in fields:
             known = ", ".join(sorted(fields))
             raise SceneError(full, f"unknown key (known keys of [{name}]: {known})")
+        _check_shape(full, value, fields[key])
         kwargs[key] = convert_value(full, value, fields[key].metadata)
     missing = [f.name for f in fields.values() if f.name not in kwargs
                and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]

@@ -131,6 +131,9 @@ def resolve_material(section, table):
     """
     presets = material_presets()
     name = table.get("preset", "")
+    if not isinstance(name, str):
+        raise SceneError(f"{section}.preset", f"must be a preset's name (one of "
+                         f"{', '.join(presets)}), got {name!r}")
     if name == "":
         return dict(table)
     if name not in presets:

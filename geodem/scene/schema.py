@@ -148,13 +148,16 @@ class PackingSection:
             raise SceneError(f"{name}.size", "a box needs [x, y, z]")
         if self.domain == "cylinder" and len(self.size) != 2:
             raise SceneError(f"{name}.size", "a cylinder needs [diameter, height]")
+        for i, row in enumerate(self.radius_table):
+            # checked whatever the distribution: a table given is a table meant
+            if not (isinstance(row, tuple) and len(row) == 2
+                    and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                            for x in row)) or row[0] <= 0 or row[1] < 0:
+                raise SceneError(f"{name}.radius_table[{i}]",
+                                 f"each row is [radius/r0 > 0, fraction >= 0], got {row!r}")
         if self.distribution == "table":
             if not self.radius_table:
                 raise SceneError(f"{name}.radius_table", "distribution = 'table' needs a table")
-            for i, row in enumerate(self.radius_table):
-                if len(row) != 2 or row[0] <= 0 or row[1] < 0:
-                    raise SceneError(f"{name}.radius_table[{i}]",
-                                     "each row is [radius/r0 > 0, fraction >= 0]")
             if sum(r[1] for r in self.radius_table) <= 0:
                 raise SceneError(f"{name}.radius_table", "fractions sum to zero")
         if self.stop == "porosity":

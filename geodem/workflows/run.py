@@ -168,7 +168,6 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
     """Engine, specimen, load case, params and run directory of a scene (both above;
     ``running``: the run directory is run here, not only written)."""
     from ..engines import get_engine
-    from ..engines import rundir
     from .paths import check_run_dir, claim
     from ..loadcases import ignored_settings, ignored_stone_settings, ignored_triaxial_settings
     from ..scene.compile import compile_run
@@ -176,10 +175,12 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
     eng.check_scene(scene, running)     # before a packing that may take minutes
     run_dir = check_run_dir(Path(run_dir) if run_dir else Path("runs") / scene.run.name,
                             "run directory")
-    claim(run_dir)              # marked first: a run interrupted while packing stays ours
-    rundir.clear_old_outputs(run_dir)
+    # the folder is neither made nor cleared before the scene, its specimen and the load
+    # case are accepted: a refused run leaves no folder, and an earlier run's results
+    # where they were (the engine's write clears them, rundir.clear_old_outputs)
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
     loadcase, params = compile_run(scene, specimen)
+    claim(run_dir)
     if notify is not None:
         if cached:
             notify(f"reusing the specimen in {run_dir / 'specimen.npz'} (built from the same "

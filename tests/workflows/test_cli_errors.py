@@ -178,33 +178,33 @@ def test_ctrl_c_ends_the_log_with_the_interrupt(tmp_path, small_rock_scene):
     assert (rd / "history.csv").exists() and not (rd / "result.json").exists()
 
 
-def test_a_rerun_interrupted_while_packing_leaves_no_earlier_result(tmp_path,
-                                                                    small_rock_scene):
-    """A finished run's directory, run again and Ctrl-C'd before the new specimen is
-    built, must not keep the earlier result.json, figures and scene.toml as if they
-    were the new run's."""
+def test_a_rerun_interrupted_while_packing_keeps_the_earlier_run_whole(tmp_path,
+                                                                       small_rock_scene):
+    """A finished run's directory, run again and Ctrl-C'd while the new specimen packs:
+    nothing of the new run was written, so the earlier run stays as it was, its
+    result.json with its own scene.toml. (It used to be cleared at the start, and so was
+    an earlier run's result by a new run refused with exit 2 - the new user's lost
+    results.)"""
     rd = tmp_path / "run"
     rd.mkdir()
-    for name in ("result.json", "history.csv", "stress_strain.png", "scene.toml",
-                 "loadcase.json", "params.json"):
+    names = ("result.json", "history.csv", "stress_strain.png", "scene.toml",
+             "loadcase.json", "params.json")
+    for name in names:
         (rd / name).write_text("from an earlier run\n")
-    # Signalled 2 s after the earlier outputs are gone, while the new specimen
-    # packs: a SIGINT in the first moments after (numba loading its kernels)
-    # is handled, but CPython 3.11 then ends the process by SIGINT (-2), not 130.
-    gone = []
+    started = []
 
     def packing():
-        if not gone and not (rd / "result.json").exists():
-            gone.append(time.time())
-        return bool(gone) and time.time() - gone[0] > 2.0
+        if not started:
+            started.append(time.time())
+        return time.time() - started[0] > 4.0
 
     code, err = _signalled_run(small_rock_scene, rd, signal.SIGINT,
                                ["--set", "packing.n_particles=5000"], preexec_fn=_interruptible,
                                ready=packing)
     assert code == 130 and "interrupted" in err
     assert not (rd / "specimen.npz").exists(), "the packing was not under way: test too slow"
-    for name in ("result.json", "history.csv", "stress_strain.png", "scene.toml"):
-        assert not (rd / name).exists(), name
+    for name in names:
+        assert (rd / name).read_text() == "from an earlier run\n", name
 
 
 def test_a_run_into_a_folder_of_ones_own_files_is_refused_before_any_work(tmp_path,
