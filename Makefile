@@ -9,9 +9,10 @@ MAIN_SCENE ?= examples/granite_ucs.toml
 install:
 	$(PIP) install -q -c constraints.txt -e ".[test,studies]"
 
-# The main job on the reference solver (no engine needed).
+# The main job on the reference solver (no engine needed): the calibrated granite's
+# uniaxial compression over five seeds, their mean and 95 % interval beside the paper.
 run: install
-	$(PYTHON) -m geodem run $(MAIN_SCENE)
+	$(PYTHON) -m geodem series $(MAIN_SCENE) --seeds 5 -j 2
 
 # YADE and LIGGGHTS from Debian's packages, only where missing.
 engines:

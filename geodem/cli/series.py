@@ -23,8 +23,9 @@ def main(args):
     out.mkdir(parents=True, exist_ok=True)
     table = write_table(out, range(1, args.seeds + 1), overrides)
     rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
+    from ..report.paper import flat_failure
     ok = [r["metrics"] for r in rows if r["metrics"].get("status") == "ok"]
-    stats = metric_statistics(ok)
+    stats = metric_statistics([flat_failure(m) for m in ok])
     path = write_statistics(out, stats, len(rows), len(ok))
     print(f"{len(ok)} of {len(rows)} runs with a result; mean, sd and 95 % interval of the "
           "mean:")

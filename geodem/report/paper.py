@@ -94,17 +94,48 @@ def format_table(metrics, paper_material=True):
     return "\n".join(lines)
 
 
+#: The failure ratios a series shows under its kind's rows: (label, flattened key of
+#: result.json's ``failure``, whether the paper's sigma_ci = 0.4 C0 compares).
+SERIES_FAILURE_ROWS = (
+    ("first break / peak", "failure.first_break_over_peak", False),
+    ("crack initiation (0.5 % bonds) / peak", "failure.crack_initiation_over_peak", True),
+    ("crack initiation (crack vol. strain) / peak",
+     "failure.crack_initiation_volumetric_over_peak", True),
+    ("crack damage (vol. strain reversal) / peak", "failure.crack_damage_over_peak", False),
+)
+
+
+def flat_failure(result):
+    """result.json with its ``failure`` numbers as ``failure.KEY`` (for the statistics)."""
+    out = dict(result)
+    for k, v in (result.get("failure") or {}).items():
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            out[f"failure.{k}"] = v
+    return out
+
+
 def format_series_table(stats, kind, paper_material=True):
     """A series' means over seeds beside the paper: label, mean, the 95 % interval of the
-    mean, the seeds' range, and the paper's value (the kind's rows of :func:`paper_rows`).
+    mean, the seeds' range, and the paper's value (the kind's rows of :func:`paper_rows`,
+    then :data:`SERIES_FAILURE_ROWS` where the runs have them).
 
-    ``stats``: :func:`geodem.workflows.tables.metric_statistics` of the runs.
+    ``stats``: :func:`geodem.workflows.tables.metric_statistics` of the runs (with
+    :func:`flat_failure`).
     """
     rows = []
     for row in get_kind(kind).table_rows():
         s = stats.get(row.metric)
         ref = None if row.paper is None else paper_value(row.paper).value * row.scale
-        rows.append((row.label, s, row.scale, ref))
+        try:
+            label = row.text({k: v["mean"] for k, v in stats.items()})
+        except (KeyError, ValueError):
+            label = row.label
+        rows.append((label, s, row.scale, ref))
+    ci_ref = paper_value("triaxial.crack_initiation_deviator_over_ucs").value \
+        if kind == "uniaxial_compression" else None
+    for label, key, compares in SERIES_FAILURE_ROWS:
+        if key in stats:
+            rows.append((label, stats[key], 1.0, ci_ref if compares else None))
     w = max([28] + [len(r[0]) for r in rows])
     lines = [f"{'':{w}s} {'mean':>9s} {'95 % interval':>19s} {'seeds range':>19s} "
              f"{'paper':>8s}"]

@@ -108,12 +108,19 @@ def test_dumped_scene_reloads_to_the_same_material(tmp_path):
     assert load_scene(p) == s and "preset = \"ballast\"" in p.read_text()
 
 
-def test_every_example_names_the_paper_material_of_its_test():
-    """Granite for the rock tests, the ballast stones' solid for crushing (section 4.2)."""
+def test_every_example_names_the_calibrated_material_of_its_test():
+    """Granite for the rock tests, the ballast stones' solid for crushing (section 4.2),
+    each as calibrated to the paper's targets; the IL1 example (a network the calibration
+    did not see) and the packing examples keep the paper's raw values."""
     from geodem.scene.kinds import get_kind
+    raw = ("granite_ucs_il1.toml", "packing_coordination.toml", "packing_standard.toml")
     for path in sorted(EXAMPLES.glob("*.toml")):
         scene = load_scene(path)
         preset = get_kind(scene.test.kind).paper_material
+        if path.name == "ballast_ucs.toml":      # the stones' solid, on its own sample
+            preset = "ballast"
+        if path.name not in raw:
+            preset += "_calibrated"
         want = scene_from_dict({"material": {"preset": preset}}).material
         assert scene.material == want, path.name
 

@@ -1,9 +1,9 @@
-"""The README states what today's code gives: its main-job table is the example's output."""
-import json
+"""The README states what today's code gives: its main-job table is the main job's output."""
 import re
+import subprocess
+import sys
 
-from geodem.cli.main import main
-from geodem.report.paper import format_table
+import pytest
 
 
 def _readme_block(repo_root):
@@ -13,16 +13,27 @@ def _readme_block(repo_root):
     return re.search(r"```\n(.*?)```", after, re.S).group(1)
 
 
-def test_the_readmes_main_table_is_what_the_main_job_prints(repo_root, examples_dir, tmp_path):
+def _main_job(repo_root):
+    """The geodem command of `make run` (the Makefile's run target)."""
+    make = (repo_root / "Makefile").read_text()
+    scene = re.search(r"^MAIN_SCENE \?= (\S+)", make, re.M).group(1)
+    line = re.search(r"^run:.*\n\t\$\(PYTHON\) -m geodem (.*)$", make, re.M).group(1)
+    return line.replace("$(MAIN_SCENE)", scene).split()
+
+
+@pytest.mark.slow
+def test_the_readmes_main_table_is_what_the_main_job_prints(repo_root, tmp_path):
     """The README said 77.2 GPa / 197 MPa long after the example printed 89.1 / 245: every
-    row of the table the main job prints (but its wall time) stands in the README as
-    printed."""
-    out = tmp_path / "granite_ucs"
-    assert main(["run", str(examples_dir / "granite_ucs.toml"), "-o", str(out),
-                 "--quiet"]) == 0
-    metrics = json.loads((out / "result.json").read_text())
+    row of the table the main job prints (but the wall times) stands in the README as
+    printed. The main job is the Makefile's own command (five seeds)."""
+    args = _main_job(repo_root)
+    assert args[:1] == ["series"] and "--seeds" in args
+    done = subprocess.run([sys.executable, "-m", "geodem", *args, "-o", str(tmp_path / "main"),
+                           "--quiet"], capture_output=True, text=True, cwd=repo_root)
+    assert done.returncode == 0, done.stderr
+    printed = done.stdout.split("mean, sd and 95 % interval of the mean:", 1)[1]
+    rows = [ln for ln in printed.splitlines()
+            if ln.strip() and not ln.startswith(("wall time", "summary:", "  wall_time_s"))]
     block = _readme_block(repo_root)
-    rows = [ln for ln in format_table(metrics).splitlines()
-            if ln.strip() and not ln.startswith("wall time")]
     missing = [ln for ln in rows if ln.rstrip() not in block]
     assert not missing, "README.md's main-job table differs from the run:\n" + "\n".join(missing)
