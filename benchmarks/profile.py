@@ -114,9 +114,9 @@ def _rep_bond_forces(p, b, law, check, virial, serial, reps):
 
 
 @nb.njit
-def _rep_break(pos, b, log, law, reps):
+def _rep_break(p, b, log, law, reps):
     for _ in range(reps):
-        forces.break_bonds(pos, b, log, law, 0)
+        forces.break_bonds(p, b, log, law, 0)
 
 
 @nb.njit
@@ -189,7 +189,7 @@ def _rep_step(s, walls, law, break_every, virial, serial, dt, reps):
     for k in range(reps):
         check = break_every > 0 and k % break_every == 0
         if b.i.shape[0] > 0 and gather.bond_forces(p, b, law, check, virial, serial) > 0:
-            forces.break_bonds(p.pos, b, s.breaks, law, 0)
+            forces.break_bonds(p, b, s.breaks, law, 0)
         gather.particle_forces(p, b, nl, law, stats, virial, serial)
         if walls.kind.shape[0] > 0:
             wall_forces.wall_contacts(p, walls, nl, law, stats)
@@ -413,8 +413,8 @@ def _add_step_kernels(r, sim, lc, law, empty, bare, frame):
                  (p, b, law._replace(alpha=0.0), True, vir, ser))
     r.add_kernel("bond_forces_and_break_check_progressive", _rep_bond_forces,
                  (p, b, law, True, vir, ser))
-    r.add_kernel("break_bonds_pass", _rep_break, (p.pos, b, st.breaks, law._replace(alpha=0.0)))
-    r.add_kernel("break_bonds_pass_progressive", _rep_break, (p.pos, b, st.breaks, law))
+    r.add_kernel("break_bonds_pass", _rep_break, (p, b, st.breaks, law._replace(alpha=0.0)))
+    r.add_kernel("break_bonds_pass_progressive", _rep_break, (p, b, st.breaks, law))
     r.add_kernel("particle_forces", _rep_particle_forces, (p, b, nl, law, stats, vir, ser))
     r.add_kernel("particle_forces_bond_gather", _rep_particle_forces,
                  (p, b, empty, law, stats, vir, ser))
@@ -432,7 +432,7 @@ def _add_step_kernels(r, sim, lc, law, empty, bare, frame):
         sim_b = elastic_simulation(bare, *loaded(bare, [f"test.frame='{frame}'"]))
         sb = sim_b.state
         r.add_kernel("break_bonds_pass_without_clusters", _rep_break,
-                     (sb.particles.pos, sb.bonds, sb.breaks, law._replace(alpha=0.0)))
+                     (sb.particles, sb.bonds, sb.breaks, law._replace(alpha=0.0)))
 
 
 def _kernel_summary(label, frame, sim, lc, t, steps, per_rebuild, rebuilds_measured,

@@ -24,6 +24,14 @@ the flagged bonds break is ``resolution`` (``params.break_check.resolution``,
 
 ``count`` (``params.progressive.count``) says which bonds are a particle's
 ``n_c`` of Eq. 7/8: ``all`` (cluster bonds included) or ``breakable`` only.
+
+With the option of a confinement-dependent strength
+(``params.bond_strength.confinement_friction`` = tan(phi_b) > 0) a bond's
+strengths are :func:`~geodem.runtime.laws.confined_strength`: the damaged
+Eq. 6 strength plus tan(phi_b) max(0, p_ij) pi r_ij^2, ``p_ij`` the mean of
+its particles' :func:`~geodem.runtime.laws.particle_pressure` from their
+intact bonds at the checked positions (again after each pass of
+``cascade``, which is then no no-op even without damage).
 """
 import numpy as np
 
@@ -70,15 +78,18 @@ class BreakageEngine:
         otherwise every ``interval`` steps; "none" builds an engine that is
         never called. ``resolution``: which of the bonds over strength at one
         check break (module docstring).
+    strength : contract.BondStrength
+        ``confinement_friction`` tan(phi_b) of the confinement-dependent strength
+        (0: off, nothing of it computed).
     """
 
     @classmethod
     def from_inputs(cls, spec, params):
         """The engine of a run directory: ``spec`` the specimen.npz arrays, ``params`` a
         :class:`~geodem.runtime.contract.Params`."""
-        return cls(spec, params.progressive, params.break_check)
+        return cls(spec, params.progressive, params.break_check, params.bond_strength)
 
-    def __init__(self, spec, progressive, check):
+    def __init__(self, spec, progressive, check, strength):
         self.bi = np.asarray(spec["bond_i"], dtype=np.int64)
         self.bj = np.asarray(spec["bond_j"], dtype=np.int64)
         self.rest = np.asarray(spec["bond_rest_length"], dtype=np.float64)
@@ -109,6 +120,12 @@ class BreakageEngine:
         self.n_checks = 0
         # Only breakable bonds are ever checked: cluster bonds cost nothing.
         self.active = np.nonzero(self.breakable)[0]
+        self.friction = float(strength.confinement_friction)
+        radius = np.asarray(spec["radius"], dtype=np.float64)
+        self.radius = radius
+        self.r_ij = 0.5 * (radius[self.bi] + radius[self.bj])
+        # the bincount of every bond's share at its two particles, i-ends first
+        self._ends = np.concatenate([self.bi, self.bj])
 
     def due(self, step):
         """Whether the check runs at the start of ``step``."""
@@ -135,7 +152,8 @@ class BreakageEngine:
         j = self.bj[a]
         d = np.sqrt(((pos[j] - pos[i]) ** 2).sum(axis=1))
         f = self.k[a] * (self.rest[a] - d)
-        tens, comp, st, sc = self._judge(a, f)
+        c = self.confinement(pos)
+        tens, comp, st, sc = self._judge(a, f, c)
         hit = tens | comp
         if self.mode == "adaptive":
             # Utilisation of the most loaded bond decides the next check.
@@ -153,12 +171,14 @@ class BreakageEngine:
             self.intact[bonds] = False
             np.subtract.at(self.n, self.bi[bonds], 1)
             np.subtract.at(self.n, self.bj[bonds], 1)
-            if self.resolution != "cascade" or self.alpha == 0.0:
+            if self.resolution != "cascade" or (self.alpha == 0.0 and self.friction == 0.0):
                 break
-            # Again at the same positions with the lowered counts.
+            # Again at the same positions with the lowered counts (and the
+            # confinement of the bonds left).
             keep = self.intact[a]
             a, i, j, f = a[keep], i[keep], j[keep], f[keep]
-            tens, comp, st, sc = self._judge(a, f)
+            c = self.confinement(pos)
+            tens, comp, st, sc = self._judge(a, f, c)
             hit = tens | comp
         if not out_b:
             return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -167,13 +187,38 @@ class BreakageEngine:
             return out_b[0], out_m[0]
         return np.concatenate(out_b), np.concatenate(out_m)
 
-    def _judge(self, a, f):
+    def _judge(self, a, f, c):
         """Bonds ``a`` with elastic forces ``f``: (tension, compression) flags, and
-        their damaged strengths (tension, compression) by the counts now."""
+        their damaged strengths (tension, compression) by the counts now, plus the
+        confinement terms ``c`` of every bond (None: off)."""
         factor = self._factors(self.bi[a], self.bj[a]) if self.alpha > 0.0 else 1.0
-        st = self.ft[a] * factor
-        sc = self.fc[a] * factor
+        ca = 0.0 if c is None else c[a]
+        st = laws.confined_strength(self.ft[a], factor, ca)
+        sc = laws.confined_strength(self.fc[a], factor, ca)
         return (laws.breaks_in_tension(f, st), laws.breaks_in_compression(f, sc), st, sc)
+
+    def pressures(self, pos):
+        """Each particle's :func:`~geodem.runtime.laws.particle_pressure` from its intact
+        bonds at ``pos`` [Pa], compression positive.
+
+        ``bincount`` adds a particle's shares in the order of the reference
+        solver's bond CSR (the bonds it is the ``i`` of, then the ``j`` of, each
+        in bond order; a broken bond's share is an exact 0): the same bits as
+        :func:`geodem.solver.forces.confinement_terms`.
+        """
+        d = np.sqrt(((pos[self.bj] - pos[self.bi]) ** 2).sum(axis=1))
+        share = np.where(self.intact, 0.5 * ((self.k * (self.rest - d)) * d), 0.0)
+        virial = np.bincount(self._ends, weights=np.concatenate([share, share]),
+                             minlength=len(self.radius))
+        return laws.particle_pressure(virial, self.radius)
+
+    def confinement(self, pos):
+        """Every bond's :func:`~geodem.runtime.laws.confinement_strength` at ``pos`` [N],
+        or None with the option off."""
+        if self.friction == 0.0:
+            return None
+        p = self.pressures(pos)
+        return laws.confinement_strength(self.friction, p[self.bi], p[self.bj], self.r_ij)
 
     def _factors(self, i, j):
         """Eq. 7/8's :func:`~geodem.runtime.laws.progressive_factor` of the bonds of particles

@@ -23,8 +23,9 @@ from .records import ParseError, Record, _field, record  # noqa: F401 (re-export
 #: ``broken_contact``; issue 10); 4: ``Plate.friction`` and ``Plate.seated``
 #: (the loading frame of platens, issue 10); 5: finite plates
 #: (``Plate.tangent``, ``Plate.half_extents``) and ``LoadCase.confinement``
-#: (the triaxial test's membrane, issue 11).
-SCHEMA_VERSION = 5
+#: (the triaxial test's membrane, issue 11); 6: ``Params.bond_strength`` (the
+#: confinement-dependent bond strength, issue 31).
+SCHEMA_VERSION = 6
 
 PLATE_CONTROLS = ("velocity", "pressure")
 MEASURE_SOURCES = ("group", "plate")
@@ -38,7 +39,6 @@ BREAK_RESOLUTIONS = ("all", "cascade", "worst", "worst_per_particle")
 #: Where the contact that replaces a broken bond starts pushing.
 BROKEN_CONTACTS = ("surface", "rest_length")
 STOP_RULES = ("stress_drop", "max_strain")
-
 
 # -- loadcase.json ----------------------------------------------------------
 @record
@@ -295,6 +295,25 @@ class BreakCheck(Record):
 
 
 @record
+class BondStrength(Record):
+    """A bond's breaking forces beyond Eq. 6-8 (model options; 0: the paper's model)."""
+    confinement_friction: float = _field("float", "tan(phi_b): each breaking force grows by "
+                                                  "tan(phi_b) max(0, p_ij) pi r_ij^2, p_ij the "
+                                                  "mean of its particles' mean stresses from "
+                                                  "their intact bonds (docs/model_options.md; "
+                                                  "0: off)")
+
+    def check(self, where):
+        if not 0.0 <= self.confinement_friction < math.inf:
+            raise ParseError(f"{where}.confinement_friction: must be a finite number >= 0 "
+                             f"(got {self.confinement_friction})")
+
+
+#: The paper's bond strength: Eq. 6-8 alone.
+PAPER_STRENGTH = BondStrength(confinement_friction=0.0)
+
+
+@record
 class SolverSettings(Record):
     """The reference solver's numerics (other engines ignore what they have no use for)."""
     timestep_safety: float = _field("float", "dt = safety sqrt(m_min / k_max)")
@@ -318,6 +337,10 @@ class Params(Record):
                                         "from min(L, r_i + r_j), so that an IL0 pair stays "
                                         "relaxed where its bond left it", BROKEN_CONTACTS)
     solver: SolverSettings = _field(SolverSettings, "reference solver numerics")
+    # A constructor default (the paper's model); params.json must still give it.
+    bond_strength: BondStrength = dataclasses.field(default=PAPER_STRENGTH, metadata={
+        "kind": BondStrength, "choices": None,
+        "doc": "the bond strength options (confinement_friction = 0: Eq. 6-8 alone)"})
 
     def check(self, where):
         _check_schema(self.schema, where)
@@ -444,7 +467,8 @@ def markdown():
     """The contract's tables for docs/run_directory.md (one per record)."""
     out = []
     for cls in (LoadCase, Group, Plate, Measure, Stop, AnalysisSettings, Confinement,
-                Params, Material, Damping, Progressive, BreakCheck, SolverSettings, RunStatus,
+                Params, Material, Damping, Progressive, BreakCheck, BondStrength, SolverSettings,
+                RunStatus,
                 LiggghtsRun):
         out.append(f"#### `{cls.__name__}`\n")
         out.append((cls.__doc__ or "").strip().splitlines()[0] + "\n")

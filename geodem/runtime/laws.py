@@ -8,9 +8,11 @@ so that the reference solver, the packing, the bond network and the YADE
 and LIGGGHTS runtimes (which get a copy of this file) cannot drift apart:
 Eq. 2 (:func:`contact_stiffness`), Eq. 6 (:func:`breaks_in_tension`,
 :func:`breaks_in_compression`, :func:`break_mode`, and as an interval
-:func:`force_limits` / :func:`outside`), Eq. 7/8
-(:func:`progressive_factor`), a sphere's mass (:func:`sphere_mass`) and
-Cundall's local damping (:func:`local_damping`).
+:func:`force_limits` / :func:`outside`; the section :func:`bond_area`), Eq. 7/8
+(:func:`progressive_factor`), the option of a confinement-dependent strength
+(:func:`particle_pressure`, :func:`confinement_strength`,
+:func:`confined_strength`; docs/model_options.md), a sphere's mass
+(:func:`sphere_mass`) and Cundall's local damping (:func:`local_damping`).
 
 The order of the operations is part of the law: the solver's results are
 compared bit for bit between versions, and ``(s pi / 2) E r`` and
@@ -111,6 +113,75 @@ def break_mode(f, strength_tension, strength_compression):
     if breaks_in_compression(f, strength_compression):
         return MODE_COMPRESSION
     return MODE_NONE
+
+
+def bond_area(r_ij):
+    """Eq. 6's bond section ``pi r_ij^2`` [m^2], ``r_ij = (r_i + r_j) / 2``.
+
+    Written ``pi (r_ij r_ij)``: the same bits in numpy (whose ``r**2`` is
+    ``r r``) and numba. Eq. 6's breaking forces are ``R_m`` times it
+    (:func:`geodem.construct.bonding.make_bonds`), and so is the confinement
+    term of :func:`confinement_strength`.
+    """
+    return math.pi * (r_ij * r_ij)
+
+
+def particle_pressure(virial, radius):
+    """A particle's mean stress from its intact bonds, compression positive [Pa].
+
+    ``p_i = (1 / (3 V_i)) sum_b f_b |d_b| / 2`` with ``V_i = 4/3 pi r_i^3``:
+    the trace over three of the particle's Love-Weber stress
+    ``(1 / V_i) sum_c x_c (x) f_c``, each bond's force ``f_b`` (elastic, ``k (L - d)``,
+    positive in compression) acting at the midpoint of the branch ``d_b``
+    between the two centres (so that a bond adds the same ``f_b |d_b| / 2`` to
+    both particles: the share of the virial ``F d / 2`` the reference solver
+    sums for the mean pressure). Over the particle's own volume, not a cell's:
+    the stress in the grain, about ``1 / (1 - porosity)`` times the specimen's
+    mean stress. Bonds only (no contacts), so that every engine can compute it
+    from positions and bond data alone.
+
+    Parameters
+    ----------
+    virial : float or array
+        ``sum_b 0.5 (f_b |d_b|)`` over the particle's intact bonds [N m], summed in the
+        order of its bonds (those it is the ``i`` of, then the ``j`` of, each in bond
+        order).
+    radius : float or array
+        r_i [m]. ``3 V_i = 4 pi r^3``, evaluated as ``(4 pi) (r r r)`` (the same bits
+        in numpy and numba).
+    """
+    return virial / (4.0 * math.pi * (radius * radius * radius))
+
+
+def confinement_strength(friction, p_i, p_j, r_ij):
+    """The confinement term of a bond's breaking forces: ``tan(phi_b) max(0, p_ij) pi r_ij^2`` [N].
+
+    After Wang & Tonon (2009, IJRMMS 46:1124-1135), whose bond strength
+    depends on the stress state in a Mohr-Coulomb way: here, for a
+    normal-only bond, strength = cohesion (Eq. 6) + normal stress x friction
+    coefficient, the normal stress being the compressive mean stress
+    ``p_ij = (p_i + p_j) / 2`` of its two particles (:func:`particle_pressure`)
+    and the coefficient ``tan(phi_b)`` (``friction``; 0: off, and the term is
+    0). ``max(0, m)`` is written ``0.5 (m + |m|)``, exact for finite ``m``
+    and element by element on arrays. docs/model_options.md.
+    """
+    m = 0.5 * (p_i + p_j)
+    return friction * (0.5 * (m + abs(m))) * bond_area(r_ij)
+
+
+def confined_strength(strength, factor, confinement):
+    """A bond's breaking force with the options: ``w F + c``.
+
+    ``strength`` is Eq. 6's force (``R_m pi r_ij^2``, with a scattered bond's
+    factor already in it), ``factor`` Eq. 7/8's :func:`progressive_factor`
+    ``w`` and ``confinement`` the :func:`confinement_strength` ``c``. The
+    damage weakens the cohesive part only: in the cohesion-weakening
+    friction-strengthening reading of Lac du Bonnet granite (Hajiabdolmajid,
+    Kaiser & Martin 2002, IJRMMS 39:731-741) damage destroys cohesion while
+    the frictional strength stays, and ``p_ij`` already falls as a particle
+    loses its bonds. With ``c = 0`` (the paper's model) it is ``w F`` to the bit.
+    """
+    return strength * factor + confinement
 
 
 #: The least positive double: a strength of zero (or less) is the limit

@@ -6,6 +6,8 @@ test kind's builder, :mod:`geodem.loadcases`) and the
 solver settings). Every value an engine reads is derived here, once;
 engines and runtimes read the contract and never re-derive or re-default it.
 """
+import math
+
 from ..runtime import contract, laws
 
 
@@ -42,6 +44,15 @@ def params_from_scene(scene, specimen, loadcase):
         break_check=C.BreakCheck(mode="every", interval=int(t.break_check_interval),
                                  near_fraction=0.9, resolution=bo.resolution),
         broken_contact=bo.broken_contact,
+        bond_strength=bond_strength(bo),
         solver=C.SolverSettings(timestep_safety=s.timestep_safety, skin=s.skin,
                                 check_interval=s.check_interval, max_overlap=s.max_overlap,
                                 threads=s.threads))
+
+
+def bond_strength(breakage):
+    """The :class:`~geodem.runtime.contract.BondStrength` of a ``[breakage]`` section:
+    ``tan(phi_b)`` of ``confinement_friction_angle`` [deg] (0: exactly 0, off)."""
+    phi = breakage.confinement_friction_angle
+    friction = math.tan(math.radians(phi)) if phi > 0 else 0.0
+    return contract.BondStrength(confinement_friction=friction)

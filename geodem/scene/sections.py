@@ -156,6 +156,15 @@ class BreakageSection:
                                    "at the same positions; worst: only the most overloaded; "
                                    "worst_per_particle: the most overloaded at each particle",
                             choices=BREAK_RESOLUTIONS)
+    # docs/model_options.md; geodem.runtime.laws.confinement_strength
+    confinement_friction_angle: float = param(0.0, "option: phi_b [deg] of a confinement-"
+                                                   "dependent strength after Wang & Tonon "
+                                                   "(2009): both breaking forces of a bond "
+                                                   "grow by tan(phi_b) max(0, p_ij) pi "
+                                                   "r_ij^2, p_ij the mean of its particles' "
+                                                   "mean stresses from their intact bonds "
+                                                   "(0 = off, the paper's Eq. 6-8)",
+                                              low=0.0, high=90.0, high_open=True)
 
 
 @dataclass(frozen=True)

@@ -100,19 +100,22 @@ force_limits = law_kernel(laws.force_limits)
 outside = law_kernel(laws.outside)
 
 
-@nb.njit(inline="always")
-def break_mode(f, f_tension, f_compression, factor):
-    """Eq. 6: the mode in which a bond of elastic force ``f`` (positive in compression)
-    breaks at the strengths times ``factor`` (Eq. 7/8), or MODE_NONE where it holds."""
-    return mode_at(f, f_tension * factor, f_compression * factor)
+#: Eq. 6's strength with the options (:func:`geodem.runtime.laws.confined_strength`:
+#: Eq. 7/8's factor on the cohesive part, plus the confinement term) and the
+#: confinement term and the mean stress it reads (:mod:`geodem.runtime.laws`).
+confined_strength = law_kernel(laws.confined_strength)
+confinement_strength = law_kernel(laws.confinement_strength)
+particle_pressure = law_kernel(laws.particle_pressure)
 
 
 @nb.njit(inline="always")
-def strength_mode(f, q, i, j, breakable, f_tension, f_compression, count, count0, alpha, bmax,
-                  sum_variant):
+def strength_mode(f, q, i, j, breakable, f_tension, f_compression, confinement, count, count0,
+                  progressive):
     """The mode in which bond ``q`` (of particles ``i, j``) of elastic force ``f`` breaks
-    (Eq. 6-8), MODE_NONE where it holds or is unbreakable: :func:`break_mode` at its
-    strengths times :func:`progressive_factor` (1 with ``alpha == 0``, no counts read).
+    (Eq. 6-8), MODE_NONE where it holds or is unbreakable: Eq. 6's mode at its
+    :func:`confined_strength` s, its strengths times :func:`progressive_factor`
+    (1 with ``alpha == 0``, no counts read) plus ``confinement[q]`` (0: the
+    paper's model). ``progressive`` is ``(alpha, b_max, sum_variant)``.
 
     Over arrays, not the grouped state: an inline helper that reads a named
     tuple's arrays inside a kernel's loop slowed the loop several times over
@@ -120,14 +123,18 @@ def strength_mode(f, q, i, j, breakable, f_tension, f_compression, count, count0
     """
     if not breakable[q]:
         return MODE_NONE
-    return break_mode(f, f_tension[q], f_compression[q],
-                      damage_factor(i, j, count, count0, alpha, bmax, sum_variant))
+    alpha, bmax, sum_variant = progressive
+    factor = damage_factor(i, j, count, count0, alpha, bmax, sum_variant)
+    c = confinement[q]
+    return mode_at(f, confined_strength(f_tension[q], factor, c),
+                   confined_strength(f_compression[q], factor, c))
 
 
 @nb.njit(parallel=True, cache=True)
 def damaged_strengths(b, law):
-    """Set ``b.limits`` to each bond's :func:`force_limits` now: of Eq. 6's strengths times
-    Eq. 7/8's factor.
+    """Set ``b.limits`` to each bond's :func:`force_limits` now: of its
+    :func:`confined_strength` s (Eq. 6's strengths times Eq. 7/8's factor, plus
+    ``b.confinement``, 0 without the option).
 
     The same product :func:`strength_mode` forms (so the bond pass's test
     against it decides as :func:`bond_breakage_check` does, to the bit);
@@ -137,12 +144,13 @@ def damaged_strengths(b, law):
     """
     breakable, ft, fc, count, count0, limits = b.breakable, b.f_tension, b.f_compression, \
         b.count, b.count0, b.limits
-    bi, bj = b.i, b.j
+    bi, bj, conf = b.i, b.j, b.confinement
     alpha, bmax, sum_variant = law.alpha, law.b_max, law.sum_variant
     for q in nb.prange(bi.shape[0]):
         if breakable[q]:
             factor = damage_factor(bi[q], bj[q], count, count0, alpha, bmax, sum_variant)
-            limits[q, 0], limits[q, 1] = force_limits(ft[q] * factor, fc[q] * factor)
+            limits[q, 0], limits[q, 1] = force_limits(confined_strength(ft[q], factor, conf[q]),
+                                                      confined_strength(fc[q], factor, conf[q]))
         else:
             limits[q, 0] = -np.inf
             limits[q, 1] = np.inf
@@ -153,17 +161,17 @@ def bond_breakage_check(pos, bonds, counts, progressive, mode_out):
     """Flag bonds whose elastic force exceeds their strength (Eq. 6-8).
 
     ``bonds`` is ``(i, j, rest, k, f_tension, f_compression, breakable,
-    intact)``, ``counts`` the particles' ``(n_bonds, n_bonds0)`` and
+    intact, confinement)``, ``counts`` the particles' ``(n_bonds, n_bonds0)`` and
     ``progressive`` ``(alpha, b_max, sum_variant)``: tuples of arrays, so that
     a model's :class:`~geodem.specimen.Bonds` can be checked directly. The
-    strength of a bond is its undamaged force times :func:`progressive_factor`;
-    with ``alpha == 0`` the factor is 1 and no damage bookkeeping is read.
+    strength of a bond is its undamaged force times :func:`progressive_factor`
+    plus its confinement term (:func:`confined_strength`; zeros: the paper's
+    model); with ``alpha == 0`` the factor is 1 and no damage bookkeeping is read.
     Sets ``mode_out[b]`` to ``MODE_TENSION`` or ``MODE_COMPRESSION``; returns
     the number of flagged bonds.
     """
-    bi, bj, rest, kb, ft, fc, breakable, intact = bonds
+    bi, bj, rest, kb, ft, fc, breakable, intact, conf = bonds
     n_bonds, n_bonds0 = counts
-    alpha, bmax, sum_variant = progressive
     m = bi.shape[0]
     count = 0
     for b in nb.prange(m):
@@ -177,8 +185,8 @@ def bond_breakage_check(pos, bonds, counts, progressive, mode_out):
         d2 = pos[j, 2] - pos[i, 2]
         d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         f = bond_elastic_force(kb[b], rest[b], d)
-        mode = strength_mode(f, b, i, j, breakable, ft, fc, n_bonds, n_bonds0, alpha, bmax,
-                             sum_variant)
+        mode = strength_mode(f, b, i, j, breakable, ft, fc, conf, n_bonds, n_bonds0,
+                             progressive)
         if mode != MODE_NONE:
             mode_out[b] = mode
             count += 1
@@ -187,7 +195,8 @@ def bond_breakage_check(pos, bonds, counts, progressive, mode_out):
 
 @nb.njit(inline="always")
 def overload(pos, b, law, q):
-    """A flagged bond's force over its (damaged) strength in the mode it breaks (>= 1)."""
+    """A flagged bond's force over its (damaged, confined) strength in the mode it breaks
+    (>= 1)."""
     i = b.i[q]
     j = b.j[q]
     d0 = pos[j, 0] - pos[i, 0]
@@ -196,8 +205,8 @@ def overload(pos, b, law, q):
     f = bond_elastic_force(b.k[q], b.rest[q], math.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
     factor = damage_factor(i, j, b.count, b.count0, law.alpha, law.b_max, law.sum_variant)
     if b.mode[q] == MODE_TENSION:
-        return -f / (b.f_tension[q] * factor)
-    return f / (b.f_compression[q] * factor)
+        return -f / confined_strength(b.f_tension[q], factor, b.confinement[q])
+    return f / confined_strength(b.f_compression[q], factor, b.confinement[q])
 
 
 @nb.njit(cache=True)
@@ -255,21 +264,66 @@ def _break_flagged(b, log, step):
             log.count[0] = k + 1
 
 
+@nb.njit(inline="always")
+def _bond_virial(pos, i, j, k, rest):
+    """A bond's share ``0.5 (f d)`` of each of its particles' virial: its elastic force
+    (:func:`bond_elastic_force`) times the distance of the centres, halved."""
+    d0 = pos[j, 0] - pos[i, 0]
+    d1 = pos[j, 1] - pos[i, 1]
+    d2 = pos[j, 2] - pos[i, 2]
+    d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    return 0.5 * (bond_elastic_force(k, rest, d) * d)
+
+
+@nb.njit(parallel=True, cache=True)
+def confinement_terms(p, b, law):
+    """Set ``b.pressure`` (each particle's :func:`particle_pressure` from its intact bonds
+    at ``p.pos``) and ``b.confinement`` (each bond's :func:`confinement_strength` at
+    ``law.confinement``): the option of a confinement-dependent strength.
+
+    A particle sums its bonds in the order of its CSR (those it is the ``i``
+    of, then the ``j`` of, each in bond order), as
+    :class:`geodem.runtime.breakage.BreakageEngine` does with ``bincount``:
+    the same bits. Run at every check step before the bond pass (and between
+    the passes of ``cascade``), only with ``law.confinement > 0``.
+    """
+    pos, radius = p.pos, p.radius
+    bi, bj, kb, rest, intact = b.i, b.j, b.k, b.rest, b.intact
+    p_start, p_bond, pressure, conf = b.p_start, b.p_bond, b.pressure, b.confinement
+    friction = law.confinement
+    for n in nb.prange(radius.shape[0]):
+        s = 0.0
+        for q in range(p_start[n], p_start[n + 1]):
+            bid = p_bond[q]
+            if intact[bid]:
+                s += _bond_virial(pos, bi[bid], bj[bid], kb[bid], rest[bid])
+        pressure[n] = particle_pressure(s, radius[n])
+    for q in nb.prange(bi.shape[0]):
+        i = bi[q]
+        j = bj[q]
+        conf[q] = confinement_strength(friction, pressure[i], pressure[j],
+                                       0.5 * (radius[i] + radius[j]))
+
+
 @nb.njit(cache=True)
-def break_bonds(pos, b, log, law, step):
+def break_bonds(p, b, log, law, step):
     """Check Eq. 6-8 at ``step``; break the flagged bonds as ``law.resolution`` says; log them.
 
     Serial and in bond order: deterministic. ``RESOLVE_ALL`` judges every
     bond by the counts of the start of the step; ``RESOLVE_CASCADE`` then
-    checks again at the same positions with the lowered counts until no bond
-    is over its strength; ``RESOLVE_WORST`` breaks only the most overloaded
-    bond (force over strength) and ``RESOLVE_WORST_PER_PARTICLE`` only the
-    bonds that are the most overloaded of both their particles, the others
-    being judged again at the next check, after the particles have moved.
+    checks again at the same positions with the lowered counts (and, with
+    ``law.confinement > 0``, the confinement terms of the bonds still intact)
+    until no bond is over its strength; ``RESOLVE_WORST`` breaks only the most
+    overloaded bond (force over strength) and ``RESOLVE_WORST_PER_PARTICLE``
+    only the bonds that are the most overloaded of both their particles, the
+    others being judged again at the next check, after the particles have
+    moved. ``b.confinement`` must be that of ``p.pos`` (:func:`confinement_terms`).
     """
+    pos = p.pos
     while True:
         flagged = bond_breakage_check(pos, (b.i, b.j, b.rest, b.k, b.f_tension,
-                                            b.f_compression, b.breakable, b.intact),
+                                            b.f_compression, b.breakable, b.intact,
+                                            b.confinement),
                                       (b.count, b.count0),
                                       (law.alpha, law.b_max, law.sum_variant), b.mode)
         if flagged == 0:
@@ -279,7 +333,11 @@ def break_bonds(pos, b, log, law, step):
         elif law.resolution == RESOLVE_WORST_PER_PARTICLE and flagged > 1:
             keep_worst_per_particle(pos, b, law)
         _break_flagged(b, log, step)
-        if law.resolution != RESOLVE_CASCADE or law.alpha == 0.0:
+        if law.resolution != RESOLVE_CASCADE:
+            return
+        if law.confinement > 0.0:
+            confinement_terms(p, b, law)
+        elif law.alpha == 0.0:
             return
 
 

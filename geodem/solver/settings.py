@@ -71,6 +71,9 @@ class Settings:
         Steps between bond checks (0: never).
     break_resolution, broken_contact : str
         ``contract.BREAK_RESOLUTIONS``, ``contract.BROKEN_CONTACTS``.
+    confinement_friction : float
+        ``tan(phi_b)`` of the confinement-dependent bond strength
+        (``contract.BondStrength``; 0: off, the paper's Eq. 6-8).
     virial : bool
         Sum the virial (a packing's mean pressure needs it; a load case does not).
     """
@@ -92,6 +95,7 @@ class Settings:
     break_check_interval: int = 1
     break_resolution: str = "all"
     broken_contact: str = "surface"
+    confinement_friction: float = 0.0
     virial: bool = True
 
     def __post_init__(self):
@@ -104,6 +108,9 @@ class Settings:
                               ("broken_contact", contract.BROKEN_CONTACTS)):
             self._need(name, getattr(self, name) in choices,
                        "one of " + ", ".join(map(repr, choices)))
+        cf = self.confinement_friction
+        self._need("confinement_friction", isinstance(cf, numbers.Real) and 0 <= cf < math.inf,
+                   "a finite number >= 0")
         for name in ("density", "youngs_modulus", "timestep_safety", "skin", "max_overlap"):
             v = getattr(self, name)
             self._need(name, isinstance(v, numbers.Real) and 0 < v < math.inf,
@@ -156,4 +163,5 @@ class Settings:
                    threads=sv.threads,
                    break_check_interval=bc.interval if bc.mode == "every" else 0,
                    break_resolution=bc.resolution, broken_contact=params.broken_contact,
+                   confinement_friction=params.bond_strength.confinement_friction,
                    virial=False)

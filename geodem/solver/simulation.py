@@ -57,13 +57,17 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
             return k, REBUILD, 0.0
         step = ctl.step0 + k
         check = ctl.break_every > 0 and step % ctl.break_every == 0
+        if has_bonds and check and law.confinement > 0.0:
+            # the option's strengths depend on the positions: at this step's
+            forces.confinement_terms(p, b, law)
+            forces.damaged_strengths(b, law)
         # The check is fused into the bond pass: break_bonds (which decides
         # which of the flagged bonds break, and logs them) runs only in a step
         # where some bond is at its strength; the bonds it breaks add nothing
         # to the gather that follows, their pairs being contacts from then.
         if has_bonds and gather.bond_forces(p, b, law, check, ctl.virial,
                                                  ctl.serial) > 0:
-            forces.break_bonds(p.pos, b, s.breaks, law, step)
+            forces.break_bonds(p, b, s.breaks, law, step)
             forces.damaged_strengths(b, law)
         gather.particle_forces(p, b, nl, law, stats, ctl.virial, ctl.serial)
         if has_walls:
@@ -151,6 +155,8 @@ class Simulation:
     intact = _view("bonds", "intact")
     bond_f = _view("bonds", "force")
     mode = _view("bonds", "mode")
+    pressure = _view("bonds", "pressure")
+    confinement_term = _view("bonds", "confinement")
     n_bonds = _view("bonds", "count")
     n_bonds0 = _view("bonds", "count0")
     pb_start = _view("bonds", "p_start")
@@ -212,6 +218,7 @@ class Simulation:
             # seated planes start relaxed against the particles as they are now
             self.walls.seat_on(pos, radius)
         self.resolution = forces.RESOLUTIONS[s.break_resolution]
+        self.confinement_friction = float(s.confinement_friction)
         self.rest_contact = _REST_CONTACT[s.broken_contact]
         bond_state, breaks = self._bond_state(bonds, (s.alpha, s.b, s.variant), mass,
                                               s.bond_count)
@@ -260,7 +267,8 @@ class Simulation:
                                b.f_compression.copy(), b.breakable.copy(), np.ones(m, bool),
                                np.zeros(m), np.zeros((m, 4)), np.zeros(m, np.int8),
                                count0.copy(), count0, p_start, p_mid, p_partner, p_bond,
-                               i_first.astype(np.int64), np.tile([-np.inf, np.inf], (m, 1)))
+                               i_first.astype(np.int64), np.tile([-np.inf, np.inf], (m, 1)),
+                               np.zeros(self.n), np.zeros(m))
         breaks = BreakLog(np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, np.int8),
                           np.zeros(1, np.int64))
         return bond_state, breaks
@@ -270,7 +278,7 @@ class Simulation:
         rotation = self.mu > 0.0 or bool((self.walls.friction > 0.0).any())
         return Law(self.E, self.mu, self.zeta, self.damping, self.lam, rotation,
                    self.density, self.alpha, self.bmax, self.sum_variant, self.resolution,
-                   self.rest_contact)
+                   self.rest_contact, self.confinement_friction)
 
     def critical_timestep(self):
         """sqrt(m / k) of the lightest particle against its stiffest possible contact."""

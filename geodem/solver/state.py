@@ -37,10 +37,15 @@ ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "to
 #: ``(-inf, inf)`` where unbreakable), derived from the rest by
 #: :func:`~geodem.solver.forces.damaged_strengths` at the start of every run
 #: call and after every break, for the bond pass's fused check.
+#: The option of a confinement-dependent strength (``law.confinement > 0``):
+#: ``pressure`` (N), each particle's mean stress from its intact bonds, and
+#: ``confinement`` (M), each bond's confinement term [N], both set by
+#: :func:`~geodem.solver.forces.confinement_terms` at every check step (zeros,
+#: never written, without the option).
 BondState = namedtuple("BondState", ["i", "j", "rest", "k", "c", "f_tension", "f_compression",
                                      "breakable", "intact", "force", "push", "mode", "count",
                                      "count0", "p_start", "p_mid", "p_partner", "p_bond",
-                                     "i_first", "limits"])
+                                     "i_first", "limits", "pressure", "confinement"])
 
 #: Break events in the order they happened: bond, step, mode (M each, as a
 #: bond breaks once) and the number logged so far (1-element array).
@@ -61,12 +66,13 @@ Stats = namedtuple("Stats", ["contacts", "wall_contacts", "max_overlap", "virial
 #: friction, viscous damping ratio, damping kind (``integrate.DAMP_*``),
 #: Cundall coefficient, whether rotations are integrated, density [kg/m^3],
 #: the progressive-failure law of Eq. 7/8 (alpha, b, sum variant), how the
-#: bonds over strength at one check break (``forces.RESOLVE_*``) and whether
+#: bonds over strength at one check break (``forces.RESOLVE_*``), whether
 #: a broken bond's contact pushes from ``min(L, r_i + r_j)`` (``rest_contact``)
-#: instead of the sphere surfaces.
+#: instead of the sphere surfaces, and ``tan(phi_b)`` of the confinement-dependent
+#: strength (``confinement``; 0: off).
 Law = namedtuple("Law", ["youngs_modulus", "friction", "zeta", "damping", "local_damping",
                          "rotation", "density", "alpha", "b_max", "sum_variant", "resolution",
-                         "rest_contact"])
+                         "rest_contact", "confinement"])
 
 #: What may change between two calls of the run loop: the step, time step,
 #: breakage check period (0 = never), stability check period and overlap

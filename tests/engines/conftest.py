@@ -72,7 +72,7 @@ def bonded_pair_case(v, alpha=0.0, names=("bottom", "top")):
 
 
 def _numpy_breakage(bonds, radius, alpha, variant="product", count="all", resolution="all",
-                    interval=1):
+                    interval=1, confinement_friction=0.0):
     from geodem.runtime.breakage import BreakageEngine
     spec = {"bond_i": bonds.i, "bond_j": bonds.j, "bond_rest_length": bonds.rest_length,
             "bond_stiffness": bonds.stiffness, "bond_f_tension": bonds.f_tension,
@@ -81,7 +81,8 @@ def _numpy_breakage(bonds, radius, alpha, variant="product", count="all", resolu
     params = SimpleNamespace(
         progressive=C.Progressive(alpha=alpha, b=4.0, variant=variant, count=count),
         break_check=C.BreakCheck(mode="every", interval=interval, near_fraction=0.9,
-                                 resolution=resolution))
+                                 resolution=resolution),
+        bond_strength=C.BondStrength(confinement_friction=confinement_friction))
     return BreakageEngine.from_inputs(spec, params)
 
 
@@ -141,8 +142,8 @@ def params_for():
 @pytest.fixture(scope="session")
 def numpy_breakage():
     """A function ``(bonds, radius, alpha, variant="product", count="all",
-    resolution="all", interval=1)``: the runtime's BreakageEngine as YADE builds it
-    (from specimen arrays and Params parts)."""
+    resolution="all", interval=1, confinement_friction=0.0)``: the runtime's
+    BreakageEngine as YADE builds it (from specimen arrays and Params parts)."""
     return _numpy_breakage
 
 

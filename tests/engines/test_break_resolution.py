@@ -76,7 +76,7 @@ def static_checks(engines):
         out = []
         logged = 0
         for step in range(checks):
-            forces.break_bonds(sim.pos, sim.state.bonds, sim.state.breaks, sim.law(), step)
+            forces.break_bonds(sim.state.particles, sim.state.bonds, sim.state.breaks, sim.law(), step)
             b, st, mode = sim.breaks_since(logged)
             logged += len(b)
             nb, nmode = eng.check(step, pos)

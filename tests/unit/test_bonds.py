@@ -77,7 +77,8 @@ def _check(pos, b, n_bonds=None, n_bonds0=None, alpha=0.0, bmax=4.0, sum_variant
     nb_ = np.ones(2, np.int32) if n_bonds is None else np.asarray(n_bonds, np.int32)
     nb0 = nb_.copy() if n_bonds0 is None else np.asarray(n_bonds0, np.int32)
     forces.bond_breakage_check(pos, (b.i, b.j, b.rest_length, b.stiffness, b.f_tension,
-                                     b.f_compression, b.breakable, np.ones(m, bool)),
+                                     b.f_compression, b.breakable, np.ones(m, bool),
+                                     np.zeros(m)),
                                (nb_, nb0), (alpha, bmax, sum_variant), mode)
     return mode
 
@@ -195,7 +196,7 @@ def test_breaking_one_bond_weakens_the_neighbour_in_a_chain():
     stretched[2, 0] = pos[1, 0] + b.rest_length[1] + 1.001 * factor * b.f_tension[1] / b.stiffness[1]
     got = np.zeros(3, np.int8)
     forces.bond_breakage_check(stretched, (sim.bi, sim.bj, sim.rest, sim.kb, sim.ft, sim.fc,
-                                           sim.breakable, sim.intact),
+                                           sim.breakable, sim.intact, np.zeros(3)),
                                (sim.n_bonds, sim.n_bonds0), (1.5, 4.0, False), got)
     assert got.tolist() == [0, 1, 0]
 
