@@ -4,11 +4,15 @@ Bonds join the pairs that overlap at t = 0 (optionally those whose gap is
 below ``tolerance * r_ij``). A bond is a normal-only spring between the
 centres; it carries tension and compression until Eq. 6 (weakened by Eq. 7/8
 in the solver) is exceeded, and then the pair becomes a repulsive contact.
+:func:`scatter_strengths` is the option of Weibull-scattered strengths
+(``bonds.strength_weibull_modulus``, docs/model_options.md).
 """
+import math
+
 import numpy as np
 
 from ..specimen import Bonds
-from ..runtime.laws import contact_stiffness
+from ..runtime.laws import bond_area, contact_stiffness
 
 
 def bonded_pairs(pos, radius, tolerance=0.0):
@@ -84,7 +88,7 @@ def make_bonds(pos, radius, youngs_modulus, tensile_strength, compressive_streng
     d = np.linalg.norm(pos[j] - pos[i], axis=1)
     rest = d.copy() if rest_length == "IL0" else radius[i] + radius[j]
     k = contact_stiffness(youngs_modulus, rij)
-    area = np.pi * rij ** 2
+    area = bond_area(rij)
     ft = tensile_strength * area
     fc = compressive_strength * area
     breakable = np.ones(len(i), bool)
@@ -97,3 +101,43 @@ def make_bonds(pos, radius, youngs_modulus, tensile_strength, compressive_streng
     return Bonds(i, j, rest, k, ft, fc, breakable)
 
 
+
+
+def weibull_factors(modulus, n, rng):
+    """``n`` strength factors of Weibull modulus ``modulus`` and mean 1.
+
+    Weibull's distribution of shape ``m``, ``P(X <= x) = 1 - exp(-(x / s)^m)``, at
+    the scale ``s = 1 / Gamma(1 + 1/m)`` that makes its mean 1: numpy's
+    standard draw ``(-ln U)^(1/m)`` (``Generator.weibull``) times ``s``.
+    """
+    if not modulus > 0:
+        raise ValueError(f"a Weibull modulus must be > 0, got {modulus!r}")
+    return rng.weibull(modulus, n) / math.gamma(1.0 + 1.0 / modulus)
+
+
+def scatter_strengths(bonds, modulus, rng):
+    """The bonds with each breakable bond's two breaking forces times one Weibull factor.
+
+    The option ``bonds.strength_weibull_modulus`` (0: off, the paper's model,
+    which gives every bond Eq. 6's ``R_m pi r_ij^2``): after YADE's JCFpm,
+    whose ``JCFpmMat.xSectionWeibullShapeParameter`` draws each bond's
+    cross-section from a Weibull distribution (and so its strengths), and
+    after Weibull's statistics of brittle strength (W. Weibull, "A statistical
+    distribution function of wide applicability", J. Appl. Mech. 18 (1951)
+    293-297). Here the section, and with it the stiffness (Eq. 2), stays;
+    only ``f_tension`` and ``f_compression`` are scaled, by the same factor
+    (:func:`weibull_factors`: mean 1, so the mean strength is Eq. 6's).
+
+    One factor is drawn per bond, in bond order, whether it is breakable or
+    not (a cluster bond's factor is drawn and not used): a bond's factor does
+    not depend on which bonds are cluster bonds. ``rng`` is a stream of its
+    own (:data:`geodem.construct.specimen.STRENGTH_STREAM`), so the packing and
+    the clusters are those of the run without scatter. Returns new Bonds;
+    ``modulus = 0`` returns ``bonds`` itself.
+    """
+    if modulus == 0:
+        return bonds
+    w = weibull_factors(modulus, len(bonds), rng)
+    w = np.where(bonds.breakable, w, 1.0)
+    return Bonds(bonds.i, bonds.j, bonds.rest_length, bonds.stiffness, bonds.f_tension * w,
+                 bonds.f_compression * w, bonds.breakable)

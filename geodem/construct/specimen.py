@@ -15,7 +15,7 @@ from ..runtime.laws import breaks_in_compression, breaks_in_tension
 from ..specimen import Particles, Specimen
 from ..scene.fields import section_to_dict
 from ..specimen import bond_statistics
-from .bonding import make_bonds
+from .bonding import make_bonds, scatter_strengths
 from .clusters import stamp_clusters
 from .shapes import SPECIMEN_SHAPES, cut_geometry, domain_shape, shape_word, to_disc
 
@@ -30,6 +30,11 @@ SIZE_INDEPENDENT_PARTICLES = 700
 # draws (seeded by the same scene seed) and the clusters never share numbers.
 _CLUSTER_STREAM = 7
 _STONE_STREAM = 11
+#: Sub-stream of the scene's seed for the bond strength scatter
+#: (``bonds.strength_weibull_modulus``): ``default_rng([run.seed, 13])``, drawn
+#: only when the scatter is on, so that the packing, the stone and the clusters
+#: are the same with and without it.
+STRENGTH_STREAM = 13
 
 
 def load_source(scene, scene_dir=None):
@@ -117,11 +122,16 @@ def _copy(specimen):
 
 
 def _bonds_of(scene, particles, cluster, pairs=None):
-    """Eq. 2/5/6 bonds of ``scene`` on ``particles`` (on ``pairs`` if given)."""
+    """Eq. 2/5/6 bonds of ``scene`` on ``particles`` (on ``pairs`` if given), their strengths
+    scattered where ``bonds.strength_weibull_modulus`` asks (:func:`scatter_strengths`)."""
     cl, bo, mat = scene.clusters, scene.bonds, scene.material
-    return make_bonds(particles.pos, particles.radius, mat.youngs_modulus,
-                      mat.tensile_strength, mat.compressive_strength, bo.rest_length,
-                      bo.tolerance, cluster, cl.stiffness_factor, cl.breakable, pairs=pairs)
+    bonds = make_bonds(particles.pos, particles.radius, mat.youngs_modulus,
+                       mat.tensile_strength, mat.compressive_strength, bo.rest_length,
+                       bo.tolerance, cluster, cl.stiffness_factor, cl.breakable, pairs=pairs)
+    if bo.strength_weibull_modulus == 0:
+        return bonds
+    rng = np.random.default_rng([scene.run.seed, STRENGTH_STREAM])
+    return scatter_strengths(bonds, bo.strength_weibull_modulus, rng)
 
 
 def _over_strength_warning(bonds, particles):

@@ -88,6 +88,13 @@ class BondsSection:
                                     "(internal stress)", choices=("IL0", "IL1"))
     tolerance: float = param(0.0, "bond pairs with gap < tolerance * r_ij (0: overlapping only)",
                              low=0.0, high=1.0)
+    # docs/model_options.md; geodem.construct.bonding.scatter_strengths
+    strength_weibull_modulus: float = param(0.0, "option: each breakable bond's two strengths "
+                                                 "times a Weibull factor of this modulus m "
+                                                 "and mean 1, drawn at construction from the "
+                                                 "seed's stream 13 (after YADE's JCFpm "
+                                                 "xSectionWeibullShapeParameter; 0 = off, "
+                                                 "every bond Eq. 6's)", low=0.0)
 
     @classmethod
     def prepare(cls, name, table):
@@ -100,6 +107,12 @@ class BondsSection:
         return table
 
     def check(self, name):
+        m = self.strength_weibull_modulus
+        if 0 < m < 0.5:
+            # 1 / Gamma(1 + 1/m) under 1e-6 and a spread over many decades:
+            # no longer a strength scatter
+            raise SceneError(f"{name}.strength_weibull_modulus", f"must be 0 (off) or at least "
+                             f"0.5 (got {m}; rock: about 3-30)")
         if self.rest_length == "IL1" and self.tolerance > 0:
             # IL1 stores r_i + r_j as rest length: a pair bonded across a gap
             # g starts in tension k g, beyond R_mT for any g above ~1e-3 r.
