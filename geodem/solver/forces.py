@@ -286,10 +286,18 @@ def confinement_terms(p, b, law):
     :class:`geodem.runtime.breakage.BreakageEngine` does with ``bincount``:
     the same bits. Run at every check step before the bond pass (and between
     the passes of ``cascade``), only with ``law.confinement > 0``.
+
+    The two arrays written are taken one statement each: numba 0.68.1 left
+    ``b.confinement`` at zero where it came out of one tuple assignment with
+    ``b.i``, ``b.j`` and ``b.pressure`` in a parallel loop (writes into
+    arrays taken out of tuples in a parallel function can be lost, numba
+    issue #5872; tests/engines/test_breakage_equivalence.py checks these).
     """
     pos, radius = p.pos, p.radius
     bi, bj, kb, rest, intact = b.i, b.j, b.k, b.rest, b.intact
-    p_start, p_bond, pressure, conf = b.p_start, b.p_bond, b.pressure, b.confinement
+    p_start, p_bond = b.p_start, b.p_bond
+    pressure = b.pressure
+    conf = b.confinement
     friction = law.confinement
     for n in nb.prange(radius.shape[0]):
         s = 0.0
