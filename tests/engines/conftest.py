@@ -1,6 +1,6 @@
 """Load cases for the engine tests: a bonded pair, contract Params of the lattice
-material, ``[test]`` sections, a triaxial lattice, shrunk examples and the numpy
-breakage engine (YADE's, LIGGGHTS's).
+material, ``[test]`` sections, a triaxial lattice, a lattice with the model options,
+shrunk examples and the numpy breakage engine (YADE's, LIGGGHTS's).
 
 Each fixture returns a function (the tests call it with their own sizes); the
 functions themselves are plain (``tests/data/record_yade_pair.py`` uses
@@ -113,6 +113,27 @@ def _triaxial_lattice(confinement=10e6, **test):
     return sp, lc
 
 
+def _options_lattice(phi=30.0, modulus=6.0):
+    """The 384-particle IL0 lattice with clusters (the tension lattice's) in uniaxial
+    compression at 20 1/s, with both model options: its strengths Weibull-scattered
+    (modulus ``modulus``, the scatter's stream of seed 1) and Params with
+    ``phi`` [deg] of the confinement-dependent strength. Returns (specimen, load case,
+    params with the option, params without)."""
+    import dataclasses
+    import math
+
+    from geodem.construct.bonding import scatter_strengths
+    from geodem.construct.specimen import STRENGTH_STREAM
+    from geodem.loadcases import uniaxial_compression
+    sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
+    sp.bonds = scatter_strengths(sp.bonds, modulus, np.random.default_rng([1, STRENGTH_STREAM]))
+    lc = uniaxial_compression(sp, _loading_section(strain_rate=20.0))
+    off = lattice_params(sp)
+    on = dataclasses.replace(off, bond_strength=C.BondStrength(
+        confinement_friction=math.tan(math.radians(phi))))
+    return sp, lc, on, off
+
+
 def _example_case(example, overrides):
     from geodem.construct.specimen import build_specimen
     from geodem.loadcases import loadcase_from_scene
@@ -161,6 +182,14 @@ def triaxial_lattice():
     50 1/s after 1000 settle steps (``test`` overrides the ``[test]`` keys):
     (specimen, load case)."""
     return _triaxial_lattice
+
+
+@pytest.fixture(scope="session")
+def options_lattice():
+    """A function ``(phi=30.0, modulus=6.0)``: the tension lattice in uniaxial
+    compression with both model options (scattered strengths, confinement-dependent
+    strength): (specimen, load case, params with, params without the confinement)."""
+    return _options_lattice
 
 
 @pytest.fixture(scope="session")

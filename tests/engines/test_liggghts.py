@@ -500,3 +500,38 @@ def test_an_unstable_time_step_is_found_between_chunks(tmp_path, tension_lattice
     assert time.perf_counter() - t0 < 30.0
     assert not (rd / "history.csv").exists() or len((rd / "history.csv").read_text()
                                                      .splitlines()) <= 1
+
+
+# -- the model options (issue 31 item 4; docs/model_options.md) ----------------------------
+@pytest.mark.liggghts
+@pytest.mark.engine
+@pytest.mark.slow
+def test_lattice_compression_with_both_options_agrees(tmp_path, options_lattice):
+    """Both model options on the tension lattice, compressed: Weibull-scattered strengths
+    (m = 6, in the data file's specimen.npz) and the confinement-dependent strength at
+    phi_b = 30 deg (the driver's numpy BreakageEngine between chunks, one step a chunk
+    while a bond is near its confined strength). The option raises the reference's
+    peak by 58 % (868 -> 1370 MPa). Measured: E 9.5e-5, peak 9.4e-5, curve 1.2e-3."""
+    sp, lc, on, off = options_lattice()
+    a, b = _both(tmp_path, sp, lc, on)
+    got = _agree(a, b)
+    assert got["peak_stress_Pa"] < 2e-3
+    plain = run_written(reference.ENGINE, reference.write(sp, lc, off, tmp_path / "off"),
+                        vtk=False)
+    assert a.metrics["peak_stress_Pa"] > 1.3 * plain.metrics["peak_stress_Pa"]
+
+
+@pytest.mark.liggghts
+@pytest.mark.engine
+@pytest.mark.slow
+def test_granite_ucs_with_both_options_agrees(tmp_path, example_case):
+    """The granite example shrunk to ~500 particles with scattered strengths (m = 6) and
+    the confinement-dependent strength (phi_b = 20 deg), at its own loading rate
+    (reference: peak 207.0 MPa, 210.4 without the options; 152 bonds broken at the stop
+    against 495). Measured: E 9.4e-5, peak 4.8e-4, curve 2.1e-4, breaks at the peak 7
+    in tension and 3 in compression in both."""
+    sp, lc, params = example_case("granite_ucs.toml", [
+        "packing.n_particles=500", "test.stop=stress_drop", "bonds.strength_weibull_modulus=6",
+        "breakage.confinement_friction_angle=20"])
+    a, b = _both(tmp_path, sp, lc, params)
+    _agree(a, b)

@@ -275,3 +275,40 @@ def test_lattice_triaxial_membrane_agrees(tmp_path, params_for, triaxial_lattice
     assert conf < 1e-4 * p3
     assert plates < 2e-2
     assert peak_diff < 0.05
+
+
+# -- the model options (issue 31 item 4; docs/model_options.md) ----------------------------
+def test_lattice_compression_with_both_options_agrees(tmp_path, options_lattice):
+    """Both model options on the tension lattice, compressed: strengths Weibull-scattered
+    (m = 6; in specimen.npz, so YADE reads them as any strength) and the confinement-
+    dependent strength at phi_b = 30 deg (YADE's PyRunner runs the numpy
+    BreakageEngine, which adds tan(phi_b) p_ij pi r_ij^2 from its particles' mean
+    stresses). The option raises the reference's peak by 58 % (868 -> 1370 MPa);
+    YADE against the reference, measured: E 1.8e-5, peak 4.2e-4, curve 3.3e-4, bonds
+    broken in tension at the reference's peak strain 11 and 10 (none in compression),
+    1546 breaks in both by the stop."""
+    sp, lc, on, off = options_lattice()
+    cmp, _ = _run_all(tmp_path, sp, lc, on, perturb=0)
+    _assert(cmp)
+    plain = run_written(reference.ENGINE, reference.write(sp, lc, off, tmp_path / "off"),
+                        vtk=False)
+    with_option = cmp["metrics"]["peak_stress_Pa"]["a"]
+    assert with_option > 1.3 * plain.metrics["peak_stress_Pa"]
+
+
+def test_granite_ucs_with_both_options_agrees(tmp_path, example_case):
+    """The granite example shrunk to ~500 particles with both options: scattered
+    strengths (m = 6) and the confinement-dependent strength (phi_b = 20 deg), against
+    the perturbed reference ensemble as in test_granite_ucs_agrees. At this mean stress
+    (~100 MPa in the grains at the peak, against R_mT = 845 MPa) the confinement adds
+    a few per cent to a bond's strength: the reference's peak is 207.0 MPa with both,
+    210.4 without either, and the bonds broken at the stop are 152 against 495.
+    Measured: E 2.4e-5, peak 6.1e-5, curve 1.9e-4, breaks at the peak 7 in tension
+    and 3 in compression in both (within the perturbed ensemble: E 1.2e-4, peak
+    3.6e-4, curve 2.3e-4)."""
+    sp, lc, params = example_case("granite_ucs.toml", [
+        "packing.n_particles=500", "test.stop=stress_drop", "bonds.strength_weibull_modulus=6",
+        "breakage.confinement_friction_angle=20"])
+    assert params.bond_strength.confinement_friction == pytest.approx(0.36397, rel=1e-4)
+    cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
+    _assert(cmp, spread)
