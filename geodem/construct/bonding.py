@@ -120,13 +120,16 @@ def scatter_strengths(bonds, modulus, rng):
 
     The option ``bonds.strength_weibull_modulus`` (0: off, the paper's model,
     which gives every bond Eq. 6's ``R_m pi r_ij^2``): after YADE's JCFpm,
-    whose ``JCFpmMat.xSectionWeibullShapeParameter`` draws each bond's
-    cross-section from a Weibull distribution (and so its strengths), and
-    after Weibull's statistics of brittle strength (W. Weibull, "A statistical
-    distribution function of wide applicability", J. Appl. Mech. 18 (1951)
-    293-297). Here the section, and with it the stiffness (Eq. 2), stays;
-    only ``f_tension`` and ``f_compression`` are scaled, by the same factor
-    (:func:`weibull_factors`: mean 1, so the mean strength is Eq. 6's).
+    whose ``Ip2_JCFpmMat_JCFpmMat_JCFpmPhys.xSectionWeibullShapeParameter``
+    (YADE 2023.02a; with ``xSectionWeibullScaleParameter`` and the cut-offs
+    ``weibullCutOffMin``/``Max``) draws each interaction's radius from a Weibull
+    distribution for its cross-section, "changing strength criteria only",
+    and after Weibull's statistics of brittle strength (W. Weibull, "A
+    statistical distribution function of wide applicability", J. Appl. Mech.
+    18 (1951) 293-297). Here the strength factor itself is Weibull
+    (:func:`weibull_factors`: mean 1, so the mean strength is Eq. 6's; no
+    cut-off) and multiplies ``f_tension`` and ``f_compression`` alike; the
+    stiffness (Eq. 2) stays, as in JCFpm.
 
     One factor is drawn per bond, in bond order, whether it is breakable or
     not (a cluster bond's factor is drawn and not used): a bond's factor does

@@ -93,7 +93,8 @@ class BondsSection:
                                                  "times a Weibull factor of this modulus m "
                                                  "and mean 1, drawn at construction from the "
                                                  "seed's stream 13 (after YADE's JCFpm "
-                                                 "xSectionWeibullShapeParameter; 0 = off, "
+                                                 "xSectionWeibullShapeParameter, Weibull "
+                                                 "1951; 0 = off, "
                                                  "every bond Eq. 6's)", low=0.0)
 
     @classmethod
