@@ -1,6 +1,6 @@
 """Load cases for the engine tests: a bonded pair, contract Params of the lattice
-material, ``[test]`` sections, a triaxial lattice, shrunk examples and the numpy
-breakage engine (YADE's, LIGGGHTS's).
+material, ``[test]`` sections, a triaxial lattice, a lattice with the model options,
+shrunk examples and the numpy breakage engine (YADE's, LIGGGHTS's).
 
 Each fixture returns a function (the tests call it with their own sizes); the
 functions themselves are plain (``tests/data/record_yade_pair.py`` uses
@@ -72,7 +72,7 @@ def bonded_pair_case(v, alpha=0.0, names=("bottom", "top")):
 
 
 def _numpy_breakage(bonds, radius, alpha, variant="product", count="all", resolution="all",
-                    interval=1):
+                    interval=1, confinement_friction=0.0):
     from geodem.runtime.breakage import BreakageEngine
     spec = {"bond_i": bonds.i, "bond_j": bonds.j, "bond_rest_length": bonds.rest_length,
             "bond_stiffness": bonds.stiffness, "bond_f_tension": bonds.f_tension,
@@ -81,7 +81,8 @@ def _numpy_breakage(bonds, radius, alpha, variant="product", count="all", resolu
     params = SimpleNamespace(
         progressive=C.Progressive(alpha=alpha, b=4.0, variant=variant, count=count),
         break_check=C.BreakCheck(mode="every", interval=interval, near_fraction=0.9,
-                                 resolution=resolution))
+                                 resolution=resolution),
+        bond_strength=C.BondStrength(confinement_friction=confinement_friction))
     return BreakageEngine.from_inputs(spec, params)
 
 
@@ -110,6 +111,27 @@ def _triaxial_lattice(confinement=10e6, **test):
                               TriaxialSection(confinement=confinement),
                               SimpleNamespace(youngs_modulus=E, density=2650.0))
     return sp, lc
+
+
+def _options_lattice(phi=30.0, modulus=6.0):
+    """The 384-particle IL0 lattice with clusters (the tension lattice's) in uniaxial
+    compression at 20 1/s, with both model options: its strengths Weibull-scattered
+    (modulus ``modulus``, the scatter's stream of seed 1) and Params with
+    ``phi`` [deg] of the confinement-dependent strength. Returns (specimen, load case,
+    params with the option, params without)."""
+    import dataclasses
+    import math
+
+    from geodem.construct.bonding import scatter_strengths
+    from geodem.construct.specimen import STRENGTH_STREAM
+    from geodem.loadcases import uniaxial_compression
+    sp = lattice_specimen((4, 4, 6), jitter=0.01, cluster_every=3)
+    sp.bonds = scatter_strengths(sp.bonds, modulus, np.random.default_rng([1, STRENGTH_STREAM]))
+    lc = uniaxial_compression(sp, _loading_section(strain_rate=20.0))
+    off = lattice_params(sp)
+    on = dataclasses.replace(off, bond_strength=C.BondStrength(
+        confinement_friction=math.tan(math.radians(phi))))
+    return sp, lc, on, off
 
 
 def _example_case(example, overrides):
@@ -141,8 +163,8 @@ def params_for():
 @pytest.fixture(scope="session")
 def numpy_breakage():
     """A function ``(bonds, radius, alpha, variant="product", count="all",
-    resolution="all", interval=1)``: the runtime's BreakageEngine as YADE builds it
-    (from specimen arrays and Params parts)."""
+    resolution="all", interval=1, confinement_friction=0.0)``: the runtime's
+    BreakageEngine as YADE builds it (from specimen arrays and Params parts)."""
     return _numpy_breakage
 
 
@@ -160,6 +182,14 @@ def triaxial_lattice():
     50 1/s after 1000 settle steps (``test`` overrides the ``[test]`` keys):
     (specimen, load case)."""
     return _triaxial_lattice
+
+
+@pytest.fixture(scope="session")
+def options_lattice():
+    """A function ``(phi=30.0, modulus=6.0)``: the tension lattice in uniaxial
+    compression with both model options (scattered strengths, confinement-dependent
+    strength): (specimen, load case, params with, params without the confinement)."""
+    return _options_lattice
 
 
 @pytest.fixture(scope="session")
