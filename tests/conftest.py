@@ -103,6 +103,9 @@ def edited_example():
 def _small_rock_text():
     return _edited_example("granite_ucs", (
         ("n_particles = 1000", "n_particles = 150"),
+        # the paper's raw granite: the faithful model stays tested, and these small
+        # specimens' behaviour was measured with it
+        ('preset = "granite_calibrated"', 'preset = "granite"'),
         ('size = ["10 mm", "10 mm", "20 mm"]', 'size = ["5 mm", "5 mm", "10 mm"]'),
         ("vtk_strains = [0.003, 0.006]", "vtk_strains = []"),
         ('accuracy = "balanced"', 'timestep_safety = 0.2'),

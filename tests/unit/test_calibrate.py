@@ -27,8 +27,8 @@ def synthetic(calls=None, stop_at=None):
             calls.append(dict(ov))
             if stop_at is not None and len(calls) == stop_at:
                 raise KeyboardInterrupt
-        eb = float(ov.get("material.youngs_modulus", 350e9))
-        rt = float(ov.get("material.tensile_strength", 845e6))
+        eb = float(ov.get("material.youngs_modulus", 285e9))
+        rt = float(ov.get("material.tensile_strength", 871.5e6))
         alpha = float(ov.get("progressive.alpha", 1.5))
         ci = 0.9 - 0.1 * alpha
         return {"E": Stat.of([0.2 * eb * s for s in SEEDS]),
@@ -55,7 +55,7 @@ def test_exact_scalings_recover_known_parameters_in_two_evaluations(tmp_path, sc
     # the strength ratio is held
     ov = out.best.overrides
     assert float(ov["material.compressive_strength"]) / float(ov["material.tensile_strength"]) \
-        == pytest.approx(2600 / 845)
+        == pytest.approx(scene.material.compressive_strength / scene.material.tensile_strength)
 
 
 def test_a_searched_key_is_found_with_the_scalings_held_on_target(tmp_path, scene):

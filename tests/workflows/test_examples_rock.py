@@ -9,7 +9,12 @@ from geodem.cli.main import main
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 SHORT = ["packing.n_particles=200", "test.strain_rate=50", "test.max_steps=40000",
-         "test.settle_steps=500", "solver.threads=1"]
+         "test.settle_steps=500", "solver.threads=1",
+         # shrunk to 200 particles each example's specimen is another one; with the
+         # calibrated granite (fitted at 1000) the tension prism of seed 1 came out
+         # floppy (E 12 GPa) and did not fail in the budget: the paper's raw granite,
+         # with which the statuses below were measured
+         "material.preset=granite"]
 SIZES = {"granite_brazilian": 'packing.size=["8 mm", "3 mm"]'}
 #: What each example ends with, shrunk so (200 particles, at most 40 000 steps at
 #: 50 1/s). Run in full, every one fails ("ok"; outputs of the current code). Shrunk,
