@@ -15,8 +15,8 @@ again finds the points it had measured and runs only what is missing.
 
 Every point reads each seed's packing from ``OUT/packings/<scene>/`` (``specimen.source``,
 as a series or an envelope shares them), made with the point's packing keys but the
-scene's own material (:data:`SCALED_KEYS` left out): E and the strengths then change
-the bonds alone, so the modulus follows E exactly and the strengths follow R_m, and
+scene's own material (a point's ``material.*`` keys left out): E and the strengths then
+change the bonds alone, so the modulus follows E exactly and the strengths follow R_m, and
 the points differ in what they set, not in their packings' chance. A run of the
 calibrated scene from scratch packs with its own E: a statistically equal packing
 (``geodem series`` of the calibrated scene checks the transfer).
@@ -46,10 +46,10 @@ ALIASES = {
 _FRICTION = re.compile(r"^(?:phi|friction_angle)\[([^,\]]+),([^\]]+)\]$")
 #: The triaxial key a friction angle's two confinements set.
 CONFINEMENT_KEY = "triaxial.confinement"
-#: The keys a study's scalings move (geodem.workflows.space.SCALINGS): the seeds'
-#: packings are made without them, with the scene's own material.
-SCALED_KEYS = ("material.youngs_modulus", "material.tensile_strength",
-               "material.compressive_strength")
+#: The seeds' packings are made without a point's keys of this section: with the scene's
+#: own material (E, the strengths and the contact friction then act on the bonds and the
+#: test alone; a friction in the packing would also need another relaxation).
+MATERIAL = "material."
 #: The result.json metric a friction angle is taken from (sigma_1 at the peak).
 STRENGTH_KEY = "peak_stress_Pa"
 
@@ -235,7 +235,7 @@ def measure(overrides, responses, seeds, out, engine="reference", jobs=1):
     for scene, scene_jobs in _jobs(responses, seeds).items():
         # one packing per seed and scene, made without the point's material (module
         # docstring): the scalings then change the bonds alone, and act exactly
-        shaping = {k: v for k, v in overrides.items() if k not in SCALED_KEYS}
+        shaping = {k: v for k, v in overrides.items() if not k.startswith(MATERIAL)}
         packings = make_seed_packings(scene, {k: {**shaping, "run.seed": str(k)} for k in seeds},
                                       Path(out) / "packings" / scene.stem, jobs, True, "")
         point = {**without_packing(overrides)}
