@@ -120,6 +120,18 @@ def small_rock_text():
     return _small_rock_text()
 
 
+@pytest.fixture(scope="module")
+def finished_small_run(tmp_path_factory, small_rock_text):
+    """(scene file, run directory) of one finished run of the small rock (once per
+    module): its specimen.npz is a source, its folder an earlier run's."""
+    from geodem.cli.main import main
+    d = tmp_path_factory.mktemp("finished")
+    scene = d / "scene.toml"
+    scene.write_text(small_rock_text)
+    assert main(["run", str(scene), "-o", str(d / "run"), "--quiet"]) == 0
+    return scene, d / "run"
+
+
 @pytest.fixture
 def small_rock_scene(tmp_path):
     """:func:`small_rock_text` as a scene file."""

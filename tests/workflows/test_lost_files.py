@@ -11,13 +11,8 @@ from geodem.cli.main import main
 
 
 @pytest.fixture(scope="module")
-def finished(tmp_path_factory, small_rock_text):
-    """(scene file, run directory) of a finished small run."""
-    d = tmp_path_factory.mktemp("finished")
-    scene = d / "scene.toml"
-    scene.write_text(small_rock_text)
-    assert main(["run", str(scene), "-o", str(d / "run"), "--quiet"]) == 0
-    return scene, d / "run"
+def finished(finished_small_run):
+    return finished_small_run
 
 
 def _copy(run, to):

@@ -29,14 +29,9 @@ def _run(scene, out, *sets, expect=0):
 
 
 @pytest.fixture(scope="module")
-def bonded(tmp_path_factory, small_rock_text):
+def bonded(finished_small_run):
     """(scene file, run directory) of one finished small run: its specimen.npz is a source."""
-    from geodem.cli.main import main as cli
-    d = tmp_path_factory.mktemp("bonded")
-    scene = d / "scene.toml"
-    scene.write_text(small_rock_text)
-    assert cli(["run", str(scene), "-o", str(d / "run"), "--quiet"]) == 0
-    return scene, d / "run"
+    return finished_small_run
 
 
 def test_the_cache_key_covers_the_solver_but_not_the_thread_count(small_rock_scene):
