@@ -44,3 +44,25 @@ def test_calibrate_refuses_bad_input_before_any_run(tmp_path, small_rock_scene, 
         assert r.returncode == 2, (args, r.stderr)
         assert msg in r.stderr and "Traceback" not in r.stderr
         assert not out.exists()
+
+
+@pytest.mark.slow
+def test_sensitivity_screens_two_keys_end_to_end(tmp_path, small_rock_scene, run_cli):
+    """Two keys, two trajectories (six points, one seed each) on the shrunk granite: the
+    table names both keys for every response, and a second call measures nothing again."""
+    import csv
+    out = tmp_path / "sens"
+    args = ["sensitivity", small_rock_scene, "--vary", "progressive.alpha=0:3",
+            "--vary", "clusters.stiffness_factor=2:10", "--response", "C0", "--response", "E",
+            "--seeds", "1", "--trajectories", "2", "-o", out, "--quiet"]
+    first = run_cli(*args)
+    assert first.returncode == 0, first.stderr
+    rows = list(csv.DictReader(open(out / "sensitivity.csv")))
+    assert {(r["response"], r["parameter"]) for r in rows} == {
+        (r, k) for r in ("C0", "E") for k in ("progressive.alpha", "clusters.stiffness_factor")}
+    assert len(list((out / "points").iterdir())) == 6
+    stamp = {p: p.stat().st_mtime_ns for p in (out / "points").glob("*/*/seed_1/result.json")}
+    again = run_cli(*args)
+    assert again.returncode == 0, again.stderr
+    assert stamp and all(p.stat().st_mtime_ns == t for p, t in stamp.items())
+    assert (out / "morris.png").stat().st_size > 0
