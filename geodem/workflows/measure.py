@@ -101,9 +101,12 @@ def parse_response(text, default_scene):
     name = name.strip()
     m = _FRICTION.match(name.replace(" ", ""))
     if m:
-        # a bare 0 needs no unit (0 Pa is 0 MPa)
-        lo, hi = (0.0 if v.strip() in ("0", "0.0") else parse_quantity(v, "pressure", text)
-                  for v in m.groups())
+        # the unit of HI applies to a bare LO (phi[1,10MPa]), as envelope's --confinement
+        lo_text, hi_text = (v.strip() for v in m.groups())
+        unit = re.sub(r"^[-+0-9.eE]+", "", hi_text)
+        if re.fullmatch(r"[-+0-9.eE]+", lo_text):
+            lo_text += unit
+        lo, hi = (parse_quantity(v, "pressure", text) for v in (lo_text, hi_text))
         if not 0 <= lo < hi:
             raise SceneError(text, f"the confinements must be 0 <= LO < HI (got {lo:g}, "
                                    f"{hi:g} Pa)")

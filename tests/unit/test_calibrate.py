@@ -130,6 +130,10 @@ def test_bad_targets_and_keys_are_refused_by_name(scene):
     assert p.overrides(4.5, scene) == {"clusters.stamp_radius": "[1.5, 4.5]"}
     r = parse_response("phi[0,1MPa]", SCENE)
     assert r.confinements == (0.0, 1e6) and r.kind == "other"
+    # HI's unit applies to a bare LO, as envelope's --confinement
+    assert parse_response("phi[1,10MPa]", SCENE).confinements == (1e6, 1e7)
+    with pytest.raises(SceneError, match="0 <= LO < HI"):
+        parse_response("phi[10,1MPa]", SCENE)
     with pytest.raises(SceneError, match="steers strength"):
         Calibration(scene, _targets("E=65GPa"), [parse_parameter("material.strengths", scene)],
                     synthetic(), "/nonexistent")
