@@ -21,12 +21,19 @@ def main(args):
         raise SceneError("--tolerance", f"a relative tolerance in (0, 1), got {args.tolerance}")
     if args.trials < 1:
         raise SceneError("--trials", f"at least one trial (got {args.trials})")
+    from ..engines import get_engine
+    get_engine(args.engine)                 # an unknown engine is refused before any run
     base = parse_overrides(args.set)
     scene = scene_with(args.scene, {**base, "run.seed": "1"})
     targets = [parse_target(t, args.scene) for t in args.target]
     if len({t.response.name for t in targets}) < len(targets):
         raise SceneError("--target", "a response is targeted twice")
+    for t in targets:
+        if t.response.kind in ("stiffness", "strength") and not t.value > 0:
+            raise SceneError(t.response.name, f"a modulus or a strength target must be > 0, "
+                                              f"got {t.value:g}")
     params = [parse_parameter(f, scene) for f in args.free]
+    _check_bounds(args.scene, base, params, scene)
     out = output_dir(args, "_calibration")
     seeds = list(range(1, args.seeds + 1))
     run = functools.partial(measure, responses=[t.response for t in targets], seeds=seeds,
@@ -35,6 +42,7 @@ def main(args):
     cal = Calibration(scene, targets, params, run, out, args.tolerance, args.trials,
                       base=base, notify=notify)
     claim(out, STUDY_MARKER)
+    _same_study(out, targets, params, seeds, base, args.tolerance)
     print(f"calibrate: {len(targets)} target(s), {len(params)} free key(s), seeds 1..{args.seeds}"
           f" on {args.engine}; {len(cal.log.rows)} evaluation(s) already in {out}")
     outcome = cal.run()
@@ -46,3 +54,34 @@ def main(args):
         print(outcome.explanation)
     print(f"calibrated scene: {scene_file}\ntable: {table}\nplot: {plot}")
     return 0 if outcome.status == "reached" else 1
+
+
+def _check_bounds(scene_path, base, params, scene):
+    """Each searched key's range ends are values its scene accepts (its section's own
+    checks too), before any run: a range the model refuses failed after the first points."""
+    from ..scene.schema import scene_with
+    for p in params:
+        if p.low is None:
+            continue
+        for x in (p.low, p.high):
+            scene_with(scene_path, {**base, **p.overrides(x, scene)})
+
+
+def _same_study(out, targets, params, seeds, base, tolerance):
+    """The folder's study is this one (its targets, keys, seeds and base), or new: a call
+    with other targets continued the old study's optuna trials silently."""
+    import json
+
+    from ..errors import GeodemError
+    me = {"targets": {t.response.name: t.value for t in targets},
+          "free": [[p.name, p.low, p.high] for p in params], "seeds": list(seeds),
+          "set": base, "tolerance": tolerance}
+    path = out / "study.json"
+    if path.exists():
+        old = json.loads(path.read_text())
+        if old != me:
+            raise GeodemError(f"-o: {out} holds a calibration of other targets, keys, seeds or "
+                              "--set; give a new folder (its points would be reused, its "
+                              "optuna trials not comparable)")
+    else:
+        path.write_text(json.dumps(me, indent=1) + "\n")

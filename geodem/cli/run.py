@@ -31,6 +31,17 @@ def _log_interrupt(run_dir):
                      "result.json\n")
 
 
+def _model_options(scene):
+    """The scene's model options beyond the paper's (docs/model_options.md), in words."""
+    on = []
+    if scene.bonds.strength_weibull_modulus:
+        on.append(f"bonds.strength_weibull_modulus = {scene.bonds.strength_weibull_modulus:g}")
+    if scene.breakage.confinement_friction_angle:
+        on.append("breakage.confinement_friction_angle = "
+                  f"{scene.breakage.confinement_friction_angle:g} deg")
+    return ", ".join(on)
+
+
 def cmd_run(args):
     import json as _json
 
@@ -87,6 +98,10 @@ def cmd_run(args):
         print(f"run directory: {res.run_dir}")
         if m.get("loading_frame"):
             print(f"loading frame: {m['loading_frame']}")
+        options = _model_options(scene)
+        if options:
+            # the paper's column is the paper's model; a reader must see this run's is not
+            print(f"model options on (docs/model_options.md): {options}")
         if not problem:
             paper = is_paper_material(scene.material, get_kind(scene.test.kind).paper_material)
             print(format_table(m, paper_material=paper))

@@ -18,6 +18,8 @@ def main(args):
         raise SceneError("--trajectories", f"at least two (got {args.trajectories})")
     if args.levels < 2 or args.levels % 2:
         raise SceneError("--levels", f"an even number of at least 2 (got {args.levels})")
+    from ..engines import get_engine
+    get_engine(args.engine)                 # an unknown engine is refused before any run
     base = parse_overrides(args.set)
     scene = scene_with(args.scene, {**base, "run.seed": "1"})
     params = [parse_parameter(v, scene) for v in args.vary]
@@ -29,6 +31,9 @@ def main(args):
                                      "factor on R_mT and R_mC, e.g. 0.5:2)")
     responses = ([parse_response(r, args.scene) for r in args.response] if args.response
                  else S.default_responses(scene, args.scene))
+    if len({(r.metric, r.scene, r.confinements) for r in responses}) < len(responses):
+        raise SceneError("--response", "a response is named twice")
+    S.check_design(args.scene, base, params, scene, args.trajectories, args.levels)
     out = claim(output_dir(args, "_sensitivity"), STUDY_MARKER)
     run = functools.partial(measure, responses=responses, seeds=list(range(1, args.seeds + 1)),
                             out=out, engine=args.engine, jobs=args.jobs)

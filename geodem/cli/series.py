@@ -27,8 +27,8 @@ def main(args):
     ok = [r["metrics"] for r in rows if r["metrics"].get("status") == "ok"]
     stats = metric_statistics([flat_failure(m) for m in ok])
     path = write_statistics(out, stats, len(rows), len(ok))
-    print(f"{len(ok)} of {len(rows)} runs with a result; mean, sd and 95 % interval of the "
-          "mean:")
+    print(f"{len(ok)} of {len(rows)} runs with a result; mean, 95 % interval of the mean "
+          "and the seeds' range (n: how many runs gave a row's value, where fewer):")
     shown = set()
     if ok:
         from ..report.paper import format_series_table, is_paper_material
@@ -36,7 +36,7 @@ def main(args):
         scene = scene_with(args.scene, {**overrides, "run.seed": "1"})
         kind = get_kind(scene.test.kind)
         print(format_series_table(stats, kind.name, is_paper_material(
-            scene.material, kind.paper_material)))
+            scene.material, kind.paper_material), n_runs=len(ok)))
         shown = {r.metric for r in kind.table_rows()}
     for k in (k for k in HEADLINE if k not in shown):
         s = stats.get(k)

@@ -114,7 +114,7 @@ def flat_failure(result):
     return out
 
 
-def format_series_table(stats, kind, paper_material=True):
+def format_series_table(stats, kind, paper_material=True, n_runs=0):
     """A series' means over seeds beside the paper: label, mean, the 95 % interval of the
     mean, the seeds' range, and the paper's value (the kind's rows of :func:`paper_rows`,
     then :data:`SERIES_FAILURE_ROWS` where the runs have them).
@@ -137,18 +137,23 @@ def format_series_table(stats, kind, paper_material=True):
         if key in stats:
             rows.append((label, stats[key], 1.0, ci_ref if compares else None))
     w = max([28] + [len(r[0]) for r in rows])
-    lines = [f"{'':{w}s} {'mean':>9s} {'95 % interval':>19s} {'seeds range':>19s} "
+    lines = [f"{'':{w}s} {'mean':>15s} {'95 % interval':>19s} {'seeds range':>19s} "
              f"{'paper':>8s}"]
     for label, s, scale, ref in rows:
         if s is None:
             cells = ("-", "", "")
+        elif s["n"] < n_runs:
+            ci = "" if s["ci_low"] is None else \
+                f"[{s['ci_low'] * scale:.3g}, {s['ci_high'] * scale:.3g}]"
+            cells = (f"{s['mean'] * scale:.3g} (n={s['n']})", ci,
+                     f"{s['min'] * scale:.3g} .. {s['max'] * scale:.3g}")
         else:
             ci = "" if s["ci_low"] is None else \
                 f"[{s['ci_low'] * scale:.3g}, {s['ci_high'] * scale:.3g}]"
             cells = (f"{s['mean'] * scale:.3g}", ci,
                      f"{s['min'] * scale:.3g} .. {s['max'] * scale:.3g}")
         b = "-" if ref is None or not paper_material else f"{ref:.3g}"
-        lines.append(f"{label:{w}s} {cells[0]:>9s} {cells[1]:>19s} {cells[2]:>19s} {b:>8s}")
+        lines.append(f"{label:{w}s} {cells[0]:>15s} {cells[1]:>19s} {cells[2]:>19s} {b:>8s}")
     if not paper_material:
         lines.append("(the paper's values are for its granite; this material differs)")
     return "\n".join(lines)

@@ -103,6 +103,12 @@ def resolution_warning(material, n_particles):
     preset = material_presets().get(material.preset)
     if preset is None or preset.calibration is None or n_particles is None:
         return None
+    from .units import parse_quantity
+    kinds = {"youngs_modulus": "pressure", "tensile_strength": "pressure",
+             "compressive_strength": "pressure"}
+    if any(getattr(material, k) != parse_quantity(preset.values[k].value, kind, k)
+           for k, kind in kinds.items()):
+        return None     # the preset's values overridden (a calibrated.toml): another material
     n0 = preset.calibration["particles"]
     if abs(n_particles - n0) <= RESOLUTION_SLACK * n0:
         return None

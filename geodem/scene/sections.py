@@ -178,7 +178,8 @@ class BreakageSection:
                                                    "r_ij^2, p_ij the mean of its particles' "
                                                    "mean stresses from their intact bonds "
                                                    "(0 = off, the paper's Eq. 6-8)",
-                                              low=0.0, high=90.0, high_open=True)
+                                              kind="angle", low=0.0, high=90.0,
+                                              high_open=True)
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,8 @@ _UNITS = {
     "mass": {"kg": 1.0, "g": 1e-3},
     "rate": {"1/s": 1.0, "/s": 1.0},
     "dimensionless": {"": 1.0, "%": 1e-2},
+    # angles in degrees (a plain number is degrees; "%" is no angle)
+    "angle": {"": 1.0, "deg": 1.0, "rad": 57.29577951308232},
 }
 
 #: The kinds of quantity a scene value may be.

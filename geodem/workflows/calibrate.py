@@ -184,8 +184,12 @@ class Calibration:
         parts = [f"{k}={_short(v)}" for k, v in ev.values.items()]
         for t in self.targets:
             s = ev.stats[t.response.name]
+            # the mean, its 95 % interval, and how many seeds gave a value
             got = "-" if s.mean is None else _short(s.mean) + (
-                "" if s.half is None else f" +- {_short(s.half)}")
+                "" if s.half is None else f" [{_short(s.mean - s.half)}, "
+                                          f"{_short(s.mean + s.half)}]")
+            if s.n < len(s.values):
+                got += f" ({s.n} of {len(s.values)} seeds)"
             parts.append(f"{t.response.name} {got} (target {_short(t.value)}"
                          + (", met)" if t.met(s, self.tolerance) else ")"))
         return ", ".join(parts)
@@ -299,8 +303,8 @@ class Calibration:
             means = [e.stats[t.response.name].mean for e in self.log.rows
                      if e.stats[t.response.name].mean is not None]
             if not means:
-                lines.append(f"{t.response.name}: no evaluation gave a value (no run failed "
-                             "as this metric needs, or the metric is not in result.json)")
+                lines.append(f"{t.response.name}: no evaluation gave a value (every run "
+                             "withheld it: see the points' summary.csv for their statuses)")
                 continue
             lo, hi = min(means), max(means)
             where = ("outside" if not lo <= t.value <= hi else "inside")
@@ -399,7 +403,9 @@ def write_outputs(cal, outcome, scene_path, command, seeds):
     for t in cal.targets:
         s = outcome.best.stats[t.response.name]
         head.append(f"# target {t.response.name} = {_short(t.value)}: mean {_short(s.mean)}"
-                    + ("" if s.half is None else f" +- {_short(s.half)} (95 % interval)"))
+                    + ("" if s.half is None else f", 95 % interval of the mean "
+                                                 f"[{_short(s.mean - s.half)}, "
+                                                 f"{_short(s.mean + s.half)}]"))
     head += [f"# set: {k} = {v}" for k, v in outcome.best.overrides.items()]
     text = "\n".join(head) + "\n\n" + dump_scene(scene_with(scene_path, outcome.best.overrides))
     scene_file = out / CALIBRATED

@@ -50,6 +50,8 @@ CONFINEMENT_KEY = "triaxial.confinement"
 #: own material (E, the strengths and the contact friction then act on the bonds and the
 #: test alone; a friction in the packing would also need another relaxation).
 MATERIAL = "material."
+#: The statuses whose metrics a study reads (each withholds what it cannot give).
+USABLE = ("ok", "no_failure")
 #: The result.json metric a friction angle is taken from (sigma_1 at the peak).
 STRENGTH_KEY = "peak_stress_Pa"
 
@@ -110,6 +112,11 @@ def parse_response(text, default_scene):
         if not 0 <= lo < hi:
             raise SceneError(text, f"the confinements must be 0 <= LO < HI (got {lo:g}, "
                                    f"{hi:g} Pa)")
+        from ..scene.schema import scene_with
+        kind = scene_with(scene, {}).test.kind
+        if kind != "triaxial_compression":
+            raise SceneError(text, f"a friction angle needs a triaxial scene ({scene.name} is "
+                                   f"{kind}): name one, phi[LO,HI]@examples/granite_triaxial.toml")
         return Response(text.strip(), "", scene, (lo, hi))
     metric = ALIASES.get(name, name)
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", metric):
@@ -164,13 +171,16 @@ def point_key(overrides):
 
 def friction_angle(strength_lo, strength_hi, lo, hi):
     """Mohr-Coulomb angle [deg] of the line through ``(lo, strength_lo)`` and
-    ``(hi, strength_hi)`` in (sigma_3, sigma_1); None where sigma_1 does not grow with
-    sigma_3 at least one to one (no friction angle)."""
-    from ..analysis.envelope import from_line
+    ``(hi, strength_hi)`` in (sigma_3, sigma_1): ``asin((q - 1) / (q + 1))`` of its slope
+    q, negative where sigma_1 grows less than sigma_3 (leaving such a seed out would bias
+    the mean up); None without both peaks, or for q <= 0 (the peak fell with the
+    confinement: no Mohr-Coulomb angle; the seeds' count shows it left out)."""
     if strength_lo is None or strength_hi is None:
         return None
-    slope = (strength_hi - strength_lo) / (hi - lo)
-    return from_line(strength_lo - slope * lo, slope)[0]
+    q = (strength_hi - strength_lo) / (hi - lo)
+    if not q > 0:
+        return None
+    return math.degrees(math.asin((q - 1.0) / (q + 1.0)))
 
 
 def _jobs(responses, seeds):
@@ -193,8 +203,10 @@ def _jobs(responses, seeds):
 def _values(response, results, seeds):
     """The response's value seed by seed (None where a run gave none)."""
     def ok(name):
+        # a run that did not fail still has its modulus (its strengths are withheld as
+        # None by the analysis); other statuses give none
         m = results.get(name)
-        return m if m is not None and m.get("status") == "ok" else None
+        return m if m is not None and m.get("status") in USABLE else None
     vals = []
     for k in seeds:
         if response.confinements:
@@ -234,7 +246,7 @@ def measure(overrides, responses, seeds, out, engine="reference", jobs=1):
     from .paths import STUDY_MARKER, claim
     from .tables import write_job_table
     folder = Path(out) / "points" / point_key(overrides)
-    results = {}
+    results, statuses = {}, {}
     for scene, scene_jobs in _jobs(responses, seeds).items():
         # one packing per seed and scene, made without the point's material (module
         # docstring): the scalings then change the bonds alone, and act exactly
@@ -251,5 +263,27 @@ def measure(overrides, responses, seeds, out, engine="reference", jobs=1):
         table = write_job_table(rd / "table.csv", keys, rows)
         for row in run_batch(scene, table, rd, engine, jobs, quiet=True):
             results.setdefault(scene, {})[row["job"]] = row["metrics"]
+            statuses.setdefault(scene, {})[row["job"]] = row["status"]
     (folder / "point.json").write_text(json.dumps({"overrides": overrides}, indent=1) + "\n")
+    _check_results(responses, results, statuses)
     return {r.name: Stat.of(_values(r, results.get(r.scene, {}), seeds)) for r in responses}
+
+
+def _check_results(responses, results, statuses):
+    """A point none of whose runs gave a result (an engine missing, a scene refused) is an
+    error with the first run's reason, not a study of empty means; a metric that no
+    result.json of its scene holds (a misspelt name) is an error naming it."""
+    from ..errors import GeodemError
+    for scene, runs in results.items():
+        done = {n: m for n, m in runs.items() if m}
+        if not done:
+            first = next(iter(runs), "?")
+            raise GeodemError(f"every run of {scene.name} failed, no study is made of them: "
+                              f"{first}: {statuses[scene].get(first, 'no result.json')}")
+        for r in (r for r in responses if r.scene == scene and r.metric):
+            top = r.metric.split(".")[0]
+            if not any(top in m for m in done.values()):
+                known = sorted({k for m in done.values() for k in m})
+                raise SceneError(r.name, f"is no metric of {scene.name}'s result.json (its "
+                                         f"keys: {', '.join(known)}; aliases: "
+                                         f"{', '.join(ALIASES)})")

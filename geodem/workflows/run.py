@@ -181,12 +181,14 @@ def _prepare(scene, scene_dir, run_dir, engine, progress, notify, running):
     specimen, cached = get_specimen(scene, scene_dir, run_dir, progress)
     loadcase, params = compile_run(scene, specimen)
     claim(run_dir)
+    # with the specimen's own warnings, into result.json (not only to the terminal)
+    specimen.info["warnings"] = list(dict.fromkeys(
+        specimen.info.get("warnings", []) + _resolution_warnings(scene, specimen)))
     if notify is not None:
         if cached:
             notify(f"reusing the specimen in {run_dir / 'specimen.npz'} (built from the same "
                    "scene, source and code)")
-        for w in (scene.material.unit_warnings() + _resolution_warnings(scene, specimen)
-                  + specimen.info.get("warnings", [])
+        for w in (scene.material.unit_warnings() + specimen.info.get("warnings", [])
                   + ignored_settings(scene.test)
                   + ignored_stone_settings(scene) + ignored_triaxial_settings(scene)):
             notify(f"warning: {w}")

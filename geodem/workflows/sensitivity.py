@@ -55,6 +55,15 @@ def sample(parameters, trajectories, levels, seed=SAMPLE_SEED):
     return problem, morris.sample(problem, trajectories, num_levels=levels, seed=seed)
 
 
+def check_design(scene_path, base, parameters, scene, trajectories, levels):
+    """Every point of the design is a scene its sections accept, before any run (a range
+    such as m = 0:0.4 put refused values on the grid, found after the first points)."""
+    from ..scene.schema import scene_with
+    _, X = sample(parameters, trajectories, levels)
+    for row in X:
+        scene_with(scene_path, point_overrides(parameters, row, scene, base))
+
+
 def point_overrides(parameters, row, scene, base):
     """The ``--set`` text of one sample row (integers rounded)."""
     out = dict(base)

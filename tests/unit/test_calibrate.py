@@ -128,12 +128,46 @@ def test_bad_targets_and_keys_are_refused_by_name(scene):
         parse_parameter("clusters.stamp_radius=1:3", scene)
     p = parse_parameter("clusters.stamp_radius[1]=3:6", scene)
     assert p.overrides(4.5, scene) == {"clusters.stamp_radius": "[1.5, 4.5]"}
-    r = parse_response("phi[0,1MPa]", SCENE)
+    tri = SCENE.with_name("granite_triaxial.toml")
+    r = parse_response("phi[0,1MPa]", tri)
     assert r.confinements == (0.0, 1e6) and r.kind == "other"
     # HI's unit applies to a bare LO, as envelope's --confinement
-    assert parse_response("phi[1,10MPa]", SCENE).confinements == (1e6, 1e7)
+    assert parse_response("phi[1,10MPa]", tri).confinements == (1e6, 1e7)
     with pytest.raises(SceneError, match="0 <= LO < HI"):
-        parse_response("phi[10,1MPa]", SCENE)
+        parse_response("phi[10,1MPa]", tri)
     with pytest.raises(SceneError, match="steers strength"):
         Calibration(scene, _targets("E=65GPa"), [parse_parameter("material.strengths", scene)],
                     synthetic(), "/nonexistent")
+
+
+def test_a_seed_whose_peak_fell_with_the_confinement_keeps_its_negative_angle():
+    """Dropping it (slope below 1: no angle) pushed the mean angle up; a peak that fell
+    outright (slope <= 0) has no Mohr-Coulomb angle at all and is left out, the count of
+    seeds with a value says so."""
+    from geodem.workflows.measure import friction_angle
+    assert friction_angle(200e6, 200.5e6, 0.0, 1e6) == pytest.approx(-19.4712, abs=1e-3)
+    assert friction_angle(205.99e6, 204.99e6, 0.0, 1e6) is None
+    assert friction_angle(200e6, 230e6, 0.0, 10e6) == pytest.approx(30.0)   # q = 3
+    assert friction_angle(None, 1.0, 0.0, 1.0) is None
+
+
+def test_a_point_whose_runs_all_failed_or_a_misspelt_metric_is_an_error():
+    from geodem.errors import GeodemError
+    from geodem.workflows.measure import _check_results
+    r = parse_response("peak_stres_Pa", SCENE)
+    with pytest.raises(GeodemError, match="every run .* failed.*EngineNotFound"):
+        _check_results([r], {r.scene: {"seed_1": {}}},
+                       {r.scene: {"seed_1": "failed: EngineNotFound: unknown engine"}})
+    with pytest.raises(SceneError, match="peak_stres_Pa: is no metric"):
+        _check_results([r], {r.scene: {"seed_1": {"peak_stress_Pa": 1.0, "status": "ok"}}},
+                       {r.scene: {"seed_1": "done"}})
+    ok = parse_response("C0", SCENE)
+    _check_results([ok], {ok.scene: {"seed_1": {"peak_stress_Pa": None, "status": "ok"}}},
+                   {ok.scene: {"seed_1": "done"}})
+
+
+def test_a_friction_angle_needs_a_triaxial_scene():
+    with pytest.raises(SceneError, match="needs a triaxial scene"):
+        parse_response("phi[0,1MPa]", SCENE)
+    tri = SCENE.with_name("granite_triaxial.toml")
+    assert parse_response(f"phi[0,1MPa]@{tri}", SCENE).confinements == (0.0, 1e6)

@@ -39,7 +39,14 @@ def test_calibrate_refuses_bad_input_before_any_run(tmp_path, small_rock_scene, 
                       (["--target", "E=65GPa", "--free", "material.strengths"],
                        "steers strength"),
                       (["--target", "E=65GPa", "--free", "material.youngs_modulus",
-                        "--seeds", "0"], "--seeds")):
+                        "--seeds", "0"], "--seeds"),
+                      (["--target", "E=65GPa", "--free", "material.youngs_modulus",
+                        "--engine", "nosuch"], "unknown engine"),
+                      (["--target", "E=-65GPa", "--free", "material.youngs_modulus"], "> 0"),
+                      (["--target", "phi[0,1MPa]=40", "--free",
+                        "breakage.confinement_friction_angle=0:60"], "triaxial scene"),
+                      (["--target", "C0=200MPa", "--free", "material.strengths",
+                        "--free", "bonds.strength_weibull_modulus=0.1:3"], "at least 0.5")):
         r = run_cli("calibrate", small_rock_scene, *args, "-o", out)
         assert r.returncode == 2, (args, r.stderr)
         assert msg in r.stderr and "Traceback" not in r.stderr
@@ -66,3 +73,32 @@ def test_sensitivity_screens_two_keys_end_to_end(tmp_path, small_rock_scene, run
     assert again.returncode == 0, again.stderr
     assert stamp and all(p.stat().st_mtime_ns == t for p, t in stamp.items())
     assert (out / "morris.png").stat().st_size > 0
+
+
+def test_sensitivity_refuses_a_design_with_refused_points_before_any_run(tmp_path,
+                                                                       small_rock_scene, run_cli):
+    out = tmp_path / "s"
+    for args, msg in ((["--vary", "bonds.strength_weibull_modulus=0:0.4"], "at least 0.5"),
+                      (["--vary", "progressive.alpha=0:1", "--response", "E", "--response",
+                        "youngs_modulus_Pa"], "named twice"),
+                      (["--vary", "progressive.alpha=0:1", "--engine", "nosuch"],
+                       "unknown engine")):
+        r = run_cli("sensitivity", small_rock_scene, *args, "-o", out)
+        assert r.returncode == 2, (args, r.stderr)
+        assert msg in r.stderr and "Traceback" not in r.stderr
+        assert not out.exists()
+
+
+def test_a_calibration_folder_refuses_other_targets(tmp_path, small_rock_scene, run_cli):
+    """A second call with other targets silently continued the first study's trials."""
+    from geodem.cli.calibrate import _same_study
+    from geodem.errors import GeodemError
+    from geodem.scene.schema import scene_with
+    from geodem.workflows.calibrate import parse_target
+    from geodem.workflows.space import parse_parameter
+    scene = scene_with(small_rock_scene, {})
+    p = [parse_parameter("material.youngs_modulus", scene)]
+    _same_study(tmp_path, [parse_target("E=65GPa", small_rock_scene)], p, [1, 2], {}, 0.02)
+    _same_study(tmp_path, [parse_target("E=65GPa", small_rock_scene)], p, [1, 2], {}, 0.02)
+    with pytest.raises(GeodemError, match="other targets"):
+        _same_study(tmp_path, [parse_target("E=70GPa", small_rock_scene)], p, [1, 2], {}, 0.02)
