@@ -16,7 +16,10 @@ def main(args):
               f"{shlex.quote(str(driver))}\n"
               "  (yade-batch opens ports 9080 (HTTP), 9000+ and 21000+ per job)")
         return 0
-    rows = run_batch(args.scene, args.table, out, args.engine, args.jobs, args.quiet, overrides)
-    failed = [r for r in rows if r["status"].startswith("failed")]
+    from .common import study_executor
+    with study_executor(args) as executor:
+        rows = run_batch(args.scene, args.table, out, args.engine, executor, args.quiet,
+                         overrides)
+    failed = [r for r in rows if r.failed]
     print(f"summary: {out / SUMMARY} ({len(rows) - len(failed)} done, {len(failed)} failed)")
     return 1 if failed else 0

@@ -15,6 +15,7 @@ def main(args):
     from ..workflows.measure import measure
     from ..workflows.paths import STUDY_MARKER, claim, output_dir
     from ..workflows.space import parse_parameter
+    from .common import study_executor
     if args.seeds < 1:
         raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")
     if not 0 < args.tolerance < 1:
@@ -29,15 +30,17 @@ def main(args):
     params = [parse_parameter(f, scene) for f in args.free]
     out = output_dir(args, "_calibration")
     seeds = list(range(1, args.seeds + 1))
-    run = functools.partial(measure, responses=[t.response for t in targets], seeds=seeds,
-                            out=out, engine=args.engine, jobs=args.jobs)
     notify = (lambda *_: None) if args.quiet else (lambda line: print(line, flush=True))
-    cal = Calibration(scene, targets, params, run, out, args.tolerance, args.trials,
-                      base=base, notify=notify)
-    claim(out, STUDY_MARKER)
-    print(f"calibrate: {len(targets)} target(s), {len(params)} free key(s), seeds 1..{args.seeds}"
-          f" on {args.engine}; {len(cal.log.rows)} evaluation(s) already in {out}")
-    outcome = cal.run()
+    with study_executor(args) as executor:
+        run = functools.partial(measure, responses=[t.response for t in targets],
+                                seeds=seeds, out=out, engine=args.engine, executor=executor)
+        cal = Calibration(scene, targets, params, run, out, args.tolerance, args.trials,
+                          base=base, notify=notify)
+        claim(out, STUDY_MARKER)
+        print(f"calibrate: {len(targets)} target(s), {len(params)} free key(s), seeds "
+              f"1..{args.seeds} on {args.engine} with {executor.describe()}; "
+              f"{len(cal.log.rows)} evaluation(s) already in {out}")
+        outcome = cal.run()
     command = "geodem " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     scene_file, table, plot = write_outputs(cal, outcome, args.scene, command, seeds)
     print(f"{outcome.status} after {outcome.n_evaluations} evaluation(s); best: "

@@ -35,3 +35,16 @@ def engine_from_args(args):
             raise GeodemError(f"{', '.join(bad)}: must be at least 1")
         eng = eng.configured(**changes)
     return eng
+
+
+def study_executor(args):
+    """The executor of a many-run command (``--scheduler`` or ``-j``), a context manager
+    (:func:`geodem.workflows.executors.open_executor`). Open it after the command's input
+    is checked and before its folder is made: a bad or unreachable ``--scheduler`` is then
+    a one-line error that leaves no folder."""
+    from ..errors import SceneError
+    from ..workflows.executors import open_executor
+    if args.scheduler is not None and args.jobs is not None:
+        raise SceneError("-j", "sets the local pool's processes; with --scheduler the Dask "
+                               "workers run the study (local:N for N of them here)")
+    return open_executor(args.scheduler, args.jobs or 1)

@@ -29,17 +29,19 @@ def main(args):
         raise SceneError("specimen.source", "an envelope packs one specimen per seed itself: "
                          "leave specimen.source empty")
     out = output_dir(args, "_envelope")
-    out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(1, args.seeds + 1))
     t0 = time.perf_counter()
-    packings = make_seed_packings(
-        args.scene, {k: {**overrides, "run.seed": str(k)} for k in seeds}, out, args.jobs,
-        args.quiet, f"envelope: one packing per seed ({len(seeds)}), shared by the "
-                    f"{len(confinements)} confinements")
-    run_overrides = without_packing(overrides)
-    table = write_table(out, confinements, seeds, run_overrides, packings)
-    rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
-    by_name = {r["job"]: r["metrics"] for r in rows}
+    from .common import study_executor
+    with study_executor(args) as executor:
+        out.mkdir(parents=True, exist_ok=True)
+        packings = make_seed_packings(
+            args.scene, {k: {**overrides, "run.seed": str(k)} for k in seeds}, out, executor,
+            args.quiet, f"envelope: one packing per seed ({len(seeds)}), shared by the "
+                        f"{len(confinements)} confinements")
+        run_overrides = without_packing(overrides)
+        table = write_table(out, confinements, seeds, run_overrides, packings)
+        rows = run_batch(args.scene, table, out, args.engine, executor, args.quiet)
+    by_name = {r.name: r.metrics for r in rows}
     results = {(s3, k): by_name.get(job_name(s3, k), {}) for s3 in confinements for k in seeds}
     env = envelope_rows(results, confinements)
     if not any(r["n_ok"] for r in env):

@@ -62,8 +62,14 @@ def _add_many_run_parsers(sub):
     """``batch`` and ``series``: many runs of a scene, resumable, in parallel."""
     def common(p, folder):
         p.add_argument("--engine", default="reference", help=ENGINE_HELP)
-        p.add_argument("-j", "--jobs", type=_positive_int, default=1,
-                       help="parallel processes (at least 1)")
+        p.add_argument("-j", "--jobs", type=_positive_int, default=None,
+                       help="parallel processes of the local pool (at least 1; default 1)")
+        p.add_argument("--scheduler", default=None, metavar="ADDRESS|local:N",
+                       help="run on Dask instead of the local pool: a running scheduler's "
+                            "address (tcp://HOST:8786; the study folder must be on a "
+                            "filesystem the workers share), or local:N for a LocalCluster "
+                            "of N worker processes here (loopback only); "
+                            "docs/studies_on_dask.md")
         p.add_argument("-o", "--output", default=None,
                        help=f"{folder} folder (default: runs/<scene>_{folder}"
                             + (", runs/<scene>_stones with --stones)" if folder == "series"

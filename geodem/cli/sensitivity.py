@@ -12,6 +12,7 @@ def main(args):
     from ..workflows.measure import measure, parse_response
     from ..workflows.paths import STUDY_MARKER, claim, output_dir
     from ..workflows.space import parse_parameter
+    from .common import study_executor
     if args.seeds < 1:
         raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")
     if args.trajectories < 2:
@@ -29,15 +30,19 @@ def main(args):
                                      "factor on R_mT and R_mC, e.g. 0.5:2)")
     responses = ([parse_response(r, args.scene) for r in args.response] if args.response
                  else S.default_responses(scene, args.scene))
-    out = claim(output_dir(args, "_sensitivity"), STUDY_MARKER)
-    run = functools.partial(measure, responses=responses, seeds=list(range(1, args.seeds + 1)),
-                            out=out, engine=args.engine, jobs=args.jobs)
-    n = args.trajectories * (len(params) + 1)
-    print(f"sensitivity: {len(params)} keys, {args.trajectories} trajectories = {n} points "
-          f"x {args.seeds} seed(s) on {args.engine}; {len(responses)} responses")
+    out = output_dir(args, "_sensitivity")
     notify = (lambda *_: None) if args.quiet else (lambda line: print(line, flush=True))
-    problem, X, Y = S.study(params, responses, run, scene, base, args.trajectories,
-                            args.levels, notify)
+    with study_executor(args) as executor:
+        claim(out, STUDY_MARKER)
+        run = functools.partial(measure, responses=responses,
+                                seeds=list(range(1, args.seeds + 1)), out=out,
+                                engine=args.engine, executor=executor)
+        n = args.trajectories * (len(params) + 1)
+        print(f"sensitivity: {len(params)} keys, {args.trajectories} trajectories = {n} "
+              f"points x {args.seeds} seed(s) on {args.engine} with {executor.describe()}; "
+              f"{len(responses)} responses")
+        problem, X, Y = S.study(params, responses, run, scene, base, args.trajectories,
+                                args.levels, notify)
     rows = S.write_outputs(out, problem, X, Y, args.levels)
     for r in Y:
         mine = sorted((x for x in rows if x[0] == r and x[3] is not None), key=lambda x: -x[3])

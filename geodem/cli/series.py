@@ -20,11 +20,13 @@ def main(args):
     out = output_dir(args, "_series")
     # a bad scene or override is refused before the folder exists
     scene_with(args.scene, {**overrides, "run.seed": "1"})
-    out.mkdir(parents=True, exist_ok=True)
-    table = write_table(out, range(1, args.seeds + 1), overrides)
-    rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
+    from .common import study_executor
+    with study_executor(args) as executor:
+        out.mkdir(parents=True, exist_ok=True)
+        table = write_table(out, range(1, args.seeds + 1), overrides)
+        rows = run_batch(args.scene, table, out, args.engine, executor, args.quiet)
     from ..report.paper import flat_failure
-    ok = [r["metrics"] for r in rows if r["metrics"].get("status") == "ok"]
+    ok = [r.metrics for r in rows if r.ok]
     stats = metric_statistics([flat_failure(m) for m in ok])
     path = write_statistics(out, stats, len(rows), len(ok))
     print(f"{len(ok)} of {len(rows)} runs with a result; mean, sd and 95 % interval of the "

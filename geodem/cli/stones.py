@@ -41,15 +41,17 @@ def main(args):
                          "stone.particles to the count packing.n_particles is meant for "
                          f"(--set stone.particles={n_max})")
     out = output_dir(args, "_stones")
-    out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(1, args.stones + 1))
     t0 = time.perf_counter()
-    packings = make_packings(args.scene, scene, overrides, seeds, max(counts), out,
-                             args.jobs, args.quiet)
-    stone_overrides = {k: v for k, v in without_packing(overrides).items()
-                       if k != "stone.particles"}      # each job's count is set per row
-    table = write_stones_table(out, seeds, counts, stone_overrides, packings)
-    rows = run_batch(args.scene, table, out, args.engine, args.jobs, args.quiet)
+    from .common import study_executor
+    with study_executor(args) as executor:
+        out.mkdir(parents=True, exist_ok=True)
+        packings = make_packings(args.scene, scene, overrides, seeds, max(counts), out,
+                                 executor, args.quiet)
+        stone_overrides = {k: v for k, v in without_packing(overrides).items()
+                           if k != "stone.particles"}      # each job's count is set per row
+        table = write_stones_table(out, seeds, counts, stone_overrides, packings)
+        rows = run_batch(args.scene, table, out, args.engine, executor, args.quiet)
     t2 = table2(rows, counts)
     if not any(r["n_stones"] for r in t2):
         raise GeodemError(f"no stone gave a result; why each failed is in {out / 'summary.csv'} "

@@ -18,7 +18,6 @@ from pathlib import Path
 from ..errors import GeodemError, SceneError
 from ..scene.fields import safe_name
 from .tables import write_csv
-from .pool import run_parallel
 from .paths import STUDY_MARKER, check_run_dir, claim
 from ..scene.schema import scene_with
 
@@ -79,26 +78,66 @@ def finished_as_asked(run_dir, key):
         return False
 
 
-def run_job(scene_path, overrides, run_dir, engine):
-    """Run one job (in a worker process); return (status, metrics, wall time)."""
+#: Seconds between two looks of a running job at whether its study cancelled it.
+STOP_CHECK_S = 1.0
+
+
+def _stop_check(stop):
+    """An ``on_row`` callback that raises :class:`~geodem.workflows.executors.Cancelled`
+    once ``stop()`` says so (asked at most every :data:`STOP_CHECK_S`)."""
+    from .executors import Cancelled
+    last = [time.monotonic()]
+
+    def on_row(row, strain):
+        now = time.monotonic()
+        if now - last[0] >= STOP_CHECK_S:
+            last[0] = now
+            if stop():
+                raise Cancelled("the study cancelled this run")
+    return on_row
+
+
+def result_values(result):
+    """What a study keeps of a result.json dict: its scalars, and its sections (``failure``,
+    ``specimen``, ...) with their scalars; lists are left out. The same for a run that
+    just finished (sent back by the worker) and one skipped as finished (read here)."""
+    out = {}
+    for k, v in result.items():
+        if _scalar(v):
+            out[k] = v
+        elif isinstance(v, dict):
+            out[k] = result_values(v)
+    return out
+
+
+def run_job(task, stop):
+    """Run one job (on a worker); its :class:`~geodem.workflows.executors.Outcome`.
+
+    ``task`` is a :class:`~geodem.workflows.executors.Task`; ``stop()`` says whether the
+    study cancelled it (asked between history rows: the run then ends as interrupted).
+    """
     import json
 
+    from .executors import Outcome
     from .run import run_scene
     t0 = time.perf_counter()
+    key = ""
     try:
-        key = job_key(scene_path, overrides, engine)
-        claim(check_run_dir(run_dir, f"job {Path(run_dir).name}"))
-        (Path(run_dir) / JOB_FILE).write_text(json.dumps({"key": key, "overrides": overrides,
-                                                           "engine": engine}) + "\n")
-        scene = scene_with(scene_path, overrides)
-        _, metrics = run_scene(scene, Path(scene_path).resolve().parent, run_dir, engine,
-                               progress=False)
+        key = job_key(task.scene_path, task.overrides, task.engine)
+        run_dir = Path(task.run_dir)
+        claim(check_run_dir(run_dir, f"job {run_dir.name}"))
+        (run_dir / JOB_FILE).write_text(json.dumps({"key": key, "overrides": task.overrides,
+                                                    "engine": task.engine}) + "\n")
+        scene = scene_with(task.scene_path, task.overrides)
+        _, metrics = run_scene(scene, Path(task.scene_path).resolve().parent, run_dir,
+                               task.engine, progress=False, on_row=_stop_check(stop))
         st = metrics["status"]
-        return ("done" if st == "ok" else f"done ({st})"), metrics, time.perf_counter() - t0
+        return Outcome("done" if st == "ok" else f"done ({st})", result_values(metrics),
+                       time.perf_counter() - t0, key)
     except Exception as exc:  # noqa: BLE001 - one failed job must not stop the batch
         kind = type(exc).__name__ if isinstance(exc, GeodemError) else f"bug {type(exc).__name__}"
         first = (str(exc).splitlines() or [""])[0]
-        return f"failed: {kind}: {first}", {}, time.perf_counter() - t0
+        return Outcome(f"failed: {kind}: {first}", {}, time.perf_counter() - t0, key)
 
 
 def _scalar(v):
@@ -106,31 +145,37 @@ def _scalar(v):
 
 
 def write_summary(out_dir, keys, rows):
-    """summary.csv: parameters, status, wall time and every scalar metric."""
+    """summary.csv: parameters, status, wall time, retries and every scalar metric
+    (``rows``: :class:`~geodem.workflows.executors.Finished`)."""
     metric_keys = []
     for r in rows:
-        for k, v in r["metrics"].items():
+        for k, v in r.metrics.items():
             if _scalar(v) and k not in metric_keys:
                 metric_keys.append(k)
+
+    def cell(v):
+        return "" if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
     # "job_status" (done, failed, not run) beside result.json's own "status".
-    cols = ["job"] + keys + ["job_status", "batch_wall_time_s"] + metric_keys
+    cols = ["job"] + keys + ["job_status", "batch_wall_time_s", "job_retries"] + metric_keys
     return write_csv(Path(out_dir) / SUMMARY, cols, (
-        [r["job"]] + [r["params"].get(k, "") for k in keys]
-        + [r["status"], "" if r["wall"] is None else f"{r['wall']:.3f}"]
-        + ["" if r["metrics"].get(k) is None or (isinstance(r["metrics"].get(k), float)
-                                                  and not math.isfinite(r["metrics"][k]))
-           else r["metrics"][k] for k in metric_keys]
+        [r.name] + [r.overrides.get(k, "") for k in keys]
+        + [r.status, "" if r.wall is None else f"{r.wall:.3f}", cell(r.retries)]
+        + [cell(r.metrics.get(k)) for k in metric_keys]
         for r in rows))
 
 
-def _previous_walls(summary):
-    """{job: batch_wall_time_s} of an earlier summary.csv: a resumed batch keeps the wall
-    times of the jobs it skips (their cost is part of the study's)."""
+def _previous(summary):
+    """{job: (batch_wall_time_s, job_retries)} of an earlier summary.csv: a resumed batch
+    keeps what the jobs it skips cost (their cost is part of the study's)."""
     import csv
+
+    def number(text, kind):
+        return kind(text) if text not in (None, "") else None
     try:
         with open(summary, newline="", encoding="utf-8") as f:
-            return {r["job"]: float(r["batch_wall_time_s"]) for r in csv.DictReader(f)
-                    if r.get("batch_wall_time_s")}
+            return {r["job"]: (number(r["batch_wall_time_s"], float),
+                               number(r.get("job_retries"), int))
+                    for r in csv.DictReader(f)}
     except (OSError, KeyError, ValueError):
         return {}
 
@@ -147,50 +192,67 @@ def read_jobs(table, overrides=None):
     return list(overrides) + keys, [(name, {**overrides, **ov}) for name, ov in table_jobs]
 
 
-def run_batch(scene_path, table, out_dir, engine="reference", jobs=1, quiet=False,
-              overrides=None):
-    """Run every unfinished job of ``table`` (each with ``overrides``); write summary.csv;
-    return its rows."""
+def _skipped(name, ov, key, run_dir, previous):
+    """The :class:`~geodem.workflows.executors.Finished` of a job finished as asked."""
     from ..engines.rundir import read_json
+    from .executors import Finished
+    wall, retries = previous.get(name, (None, None))
+    return Finished(name, ov, "done (skipped: finished)",
+                    result_values(read_json(run_dir / "result.json")), wall, key, retries)
+
+
+def run_batch(scene_path, table, out_dir, engine="reference", executor=None, quiet=False,
+              overrides=None):
+    """Run every unfinished job of ``table`` (each with ``overrides``); write summary.csv.
+
+    Parameters
+    ----------
+    scene_path, table, out_dir : path
+    engine : str
+    executor : executor, optional
+        Where the jobs run (:func:`geodem.workflows.executors.open_executor`; default: the
+        local pool of one process).
+    quiet : bool
+    overrides : dict, optional
+        ``{section.key: text}`` every job takes.
+
+    Returns
+    -------
+    list of Finished
+        One per job, in the table's order. A job is skipped when its run directory holds a
+        result of the same scene hash (:func:`job_key`), so a rerun after an interruption
+        runs exactly the jobs without one.
+    """
+    from .executors import Finished, Task, run_study
+    from .executors.local import LocalPool
+    executor = LocalPool(1) if executor is None else executor
     keys, table_jobs = read_jobs(table, overrides)
     for _, ov in table_jobs:       # reject a bad table before anything runs
         scene_with(scene_path, ov)
     out_dir = claim(out_dir, STUDY_MARKER)
-    rows = {}
-    todo = []
-    changed = 0
-    walls = _previous_walls(out_dir / SUMMARY)
+    rows, todo, changed = {}, [], 0
+    previous = _previous(out_dir / SUMMARY)
     for name, ov in table_jobs:
         rd = out_dir / name
-        if finished_as_asked(rd, job_key(scene_path, ov, engine)):
-            rows[name] = {"job": name, "params": ov, "status": "done (skipped: finished)",
-                          "metrics": read_json(rd / "result.json"), "wall": walls.get(name)}
+        key = job_key(scene_path, ov, engine)
+        if finished_as_asked(rd, key):
+            rows[name] = _skipped(name, ov, key, rd, previous)
         else:
             changed += (rd / "result.json").exists()
-            todo.append((name, ov))
+            todo.append(Task(name, str(scene_path), ov, str(rd), engine, key))
     if not quiet:
         print(f"batch: {len(table_jobs)} jobs, {len(rows)} finished, {len(todo)} to run "
-              f"on {engine} with {jobs} processes" + (
+              f"on {engine} with {executor.describe()}" + (
                   f" ({changed} finished with another scene, settings or engine: run again)"
                   if changed else ""))
-    params = dict(todo)
-
-    def done(name, status, metrics, wall):
-        rows[name] = {"job": name, "params": params[name], "status": status,
-                      "metrics": metrics, "wall": wall}
-        if not quiet:
-            print(f"  {name}: {status}" + ("" if wall is None else f" ({wall:.1f} s)"),
-                  flush=True)
-
     try:
-        run_parallel(todo, out_dir, scene_path, engine, jobs, done, job=run_job)
+        run_study(executor, todo, run_job, lambda f: rows.__setitem__(f.name, f), quiet)
     except KeyboardInterrupt:
         # Ctrl-C, or SIGTERM through the command's handler (geodem.cli.signals: exit
         # 143, not 130): what finished is in the summary; the rest reruns next time.
-        for name, ov in table_jobs:
-            rows.setdefault(name, {"job": name, "params": ov,
-                                   "status": "not finished (interrupted)",
-                                   "metrics": {}, "wall": None})
+        for t in todo:
+            rows.setdefault(t.name, Finished(t.name, t.overrides, "not finished (interrupted)",
+                                             {}, None, t.scene_hash, None))
         write_summary(out_dir, keys, [rows[name] for name, _ in table_jobs])
         raise
     ordered = [rows[name] for name, _ in table_jobs]

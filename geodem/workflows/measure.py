@@ -205,7 +205,7 @@ def _values(response, results, seeds):
     return vals
 
 
-def measure(overrides, responses, seeds, out, engine="reference", jobs=1):
+def measure(overrides, responses, seeds, out, engine="reference", executor=None):
     """Run the point ``overrides`` over ``seeds`` on every scene the ``responses`` need.
 
     Parameters
@@ -217,8 +217,9 @@ def measure(overrides, responses, seeds, out, engine="reference", jobs=1):
     out : Path
         The study folder; the point's runs go to ``out/points/<point_key>/<scene stem>``.
     engine : str
-    jobs : int
-        Parallel processes.
+    executor : executor, optional
+        Where the runs go (:func:`geodem.workflows.executors.open_executor`; default: the
+        local pool of one process).
 
     Returns
     -------
@@ -227,9 +228,11 @@ def measure(overrides, responses, seeds, out, engine="reference", jobs=1):
         None in ``values`` and left out of the mean.
     """
     from .batch import run_batch
+    from .executors.local import LocalPool
     from .packings import make_seed_packings, without_packing
     from .paths import STUDY_MARKER, claim
     from .tables import write_job_table
+    executor = LocalPool(1) if executor is None else executor
     folder = Path(out) / "points" / point_key(overrides)
     results = {}
     for scene, scene_jobs in _jobs(responses, seeds).items():
@@ -237,7 +240,7 @@ def measure(overrides, responses, seeds, out, engine="reference", jobs=1):
         # docstring): the scalings then change the bonds alone, and act exactly
         shaping = {k: v for k, v in overrides.items() if not k.startswith(MATERIAL)}
         packings = make_seed_packings(scene, {k: {**shaping, "run.seed": str(k)} for k in seeds},
-                                      Path(out) / "packings" / scene.stem, jobs, True, "")
+                                      Path(out) / "packings" / scene.stem, executor, True, "")
         point = {**without_packing(overrides)}
         rd = claim(folder / scene.stem, STUDY_MARKER)
         keys = ["specimen.source"] + list(dict.fromkeys(
@@ -246,7 +249,7 @@ def measure(overrides, responses, seeds, out, engine="reference", jobs=1):
                  + [ov.get(k, "") for k in keys[1:len(keys) - len(point)]]
                  + [point[k] for k in point]) for name, ov in scene_jobs]
         table = write_job_table(rd / "table.csv", keys, rows)
-        for row in run_batch(scene, table, rd, engine, jobs, quiet=True):
-            results.setdefault(scene, {})[row["job"]] = row["metrics"]
+        for row in run_batch(scene, table, rd, engine, executor, quiet=True):
+            results.setdefault(scene, {})[row.name] = row.metrics
     (folder / "point.json").write_text(json.dumps({"overrides": overrides}, indent=1) + "\n")
     return {r.name: Stat.of(_values(r, results.get(r.scene, {}), seeds)) for r in responses}

@@ -140,19 +140,22 @@ def scene_as_used(scene, specimen):
     return head + "\n" + dump_scene(scene)
 
 
-def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True, notify=None):
+def run_scene(scene, scene_dir, run_dir=None, engine="reference", progress=True, notify=None,
+              on_row=None):
     """Build, write, run and evaluate one scene; return (Result, metrics).
 
     ``engine``: a name or an :class:`~geodem.engines.interface.Engine`.
     ``notify(message)``, when given, hears before the run starts that the
     specimen is reused and what is wrong with it (bonds beyond their
     strength at t = 0, too few particles); result.json holds the same.
+    ``on_row(row, loading_strain)``: called after each history row by an in-process
+    engine (a study's job asks there whether it was cancelled).
     """
     from .execute import run_engine
     eng, specimen, loadcase, params, run_dir, cached, text = _prepare(
         scene, scene_dir, run_dir, engine, progress, notify, running=True)
     res = run_engine(eng, specimen, loadcase, params, run_dir, scene_text=text,
-                     progress=progress, before_result=write_figures)
+                     progress=progress, before_result=write_figures, on_row=on_row)
     res.extra["specimen_cached"] = cached
     return res, res.metrics
 

@@ -70,12 +70,13 @@ def _packing_overrides(scene, overrides, seed, n_max):
             "packing.size": size}
 
 
-def make_packings(scene_path, scene, overrides, seeds, n_max, out, jobs, quiet):
-    """The packing of every seed that has none yet; {seed: path}. A failed one is an error."""
+def make_packings(scene_path, scene, overrides, seeds, n_max, out, executor, quiet):
+    """The packing of every seed that has none yet, made on ``executor``; {seed: path}. A
+    failed one is an error."""
     asked = {k: _packing_overrides(scene, overrides, k, n_max) for k in seeds}
     ratio = scene.packing.n_particles / scene.stone.particles
     return make_seed_packings(
-        scene_path, asked, out, jobs, quiet,
+        scene_path, asked, out, executor, quiet,
         f"stones: packings of {asked[seeds[0]]['packing.n_particles']} particles, one per "
         f"seed (packing.n_particles / stone.particles = {ratio:.3g} of the scene, times the "
         f"largest count {n_max})")
@@ -99,7 +100,7 @@ def table2(rows, counts):
     from ..analysis.weibull import weibull_least_squares
     out = []
     for n in counts:
-        mine = [r["metrics"] for r in rows if int(r["params"]["stone.particles"]) == n]
+        mine = [r.metrics for r in rows if int(r.overrides["stone.particles"]) == n]
         ok = [m for m in mine if m.get("status") == "ok"]
         # a stone that did not fail is stronger than it was loaded to: left out of the
         # fits (not censored), it biases them to the weaker stones; counted here
@@ -188,8 +189,7 @@ def weibull_figures(out, rows, counts):
     from ..report.weibull import weibull_plot_many
     paths = []
     for n in counts:
-        ok = [r["metrics"] for r in rows if int(r["params"]["stone.particles"]) == n
-              and r["metrics"].get("status") == "ok"]
+        ok = [r.metrics for r in rows if int(r.overrides["stone.particles"]) == n and r.ok]
         series = []
         for metric, _, label in MEASURES:
             vals = [m[metric] / 1e6 for m in ok if m.get(metric) is not None]

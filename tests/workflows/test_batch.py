@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 from geodem.workflows.batch import read_table, run_batch
+from geodem.workflows.executors.local import LocalPool
 from geodem.errors import SceneError
 
 
@@ -20,17 +21,17 @@ def test_interrupted_batch_does_not_repeat_finished_jobs(tmp_path, scene):
     table.write_text("name,material.tensile_strength,progressive.alpha\n"
                      "weak,600 MPa,0\nstrong,900 MPa,1.5\n")
     out = tmp_path / "batch"
-    rows = run_batch(scene, table, out, "reference", jobs=2, quiet=True)
+    rows = run_batch(scene, table, out, "reference", LocalPool(2), quiet=True)
     # "done" or "done (no_failure)": finished either way (150 floppy particles)
-    assert all(r["status"].startswith("done") for r in rows)
+    assert all(r.status.startswith("done") for r in rows)
     first = {n: (out / n / "result.json").stat().st_mtime_ns for n in ("weak", "strong")}
     with open(out / "summary.csv") as fh:
         weak_wall = next(csv.DictReader(fh))["batch_wall_time_s"]
     # Interrupt "strong": an unfinished job has no result.json.
     (out / "strong" / "result.json").unlink()
-    rows = run_batch(scene, table, out, "reference", jobs=1, quiet=True)
-    assert rows[0]["status"].startswith("done (skipped")
-    assert rows[1]["status"].startswith("done") and "skipped" not in rows[1]["status"]
+    rows = run_batch(scene, table, out, "reference", LocalPool(1), quiet=True)
+    assert rows[0].status.startswith("done (skipped")
+    assert rows[1].status.startswith("done") and "skipped" not in rows[1].status
     assert (out / "weak" / "result.json").stat().st_mtime_ns == first["weak"]
     assert (out / "strong" / "result.json").exists()
     with open(out / "summary.csv") as fh:
@@ -91,18 +92,21 @@ def test_a_batch_takes_set_for_every_job_and_refuses_a_key_set_twice(tmp_path, s
     assert code == 2 and "progressive.alpha is a column of the table" in capsys.readouterr().err
 
 
-def report_threads(scene_path, overrides, run_dir, engine):
+def report_threads(task, stop):
     """A worker job (module level: the pool spawns its workers) reporting its thread limit."""
     import os
-    return "done", {"NUMBA_NUM_THREADS": os.environ.get("NUMBA_NUM_THREADS")}, 0.0
+
+    from geodem.workflows.executors import Outcome
+    return Outcome("done", {"NUMBA_NUM_THREADS": os.environ.get("NUMBA_NUM_THREADS")}, 0.0,
+                   task.scene_hash)
 
 
 def test_a_studys_workers_step_on_one_thread_each(tmp_path, scene):
     """`batch -j 2` of a scene without a threads key took 106 s against 11.7: each worker's
     numba spun two threads on a machine of two cores."""
-    from geodem.workflows.pool import run_parallel
+    from geodem.workflows.executors import Task
     got = {}
-    run_parallel([("a", {}), ("b", {})], tmp_path, scene, "reference", 2,
-                 lambda name, status, metrics, wall: got.update({name: metrics}),
-                 job=report_threads)
+    tasks = [Task(n, str(scene), {}, str(tmp_path / n), "reference", "h") for n in "ab"]
+    LocalPool(2).run(tasks, report_threads, lambda run: got.update({run.name: run.metrics}),
+                     print)
     assert got == {"a": {"NUMBA_NUM_THREADS": "1"}, "b": {"NUMBA_NUM_THREADS": "1"}}
