@@ -9,13 +9,14 @@ def main(args):
     """Calibrate the free keys of a scene to targets over seeds (geodem.workflows.calibrate)."""
     import functools
 
-    from ..scene.schema import scene_with
+    from ..scene.schema import dump_scene, scene_with
     from ..workflows.batch import parse_overrides
-    from ..workflows.calibrate import Calibration, parse_target, write_outputs
+    from ..workflows.calibrate import (STUDY, Calibration, check_storage, parse_target,
+                                       study_name, write_outputs)
+    from .common import study_executor
     from ..workflows.measure import measure
     from ..workflows.paths import STUDY_MARKER, claim, output_dir
     from ..workflows.space import parse_parameter
-    from .common import study_executor
     if args.seeds < 1:
         raise SceneError("--seeds", f"at least one seed is needed (got {args.seeds})")
     if not 0 < args.tolerance < 1:
@@ -30,16 +31,23 @@ def main(args):
     params = [parse_parameter(f, scene) for f in args.free]
     out = output_dir(args, "_calibration")
     seeds = list(range(1, args.seeds + 1))
+    name = STUDY
+    if args.storage is not None:
+        check_storage(args.storage)
+        name = study_name({"scene": dump_scene(scene), "set": base, "targets": args.target,
+                           "free": args.free, "seeds": seeds, "engine": args.engine,
+                           "tolerance": args.tolerance})
     notify = (lambda *_: None) if args.quiet else (lambda line: print(line, flush=True))
     with study_executor(args) as executor:
         run = functools.partial(measure, responses=[t.response for t in targets],
                                 seeds=seeds, out=out, engine=args.engine, executor=executor)
         cal = Calibration(scene, targets, params, run, out, args.tolerance, args.trials,
-                          base=base, notify=notify)
+                          base=base, notify=notify, storage=args.storage, study_name=name)
         claim(out, STUDY_MARKER)
         print(f"calibrate: {len(targets)} target(s), {len(params)} free key(s), seeds "
               f"1..{args.seeds} on {args.engine} with {executor.describe()}; "
-              f"{len(cal.log.rows)} evaluation(s) already in {out}")
+              f"{len(cal.log.rows)} evaluation(s) already in {out}"
+              + (f"; optuna study {name!r} in {args.storage}" if args.storage else ""))
         outcome = cal.run()
     command = "geodem " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     scene_file, table, plot = write_outputs(cal, outcome, args.scene, command, seeds)

@@ -140,6 +140,10 @@ def _add_study_parsers(sub, common):
                    help="relative tolerance of every target (default 0.02)")
     p.add_argument("--trials", type=int, default=20,
                    help="optuna trials over the keys without a scaling (default 20)")
+    p.add_argument("--storage", default=None, metavar="URL",
+                   help="optuna RDB storage of the study (default: SQLite calibration.db "
+                        "in the study folder), e.g. postgresql://HOST/DB for a database "
+                        "several machines share")
     set_option(p)
     common(p, "calibration")
     p.add_argument("--quiet", action="store_true")

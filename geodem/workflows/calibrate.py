@@ -14,9 +14,10 @@ Every other free key (``--free KEY=LO:HI``) is searched by optuna's TPE sampler,
 scalings re-steered inside each trial so that E and C0 stay on target while it searches
 the rest. Why optuna and not ``scipy.optimize``: each evaluation is a set of runs costing
 seconds to minutes, noisy through the seeds, and may be interrupted; optuna keeps every
-trial in an SQLite database (``calibration.db``, its RDB storage), so Ctrl-C loses at most
-the runs in flight, a later call resumes the study, and several machines may share one
-database. TPE needs no gradients and tolerates noise and failed points.
+trial in an RDB storage (SQLite ``calibration.db`` in the study folder, or a database given
+by ``--storage URL``), so Ctrl-C loses at most the runs in flight, a later call resumes the
+study, and several machines may share one database (the study then named by a hash of what
+defines it, each trial marked with the folder that asked it). TPE needs no gradients and tolerates noise and failed points.
 
 A target is met when the mean over seeds lies within ``tolerance`` (relative) of it; the
 95 % interval of the mean is reported beside it. A target the model does not reach within
@@ -38,6 +39,31 @@ SCALING_STEPS = 4
 MISSING_LOSS = 1e6
 EVALUATIONS = "evaluations.jsonl"
 DATABASE = "calibration.db"
+#: The optuna study's name in the study folder's own database.
+STUDY = "calibration"
+
+
+def study_name(definition):
+    """The optuna study's name in a shared storage: ``calibration-`` and a hash of what
+    defines the calibration (``definition``: a JSON-able dict of scene, targets, free keys,
+    seeds, ...), so that one database holds many calibrations and the machines that run
+    the same one share its trials."""
+    import hashlib
+    text = json.dumps(definition, sort_keys=True, default=str)
+    return f"{STUDY}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
+
+
+def check_storage(url):
+    """Open the optuna RDB storage ``url`` now (a bad URL, a missing driver or an
+    unreachable database is a :class:`~geodem.errors.SceneError` naming ``--storage``,
+    before any run)."""
+    try:
+        import optuna
+        optuna.storages.RDBStorage(url)
+    except Exception as exc:  # noqa: BLE001 - SQLAlchemy's and the drivers' errors vary
+        first = (str(exc).splitlines() or [type(exc).__name__])[0]
+        raise SceneError("--storage", f"cannot open {url!r}: {type(exc).__name__}: "
+                                      f"{first}") from None
 
 
 @dataclass(frozen=True)
@@ -150,14 +176,22 @@ class Calibration:
         ``--set`` overrides every point takes.
     notify : callable
         Progress lines.
+    storage : str, optional
+        An optuna RDB storage URL (a database several machines share); default: SQLite
+        :data:`DATABASE` in ``out``.
+    study_name : str
+        The optuna study's name in the storage (:func:`study_name` for a shared one).
     """
 
     def __init__(self, scene, targets, parameters, measure, out, tolerance=TOLERANCE,
-                 trials=20, seed=0, base=None, notify=print):
+                 trials=20, seed=0, base=None, notify=print, storage=None,
+                 study_name=STUDY):
         self.scene, self.targets, self.measure = scene, list(targets), measure
         self.base = dict(base or {})
         self.out, self.tolerance, self.trials, self.seed = Path(out), tolerance, trials, seed
         self.notify = notify
+        self.storage = storage or f"sqlite:///{(self.out / DATABASE).resolve()}"
+        self.study_name = study_name
         self.pairs, self.search = _pair(parameters, self.targets)
         self.out.mkdir(parents=True, exist_ok=True)
         self.log = Log(out)
@@ -246,17 +280,35 @@ class Calibration:
             return Outcome("reached", best, len(self.log.rows))
         return Outcome("unreachable", best, len(self.log.rows), self.explain(best))
 
+    def _origin(self):
+        """Which study folder on which machine a trial was asked from: a shared storage
+        holds other machines' trials too."""
+        import socket
+        return f"{socket.gethostname()}:{self.out.resolve()}"
+
+    def _logged(self, trial):
+        """This folder's Evaluation of a finished trial, or None (another folder's trial,
+        or its log line is gone: then it is only a sample for the sampler)."""
+        attrs = trial.user_attrs              # optuna's own attrs: a dict
+        if "point" in attrs:
+            return next((e for e in self.log.rows if point_key(e.overrides) == attrs["point"]),
+                        None)
+        index = attrs.get("evaluation")       # a trial of an older geodem: its log index
+        return None if index is None or index > len(self.log.rows) else self.log.rows[index - 1]
+
     def _optimise(self):
         import optuna
         optuna.logging.set_verbosity(optuna.logging.WARNING)
-        storage = optuna.storages.RDBStorage(f"sqlite:///{(self.out / DATABASE).resolve()}")
-        study = optuna.create_study(study_name="calibration", storage=storage,
+        storage = optuna.storages.RDBStorage(self.storage)
+        study = optuna.create_study(study_name=self.study_name, storage=storage,
                                     load_if_exists=True, direction="minimize",
                                     sampler=optuna.samplers.TPESampler(seed=self.seed))
-        # a trial in flight when the last call was stopped: its runs resume through the
-        # log and the batch folders, its trial is closed as failed
+        # a trial of this folder in flight when its last call was stopped: its runs resume
+        # through the log and the batch folders, its trial is closed as failed (another
+        # machine's running trial is its own)
         for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-            storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
+            if t.user_attrs.get("origin", self._origin()) == self._origin():
+                storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
         complete = study.get_trials(deepcopy=False,
                                     states=(optuna.trial.TrialState.COMPLETE,))
         if not study.get_trials(deepcopy=False):
@@ -265,22 +317,23 @@ class Calibration:
                                  if p.low <= v <= p.high})
         best = None
         for trial_done in complete:
-            index = trial_done.user_attrs.get("evaluation")   # optuna's own attrs: a dict
-            if index is None or index > len(self.log.rows):
-                continue   # its evaluation's log line is gone: the trial is only a sample
-            ev = self.log.rows[index - 1]
+            ev = self._logged(trial_done)
+            if ev is None:
+                continue
             if best is None or self.loss(ev) < self.loss(best):
                 best = ev
             if self.met(ev):
                 return ev
         for _ in range(self.trials - len(complete)):
             trial = study.ask()
+            trial.set_user_attr("origin", self._origin())
             values = dict(best.values) if best is not None else self.start()
             for p in self.search:
                 values[p.name] = (trial.suggest_int(p.name, int(p.low), int(p.high))
                                   if p.integer else trial.suggest_float(p.name, p.low, p.high))
             ev = self.scale(values)
             trial.set_user_attr("evaluation", ev.index)
+            trial.set_user_attr("point", point_key(ev.overrides))
             study.tell(trial, self.loss(ev))
             if best is None or self.loss(ev) < self.loss(best):
                 best = ev

@@ -133,3 +133,39 @@ def test_bad_targets_and_keys_are_refused_by_name(scene):
     with pytest.raises(SceneError, match="steers strength"):
         Calibration(scene, _targets("E=65GPa"), [parse_parameter("material.strengths", scene)],
                     synthetic(), "/nonexistent")
+
+
+def test_a_shared_storage_holds_the_study_under_its_name_and_each_folder_its_own_log(
+        tmp_path, scene):
+    """--storage URL: the trials go to that database under the study's name; a second
+    folder on the same study takes the first one's trials as samples only (its log has no
+    such evaluation: an index into its own log was the wrong point) and closes none of the
+    first's running trials."""
+    import optuna
+
+    from geodem.workflows.calibrate import check_storage, study_name
+    url = f"sqlite:///{tmp_path / 'shared.db'}"
+    check_storage(url)
+    name = study_name({"scene": "granite", "targets": ["ci_over_peak=0.3"]})
+    assert name.startswith("calibration-") and name == study_name(
+        {"targets": ["ci_over_peak=0.3"], "scene": "granite"})
+
+    def study(folder, trials):
+        return Calibration(scene, _targets("ci_over_peak=0.3"),
+                           [parse_parameter("progressive.alpha=0:3", scene)], synthetic(),
+                           tmp_path / folder, trials=trials, notify=lambda *_: None,
+                           storage=url, study_name=name)
+    study("a", 3).run()
+    assert not (tmp_path / "a" / "calibration.db").exists()
+    st = optuna.load_study(study_name=name, storage=url)
+    running = st.ask()                              # another machine's trial in flight
+    running.set_user_attr("origin", "elsewhere:/x")
+    b = study("b", 5)
+    out = b.run()
+    # b measured its own points (none were in its log) and counted a's trials in the budget
+    assert 1 <= len(b.log.rows) <= 2 and out.best in b.log.rows
+    states = {t.number: t.state.name for t in optuna.load_study(
+        study_name=name, storage=url).get_trials()}
+    assert states[running.number] == "RUNNING"
+    with pytest.raises(SceneError, match="--storage"):
+        check_storage("nosuchdb://here")
