@@ -118,7 +118,7 @@ def run_job(task, stop):
     """
     import json
 
-    from .executors import Outcome
+    from .executors import Cancelled, Outcome
     from .run import run_scene
     t0 = time.perf_counter()
     key = ""
@@ -135,6 +135,11 @@ def run_job(task, stop):
         return Outcome("done" if st == "ok" else f"done ({st})", result_values(metrics),
                        time.perf_counter() - t0, key)
     except Exception as exc:  # noqa: BLE001 - one failed job must not stop the batch
+        if isinstance(exc, Cancelled):
+            # as geodem run ends the log of a Ctrl-C'd run: the log says why it is unfinished
+            with open(Path(task.run_dir) / "log.txt", "a") as fh:
+                fh.write("interrupted (the study was stopped and cancelled this run): "
+                         "unfinished, no result.json\n")
         kind = type(exc).__name__ if isinstance(exc, GeodemError) else f"bug {type(exc).__name__}"
         first = (str(exc).splitlines() or [""])[0]
         return Outcome(f"failed: {kind}: {first}", {}, time.perf_counter() - t0, key)
@@ -223,9 +228,8 @@ def run_batch(scene_path, table, out_dir, engine="reference", executor=None, qui
         result of the same scene hash (:func:`job_key`), so a rerun after an interruption
         runs exactly the jobs without one.
     """
-    from .executors import Finished, Task, run_study
-    from .executors.local import LocalPool
-    executor = LocalPool(1) if executor is None else executor
+    from .executors import Finished, Task, open_executor, run_study
+    executor = open_executor() if executor is None else executor
     keys, table_jobs = read_jobs(table, overrides)
     for _, ov in table_jobs:       # reject a bad table before anything runs
         scene_with(scene_path, ov)

@@ -228,11 +228,11 @@ def measure(overrides, responses, seeds, out, engine="reference", executor=None)
         None in ``values`` and left out of the mean.
     """
     from .batch import run_batch
-    from .executors.local import LocalPool
+    from .executors import open_executor
     from .packings import make_seed_packings, without_packing
     from .paths import STUDY_MARKER, claim
     from .tables import write_job_table
-    executor = LocalPool(1) if executor is None else executor
+    executor = open_executor() if executor is None else executor
     folder = Path(out) / "points" / point_key(overrides)
     results = {}
     for scene, scene_jobs in _jobs(responses, seeds).items():

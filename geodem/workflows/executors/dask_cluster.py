@@ -6,14 +6,17 @@ by ``dask-jobqueue`` or by hand: docs/studies_on_dask.md); ``--scheduler local:N
 127.0.0.1 and no dashboard. The workers write the run directories themselves, so the
 study's folder must be on a filesystem they share with the client.
 
-Faults. A worker that dies while a run is given to it (the scheduler's ``remove-worker``
-event, which every scheduler publishes) is heard here and said, and the scheduler gives the
-run to another worker; after :data:`~geodem.workflows.executors.records.MAX_RETRIES` retries
-the run is cancelled and recorded as failed (a LocalCluster's scheduler is told the same
-bound: ``allowed-failures``). A run that fails for its own reasons returns its status and is
-not retried. Ctrl-C cancels the study's tasks (queued ones never start; a running one stops
-at its next history row, :func:`cancelled`) and closes a LocalCluster it started; an
-external scheduler is left running.
+Faults. A worker that dies while it runs a run of the study is heard (the scheduler's
+``remove-worker`` event, which every scheduler publishes, or the run's ``KilledWorker``
+error) and said, and the run runs again on another worker, at most
+:data:`~geodem.workflows.executors.records.MAX_RETRIES` times; then it is recorded as failed.
+A LocalCluster's scheduler gives a run up at the first death (``allowed-failures = 0``) and
+the study submits it anew when a worker is free; an external scheduler may reschedule it
+itself (its own ``allowed-failures``), the study still counting. At most one run per worker
+thread is on the scheduler at a time, so a death concerns the run that was running. A run
+that fails for its own reasons returns its status and is not retried. Ctrl-C cancels the
+study's tasks (a running one stops at its next history row, :func:`cancelled`) and closes a
+LocalCluster it started; an external scheduler is left running.
 
 dask is imported here only, and only when a study asks for it (``geodem --help`` stays fast).
 """
@@ -64,11 +67,11 @@ def local_cluster(n_workers):
 
     import dask
     from distributed import LocalCluster
-    with dask.config.set({"distributed.scheduler.allowed-failures": MAX_RETRIES,
-                          # a one-thread worker holds one run, not a second one queued:
-                          # a worker's death then concerns the run it was running only
-                          "distributed.scheduler.worker-saturation": 1.0}):
-        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+    # the scheduler gives a run up at its worker's first death (KilledWorker): the study runs
+    # it again when a worker is free, so that it never waits queued behind another run on a
+    # worker (where that one's death would count as its own)
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                             host="127.0.0.1", dashboard_address=None,
                             # the scheduler's HTTP routes (no dashboard) on a free
                             # loopback port, not on 8787 of someone else's dashboard
@@ -76,6 +79,10 @@ def local_cluster(n_workers):
                             env={"NUMBA_NUM_THREADS": "1"},
                             preload=["geodem.workflows.executors.dask_cluster"],
                             silence_logs=logging.ERROR)
+    # its scheduler (in this process) logs each death as a task "marked as failed": the
+    # study says what happens instead (the run runs again)
+    logging.getLogger("distributed.scheduler").setLevel(logging.CRITICAL)
+    return cluster
 
 
 class DaskExecutor:
@@ -144,8 +151,12 @@ class DaskExecutor:
     def run(self, tasks, job, on_done, notify):
         """Run every task; ``on_done(Finished)`` as each ends, ``notify(line)`` of a retry.
 
-        On Ctrl-C (or SIGTERM) the study's tasks are cancelled before the interrupt goes on.
+        At most one run per worker thread is on the scheduler at a time (the next goes as
+        one ends), so that a worker holds only the run it is running and queued runs wait
+        here. On Ctrl-C (or SIGTERM) the study's tasks are cancelled before the interrupt
+        goes on.
         """
+        import collections
         import time
 
         from distributed import as_completed
@@ -158,54 +169,77 @@ class DaskExecutor:
                 deaths.put((msg.get("worker", "a worker"), set(msg.get("processing-tasks", ()))))
 
         self.client.subscribe_topic("all", heard)
-        pending = self._submit(tasks, job)
-        by_key = {fut.key: fut for fut in pending}
-        died = dict.fromkeys(by_key, 0)
+        waiting, pending = collections.deque(tasks), {}
+        count = _Deaths(notify)
         # this client's loop, not a default client's (the study sets none)
-        ready = as_completed(list(pending), loop=self.client.loop)
+        ready = as_completed(loop=self.client.loop)
         try:
-            while pending:
-                self._hear(deaths, by_key, pending, died, notify)
+            while waiting or pending:
+                self._top_up(waiting, pending, ready, job)
+                while not deaths.empty():
+                    worker, keys = deaths.get()
+                    for fut in [f for f in pending if f.key in keys]:
+                        if count.died(pending[fut].name, fut.key, worker) > MAX_RETRIES:
+                            self.client.cancel([fut], force=True)   # ends "cancelled"
                 done = ready.next_batch(block=False)
                 if not done:
                     time.sleep(POLL_S)
                 for fut in done:
-                    on_done(_finished(fut, pending.pop(fut), died[fut.key]))
+                    task = pending.pop(fut)
+                    if count.again(task, fut):
+                        waiting.appendleft(task)
+                    else:
+                        on_done(_finished(fut, task, count.n.get(task.name, 0)))
         except BaseException:
             self.client.cancel(list(pending), force=True)
             raise
         finally:
             self.client.unsubscribe_topic("all")
 
-    def _submit(self, tasks, job):
-        """{future: task}, in the tasks' order (the scheduler runs the earlier first)."""
-        pending = {}
-        for task in tasks:
+    def _top_up(self, waiting, pending, ready, job):
+        """Submit waiting runs while the workers have more threads than runs of ours."""
+        if not waiting:
+            return
+        free = max(1, sum(self.client.nthreads().values())) - len(pending)
+        for _ in range(min(free, len(waiting))):
+            task = waiting.popleft()
             self._submitted += 1
             key = f"geodem-{task.name}-{task.scene_hash}-{self._submitted}-{self.client.id}"
-            pending[self.client.submit(run_on_worker, job, task, key=key, pure=False)] = task
-        return pending
+            fut = self.client.submit(run_on_worker, job, task, key=key, pure=False)
+            pending[fut] = task
+            ready.add(fut)
 
-    def _hear(self, deaths, by_key, pending, died, notify):
-        """Say each death of a worker that held a run of ours; cancel a run past its
-        retries (its future then ends ``cancelled``)."""
-        while True:
-            try:
-                worker, keys = deaths.get_nowait()
-            except queue.Empty:
-                return
-            for key in keys & set(by_key):
-                fut = by_key[key]
-                if fut not in pending:
-                    continue
-                died[key] += 1
-                name = pending[fut].name
-                if died[key] <= MAX_RETRIES:
-                    notify(f"{name}: the worker it was given to ({worker}) died mid-run; the "
-                           f"scheduler runs it again (retry {died[key]} of {MAX_RETRIES})")
-                else:
-                    notify(f"{name}: its worker died {died[key]} times: not retried again")
-                    self.client.cancel([fut], force=True)
+
+class _Deaths:
+    """How often the worker of each run died, each death counted once whether it is heard
+    as the scheduler's event or as the run's KilledWorker error, and said."""
+
+    def __init__(self, notify):
+        self.notify = notify
+        self.n = {}
+        self.seen = set()
+
+    def died(self, name, key, worker):
+        """Count a death (once per attempt and worker); the run's deaths so far."""
+        if (key, worker) not in self.seen:
+            self.seen.add((key, worker))
+            n = self.n[name] = self.n.get(name, 0) + 1
+            self.notify(f"{name}: the worker running it ({worker}) died" + (
+                f"; it runs again (retry {n} of {MAX_RETRIES})" if n <= MAX_RETRIES
+                else f" {n} times: not run again"))
+        return self.n.get(name, 0)
+
+    def again(self, task, fut):
+        """Whether ``fut`` ended with its worker's death (the scheduler gave up on it:
+        KilledWorker) and may run again: it is then submitted anew."""
+        if fut.status != "error":
+            return False
+        from distributed import KilledWorker
+        exc = fut.exception()
+        if not isinstance(exc, KilledWorker):
+            return False
+        worker = getattr(exc.last_worker, "address", "a worker")
+        return self.died(task.name, fut.key, worker) <= MAX_RETRIES
 
 
 def _finished(fut, task, deaths):
@@ -213,15 +247,10 @@ def _finished(fut, task, deaths):
     retries = min(deaths, MAX_RETRIES)
     if fut.status == "finished":
         return finished(task, fut.result(), retries)
-    if fut.status == "cancelled":
+    if fut.status == "cancelled" or deaths > MAX_RETRIES:
         why = (f"its worker died {deaths} times (retried {retries} times)" if deaths
                else "cancelled on the scheduler (by another client)")
         return failed(task, why, retries)
     exc = fut.exception()
-    from distributed import KilledWorker
-    if isinstance(exc, KilledWorker):
-        n = max(deaths, retries + 1)
-        return failed(task, f"its worker died {n} times (retried {n - 1} times; the "
-                            "scheduler's allowed-failures)", min(n - 1, MAX_RETRIES))
     first = (str(exc).splitlines() or [""])[0]
     return failed(task, f"on the worker: {type(exc).__name__}: {first}", retries)

@@ -135,7 +135,8 @@ class LocalPool:
                    f"{MAX_RETRIES})")
             pending.insert(0, task)
             return
-        on_done(failed(task, f"{why} ({n + 1} times; retried {n} times)", n))
+        on_done(failed(task, f"its worker process died {n + 1} times (the last "
+                             f"{exit_reason(code)}; retried {n} times)", n))
 
 
 def _end(procs):
