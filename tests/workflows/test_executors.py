@@ -146,6 +146,63 @@ def dying_job(task, stop):
 
 # -- the tests ------------------------------------------------------------------------------
 
+def test_the_commands_load_no_dask_without_scheduler():
+    """`geodem --help` stays fast: dask is imported by --scheduler alone."""
+    code = ("import sys\n"
+            "from geodem.cli.main import build_parser; build_parser()\n"
+            "from geodem.cli import batch, series, stones, envelope, calibrate, sensitivity, common\n"
+            "from geodem.workflows import batch, packings, measure, executors\n"
+            "executors.open_executor(None, 2)\n"
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'dask', 'distributed'}))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("value, says", [
+    ("local:0", "at least one worker"), ("local", "give local:N"), ("local:x", "give local:N"),
+    ("nowhere", "neither local:N nor"), ("", "neither local:N nor")])
+def test_a_bad_scheduler_is_one_line_and_leaves_no_folder(value, says, tmp_path, capsys,
+                                                         small_rock_scene):
+    from geodem.cli.main import main
+    out = tmp_path / "s"
+    assert main(["series", str(small_rock_scene), "--seeds", "1", "--scheduler", value,
+                 "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--scheduler" in err and says in err, err
+    assert not out.exists()
+
+
+def test_j_and_scheduler_exclude_each_other(tmp_path, capsys, small_rock_scene):
+    from geodem.cli.main import main
+    assert main(["batch", str(small_rock_scene), "--table", str(tmp_path / "t.csv"),
+                 "--scheduler", "local:2", "-j", "2", "-o", str(tmp_path / "b")]) == 2
+    assert "-j: sets the local pool's processes" in capsys.readouterr().err
+
+
+@needs_dask
+def test_an_unreachable_scheduler_is_one_line_and_leaves_no_folder(tmp_path, capsys,
+                                                                  small_rock_scene,
+                                                                  monkeypatch):
+    import socket
+
+    from geodem.cli.main import main
+    from geodem.workflows.executors import dask_cluster
+    monkeypatch.setattr(dask_cluster, "CONNECT_TIMEOUT_S", 1)
+    with socket.socket() as s:                        # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    for command in (["series", str(small_rock_scene), "--seeds", "1"],
+                    ["calibrate", str(small_rock_scene), "--target", "E=30GPa", "--free",
+                     "material.youngs_modulus"]):
+        out = tmp_path / command[0]
+        assert main(command + ["--scheduler", f"tcp://127.0.0.1:{port}", "-o", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "--scheduler: cannot reach" in err, err
+        assert not out.exists()
+
+
 @needs_dask
 @pytest.mark.parametrize("kind", ["local", "dask"])
 def test_a_worker_that_dies_mid_run_is_retried_and_the_study_says_so(kind, tmp_path,

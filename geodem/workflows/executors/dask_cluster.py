@@ -27,8 +27,9 @@ from .records import MAX_RETRIES, failed, finished
 
 #: Seconds to reach a scheduler before ``--scheduler ADDRESS`` is refused.
 CONNECT_TIMEOUT_S = 10
-#: Seconds between two looks at the deaths heard and the runs finished.
-POLL_S = 0.2
+#: Longest wait for news of the runs before the study looks whether workers came or went
+#: (a finished run or a death wakes it at once).
+POLL_S = 1.0
 
 
 def dask_setup(worker):
@@ -72,13 +73,13 @@ def local_cluster(n_workers):
     # worker (where that one's death would count as its own)
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                            host="127.0.0.1", dashboard_address=None,
-                            # the scheduler's HTTP routes (no dashboard) on a free
-                            # loopback port, not on 8787 of someone else's dashboard
-                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                            env={"NUMBA_NUM_THREADS": "1"},
-                            preload=["geodem.workflows.executors.dask_cluster"],
-                            silence_logs=logging.ERROR)
+                               host="127.0.0.1", dashboard_address=None,
+                               # the scheduler's HTTP routes (no dashboard) on a free
+                               # loopback port, not on 8787 of someone else's dashboard
+                               scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                               env={"NUMBA_NUM_THREADS": "1"},
+                               preload=["geodem.workflows.executors.dask_cluster"],
+                               silence_logs=logging.ERROR)
     # its scheduler (in this process) logs each death as a task "marked as failed": the
     # study says what happens instead (the run runs again)
     logging.getLogger("distributed.scheduler").setLevel(logging.CRITICAL)
@@ -157,46 +158,47 @@ class DaskExecutor:
         goes on.
         """
         import collections
-        import time
-
-        from distributed import as_completed
-        deaths = queue.SimpleQueue()
+        # what the client's threads hear, in order: ("done", future) as a run ends and
+        # ("death", worker, keys) as a worker leaves unexpectedly; the loop below waits on it
+        events = queue.SimpleQueue()
 
         def heard(event):
             _, msg = event
             if isinstance(msg, dict) and msg.get("action") == "remove-worker" \
                     and not msg.get("expected"):
-                deaths.put((msg.get("worker", "a worker"), set(msg.get("processing-tasks", ()))))
+                events.put(("death", msg.get("worker", "a worker"),
+                            set(msg.get("processing-tasks", ()))))
 
         self.client.subscribe_topic("all", heard)
         waiting, pending = collections.deque(tasks), {}
         count = _Deaths(notify)
-        # this client's loop, not a default client's (the study sets none)
-        ready = as_completed(loop=self.client.loop)
         try:
             while waiting or pending:
-                self._top_up(waiting, pending, ready, job)
-                while not deaths.empty():
-                    worker, keys = deaths.get()
-                    for fut in [f for f in pending if f.key in keys]:
-                        if count.died(pending[fut].name, fut.key, worker) > MAX_RETRIES:
+                self._top_up(waiting, pending, events, job)
+                try:
+                    event = events.get(timeout=POLL_S)
+                except queue.Empty:
+                    continue
+                if event[0] == "death":
+                    for fut in [f for f in pending if f.key in event[2]]:
+                        if count.died(pending[fut].name, fut.key, event[1]) > MAX_RETRIES:
                             self.client.cancel([fut], force=True)   # ends "cancelled"
-                done = ready.next_batch(block=False)
-                if not done:
-                    time.sleep(POLL_S)
-                for fut in done:
-                    task = pending.pop(fut)
-                    if count.again(task, fut):
-                        waiting.appendleft(task)
-                    else:
-                        on_done(_finished(fut, task, count.n.get(task.name, 0)))
+                    continue
+                fut = event[1]
+                task = pending.pop(fut, None)
+                if task is None:
+                    continue
+                if count.again(task, fut):
+                    waiting.appendleft(task)
+                else:
+                    on_done(_finished(fut, task, count.n.get(task.name, 0)))
         except BaseException:
             self.client.cancel(list(pending), force=True)
             raise
         finally:
             self.client.unsubscribe_topic("all")
 
-    def _top_up(self, waiting, pending, ready, job):
+    def _top_up(self, waiting, pending, events, job):
         """Submit waiting runs while the workers have more threads than runs of ours."""
         if not waiting:
             return
@@ -207,7 +209,7 @@ class DaskExecutor:
             key = f"geodem-{task.name}-{task.scene_hash}-{self._submitted}-{self.client.id}"
             fut = self.client.submit(run_on_worker, job, task, key=key, pure=False)
             pending[fut] = task
-            ready.add(fut)
+            fut.add_done_callback(lambda f: events.put(("done", f)))
 
 
 class _Deaths:
