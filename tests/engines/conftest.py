@@ -134,11 +134,22 @@ def _options_lattice(phi=30.0, modulus=6.0):
     return sp, lc, on, off
 
 
+#: The engines' agreement on the shrunk examples was measured with the paper's raw
+#: presets; with the calibrated ones (E_b and the strengths of another fit) the shrunk
+#: specimens are other specimens (a 100-particle stone crushed to another peak in the
+#: reference than in YADE and LIGGGHTS; the 300-particle disc broke no bond before its
+#: peak). The cases keep the raw presets unless an override names one.
+RAW_PRESETS = {"granite_calibrated": "granite", "ballast_calibrated": "ballast"}
+
+
 def _example_case(example, overrides):
     from geodem.construct.specimen import build_specimen
     from geodem.loadcases import loadcase_from_scene
     from geodem.scene import compile as scene_compile
     from geodem.scene.schema import load_scene, parse_set
+    shipped = load_scene(EXAMPLES / example).material.preset
+    if shipped in RAW_PRESETS and not any(o.startswith("material.preset=") for o in overrides):
+        overrides = [f"material.preset={RAW_PRESETS[shipped]}"] + list(overrides)
     scene = load_scene(EXAMPLES / example, parse_set(overrides))
     sp = build_specimen(scene, EXAMPLES)
     lc = loadcase_from_scene(scene, sp)

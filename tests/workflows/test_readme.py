@@ -31,7 +31,7 @@ def test_the_readmes_main_table_is_what_the_main_job_prints(repo_root, tmp_path)
     done = subprocess.run([sys.executable, "-m", "geodem", *args, "-o", str(tmp_path / "main"),
                            "--quiet"], capture_output=True, text=True, cwd=repo_root)
     assert done.returncode == 0, done.stderr
-    printed = done.stdout.split("mean, sd and 95 % interval of the mean:", 1)[1]
+    printed = done.stdout.split("runs with a result;", 1)[1].split("\n", 1)[1]
     rows = [ln for ln in printed.splitlines()
             if ln.strip() and not ln.startswith(("wall time", "summary:", "  wall_time_s"))]
     block = _readme_block(repo_root)
