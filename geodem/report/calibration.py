@@ -13,14 +13,20 @@ def plot_convergence(path, evaluations, targets, tolerance):
     x = np.array([e.index for e in evaluations])
     for ax, t in zip(axes[:, 0], targets):
         st = [e.stats[t.response.name] for e in evaluations]
-        mean = np.array([np.nan if s.mean is None else s.mean for s in st])
-        half = np.array([np.nan if s.half is None else s.half for s in st])
+        # moduli in GPa, stresses in MPa, the rest as they are
+        scale, unit = {"stiffness": (1e-9, "GPa"), "strength": (1e-6, "MPa")}.get(
+            t.response.kind, (1.0, ""))
+        mean = scale * np.array([np.nan if s.mean is None else s.mean for s in st])
+        half = scale * np.array([np.nan if s.half is None else s.half for s in st])
         ax.errorbar(x, mean, yerr=np.nan_to_num(half), fmt="o-", ms=4, capsize=3,
                     label="mean over seeds (95 % interval)")
-        ax.axhline(t.value, color="k", lw=1, label="target")
-        ax.axhspan(t.value * (1 - tolerance), t.value * (1 + tolerance), color="0.85",
+        v = t.value * scale
+        ax.axhline(v, color="k", lw=1, label="target")
+        ax.axhspan(v * (1 - tolerance), v * (1 + tolerance), color="C1", alpha=0.3,
                    label=f"tolerance {tolerance:.0%}")
-        ax.set_ylabel(t.response.name, fontsize=8)
+        # the name without its scene path, which clipped the label
+        ax.set_ylabel(t.response.name.split("@")[0] + (f" [{unit}]" if unit else ""),
+                      fontsize=8)
         ax.tick_params(labelsize=7)
     axes[0, 0].legend(fontsize=7, loc="best")
     axes[-1, 0].set_xlabel("evaluation")
