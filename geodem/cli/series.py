@@ -19,7 +19,7 @@ def main(args):
     overrides = parse_overrides(args.set)
     out = output_dir(args, "_series")
     # a bad scene or override is refused before the folder exists
-    scene_with(args.scene, {**overrides, "run.seed": "1"})
+    scene = scene_with(args.scene, {**overrides, "run.seed": "1"})
     from .common import study_executor
     with study_executor(args) as executor:
         out.mkdir(parents=True, exist_ok=True)
@@ -35,7 +35,6 @@ def main(args):
     if ok:
         from ..report.paper import format_series_table, is_paper_material
         from ..scene.kinds import get_kind
-        scene = scene_with(args.scene, {**overrides, "run.seed": "1"})
         kind = get_kind(scene.test.kind)
         print(format_series_table(stats, kind.name, is_paper_material(
             scene.material, kind.paper_material), n_runs=len(ok)))

@@ -25,15 +25,20 @@ def paper_rows(metrics):
     return rows + failure_rows(metrics)
 
 
+def _crack_initiation_reference(kind):
+    """The paper's crack initiation over the peak, where it compares (``kind``'s name)."""
+    # s_ci = 0.4 C0 + s_3 (section 3.2.2): 0.4 of the peak where s_3 = 0. The
+    # paper's experiments read it off strains, as the crack volumetric strain does.
+    return paper_value("triaxial.crack_initiation_deviator_over_ucs").value \
+        if kind == "uniaxial_compression" else None
+
+
 def failure_rows(metrics):
     """(label, ours, paper) rows of how the specimen failed (result.json's ``failure``)."""
     f = metrics.get("failure")
     if not f:
         return []
-    # s_ci = 0.4 C0 + s_3 (section 3.2.2): 0.4 of the peak where s_3 = 0. The
-    # paper's experiments read it off strains, as the crack volumetric strain does.
-    ci_ref = paper_value("triaxial.crack_initiation_deviator_over_ucs").value \
-        if metrics["kind"] == "uniaxial_compression" else None
+    ci_ref = _crack_initiation_reference(metrics["kind"])
     final = (f["localisation"]["final"] or {}).get("band_2d") or {}
     broken = f["broken_fraction_final"]
     bonds = f"crack initiation ({metrics['crack_initiation_fraction']:.2%} bonds) / peak"
@@ -131,8 +136,7 @@ def format_series_table(stats, kind, paper_material=True, n_runs=0):
         except (KeyError, ValueError):
             label = row.label
         rows.append((label, s, row.scale, ref))
-    ci_ref = paper_value("triaxial.crack_initiation_deviator_over_ucs").value \
-        if kind == "uniaxial_compression" else None
+    ci_ref = _crack_initiation_reference(kind)
     for label, key, compares in SERIES_FAILURE_ROWS:
         if key in stats:
             rows.append((label, stats[key], 1.0, ci_ref if compares else None))
@@ -142,15 +146,11 @@ def format_series_table(stats, kind, paper_material=True, n_runs=0):
     for label, s, scale, ref in rows:
         if s is None:
             cells = ("-", "", "")
-        elif s["n"] < n_runs:
-            ci = "" if s["ci_low"] is None else \
-                f"[{s['ci_low'] * scale:.3g}, {s['ci_high'] * scale:.3g}]"
-            cells = (f"{s['mean'] * scale:.3g} (n={s['n']})", ci,
-                     f"{s['min'] * scale:.3g} .. {s['max'] * scale:.3g}")
         else:
             ci = "" if s["ci_low"] is None else \
                 f"[{s['ci_low'] * scale:.3g}, {s['ci_high'] * scale:.3g}]"
-            cells = (f"{s['mean'] * scale:.3g}", ci,
+            count = f" (n={s['n']})" if s["n"] < n_runs else ""
+            cells = (f"{s['mean'] * scale:.3g}{count}", ci,
                      f"{s['min'] * scale:.3g} .. {s['max'] * scale:.3g}")
         b = "-" if ref is None or not paper_material else f"{ref:.3g}"
         lines.append(f"{label:{w}s} {cells[0]:>15s} {cells[1]:>19s} {cells[2]:>19s} {b:>8s}")
