@@ -270,7 +270,7 @@ class Calibration:
         """Parameter values of the first point: the scene's own (scalings at factor 1)."""
         values = {p.name: p.start() for p, _ in self.pairs}
         for p in self.search:
-            values[p.name] = _scene_value(p, self.scene)
+            values[p.name] = p.scene_value(self.scene)
         return values
 
     def run(self):
@@ -316,9 +316,7 @@ class Calibration:
         complete = study.get_trials(deepcopy=False,
                                     states=(optuna.trial.TrialState.COMPLETE,))
         if not study.get_trials(deepcopy=False):
-            study.enqueue_trial({p.name: v for p, v in
-                                 ((p, _scene_value(p, self.scene)) for p in self.search)
-                                 if p.low <= v <= p.high})
+            study.enqueue_trial({p.name: p.scene_value(self.scene) for p in self.search})
         best = None
         for trial_done in complete:
             ev = self._logged(trial_done)
@@ -390,15 +388,6 @@ def _slope(seen, key, response):
 
 def _short(x):
     return "-" if x is None else f"{x:.4g}"
-
-
-def _scene_value(p, scene):
-    """The scene's own value of a searched key (its bounds' middle if outside them)."""
-    import re
-    section, key, index = re.match(r"^([a-z_]+)\.([a-z_]+)(?:\[(\d+)\])?$", p.name).groups()
-    v = getattr(getattr(scene, section), key)
-    v = float(v[int(index)] if index is not None else v)
-    return v if p.low <= v <= p.high else p.start()
 
 
 def _pair(parameters, targets):

@@ -256,7 +256,7 @@ def measure(overrides, responses, seeds, out, engine="reference", executor=None)
         shaping = {k: v for k, v in overrides.items() if not k.startswith(MATERIAL)}
         packings = make_seed_packings(scene, {k: {**shaping, "run.seed": str(k)} for k in seeds},
                                       Path(out) / "packings" / scene.stem, executor, True, "")
-        point = {**without_packing(overrides)}
+        point = without_packing(overrides)
         rd = claim(folder / scene.stem, STUDY_MARKER)
         keys = ["specimen.source"] + list(dict.fromkeys(
             k for _, ov in scene_jobs for k in ov)) + list(point)

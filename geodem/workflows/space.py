@@ -60,6 +60,14 @@ class Parameter:
         x = 0.5 * (self.low + self.high)
         return float(round(x)) if self.integer else x
 
+    def scene_value(self, scene):
+        """The scene's own value of a searched key, or its bounds' middle where the
+        scene's lies outside them."""
+        section, key, index = _KEY.match(self.name).groups()
+        v = getattr(getattr(scene, section), key)
+        v = float(v[int(index)] if index is not None else v)
+        return v if self.low <= v <= self.high else self.start()
+
     def clip(self, x):
         """``x`` held inside the bounds (unbounded: as it is)."""
         return x if self.low is None else min(max(x, self.low), self.high)
