@@ -194,3 +194,43 @@ def contract_params():
         broken_contact="surface",
         solver=C.SolverSettings(timestep_safety=0.2, skin=0.3, check_interval=100,
                                 max_overlap=0.5, threads=0))
+
+
+# -- processes of a run: the tests that watch a run's children and their sockets --------
+
+def _descendants(pid):
+    """PIDs of ``pid``'s descendant processes (Linux /proc)."""
+    parent = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            parent[int(stat.parent.name)] = int(fields[1])
+        except (OSError, ValueError, IndexError):
+            pass
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        kids = [c for c, pp in parent.items() if pp == p]
+        out.update(kids)
+        todo.extend(kids)
+    return out
+
+
+def _listeners(pids):
+    """(local address, pid) of the TCP listeners of ``pids`` (``ss -ltnpH``)."""
+    import re
+    out = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True).stdout
+    return [(line.split()[3], int(p)) for line in out.splitlines()
+            for p in re.findall(r"pid=(\d+)", line) if int(p) in pids]
+
+
+@pytest.fixture(scope="session")
+def descendants():
+    """A function ``(pid)``: the PIDs of its descendant processes."""
+    return _descendants
+
+
+@pytest.fixture(scope="session")
+def listeners():
+    """A function ``(pids)``: (local address, pid) of their TCP listeners."""
+    return _listeners

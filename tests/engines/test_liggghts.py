@@ -359,39 +359,7 @@ def test_plain_deck_runs_in_liggghts_alone(tmp_path, params_for, triaxial_lattic
     assert liggghts_deck.plain_steps(lc, dt) == 400
 
 
-def _descendants(pid):
-    """PIDs of ``pid``'s descendant processes (Linux /proc)."""
-    parent = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            parent[int(stat.parent.name)] = int(fields[1])
-        except (OSError, ValueError, IndexError):
-            pass
-    out, todo = set(), [pid]
-    while todo:
-        p = todo.pop()
-        kids = [c for c, pp in parent.items() if pp == p]
-        out.update(kids)
-        todo.extend(kids)
-    return out
-
-
-def _public_listeners(pids):
-    """``ss -ltnp`` lines of ``pids`` that listen on an address other than loopback."""
-    import re
-    import subprocess
-    out = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True).stdout
-    found = []
-    for line in out.splitlines():
-        local = line.split()[3]
-        owners = {int(p) for p in re.findall(r"pid=(\d+)", line)}
-        if owners & pids and not (local.startswith("127.") or local.startswith("[::1]")):
-            found.append(line)
-    return found
-
-
-def _watch_run(engine, rd, timeout):
+def _watch_run(engine, rd, timeout, descendants, listeners):
     """Run ``rd`` in a thread; poll its processes: (listeners beyond loopback, polls,
     whether a process ran in another network namespace, the run's error)."""
     import os
@@ -409,10 +377,11 @@ def _watch_run(engine, rd, timeout):
     t.start()
     seen, polls, other_ns = [], 0, False
     while t.is_alive():
-        kids = _descendants(os.getpid())
+        kids = descendants(os.getpid())
         if kids:
             polls += 1
-            seen += _public_listeners(kids)
+            seen += [(a, p) for a, p in listeners(kids)
+                     if not a.startswith(("127.", "[::1]"))]
             for k in kids:
                 try:
                     other_ns |= os.readlink(f"/proc/{k}/ns/net") != own_ns
@@ -426,7 +395,8 @@ def _watch_run(engine, rd, timeout):
 @pytest.mark.liggghts
 @pytest.mark.skipif(shutil.which("ss") is None, reason="needs ss (iproute2)")
 def test_a_liggghts_run_listens_on_no_network_interface(tmp_path, tension_lattice,
-                                                        loading_section, params_for):
+                                                        loading_section, params_for,
+                                                        descendants, listeners):
     """Without --mpi the driver listened on 0.0.0.0:1024 and [::]:1024 and its orted on
     ephemeral ports of every interface: now no process of the run listens at all beyond
     loopback (Open MPI's TCP transport off, the singleton without an orted)."""
@@ -434,7 +404,7 @@ def test_a_liggghts_run_listens_on_no_network_interface(tmp_path, tension_lattic
     sp = tension_lattice[0]
     lc = direct_tension(sp, loading_section(strain_rate=2.0))
     rd = liggghts.write(sp, lc, params_for(sp), tmp_path / "rd")
-    seen, polls, _, errors = _watch_run(liggghts.ENGINE, rd, 6)
+    seen, polls, _, errors = _watch_run(liggghts.ENGINE, rd, 6, descendants, listeners)
     assert polls >= 3, "the driver was never seen running"
     assert errors and "did not finish within 6 s" in str(errors[0])
     assert seen == [], seen
@@ -444,7 +414,8 @@ def test_a_liggghts_run_listens_on_no_network_interface(tmp_path, tension_lattic
 @pytest.mark.mpirun
 @pytest.mark.skipif(shutil.which("ss") is None, reason="needs ss (iproute2)")
 def test_an_mpi_run_listens_on_no_network_interface(tmp_path, tension_lattice,
-                                                    loading_section, params_for):
+                                                    loading_section, params_for,
+                                                    descendants, listeners):
     """With --mpi 2, mpirun's PMIx server listened on 0.0.0.0 and [::] (Open MPI 4.1.4
     binds it to the wildcard whatever its settings): mpirun now runs in a network
     namespace of its own, so nothing of the run listens on this host's interfaces."""
@@ -456,7 +427,7 @@ def test_an_mpi_run_listens_on_no_network_interface(tmp_path, tension_lattice,
     lc = direct_tension(sp, loading_section(strain_rate=2.0))
     two = liggghts.ENGINE.configured(ranks=2)
     rd = two.write(sp, lc, params_for(sp), tmp_path / "rd")
-    seen, polls, other_ns, errors = _watch_run(two, rd, 8)
+    seen, polls, other_ns, errors = _watch_run(two, rd, 8, descendants, listeners)
     assert polls >= 3, "the driver was never seen running"
     assert errors and "did not finish within 8 s" in str(errors[0])
     assert other_ns, "mpirun ran in this host's network namespace"

@@ -29,24 +29,6 @@ TIMING = ("batch_wall_time_s", "wall_time_s")
 
 # -- helpers: processes, listeners, tables --------------------------------------------------
 
-def _descendants(pid):
-    """Every process below ``pid`` (read from /proc)."""
-    parent = {}
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                parent[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
-            except (OSError, IndexError, ValueError):
-                pass
-    out, todo = set(), [pid]
-    while todo:
-        p = todo.pop()
-        kids = [c for c, pp in parent.items() if pp == p]
-        out.update(kids)
-        todo += kids
-    return out
-
-
 def _alive(pid):
     try:
         with open(f"/proc/{pid}/stat") as fh:          # a zombie is gone for our purpose
@@ -60,14 +42,6 @@ def _wait_gone(pids, timeout=10):
     while any(_alive(p) for p in pids) and time.time() - t0 < timeout:
         time.sleep(0.2)
     return [p for p in pids if _alive(p)]
-
-
-def _listeners(pids):
-    """(local address, pid) of the TCP listeners of ``pids`` (``ss -ltnpH``)."""
-    import re
-    out = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True).stdout
-    return [(line.split()[3], int(p)) for line in out.splitlines()
-            for p in re.findall(r"pid=(\d+)", line) if int(p) in pids]
 
 
 def _holders(folder):
@@ -277,11 +251,13 @@ def test_both_executors_give_the_same_tables(tmp_path, small_rock_scene):
 
 @needs_dask
 @pytest.mark.skipif(shutil.which("ss") is None, reason="needs ss (iproute2)")
-def test_a_local_cluster_listens_on_loopback_only_and_serves_no_dashboard(dask_executor):
+def test_a_local_cluster_listens_on_loopback_only_and_serves_no_dashboard(dask_executor,
+                                                                         descendants,
+                                                                         listeners):
     import urllib.error
     import urllib.request
-    pids = {os.getpid()} | _descendants(os.getpid())
-    found = _listeners(pids)
+    pids = {os.getpid()} | descendants(os.getpid())
+    found = listeners(pids)
     assert any(pid == os.getpid() for _, pid in found), found       # its scheduler
     assert len({pid for _, pid in found}) >= 3, found                # and two workers
     assert [a for a, _ in found if not a.startswith(("127.", "[::1]"))] == []
@@ -298,12 +274,13 @@ def test_a_local_cluster_listens_on_loopback_only_and_serves_no_dashboard(dask_e
 @needs_dask
 @pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_ctrl_c_stops_a_dask_series_and_a_rerun_does_the_rest(tmp_path, small_rock_scene):
+def test_ctrl_c_stops_a_dask_series_and_a_rerun_does_the_rest(tmp_path, small_rock_scene,
+                                                              descendants):
     out = tmp_path / "s"
     argv = ["series", small_rock_scene, "--seeds", "4", "--scheduler", "local:2", "-o", out]
     proc = _geodem(*argv, start_new_session=True, preexec_fn=_interruptible)
     _wait_for(lambda: any(out.glob("seed_*/result.json")), what="a finished run")
-    kids = _descendants(proc.pid)
+    kids = descendants(proc.pid)
     os.killpg(proc.pid, signal.SIGINT)                  # what Ctrl-C in a terminal does
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
@@ -363,7 +340,7 @@ def _stop_cluster(procs):
 @pytest.mark.skipif(shutil.which("dask") is None or not sys.platform.startswith("linux"),
                     reason="needs the dask command and /proc")
 def test_a_real_scheduler_retries_a_killed_workers_run_and_ctrl_c_leaves_it_running(
-        tmp_path, small_rock_scene):
+        tmp_path, small_rock_scene, descendants):
     """A worker SIGKILLed while it runs seed_1: the study says so, the scheduler gives the
     run to the other worker and the table completes. Ctrl-C of a second study: it exits 130
     and leaves no process of its own, its running runs stop within seconds (the scheduler
@@ -390,7 +367,7 @@ def test_a_real_scheduler_retries_a_killed_workers_run_and_ctrl_c_leaves_it_runn
                 *slow]
         proc = _geodem(*argv, preexec_fn=_interruptible)
         _wait_for(lambda: len(_holders(out)) == 2, what="two runs running")
-        kids = _descendants(proc.pid)
+        kids = descendants(proc.pid)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 130 and "Traceback" not in err, err
