@@ -61,6 +61,8 @@ def set_option(p):
 def _add_many_run_parsers(sub):
     """``batch`` and ``series``: many runs of a scene, resumable, in parallel."""
     def common(p, folder):
+        """What every many-run command takes: --set, the engine, the executor, -o, --quiet."""
+        set_option(p)
         p.add_argument("--engine", default="reference", help=ENGINE_HELP)
         p.add_argument("-j", "--jobs", type=_positive_int, default=None,
                        help="parallel processes of the local pool (at least 1; default 1)")
@@ -74,15 +76,14 @@ def _add_many_run_parsers(sub):
                        help=f"{folder} folder (default: runs/<scene>_{folder}"
                             + (", runs/<scene>_stones with --stones)" if folder == "series"
                                else ")"))
+        p.add_argument("--quiet", action="store_true")
 
     p = sub.add_parser("batch", help="one run per row of a parameter table (resumable)")
     p.add_argument("scene", help="scene file (TOML)")
     p.add_argument("--table", required=True, help="CSV: columns are --set keys, optional 'name'")
     common(p, "batch")
-    set_option(p)
     p.add_argument("--export-yade-table", action="store_true",
                    help="write YADE run directories and a yade-batch table instead of running")
-    p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_lazy("batch"))
 
     p = sub.add_parser("series", help="one scene over seeds 1..N (resumable): mean, sd and "
@@ -96,9 +97,7 @@ def _add_many_run_parsers(sub):
     p.add_argument("--particles", default=None, metavar="N,N,...",
                    help="with --stones: particle counts of the stones (default: the "
                         "scene's stone.particles)")
-    set_option(p)
     common(p, "series")
-    p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=lambda a: _lazy("stones" if a.stones is not None else "series")(a))
 
     p = sub.add_parser("envelope", help="a triaxial scene over confinements and seeds: peak "
@@ -111,9 +110,7 @@ def _add_many_run_parsers(sub):
     p.add_argument("--seeds", type=int, default=3, help="seeds per confinement (default 3; "
                                                          "each seed's specimen is shared by "
                                                          "the confinements)")
-    set_option(p)
     common(p, "envelope")
-    p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_lazy("envelope"))
     _add_study_parsers(sub, common)
 
@@ -144,9 +141,7 @@ def _add_study_parsers(sub, common):
                    help="optuna RDB storage of the study (default: SQLite calibration.db "
                         "in the study folder), e.g. postgresql://HOST/DB for a database "
                         "several machines share")
-    set_option(p)
     common(p, "calibration")
-    p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_lazy("calibrate"))
 
     p = sub.add_parser("sensitivity", help="Morris elementary effects of scene keys on failure "
@@ -161,9 +156,7 @@ def _add_study_parsers(sub, common):
     p.add_argument("--trajectories", type=int, default=4,
                    help="Morris trajectories (default 4: (keys + 1) x 4 points)")
     p.add_argument("--levels", type=int, default=4, help="Morris grid levels (default 4)")
-    set_option(p)
     common(p, "sensitivity")
-    p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_lazy("sensitivity"))
 
 
