@@ -363,8 +363,9 @@ def test_a_real_scheduler_retries_a_killed_workers_run_and_ctrl_c_leaves_it_runn
         assert all(r["job_status"] == "done" for r in rows.values())
 
         out = tmp_path / "stopped"
+        # runs of ~10 s (20 1/s ends them in under a second), so the Ctrl-C lands mid-run
         argv = ["series", small_rock_scene, "--seeds", "3", "--scheduler", address, "-o", out,
-                *slow]
+                "--set", "test.strain_rate=1"]
         proc = _geodem(*argv, preexec_fn=_interruptible)
         _wait_for(lambda: len(_holders(out)) == 2, what="two runs running")
         kids = descendants(proc.pid)
@@ -374,10 +375,17 @@ def test_a_real_scheduler_retries_a_killed_workers_run_and_ctrl_c_leaves_it_runn
         assert _wait_gone(kids | {proc.pid}) == []
         _wait_for(lambda: not _holders(out), 15, "the cancelled runs stopping")
         assert all(p.poll() is None for p in procs)                # the cluster runs on
-        assert "cancelled this run" in (out / "seed_1" / "log.txt").read_text()
+        # A run may finish in the moment before the Ctrl-C lands (CI's machine is faster):
+        # what counts is that the cancelled ones say so and the rerun does exactly the rest.
+        seeds = sorted(out.glob("seed_*"))
+        done = [d for d in seeds if (d / "result.json").exists()]
+        cancelled = [d for d in seeds if d not in done and (d / "log.txt").exists()]
+        assert len(done) < 3 and cancelled
+        assert all("cancelled this run" in (d / "log.txt").read_text() for d in cancelled), \
+            {d.name: (d / "log.txt").read_text()[-300:] for d in cancelled}
         again = subprocess.run([sys.executable, "-m", "geodem", *map(str, argv)], cwd=ROOT,
                                capture_output=True, text=True, timeout=300)
         assert again.returncode == 0, again.stderr
-        assert "3 jobs, 0 finished, 3 to run" in again.stdout
+        assert f"3 jobs, {len(done)} finished, {3 - len(done)} to run" in again.stdout
     finally:
         _stop_cluster(procs)
