@@ -130,6 +130,9 @@ def compute_metrics(run_dir, status, extra=None):
             f"E = {m['youngs_modulus_Pa'] / 1e9:.3g} GPa is read between the platens: it "
             "includes the compliance of the platen contacts and of the ends' seating"
             + ("" if mid is None else f" (the middle third's own modulus: {mid / 1e9:.3g} GPa)"))
+    if "bed" in sp.info and lc.kind in ("oedometer", "sleeper"):
+        from .bed import bed_measures
+        m.update(bed_measures(run_dir, res, sp))
     m.update({"engine": status.engine, "wall_time_s": status.wall_time_s,
               "stop_reason": status.stop_reason, "timestep_s": status.timestep_s,
               "steps": status.steps, "break_checks": status.break_checks,

@@ -117,7 +117,8 @@ def stone_specimen(scene, packing):
 def _copy(specimen):
     """A specimen whose arrays are not shared with ``specimen``'s."""
     p, b = specimen.particles, specimen.bonds
-    return Specimen(Particles(p.pos.copy(), p.radius.copy(), p.density, p.cluster.copy()),
+    return Specimen(Particles(p.pos.copy(), p.radius.copy(), p.density, p.cluster.copy(),
+                              p.body.copy()),
                     b.subset(np.arange(len(b))), specimen.geometry, dict(specimen.info))
 
 
@@ -264,6 +265,13 @@ def build_specimen(scene, scene_dir=None, progress=False):
         res = pack(scene, progress=progress)
         packing = res.specimen
         pinfo = {"packing": packing.info}
+    if scene.specimen.shape == "bed":
+        # each stone is bonded on its own (no bond between two stones)
+        from .bed import bed_specimen
+        bed = bed_specimen(scene, packing, progress=progress)
+        bed.info.update({k: v for k, v in pinfo.items() if k != "stone"},
+                        scene=scene.run.name, seed=scene.run.seed)
+        return bed
     shaped = shaped_specimen(scene, packing)
     particles, geometry = shaped.particles, shaped.geometry
     if len(particles) < 2:

@@ -45,9 +45,20 @@ def params_from_scene(scene, specimen, loadcase):
                                  near_fraction=0.9, resolution=bo.resolution),
         broken_contact=bo.broken_contact,
         bond_strength=bond_strength(bo),
+        **bed_params(scene),
         solver=C.SolverSettings(timestep_safety=s.timestep_safety, skin=s.skin,
                                 check_interval=s.check_interval, max_overlap=s.max_overlap,
                                 threads=s.threads))
+
+
+def bed_params(scene):
+    """Gravity and the inter-stone contact law of a bed (none for any other specimen)."""
+    if scene.specimen.shape != "bed":
+        return {}
+    bed = scene.bed
+    return {"gravity": (0.0, 0.0, -float(bed.gravity)),
+            "bodies": contract.Bodies(friction=float(bed.friction),
+                                      tangential_ratio=float(bed.tangential_ratio))}
 
 
 def bond_strength(breakage):

@@ -256,6 +256,28 @@ register(TestKind(
 ))
 
 
+for _name, _label in (("oedometer", "oedometer test of a bed of stones"),
+                      ("sleeper", "sleeper test of a bed of stones")):
+    register(TestKind(
+        name=_name,
+        label=_label,
+        builder=f"geodem.loadcases.bed:{_name}",
+        loading_sign=1.0,
+        strain_is_material=False,
+        metrics=(),             # geodem.analysis.bed adds the bed's own
+        report_rows=(
+            ReportRow("settlement [mm]", "settlement_m", 1e3),
+            ReportRow("largest platen force [kN]", "max_platen_force_N", 1e-3),
+            ReportRow("load cycles", "load_cycles", 1),
+            ReportRow("bonds broken", "bonds_broken", 1),
+            ReportRow("compression breaks [%]", "compression_break_fraction", 100),
+        ),
+        axis_labels=("settlement / bed height [%]", "platen stress [MPa]"),
+        paper_material="ballast",
+        reads=("bed",),
+    ))
+
+
 def kinds_doc():
     """Lines listing the registered kinds (``geodem scene --doc``)."""
     lines = ["# Test kinds ([test] kind = NAME)"]

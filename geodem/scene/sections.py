@@ -31,7 +31,7 @@ class SpecimenSection:
     shape: str = param("auto", "specimen shape: auto = prism for a box packing, cylinder for a "
                                "cylinder packing; stone = a ballast stone cut out of the "
                                "packing ([stone])",
-                       choices=("auto", "prism", "cylinder", "disc", "stone"))
+                       choices=("auto", "prism", "cylinder", "disc", "stone", "bed"))
     cut: bool = param(False, "cut the shape (cut_size, centred) out of the packing instead of "
                              "using the packing domain as the shape", type=bool)
     cut_size: tuple = param((), "prism: [x, y, z]; cylinder/disc: [diameter, height]",
@@ -40,9 +40,9 @@ class SpecimenSection:
                                 "[bonds]/[clusters]", type=bool)
 
     def check(self, name):
-        if self.cut and self.shape == "stone":
-            raise SceneError(f"{name}.cut", "a stone is always cut out of the packing (by "
-                             "its planes, [stone]): leave cut = false")
+        if self.cut and self.shape in ("stone", "bed"):
+            raise SceneError(f"{name}.cut", f"a {self.shape}'s stones are always cut out of "
+                             "the packing (by their planes, [stone]): leave cut = false")
         if self.cut:
             need = 3 if self.shape == "prism" else 2
             if self.shape == "auto":
@@ -274,6 +274,83 @@ class TriaxialSection:
                                  low=0, low_open=True)
 
 
+@dataclass(frozen=True)
+class BedSection:
+    """A bed of breakable stones in a container (specimen.shape = 'bed'; docs/bed.md)."""
+    stones: int = param(8, "number of stones", type=int, low=1)
+    particles: int = param(200, "particle centres each stone holds ([stone]'s shape keys "
+                                "shape each stone, each its own draw)", type=int, low=4)
+    grading: tuple = param(((31.5, 0.0), (40.0, 30.0), (50.0, 70.0), (63.0, 100.0)),
+                           "[[sieve size in mm, % passing by mass], ...], sizes rising: each "
+                           "stone's equivalent diameter is drawn from it (an illustrative "
+                           "31.5-63 mm ballast grading)", type=list)
+    container: str = param("box", "box, or cylinder (a prism of 24 rigid planes tangent to "
+                                  "the circle)", choices=("box", "cylinder"))
+    size: tuple = param((0.2, 0.2), "box: [x, y]; cylinder: [diameter]", kind="length", low=0,
+                        low_open=True)
+    fill_height: float = param(0.25, "the stones are placed below this height (refused if "
+                                     "they do not fit)", kind="length", low=0, low_open=True)
+    friction: float = param(-1.0, "Coulomb coefficient between stones (required: a bed names "
+                                  "it; the contacts inside a stone keep material.friction)")
+    tangential_ratio: float = param(0.25, "tangential over normal stiffness of the contacts "
+                                          "between stones (YADE's FrictMat default)", low=0)
+    wall_friction: float = param(0.0, "Coulomb coefficient of the container's walls", low=0)
+    breakable: bool = param(True, "the stones' bonds may break (false: every bond of the bed "
+                                  "unbreakable, the comparison without breakage)", type=bool)
+    gravity: float = param(9.81, "gravitational acceleration [m/s^2], along -z", low=0)
+    rest_ratio: float = param(0.01, "the bed is settled when its unbalanced force ratio (mean "
+                                    "net force over mean weight) is below this", low=0,
+                              low_open=True)
+    settle_time: float = param(1.0, "time budget of the settling under gravity [s] (refused "
+                                    "beyond)", low=0, low_open=True)
+    stress: float = param(0.0, "oedometer: stop once the platen's stress reaches this (0: at "
+                               "test.max_strain)", kind="pressure", low=0)
+    cycles: int = param(0, "unload-reload cycles between cycle_force's two forces (0: "
+                           "monotonic)", type=int, low=0)
+    cycle_force: tuple = param((), "[low, high] force on the platen or sleeper between which it "
+                                   "cycles", kind="force", low=0)
+    sleeper: tuple = param((0.1, 0.1), "sleeper test: [x, y] of the sleeper's footprint, "
+                                       "centred on the bed", kind="length", low=0, low_open=True)
+
+    def check(self, name):
+        rows = self.grading
+        for i, row in enumerate(rows):
+            if not (isinstance(row, tuple) and len(row) == 2 and all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in row)):
+                raise SceneError(f"{name}.grading[{i}]", "each row is [sieve size in mm, % "
+                                 f"passing], got {row!r}")
+        if len(rows) < 2:
+            raise SceneError(f"{name}.grading", "needs at least two sieves")
+        sizes, passing = [r[0] for r in rows], [r[1] for r in rows]
+        if not all(b > a > 0 for a, b in zip(sizes, sizes[1:])) or sizes[0] <= 0:
+            raise SceneError(f"{name}.grading", f"sieve sizes must rise and be > 0, got {sizes}")
+        if not (all(b >= a for a, b in zip(passing, passing[1:])) and passing[0] >= 0
+                and passing[-1] == 100 and passing[0] < 100):
+            raise SceneError(f"{name}.grading", "% passing must rise from below 100 to 100 at "
+                             f"the largest sieve, got {passing}")
+        need = 2 if self.container == "box" else 1
+        if len(self.size) != need:
+            raise SceneError(f"{name}.size", f"a {self.container} needs {need} length(s), got "
+                             f"{len(self.size)}")
+        if self.cycles and len(self.cycle_force) != 2:
+            raise SceneError(f"{name}.cycle_force", "cycles need [low, high] forces")
+        if len(self.cycle_force) == 2 and not self.cycle_force[0] < self.cycle_force[1]:
+            raise SceneError(f"{name}.cycle_force", f"low must be below high, got "
+                             f"{list(self.cycle_force)}")
+        if len(self.sleeper) != 2:
+            raise SceneError(f"{name}.sleeper", "the footprint is [x, y]")
+
+    @property
+    def sieves_m(self):
+        """The grading's sieve sizes [m] (the scene gives mm, as a lab's table)."""
+        return tuple(1e-3 * float(r[0]) for r in self.grading)
+
+    @property
+    def passing(self):
+        """The grading's mass fractions passing each sieve (0-1)."""
+        return tuple(0.01 * float(r[1]) for r in self.grading)
+
+
 ROCK_SECTIONS = {
     "specimen": SpecimenSection,
     "stone": StoneSection,
@@ -283,4 +360,5 @@ ROCK_SECTIONS = {
     "breakage": BreakageSection,
     "test": LabTestSection,
     "triaxial": TriaxialSection,
+    "bed": BedSection,
 }

@@ -1,0 +1,168 @@
+"""What a bed of stones did: settlement, broken bonds per stone, fragments, breakage index.
+
+A *fragment* is a connected set of one stone's particles joined by intact bonds (no bond
+joins two stones, so none spans two). Its size is the equivalent diameter of its mass at
+the stones' apparent density, ``d = (6 m / (pi rho_a))^(1/3)`` with ``rho_a`` the stones'
+particle mass over their polyhedra's volume: an unbroken stone's size is the equivalent
+diameter the grading drew for it. The grading after a test sieves the fragments by that
+size on the bed's own sieves; the breakage index is Marsal's (1967): the sum, over the
+sieve intervals, of the positive decreases of the percentage of mass retained.
+
+Everything is computed from files every engine writes (specimen.npz, history.csv,
+breaks.csv, final_state.npz), so it is the same for every engine.
+"""
+import numpy as np
+import pandas as pd
+
+#: Columns of bed_history.csv, one row per history row.
+BED_HISTORY_COLUMNS = ("step", "time_s", "load_cycle", "settlement_m", "axial_force_N",
+                       "bonds_broken", "stones_broken", "fragments", "largest_fragment_kg",
+                       "fines_kg", "breakage_index")
+
+
+def fragments(n, bond_i, bond_j, intact):
+    """(N,) fragment label of each of ``n`` particles: connected components of the intact
+    bonds (a particle with no intact bond is a fragment of its own)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    i, j = np.asarray(bond_i)[intact], np.asarray(bond_j)[intact]
+    g = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+    return connected_components(g, directed=False)[1]
+
+
+def fragment_table(labels, body, mass, apparent_density):
+    """One row per fragment: its stone, particles, mass [kg] and size [m]."""
+    df = pd.DataFrame({"fragment": labels, "stone": body, "mass_kg": mass})
+    t = df.groupby("fragment").agg(stone=("stone", "first"), particles=("mass_kg", "size"),
+                                   mass_kg=("mass_kg", "sum")).reset_index()
+    t["size_m"] = (6.0 * t["mass_kg"] / (np.pi * apparent_density)) ** (1.0 / 3.0)
+    return t
+
+
+def grading(sizes, masses, sieves):
+    """Mass fraction passing each sieve (0-1)."""
+    sizes, masses = np.asarray(sizes, float), np.asarray(masses, float)
+    total = masses.sum()
+    return np.array([masses[sizes < s].sum() / total for s in sieves])
+
+
+def marsal_index(before, after):
+    """Marsal's breakage index [%] of two gradings (fractions passing the same sieves):
+    the sum of the positive decreases of the percentage retained in each interval (the
+    coarsest interval is what lies above the largest sieve)."""
+    def retained(passing):
+        p = np.append(np.asarray(passing, float), 1.0)
+        return 100.0 * np.diff(np.concatenate([[0.0], p]))[::-1]
+    d = retained(before) - retained(after)
+    return float(d[d > 0].sum())
+
+
+class BedState:
+    """A run's bed: its specimen's stones and bonds and the breaks in order."""
+
+    def __init__(self, specimen, breaks):
+        p, b = specimen.particles, specimen.bonds
+        info = specimen.info["bed"]
+        self.n = len(p)
+        self.body, self.mass = p.body, p.mass
+        self.bi, self.bj = b.i, b.j
+        self.rho = float(info["apparent_density_kg_m3"])
+        self.sieves = np.asarray(info["sieves_m"], float)
+        self.stones = int(info["n_stones"])
+        self.break_step = np.full(len(b), np.iinfo(np.int64).max)
+        if len(breaks):
+            self.break_step[breaks["bond"].to_numpy(np.int64)] = breaks["step"].to_numpy(np.int64)
+        self.bond_stone = p.body[b.i]
+        t0 = self.table(np.ones(len(b), bool))
+        self.before = grading(t0["size_m"], t0["mass_kg"], self.sieves)
+
+    def table(self, intact):
+        return fragment_table(fragments(self.n, self.bi, self.bj, intact), self.body,
+                              self.mass, self.rho)
+
+    def at(self, step):
+        """(intact (M,), fragment table) after ``step``."""
+        intact = self.break_step > step
+        return intact, self.table(intact)
+
+    def row(self, step):
+        intact, t = self.at(step)
+        broken = ~intact
+        per_stone = np.bincount(self.bond_stone[broken], minlength=self.stones)
+        after = grading(t["size_m"], t["mass_kg"], self.sieves)
+        single = t["particles"] == 1
+        return {"bonds_broken": int(broken.sum()), "stones_broken": int((per_stone > 0).sum()),
+                "fragments": int(len(t)), "largest_fragment_kg": float(t["mass_kg"].max()),
+                "fines_kg": float(t.loc[single, "mass_kg"].sum()),
+                "breakage_index": marsal_index(self.before, after)}
+
+
+def cycle_table(history):
+    """Settlement at each cycle's top (largest force) and bottom (its end), per cycle."""
+    rows = []
+    for c, h in history.groupby("load_cycle"):
+        top = h.loc[h["axial_force_N"].idxmax()]
+        rows.append({"cycle": int(c), "force_high_N": float(top["axial_force_N"]),
+                     "settlement_at_high_m": float(top["settlement_m"]),
+                     "settlement_at_end_m": float(h["settlement_m"].iloc[-1]),
+                     "step_end": int(h["step"].iloc[-1])})
+    return pd.DataFrame(rows)
+
+
+def bed_measures(run_dir, res, specimen):
+    """The bed's tables (bed_history.csv, stones.csv, fragments.csv, grading.csv,
+    cycles.csv in ``run_dir``) and its metrics (a dict for result.json)."""
+    from pathlib import Path
+
+    from ..runtime.loop import FINAL_STATE
+    run_dir = Path(run_dir)
+    h, br = res.history, res.breaks
+    bed = BedState(specimen, br)
+    # a row's fragments change only where a bond broke: recount only there
+    rows, last, cache = [], None, None
+    for _, r in h.iterrows():
+        n_broken = int((bed.break_step <= r["step"]).sum())
+        if cache is None or n_broken != last:
+            cache, last = bed.row(r["step"]), n_broken
+        rows.append({"step": int(r["step"]), "time_s": r["time_s"],
+                     "load_cycle": int(r["load_cycle"]), "settlement_m": r["settlement_m"],
+                     "axial_force_N": r["axial_force_N"], **cache})
+    bh = pd.DataFrame(rows, columns=list(BED_HISTORY_COLUMNS))
+    bh.to_csv(run_dir / "bed_history.csv", index=False)
+    with np.load(run_dir / FINAL_STATE) as d:
+        intact = np.asarray(d["intact"], bool)
+    t = bed.table(intact)
+    t.to_csv(run_dir / "fragments.csv", index=False)
+    broken = ~intact
+    st = pd.DataFrame({"stone": np.arange(bed.stones),
+                       "particles": np.bincount(bed.body, minlength=bed.stones),
+                       "mass_kg": np.bincount(bed.body, weights=bed.mass, minlength=bed.stones),
+                       "bonds": np.bincount(bed.bond_stone, minlength=bed.stones),
+                       "bonds_broken": np.bincount(bed.bond_stone[broken],
+                                                   minlength=bed.stones),
+                       "fragments": np.bincount(t["stone"], minlength=bed.stones)})
+    st.to_csv(run_dir / "stones.csv", index=False)
+    after = grading(t["size_m"], t["mass_kg"], bed.sieves)
+    pd.DataFrame({"sieve_m": bed.sieves, "passing_before": bed.before,
+                  "passing_after": after}).to_csv(run_dir / "grading.csv", index=False)
+    cyc = cycle_table(h)
+    cyc.to_csv(run_dir / "cycles.csv", index=False)
+    last = h.iloc[-1]
+    return {"settlement_m": float(last["settlement_m"]),
+            "max_platen_force_N": float(h["axial_force_N"].max()),
+            "load_cycles": int(last["load_cycle"]),
+            "bonds_broken": int(broken.sum()),
+            "bed": {"stones": bed.stones, "stones_broken": int((st["bonds_broken"] > 0).sum()),
+                    "fragments": int(len(t)), "fragment_mass_kg": float(t["mass_kg"].sum()),
+                    "stone_mass_kg": float(st["mass_kg"].sum()),
+                    "breakage_index_marsal": marsal_index(bed.before, after),
+                    "permanent_settlement_per_cycle_m": _per_cycle(cyc)}}
+
+
+def _per_cycle(cyc):
+    """Mean growth of the settlement at a cycle's end over the cycles after the first
+    (None with fewer than three)."""
+    if len(cyc) < 3:
+        return None
+    s = cyc["settlement_at_end_m"].to_numpy(float)[1:]
+    return float((s[-1] - s[0]) / (len(s) - 1))
