@@ -14,9 +14,10 @@ from .geometry.legacy import from_legacy_dict
 from .geometry.shapes import geometry_from_dict
 from .runtime.laws import sphere_mass
 
-#: 2: ``geometry`` is ``Geometry.to_dict``; 1: the old shape-keyed dict (read
-#: by :func:`geodem.geometry.from_legacy_dict`).
-FORMAT_VERSION = 2
+#: 3: ``body`` (the stone of each particle of a bed); 2: ``geometry`` is
+#: ``Geometry.to_dict``; 1: the old shape-keyed dict (read by
+#: :func:`geodem.geometry.from_legacy_dict`). Files before 3 read with no bodies.
+FORMAT_VERSION = 3
 #: Arrays every specimen file holds (besides ``format_version``).
 SPECIMEN_KEYS = ("pos", "radius", "density", "cluster", "bond_i", "bond_j", "bond_rest_length",
                  "bond_stiffness", "bond_f_tension", "bond_f_compression", "bond_breakable",
@@ -37,11 +38,15 @@ class Particles:
         Density [kg/m^3]; masses follow from it.
     cluster : (N,) int32
         Cluster id, -1 for a particle outside every cluster.
+    body : (N,) int32
+        The body (a stone of a bed) each particle belongs to, -1 for none. Particles of
+        two bodies meet by the bodies' contact law (inter-stone friction).
     """
     pos: np.ndarray
     radius: np.ndarray
     density: float
     cluster: np.ndarray = None
+    body: np.ndarray = None
 
     def __post_init__(self):
         self.pos = np.ascontiguousarray(self.pos, dtype=np.float64).reshape(-1, 3)
@@ -49,8 +54,11 @@ class Particles:
         if self.cluster is None:
             self.cluster = np.full(len(self.radius), -1, dtype=np.int32)
         self.cluster = np.ascontiguousarray(self.cluster, dtype=np.int32)
-        if not (len(self.pos) == len(self.radius) == len(self.cluster)):
-            raise ValueError("Particles: pos, radius and cluster differ in length")
+        if self.body is None:
+            self.body = np.full(len(self.radius), -1, dtype=np.int32)
+        self.body = np.ascontiguousarray(self.body, dtype=np.int32)
+        if not (len(self.pos) == len(self.radius) == len(self.cluster) == len(self.body)):
+            raise ValueError("Particles: pos, radius, cluster and body differ in length")
 
     def __len__(self):
         return len(self.radius)
@@ -62,7 +70,12 @@ class Particles:
     def subset(self, index):
         """The particles selected by a boolean mask or index array."""
         return Particles(self.pos[index].copy(), self.radius[index].copy(), self.density,
-                         self.cluster[index].copy())
+                         self.cluster[index].copy(), self.body[index].copy())
+
+    @property
+    def n_bodies(self):
+        """How many bodies (stones) the particles make (0: none)."""
+        return int(len(np.unique(self.body[self.body >= 0])))
 
 
 @dataclass
@@ -155,6 +168,8 @@ class Specimen:
             a = np.ascontiguousarray(a)
             h.update(f"{a.dtype.str}{a.shape}".encode())
             h.update(a.tobytes())
+        if (p.body >= 0).any():   # the fingerprint of a specimen without bodies is kept
+            h.update(p.body.tobytes())
         h.update(json.dumps(self.geometry.to_dict(), sort_keys=True).encode())
         return h.hexdigest()
 
@@ -163,7 +178,7 @@ class Specimen:
         p, b = self.particles, self.bonds
         np.savez_compressed(
             path, format_version=FORMAT_VERSION,
-            pos=p.pos, radius=p.radius, density=p.density, cluster=p.cluster,
+            pos=p.pos, radius=p.radius, density=p.density, cluster=p.cluster, body=p.body,
             bond_i=b.i, bond_j=b.j, bond_rest_length=b.rest_length,
             bond_stiffness=b.stiffness, bond_f_tension=b.f_tension,
             bond_f_compression=b.f_compression, bond_breakable=b.breakable,
@@ -192,7 +207,10 @@ class Specimen:
                 if missing:
                     raise ParseError(f"{path}: not a complete specimen file: missing "
                                      f"{', '.join(missing)}")
-                particles = Particles(d["pos"], d["radius"], float(d["density"]), d["cluster"])
+                if version >= 3 and "body" not in d.files:
+                    raise ParseError(f"{path}: not a complete specimen file: missing body")
+                particles = Particles(d["pos"], d["radius"], float(d["density"]), d["cluster"],
+                                      d["body"] if version >= 3 else None)
                 bonds = Bonds(d["bond_i"], d["bond_j"], d["bond_rest_length"],
                               d["bond_stiffness"], d["bond_f_tension"],
                               d["bond_f_compression"], d["bond_breakable"])

@@ -14,6 +14,11 @@ import math
 import numpy as np
 
 try:
+    from ..runtime.contract import bed_parts
+except ImportError:          # in a run directory, beside the runtime's copy
+    from geodem_runtime.contract import bed_parts
+
+try:
     from ..runtime.laws import contact_stiffness
 except ImportError:   # a copy beside the LIGGGHTS driver, in a run directory
     from geodem_runtime.laws import contact_stiffness
@@ -105,6 +110,10 @@ def unsupported_settings(friction, damping):
 def unsupported(lc, params):
     """Why LIGGGHTS cannot run ``lc`` with ``params`` (a message), or None."""
     why = unsupported_settings(params.material.friction, params.damping.kind)
+    parts = bed_parts(params, lc)
+    if parts and not why:
+        why = (f"{', '.join(parts)}: not built for LIGGGHTS yet (the reference solver runs "
+               "them; --engine reference)")
     if why:
         return why
     for p in lc.plates:

@@ -79,6 +79,9 @@ class ReferenceBackend(loop.Backend):
     def set_group_velocity(self, name, velocity):
         self.sim.group_vel[self.group_index[name]] = velocity
 
+    def set_plate_velocity(self, name, velocity):
+        self.sim.walls.velocity[self.wall_index[name]] = velocity
+
     def set_confinement(self, pressure):
         w = self.sim.walls
         for q, pl in self.pressure_plates:
@@ -130,7 +133,8 @@ def make_simulation(specimen, loadcase, params):
         settings = Settings.from_params(params)
     except ValueError as exc:
         raise SceneError("params.break_check.mode", str(exc)) from None
-    sim = Simulation(p.pos, p.radius, settings, bonds=specimen.bonds, walls=walls)
+    sim = Simulation(p.pos, p.radius, settings, bonds=specimen.bonds, walls=walls,
+                     bodies=p.body)
     if loadcase.groups:
         g = np.zeros(sim.n, np.int32)
         gv = np.zeros((len(loadcase.groups) + 1, 3))

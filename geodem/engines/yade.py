@@ -122,7 +122,7 @@ class YadeEngine(Engine):
         Raises GeodemError, before writing anything, for what YADE cannot
         reproduce (:func:`geodem.engines.yade_rules.unsupported`).
         """
-        why = yade_rules.unsupported(params)
+        why = yade_rules.unsupported(params, loadcase)
         if why:
             raise GeodemError(f"--engine yade: {why}")
         run_dir = rundir.write_inputs(specimen, loadcase, params, run_dir, scene_text)

@@ -8,6 +8,12 @@ directory edited by hand. Stdlib only: YADE's Python imports it too.
 """
 
 
+try:
+    from ..runtime.contract import bed_parts
+except ImportError:          # in a run directory, beside the runtime's copy
+    from geodem_runtime.contract import bed_parts
+
+
 def unsupported_settings(friction, damping):
     """Why YADE cannot run a material of ``friction`` under ``damping`` (the damping kind),
     or None: what a scene says before anything is built."""
@@ -22,6 +28,18 @@ def unsupported_settings(friction, damping):
     return None
 
 
-def unsupported(params):
-    """Why YADE cannot run with contract ``params`` (a message), or None."""
-    return unsupported_settings(params.material.friction, params.damping.kind)
+def unsupported(params, lc=None):
+    """Why YADE cannot run with contract ``params`` (and load case ``lc``; a message), or
+    None."""
+    return unsupported_settings(params.material.friction, params.damping.kind) \
+        or bed_unsupported("YADE", params, lc)
+
+
+def bed_unsupported(engine, params, lc=None):
+    """Why ``engine`` cannot run the bed's parts of the contract yet
+    (:func:`geodem.runtime.contract.bed_parts`), or None."""
+    parts = bed_parts(params, lc)
+    if not parts:
+        return None
+    return (f"{', '.join(parts)}: not built for {engine} yet (the reference solver runs them; "
+            "--engine reference)")

@@ -24,8 +24,10 @@ from .records import ParseError, Record, _field, record  # noqa: F401 (re-export
 #: (the loading frame of platens, issue 10); 5: finite plates
 #: (``Plate.tangent``, ``Plate.half_extents``) and ``LoadCase.confinement``
 #: (the triaxial test's membrane, issue 11); 6: ``Params.bond_strength`` (the
-#: confinement-dependent bond strength, issue 31).
-SCHEMA_VERSION = 6
+#: confinement-dependent bond strength, issue 31); 7: ``Params.gravity``,
+#: ``Params.bodies`` (the stones of a bed), ``Stop.max_stress_Pa`` and
+#: ``LoadCase.cycles`` (the bed's oedometer and sleeper tests, issue 33).
+SCHEMA_VERSION = 7
 
 PLATE_CONTROLS = ("velocity", "pressure")
 MEASURE_SOURCES = ("group", "plate")
@@ -39,6 +41,9 @@ BREAK_RESOLUTIONS = ("all", "cascade", "worst", "worst_per_particle")
 #: Where the contact that replaces a broken bond starts pushing.
 BROKEN_CONTACTS = ("surface", "rest_length")
 STOP_RULES = ("stress_drop", "max_strain")
+#: Why a run ended (``RunStatus.stop_reason``).
+STOP_REASONS = ("max_strain", "stress_drop", "max_stress", "cycles", "max_steps",
+                "failed_before_loading", "confinement_not_reached")
 
 # -- loadcase.json ----------------------------------------------------------
 @record
@@ -136,6 +141,40 @@ class Stop(Record):
     max_steps: int = _field("int", "step budget of the loading (the settle steps come on top)")
     require_breaks: bool = _field("bool", "a drop counts only with the crack-initiation "
                                           "number of bonds broken during the loading")
+    # A constructor default (no stress limit); loadcase.json must still give it.
+    max_stress_Pa: float = dataclasses.field(default=0.0, metadata={
+        "kind": "float", "choices": None,
+        "doc": "stop once the stress (loading sense) reaches this [Pa] (0: no such limit)"})
+
+    def check(self, where):
+        if not 0.0 <= self.max_stress_Pa < math.inf:
+            raise ParseError(f"{where}.max_stress_Pa: must be a finite number >= 0 (got "
+                             f"{self.max_stress_Pa})")
+
+
+@record
+class Cycles(Record):
+    """Unloading and reloading (the bed's oedometer and sleeper tests).
+
+    The measuring plate moves at its velocity until the stress reaches
+    ``high_Pa``, then back at the same speed until it falls to ``low_Pa``: one
+    cycle; then forward again. The run ends after ``count`` cycles (stop reason
+    ``cycles``). ``count = 0``: monotonic loading.
+    """
+    count: int = _field("int", "unload-reload cycles (0: none)")
+    low_Pa: float = _field("float", "stress [Pa] at which an unloading turns to reloading")
+    high_Pa: float = _field("float", "stress [Pa] at which a loading turns to unloading")
+
+    def check(self, where):
+        if self.count < 0:
+            raise ParseError(f"{where}.count: must be >= 0 (got {self.count})")
+        if self.count and not 0.0 <= self.low_Pa < self.high_Pa < math.inf:
+            raise ParseError(f"{where}: cycles need 0 <= low_Pa < high_Pa (got "
+                             f"{self.low_Pa}, {self.high_Pa})")
+
+
+#: Monotonic loading.
+NO_CYCLES = Cycles(count=0, low_Pa=0.0, high_Pa=0.0)
 
 
 @record
@@ -208,9 +247,17 @@ class LoadCase(Record):
     confinement: Confinement = dataclasses.field(default=NO_CONFINEMENT, metadata={
         "kind": Confinement, "choices": None,
         "doc": "the confining phase (pressure_Pa = 0: none)"})
+    cycles: Cycles = dataclasses.field(default=NO_CYCLES, metadata={
+        "kind": Cycles, "choices": None,
+        "doc": "unloading and reloading of the measuring plate (count = 0: monotonic)"})
 
     def check(self, where):
         _check_schema(self.schema, where)
+        if self.cycles.count:
+            if self.measure.source != "plate" or \
+                    self.plate(self.measure.name).control != "velocity":
+                raise ParseError(f"{where}.cycles: the cycled boundary is the measuring "
+                                 "plate, moved at a velocity (measure.source = 'plate')")
         if self.confinement.pressure_Pa > 0:
             if self.measure.source != "group":
                 raise ParseError(f"{where}.confinement: the axial servo drives the measuring "
@@ -314,6 +361,30 @@ PAPER_STRENGTH = BondStrength(confinement_friction=0.0)
 
 
 @record
+class Bodies(Record):
+    """The contacts between particles of different bodies (the stones of a bed).
+
+    Particles carry a body id (``specimen.npz``'s ``body``; -1: none). Two particles of
+    two bodies meet with Eq. 1-2 in the normal direction and a Cundall-Strack
+    tangential spring of ``tangential_ratio`` times the normal stiffness, capped by
+    Coulomb's ``friction`` (YADE's FrictPhys, LIGGGHTS' tangential history). Within a
+    bed the particles do not spin (normal-only bonds cannot hold a sphere's turn).
+    """
+    friction: float = _field("float", "Coulomb coefficient between bodies")
+    tangential_ratio: float = _field("float", "tangential over normal contact stiffness")
+
+    def check(self, where):
+        for k in ("friction", "tangential_ratio"):
+            if not 0.0 <= getattr(self, k) < math.inf:
+                raise ParseError(f"{where}.{k}: must be a finite number >= 0 (got "
+                                 f"{getattr(self, k)})")
+
+
+#: No bodies (a specimen of one rock): the ratio is YADE's FrictMat default (0.25).
+NO_BODIES = Bodies(friction=0.0, tangential_ratio=0.25)
+
+
+@record
 class SolverSettings(Record):
     """The reference solver's numerics (other engines ignore what they have no use for)."""
     timestep_safety: float = _field("float", "dt = safety sqrt(m_min / k_max)")
@@ -341,9 +412,18 @@ class Params(Record):
     bond_strength: BondStrength = dataclasses.field(default=PAPER_STRENGTH, metadata={
         "kind": BondStrength, "choices": None,
         "doc": "the bond strength options (confinement_friction = 0: Eq. 6-8 alone)"})
+    gravity: tuple = dataclasses.field(default=(0.0, 0.0, 0.0), metadata={
+        "kind": "vec3", "choices": None,
+        "doc": "body force per unit mass on every free particle [m/s^2] (a bed: [0, 0, "
+               "-9.81]; damped with the contact forces, as YADE's NewtonIntegrator)"})
+    bodies: Bodies = dataclasses.field(default=NO_BODIES, metadata={
+        "kind": Bodies, "choices": None,
+        "doc": "the contact law between bodies (a bed's stones)"})
 
     def check(self, where):
         _check_schema(self.schema, where)
+        if not all(math.isfinite(g) for g in self.gravity):
+            raise ParseError(f"{where}.gravity: must be three finite numbers")
         if not self.timestep_s > 0:
             raise ParseError(f"{where}.timestep_s: must be > 0, got {self.timestep_s}")
 
@@ -357,8 +437,7 @@ class RunStatus(Record):
     """
     schema: int = _field("int", f"contract version ({SCHEMA_VERSION})")
     engine: str = _field("str", "engine name")
-    stop_reason: str = _field("str", "max_strain, stress_drop, max_steps, "
-                                     "failed_before_loading or confinement_not_reached")
+    stop_reason: str = _field("str", "why the run ended", STOP_REASONS)
     steps: int = _field("int", "steps run, settle steps included")
     timestep_s: float = _field("float", "time step used [s]")
     wall_time_s: float = _field("float", "wall time of the whole runtime [s]")
@@ -396,6 +475,22 @@ class LiggghtsRun(Record):
         if not 0 < self.stiffness_tolerance < 0.5:
             raise ParseError(f"{where}.stiffness_tolerance: must be in (0, 0.5) "
                              f"(got {self.stiffness_tolerance})")
+
+
+def bed_parts(params, lc=None):
+    """The parts of schema 7 a run uses (gravity, contacts between bodies, load cycles, a
+    stress limit), in words: the reference solver runs them; YADE's and LIGGGHTS'
+    runtimes do not yet (issue 33), and their engines refuse a run that needs them."""
+    parts = []
+    if any(g != 0.0 for g in params.gravity):
+        parts.append("gravity")
+    if params.bodies.friction != 0.0:
+        parts.append("friction between bodies")
+    if lc is not None and lc.cycles.count:
+        parts.append("load cycles")
+    if lc is not None and lc.stop.max_stress_Pa > 0:
+        parts.append("a stress limit (stop.max_stress_Pa)")
+    return parts
 
 
 def _check_schema(version, where):
@@ -466,8 +561,9 @@ def _kind_name(kind):
 def markdown():
     """The contract's tables for docs/run_directory.md (one per record)."""
     out = []
-    for cls in (LoadCase, Group, Plate, Measure, Stop, AnalysisSettings, Confinement,
-                Params, Material, Damping, Progressive, BreakCheck, BondStrength, SolverSettings,
+    for cls in (LoadCase, Group, Plate, Measure, Stop, AnalysisSettings, Confinement, Cycles,
+                Params, Material, Damping, Progressive, BreakCheck, BondStrength, Bodies,
+                SolverSettings,
                 RunStatus,
                 LiggghtsRun):
         out.append(f"#### `{cls.__name__}`\n")

@@ -102,6 +102,12 @@ class Backend(abc.ABC):
     def set_group_velocity(self, name, velocity):
         """Move group ``name`` at ``velocity`` (3,) from now on (the confining servo)."""
 
+    def set_plate_velocity(self, name, velocity):
+        """Move the velocity-controlled plate ``name`` at ``velocity`` (3,) from now on (the
+        unloading and reloading of :class:`~geodem.runtime.contract.Cycles`)."""
+        raise NotImplementedError(f"{type(self).__name__} cannot move a plate at a new "
+                                  "velocity during a run (load cycles)")
+
     @abc.abstractmethod
     def set_confinement(self, pressure):
         """Load every pressure-controlled plate with ``pressure`` [Pa] times its area."""
@@ -271,6 +277,7 @@ class Loop:
         # The stop rule and the analysis judge the deviator sigma_1 - sigma_3.
         self.offset = loadcase.confinement.pressure_Pa
         self.snapshots = sorted(loadcase.analysis.vtk_strains)
+        self.unloading = False        # the measuring plate's sense under load cycles
 
     def _keep_peak(self, row):
         """Keep the state of the largest stress so far (:data:`PEAK_STATE`)."""
@@ -404,6 +411,22 @@ class Loop:
                 self.reason = "max_steps"
                 break
 
+    def _cycle(self, stress):
+        """Turn the measuring plate at the cycles' stresses (:class:`contract.Cycles`);
+        return ``"cycles"`` once the last cycle is done, else None."""
+        cyc, name = self.lc.cycles, self.lc.measure.name
+        v = np.asarray(self.lc.plate(name).velocity, float)
+        if not self.unloading and stress >= cyc.high_Pa:
+            self.unloading = True
+            self.b.set_plate_velocity(name, -v)
+        elif self.unloading and stress <= cyc.low_Pa:
+            self.unloading = False
+            self.probe.cycle += 1
+            if self.probe.cycle >= cyc.count:
+                return "cycles"
+            self.b.set_plate_velocity(name, v)
+        return None
+
     def run(self):
         """Run to the stop rule; write history.csv and breaks.csv as it goes."""
         lc, b = self.lc, self.b
@@ -427,6 +450,8 @@ class Loop:
                 self.prev = (b.step, strain)
                 done = self.rule.update(lc.sign * strain, self._stress(row),
                                         row["kinetic_energy_nonaffine_J"], self.breaks.broken())
+                if lc.cycles.count and not done:
+                    done = self._cycle(self._stress(row))
                 if done:
                     self.reason = done
                     break

@@ -42,6 +42,11 @@ class Probe:
             self.plates = PlateStrain(self.plate_points(), self.plate_normal, ms.lateral_axes)
         self.frame = FrameMotion(pos[free, ax], frame_boundaries(loadcase, pos))
         self.d0 = self._distance()
+        #: unload-reload cycles completed (set by the loop)
+        self.cycle = 0
+        if ms.source == "plate":
+            self.walls = [(p.name, np.asarray(p.normal, float)) for p in loadcase.plates
+                          if p.name not in (ms.name, ms.opposite)]
 
     def _free_mask(self, n):
         m = np.zeros(n, bool)
@@ -96,12 +101,20 @@ class Probe:
         if any(s in CONTACT_SIGNALS for s in self.lc.signals):
             lower, upper = self.contact_areas()
             values.update(contact_area_lower_m2=lower[1], contact_area_upper_m2=upper[1])
+        if "floor_force_N" in self.lc.signals:
+            values.update(settlement_m=strain * self.length, load_cycle=self.cycle,
+                          floor_force_N=self.push(self.lc.measure.opposite, self.n_other),
+                          wall_force_N=sum(self.push(n, nrm) for n, nrm in self.walls))
         if any(s in MEMBRANE_SIGNALS for s in self.lc.signals):
             lat = self.plates.strains(self.plate_points())
             values.update(confining_stress_Pa=self.confining_stress(),
                           lateral_strain_plates=float(np.mean(lat)),
                           volumetric_strain=strain - float(np.sum(lat)))
         return {s: values[s] for s in self.lc.signals}
+
+    def push(self, name, normal):
+        """The particles' push on plate ``name`` along its inward ``normal`` [N]."""
+        return float(-np.dot(self.b.plate_force(name), normal))
 
     def contact_areas(self):
         """((polygon, area) on the opposite plate, the same on the measuring plate)."""

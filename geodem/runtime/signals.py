@@ -33,6 +33,13 @@ SIGNALS = {
                              "the specimen widens",
     "volumetric_strain": "axial_strain minus the sum of the plates' lateral strains over "
                          "measure.lateral_axes (small strains), positive in contraction",
+    "settlement_m": "the measuring plate's travel into the specimen since the loading began "
+                    "(axial_strain x measure.length_m) [m]",
+    "load_cycle": "unload-reload cycles completed (LoadCase.cycles)",
+    "floor_force_N": "the particles' push on the opposite plate (measure.opposite) along its "
+                     "normal [N]: the platen's force plus the bed's weight, at rest",
+    "wall_force_N": "the particles' push on every other plate along its normal, summed [N] "
+                    "(a container's side walls)",
 }
 #: The signals of the uniaxial and Brazilian tests, in their history order.
 AXIAL_SIGNALS = ("axial_strain", "axial_strain_mid", "lateral_strain", "axial_force_N",
@@ -46,6 +53,9 @@ CONTACT_SIGNALS = ("contact_area_lower_m2", "contact_area_upper_m2")
 MEMBRANE_SIGNALS = ("confining_stress_Pa", "lateral_strain_plates", "volumetric_strain")
 #: The triaxial test's signals.
 TRIAXIAL_SIGNALS = AXIAL_SIGNALS + MEMBRANE_SIGNALS
+#: The signals of a bed's oedometer and sleeper tests.
+BED_SIGNALS = ("axial_strain", "axial_force_N", "axial_stress_Pa", "settlement_m",
+               "load_cycle", "floor_force_N", "wall_force_N")
 COUNT_COLUMNS = ["bonds_broken_tension", "bonds_broken_compression", "bonds_broken_cluster"]
 ENERGY_COLUMNS = ["kinetic_energy_J", "kinetic_energy_nonaffine_J"]
 

@@ -57,6 +57,7 @@ class StopRule:
 
     def __init__(self, stop, dynamic_ratio, volume, min_breaks):
         self.max_strain = stop.max_strain
+        self.max_stress = stop.max_stress_Pa
         # "max_strain": the post-peak curve is wanted, the drop ends nothing.
         self.stops_at_drop = stop.rule == "stress_drop"
         self.drop = stop.drop_fraction
@@ -74,7 +75,8 @@ class StopRule:
         self.kinetic0 = 0.0
 
     def update(self, strain, stress, kinetic, broken):
-        """Take one row; return the stop reason (``max_strain``, ``stress_drop``) or None.
+        """Take one row; return the stop reason (``max_strain``, ``max_stress``,
+        ``stress_drop``) or None.
 
         With ``stop.rule = "max_strain"`` only the strain (and the step
         budget, the loop's) ends the run.
@@ -91,6 +93,8 @@ class StopRule:
             self.peak, self.peak_strain = stress, strain
         if strain > self.max_strain:
             return "max_strain"
+        if self.max_stress > 0 and stress >= self.max_stress:
+            return "max_stress"
         if (self.stops_at_drop and self.peak > 0 and broken - self.broken0 >= self.min_breaks
                 and strain - self.peak_strain >= self.after and stress < self.drop * self.peak):
             return "stress_drop"

@@ -47,6 +47,7 @@ def _leapfrog(p, nl, law, dt):
         p.group_vel)
     damped = law.damping == DAMP_LOCAL
     lam, use_rotation, pos_ref = law.local_damping, law.rotation, nl.pos_ref
+    gravity = law.gravity
     n = pos.shape[0]
     for i in nb.prange(n):
         g = group[i]
@@ -58,7 +59,9 @@ def _leapfrog(p, nl, law, dt):
         else:
             im = inv_mass[i]
             for k in range(3):
-                f = force[i, k]
+                # the weight is damped with the rest, as YADE's NewtonIntegrator does
+                # (a free fall under Cundall's lambda accelerates at (1 - lambda) g)
+                f = force[i, k] + mass[i] * gravity[k]
                 if damped:
                     f = local_damping(f, vel[i, k], im, dt, lam)
                 vel[i, k] += f * im * dt

@@ -76,6 +76,11 @@ class Settings:
         (``contract.BondStrength``; 0: off, the paper's Eq. 6-8).
     virial : bool
         Sum the virial (a packing's mean pressure needs it; a load case does not).
+    gravity : (3,) tuple
+        Body force per unit mass [m/s^2] on every free particle.
+    body_friction, tangential_ratio : float
+        Coulomb coefficient and ``k_t / k_n`` of the contacts between particles of
+        different bodies (the stones of a bed; :func:`geodem.solver.gather.body_push`).
     """
     density: float
     youngs_modulus: float
@@ -97,6 +102,9 @@ class Settings:
     broken_contact: str = "surface"
     confinement_friction: float = 0.0
     virial: bool = True
+    gravity: tuple = (0.0, 0.0, 0.0)
+    body_friction: float = 0.0
+    tangential_ratio: float = 0.25
 
     def __post_init__(self):
         # The scene's checks do not cover a Simulation built from Python, where
@@ -111,6 +119,14 @@ class Settings:
         cf = self.confinement_friction
         self._need("confinement_friction", isinstance(cf, numbers.Real) and 0 <= cf < math.inf,
                    "a finite number >= 0")
+        g = self.gravity
+        self._need("gravity", len(g) == 3 and all(isinstance(x, numbers.Real)
+                                                  and math.isfinite(x) for x in g),
+                   "three finite numbers [m/s^2]")
+        for name in ("body_friction", "tangential_ratio"):
+            v = getattr(self, name)
+            self._need(name, isinstance(v, numbers.Real) and 0 <= v < math.inf,
+                       "a finite number >= 0")
         for name in ("density", "youngs_modulus", "timestep_safety", "skin", "max_overlap"):
             v = getattr(self, name)
             self._need(name, isinstance(v, numbers.Real) and 0 < v < math.inf,
@@ -164,4 +180,6 @@ class Settings:
                    break_check_interval=bc.interval if bc.mode == "every" else 0,
                    break_resolution=bc.resolution, broken_contact=params.broken_contact,
                    confinement_friction=params.bond_strength.confinement_friction,
-                   virial=False)
+                   virial=False, gravity=tuple(params.gravity),
+                   body_friction=params.bodies.friction,
+                   tangential_ratio=params.bodies.tangential_ratio)

@@ -69,7 +69,7 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
                                                  ctl.serial) > 0:
             forces.break_bonds(p, b, s.breaks, law, step)
             forces.damaged_strengths(b, law)
-        gather.particle_forces(p, b, nl, law, stats, ctl.virial, ctl.serial)
+        gather.particle_forces(p, b, nl, law, stats, ctl.virial, ctl.serial, dt)
         if has_walls:
             wall_forces.wall_contacts(p, walls, nl, law, stats)
         if ctl.growth_rate > 0.0:
@@ -97,6 +97,17 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
 
 
 _NO_FIRE = np.zeros(5)
+
+
+def _bodies(bodies, n):
+    """The (N,) int32 body of each particle (-1: none) from ``bodies`` (None: none)."""
+    if bodies is None:
+        return np.full(n, -1, np.int32)
+    b = np.ascontiguousarray(bodies, np.int32)
+    if b.shape != (n,):
+        raise ValueError(f"Simulation bodies: one body id per particle ({n}), got shape "
+                         f"{b.shape}")
+    return b
 
 #: The damping names and their kernels' codes.
 _DAMPING = {"none": integrate.DAMP_NONE, "local": integrate.DAMP_LOCAL,
@@ -184,7 +195,7 @@ class Simulation:
         """The particles' push on each wall at the last step (``walls.force``, (W, 3))."""
         return self.walls.force
 
-    def __init__(self, pos, radius, settings, bonds=None, walls=None):
+    def __init__(self, pos, radius, settings, bonds=None, walls=None, bodies=None):
         if not isinstance(settings, Settings):
             raise TypeError("Simulation takes a geodem.solver.settings.Settings, not "
                             f"{type(settings).__name__}")
@@ -201,7 +212,15 @@ class Simulation:
         mass = laws.sphere_mass(self.density, radius)
         particles = ParticleState(pos, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)),
                                   np.zeros((n, 3)), radius, mass, 1.0 / mass,
-                                  np.zeros(n, np.int32), np.zeros((1, 3)))
+                                  np.zeros(n, np.int32), np.zeros((1, 3)),
+                                  _bodies(bodies, n))
+        self.gravity = tuple(float(g) for g in s.gravity)
+        self.body_friction = float(s.body_friction)
+        self.tangential_ratio = float(s.tangential_ratio)
+        # whether two bodies may meet: the tangential springs' bookkeeping costs
+        # nothing where they cannot
+        body = particles.body
+        self.has_bodies = bool(n) and len(np.unique(body[body >= 0])) > 1
         self.E = float(s.youngs_modulus)
         self.mu = float(s.friction)
         self.damping_name = s.damping
@@ -275,10 +294,16 @@ class Simulation:
 
     def law(self):
         """Material, damping and Eq. 7/8 as the kernels take them (:data:`~.state.Law`)."""
-        rotation = self.mu > 0.0 or bool((self.walls.friction > 0.0).any())
+        # A bed's particles do not spin: their bonds are normal-only, so a
+        # sphere of a stone free to turn rolls through any friction at its
+        # contacts (a tripod of three bonded spheres slid down a 15 degree
+        # slope at mu = 0.5); a stone turns by its particles' translations.
+        rotation = not self.has_bodies and (self.mu > 0.0
+                                            or bool((self.walls.friction > 0.0).any()))
         return Law(self.E, self.mu, self.zeta, self.damping, self.lam, rotation,
                    self.density, self.alpha, self.bmax, self.sum_variant, self.resolution,
-                   self.rest_contact, self.confinement_friction)
+                   self.rest_contact, self.confinement_friction, self.gravity,
+                   self.has_bodies, self.body_friction, self.tangential_ratio)
 
     def critical_timestep(self):
         """sqrt(m / k) of the lightest particle against its stiffest possible contact."""
@@ -302,8 +327,12 @@ class Simulation:
             wall_i, wall_w = wall_forces.wall_pairs(pos, radius, skin, self.walls)
         else:
             wall_i = wall_w = np.zeros(0, np.int64)
+        shear = np.zeros((len(nbr) if self.has_bodies else 0, 3))
+        old = self.state.neighbours
+        if self.has_bodies and old is not None and len(old.shear):
+            gather.carry_shear(old.start, old.nbr, old.shear, start, nbr, shear)
         nl = Neighbours(start, nbr, wall_i, wall_w, skin, pos.copy(), radius.copy(),
-                        np.zeros(1))
+                        np.zeros(1), shear)
         self.state = self.state._replace(neighbours=nl)
         self.wall_contacts[:] = 0
         self.n_rebuilds += 1

@@ -14,9 +14,11 @@ from collections import namedtuple
 #: torques (N, 3); radius, mass, and ``1 / mass`` (N; derived, taken by
 #: :func:`~geodem.solver.integrate.inverse_masses` at the start of every run
 #: call and by :func:`~geodem.solver.integrate.grow`); kinematic group (N, 0 =
-#: free) and the groups' prescribed velocities (G + 1, 3).
+#: free) and the groups' prescribed velocities (G + 1, 3); the ``body`` (N, int32) each
+#: particle belongs to (a stone of a bed; -1: none), whose contacts with another body's
+#: particles follow the bodies' law (:func:`~geodem.solver.gather.body_push`).
 ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "torque", "radius",
-                                             "mass", "inv_mass", "group", "group_vel"])
+                                             "mass", "inv_mass", "group", "group_vel", "body"])
 
 #: Per bond (M): its two particles ``i, j``, ``rest`` length, stiffness
 #: ``k``, dashpot ``c``, breaking forces ``f_tension, f_compression``,
@@ -54,9 +56,11 @@ BreakLog = namedtuple("BreakLog", ["bond", "step", "mode", "count"])
 #: The Verlet lists and what they were built from: CSR list of the unbonded
 #: particle pairs (``start`` (N + 1), ``nbr``),
 #: (particle, wall) pairs ``wall_i, wall_w``, the ``skin`` [m], positions and
-#: radii at the rebuild, and the largest wall travel since (1-element array).
+#: radii at the rebuild, and the largest wall travel since (1-element array);
+#: per list entry the tangential force ``shear`` (K, 3) of a contact between two bodies
+#: (its history, carried over at each rebuild; (0, 3) where no two bodies meet).
 Neighbours = namedtuple("Neighbours", ["start", "nbr", "wall_i", "wall_w", "skin",
-                                       "pos_ref", "radius_ref", "wall_travel"])
+                                       "pos_ref", "radius_ref", "wall_travel", "shear"])
 
 #: Written by the force kernels, per particle: particle contacts, wall
 #: contacts, largest overlap over the radius, half the virial trace.
@@ -69,10 +73,14 @@ Stats = namedtuple("Stats", ["contacts", "wall_contacts", "max_overlap", "virial
 #: bonds over strength at one check break (``forces.RESOLVE_*``), whether
 #: a broken bond's contact pushes from ``min(L, r_i + r_j)`` (``rest_contact``)
 #: instead of the sphere surfaces, and ``tan(phi_b)`` of the confinement-dependent
-#: strength (``confinement``; 0: off).
+#: strength (``confinement``; 0: off); the body force per unit mass ``gravity``
+#: (3-tuple [m/s^2]); whether particles of different bodies meet (``bodies``) and
+#: their contacts' Coulomb coefficient ``body_friction`` and tangential stiffness over
+#: the normal one, ``tangential_ratio`` (Cundall and Strack's spring).
 Law = namedtuple("Law", ["youngs_modulus", "friction", "zeta", "damping", "local_damping",
                          "rotation", "density", "alpha", "b_max", "sum_variant", "resolution",
-                         "rest_contact", "confinement"])
+                         "rest_contact", "confinement", "gravity", "bodies", "body_friction",
+                         "tangential_ratio"])
 
 #: What may change between two calls of the run loop: the step, time step,
 #: breakage check period (0 = never), stability check period and overlap

@@ -1,0 +1,158 @@
+"""Gravity, contacts between bodies (Cundall-Strack friction with history), load cycles and
+the stress limit: the parts of contract schema 7 that the bed of stones (issue 33) needs."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from geodem.runtime import contract as C
+from geodem.runtime.stop import StopRule
+from geodem.solver.settings import Settings
+from geodem.solver.simulation import Simulation
+from geodem.specimen import Bonds, Particles, Specimen
+from geodem.geometry.box import Box
+
+R = 0.005
+
+
+def test_a_free_fall_under_local_damping_accelerates_at_one_minus_lambda_g():
+    """YADE's NewtonIntegrator damps the weight with the rest: a free sphere under
+    damping 0.5 and g = 10 reached -5.000 m/s after 1 s there (measured with YADE 2023.02a);
+    the reference solver gives the same."""
+    s = Settings(density=2650, youngs_modulus=1e9, damping="local", damping_coefficient=0.5,
+                 timestep=1e-4, gravity=(0.0, 0.0, -10.0), threads=1)
+    sim = Simulation(np.zeros((1, 3)), np.array([0.01]), s)
+    sim.advance(10000)
+    assert sim.vel[0] == pytest.approx([0.0, 0.0, -5.0], abs=1e-9)
+
+
+def _tripod_on_floor():
+    """A floor of 8 x 8 fixed spheres (body 0) and three bonded spheres resting on it
+    (body 1), just apart."""
+    xs = np.arange(8) * 2 * R
+    floor = np.array([[x, y, 0.0] for x in xs for y in xs])
+    c = 3.5 * 2 * R
+    tri = np.array([[c + 1.2 * R * np.cos(a), c + 1.2 * R * np.sin(a), 0.0]
+                    for a in (0.0, 2.1, 4.2)])
+    for t in tri:
+        dh = np.linalg.norm(floor[:, :2] - t[:2], axis=1).min()
+        t[2] = np.sqrt(max((2.001 * R) ** 2 - dh ** 2, 0.0))
+    tri[:, 2] = tri[:, 2].max()
+    pos = np.vstack([floor, tri])
+    nf = len(floor)
+    bi, bj = np.array([nf, nf, nf + 1]), np.array([nf + 1, nf + 2, nf + 2])
+    rest = np.linalg.norm(pos[bj] - pos[bi], axis=1)
+    bonds = Bonds(bi, bj, rest, np.full(3, np.pi / 2 * 1e9 * R), np.full(3, 1e9),
+                  np.full(3, 1e9), np.zeros(3, bool))
+    return pos, bonds, nf
+
+
+def _slope(deg, friction, skin=0.3):
+    pos, bonds, nf = _tripod_on_floor()
+    a = np.radians(deg)
+    s = Settings(density=2650, youngs_modulus=1e9, damping="local", damping_coefficient=0.3,
+                 gravity=(9.81 * np.sin(a), 0.0, -9.81 * np.cos(a)), threads=1,
+                 body_friction=friction, skin=skin)
+    sim = Simulation(pos, np.full(len(pos), R), s, bonds=bonds,
+                     bodies=np.r_[np.zeros(nf), np.ones(3)])
+    sim.set_groups(np.r_[np.ones(nf, int), np.zeros(3, int)], np.zeros((2, 3)))
+    sim.advance(30000)
+    x = sim.pos[nf:, 0].mean()
+    sim.advance(10000)
+    return sim, sim.pos[nf:, 0].mean() - x, nf
+
+
+def test_friction_between_bodies_holds_a_block_on_a_slope_and_without_it_the_block_slides():
+    """mu = 0.5 on a 15 degree slope (tan 15 = 0.27): the tripod comes to rest (the
+    tangential springs hold it; a history-free friction would let it creep); mu = 0: it
+    slides."""
+    held, moved, nf = _slope(15, 0.5)
+    assert abs(moved) < 1e-7 and np.abs(held.vel[nf:]).max() < 1e-5
+    assert np.abs(held.state.neighbours.shear).max() > 0
+    _, slid, _ = _slope(15, 0.0)
+    assert slid > 100 * 1e-7          # 30 um in the last 27 ms, still going
+
+
+def test_the_tangential_history_survives_the_neighbour_list_rebuilds():
+    """A small skin rebuilds the list many times while the block settles: it still holds."""
+    sim, moved, nf = _slope(15, 0.5, skin=0.02)
+    assert sim.n_rebuilds > 3 and abs(moved) < 1e-7
+
+
+def test_particles_of_a_bed_do_not_spin():
+    """Normal-only bonds cannot hold a sphere's turn: with bodies the rotations are off."""
+    sim, _, _ = _slope(15, 0.5)
+    assert not sim.law().rotation and sim.law().bodies
+
+
+def test_a_specimen_keeps_its_bodies_and_older_files_read_without_any(tmp_path):
+    p = Particles(np.array([[0.0, 0, 0], [0.01, 0, 0]]), np.full(2, R), 2650.0,
+                  body=np.array([0, 1]))
+    sp = Specimen(p, Bonds.empty(), Box((-0.01, -0.01, -0.01), (0.03, 0.02, 0.02)))
+    sp.save(tmp_path / "s.npz")
+    back = Specimen.load(tmp_path / "s.npz")
+    assert back.particles.body.tolist() == [0, 1] and back.particles.n_bodies == 2
+    # a format-2 file (no body): every particle of no body
+    with np.load(tmp_path / "s.npz") as d:
+        data = {k: d[k] for k in d.files if k != "body"}
+    data["format_version"] = 2
+    np.savez(tmp_path / "v2.npz", **data)
+    assert Specimen.load(tmp_path / "v2.npz").particles.body.tolist() == [-1, -1]
+
+
+def _stop(**kw):
+    base = dict(rule="max_strain", max_strain=1.0, drop_fraction=0.5, min_strain_after_peak=0.0,
+                max_steps=10, require_breaks=False)
+    return C.Stop(**{**base, **kw})
+
+
+def test_the_stress_limit_stops_a_run_and_zero_means_none():
+    rule = StopRule(_stop(max_stress_Pa=100.0), 1.0, 1.0, 1)
+    assert rule.update(0.0, 0.0, 0.0, 0) is None
+    assert rule.update(0.01, 99.0, 0.0, 0) is None
+    assert rule.update(0.02, 100.0, 0.0, 0) == "max_stress"
+    free = StopRule(_stop(), 1.0, 1.0, 1)
+    assert free.update(0.0, 0.0, 0.0, 0) is None and free.update(0.01, 1e12, 0.0, 0) is None
+
+
+def test_cycles_and_bodies_are_checked_by_the_contract():
+    with pytest.raises(C.ParseError, match="low_Pa < high_Pa"):
+        C.Cycles.from_dict({"count": 2, "low_Pa": 5.0, "high_Pa": 1.0}, "cycles")
+    with pytest.raises(C.ParseError, match="friction"):
+        C.Bodies.from_dict({"friction": -1.0, "tangential_ratio": 0.25}, "bodies")
+    with pytest.raises(C.ParseError, match="max_stress_Pa"):
+        dataclasses.replace(_stop(), max_stress_Pa=-1.0).check("stop")
+
+
+def test_yade_and_liggghts_refuse_the_parts_they_do_not_run_yet():
+    from geodem.engines import liggghts_rules, yade_rules
+    params = dataclasses.replace(_params(), gravity=(0.0, 0.0, -9.81))
+    assert "gravity" in yade_rules.unsupported(params)
+    assert C.bed_parts(_params()) == []
+    lc = _loadcase()
+    assert "gravity" in liggghts_rules.unsupported(lc, params)
+    assert yade_rules.unsupported(_params(), dataclasses.replace(
+        lc, cycles=C.Cycles(count=1, low_Pa=0.0, high_Pa=1.0))) is not None
+
+
+def _params():
+    from geodem.scene.compile import params_from_scene
+    from geodem.scene.schema import scene_from_dict
+    scene = scene_from_dict({"material": {"preset": "granite"}})
+    return params_from_scene(scene, _specimen(), _loadcase())
+
+
+def _specimen():
+    p = Particles(np.array([[0.0, 0, 0], [0.01, 0, 0]]), np.full(2, R), 2650.0)
+    return Specimen(p, Bonds.empty(), Box((-0.01, -0.01, -0.01), (0.03, 0.02, 0.02)))
+
+
+def _loadcase():
+    from geodem.loadcases.common import loadcase, velocity_plate
+    from geodem.scene.schema import scene_from_dict
+    test = scene_from_dict({"material": {"preset": "granite"}}).test
+    plates = (velocity_plate("bottom", (0, 0, -R), (0, 0, 1), (0, 0, 0), test),
+              velocity_plate("top", (0, 0, R), (0, 0, -1), (0, 0, -1e-3), test))
+    return loadcase(test, kind="crushing", axis=2, sign=1.0, groups=(), plates=plates,
+                    measure=C.Measure(source="plate", name="top", opposite="bottom",
+                                      area_m2=1e-4, length_m=0.01, lateral_axes=(0, 1)))
