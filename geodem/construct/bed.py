@@ -9,7 +9,7 @@ drawn from the grading, bonded (Eq. 2/5/6 at its own radii, with its own cluster
 turned to rest on a flat floor (:func:`~geodem.construct.placement.place_on_platen`).
 
 The stones are then deposited one by one, the largest first: each is lowered vertically,
-at the lowest of a few random places in the container's footprint, until one of its
+at the lowest of 200 random places in the container's footprint, until one of its
 particles touches the floor or a particle of a stone already there (a random sequential
 deposition; sound because nothing overlaps and every stone rests on something). The heap
 is then settled under gravity on the reference solver, with the bed's inter-stone law and
@@ -25,7 +25,7 @@ from ..geometry.box import Box
 from ..specimen import Bonds, Particles, Specimen
 
 #: Random places tried per stone; the lowest is kept.
-PLACES_PER_STONE = 24
+PLACES_PER_STONE = 200
 #: Planes of a cylinder container (a regular prism circumscribing the circle: its area
 #: is N tan(pi/N) / pi = 1.0057 of the circle's).
 CYLINDER_PLANES = 24
@@ -239,6 +239,87 @@ def rest_on_floor(specimen):
     return placed, {"supports": int(np.sum(z < z.min() + tol))}
 
 
+def _rigidity_matrix(pos, bi, bj):
+    """A row a bond: the unit vector along it on its two particles' three columns."""
+    n = len(pos)
+    u = pos[bj] - pos[bi]
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    r = np.zeros((len(bi), 3 * n))
+    rows = np.arange(len(bi))
+    for k in range(3):
+        r[rows, 3 * bi + k] = -u[:, k]
+        r[rows, 3 * bj + k] = u[:, k]
+    return r
+
+
+def floppy_basis(pos, bond_i, bond_j):
+    """An orthonormal basis (3 N, F) of the network's floppy modes: the motions no bond
+    resists to first order, the six rigid motions of the whole taken out. F = 0: the
+    stone is rigid on its bonds alone."""
+    n = len(pos)
+    bi, bj = np.asarray(bond_i, np.int64), np.asarray(bond_j, np.int64)
+    if n < 3:
+        return np.zeros((3 * n, 0))
+    _, sv, vt = np.linalg.svd(_rigidity_matrix(pos, bi, bj), full_matrices=True)
+    rank = int((sv > 1e-9 * sv.max()).sum()) if len(sv) else 0
+    null = vt[rank:]
+    c = pos - pos.mean(axis=0)
+    rigid = []
+    for k in range(3):
+        t = np.zeros((n, 3))
+        t[:, k] = 1.0
+        rigid.append(t.ravel())
+        e = np.zeros(3)
+        e[k] = 1.0
+        rigid.append(np.cross(e, c).ravel())
+    q, _ = np.linalg.qr(np.array(rigid).T)
+    flop = null - (null @ q) @ q.T
+    if not len(flop):
+        return np.zeros((3 * n, 0))
+    u, ss, _ = np.linalg.svd(flop.T, full_matrices=False)
+    return u[:, ss > 1e-6]
+
+
+def rigid_part(pos, bond_i, bond_j, max_rounds=50):
+    """(N,) mask of a stone's rigid part on its normal-only bonds.
+
+    A sphere held by fewer than three bonds swings freely, and a network of normal
+    springs below a mean coordination of 6 folds without stretching any (Maxwell): under
+    gravity such parts of a stone fall off or fold (a 300-particle stone cut at bond
+    tolerance 0.15 with 6 floppy modes sagged 0.2 mm in 16 ms on a floor and went on).
+    Removed, in rounds: the particles of fewer than three bonds to the rest (the 3-core),
+    then those that move most in the floppy modes left (at least half the largest
+    amplitude), until no floppy mode is left.
+    """
+    n = len(pos)
+    bi, bj = np.asarray(bond_i, np.int64), np.asarray(bond_j, np.int64)
+    keep = np.ones(n, bool)
+    for _ in range(max_rounds):
+        while True:
+            m = keep[bi] & keep[bj]
+            deg = np.bincount(bi[m], minlength=n) + np.bincount(bj[m], minlength=n)
+            drop = keep & (deg < 3)
+            if not drop.any():
+                break
+            keep &= ~drop
+        idx = np.nonzero(keep)[0]
+        if len(idx) < 4:
+            return np.zeros(n, bool)
+        index = np.full(n, -1, np.int64)
+        index[idx] = np.arange(len(idx))
+        m = keep[bi] & keep[bj]
+        basis = floppy_basis(pos[idx], index[bi[m]], index[bj[m]])
+        if basis.shape[1] == 0:
+            return keep
+        amp = np.sqrt((basis.reshape(len(idx), 3, -1) ** 2).sum(axis=(1, 2)))
+        keep[idx[amp >= 0.5 * amp.max()]] = False
+    return np.zeros(n, bool)
+
+
+#: A stone whose rigid part keeps less of its mass than this is refused.
+MIN_RIGID_MASS = 0.8
+
+
 def cut_stone(scene, packing, k, size, rng):
     """Stone ``k`` of the bed: drawn, cut, scaled to the equivalent diameter ``size``,
     bonded (stone 0 as the single stone of :func:`geodem.construct.specimen.stone_specimen`
@@ -264,13 +345,33 @@ def cut_stone(scene, packing, k, size, rng):
                          f"{len(pos)}; about 4 per stone particle)")
     stone, cut = scaled_specimen(stone, cut, size / cut.measures()["equivalent_diameter_m"])
     bonded = bond_specimen(scene, stone.particles, stone.geometry)
+    p, b = bonded.particles, bonded.bonds
+    keep = rigid_part(p.pos, b.i, b.j)
+    lost = float(p.mass[~keep].sum() / p.mass.sum())
+    if lost > 1.0 - MIN_RIGID_MASS:
+        raise SceneError("bonds.tolerance", f"stone {k}: only {1 - lost:.0%} of its mass is "
+                         f"rigid on its bonds (mean bond coordination "
+                         f"{2 * len(b) / len(p):.2f}, below the 6 a network of normal springs "
+                         "needs): a stone that folds under its own weight is no stone. Bond "
+                         f"more neighbours (bonds.tolerance = {scene.bonds.tolerance:g} now; "
+                         "0.15 gave rigid 300-particle stones keeping 95-100 % of their mass) "
+                         "or use more particles a stone (bed.particles)")
+    if not keep.all():
+        index = np.full(len(p), -1, np.int64)
+        index[keep] = np.arange(int(keep.sum()))
+        bonded = Specimen(p.subset(keep), b.subset(keep[b.i] & keep[b.j], particle_map=index),
+                          bonded.geometry, bonded.info)
     if not scene.bed.breakable:
         bonded.bonds.breakable[:] = False
     placed, how = rest_on_floor(bonded)
+    q = placed.particles
     placed.info = {"stone": k, "equivalent_diameter_m": float(size),
-                   "mass_kg": float(placed.particles.mass.sum()),
-                   "volume_m3": float(cut.measures()["volume_m3"]),
-                   "bonds": int(len(placed.bonds)), "placement": how}
+                   "mass_kg": float(q.mass.sum()),
+                   "volume_m3": float(cut.measures()["volume_m3"]) * (1.0 - lost),
+                   "particles": int(len(q)), "particles_removed": int((~keep).sum()),
+                   "removed_mass_fraction": lost, "bonds": int(len(placed.bonds)),
+                   "mean_bond_coordination": 2.0 * len(placed.bonds) / max(len(q), 1),
+                   "placement": how}
     return placed
 
 
@@ -290,9 +391,10 @@ def settle(specimen, scene, progress=False):
     bed, mat, sv = scene.bed, scene.material, scene.solver
     p = specimen.particles
     walls = Walls()
-    walls.add(Wall("floor", PLANE, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 1.0))
+    walls.add(Wall("floor", PLANE, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 1.0,
+                   friction=bed.floor_friction))
     for name, point, normal in container_walls(bed)[0]:
-        walls.add(Wall(name, PLANE, point, normal, 1.0))
+        walls.add(Wall(name, PLANE, point, normal, 1.0, friction=bed.wall_friction))
     g = (0.0, 0.0, -bed.gravity)
     dt = stable_timestep(specimen, mat.youngs_modulus, 1.0, sv.timestep_safety)
     settings = Settings(density=mat.density, youngs_modulus=mat.youngs_modulus,
@@ -359,7 +461,14 @@ def bed_specimen(scene, packing, progress=False):
     merged = merge(placed, geometry)
     pos, how = settle(merged, scene, progress)
     p = merged.particles
-    info = {"kind": "bonded_specimen",
+    from ..scene.fields import section_to_dict
+    from ..specimen import bond_statistics
+    info = {"kind": "bonded_specimen", "rest_length": scene.bonds.rest_length,
+            "bond_tolerance": scene.bonds.tolerance,
+            "youngs_modulus_Pa": scene.material.youngs_modulus,
+            "bonds": bond_statistics(merged.bonds, len(p), p.cluster),
+            "scene_sections": {k: section_to_dict(getattr(scene, k))
+                               for k in ("bonds", "clusters", "material", "stone", "bed")},
             "bed": {"stones": [s.info for s in stones], "n_stones": len(stones),
                     "container": bed.container, "size_m": list(bed.size),
                     "fill_height_m": bed.fill_height,

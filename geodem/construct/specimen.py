@@ -233,6 +233,21 @@ def rebond_properties(scene, source):
                      source.info.get("clusters", {}))
 
 
+def _bed_source(scene, src):
+    """A settled bed reused (``specimen.source``): its stones, positions and pairs, with
+    the scene's bond properties (:func:`rebond_properties`) and ``bed.breakable``."""
+    if "bed" not in src.info or scene.specimen.shape != "bed":
+        raise SceneError("specimen.shape", "a bed is reused as a bed: specimen.shape = 'bed' "
+                         "with a source written by a bed run (its specimen.npz)")
+    rebonded = rebond_properties(scene, src)
+    p = rebonded.particles
+    if not scene.bed.breakable:
+        rebonded.bonds.breakable[:] = False
+    rebonded.info["bed"] = src.info["bed"]
+    return Specimen(Particles(p.pos, p.radius, p.density, p.cluster, src.particles.body),
+                    rebonded.bonds, src.geometry, rebonded.info)
+
+
 def build_specimen(scene, scene_dir=None, progress=False):
     """The bonded specimen of a scene.
 
@@ -252,6 +267,8 @@ def build_specimen(scene, scene_dir=None, progress=False):
     """
     if scene.specimen.source:
         src = load_source(scene, scene_dir)
+        if "bed" in src.info or scene.specimen.shape == "bed":
+            return _bed_source(scene, src)
         if len(src.bonds) and not scene.specimen.rebond:
             if type(src.geometry) not in SPECIMEN_SHAPES.values():
                 raise SceneError("specimen.source", "a bonded source must have a specimen "

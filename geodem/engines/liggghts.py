@@ -159,6 +159,10 @@ class LiggghtsEngine(Engine):
         why = unsupported_settings(scene.material.friction, scene.solver.damping)
         if why:
             raise GeodemError(f"--engine liggghts: {why}")
+        if scene.specimen.shape == "bed":
+            raise GeodemError(f"--engine liggghts: a bed of stones (gravity, friction between "
+                              "bodies, load cycles) is not built for LIGGGHTS yet; the reference "
+                              "solver runs it (--engine reference)")
         if running:                 # a run directory for a cluster may ask for more
             check_ranks(self.options.ranks)
 

@@ -35,9 +35,12 @@ OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, PEAK_ST
 #: stone and snapshot files: what a rerun clears. A user's own files beside them (a
 #: plot, an export) are not geodem's to delete.
 FIGURES = ("stress_strain.png", "failure.png", "contact_areas.png", "stone.png",
-           "lateral_strain.png", "compare_stress_strain.png")
-WRITTEN_PATTERNS = ("particles_*.vtu", "bonds_*.vtu", "stone.stl", "stone.obj",
-                    SNAPSHOT_PREFIX + "*.npz")
+           "lateral_strain.png", "compare_stress_strain.png", "settlement.png", "grading.png",
+           "broken_bonds.png")
+#: The bed's tables (geodem.analysis.bed), computed with result.json.
+BED_TABLES = ("bed_history.csv", "stones.csv", "fragments.csv", "grading.csv", "cycles.csv")
+WRITTEN_PATTERNS = ("particles_*.vtu", "bonds_*.vtu", "stone.stl", "stone.obj", "bed_*.vtu",
+                    SNAPSHOT_PREFIX + "*.npz") + BED_TABLES
 
 
 def _json_default(o):

@@ -115,6 +115,10 @@ class YadeEngine(Engine):
         why = yade_rules.unsupported_settings(scene.material.friction, scene.solver.damping)
         if why:
             raise GeodemError(f"--engine yade: {why}")
+        if scene.specimen.shape == "bed":
+            raise GeodemError(f"--engine yade: a bed of stones (gravity, friction between "
+                              "bodies, load cycles) is not built for YADE yet; the reference "
+                              "solver runs it (--engine reference)")
 
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):
         """Write a self-contained YADE run directory; return its path.

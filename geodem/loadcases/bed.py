@@ -43,7 +43,8 @@ def _bed_frame(specimen, test, bed, kind):
     ex, ey = footprint_extent(bed)
     centre = np.array([ex / 2, ey / 2, 0.0])
     speed = test.strain_rate * top
-    plates = [velocity_plate("floor", centre, ez, (0.0, 0.0, 0.0), test)]
+    plates = [dataclasses.replace(velocity_plate("floor", centre, ez, (0.0, 0.0, 0.0), test),
+                                  friction=float(bed.floor_friction))]
     for name, point, normal in walls:
         plates.append(C.Plate(name=name, point=point, normal=normal, velocity=(0.0, 0.0, 0.0),
                               stiffness_scale=float(test.platen_stiffness), control="velocity",

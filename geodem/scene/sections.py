@@ -294,7 +294,11 @@ class BedSection:
                                   "it; the contacts inside a stone keep material.friction)")
     tangential_ratio: float = param(0.25, "tangential over normal stiffness of the contacts "
                                           "between stones (YADE's FrictMat default)", low=0)
-    wall_friction: float = param(0.0, "Coulomb coefficient of the container's walls", low=0)
+    wall_friction: float = param(0.0, "Coulomb coefficient of the container's side walls",
+                                 low=0)
+    floor_friction: float = param(0.5, "Coulomb coefficient of the container's floor (a "
+                                       "frictionless floor lets a heap spread for ever)",
+                                  low=0)
     breakable: bool = param(True, "the stones' bonds may break (false: every bond of the bed "
                                   "unbreakable, the comparison without breakage)", type=bool)
     gravity: float = param(9.81, "gravitational acceleration [m/s^2], along -z", low=0)

@@ -202,7 +202,7 @@ def _resolution_warnings(scene, specimen):
     """A calibrated material used at another particle count (scene/materials.py); a stone
     keeps its packing's particle size, so its count says nothing of the resolution."""
     from ..scene.materials import resolution_warning
-    if scene.specimen.shape == "stone":
+    if scene.specimen.shape in ("stone", "bed"):
         return []
     w = resolution_warning(scene.material, len(specimen.particles))
     return [w] if w else []
@@ -236,6 +236,9 @@ def write_figures(run_dir, metrics=None):
         p0 = sp.particles.pos
         plot_failure(run_dir / "failure.png", pos, sp.particles.radius, frac,
                      int(res.loadcase.axis), title, bounds=(p0.min(axis=0), p0.max(axis=0)))
+    if kind in ("oedometer", "sleeper"):
+        from ..report.bed import write_bed_figures
+        write_bed_figures(run_dir, res.specimen())
     if kind == "crushing":
         from ..report.stones import write_crushing_figures
         write_crushing_figures(run_dir, res.specimen())

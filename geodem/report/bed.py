@@ -1,0 +1,70 @@
+"""The bed's figures and VTK files (from the tables of :mod:`geodem.analysis.bed`).
+
+- ``settlement.png``: the platen's force against its settlement, and the settlement at
+  each cycle's top and end against the cycle number;
+- ``grading.png``: the grading before and after, on the bed's sieves;
+- ``broken_bonds.png``: the bonds broken in each stone, over its bonds;
+- ``bed_initial.vtu``, ``bed_final.vtu``: the particles with their stone and fragment
+  (ParaView: Glyph filter, scale by ``radius``, colour by ``stone`` or ``fragment``).
+"""
+from pathlib import Path
+
+import numpy as np
+
+
+def write_bed_figures(run_dir, specimen):
+    """Draw the bed's figures and write its VTK files into ``run_dir``."""
+    import pandas as pd
+
+    from .style import pyplot
+    plt = pyplot()
+    run_dir = Path(run_dir)
+    h = pd.read_csv(run_dir / "bed_history.csv")
+    cyc = pd.read_csv(run_dir / "cycles.csv")
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    a.plot(1e3 * h["settlement_m"], 1e-3 * h["axial_force_N"], lw=1)
+    a.set_xlabel("settlement [mm]")
+    a.set_ylabel("platen force [kN]")
+    if len(cyc) > 1:
+        b.plot(cyc["cycle"], 1e3 * cyc["settlement_at_end_m"], "o-", ms=3, label="cycle end")
+        b.plot(cyc["cycle"], 1e3 * cyc["settlement_at_high_m"], "s-", ms=3, label="top")
+        b.legend()
+    else:
+        b.plot(1e3 * h["settlement_m"], h["bonds_broken"], lw=1)
+        b.set_ylabel("bonds broken")
+    b.set_xlabel("cycle" if len(cyc) > 1 else "settlement [mm]")
+    if len(cyc) > 1:
+        b.set_ylabel("settlement [mm]")
+    fig.suptitle(f"{run_dir.name}: settlement")
+    fig.savefig(run_dir / "settlement.png", dpi=120)
+    plt.close(fig)
+    g = pd.read_csv(run_dir / "grading.csv")
+    fig, ax = plt.subplots(figsize=(5, 4), layout="constrained")
+    ax.semilogx(1e3 * g["sieve_m"], 100 * g["passing_before"], "o-", label="before")
+    ax.semilogx(1e3 * g["sieve_m"], 100 * g["passing_after"], "s--", label="after")
+    ax.set_xlabel("sieve [mm]")
+    ax.set_ylabel("passing by mass [%]")
+    ax.legend()
+    fig.savefig(run_dir / "grading.png", dpi=120)
+    plt.close(fig)
+    st = pd.read_csv(run_dir / "stones.csv")
+    fig, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
+    ax.bar(st["stone"], 100 * st["bonds_broken"] / st["bonds"].clip(lower=1))
+    ax.set_xlabel("stone")
+    ax.set_ylabel("bonds broken [%]")
+    fig.savefig(run_dir / "broken_bonds.png", dpi=120)
+    plt.close(fig)
+    _vtk(run_dir, specimen)
+
+
+def _vtk(run_dir, specimen):
+    from ..analysis.bed import fragments
+    from ..runtime.loop import FINAL_STATE
+    from .vtk import write_spheres
+    p, b = specimen.particles, specimen.bonds
+    write_spheres(run_dir / "bed_initial.vtu", p.pos, p.radius, stone=p.body,
+                  fragment=p.body)
+    with np.load(run_dir / FINAL_STATE) as d:
+        pos, intact = d["pos"], np.asarray(d["intact"], bool)
+    write_spheres(run_dir / "bed_final.vtu", pos, p.radius, stone=p.body,
+                  fragment=fragments(len(p), b.i, b.j, intact))
