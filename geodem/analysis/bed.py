@@ -150,7 +150,9 @@ def bed_measures(run_dir, res, specimen):
     last = h.iloc[-1]
     return {"settlement_m": float(last["settlement_m"]),
             "max_platen_force_N": float(h["axial_force_N"].max()),
-            "load_cycles": int(last["load_cycle"]),
+            # the last cycle ends after its row (the loop counts it, then stops)
+            "load_cycles": int(last["load_cycle"]) + int(res.status is not None
+                                                        and res.status.stop_reason == "cycles"),
             "bonds_broken": int(broken.sum()),
             "bed": {"stones": bed.stones, "stones_broken": int((st["bonds_broken"] > 0).sum()),
                     "fragments": int(len(t)), "fragment_mass_kg": float(t["mass_kg"].sum()),

@@ -410,7 +410,7 @@ def settle(specimen, scene, progress=False):
     while sim.step < budget:
         sim.advance(SETTLE_CHECK_STEPS)
         ratio = unbalanced_ratio(sim.force, sim.mass, p.body, g)
-        if progress:
+        if progress and sim.step % (25 * SETTLE_CHECK_STEPS) == 0:
             print(f"  settling: t = {sim.time:.4f} s, unbalanced force ratio {ratio:.3g}",
                   flush=True)
         if ratio < bed.rest_ratio and sim.kinetic_energy() < 1e-3 * _potential(sim, g):

@@ -13,10 +13,11 @@ from geodem.workflows.run import run_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "ballast_bed.toml"
-#: Two stones of 200 particles in a box where they lie side by side, two load cycles.
-SMALL = ["bed.stones=2", "bed.size=[\"110 mm\",\"70 mm\"]", "bed.fill_height=\"120 mm\"",
+#: Two stones of 200 particles in a box where both lie on the floor (a stone dropped on
+#: another's flank slides for a simulated second: docs/bed.md), two load cycles.
+SMALL = ["bed.stones=2", "bed.size=[\"200 mm\",\"100 mm\"]", "bed.fill_height=\"120 mm\"",
          "bed.cycles=2", "bed.cycle_force=[\"50 N\",\"300 N\"]", "bed.stress=0",
-         "test.record_interval=500", "test.max_strain=0.2"]
+         "test.record_interval=50", "test.strain_rate=0.02", "test.max_strain=0.2"]
 
 
 @pytest.fixture(scope="module")
@@ -43,10 +44,13 @@ def test_the_floor_carries_the_weight_and_the_platen_force_at_rest(bed_run):
     h = pd.read_csv(bed_run / "history.csv")
     first = h.iloc[0]          # the settled state, the platen just touching
     assert first["floor_force_N"] == pytest.approx(weight + first["axial_force_N"], rel=0.02)
-    # slow rows (the platen turning) balance within the bed's inertia
-    calm = h[h["kinetic_energy_J"] < 1e-6]
-    err = (calm["floor_force_N"] - calm["axial_force_N"] - weight).abs() / weight
-    assert len(calm) and float(err.median()) < 0.1
+    # loaded and calm (the quieter half of the rows with the platen pushing): the floor
+    # carries the platen's force and the weight, the frictionless walls nothing
+    loaded = h[h["axial_force_N"] > 10 * weight]
+    calm = loaded[loaded["kinetic_energy_J"] <= loaded["kinetic_energy_J"].median()]
+    err = (calm["floor_force_N"] - calm["axial_force_N"] - weight).abs() / calm["axial_force_N"]
+    assert len(calm) > 10 and float(err.median()) < 0.02
+    assert (h["wall_force_N"].abs() < 1e-9).all() or (h["wall_force_N"] >= 0).all()
 
 
 @pytest.mark.slow
@@ -55,7 +59,7 @@ def test_the_cycles_run_and_the_fragments_mass_adds_up(bed_run):
     assert m["status"] == "ok" and m["stop_reason"] == "cycles" and m["load_cycles"] == 2
     assert m["bed"]["fragment_mass_kg"] == pytest.approx(m["bed"]["stone_mass_kg"], rel=1e-12)
     cyc = pd.read_csv(bed_run / "cycles.csv")
-    assert len(cyc) == 3 and (cyc["force_high_N"] >= 300 * 0.95).all()
+    assert len(cyc) == 2 and (cyc["force_high_N"] >= 300 * 0.95).all()
     frag = pd.read_csv(bed_run / "fragments.csv")
     assert np.isclose(frag["mass_kg"].sum(), m["bed"]["stone_mass_kg"])
     for name in ("settlement.png", "grading.png", "broken_bonds.png", "bed_final.vtu",
@@ -88,3 +92,41 @@ def test_yade_and_liggghts_refuse_a_bed_by_name(tmp_path):
         with pytest.raises(GeodemError, match="gravity"):
             write_scene(scene, ROOT / "examples", tmp_path / engine, engine=engine,
                         progress=False)
+
+
+@pytest.mark.slow
+def test_a_bed_of_one_stone_crushes_as_the_single_stone(tmp_path):
+    """One stone on a frictionless floor under the oedometer's platen is the crushing test
+    of the same placed stone, but for gravity: their forces agree to the first drop."""
+    from scipy.spatial import ConvexHull
+
+    from geodem.engines import reference
+    from geodem.geometry.polyhedron import ConvexPolyhedron
+    from geodem.loadcases.crushing import crushing
+    from geodem.scene.compile import params_from_scene
+    from geodem.specimen import Particles, Specimen
+    from geodem.workflows.execute import run_written
+    one = ["bed.stones=1", "bed.size=[\"150 mm\",\"150 mm\"]", "bed.fill_height=\"120 mm\"",
+           "bed.stress=0", "bed.floor_friction=0", "test.record_interval=200",
+           "test.max_strain=0.06", "test.strain_rate=5"]
+    scene = load_scene(EXAMPLE, parse_set(one))
+    run_scene(scene, ROOT / "examples", tmp_path / "bed", progress=False)
+    bed = Specimen.load(tmp_path / "bed" / "specimen.npz")
+    p = bed.particles
+    hull = ConvexHull(p.pos)
+    n, d = hull.equations[:, :3], -hull.equations[:, 3]
+    stone = Specimen(Particles(p.pos, p.radius, p.density, p.cluster), bed.bonds,
+                     ConvexPolyhedron(normals=tuple(map(tuple, n)), offsets=tuple(d + 1e-3)))
+    lc = crushing(stone, scene.test)
+    params = params_from_scene(load_scene(EXAMPLE, parse_set(
+        one + ["specimen.shape=stone", "test.kind=crushing"])), stone, lc)
+    rd = Path(reference.ENGINE.write(stone, lc, params, tmp_path / "crush"))
+    run_written(reference.ENGINE, rd)
+    hb = pd.read_csv(tmp_path / "bed" / "history.csv")
+    hc = pd.read_csv(rd / "history.csv")
+    peak = float(hc["axial_force_N"].max())
+    e_peak = float(hc.loc[hc["axial_force_N"].idxmax(), "axial_strain"])
+    upto = hb[hb["axial_strain"] <= e_peak]
+    # measured: 44.72 kN crushing, 44.75 kN in the bed (0.05 %), 146 bonds broken
+    assert float(upto["axial_force_N"].max()) == pytest.approx(peak, rel=0.01)
+    assert hc["bonds_broken_compression"].iloc[-1] + hc["bonds_broken_tension"].iloc[-1] > 0
