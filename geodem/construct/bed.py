@@ -320,17 +320,17 @@ def rigid_part(pos, bond_i, bond_j, max_rounds=50):
 MIN_RIGID_MASS = 0.8
 
 
-def cut_stone(scene, packing, k, size, rng):
+def cut_stone(scene, packing, k, size, rng, bond, stream):
     """Stone ``k`` of the bed: drawn, cut, scaled to the equivalent diameter ``size``,
-    bonded (stone 0 as the single stone of :func:`geodem.construct.specimen.stone_specimen`
-    with ``stone.size = size``) and laid at rest on a floor (:func:`rest_on_floor`)."""
-    from .specimen import _STONE_STREAM, bond_specimen
+    bonded by ``bond(scene, particles, geometry)`` (the scene's bonding,
+    :func:`geodem.construct.specimen.bond_specimen`; ``stream`` the single stone's random
+    sub-stream, so that stone 0 is the single stone of ``stone.size = size``), kept to its
+    rigid part (:func:`rigid_part`) and laid at rest on a floor (:func:`rest_on_floor`)."""
     from .stones import ellipsoid_stone, scaled_specimen, stone_from_packing
     st, n = scene.stone, scene.bed.particles
     shape = ellipsoid_stone(1.0, aspect=st.aspect, variation=st.variation,
                             surface_move=st.surface_move, normal_move=st.normal_move,
-                            sets=st.sets, seed=[scene.run.seed, _STONE_STREAM]
-                            + ([k] if k else []))
+                            sets=st.sets, seed=[scene.run.seed, stream] + ([k] if k else []))
     pos = packing.particles.pos
     centre = 0.5 * (pos.min(axis=0) + pos.max(axis=0))
     tries = [shape] if k == 0 else [_turned_shape(shape, rng, centre) for _ in range(8)] + [shape]
@@ -344,7 +344,7 @@ def cut_stone(scene, packing, k, size, rng):
         raise SceneError("bed.particles", f"stone {k}: {why} (packing.n_particles = "
                          f"{len(pos)}; about 4 per stone particle)")
     stone, cut = scaled_specimen(stone, cut, size / cut.measures()["equivalent_diameter_m"])
-    bonded = bond_specimen(scene, stone.particles, stone.geometry)
+    bonded = bond(scene, stone.particles, stone.geometry)
     p, b = bonded.particles, bonded.bonds
     keep = rigid_part(p.pos, b.i, b.j)
     lost = float(p.mass[~keep].sum() / p.mass.sum())
@@ -384,7 +384,7 @@ def settle(specimen, scene, progress=False):
     SceneError
         Where the heap is not at rest (``bed.rest_ratio``) within ``bed.settle_time``.
     """
-    from ..scene.compile import stable_timestep
+    from ..runtime import laws
     from ..solver.settings import Settings
     from ..solver.simulation import Simulation
     from ..solver.walls import PLANE, Wall, Walls
@@ -396,7 +396,9 @@ def settle(specimen, scene, progress=False):
     for name, point, normal in container_walls(bed)[0]:
         walls.add(Wall(name, PLANE, point, normal, 1.0, friction=bed.wall_friction))
     g = (0.0, 0.0, -bed.gravity)
-    dt = stable_timestep(specimen, mat.youngs_modulus, 1.0, sv.timestep_safety)
+    b = specimen.bonds
+    dt = laws.stable_timestep(p.radius, p.mass, mat.youngs_modulus, 1.0, b.i, b.j, b.stiffness,
+                              sv.timestep_safety)
     settings = Settings(density=mat.density, youngs_modulus=mat.youngs_modulus,
                         friction=mat.friction, damping=sv.damping,
                         damping_coefficient=sv.damping_coefficient, timestep=dt,
@@ -429,8 +431,10 @@ def _potential(sim, g):
     return float((sim.mass * (z - z.min())).sum() * np.linalg.norm(g))
 
 
-def bed_specimen(scene, packing, progress=False):
+def bed_specimen(scene, packing, bond, stream, progress=False):
     """The bed of ``scene.bed`` from ``packing``: stones drawn, graded, deposited, settled.
+
+    ``bond`` and ``stream``: as :func:`cut_stone` takes them.
 
     Returns
     -------
@@ -455,7 +459,7 @@ def bed_specimen(scene, packing, progress=False):
     for n, k in enumerate(order):
         if progress:
             print(f"  stone {n + 1}/{bed.stones}: {1e3 * sizes[k]:.1f} mm", flush=True)
-        stones.append(cut_stone(scene, packing, int(k), float(sizes[k]), rng))
+        stones.append(cut_stone(scene, packing, int(k), float(sizes[k]), rng, bond, stream))
     placed = deposit(stones, bed, rng)
     geometry = container_geometry(bed)
     merged = merge(placed, geometry)

@@ -285,7 +285,7 @@ def build_specimen(scene, scene_dir=None, progress=False):
     if scene.specimen.shape == "bed":
         # each stone is bonded on its own (no bond between two stones)
         from .bed import bed_specimen
-        bed = bed_specimen(scene, packing, progress=progress)
+        bed = bed_specimen(scene, packing, bond_specimen, _STONE_STREAM, progress=progress)
         bed.info.update({k: v for k, v in pinfo.items() if k != "stone"},
                         scene=scene.run.name, seed=scene.run.seed)
         return bed

@@ -371,3 +371,10 @@ def stiffest_links(radius, youngs_modulus, wall_scale, bond_i, bond_j, bond_k):
         np.maximum.at(kb, bond_j, bond_k)
         k = np.maximum(k, kb)
     return k
+
+
+def stable_timestep(radius, mass, youngs_modulus, wall_scale, bond_i, bond_j, bond_k, safety):
+    """``safety * min sqrt(m / k)`` over particles, ``k`` their stiffest possible link
+    (:func:`stiffest_links`): the time step every engine is given."""
+    k = stiffest_links(radius, youngs_modulus, wall_scale, bond_i, bond_j, bond_k)
+    return float(safety * oscillation_time(mass, k).min())

@@ -25,8 +25,8 @@ def stable_timestep(specimen, youngs_modulus, platen_scale=0.0, safety=0.2):
     so that every engine is given the same ``timestep_s``.
     """
     p, b = specimen.particles, specimen.bonds
-    k = laws.stiffest_links(p.radius, youngs_modulus, platen_scale, b.i, b.j, b.stiffness)
-    return float(safety * laws.oscillation_time(p.mass, k).min())
+    return laws.stable_timestep(p.radius, p.mass, youngs_modulus, platen_scale, b.i, b.j,
+                                b.stiffness, safety)
 
 
 def params_from_scene(scene, specimen, loadcase):

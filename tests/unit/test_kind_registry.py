@@ -26,7 +26,7 @@ CITATION = re.compile(r"\b(section \d|Table \d|Fig\. \d|Eq\. \d)")
 
 def test_every_kind_declares_builder_sign_metrics_rows_and_labels():
     assert list(KINDS) == ["uniaxial_compression", "direct_tension", "brazilian", "crushing",
-                           "triaxial_compression"]
+                           "triaxial_compression", "oedometer", "sleeper"]
     for name, k in KINDS.items():
         assert k.name == name and k.label
         module, func = k.builder.split(":")
@@ -46,14 +46,17 @@ def test_the_scene_offers_exactly_the_registered_kinds():
 
 
 def test_signs_and_metrics_of_the_kinds():
-    assert [get_kind(k).loading_sign for k in KINDS] == [1.0, -1.0, 1.0, 1.0, 1.0]
+    assert [get_kind(k).loading_sign for k in KINDS] == [1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     assert [get_kind(k).metrics for k in KINDS][:3] == [(), ("specimen_tensile_strength_Pa",),
                                                         ("specimen_tensile_strength_Pa",)]
     assert {"sigma_char_Pa", "p_min_Pa", "p_avg_Pa", "breakage_strain"} <= \
         set(get_kind("crushing").metrics)
-    assert [get_kind(k).strain_is_material for k in KINDS] == [True, True, False, False, True]
+    assert [get_kind(k).strain_is_material for k in KINDS] == [True, True, False, False, True,
+                                                               False, False]
     # Martin's volumetric crack measures: the compression tests of a middle third
-    assert [get_kind(k).volumetric for k in KINDS] == [True, False, False, False, True]
+    assert [get_kind(k).volumetric for k in KINDS] == [True, False, False, False, True, False,
+                                                       False]
+    assert get_kind("oedometer").reads == get_kind("sleeper").reads == ("bed",)
     assert get_kind("triaxial_compression").reads == ("triaxial", "material")
 
 

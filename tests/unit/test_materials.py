@@ -110,8 +110,9 @@ def test_dumped_scene_reloads_to_the_same_material(tmp_path):
 
 def test_every_example_names_the_calibrated_material_of_its_test():
     """Granite for the rock tests, the ballast stones' solid for crushing (section 4.2),
-    each as calibrated to the paper's targets; the IL1 example (a network the calibration
-    did not see) and the packing examples keep the paper's raw values."""
+    each as calibrated to the paper's targets (the bed's at its own bond tolerance); the
+    IL1 example (a network the calibration did not see) and the packing examples keep the
+    paper's raw values."""
     from geodem.scene.kinds import get_kind
     raw = ("granite_ucs_il1.toml", "packing_coordination.toml", "packing_standard.toml")
     for path in sorted(EXAMPLES.glob("*.toml")):
@@ -119,6 +120,9 @@ def test_every_example_names_the_calibrated_material_of_its_test():
         preset = get_kind(scene.test.kind).paper_material
         if path.name == "ballast_ucs.toml":      # the stones' solid, on its own sample
             preset = "ballast"
+        if path.name == "ballast_bed.toml":      # calibrated at bonds.tolerance = 0.15
+            assert scene.bonds.tolerance == 0.15
+            preset = "ballast_bed"
         if path.name not in raw:
             preset += "_calibrated"
         want = scene_from_dict({"material": {"preset": preset}}).material
