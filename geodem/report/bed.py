@@ -42,6 +42,8 @@ def write_bed_figures(run_dir, specimen):
     fig, ax = plt.subplots(figsize=(5, 4), layout="constrained")
     ax.semilogx(1e3 * g["sieve_m"], 100 * g["passing_before"], "o-", label="before")
     ax.semilogx(1e3 * g["sieve_m"], 100 * g["passing_after"], "s--", label="after")
+    ax.set_xticks(1e3 * g["sieve_m"], [f"{x:g}" for x in 1e3 * g["sieve_m"]])
+    ax.minorticks_off()
     ax.set_xlabel("sieve [mm]")
     ax.set_ylabel("passing by mass [%]")
     ax.legend()
