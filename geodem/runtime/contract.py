@@ -8,7 +8,8 @@ stdlib only: it is copied into every YADE (and LIGGGHTS) run directory with
 the rest of :mod:`geodem.runtime` and imported there.
 
 ``docs/run_directory.md`` is generated from the field documentation here
-(:func:`markdown`; ``tests/unit/test_contract.py`` checks it is up to date).
+(:func:`geodem.runtime.contract_docs.markdown`; ``tests/unit/test_contract.py`` checks it
+is up to date).
 """
 import dataclasses
 import json
@@ -545,37 +546,3 @@ def read(run_dir, name):
 def read_inputs(run_dir):
     """(LoadCase, Params) of a run directory."""
     return read(run_dir, "loadcase.json"), read(run_dir, "params.json")
-
-
-# -- documentation ------------------------------------------------------------
-def _kind_name(kind):
-    if isinstance(kind, tuple):
-        return f"list of {kind[0].__name__}"
-    if isinstance(kind, type):
-        return kind.__name__
-    return {"vec3": "[x, y, z]", "floats": "list of numbers", "ints": "list of integers",
-            "strs": "list of strings", "float": "number", "int": "integer", "bool": "bool",
-            "str": "string"}[kind]
-
-
-def markdown():
-    """The contract's tables for docs/run_directory.md (one per record)."""
-    out = []
-    for cls in (LoadCase, Group, Plate, Measure, Stop, AnalysisSettings, Confinement, Cycles,
-                Params, Material, Damping, Progressive, BreakCheck, BondStrength, Bodies,
-                SolverSettings,
-                RunStatus,
-                LiggghtsRun):
-        out.append(f"#### `{cls.__name__}`\n")
-        out.append((cls.__doc__ or "").strip().splitlines()[0] + "\n")
-        out.append("| key | type | meaning |\n|---|---|---|")
-        for f in dataclasses.fields(cls):
-            m = f.metadata
-            doc = m["doc"] + (f" (one of {', '.join(m['choices'])})" if m["choices"] else "")
-            out.append(f"| `{f.name}` | {_kind_name(m['kind'])} | {doc} |")
-        out.append("")
-    return "\n".join(out)
-
-
-if __name__ == "__main__":          # python -m geodem.runtime.contract: the docs' tables
-    print(markdown())

@@ -50,7 +50,7 @@ def unbonded_pairs(pos, radius, nstart, nbr, bi, bj, intact):
 def _add_pair(acc, pos, radius, i, j):
     """Add the pair ``i, j`` to (contacts, sum overlap / mean radius, max overlap /
     smaller radius, sum r_ij delta); without a branch on touching (as
-    ``gather.elastic_push``): a pair apart adds exact zeros."""
+    ``pairs.elastic_push``): a pair apart adds exact zeros."""
     delta = max(_overlap(pos, radius, i, j), 0.0)
     rs = radius[i] + radius[j]
     return (acc[0] + (1.0 if delta > 0.0 else 0.0), acc[1] + delta / (0.5 * rs),

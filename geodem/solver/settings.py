@@ -80,7 +80,7 @@ class Settings:
         Body force per unit mass [m/s^2] on every free particle.
     body_friction, tangential_ratio : float
         Coulomb coefficient and ``k_t / k_n`` of the contacts between particles of
-        different bodies (the stones of a bed; :func:`geodem.solver.gather.body_push`).
+        different bodies (the stones of a bed; :func:`geodem.solver.bodies.body_push`).
     """
     density: float
     youngs_modulus: float

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import UnstableRun
 from ..runtime import laws
 from ..runtime.breakage import initial_bond_counts
-from . import fire, forces, gather, integrate, wall_forces
+from . import bodies, fire, forces, gather, integrate, wall_forces
 from .measure import contact_statistics
 from .neighbors import bond_csr, build_neighbors
 from .state import BondState, BreakLog, Control, Law, Neighbours, ParticleState, State, Stats
@@ -330,7 +330,7 @@ class Simulation:
         shear = np.zeros((len(nbr) if self.has_bodies else 0, 3))
         old = self.state.neighbours
         if self.has_bodies and old is not None and len(old.shear):
-            gather.carry_shear(old.start, old.nbr, old.shear, start, nbr, shear)
+            bodies.carry_shear(old.start, old.nbr, old.shear, start, nbr, shear)
         nl = Neighbours(start, nbr, wall_i, wall_w, skin, pos.copy(), radius.copy(),
                         np.zeros(1), shear)
         self.state = self.state._replace(neighbours=nl)

@@ -16,7 +16,7 @@ from collections import namedtuple
 #: call and by :func:`~geodem.solver.integrate.grow`); kinematic group (N, 0 =
 #: free) and the groups' prescribed velocities (G + 1, 3); the ``body`` (N, int32) each
 #: particle belongs to (a stone of a bed; -1: none), whose contacts with another body's
-#: particles follow the bodies' law (:func:`~geodem.solver.gather.body_push`).
+#: particles follow the bodies' law (:func:`~geodem.solver.bodies.body_push`).
 ParticleState = namedtuple("ParticleState", ["pos", "vel", "omega", "force", "torque", "radius",
                                              "mass", "inv_mass", "group", "group_vel", "body"])
 

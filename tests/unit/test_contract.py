@@ -88,8 +88,9 @@ def test_recorded_old_run_directory_is_refused():
 
 def test_docs_are_generated_from_the_contract():
     text = (ROOT / "docs" / "run_directory.md").read_text()
-    assert C.markdown() in text, ("docs/run_directory.md is out of date: run "
-                                  "`python -m geodem.runtime.contract --docs` and paste it")
+    from geodem.runtime.contract_docs import markdown
+    assert markdown() in text, ("docs/run_directory.md is out of date: run "
+                                "`python -m geodem.runtime.contract_docs` and paste it")
 
 
 def test_runtime_imports_nothing_outside_stdlib_and_numpy():
