@@ -154,6 +154,9 @@ def bed_measures(run_dir, res, specimen):
             "load_cycles": int(last["load_cycle"]) + int(res.status is not None
                                                         and res.status.stop_reason == "cycles"),
             "bonds_broken": int(broken.sum()),
+            "stones_broken": int((st["bonds_broken"] > 0).sum()),
+            "fragments": int(len(t)),
+            "breakage_index_marsal": marsal_index(bed.before, after),
             "bed": {"stones": bed.stones, "stones_broken": int((st["bonds_broken"] > 0).sum()),
                     "fragments": int(len(t)), "fragment_mass_kg": float(t["mass_kg"].sum()),
                     "stone_mass_kg": float(st["mass_kg"].sum()),

@@ -141,8 +141,8 @@ def deposit(stones, bed, rng):
             if best is None or lift < best[0]:
                 best = (lift, trial)
         if best is None:
-            raise SceneError("bed.size", f"stone {k} ({2 * float(np.ptp(rel[:, 0])) / 2:.3g} m "
-                             f"across) fits nowhere in the {bed.container}'s footprint "
+            raise SceneError("bed.size", f"stone {st.info['stone']} "
+                             f"({float(np.ptp(rel[:, 0])):.3g} m across) fits nowhere in the {bed.container}'s footprint "
                              f"{list(bed.size)} m: widen it or make the stones smaller "
                              "(bed.grading)")
         lift, trial = best
@@ -445,9 +445,9 @@ def bed_specimen(scene, packing, bond, stream, progress=False):
     """
     bed = scene.bed
     if bed.friction < 0:
-        raise SceneError("bed.friction", "a bed names its inter-stone friction (a Coulomb "
-                         "coefficient >= 0, e.g. 0.6); a ballast bed without friction is no "
-                         "ballast bed")
+        raise SceneError("bed.friction", "a bed names its inter-stone friction: a Coulomb "
+                         "coefficient >= 0 (e.g. 0.6, tan 31 deg; 0 only to study a bed "
+                         "without it)")
     if bed.particles > len(packing.particles) / 2:
         raise SceneError("bed.particles", f"{bed.particles} particles a stone need a packing "
                          f"of about {4 * bed.particles} (4 per stone particle), not "
@@ -458,7 +458,8 @@ def bed_specimen(scene, packing, bond, stream, progress=False):
     stones = []
     for n, k in enumerate(order):
         if progress:
-            print(f"  stone {n + 1}/{bed.stones}: {1e3 * sizes[k]:.1f} mm", flush=True)
+            print(f"  stone {int(k)} ({n + 1} of {bed.stones}): equivalent diameter "
+                  f"{1e3 * sizes[k]:.1f} mm", flush=True)
         stones.append(cut_stone(scene, packing, int(k), float(sizes[k]), rng, bond, stream))
     placed = deposit(stones, bed, rng)
     geometry = container_geometry(bed)

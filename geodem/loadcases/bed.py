@@ -37,11 +37,19 @@ def _bed_frame(specimen, test, bed, kind):
         raise SceneError("test.kind", f"the {kind} test loads a bed of stones: "
                          "specimen.shape = 'bed' ([bed])")
     p = specimen.particles
-    top = float((p.pos[:, 2] + p.radius).max())
     walls, area = container_walls(bed)
     ez = np.array([0.0, 0.0, 1.0])
     ex, ey = footprint_extent(bed)
     centre = np.array([ex / 2, ey / 2, 0.0])
+    under = np.ones(len(p), bool)
+    if kind == "sleeper":
+        # the sleeper starts on the highest particle under it, not on the bed's highest
+        half = np.array(bed.sleeper) / 2
+        under = (np.abs(p.pos[:, :2] - centre[:2]) <= half).all(axis=1)
+        if not under.any():
+            raise SceneError("bed.sleeper", f"no stone lies under the sleeper's footprint "
+                             f"{list(bed.sleeper)} m at the bed's centre")
+    top = float((p.pos[under, 2] + p.radius[under]).max())
     speed = test.strain_rate * top
     plates = [dataclasses.replace(velocity_plate("floor", centre, ez, (0.0, 0.0, 0.0), test),
                                   friction=float(bed.floor_friction))]

@@ -41,6 +41,9 @@ def loading_frame(lc):
     if lc is None:
         return None
     parts = ["glued end layers"] if lc.groups else []
+    # the measuring platen's (a bed's floor and walls have their own friction)
+    moving = [q for q in lc.plates if q.control == "velocity"]
+    mine = [q for q in moving if lc.measure.source == "plate" and q.name == lc.measure.name]
     parts += [f"{'seated ' if p.seated else ''}platens, friction {p.friction:g}"
-              for p in [q for q in lc.plates if q.control == "velocity"][:1]]
+              for p in (mine or moving)[:1]]
     return " + ".join(parts)

@@ -290,8 +290,9 @@ class BedSection:
                         low_open=True)
     fill_height: float = param(0.25, "the stones are placed below this height (refused if "
                                      "they do not fit)", kind="length", low=0, low_open=True)
-    friction: float = param(-1.0, "Coulomb coefficient between stones (required: a bed names "
-                                  "it; the contacts inside a stone keep material.friction)")
+    friction: float = param(-1.0, "Coulomb coefficient between stones (required: -1 means "
+                                  "not given; the contacts inside a stone keep "
+                                  "material.friction)")
     tangential_ratio: float = param(0.25, "tangential over normal stiffness of the contacts "
                                           "between stones (YADE's FrictMat default)", low=0)
     wall_friction: float = param(0.0, "Coulomb coefficient of the container's side walls",
@@ -328,10 +329,11 @@ class BedSection:
         sizes, passing = [r[0] for r in rows], [r[1] for r in rows]
         if not all(b > a > 0 for a, b in zip(sizes, sizes[1:])) or sizes[0] <= 0:
             raise SceneError(f"{name}.grading", f"sieve sizes must rise and be > 0, got {sizes}")
-        if not (all(b >= a for a, b in zip(passing, passing[1:])) and passing[0] >= 0
-                and passing[-1] == 100 and passing[0] < 100):
-            raise SceneError(f"{name}.grading", "% passing must rise from below 100 to 100 at "
-                             f"the largest sieve, got {passing}")
+        if not (all(b >= a for a, b in zip(passing, passing[1:])) and passing[0] == 0
+                and passing[-1] == 100):
+            raise SceneError(f"{name}.grading", "% passing must rise from 0 at the smallest "
+                             f"sieve to 100 at the largest (the stones' sizes lie between), "
+                             f"got {passing}")
         need = 2 if self.container == "box" else 1
         if len(self.size) != need:
             raise SceneError(f"{name}.size", f"a {self.container} needs {need} length(s), got "
@@ -343,6 +345,10 @@ class BedSection:
                              f"{list(self.cycle_force)}")
         if len(self.sleeper) != 2:
             raise SceneError(f"{name}.sleeper", "the footprint is [x, y]")
+        extent = self.size if self.container == "box" else self.size * 2
+        if any(a > b for a, b in zip(self.sleeper, extent)):
+            raise SceneError(f"{name}.sleeper", f"the footprint {list(self.sleeper)} m exceeds "
+                             f"the container's {list(extent)} m")
 
     @property
     def sieves_m(self):

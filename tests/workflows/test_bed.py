@@ -130,3 +130,34 @@ def test_a_bed_of_one_stone_crushes_as_the_single_stone(tmp_path):
     # measured: 44.72 kN crushing, 44.75 kN in the bed (0.05 %), 146 bonds broken
     assert float(upto["axial_force_N"].max()) == pytest.approx(peak, rel=0.01)
     assert hc["bonds_broken_compression"].iloc[-1] + hc["bonds_broken_tension"].iloc[-1] > 0
+
+
+@pytest.mark.slow
+def test_the_sleeper_starts_on_the_stones_under_it(bed_run):
+    """Not on the bed's highest particle: a sleeper over a lower stone would travel to it
+    through the air and report that travel as settlement."""
+    from geodem.loadcases.bed import sleeper
+    from geodem.specimen import Specimen
+    sp = Specimen.load(bed_run / "specimen.npz")
+    scene = load_scene(EXAMPLE, parse_set(SMALL + ["test.kind=sleeper",
+                                                   "bed.sleeper=[\"40 mm\",\"40 mm\"]"]))
+    lc = sleeper(sp, scene.test, scene.bed)
+    p = sp.particles
+    under = (np.abs(p.pos[:, :2] - [0.1, 0.05]) <= 0.02).all(axis=1)
+    assert lc.plate("platen").point[2] == pytest.approx(float((p.pos[under, 2]
+                                                               + p.radius[under]).max()))
+    assert lc.measure.area_m2 == pytest.approx(0.04 * 0.04)
+
+
+@pytest.mark.parametrize("grading", ["[[31.5,10],[63,100]]", "[[40,0],[31.5,100]]",
+                                     "[[31.5,0],[63,90]]"])
+def test_a_grading_must_run_from_0_to_100_percent_over_rising_sieves(grading):
+    from geodem.errors import SceneError
+    with pytest.raises(SceneError, match="bed.grading"):
+        load_scene(EXAMPLE, parse_set([f"bed.grading={grading}"]))
+
+
+def test_a_sleeper_wider_than_its_container_is_refused_at_once():
+    from geodem.errors import SceneError
+    with pytest.raises(SceneError, match="bed.sleeper"):
+        load_scene(EXAMPLE, parse_set(["bed.sleeper=[\"500 mm\",\"50 mm\"]"]))
