@@ -120,8 +120,9 @@ def bed_measures(run_dir, res, specimen):
     bed = BedState(specimen, br)
     # a row's fragments change only where a bond broke: recount only there
     rows, last, cache = [], None, None
+    steps = np.sort(bed.break_step)
     for _, r in h.iterrows():
-        n_broken = int((bed.break_step <= r["step"]).sum())
+        n_broken = int(np.searchsorted(steps, r["step"], side="right"))
         if cache is None or n_broken != last:
             cache, last = bed.row(r["step"]), n_broken
         rows.append({"step": int(r["step"]), "time_s": r["time_s"],

@@ -130,14 +130,14 @@ def deposit(stones, bed, rng):
         rel = p.pos - 0.5 * (p.pos.min(axis=0) + p.pos.max(axis=0))
         rel[:, 2] = p.pos[:, 2] - (p.pos[:, 2] - p.radius).min()
         best = None
+        placed = (np.concatenate(placed_pos), np.concatenate(placed_rad)) if placed_pos \
+            else (None, None)
         for _ in range(PLACES_PER_STONE):
             xy = rng.uniform((0.0, 0.0), (ex, ey))
             trial = rel + np.array([xy[0], xy[1], 0.0])
             if not _inside(trial, p.radius, walls):
                 continue
-            lift = _drop_height(trial, p.radius, (np.concatenate(placed_pos) if placed_pos
-                                                  else None, np.concatenate(placed_rad)
-                                                  if placed_rad else None), tree, rmax)
+            lift = _drop_height(trial, p.radius, placed, tree, rmax)
             if best is None or lift < best[0]:
                 best = (lift, trial)
         if best is None:
@@ -155,7 +155,7 @@ def deposit(stones, bed, rng):
         placed_pos.append(pos)
         placed_rad.append(p.radius)
         rmax = max(rmax, float(p.radius.max()))
-        tree = cKDTree(np.concatenate(placed_pos)[:, :2])
+        tree = cKDTree(np.concatenate(placed_pos)[:, :2])   # the next stone's ``placed``
         out.append(Specimen(Particles(pos, p.radius, p.density, p.cluster, p.body), st.bonds,
                             st.geometry, st.info))
     return out

@@ -160,9 +160,8 @@ class LiggghtsEngine(Engine):
         if why:
             raise GeodemError(f"--engine liggghts: {why}")
         if scene.specimen.shape == "bed":
-            raise GeodemError(f"--engine liggghts: a bed of stones (gravity, friction between "
-                              "bodies, load cycles) is not built for LIGGGHTS yet; the reference "
-                              "solver runs it (--engine reference)")
+            raise GeodemError(f"--engine liggghts: a bed of stones needs "
+                              f"{contract.not_built('LIGGGHTS', contract.BED_NEEDS)}")
         if running:                 # a run directory for a cluster may ask for more
             check_ranks(self.options.ranks)
 

@@ -14,9 +14,9 @@ import math
 import numpy as np
 
 try:
-    from ..runtime.contract import bed_parts
+    from ..runtime.contract import bed_parts, not_built
 except ImportError:          # in a run directory, beside the runtime's copy
-    from geodem_runtime.contract import bed_parts
+    from geodem_runtime.contract import bed_parts, not_built
 
 try:
     from ..runtime.laws import contact_stiffness
@@ -109,11 +109,8 @@ def unsupported_settings(friction, damping):
 
 def unsupported(lc, params):
     """Why LIGGGHTS cannot run ``lc`` with ``params`` (a message), or None."""
-    why = unsupported_settings(params.material.friction, params.damping.kind)
-    parts = bed_parts(params, lc)
-    if parts and not why:
-        why = (f"{', '.join(parts)}: not built for LIGGGHTS yet (the reference solver runs "
-               "them; --engine reference)")
+    why = unsupported_settings(params.material.friction, params.damping.kind) \
+        or not_built("LIGGGHTS", bed_parts(params, lc))
     if why:
         return why
     for p in lc.plates:

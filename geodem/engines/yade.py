@@ -25,6 +25,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import EngineNotFound, GeodemError, ParseError
+from ..runtime import contract
 from . import external, rundir, yade_rules
 from .interface import Engine, Profile
 
@@ -116,9 +117,8 @@ class YadeEngine(Engine):
         if why:
             raise GeodemError(f"--engine yade: {why}")
         if scene.specimen.shape == "bed":
-            raise GeodemError(f"--engine yade: a bed of stones (gravity, friction between "
-                              "bodies, load cycles) is not built for YADE yet; the reference "
-                              "solver runs it (--engine reference)")
+            raise GeodemError(f"--engine yade: a bed of stones needs "
+                              f"{contract.not_built('YADE', contract.BED_NEEDS)}")
 
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):
         """Write a self-contained YADE run directory; return its path.

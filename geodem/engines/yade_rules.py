@@ -9,9 +9,9 @@ directory edited by hand. Stdlib only: YADE's Python imports it too.
 
 
 try:
-    from ..runtime.contract import bed_parts
+    from ..runtime.contract import bed_parts, not_built
 except ImportError:          # in a run directory, beside the runtime's copy
-    from geodem_runtime.contract import bed_parts
+    from geodem_runtime.contract import bed_parts, not_built
 
 
 def unsupported_settings(friction, damping):
@@ -32,14 +32,4 @@ def unsupported(params, lc=None):
     """Why YADE cannot run with contract ``params`` (and load case ``lc``; a message), or
     None."""
     return unsupported_settings(params.material.friction, params.damping.kind) \
-        or bed_unsupported("YADE", params, lc)
-
-
-def bed_unsupported(engine, params, lc=None):
-    """Why ``engine`` cannot run the bed's parts of the contract yet
-    (:func:`geodem.runtime.contract.bed_parts`), or None."""
-    parts = bed_parts(params, lc)
-    if not parts:
-        return None
-    return (f"{', '.join(parts)}: not built for {engine} yet (the reference solver runs them; "
-            "--engine reference)")
+        or not_built("YADE", bed_parts(params, lc))

@@ -54,10 +54,9 @@ def _bed_frame(specimen, test, bed, kind):
     plates = [dataclasses.replace(velocity_plate("floor", centre, ez, (0.0, 0.0, 0.0), test),
                                   friction=float(bed.floor_friction))]
     for name, point, normal in walls:
-        plates.append(C.Plate(name=name, point=point, normal=normal, velocity=(0.0, 0.0, 0.0),
-                              stiffness_scale=float(test.platen_stiffness), control="velocity",
-                              pressure_Pa=0.0, area_m2=0.0, mass_kg=0.0,
-                              friction=float(bed.wall_friction), seated=False))
+        plates.append(dataclasses.replace(velocity_plate(name, point, normal, (0.0, 0.0, 0.0),
+                                                         test),
+                                          friction=float(bed.wall_friction)))
     platen = velocity_plate("platen", centre + top * ez, -ez, (0.0, 0.0, -speed), test)
     if kind == "sleeper":
         sx, sy = bed.sleeper

@@ -494,6 +494,19 @@ def bed_parts(params, lc=None):
     return parts
 
 
+#: What a bed of stones needs of an engine beyond the rock tests (:func:`bed_parts`).
+BED_NEEDS = ("gravity", "friction between bodies", "load cycles")
+
+
+def not_built(engine, parts):
+    """The refusal of an engine that lacks ``parts`` (words of :func:`bed_parts`), or None
+    when it lacks none."""
+    if not parts:
+        return None
+    return (f"{', '.join(parts)}: not built for {engine} yet (the reference solver runs "
+            "them; --engine reference)")
+
+
 def _check_schema(version, where):
     if version != SCHEMA_VERSION:
         raise ParseError(f"{where}: schema {version}, but this geodem reads schema "

@@ -20,11 +20,12 @@ def body_push(i, j, q, motion, shear, body_law, dt):
     ``k_t = ratio k``, and is capped at ``mu F_n`` (Coulomb). A history-free law
     (:func:`~geodem.solver.forces.sliding_friction`) cannot hold a bed at rest:
     its force vanishes with the sliding velocity, so a loaded heap creeps.
-    ``motion`` is ``(pos, vel, omega, radius, mass)``, ``body_law`` ``(E, zeta,
+    ``motion`` is ``(pos, vel, omega, radius, mass)`` (``omega`` unread: a bed's
+    particles do not spin), ``body_law`` ``(E, zeta,
     mu, ratio)``. Returns as :func:`contact_push`; the entry's history is zeroed
     once the pair is apart.
     """
-    pos, vel, omega, radius, mass = motion
+    pos, vel, _, radius, mass = motion
     E, zeta, mu, ratio = body_law
     ri, rj = radius[i], radius[j]
     if _apart(i, j, ri + rj, pos):
@@ -38,12 +39,9 @@ def body_push(i, j, q, motion, shear, body_law, dt):
     vr2 = vel[j, 2] - vel[i, 2]
     meff = mass[i] * mass[j] / (mass[i] + mass[j])
     f = repulsive_force(k, delta, zeta, meff, vr0 * n0 + vr1 * n1 + vr2 * n2)
-    wx = ri * omega[i, 0] + rj * omega[j, 0]
-    wy = ri * omega[i, 1] + rj * omega[j, 1]
-    wz = ri * omega[i, 2] + rj * omega[j, 2]
-    vc0 = vr0 - (wy * n2 - wz * n1)
-    vc1 = vr1 - (wz * n0 - wx * n2)
-    vc2 = vr2 - (wx * n1 - wy * n0)
+    # a bed's particles do not spin (Simulation.law): the contact points move with
+    # the centres, so the sliding velocity is the relative velocity's tangential part
+    vc0, vc1, vc2 = vr0, vr1, vr2
     vn = vc0 * n0 + vc1 * n1 + vc2 * n2
     s0, s1, s2 = shear[q, 0], shear[q, 1], shear[q, 2]
     old = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
