@@ -408,21 +408,46 @@ def settle(specimen, scene, progress=False):
     sim = Simulation(p.pos, p.radius, settings, bonds=specimen.bonds, walls=walls,
                      bodies=p.body)
     budget = int(math.ceil(bed.settle_time / dt))
+    phases = ([bed.settle_gravity] if bed.settle_gravity > 1.0 else []) + [1.0]
+    ratio, steps = math.inf, []
+    for factor in phases:
+        ratio = _settle_phase(sim, tuple(factor * x for x in g), budget, bed.rest_ratio,
+                              progress and f"x{factor:g} gravity")
+        steps.append(int(sim.step) - sum(steps))
+        if ratio >= bed.rest_ratio:
+            raise SceneError("bed.settle_time", f"the bed is not at rest after {sim.time:.3g} s "
+                             f"under {factor:g} x gravity (unbalanced force ratio {ratio:.3g} > "
+                             f"bed.rest_ratio {bed.rest_ratio}): raise bed.settle_time or the "
+                             "damping")
+    return sim.pos.copy(), {"settle_steps": int(sim.step), "settle_time_s": float(sim.time),
+                            "settle_gravity": float(bed.settle_gravity),
+                            "settle_steps_by_phase": steps,
+                            "unbalanced_force_ratio": ratio, "timestep_s": dt}
+
+
+def _settle_phase(sim, g, budget, rest_ratio, label):
+    """Step ``sim`` under gravity ``g`` until the heap rests (its unbalanced force ratio
+    below ``rest_ratio`` and its kinetic energy below 1e-3 of its potential) or its step
+    count reaches ``budget``; return the last ratio.
+
+    A multiple of gravity is a change of time scale alone while the contacts' overlaps stay
+    far below the particles' size: every force (weights, contacts, Cundall's damping,
+    Coulomb's friction) scales with it, so that the heap takes the same path sqrt(multiple)
+    times faster. The phase at gravity itself then lets the stones' elastic compression
+    relax.
+    """
+    sim.gravity = g
+    body = np.asarray(sim.state.particles.body)
     ratio = math.inf
     while sim.step < budget:
         sim.advance(SETTLE_CHECK_STEPS)
-        ratio = unbalanced_ratio(sim.force, sim.mass, p.body, g)
-        if progress and sim.step % (25 * SETTLE_CHECK_STEPS) == 0:
-            print(f"  settling: t = {sim.time:.4f} s, unbalanced force ratio {ratio:.3g}",
-                  flush=True)
-        if ratio < bed.rest_ratio and sim.kinetic_energy() < 1e-3 * _potential(sim, g):
-            break
-    else:
-        raise SceneError("bed.settle_time", f"the bed is not at rest after {sim.time:.3g} s "
-                         f"(unbalanced force ratio {ratio:.3g} > bed.rest_ratio "
-                         f"{bed.rest_ratio}): raise bed.settle_time or the damping")
-    return sim.pos.copy(), {"settle_steps": int(sim.step), "settle_time_s": float(sim.time),
-                            "unbalanced_force_ratio": ratio, "timestep_s": dt}
+        ratio = unbalanced_ratio(sim.force, sim.mass, body, g)
+        if label and sim.step % (25 * SETTLE_CHECK_STEPS) == 0:
+            print(f"  settling ({label}): t = {sim.time:.4f} s, unbalanced force ratio "
+                  f"{ratio:.3g}", flush=True)
+        if ratio < rest_ratio and sim.kinetic_energy() < 1e-3 * _potential(sim, g):
+            return ratio
+    return ratio
 
 
 def _potential(sim, g):

@@ -378,3 +378,11 @@ def stable_timestep(radius, mass, youngs_modulus, wall_scale, bond_i, bond_j, bo
     (:func:`stiffest_links`): the time step every engine is given."""
     k = stiffest_links(radius, youngs_modulus, wall_scale, bond_i, bond_j, bond_k)
     return float(safety * oscillation_time(mass, k).min())
+
+
+def bodies_meet(body):
+    """Whether particles of two bodies may meet (``body`` (N,) ids, -1: none): then their
+    contacts, and the frictional walls', take the tangential spring with history and the
+    particles do not spin (the reference solver's ``Simulation``, YADE's backend)."""
+    return len({int(b) for b in body if b >= 0}) > 1
+

@@ -71,7 +71,7 @@ def _advance(s, walls, law, ctl, nsteps, fire_st, clock):
             forces.damaged_strengths(b, law)
         gather.particle_forces(p, b, nl, law, stats, ctl.virial, ctl.serial, dt)
         if has_walls:
-            wall_forces.wall_contacts(p, walls, nl, law, stats)
+            wall_forces.wall_contacts(p, walls, nl, law, stats, dt)
         if ctl.growth_rate > 0.0:
             maxdr = integrate.grow(p.radius, p.mass, p.inv_mass, law.density, stats.contacts,
                                    stats.wall_contacts, ctl.count_walls, ctl.growth_rate,
@@ -220,7 +220,7 @@ class Simulation:
         # whether two bodies may meet: the tangential springs' bookkeeping costs
         # nothing where they cannot
         body = particles.body
-        self.has_bodies = bool(n) and len(np.unique(body[body >= 0])) > 1
+        self.has_bodies = laws.bodies_meet(body)
         self.E = float(s.youngs_modulus)
         self.mu = float(s.friction)
         self.damping_name = s.damping
@@ -233,6 +233,9 @@ class Simulation:
         self.max_overlap = float(s.max_overlap)
         self.break_check_interval = int(s.break_check_interval)
         self.walls = walls if walls is not None else Walls()
+        if self.has_bodies and (self.walls.friction > 0.0).any():
+            # stones rest on a floor by the same spring with history as on each other
+            self.walls.keep_shear(n)
         if self.walls.seated.any():
             # seated planes start relaxed against the particles as they are now
             self.walls.seat_on(pos, radius)

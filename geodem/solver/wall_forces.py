@@ -33,6 +33,41 @@ def _wall_friction(mu, f, k, m, ri, v, w, u, n):
 
 
 @nb.njit(inline="always")
+def _wall_spring(shear, w, i, mu, f, kt_dt, ri, v, om, u, n):
+    """The tangential spring force of a wall contact with history (``shear[w, i]``), as
+    :func:`~geodem.solver.bodies.body_push`'s: turned into the tangent plane (its length
+    kept), grown by ``-k_t v_t dt`` of the contact point's sliding, capped at ``mu F_n``."""
+    vc0, vc1, vc2 = wall_contact_velocity(ri, v, om, u, n)
+    n0, n1, n2 = n
+    s0, s1, s2 = shear[w, i, 0], shear[w, i, 1], shear[w, i, 2]
+    old = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    if old > 0.0:
+        sn = s0 * n0 + s1 * n1 + s2 * n2
+        s0 -= sn * n0
+        s1 -= sn * n1
+        s2 -= sn * n2
+        now = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        if now > 0.0:
+            s0 *= old / now
+            s1 *= old / now
+            s2 *= old / now
+    vn = vc0 * n0 + vc1 * n1 + vc2 * n2
+    s0 -= kt_dt * (vc0 - vn * n0)
+    s1 -= kt_dt * (vc1 - vn * n1)
+    s2 -= kt_dt * (vc2 - vn * n2)
+    cap = mu * f
+    mag = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    if mag > cap:
+        s0 *= cap / mag
+        s1 *= cap / mag
+        s2 *= cap / mag
+    shear[w, i, 0] = s0
+    shear[w, i, 1] = s1
+    shear[w, i, 2] = s2
+    return s0, s1, s2
+
+
+@nb.njit(inline="always")
 def _plane_overlap(r, n, gap, t1, t2, half):
     """Overlap with a plane whose contact starts at ``gap`` from it (``r_i``, or a seated
     plane's seat), 0 where a finite plate's ``half`` extents along ``t1``, ``t2`` do not
@@ -60,7 +95,7 @@ def _cylinder_overlap(r0, r1, r2, a0, a1, a2, ri, wrad):
 
 
 @nb.njit(cache=True)
-def wall_contacts(p, walls, nl, law, stats):
+def wall_contacts(p, walls, nl, law, stats, dt):
     """Repulsive particle-wall contacts for the (particle, wall) pairs near walls.
 
     Geometry: a ``PLANE`` pushes along its normal (into the specimen) from
@@ -72,7 +107,10 @@ def wall_contacts(p, walls, nl, law, stats):
     ``stiffness_scale``, the dashpot with the particle's mass; a wall with
     ``friction`` adds :func:`~geodem.runtime.laws.regularised_coulomb` of the
     contact point's sliding and its torque (into ``p.torque``, which
-    :func:`~geodem.solver.forces.particle_forces` zeroed). Adds to ``p.force``,
+    :func:`~geodem.solver.forces.particle_forces` zeroed), or where the walls keep
+    ``shear`` (:meth:`~geodem.solver.walls.Walls.keep_shear`, bodies meeting) the
+    tangential spring of :func:`_wall_spring` (``k_t = law.tangential_ratio k``,
+    step ``dt``). Adds to ``p.force``,
     writes the push on each wall (``walls.force``) and the wall contacts of
     each particle.
     """
@@ -86,6 +124,8 @@ def wall_contacts(p, walls, nl, law, stats):
     kind, point, normal, wrad, half = walls.kind, walls.point, walls.normal, walls.radius, \
         walls.half
     t1, t2, seated, seat = walls.t1, walls.t2, walls.seated, walls.seat
+    shear = walls.shear
+    springs = shear.shape[1] > 0
     wall_force[:, :] = 0.0
     # Only particles on the wall list can touch a wall; the rest were zeroed
     # at the last rebuild.
@@ -108,6 +148,10 @@ def wall_contacts(p, walls, nl, law, stats):
         else:
             delta, n0, n1, n2 = _cylinder_overlap(r0, r1, r2, n0, n1, n2, radius[i], wrad[w])
         if delta <= 0.0:
+            if springs:
+                shear[w, i, 0] = 0.0
+                shear[w, i, 1] = 0.0
+                shear[w, i, 2] = 0.0
             continue
         k = contact_stiffness(E, radius[i], wkscale[w])
         vn = 0.0
@@ -120,10 +164,16 @@ def wall_contacts(p, walls, nl, law, stats):
         g2 = 0.0
         if wfric[w] > 0.0 and f > 0.0:
             ri = radius[i]
-            g0, g1, g2 = _wall_friction(wfric[w], f, k, mass[i], ri,
-                                        (vel[i, 0], vel[i, 1], vel[i, 2]),
-                                        (omega[i, 0], omega[i, 1], omega[i, 2]),
-                                        (wvel[w, 0], wvel[w, 1], wvel[w, 2]), (n0, n1, n2))
+            v3 = (vel[i, 0], vel[i, 1], vel[i, 2])
+            om3 = (omega[i, 0], omega[i, 1], omega[i, 2])
+            u3 = (wvel[w, 0], wvel[w, 1], wvel[w, 2])
+            if springs:
+                g0, g1, g2 = _wall_spring(shear, w, i, wfric[w], f,
+                                          law.tangential_ratio * k * dt, ri, v3, om3, u3,
+                                          (n0, n1, n2))
+            else:
+                g0, g1, g2 = _wall_friction(wfric[w], f, k, mass[i], ri, v3, om3, u3,
+                                            (n0, n1, n2))
             # torque = (-r_i n) x F_t
             torque[i, 0] -= ri * (n1 * g2 - n2 * g1)
             torque[i, 1] -= ri * (n2 * g0 - n0 * g2)

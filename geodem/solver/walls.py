@@ -34,10 +34,13 @@ CONTROLS = {"velocity": VELOCITY, "pressure": PRESSURE}
 #: the normal), ``force``, the particles' push on each wall of the last step,
 #: the Coulomb coefficient ``friction`` and ``seat`` (W, N or W, 0): a seated
 #: plane's contact with particle i pushes once the gap is below ``seat[w, i]``
-#: (:meth:`Walls.seat_on`), an unseated one's below ``r_i``.
+#: (:meth:`Walls.seat_on`), an unseated one's below ``r_i``; ``shear`` (W, N, 3 or
+#: W, 0, 3): each particle's tangential spring force on each frictional wall where
+#: bodies meet (:meth:`Walls.keep_shear`; none: the history-free law).
 WallState = namedtuple("WallState", ["kind", "point", "normal", "velocity", "stiffness_scale",
                                      "radius", "t1", "t2", "half", "control", "mass",
-                                     "force_ext", "force", "friction", "seated", "seat"])
+                                     "force_ext", "force", "friction", "seated", "seat",
+                                     "shear"])
 
 
 def _rows(n):
@@ -151,6 +154,7 @@ class Walls:
     friction: np.ndarray = _rows(())
     seated: np.ndarray = field(default_factory=lambda: np.zeros(0, np.bool_))
     seat: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    shear: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
     names: list = field(default_factory=list)
 
     def __len__(self):
@@ -181,6 +185,7 @@ class Walls:
         self.friction = np.append(self.friction, float(wall.friction))
         self.seated = np.append(self.seated, bool(wall.seated))
         self.seat = np.zeros((len(self.kind), 0))
+        self.shear = np.zeros((len(self.kind), 0, 3))
         self.names.append(wall.name)
         return len(self.kind) - 1
 
@@ -196,6 +201,17 @@ class Walls:
             seat[w] = [laws.seated_gap(float(r), float(g)) for r, g in zip(radius, gap)]
         self.seat = seat
 
+    def keep_shear(self, n):
+        """Give the frictional walls' contacts with ``n`` particles a tangential spring with
+        history (Cundall and Strack, as between bodies): a bed's stones rest on a floor.
+
+        The history-free law (:func:`~geodem.runtime.laws.regularised_coulomb`) holds a
+        tangential force only while the contact slides: a heap pushed sideways by the
+        stones above creeps on it (a stone of an 8-stone heap crept 0.14 mm in 24 ms at
+        rest under 100 g).
+        """
+        self.shear = np.zeros((len(self.kind), int(n), 3))
+
     def index(self, name):
         return self.names.index(name)
 
@@ -203,7 +219,8 @@ class Walls:
         """The walls as the kernels take them (the same arrays: writes go through)."""
         return WallState(self.kind, self.point, self.normal, self.velocity, self.stiffness_scale,
                          self.radius, self.t1, self.t2, self.half, self.control, self.mass,
-                         self.force_ext, self.force, self.friction, self.seated, self.seat)
+                         self.force_ext, self.force, self.friction, self.seated, self.seat,
+                         self.shear)
 
 
 def box_walls(lo, hi, stiffness_scale=1.0):

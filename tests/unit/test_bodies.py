@@ -79,6 +79,41 @@ def test_the_tangential_history_survives_the_neighbour_list_rebuilds():
     assert sim.n_rebuilds > 3 and abs(moved) < 1e-7
 
 
+def _tripods_on_a_wall(deg, bodies):
+    """Two bonded tripods apart on a frictional plane (mu = 0.5) under gravity tilted by
+    ``deg``; ``bodies`` ids of the two. Returns (the simulation, drift of the last 27 ms)."""
+    from geodem.solver.walls import PLANE, Wall, Walls
+    tri = np.array([[1.2 * R * np.cos(a), 1.2 * R * np.sin(a), R] for a in (0.0, 2.1, 4.2)])
+    pos = np.vstack([tri, tri + [6 * R, 0.0, 0.0]])
+    bi, bj = np.array([0, 0, 1, 3, 3, 4]), np.array([1, 2, 2, 4, 5, 5])
+    rest = np.linalg.norm(pos[bj] - pos[bi], axis=1)
+    bonds = Bonds(bi, bj, rest, np.full(6, np.pi / 2 * 1e9 * R), np.full(6, 1e9),
+                  np.full(6, 1e9), np.zeros(6, bool))
+    walls = Walls()
+    walls.add(Wall("floor", PLANE, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 1.0, friction=0.5))
+    a = np.radians(deg)
+    s = Settings(density=2650, youngs_modulus=1e9, damping="local", damping_coefficient=0.3,
+                 gravity=(9.81 * np.sin(a), 0.0, -9.81 * np.cos(a)), threads=1,
+                 body_friction=0.5)
+    sim = Simulation(pos, np.full(6, R), s, bonds=bonds, walls=walls,
+                     bodies=np.repeat(bodies, 3))
+    sim.advance(30000)
+    x = sim.pos[:, 0].mean()
+    sim.advance(10000)
+    return sim, sim.pos[:, 0].mean() - x
+
+
+def test_stones_rest_on_a_frictional_floor_by_a_spring_with_history():
+    """Where bodies meet, a frictional wall's contacts keep a tangential spring as the
+    stones' own contacts: two tripods hold on a 15 degree slope at mu = 0.5. One body (a
+    rock, a single stone) keeps the history-free law, under which the same tripods creep
+    down the slope at rest (its force vanishes with the sliding)."""
+    held, moved = _tripods_on_a_wall(15, [0, 1])
+    assert abs(moved) < 1e-7 and np.abs(held.walls.shear).max() > 0
+    crept, slid = _tripods_on_a_wall(15, [0, 0])
+    assert crept.walls.shear.shape[1] == 0 and slid > 100 * 1e-7
+
+
 def test_particles_of_a_bed_do_not_spin():
     """Normal-only bonds cannot hold a sphere's turn: with bodies the rotations are off."""
     sim, _, _ = _slope(15, 0.5)
@@ -124,15 +159,19 @@ def test_cycles_and_bodies_are_checked_by_the_contract():
         dataclasses.replace(_stop(), max_stress_Pa=-1.0).check("stop")
 
 
-def test_yade_and_liggghts_refuse_the_parts_they_do_not_run_yet():
+def test_liggghts_refuses_the_parts_it_does_not_run_yet_and_yade_runs_them():
     from geodem.engines import liggghts_rules, yade_rules
     params = dataclasses.replace(_params(), gravity=(0.0, 0.0, -9.81))
-    assert "gravity" in yade_rules.unsupported(params)
     assert C.bed_parts(_params()) == []
     lc = _loadcase()
     assert "gravity" in liggghts_rules.unsupported(lc, params)
-    assert yade_rules.unsupported(_params(), dataclasses.replace(
-        lc, cycles=C.Cycles(count=1, low_Pa=0.0, high_Pa=1.0))) is not None
+    cycling = dataclasses.replace(lc, cycles=C.Cycles(count=1, low_Pa=0.0, high_Pa=1.0))
+    assert "load cycles" in liggghts_rules.unsupported(cycling, _params())
+    assert yade_rules.unsupported(params, cycling) is None
+    # what YADE's walls cannot be: a cylinder's planes, a frictional sleeper in a bed
+    assert "bed.container" in yade_rules.unsupported_bed("cylinder", "oedometer", 0.0)
+    assert "platen_friction" in yade_rules.unsupported_bed("box", "sleeper", 0.5)
+    assert yade_rules.unsupported_bed("box", "sleeper", 0.0) is None
 
 
 def _params():
