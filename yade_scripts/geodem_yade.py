@@ -68,6 +68,7 @@ Modelling choices (the reference solver's, so that both engines agree):
 - Cundall local damping is ``NewtonIntegrator.damping`` (the reference solver
   copies it); the time step is ``params.timestep_s``.
 """
+import math
 import sys
 
 import numpy as np
@@ -81,7 +82,7 @@ from yade import (O, CohFrictMat, ForceResetter, InsertionSortCollider, Bo1_Sphe
 from geodem_runtime import contract, loop
 from geodem_yade_platens import MembranePlates, PythonPlates, handled_here
 from geodem_runtime.breakage import BreakageEngine
-from geodem_runtime.laws import contact_stiffness, sphere_mass
+from geodem_runtime.laws import bodies_meet, contact_stiffness, sphere_mass
 from yade_rules import unsupported
 
 
@@ -96,11 +97,15 @@ class YadeBackend(loop.BreakingBackend):
         self.spec, self.lc, self.params = spec, lc, params
         self.dt = params.timestep_s
         self.E = params.material.youngs_modulus
-        why = unsupported(params)
+        why = unsupported(params, lc)
         if why:
             raise InputError(why)
         self.n = len(spec["radius"])
         self.radius = spec["radius"].astype(np.float64)
+        # the stones of a bed (specimen format 3; older files have none)
+        self.body = np.asarray(spec["body"], np.int64) if "body" in spec \
+            else np.full(self.n, -1, np.int64)
+        self.bodies = bodies_meet(self.body)
         self.mass = sphere_mass(float(spec["density"]), self.radius)
         self.breakage = BreakageEngine.from_inputs(spec, params)
         r, bi, bj = self.radius, self.breakage.bi, self.breakage.bj
@@ -126,14 +131,17 @@ class YadeBackend(loop.BreakingBackend):
         y = contact_stiffness(self.E, 1.0)      # Y: k = Y r_ij
         # One material for all spheres: bonds are set per interaction, new
         # contacts take young = Y (set after the bonds exist).
-        mid = O.materials.append(CohFrictMat(
-            young=self.E, poisson=1.0, frictionAngle=0.0, density=float(self.spec["density"]),
-            isCohesive=True, momentRotationLaw=False, label="spheres"))
+        mats = self._sphere_materials()
         pos = self.spec["pos"]
-        bodies = [utils.sphere((float(p[0]), float(p[1]), float(p[2])), float(r), material=mid)
-                  for p, r in zip(pos, self.radius)]
+        bodies = [utils.sphere((float(p[0]), float(p[1]), float(p[2])), float(r),
+                               material=mats[k])
+                  for p, r, k in zip(pos, self.radius, self._material_index())]
         if list(O.bodies.append(bodies)) != list(range(self.n)):
             raise InputError("YADE did not number the particles 0..N-1")
+        if self.bodies:
+            # a bed's particles do not spin (the reference's Simulation.law)
+            for b in bodies:
+                b.state.blockedDOFs = "XYZ"
         self._plates(y)
         ip2 = Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=False,
                                                        setCohesionOnNewContacts=False)
@@ -158,18 +166,50 @@ class YadeBackend(loop.BreakingBackend):
         platens = [PyRunner(command="_geodem_platens()", iterPeriod=1, initRun=True,
                             label="geodemPlatens")] \
             if len(self.py_plates) or len(self.membrane) else []
+        gravity = tuple(float(g) for g in self.params.gravity)
         O.engines = check + [ForceResetter(),
                              InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()]),
                              iloop] + platens + [NewtonIntegrator(damping=lam,
-                                                                  gravity=(0, 0, 0))]
+                                                                  gravity=gravity)]
         self._bonds()
         self._glue_groups()
         # From now on new contacts are FrictPhys with k = Y r_ij.
         iloop.physDispatcher.functors = [Ip2_FrictMat_FrictMat_FrictPhys(
-            kn=MatchMaker(algo="avg"), ks=MatchMaker(algo="avg"))]
-        for m in O.materials:
-            if m.label == "spheres":
-                m.young = y
+            kn=MatchMaker(algo="avg"), ks=MatchMaker(algo="avg"),
+            **({"frictAngle": self._friction_angles()} if self.bodies else {}))]
+        for m in self.sphere_mats:
+            O.materials[m].young = y
+
+    def _material_index(self):
+        """Each particle's index into :meth:`_sphere_materials`' list (its body's, or 0)."""
+        if not self.bodies:
+            return np.zeros(self.n, np.int64)
+        return np.searchsorted(self.body_ids, self.body)
+
+    def _sphere_materials(self):
+        """The particles' materials: one, or one a body where bodies meet, so that a
+        MatchMaker gives their contacts the bodies' friction and none within a body
+        (:meth:`_friction_angles`). ``poisson`` is YADE's ks / kn: the bodies'
+        ``tangential_ratio`` (FrictPhys' ks = avg(E r poisson)); a rock's contacts have
+        no friction, so its ks is never read."""
+        ratio = float(self.params.bodies.tangential_ratio) if self.bodies else 1.0
+        self.body_ids = np.unique(self.body) if self.bodies else np.zeros(1, np.int64)
+        self.sphere_mats = [O.materials.append(CohFrictMat(
+            young=self.E, poisson=ratio, frictionAngle=0.0, density=float(self.spec["density"]),
+            isCohesive=True, momentRotationLaw=False,
+            label="spheres" if k == 0 else f"spheres_{k}"))
+            for k in range(len(self.body_ids))]
+        return self.sphere_mats
+
+    def _friction_angles(self):
+        """A MatchMaker of the contacts' friction angles where bodies meet: atan(mu) of the
+        bodies' friction between two bodies, none within one, each wall's
+        own against every body (YADE's FrictPhys takes tan of it: mu to rounding)."""
+        matches = [(m, m, 0.0) for m in self.sphere_mats]
+        for wm, mu in self.wall_friction:
+            matches += [(wm, m, math.atan(mu)) for m in self.sphere_mats]
+        return MatchMaker(matches=matches, algo="val",
+                          val=math.atan(float(self.params.bodies.friction)))
 
     def _bonds(self):
         s, r = self.spec, self.radius
@@ -191,8 +231,10 @@ class YadeBackend(loop.BreakingBackend):
         frictional ones in Python (:mod:`geodem_yade_platens`); pressure plates
         as bodies of their own (:meth:`_pressure_plates`)."""
         self.plate_ids = {}
+        self.wall_friction = []      # (material, mu) of the YADE walls (a bed's MatchMaker)
         for p in self.lc.plates:
-            if p.control == "pressure" or (p.control == "velocity" and handled_here(p)):
+            if p.control == "pressure" or (p.control == "velocity"
+                                           and handled_here(p, self.bodies)):
                 continue
             if p.control != "velocity":
                 raise InputError(f"plate {p.name!r}: control {p.control!r} is not built in "
@@ -207,14 +249,21 @@ class YadeBackend(loop.BreakingBackend):
             # kn = avg(Y_wall r, Y r) = scale Y r needs Y_wall = (2 scale - 1) Y.
             if p.stiffness_scale <= 0.5:
                 raise InputError(f"plate {p.name!r}: stiffness_scale must exceed 0.5 in YADE")
+            # a bed's walls (bodies meeting) take YADE's Cundall-Strack law, the
+            # reference's spring with history there: ks = ratio kn, friction by
+            # _friction_angles
+            ratio = float(self.params.bodies.tangential_ratio) if self.bodies else 1.0
             wm = O.materials.append(CohFrictMat(
-                young=(2.0 * p.stiffness_scale - 1.0) * y, poisson=1.0, frictionAngle=0.0,
+                young=(2.0 * p.stiffness_scale - 1.0) * y, poisson=ratio, frictionAngle=0.0,
                 density=1000.0, isCohesive=False, label="plate_" + str(len(self.plate_ids))))
+            # every wall's, frictionless ones too: the MatchMaker's fallback is the
+            # friction between bodies
+            self.wall_friction.append((wm, float(p.friction)))
             w = utils.wall(tuple(p.point), axis=ax, sense=int(np.sign(n[ax])), material=wm)
             w.state.vel = tuple(p.velocity)
             self.plate_ids[p.name] = O.bodies.append(w)
         self.py_plates = PythonPlates([p for p in self.lc.plates if p.control == "velocity"
-                                       and handled_here(p)],
+                                       and handled_here(p, self.bodies)],
                                       np.asarray(self.spec["pos"], float), self.radius,
                                       self.mass, self.E, self.dt)
         self._pressure_plates()
@@ -354,6 +403,16 @@ class YadeBackend(loop.BreakingBackend):
                 O.bodies[self.plate_ids[p.name]].state.vel = tuple(p.velocity) if moving \
                     else (0.0, 0.0, 0.0)
         self.py_plates.set_moving(moving)
+
+    def set_plate_velocity(self, name, velocity):
+        v = tuple(float(x) for x in velocity)
+        if name in self.plate_ids:
+            O.bodies[self.plate_ids[name]].state.vel = v
+        elif name in self.py_plates.names:
+            self.py_plates.set_velocity(name, v)
+        else:
+            raise InputError(f"plate {name!r}: only a velocity-controlled plate turns "
+                             "(load cycles)")
 
     def set_group_velocity(self, name, velocity):
         v = tuple(float(x) for x in velocity)

@@ -31,9 +31,14 @@ from geodem_runtime.laws import (contact_stiffness, regularised_coulomb, seated_
                                  wall_contact_velocity)
 
 
-def handled_here(plate):
-    """Whether ``plate`` (a contract Plate) needs this engine rather than a YADE ``Wall``."""
-    return plate.seated or plate.friction > 0.0
+def handled_here(plate, bodies=False):
+    """Whether ``plate`` (a contract Plate) needs this engine rather than a YADE ``Wall``.
+
+    Seated and finite plates always; frictional ones unless ``bodies`` meet (a bed),
+    where the reference's walls keep a tangential spring with history, which is YADE's
+    own Cundall-Strack law on a ``Wall``.
+    """
+    return plate.seated or plate.finite or (plate.friction > 0.0 and not bodies)
 
 
 class PythonPlates:
@@ -46,6 +51,12 @@ class PythonPlates:
         self.velocity0 = np.array([p.velocity for p in plates], float).reshape(-1, 3)
         self.velocity = self.velocity0.copy()
         self.friction = np.array([p.friction for p in plates], float)
+        # a finite plate (a sleeper) touches the centres that project inside it
+        self.finite = [p.finite for p in plates]
+        self.t1 = np.array([p.tangent for p in plates], float).reshape(-1, 3)
+        self.t2 = np.cross(self.normal, self.t1)
+        self.half = np.array([p.half_extents if p.finite else (math.inf, math.inf)
+                              for p in plates], float).reshape(-1, 2)
         self.force = np.zeros((len(plates), 3))
         self.radius, self.mass, self.dt = radius, mass, dt
         self.k = [contact_stiffness(youngs_modulus, radius, p.stiffness_scale) for p in plates]
@@ -62,6 +73,10 @@ class PythonPlates:
     def set_moving(self, moving):
         self.velocity[:] = self.velocity0 if moving else 0.0
 
+    def set_velocity(self, name, velocity):
+        """Plate ``name`` moves at ``velocity`` from now on (load cycles)."""
+        self.velocity[self.names.index(name)] = velocity
+
     def apply(self, pos):
         """Contact forces of the step on ``pos``, then the plates move."""
         for w in range(len(self.names)):
@@ -72,7 +87,12 @@ class PythonPlates:
         # Scalar arithmetic per contact: numpy's per-call overhead (np.cross
         # alone) cost 15 ms a step on 60 contacts.
         n0, n1, n2 = (float(x) for x in self.normal[w])
-        delta = self.seat[w] - (pos - self.point[w]) @ self.normal[w]
+        rel = pos - self.point[w]
+        delta = self.seat[w] - rel @ self.normal[w]
+        if self.finite[w]:
+            h1, h2 = self.half[w]
+            delta = np.where((np.abs(rel @ self.t1[w]) <= h1) & (np.abs(rel @ self.t2[w]) <= h2),
+                             delta, 0.0)
         mu = float(self.friction[w])
         u0, u1, u2 = (float(x) for x in self.velocity[w])
         t0 = t1 = t2 = 0.0

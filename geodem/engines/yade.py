@@ -25,7 +25,6 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import EngineNotFound, GeodemError, ParseError
-from ..runtime import contract
 from . import external, rundir, yade_rules
 from .interface import Engine, Profile
 
@@ -117,8 +116,10 @@ class YadeEngine(Engine):
         if why:
             raise GeodemError(f"--engine yade: {why}")
         if scene.specimen.shape == "bed":
-            raise GeodemError(f"--engine yade: a bed of stones needs "
-                              f"{contract.not_built('YADE', contract.BED_NEEDS)}")
+            why = yade_rules.unsupported_bed(scene.bed.container, scene.test.kind,
+                                             scene.test.platen_friction)
+            if why:
+                raise GeodemError(f"--engine yade: {why}")
 
     def write(self, specimen, loadcase, params, run_dir, scene_text=None):
         """Write a self-contained YADE run directory; return its path.

@@ -8,12 +8,6 @@ directory edited by hand. Stdlib only: YADE's Python imports it too.
 """
 
 
-try:
-    from ..runtime.contract import bed_parts, not_built
-except ImportError:          # in a run directory, beside the runtime's copy
-    from geodem_runtime.contract import bed_parts, not_built
-
-
 def unsupported_settings(friction, damping):
     """Why YADE cannot run a material of ``friction`` under ``damping`` (the damping kind),
     or None: what a scene says before anything is built."""
@@ -28,8 +22,28 @@ def unsupported_settings(friction, damping):
     return None
 
 
+def unsupported_bed(container, kind, platen_friction):
+    """Why YADE cannot run a bed in a ``container`` under the test ``kind`` with the
+    platens' ``platen_friction``, or None."""
+    if container != "box":
+        return (f"bed.container = {container!r}: its planes are not normal to a coordinate "
+                "axis, as YADE's walls must be; use 'box'")
+    if kind == "sleeper" and platen_friction > 0.0:
+        return ("test.platen_friction > 0 on a sleeper: a finite plate is a Python engine "
+                "in YADE whose friction is history-free, where the reference's walls of a "
+                "bed keep a tangential spring; use 0")
+    return None
+
+
 def unsupported(params, lc=None):
     """Why YADE cannot run with contract ``params`` (and load case ``lc``; a message), or
-    None."""
-    return unsupported_settings(params.material.friction, params.damping.kind) \
-        or not_built("YADE", bed_parts(params, lc))
+    None. A bed's gravity, friction between bodies, load cycles and stress limit are
+    built (the backend's docstring)."""
+    why = unsupported_settings(params.material.friction, params.damping.kind)
+    if why or lc is None:
+        return why
+    for p in lc.plates:
+        if p.finite and p.control == "velocity" and p.friction > 0.0 \
+                and params.bodies.friction > 0.0:
+            return unsupported_bed("box", "sleeper", p.friction)
+    return None

@@ -312,3 +312,63 @@ def test_granite_ucs_with_both_options_agrees(tmp_path, example_case):
     assert params.bond_strength.confinement_friction == pytest.approx(0.36397, rel=1e-4)
     cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
     _assert(cmp, spread)
+
+
+#: A small bed (issue 33): 8 stones of 120 particles in two layers in a 150 x 150 mm box,
+#: settled, then the oedometer at 10 1/s up to just past the first break (at about 1 %).
+SMALL_BED = ["bed.particles=120", "packing.n_particles=480", "bed.size=[\"150 mm\",\"150 mm\"]",
+             "bed.fill_height=\"200 mm\"", "test.strain_rate=10", "test.max_strain=0.0125",
+             "test.record_interval=200"]
+
+
+def test_small_bed_oedometer_agrees(tmp_path, example_case):
+    """A bed's oedometer on YADE (gravity in its NewtonIntegrator, the stones' and the
+    floor's Cundall-Strack springs, no spin) and the reference solver.
+
+    Until the stones begin to slip on each other the curves agree to 1e-5 of the peak.
+    From then on a heap is chaotic: reference runs whose positions differ by 1e-15 alone
+    spread by 7-13 % of the peak force by the first break (measured: 4 runs), so YADE must
+    look like one more member of that ensemble (its curve within 1.5 times the ensemble's
+    largest difference, as the seated platens' test), and break as many bonds. Measured:
+    YADE 0.16 against the ensemble's 0.13; one tension break each."""
+    import pandas as pd
+    sp, lc, params = example_case("ballast_bed.toml", SMALL_BED)
+    assert sp.particles.n_bodies == 8 and params.gravity[2] < 0
+    cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
+    a = pd.read_csv(tmp_path / "reference" / "history.csv")
+    b = pd.read_csv(tmp_path / "yade" / "history.csv")
+    peak = float(a["axial_force_N"].abs().max())
+    start = int(a.loc[a["axial_force_N"].abs() > 0, "step"].min())
+    early = (a["step"] <= start + 1200).to_numpy()
+    diff = np.abs(b["axial_force_N"].to_numpy() - a["axial_force_N"].to_numpy()) / peak
+    own = max(s["curve_max_diff_over_peak_smoothed"] for s in spread)
+    got = cmp["curve_max_diff_over_peak_smoothed"]
+    print(f"\nsmall bed, YADE vs reference: early {diff[early].max():.2g}, curve {got:.3g}; "
+          f"reference ensemble {own:.3g}")
+    assert early.sum() >= 5 and diff[early].max() < 1e-4
+    assert got <= max(0.02, 1.5 * own)
+    broken = [cmp["metrics"][f"bonds_broken_{m}"] for m in ("tension", "compression")]
+    assert sum(r["a"] for r in broken) >= 1
+    for r in broken:
+        assert abs(r["b"] - r["a"]) <= 1
+    floor = np.abs(b["floor_force_N"] - a["floor_force_N"]).iloc[0]
+    assert floor < 1e-3 * a["floor_force_N"].iloc[0]      # the weight, before the load
+
+
+def test_small_bed_sleeper_cycles_agree(tmp_path, example_case):
+    """The sleeper (a finite plate: YADE's Python plates) cycled twice between 100 and 800
+    N on the same bed: both engines turn at the same steps, with the same peak forces.
+    Measured: 1055.545 / 1055.542 N and 887.64 / 887.00 N, both at steps 5400 and 5800."""
+    import pandas as pd
+    sp, lc, params = example_case("ballast_bed.toml", SMALL_BED + [
+        "test.kind=sleeper", "bed.sleeper=[\"60 mm\",\"60 mm\"]", "bed.cycles=2",
+        "bed.cycle_force=[\"100 N\",\"800 N\"]", "test.max_strain=0.05"])
+    assert lc.cycles.count == 2 and any(p.finite for p in lc.plates)
+    a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"),
+                    vtk=False)
+    b = run_written(yade.ENGINE, yade.write(sp, lc, params, tmp_path / "yade"))
+    assert a.metrics["stop_reason"] == b.metrics["stop_reason"] == "cycles"
+    ca = pd.read_csv(tmp_path / "reference" / "cycles.csv")
+    cb = pd.read_csv(tmp_path / "yade" / "cycles.csv")
+    assert list(ca["step_end"]) == list(cb["step_end"]) and len(ca) == 2
+    assert np.allclose(cb["force_high_N"], ca["force_high_N"], rtol=2e-3)

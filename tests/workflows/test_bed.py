@@ -84,14 +84,19 @@ def test_stones_that_fold_under_their_weight_are_refused(tmp_path):
         run_scene(scene, ROOT / "examples", tmp_path / "run", progress=False)
 
 
-def test_yade_and_liggghts_refuse_a_bed_by_name(tmp_path):
+def test_liggghts_refuses_a_bed_by_name_and_yade_a_cylinder(tmp_path):
     from geodem.errors import GeodemError
     from geodem.workflows.run import write_scene
     scene = load_scene(EXAMPLE, parse_set(SMALL))
-    for engine in ("yade", "liggghts"):
-        with pytest.raises(GeodemError, match="gravity"):
-            write_scene(scene, ROOT / "examples", tmp_path / engine, engine=engine,
-                        progress=False)
+    with pytest.raises(GeodemError, match="gravity"):
+        write_scene(scene, ROOT / "examples", tmp_path / "liggghts", engine="liggghts",
+                    progress=False)
+    scene = load_scene(EXAMPLE, parse_set(SMALL + ["bed.container=cylinder",
+                                                   "bed.size=[\"200 mm\"]"]))
+    with pytest.raises(GeodemError, match="bed.container"):
+        write_scene(scene, ROOT / "examples", tmp_path / "yade", engine="yade",
+                    progress=False)
+    assert not (tmp_path / "yade").exists() and not (tmp_path / "liggghts").exists()
 
 
 @pytest.mark.slow
