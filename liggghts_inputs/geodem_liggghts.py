@@ -40,8 +40,15 @@ what LIGGGHTS-PUBLIC 3.8 cannot:
   :func:`liggghts_rules.servo_mobility`);
   ``set_confinement`` sets each servo's target and gain.
 
-Not built: seated platens and frictional contacts, which the deck cannot
-give the reference's law (refused as input errors).
+A bed (bodies meeting, ``liggghts_deck.body_types``): each stone's own atom types, so
+that ``tangential history`` with a friction per pair of types is the reference's
+Cundall-Strack spring between stones and on the frictional walls, and none within a
+stone (whose bonded pairs' compensation stays normal only); ``fix gravity`` before the
+damping; ``fix nve`` (no spin); load cycles by the plates' velocity variables.
+
+Not built: seated platens, frictional contacts outside a bed and finite
+velocity-controlled plates (the sleeper), which the deck cannot give the reference's
+law (refused as input errors).
 """
 import dataclasses
 import os
@@ -53,7 +60,7 @@ import numpy as np
 
 from geodem_runtime import contract, loop
 from geodem_runtime.breakage import BreakageEngine
-from geodem_runtime.laws import contact_stiffness, sphere_mass
+from geodem_runtime.laws import bodies_meet, contact_stiffness, sphere_mass
 from geodem_runtime.stability import instability
 from liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility,
                                            servo_speed_limit, servo_target, unsupported)
@@ -71,9 +78,10 @@ class InputError(Exception):
     """The inputs ask for something this deck cannot reproduce."""
 
 
-def refuse_unsupported(lc, params):
+def refuse_unsupported(lc, params, spec):
     """InputError for what the LIGGGHTS engine does not model (liggghts_rules)."""
-    why = unsupported(lc, params)
+    body = spec["body"] if "body" in spec else ()
+    why = unsupported(lc, params, bodies_meet(body))
     if why:
         raise InputError(why)
 
@@ -242,15 +250,24 @@ class LiggghtsBackend(loop.BreakingBackend):
     def set_frame_moving(self, moving):
         for g in self.lc.groups:
             self.set_group_velocity(g.name, g.velocity if moving else (0.0, 0.0, 0.0))
-        moved = [p for p in self.lc.plates if p.name in self.plate_v]
-        for p in moved:
-            self.plate_v[p.name] = np.asarray(p.velocity, float) if moving else np.zeros(3)
+        for p in self.lc.plates:
+            if p.name in self.plate_v:
+                self.plate_v[p.name] = np.asarray(p.velocity, float) if moving \
+                    else np.zeros(3)
+        self._send_plate_velocities()
+
+    def set_plate_velocity(self, name, velocity):
+        self.plate_v[name] = np.asarray(velocity, float)
+        self._send_plate_velocities()
+
+    def _send_plate_velocities(self):
         # Redefined in the deck's order, so that every move/mesh finds its
         # variables where it left them (LIGGGHTS re-appends a redefined one).
-        for p in moved:
-            pid, v = self.plate_id[p.name], self.plate_v[p.name]
-            for a, x in zip("xyz", v):
-                self.lmp.command(f"variable {pid}_v{a} equal {float(x)!r}")
+        for p in self.lc.plates:
+            if p.name in self.plate_v:
+                pid, v = self.plate_id[p.name], self.plate_v[p.name]
+                for a, x in zip("xyz", v):
+                    self.lmp.command(f"variable {pid}_v{a} equal {float(x)!r}")
 
     def set_group_velocity(self, name, velocity):
         vx, vy, vz = (float(x) for x in velocity)
@@ -305,7 +322,7 @@ def main(run_dir, mpi=False):
         spec = loop.load_specimen(run_dir)
         with np.load(os.path.join(run_dir, "liggghts_model.npz")) as m:
             model = {k: m[k] for k in m.files}
-        refuse_unsupported(lc, params)
+        refuse_unsupported(lc, params, spec)
     except (contract.ParseError, InputError, KeyError, ValueError, OSError) as exc:
         print(f"geodem_liggghts: input error: {exc}", file=sys.stderr, flush=True)
         return loop.EXIT_INPUT

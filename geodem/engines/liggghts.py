@@ -29,6 +29,7 @@ from pathlib import Path
 
 from ..errors import EngineNotFound, GeodemError, ParseError
 from ..runtime import contract
+from ..runtime.laws import bodies_meet
 from ..runtime.loop import load_specimen
 from . import external, liggghts_deck, liggghts_rules, netns, rundir
 from .liggghts_rules import unsupported, unsupported_settings
@@ -159,9 +160,12 @@ class LiggghtsEngine(Engine):
         why = unsupported_settings(scene.material.friction, scene.solver.damping)
         if why:
             raise GeodemError(f"--engine liggghts: {why}")
-        if scene.specimen.shape == "bed":
-            raise GeodemError(f"--engine liggghts: a bed of stones needs "
-                              f"{contract.not_built('LIGGGHTS', contract.BED_NEEDS)}")
+        if scene.specimen.shape == "bed" and scene.test.kind == "sleeper":
+            raise GeodemError("--engine liggghts: test.kind = 'sleeper': a finite "
+                              "velocity-controlled plate is not built for LIGGGHTS (its mesh "
+                              "touches the particles beyond its edges, the reference's plate "
+                              "only the centres under it); use 'oedometer', or --engine "
+                              "reference or yade")
         if running:                 # a run directory for a cluster may ask for more
             check_ranks(self.options.ranks)
 
@@ -171,7 +175,7 @@ class LiggghtsEngine(Engine):
         Raises GeodemError, before writing anything, for what LIGGGHTS cannot
         reproduce (:func:`geodem.engines.liggghts_rules.unsupported`).
         """
-        why = unsupported(loadcase, params)
+        why = unsupported(loadcase, params, bodies_meet(specimen.particles.body))
         if why:
             raise GeodemError(f"--engine liggghts: {why}")
         run_dir = rundir.write_inputs(specimen, loadcase, params, run_dir, scene_text)

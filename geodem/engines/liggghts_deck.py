@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import __version__
 from ..runtime import contract
-from ..runtime.laws import contact_stiffness, local_damping_factors
+from ..runtime.laws import bodies_meet, contact_stiffness, local_damping_factors
 from .liggghts_rules import (group_id, plate_id, servo_kp, servo_mobility, servo_speed_limit, servo_target, skin)
 from . import external
 
@@ -76,19 +76,57 @@ def stiffness_table(class_radius, plate_scales, youngs_modulus):
     return kn
 
 
-def write_properties(path, kn):
-    """``properties.in``: the contact law's per-type-pair tables (no dashpot, no friction)."""
+def write_properties(path, kn, kt=None, friction=None):
+    """``properties.in``: the contact law's per-type-pair tables (no dashpot; ``kt`` and
+    ``friction`` tables where bodies meet, else none)."""
     t = len(kn)
     zeros = " ".join(["0.0"] * (t * t))
+
+    def table(a):
+        return zeros if a is None else " ".join(_r(x) for x in np.asarray(a).ravel())
     lines = ["# geodem: k_n per pair of atom types (radius classes, then plates; "
              "deck.in's header)",
              f"fix kn all property/global kn peratomtypepair {t} "
              + " ".join(_r(x) for x in kn.ravel()),
-             f"fix kt all property/global kt peratomtypepair {t} {zeros}",
+             f"fix kt all property/global kt peratomtypepair {t} {table(kt)}",
              f"fix gamman all property/global gamman peratomtypepair {t} {zeros}",
              f"fix gammat all property/global gammat peratomtypepair {t} {zeros}",
-             f"fix friction all property/global coefficientFriction peratomtypepair {t} {zeros}"]
+             f"fix friction all property/global coefficientFriction peratomtypepair {t} "
+             f"{table(friction)}"]
     Path(path).write_text("\n".join(lines) + "\n")
+
+
+def body_types(radius, body, tolerance):
+    """Atom type (1-based) of each particle and each type's radius and body.
+
+    Without bodies meeting, the radius classes (:func:`radius_classes`; body -1). Where
+    they meet (a bed), a body's own copy of every class: LIGGGHTS' friction is per pair
+    of types, and the stones meet with the bodies' friction where a stone's own pairs
+    (its bonds, broken or not) have none.
+    """
+    cls, class_r = radius_classes(radius, tolerance)
+    if not bodies_meet(body):
+        return cls, class_r, np.full(len(class_r), -1, np.int64)
+    ids, index = np.unique(np.asarray(body, np.int64), return_inverse=True)
+    nc = len(class_r)
+    return (index * nc + cls).astype(np.int64), np.tile(class_r, len(ids)), \
+        np.repeat(ids, nc)
+
+
+def contact_tables(kn, type_body, plate_friction, bodies):
+    """(kt, friction) per pair of types where ``bodies`` meet, else (None, None): ``kt =
+    tangential_ratio k_n``; friction ``bodies.friction`` between two bodies' types, 0
+    within one, each plate type's own (``plate_friction``, after the particle types)."""
+    if bodies is None:
+        return None, None
+    n = len(type_body)
+    mu = np.zeros_like(kn)
+    tb = np.asarray(type_body)
+    mu[:n, :n] = np.where((tb[:, None] != tb[None, :]) & (tb[:, None] >= 0)
+                          & (tb[None, :] >= 0), float(bodies.friction), 0.0)
+    for w, f in enumerate(plate_friction):
+        mu[n + w, :n] = mu[:n, n + w] = float(f)
+    return float(bodies.tangential_ratio) * kn, mu
 
 
 def box_bounds(pos, radius, plates, margin):
@@ -212,6 +250,21 @@ def render(template, **values):
     return external.render("liggghts", template, geodem_version=__version__, **values)
 
 
+def _plate_key(plate, bodies):
+    """What makes a plate's type its own: its stiffness, and where bodies meet its
+    friction (elsewhere frictional plates are refused: liggghts_rules.unsupported)."""
+    return (float(plate.stiffness_scale), float(plate.friction) if bodies else 0.0)
+
+
+def _gravity(g):
+    """``{"magnitude", "vector"}`` of ``fix gravity`` (``repr`` strings), or ``""``."""
+    g = np.asarray(g, float)
+    m = float(np.linalg.norm(g))
+    if m == 0.0:
+        return ""
+    return {"magnitude": _r(m), "vector": [_r(x) for x in g / m]}
+
+
 def write_deck(run_dir, spec, lc, params, options):
     """data.lmp, properties.in, the plates' STL files, deck.in, plain.in and
     liggghts_model.npz of a run directory whose inputs are written."""
@@ -219,9 +272,15 @@ def write_deck(run_dir, spec, lc, params, options):
     run_dir = Path(run_dir)
     radius = np.asarray(spec["radius"], float)
     pos = np.asarray(spec["pos"], float)
-    atom_type, class_r = radius_classes(radius, options.stiffness_tolerance)
-    scales = sorted({float(p.stiffness_scale) for p in lc.plates})
-    kn = stiffness_table(class_r, scales, params.material.youngs_modulus)
+    body = np.asarray(spec["body"], np.int64) if "body" in spec \
+        else np.full(len(radius), -1, np.int64)
+    bodies = bodies_meet(body)
+    atom_type, class_r, type_body = body_types(radius, body, options.stiffness_tolerance)
+    # a plate type per stiffness (and, where bodies meet, friction: a bed's floor has some)
+    keys = sorted({_plate_key(p, bodies) for p in lc.plates})
+    kn = stiffness_table(class_r, [k[0] for k in keys], params.material.youngs_modulus)
+    kt, friction = contact_tables(kn, type_body, [k[1] for k in keys],
+                                  params.bodies if bodies else None)
     molecule = np.zeros(len(radius), np.int64)
     groups = []
     for k, g in enumerate(lc.groups):
@@ -235,7 +294,7 @@ def write_deck(run_dir, spec, lc, params, options):
         pid = plate_id(w)
         write_stl(run_dir / f"{pid}.stl", p, 2.0 * span)
         plates.append({"id": pid, "name": p.name, "file": f"{pid}.stl",
-                       "type": len(class_r) + 1 + scales.index(float(p.stiffness_scale)),
+                       "type": len(class_r) + 1 + keys.index(_plate_key(p, bodies)),
                        "velocity": [_r(v) for v in p.velocity], "servo": None})
         if p.control == "pressure":
             force = servo_target(p.pressure_Pa * p.area_m2, p.pressure_Pa * p.area_m2)
@@ -246,7 +305,7 @@ def write_deck(run_dir, spec, lc, params, options):
                     p, pos, radius, params.material.youngs_modulus)))}
     bounds = box_bounds(pos, radius, lc.plates, 0.5 * span)
     write_data(run_dir / DATA_FILE, spec, atom_type, molecule, len(kn), bounds)
-    write_properties(run_dir / PROPERTIES_FILE, kn)
+    write_properties(run_dir / PROPERTIES_FILE, kn, kt, friction)
     inc = run_dir / INCLUDE_DIR
     shutil.rmtree(inc, ignore_errors=True)
     shutil.copytree(external.data_dir(INCLUDE_DIR), inc)
@@ -257,11 +316,15 @@ def write_deck(run_dir, spec, lc, params, options):
         ghost_cutoff=_r(2.0 * (2.0 * radius.max() + skin(params, radius))),
         dt=_r(params.timestep_s), half_dt=_r(0.5 * params.timestep_s),
         local_damping=damping_increments(params.damping),
+        contact_file="contact_bodies.in" if bodies else "contact.in",
+        tangential="history" if bodies else "no_history",
+        gravity=_gravity(params.gravity), integrator="nve" if bodies else "nve/sphere",
         **common))
     (run_dir / PLAIN_DECK_FILE).write_text(render(
         "plain.in.j2", settle_steps=int(lc.settle_steps), record_interval=int(lc.record_interval),
         max_steps=plain_steps(lc, params.timestep_s), **common))
     np.savez(run_dir / MODEL_FILE, atom_type=atom_type, kn=kn, class_radius=class_r,
+             type_body=type_body,
              plate_type=np.array([p["type"] for p in plates], np.int64),
              plate_name=np.array([p.name for p in lc.plates], dtype=str))
     contract.write(str(run_dir), options)

@@ -14,11 +14,6 @@ import math
 import numpy as np
 
 try:
-    from ..runtime.contract import bed_parts, not_built
-except ImportError:          # in a run directory, beside the runtime's copy
-    from geodem_runtime.contract import bed_parts, not_built
-
-try:
     from ..runtime.laws import contact_stiffness
 except ImportError:   # a copy beside the LIGGGHTS driver, in a run directory
     from geodem_runtime.laws import contact_stiffness
@@ -107,14 +102,24 @@ def unsupported_settings(friction, damping):
     return None
 
 
-def unsupported(lc, params):
-    """Why LIGGGHTS cannot run ``lc`` with ``params`` (a message), or None."""
-    why = unsupported_settings(params.material.friction, params.damping.kind) \
-        or not_built("LIGGGHTS", bed_parts(params, lc))
+def unsupported(lc, params, bodies=False):
+    """Why LIGGGHTS cannot run ``lc`` with ``params`` (a message), or None.
+
+    ``bodies``: whether particles of two bodies meet (a bed;
+    :func:`geodem_runtime.laws.bodies_meet` of the specimen's ``body``). Then gravity,
+    the bodies' and the frictional walls' tangential springs (LIGGGHTS' ``tangential
+    history``, the reference's spring there), load cycles and the stress limit are built.
+    """
+    why = unsupported_settings(params.material.friction, params.damping.kind)
     if why:
         return why
     for p in lc.plates:
-        if p.seated or p.friction > 0.0:
+        if p.seated or (p.friction > 0.0 and not bodies):
             return (f"plate {p.name!r}: seated or frictional platens are not built for LIGGGHTS "
                     "(use test.frame = 'glued', or test.platen_friction = 0 on unseated platens)")
+        if p.finite and p.control == "velocity":
+            return (f"plate {p.name!r}: a finite velocity-controlled plate (the sleeper) is "
+                    "not built for LIGGGHTS: its mesh touches the particles beyond its edges, "
+                    "the reference's plate only the centres under it (use test.kind = "
+                    "'oedometer', or --engine reference or yade)")
     return None

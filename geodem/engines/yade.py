@@ -25,6 +25,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import EngineNotFound, GeodemError, ParseError
+from ..runtime.laws import bodies_meet
 from . import external, rundir, yade_rules
 from .interface import Engine, Profile
 
@@ -127,7 +128,8 @@ class YadeEngine(Engine):
         Raises GeodemError, before writing anything, for what YADE cannot
         reproduce (:func:`geodem.engines.yade_rules.unsupported`).
         """
-        why = yade_rules.unsupported(params, loadcase)
+        why = yade_rules.unsupported(params, loadcase,
+                                     bodies_meet(specimen.particles.body))
         if why:
             raise GeodemError(f"--engine yade: {why}")
         run_dir = rundir.write_inputs(specimen, loadcase, params, run_dir, scene_text)

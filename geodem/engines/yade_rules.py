@@ -35,15 +35,15 @@ def unsupported_bed(container, kind, platen_friction):
     return None
 
 
-def unsupported(params, lc=None):
+def unsupported(params, lc=None, bodies=False):
     """Why YADE cannot run with contract ``params`` (and load case ``lc``; a message), or
     None. A bed's gravity, friction between bodies, load cycles and stress limit are
-    built (the backend's docstring)."""
+    built (the backend's docstring); ``bodies``: whether particles of two bodies meet
+    (:func:`geodem_runtime.laws.bodies_meet`)."""
     why = unsupported_settings(params.material.friction, params.damping.kind)
     if why or lc is None:
         return why
     for p in lc.plates:
-        if p.finite and p.control == "velocity" and p.friction > 0.0 \
-                and params.bodies.friction > 0.0:
+        if bodies and p.finite and p.control == "velocity" and p.friction > 0.0:
             return unsupported_bed("box", "sleeper", p.friction)
     return None

@@ -478,35 +478,6 @@ class LiggghtsRun(Record):
                              f"(got {self.stiffness_tolerance})")
 
 
-def bed_parts(params, lc=None):
-    """The parts of schema 7 a run uses (gravity, contacts between bodies, load cycles, a
-    stress limit), in words: the reference solver runs them; YADE's and LIGGGHTS'
-    runtimes do not yet (issue 33), and their engines refuse a run that needs them."""
-    parts = []
-    if any(g != 0.0 for g in params.gravity):
-        parts.append("gravity")
-    if params.bodies.friction != 0.0:
-        parts.append("friction between bodies")
-    if lc is not None and lc.cycles.count:
-        parts.append("load cycles")
-    if lc is not None and lc.stop.max_stress_Pa > 0:
-        parts.append("a stress limit (stop.max_stress_Pa)")
-    return parts
-
-
-#: What a bed of stones needs of an engine beyond the rock tests (:func:`bed_parts`).
-BED_NEEDS = ("gravity", "friction between bodies", "load cycles")
-
-
-def not_built(engine, parts):
-    """The refusal of an engine that lacks ``parts`` (words of :func:`bed_parts`), or None
-    when it lacks none."""
-    if not parts:
-        return None
-    return (f"{', '.join(parts)}: not built for {engine} yet (the reference solver runs "
-            "them; --engine reference)")
-
-
 def _check_schema(version, where):
     if version != SCHEMA_VERSION:
         raise ParseError(f"{where}: schema {version}, but this geodem reads schema "

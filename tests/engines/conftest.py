@@ -203,6 +203,35 @@ def options_lattice():
     return _options_lattice
 
 
+#: A small bed (issue 33): 8 stones of 120 particles in two layers in a 150 x 150 mm box,
+#: settled, then the oedometer at 10 1/s up to just past the first break (at about 1 %).
+SMALL_BED = ["bed.particles=120", "packing.n_particles=480", "bed.size=[\"150 mm\",\"150 mm\"]",
+             "bed.fill_height=\"200 mm\"", "test.strain_rate=10", "test.max_strain=0.0125",
+             "test.record_interval=200"]
+_BED = {}
+
+
+def _bed_case(overrides=()):
+    """The small bed (:data:`SMALL_BED`, built and settled once a session) under the
+    load case of ``overrides`` (test and cycle keys: they leave the bed as it is)."""
+    from geodem.loadcases import loadcase_from_scene
+    from geodem.scene import compile as scene_compile
+    from geodem.scene.schema import load_scene, parse_set
+    if "specimen" not in _BED:
+        _BED["specimen"] = _example_case("ballast_bed.toml", SMALL_BED)[0]
+    sp = _BED["specimen"]
+    scene = load_scene(EXAMPLES / "ballast_bed.toml", parse_set(SMALL_BED + list(overrides)))
+    lc = loadcase_from_scene(scene, sp)
+    return sp, lc, scene_compile.params_from_scene(scene, sp, lc)
+
+
+@pytest.fixture(scope="session")
+def bed_case():
+    """A function ``(overrides=())``: the small bed (:data:`SMALL_BED`) under the load
+    case of the ``--set`` overrides (test and cycle keys), (specimen, load case, params)."""
+    return _bed_case
+
+
 @pytest.fixture(scope="session")
 def example_case():
     """A function ``(example, overrides)``: ``examples/<example>`` with the ``--set``

@@ -506,3 +506,43 @@ def test_granite_ucs_with_both_options_agrees(tmp_path, example_case):
         "breakage.confinement_friction_angle=20"])
     a, b = _both(tmp_path, sp, lc, params)
     _agree(a, b)
+
+
+@pytest.mark.liggghts
+@pytest.mark.engine
+@pytest.mark.slow
+def test_small_bed_oedometer_agrees(tmp_path, bed_case):
+    """A bed's oedometer on LIGGGHTS (a stone's own atom types, tangential history with
+    friction between stones and none within one, fix gravity before the damping, fix
+    nve) and the reference solver (tests/engines/bed_agreement.py). Over the first 1200
+    steps of loading the radius classes' stiffness (within stiffness_tolerance 0.005 of
+    each pair's) bound the difference; measured 6.6e-5 of the peak, then the curve within
+    0.075 against the reference ensemble's 0.129; one tension break each."""
+    from .bed_agreement import check_small_bed
+    case = bed_case()
+    check_small_bed(tmp_path, liggghts, case,
+                    early_limit=liggghts.DEFAULTS.stiffness_tolerance)
+    model = np.load(tmp_path / "liggghts" / liggghts_deck.MODEL_FILE)
+    assert len(np.unique(model["type_body"][model["type_body"] >= 0])) == 8
+
+
+@pytest.mark.liggghts
+@pytest.mark.engine
+@pytest.mark.slow
+def test_small_bed_load_cycles_agree(tmp_path, bed_case):
+    """The oedometer's platen cycled twice between 1 and 3 kN on the small bed: LIGGGHTS
+    turns it (its move/mesh velocity variables) at the reference's steps, to its forces."""
+    import pandas as pd
+    case = bed_case(["bed.cycles=2", "bed.cycle_force=[\"1 kN\",\"3 kN\"]",
+                     "test.max_strain=0.05"])
+    a, b = _both(tmp_path, *case)
+    assert a.metrics["stop_reason"] == b.metrics["stop_reason"] == "cycles"
+    ca = pd.read_csv(tmp_path / "reference" / "cycles.csv")
+    cb = pd.read_csv(tmp_path / "liggghts" / "cycles.csv")
+    print("\ncycles, reference:\n", ca, "\nLIGGGHTS:\n", cb)
+    assert len(ca) == len(cb) == 2
+    # the loop turns the platen at a history row: one row apart where the force crosses
+    # a bound between two rows
+    rows = case[1].record_interval
+    assert (np.abs(cb["step_end"] - ca["step_end"]) <= rows).all()
+    assert np.allclose(cb["force_high_N"], ca["force_high_N"], rtol=0.05)

@@ -314,53 +314,24 @@ def test_granite_ucs_with_both_options_agrees(tmp_path, example_case):
     _assert(cmp, spread)
 
 
-#: A small bed (issue 33): 8 stones of 120 particles in two layers in a 150 x 150 mm box,
-#: settled, then the oedometer at 10 1/s up to just past the first break (at about 1 %).
-SMALL_BED = ["bed.particles=120", "packing.n_particles=480", "bed.size=[\"150 mm\",\"150 mm\"]",
-             "bed.fill_height=\"200 mm\"", "test.strain_rate=10", "test.max_strain=0.0125",
-             "test.record_interval=200"]
-
-
-def test_small_bed_oedometer_agrees(tmp_path, example_case):
+def test_small_bed_oedometer_agrees(tmp_path, bed_case):
     """A bed's oedometer on YADE (gravity in its NewtonIntegrator, the stones' and the
-    floor's Cundall-Strack springs, no spin) and the reference solver.
-
-    Until the stones begin to slip on each other the curves agree to 1e-5 of the peak.
-    From then on a heap is chaotic: reference runs whose positions differ by 1e-15 alone
-    spread by 7-13 % of the peak force by the first break (measured: 4 runs), so YADE must
-    look like one more member of that ensemble (its curve within 1.5 times the ensemble's
-    largest difference, as the seated platens' test), and break as many bonds. Measured:
-    YADE 0.16 against the ensemble's 0.13; one tension break each."""
-    import pandas as pd
-    sp, lc, params = example_case("ballast_bed.toml", SMALL_BED)
-    assert sp.particles.n_bodies == 8 and params.gravity[2] < 0
-    cmp, spread = _run_all(tmp_path, sp, lc, params, perturb=3)
-    a = pd.read_csv(tmp_path / "reference" / "history.csv")
-    b = pd.read_csv(tmp_path / "yade" / "history.csv")
-    peak = float(a["axial_force_N"].abs().max())
-    start = int(a.loc[a["axial_force_N"].abs() > 0, "step"].min())
-    early = (a["step"] <= start + 1200).to_numpy()
-    diff = np.abs(b["axial_force_N"].to_numpy() - a["axial_force_N"].to_numpy()) / peak
-    own = max(s["curve_max_diff_over_peak_smoothed"] for s in spread)
-    got = cmp["curve_max_diff_over_peak_smoothed"]
-    print(f"\nsmall bed, YADE vs reference: early {diff[early].max():.2g}, curve {got:.3g}; "
-          f"reference ensemble {own:.3g}")
-    assert early.sum() >= 5 and diff[early].max() < 1e-4
-    assert got <= max(0.02, 1.5 * own)
-    broken = [cmp["metrics"][f"bonds_broken_{m}"] for m in ("tension", "compression")]
-    assert sum(r["a"] for r in broken) >= 1
-    for r in broken:
-        assert abs(r["b"] - r["a"]) <= 1
-    floor = np.abs(b["floor_force_N"] - a["floor_force_N"]).iloc[0]
-    assert floor < 1e-3 * a["floor_force_N"].iloc[0]      # the weight, before the load
+    floor's Cundall-Strack springs, no spin) and the reference solver
+    (tests/engines/bed_agreement.py). Measured: 7.7e-6 of the peak over the first 1200
+    steps of loading, then the curve within 0.159 against the reference ensemble's 0.129;
+    one tension break each."""
+    from .bed_agreement import check_small_bed
+    case = bed_case()
+    assert case[0].particles.n_bodies == 8 and case[2].gravity[2] < 0
+    check_small_bed(tmp_path, yade, case, early_limit=1e-4)
 
 
-def test_small_bed_sleeper_cycles_agree(tmp_path, example_case):
+def test_small_bed_sleeper_cycles_agree(tmp_path, bed_case):
     """The sleeper (a finite plate: YADE's Python plates) cycled twice between 100 and 800
     N on the same bed: both engines turn at the same steps, with the same peak forces.
     Measured: 1055.545 / 1055.542 N and 887.64 / 887.00 N, both at steps 5400 and 5800."""
     import pandas as pd
-    sp, lc, params = example_case("ballast_bed.toml", SMALL_BED + [
+    sp, lc, params = bed_case([
         "test.kind=sleeper", "bed.sleeper=[\"60 mm\",\"60 mm\"]", "bed.cycles=2",
         "bed.cycle_force=[\"100 N\",\"800 N\"]", "test.max_strain=0.05"])
     assert lc.cycles.count == 2 and any(p.finite for p in lc.plates)

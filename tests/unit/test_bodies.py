@@ -159,15 +159,21 @@ def test_cycles_and_bodies_are_checked_by_the_contract():
         dataclasses.replace(_stop(), max_stress_Pa=-1.0).check("stop")
 
 
-def test_liggghts_refuses_the_parts_it_does_not_run_yet_and_yade_runs_them():
+def test_both_engines_run_a_beds_parts_and_refuse_what_their_walls_cannot_be():
     from geodem.engines import liggghts_rules, yade_rules
     params = dataclasses.replace(_params(), gravity=(0.0, 0.0, -9.81))
-    assert C.bed_parts(_params()) == []
     lc = _loadcase()
-    assert "gravity" in liggghts_rules.unsupported(lc, params)
     cycling = dataclasses.replace(lc, cycles=C.Cycles(count=1, low_Pa=0.0, high_Pa=1.0))
-    assert "load cycles" in liggghts_rules.unsupported(cycling, _params())
-    assert yade_rules.unsupported(params, cycling) is None
+    assert liggghts_rules.unsupported(cycling, params, bodies=True) is None
+    assert yade_rules.unsupported(params, cycling, bodies=True) is None
+    # a frictional plate: a bed's floor (bodies meet) is built, a rock's platen is not
+    rough = dataclasses.replace(lc, plates=tuple(dataclasses.replace(p, friction=0.5)
+                                                 for p in lc.plates))
+    assert liggghts_rules.unsupported(rough, params, bodies=True) is None
+    assert "frictional" in liggghts_rules.unsupported(rough, params, bodies=False)
+    sleeper = dataclasses.replace(lc, plates=lc.plates[:1] + (dataclasses.replace(
+        lc.plates[1], tangent=(1.0, 0.0, 0.0), half_extents=(0.01, 0.01)),))
+    assert "sleeper" in liggghts_rules.unsupported(sleeper, params, bodies=True)
     # what YADE's walls cannot be: a cylinder's planes, a frictional sleeper in a bed
     assert "bed.container" in yade_rules.unsupported_bed("cylinder", "oedometer", 0.0)
     assert "platen_friction" in yade_rules.unsupported_bed("box", "sleeper", 0.5)

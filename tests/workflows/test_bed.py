@@ -84,11 +84,11 @@ def test_stones_that_fold_under_their_weight_are_refused(tmp_path):
         run_scene(scene, ROOT / "examples", tmp_path / "run", progress=False)
 
 
-def test_liggghts_refuses_a_bed_by_name_and_yade_a_cylinder(tmp_path):
+def test_liggghts_refuses_a_sleeper_and_yade_a_cylinder_by_name(tmp_path):
     from geodem.errors import GeodemError
     from geodem.workflows.run import write_scene
-    scene = load_scene(EXAMPLE, parse_set(SMALL))
-    with pytest.raises(GeodemError, match="gravity"):
+    scene = load_scene(EXAMPLE, parse_set(SMALL + ["test.kind=sleeper"]))
+    with pytest.raises(GeodemError, match="sleeper"):
         write_scene(scene, ROOT / "examples", tmp_path / "liggghts", engine="liggghts",
                     progress=False)
     scene = load_scene(EXAMPLE, parse_set(SMALL + ["bed.container=cylinder",

@@ -1,0 +1,60 @@
+"""The small bed's oedometer on an engine against the reference solver (issue 33).
+
+Until the stones begin to slip on each other an engine's curve follows the reference's
+closely. From then on a heap is chaotic: reference runs whose positions differ by 1e-15
+alone spread by 7-13 % of the peak force by the first break (measured: 4 runs), so the
+engine must look like one more member of that ensemble: its curve within 1.5 times the
+ensemble's largest difference (as the seated platens' test of YADE), and as many bonds
+broken to one.
+"""
+import numpy as np
+import pandas as pd
+
+from geodem.analysis.compare import compare_results
+from geodem.engines import reference
+from geodem.workflows.execute import run_written
+
+#: Reference runs of the ensemble (1e-15 noise on the positions).
+ENSEMBLE = 3
+#: The first steps of loading, before the stones slip.
+EARLY_STEPS = 1200
+
+
+def _perturbed(tmp_path, base, k):
+    sp, lc, params = reference.read_inputs(base)
+    rng = np.random.default_rng(k)
+    sp.particles.pos = sp.particles.pos * (1 + 1e-15 * rng.standard_normal(
+        sp.particles.pos.shape))
+    return run_written(reference.ENGINE, reference.write(sp, lc, params,
+                                                         tmp_path / f"perturbed_{k}"),
+                       vtk=False)
+
+
+def check_small_bed(tmp_path, engine, case, early_limit):
+    """Run ``case`` (specimen, load case, params) on the reference, its ensemble and
+    ``engine`` (a module of geodem.engines); assert the agreement; return what it measured."""
+    sp, lc, params = case
+    ref = tmp_path / "reference"
+    a = run_written(reference.ENGINE, reference.write(sp, lc, params, ref), vtk=False)
+    b = run_written(engine.ENGINE, engine.write(sp, lc, params, tmp_path / engine.ENGINE.name))
+    cmp = compare_results(a, b)
+    own = max(compare_results(a, _perturbed(tmp_path, ref, k))
+              ["curve_max_diff_over_peak_smoothed"] for k in range(ENSEMBLE))
+    ha = pd.read_csv(ref / "history.csv")
+    hb = pd.read_csv(tmp_path / engine.ENGINE.name / "history.csv")
+    peak = float(ha["axial_force_N"].abs().max())
+    start = int(ha.loc[ha["axial_force_N"].abs() > 0, "step"].min())
+    early = (ha["step"] <= start + EARLY_STEPS).to_numpy()
+    diff = np.abs(hb["axial_force_N"].to_numpy() - ha["axial_force_N"].to_numpy()) / peak
+    got = {"early": float(diff[early].max()), "curve": cmp["curve_max_diff_over_peak_smoothed"],
+           "ensemble": own, "weight": abs(hb["floor_force_N"].iloc[0] / ha["floor_force_N"]
+                                          .iloc[0] - 1)}
+    print(f"\nsmall bed, {engine.ENGINE.name} vs reference: {got}")
+    assert early.sum() >= 5 and got["early"] < early_limit
+    assert got["curve"] <= max(0.02, 1.5 * own)
+    broken = [cmp["metrics"][f"bonds_broken_{m}"] for m in ("tension", "compression")]
+    assert sum(r["a"] for r in broken) >= 1
+    for r in broken:
+        assert abs(r["b"] - r["a"]) <= 1
+    assert got["weight"] < 2e-3          # the floor carries the weight before the load
+    return got
