@@ -97,15 +97,15 @@ class YadeBackend(loop.BreakingBackend):
         self.spec, self.lc, self.params = spec, lc, params
         self.dt = params.timestep_s
         self.E = params.material.youngs_modulus
-        why = unsupported(params, lc)
-        if why:
-            raise InputError(why)
         self.n = len(spec["radius"])
         self.radius = spec["radius"].astype(np.float64)
         # the stones of a bed (specimen format 3; older files have none)
         self.body = np.asarray(spec["body"], np.int64) if "body" in spec \
             else np.full(self.n, -1, np.int64)
         self.bodies = bodies_meet(self.body)
+        why = unsupported(params, lc, self.bodies)
+        if why:
+            raise InputError(why)
         self.mass = sphere_mass(float(spec["density"]), self.radius)
         self.breakage = BreakageEngine.from_inputs(spec, params)
         r, bi, bj = self.radius, self.breakage.bi, self.breakage.bj
