@@ -68,6 +68,18 @@ def _wall_spring(shear, w, i, mu, f, kt_dt, ri, v, om, u, n):
 
 
 @nb.njit(inline="always")
+def _tangential(springs, shear, w, i, contact, v, om, u, n):
+    """A frictional wall contact's tangential force: where the walls keep ``shear``
+    (:meth:`~geodem.solver.walls.Walls.keep_shear`, bodies meeting) the spring of
+    :func:`_wall_spring`, else the history-free :func:`_wall_friction`. ``contact`` is
+    ``(mu, F_n, k, m_i, k_t dt, r_i)``, ``k_t = law.tangential_ratio k``."""
+    mu, f, k, m, kt_dt, ri = contact
+    if springs:
+        return _wall_spring(shear, w, i, mu, f, kt_dt, ri, v, om, u, n)
+    return _wall_friction(mu, f, k, m, ri, v, om, u, n)
+
+
+@nb.njit(inline="always")
 def _plane_overlap(r, n, gap, t1, t2, half):
     """Overlap with a plane whose contact starts at ``gap`` from it (``r_i``, or a seated
     plane's seat), 0 where a finite plate's ``half`` extents along ``t1``, ``t2`` do not
@@ -105,14 +117,10 @@ def wall_contacts(p, walls, nl, law, stats, dt):
     projects inside it; a ``CYLINDER`` (axis ``normal`` through ``point``)
     inward. The law is Eq. 1-2 with ``r_ij = r_i`` scaled by the wall's
     ``stiffness_scale``, the dashpot with the particle's mass; a wall with
-    ``friction`` adds :func:`~geodem.runtime.laws.regularised_coulomb` of the
-    contact point's sliding and its torque (into ``p.torque``, which
-    :func:`~geodem.solver.forces.particle_forces` zeroed), or where the walls keep
-    ``shear`` (:meth:`~geodem.solver.walls.Walls.keep_shear`, bodies meeting) the
-    tangential spring of :func:`_wall_spring` (``k_t = law.tangential_ratio k``,
-    step ``dt``). Adds to ``p.force``,
-    writes the push on each wall (``walls.force``) and the wall contacts of
-    each particle.
+    ``friction`` adds :func:`_tangential`'s force and its torque (into ``p.torque``,
+    which :func:`~geodem.solver.forces.particle_forces` zeroed; ``dt`` the step). Adds
+    to ``p.force``, writes the push on each wall (``walls.force``) and the wall contacts
+    of each particle.
     """
     pos, vel, radius, mass, force = p.pos, p.vel, p.radius, p.mass, p.force
     omega, torque = p.omega, p.torque
@@ -137,9 +145,7 @@ def wall_contacts(p, walls, nl, law, stats, dt):
         r0 = pos[i, 0] - point[w, 0]
         r1 = pos[i, 1] - point[w, 1]
         r2 = pos[i, 2] - point[w, 2]
-        n0 = normal[w, 0]
-        n1 = normal[w, 1]
-        n2 = normal[w, 2]
+        n0, n1, n2 = normal[w, 0], normal[w, 1], normal[w, 2]
         if kind[w] == PLANE:
             delta = _plane_overlap((r0, r1, r2), (n0, n1, n2),
                                    seat[w, i] if seated[w] else radius[i],
@@ -148,10 +154,8 @@ def wall_contacts(p, walls, nl, law, stats, dt):
         else:
             delta, n0, n1, n2 = _cylinder_overlap(r0, r1, r2, n0, n1, n2, radius[i], wrad[w])
         if delta <= 0.0:
-            if springs:
-                shear[w, i, 0] = 0.0
-                shear[w, i, 1] = 0.0
-                shear[w, i, 2] = 0.0
+            if springs:         # apart: the spring forgets
+                shear[w, i, :] = 0.0
             continue
         k = contact_stiffness(E, radius[i], wkscale[w])
         vn = 0.0
@@ -159,21 +163,14 @@ def wall_contacts(p, walls, nl, law, stats, dt):
             vn = (vel[i, 0] - wvel[w, 0]) * n0 + (vel[i, 1] - wvel[w, 1]) * n1 \
                 + (vel[i, 2] - wvel[w, 2]) * n2
         f = repulsive_force(k, delta, zeta, mass[i], vn)
-        g0 = 0.0
-        g1 = 0.0
-        g2 = 0.0
+        g0 = g1 = g2 = 0.0
         if wfric[w] > 0.0 and f > 0.0:
             ri = radius[i]
-            v3 = (vel[i, 0], vel[i, 1], vel[i, 2])
-            om3 = (omega[i, 0], omega[i, 1], omega[i, 2])
-            u3 = (wvel[w, 0], wvel[w, 1], wvel[w, 2])
-            if springs:
-                g0, g1, g2 = _wall_spring(shear, w, i, wfric[w], f,
-                                          law.tangential_ratio * k * dt, ri, v3, om3, u3,
-                                          (n0, n1, n2))
-            else:
-                g0, g1, g2 = _wall_friction(wfric[w], f, k, mass[i], ri, v3, om3, u3,
-                                            (n0, n1, n2))
+            g0, g1, g2 = _tangential(springs, shear, w, i, (wfric[w], f, k, mass[i],
+                                                            law.tangential_ratio * k * dt, ri),
+                                     (vel[i, 0], vel[i, 1], vel[i, 2]),
+                                     (omega[i, 0], omega[i, 1], omega[i, 2]),
+                                     (wvel[w, 0], wvel[w, 1], wvel[w, 2]), (n0, n1, n2))
             # torque = (-r_i n) x F_t
             torque[i, 0] -= ri * (n1 * g2 - n2 * g1)
             torque[i, 1] -= ri * (n2 * g0 - n0 * g2)

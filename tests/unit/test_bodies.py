@@ -1,6 +1,7 @@
 """Gravity, contacts between bodies (Cundall-Strack friction with history), load cycles and
 the stress limit: the parts of contract schema 7 that the bed of stones (issue 33) needs."""
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from geodem.specimen import Bonds, Particles, Specimen
 from geodem.geometry.box import Box
 
 R = 0.005
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_a_free_fall_under_local_damping_accelerates_at_one_minus_lambda_g():
@@ -201,3 +203,42 @@ def _loadcase():
     return loadcase(test, kind="crushing", axis=2, sign=1.0, groups=(), plates=plates,
                     measure=C.Measure(source="plate", name="top", opposite="bottom",
                                       area_m2=1e-4, length_m=0.01, lateral_axes=(0, 1)))
+
+
+def test_liggghts_types_give_friction_between_stones_and_none_within_one():
+    """A bed's atom types are each stone's copy of the radius classes: LIGGGHTS' friction
+    per pair of types is then the bodies' between stones, 0 within a stone, a plate's own
+    against any stone; k_t is the tangential ratio of k_n."""
+    from geodem.engines import liggghts_deck as D
+    r = np.array([1.0, 1.0, 1.5, 1.0, 1.5, 1.5]) * 1e-3
+    body = np.array([0, 0, 0, 1, 1, 1])
+    t, tr, tb = D.body_types(r, body, 0.005)
+    assert len(tr) == 4 and list(tb) == [0, 0, 1, 1]
+    assert len(set(t[:3]) & set(t[3:])) == 0            # no type shared by two stones
+    kn = D.stiffness_table(tr, [1.0], 1e9)
+    kt, mu = D.contact_tables(kn, tb, [0.5], C.Bodies(friction=0.6, tangential_ratio=0.25))
+    a, b = t[0] - 1, t[3] - 1
+    assert mu[a, b] == 0.6 and mu[a, t[2] - 1] == 0.0 and mu[4, a] == mu[a, 4] == 0.5
+    assert np.array_equal(kt, 0.25 * kn)
+    t1, _, tb1 = D.body_types(r, np.zeros(6, int), 0.005)   # one body: the classes alone
+    assert (tb1 == -1).all() and D.contact_tables(kn, tb1, [0.0], None) == (None, None)
+
+
+def test_a_beds_liggghts_deck_weighs_before_it_damps_and_does_not_spin():
+    """fix gravity comes before the damping's addforce (Cundall's damping sees the weight,
+    as the reference and YADE's NewtonIntegrator), fix nve (no rotation), tangential
+    history in the pair style's include and the walls."""
+    from geodem.engines import liggghts_deck as D
+    inc = D.damping_increments(C.Damping(kind="local", coefficient=0.7))
+    deck = D.render("deck.in.j2", skin="1.0", ghost_cutoff="1.0", dt="1e-7", half_dt="5e-8",
+                    local_damping=inc, n_particles=1, n_bonds=0, n_types=1,
+                    plates=[{"id": "p1", "name": "floor", "file": "p1.stl", "type": 2,
+                             "velocity": ["0.0"] * 3, "servo": None}], groups=[],
+                    contact_file="contact_bodies.in", tangential="history",
+                    gravity=D._gravity((0.0, 0.0, -9.81)), integrator="nve")
+    assert deck.index("fix             gravity free gravity 9.81 vector 0.0 0.0 -1.0") \
+        < deck.index("fix             damping free addforce")
+    assert "fix             integrate all nve\n" in deck
+    assert "include         liggghts_inputs/contact_bodies.in" in deck
+    assert "wall/gran model hooke/stiffness tangential history" in deck
+    assert "tangential history" in (ROOT / "liggghts_inputs" / "contact_bodies.in").read_text()

@@ -170,7 +170,9 @@ def _deck_damping(lam, dt):
     inc = liggghts_deck.damping_increments(C.Damping(kind="local", coefficient=lam))
     deck = liggghts_deck.render("deck.in.j2", skin="1.0", ghost_cutoff="1.0", dt=repr(dt),
                                 half_dt=repr(0.5 * dt), local_damping=inc, n_particles=1,
-                                n_bonds=0, n_types=1, plates=[], groups=[])
+                                n_bonds=0, n_types=1, plates=[], groups=[],
+                                contact_file="contact.in", tangential="no_history",
+                                gravity="", integrator="nve/sphere")
     lines = {m.group(1): m.group(2) for m in
              re.finditer(r"^variable\s+(damp_sx|dx)\s+atom\s+(\S+)$", deck, re.M)}
     assert "fix             damping free addforce v_dx v_dy v_dz" in deck

@@ -120,7 +120,7 @@ def test_every_example_names_the_calibrated_material_of_its_test():
         preset = get_kind(scene.test.kind).paper_material
         if path.name == "ballast_ucs.toml":      # the stones' solid, on its own sample
             preset = "ballast"
-        if path.name == "ballast_bed.toml":      # calibrated at bonds.tolerance = 0.15
+        if path.name.startswith("ballast_bed"):  # calibrated at bonds.tolerance = 0.15
             assert scene.bonds.tolerance == 0.15
             preset = "ballast_bed"
         if path.name not in raw:
