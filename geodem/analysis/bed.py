@@ -165,6 +165,22 @@ def bed_measures(run_dir, res, specimen):
                     "permanent_settlement_per_cycle_m": _per_cycle(cyc)}}
 
 
+def bed_status(m):
+    """A bed's status in the result ``m`` (changed in place): it is loaded to a stress, a
+    strain or its cycles, not meant to fail, and its peak is no strength
+    (``peak_stress_Pa`` stays None). The rock analysis's ``no_failure`` is ``ok``; its
+    ``no_data`` for rows that are all dynamic (a sleeper on one stone of a loose heap) is
+    ``ok`` with a warning that the settlement depends on the loading rate there."""
+    if m["status"] == "no_failure":
+        m["status"] = "ok"
+    elif m["status"] == "no_data" and "dynamic" in (m.get("no_data_reason") or ""):
+        m["status"] = "ok"
+        m["warnings"].append("not quasi-static: every history row is dynamic (the bed's "
+                             "kinetic energy above analysis.dynamic_ratio of the frame's "
+                             "work), so its settlement depends on the loading rate: lower "
+                             "test.strain_rate")
+
+
 def _per_cycle(cyc):
     """Mean growth of the settlement at a cycle's end over the cycles after the first
     (None with fewer than three)."""

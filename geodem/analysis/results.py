@@ -131,12 +131,9 @@ def compute_metrics(run_dir, status, extra=None):
             "includes the compliance of the platen contacts and of the ends' seating"
             + ("" if mid is None else f" (the middle third's own modulus: {mid / 1e9:.3g} GPa)"))
     if "bed" in sp.info and lc.kind in ("oedometer", "sleeper"):
-        from .bed import bed_measures
+        from .bed import bed_measures, bed_status
         m.update(bed_measures(run_dir, res, sp))
-        if m["status"] == "no_failure":
-            # a bed is loaded to a stress, a strain or its cycles: it is not meant to fail,
-            # and its peak is no strength (peak_stress_Pa stays None)
-            m["status"] = "ok"
+        bed_status(m)
     m.update({"engine": status.engine, "wall_time_s": status.wall_time_s,
               "stop_reason": status.stop_reason, "timestep_s": status.timestep_s,
               "steps": status.steps, "break_checks": status.break_checks,

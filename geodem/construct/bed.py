@@ -408,7 +408,7 @@ def settle(specimen, scene, progress=False):
     sim = Simulation(p.pos, p.radius, settings, bonds=specimen.bonds, walls=walls,
                      bodies=p.body)
     budget = int(math.ceil(bed.settle_time / dt))
-    phases = ([bed.settle_gravity] if bed.settle_gravity > 1.0 else []) + [1.0]
+    phases = gravity_steps(bed.settle_gravity)
     ratio, steps = math.inf, []
     for factor in phases:
         ratio = _settle_phase(sim, tuple(factor * x for x in g), budget, bed.rest_ratio,
@@ -423,6 +423,16 @@ def settle(specimen, scene, progress=False):
                             "settle_gravity": float(bed.settle_gravity),
                             "settle_steps_by_phase": steps,
                             "unbalanced_force_ratio": ratio, "timestep_s": dt}
+
+
+def gravity_steps(factor):
+    """The multiples of gravity the heap rests under in turn: ``factor``, then down by
+    decades to 1. Released at once, a heap at rest under 1000 g springs up (its unbalanced
+    force ratio 50 under g) and takes longer to calm than it took to settle."""
+    steps = [float(factor)]
+    while steps[-1] > 1.0:
+        steps.append(max(1.0, steps[-1] / 10.0))
+    return steps
 
 
 def _settle_phase(sim, g, budget, rest_ratio, label):

@@ -57,3 +57,17 @@ def test_a_network_of_too_few_bonds_has_floppy_modes():
     g, i, j = _lattice(3)
     axis = np.abs(np.linalg.norm(g[j] - g[i], axis=1) - 1.0) < 1e-9   # cube edges only
     assert B.floppy_basis(g, i[axis], j[axis]).shape[1] > 0
+
+
+def test_a_bed_is_loaded_not_failed_and_a_dynamic_one_says_so():
+    from geodem.analysis.bed import bed_status
+    m = {"status": "no_failure", "warnings": []}
+    bed_status(m)
+    assert m == {"status": "ok", "warnings": []}
+    m = {"status": "no_data", "warnings": [], "no_data_reason": "every one of the 29 rows is "
+         "dynamic: ..."}
+    bed_status(m)
+    assert m["status"] == "ok" and "not quasi-static" in m["warnings"][0]
+    m = {"status": "failed_before_loading", "warnings": []}
+    bed_status(m)
+    assert m["status"] == "failed_before_loading"
