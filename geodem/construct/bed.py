@@ -408,9 +408,10 @@ def settle(specimen, scene, progress=False):
     sim = Simulation(p.pos, p.radius, settings, bonds=specimen.bonds, walls=walls,
                      bodies=p.body)
     budget = int(math.ceil(bed.settle_time / dt))
-    phases = gravity_steps(bed.settle_gravity)
     ratio, steps = math.inf, []
-    for factor in phases:
+    for factor in ([bed.settle_gravity] if bed.settle_gravity > 1.0 else []) + [1.0]:
+        if factor == 1.0 and steps:
+            _release(sim, g, bed.settle_gravity)
         ratio = _settle_phase(sim, tuple(factor * x for x in g), budget, bed.rest_ratio,
                               progress and f"x{factor:g} gravity")
         steps.append(int(sim.step) - sum(steps))
@@ -425,14 +426,22 @@ def settle(specimen, scene, progress=False):
                             "unbalanced_force_ratio": ratio, "timestep_s": dt}
 
 
-def gravity_steps(factor):
-    """The multiples of gravity the heap rests under in turn: ``factor``, then down by
-    decades to 1. Released at once, a heap at rest under 1000 g springs up (its unbalanced
-    force ratio 50 under g) and takes longer to calm than it took to settle."""
-    steps = [float(factor)]
-    while steps[-1] > 1.0:
-        steps.append(max(1.0, steps[-1] / 10.0))
-    return steps
+#: Steps over which a heap at rest under ``bed.settle_gravity`` is brought to gravity.
+RELEASE_STEPS = 50_000
+
+
+def _release(sim, g, factor):
+    """Bring the gravity from ``factor g`` down to ``g`` geometrically over
+    :data:`RELEASE_STEPS` steps. Coulomb's friction holds a heap whose every force falls in
+    proportion, so only the contacts' elastic compression relaxes, hundreds of times
+    slower than a stone rings on its contacts (~1e-5 s): released at once from 1000 g to
+    g, a 20-stone heap sprang up (unbalanced force ratio 50) and took longer to calm than
+    it took to settle; by decades, each at rest, each decade took longer than the one
+    before."""
+    chunks = RELEASE_STEPS // SETTLE_CHECK_STEPS
+    for k in range(1, chunks + 1):
+        sim.gravity = tuple(float(factor) ** (1.0 - k / chunks) * x for x in g)
+        sim.advance(SETTLE_CHECK_STEPS)
 
 
 def _settle_phase(sim, g, budget, rest_ratio, label):

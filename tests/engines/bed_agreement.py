@@ -1,11 +1,12 @@
 """The small bed's oedometer on an engine against the reference solver (issue 33).
 
-Until the stones begin to slip on each other an engine's curve follows the reference's
-closely. From then on a heap is chaotic: reference runs whose positions differ by 1e-15
-alone spread by 7-13 % of the peak force by the first break (measured: 4 runs), so the
-engine must look like one more member of that ensemble: its curve within 1.5 times the
-ensemble's largest difference (as the seated platens' test of YADE), and as many bonds
-broken to one.
+Over the first steps of loading an engine's curve follows the reference's closely (to
+its own limit, or to 1.5 times what the ensemble below differs there: a stone may slip
+at once). From then on a heap is chaotic: reference runs whose positions differ by 1e-15
+alone spread by 4 % of the peak force by the first break (3 runs; 7-13 % on a heap
+settled under 100 g), so the engine must look like one more member of that ensemble: its
+curve within 1.5 times the ensemble's largest difference (as the seated platens' test of
+YADE), and as many bonds broken to one.
 """
 import numpy as np
 import pandas as pd
@@ -38,19 +39,27 @@ def check_small_bed(tmp_path, engine, case, early_limit):
     a = run_written(reference.ENGINE, reference.write(sp, lc, params, ref), vtk=False)
     b = run_written(engine.ENGINE, engine.write(sp, lc, params, tmp_path / engine.ENGINE.name))
     cmp = compare_results(a, b)
-    own = max(compare_results(a, _perturbed(tmp_path, ref, k))
-              ["curve_max_diff_over_peak_smoothed"] for k in range(ENSEMBLE))
     ha = pd.read_csv(ref / "history.csv")
-    hb = pd.read_csv(tmp_path / engine.ENGINE.name / "history.csv")
     peak = float(ha["axial_force_N"].abs().max())
     start = int(ha.loc[ha["axial_force_N"].abs() > 0, "step"].min())
     early = (ha["step"] <= start + EARLY_STEPS).to_numpy()
-    diff = np.abs(hb["axial_force_N"].to_numpy() - ha["axial_force_N"].to_numpy()) / peak
-    got = {"early": float(diff[early].max()), "curve": cmp["curve_max_diff_over_peak_smoothed"],
-           "ensemble": own, "weight": abs(hb["floor_force_N"].iloc[0] / ha["floor_force_N"]
-                                          .iloc[0] - 1)}
+
+    def early_diff(run_dir):
+        h = pd.read_csv(run_dir / "history.csv")
+        return float((np.abs(h["axial_force_N"].to_numpy() - ha["axial_force_N"].to_numpy())
+                      / peak)[early].max())
+    own, own_early = 0.0, 0.0
+    for k in range(ENSEMBLE):
+        c = _perturbed(tmp_path, ref, k)
+        own = max(own, compare_results(a, c)["curve_max_diff_over_peak_smoothed"])
+        own_early = max(own_early, early_diff(tmp_path / f"perturbed_{k}"))
+    hb = pd.read_csv(tmp_path / engine.ENGINE.name / "history.csv")
+    got = {"early": early_diff(tmp_path / engine.ENGINE.name), "ensemble_early": own_early,
+           "curve": cmp["curve_max_diff_over_peak_smoothed"], "ensemble": own,
+           "weight": abs(hb["floor_force_N"].iloc[0] / ha["floor_force_N"].iloc[0] - 1)}
     print(f"\nsmall bed, {engine.ENGINE.name} vs reference: {got}")
-    assert early.sum() >= 5 and got["early"] < early_limit
+    # where a stone slips already in the first steps, the ensemble differs there too
+    assert early.sum() >= 5 and got["early"] < max(early_limit, 1.5 * own_early)
     assert got["curve"] <= max(0.02, 1.5 * own)
     broken = [cmp["metrics"][f"bonds_broken_{m}"] for m in ("tension", "compression")]
     assert sum(r["a"] for r in broken) >= 1

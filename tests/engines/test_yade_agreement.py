@@ -317,9 +317,9 @@ def test_granite_ucs_with_both_options_agrees(tmp_path, example_case):
 def test_small_bed_oedometer_agrees(tmp_path, bed_case):
     """A bed's oedometer on YADE (gravity in its NewtonIntegrator, the stones' and the
     floor's Cundall-Strack springs, no spin) and the reference solver
-    (tests/engines/bed_agreement.py). Measured: 7.7e-6 of the peak over the first 1200
-    steps of loading, then the curve within 0.159 against the reference ensemble's 0.129;
-    one tension break each."""
+    (tests/engines/bed_agreement.py). Measured: 7.0e-5 of the peak over the first 1200
+    steps of loading (the ensemble 6.3e-5: a stone slips), then the curve within 0.018
+    against the reference ensemble's 0.038; one tension break each."""
     from .bed_agreement import check_small_bed
     case = bed_case()
     assert case[0].particles.n_bodies == 8 and case[2].gravity[2] < 0
@@ -328,8 +328,7 @@ def test_small_bed_oedometer_agrees(tmp_path, bed_case):
 
 def test_small_bed_sleeper_cycles_agree(tmp_path, bed_case):
     """The sleeper (a finite plate: YADE's Python plates) cycled twice between 100 and 800
-    N on the same bed: both engines turn at the same steps, with the same peak forces.
-    Measured: 1055.545 / 1055.542 N and 887.64 / 887.00 N, both at steps 5400 and 5800."""
+    N on the same bed: both engines turn at the same steps, with the same peak forces."""
     import pandas as pd
     sp, lc, params = bed_case([
         "test.kind=sleeper", "bed.sleeper=[\"60 mm\",\"60 mm\"]", "bed.cycles=2",
