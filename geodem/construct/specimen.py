@@ -239,6 +239,14 @@ def _bed_source(scene, src):
     if "bed" not in src.info or scene.specimen.shape != "bed":
         raise SceneError("specimen.shape", "a bed is reused as a bed: specimen.shape = 'bed' "
                          "with a source written by a bed run (its specimen.npz)")
+    was, bed = src.info["bed"], scene.bed
+    for key, now, then in (("container", bed.container, was["container"]),
+                           ("size", list(bed.size), was["size_m"]),
+                           ("fill_height", bed.fill_height, was["fill_height_m"])):
+        if _differs(now, then):
+            raise SceneError(f"bed.{key}", f"the reused bed ({scene.specimen.source}) was "
+                             f"built with bed.{key} = {then!r}, not {now!r}: its walls are "
+                             "the load case's; give the source's, or build a new bed")
     rebonded = rebond_properties(scene, src)
     p = rebonded.particles
     if not scene.bed.breakable:

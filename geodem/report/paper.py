@@ -34,9 +34,10 @@ def _crack_initiation_reference(kind):
 
 
 def failure_rows(metrics):
-    """(label, ours, paper) rows of how the specimen failed (result.json's ``failure``)."""
+    """(label, ours, paper) rows of how the specimen failed (result.json's ``failure``);
+    none for a bed, which is loaded, not failed (its own rows are its kind's)."""
     f = metrics.get("failure")
-    if not f:
+    if not f or "bed" in metrics:
         return []
     ci_ref = _crack_initiation_reference(metrics["kind"])
     final = (f["localisation"]["final"] or {}).get("band_2d") or {}

@@ -166,3 +166,21 @@ def test_a_sleeper_wider_than_its_container_is_refused_at_once():
     from geodem.errors import SceneError
     with pytest.raises(SceneError, match="bed.sleeper"):
         load_scene(EXAMPLE, parse_set(["bed.sleeper=[\"500 mm\",\"50 mm\"]"]))
+
+
+@pytest.mark.slow
+def test_a_reused_bed_keeps_its_container_and_the_table_has_no_rock_failure_rows(bed_run,
+                                                                                  tmp_path):
+    """A settled bed reused in a container of another size would stand inside the wrong
+    walls: refused naming the key, no folder left. The bed's table prints its own rows,
+    not the rock's crack initiation and damage band (a dynamic sleeper run crashed there)."""
+    from geodem.errors import SceneError
+    from geodem.report.paper import format_table
+    src = f"specimen.source={bed_run / 'specimen.npz'}"
+    scene = load_scene(EXAMPLE, parse_set(SMALL + [src, "bed.size=[\"300 mm\",\"160 mm\"]"]))
+    with pytest.raises(SceneError, match="bed.size"):
+        run_scene(scene, ROOT / "examples", tmp_path / "run", progress=False)
+    assert not (tmp_path / "run").exists()
+    m = json.loads((bed_run / "result.json").read_text())
+    table = format_table(m)
+    assert "Marsal" in table and "crack initiation" not in table
