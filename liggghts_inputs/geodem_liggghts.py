@@ -46,9 +46,9 @@ Cundall-Strack spring between stones and on the frictional walls, and none withi
 stone (whose bonded pairs' compensation stays normal only); ``fix gravity`` before the
 damping; ``fix nve`` (no spin); load cycles by the plates' velocity variables.
 
-Not built: seated platens, frictional contacts outside a bed and finite
-velocity-controlled plates (the sleeper), which the deck cannot give the reference's
-law (refused as input errors).
+Not built: seated platens and frictional contacts outside a bed, which the deck cannot
+give the reference's law (refused as input errors). A sleeper (a finite
+velocity-controlled plate) is a solid rectangle in the reference as LIGGGHTS' mesh is.
 """
 import dataclasses
 import os

@@ -27,8 +27,8 @@ import math
 import numpy as np
 from yade import O
 
-from geodem_runtime.laws import (contact_stiffness, regularised_coulomb, seated_gap,
-                                 wall_contact_velocity)
+from geodem_runtime.laws import (block_contact, contact_stiffness, regularised_coulomb,
+                                 seated_gap, wall_contact_velocity)
 
 
 def handled_here(plate, bodies=False):
@@ -51,7 +51,7 @@ class PythonPlates:
         self.velocity0 = np.array([p.velocity for p in plates], float).reshape(-1, 3)
         self.velocity = self.velocity0.copy()
         self.friction = np.array([p.friction for p in plates], float)
-        # a finite plate (a sleeper) touches the centres that project inside it
+        # a finite plate (a sleeper) is a solid rectangle (_block)
         self.finite = [p.finite for p in plates]
         self.t1 = np.array([p.tangent for p in plates], float).reshape(-1, 3)
         self.t2 = np.cross(self.normal, self.t1)
@@ -83,16 +83,32 @@ class PythonPlates:
             self.force[w] = self._contacts(w, pos)
         self.point += self.velocity * self.dt
 
+    def _block(self, w, pos):
+        """A finite plate's contacts (a sleeper: frictionless, unseated) as a solid
+        rectangle, :func:`geodem_runtime.laws.block_contact` per particle near it."""
+        rel = pos - self.point[w]
+        h1, h2 = self.half[w]
+        near = np.nonzero((rel @ self.normal[w] < self.radius)
+                          & (np.abs(rel @ self.t1[w]) <= h1 + self.radius)
+                          & (np.abs(rel @ self.t2[w]) <= h2 + self.radius))[0]
+        n, t1, t2 = (tuple(float(x) for x in a[w]) for a in (self.normal, self.t1, self.t2))
+        total = np.zeros(3)
+        for i in near.tolist():
+            delta, m0, m1, m2 = block_contact(tuple(float(x) for x in rel[i]), n, t1, t2,
+                                              (float(h1), float(h2)), float(self.radius[i]))
+            if delta > 0.0:
+                f = float(self.k[w][i]) * delta
+                O.forces.addF(i, (f * m0, f * m1, f * m2))
+                total -= (f * m0, f * m1, f * m2)
+        return tuple(total)
+
     def _contacts(self, w, pos):
         # Scalar arithmetic per contact: numpy's per-call overhead (np.cross
         # alone) cost 15 ms a step on 60 contacts.
-        n0, n1, n2 = (float(x) for x in self.normal[w])
-        rel = pos - self.point[w]
-        delta = self.seat[w] - rel @ self.normal[w]
         if self.finite[w]:
-            h1, h2 = self.half[w]
-            delta = np.where((np.abs(rel @ self.t1[w]) <= h1) & (np.abs(rel @ self.t2[w]) <= h2),
-                             delta, 0.0)
+            return self._block(w, pos)
+        n0, n1, n2 = (float(x) for x in self.normal[w])
+        delta = self.seat[w] - (pos - self.point[w]) @ self.normal[w]
         mu = float(self.friction[w])
         u0, u1, u2 = (float(x) for x in self.velocity[w])
         t0 = t1 = t2 = 0.0

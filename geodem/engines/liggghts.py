@@ -160,12 +160,6 @@ class LiggghtsEngine(Engine):
         why = unsupported_settings(scene.material.friction, scene.solver.damping)
         if why:
             raise GeodemError(f"--engine liggghts: {why}")
-        if scene.specimen.shape == "bed" and scene.test.kind == "sleeper":
-            raise GeodemError("--engine liggghts: test.kind = 'sleeper': a finite "
-                              "velocity-controlled plate is not built for LIGGGHTS (its mesh "
-                              "touches the particles beyond its edges, the reference's plate "
-                              "only the centres under it); use 'oedometer', or --engine "
-                              "reference or yade")
         if running:                 # a run directory for a cluster may ask for more
             check_ranks(self.options.ranks)
 

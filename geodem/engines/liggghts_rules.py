@@ -117,9 +117,4 @@ def unsupported(lc, params, bodies=False):
         if p.seated or (p.friction > 0.0 and not bodies):
             return (f"plate {p.name!r}: seated or frictional platens are not built for LIGGGHTS "
                     "(use test.frame = 'glued', or test.platen_friction = 0 on unseated platens)")
-        if p.finite and p.control == "velocity":
-            return (f"plate {p.name!r}: a finite velocity-controlled plate (the sleeper) is "
-                    "not built for LIGGGHTS: its mesh touches the particles beyond its edges, "
-                    "the reference's plate only the centres under it (use test.kind = "
-                    "'oedometer', or --engine reference or yade)")
     return None

@@ -329,6 +329,36 @@ def wall_contact_velocity(ri, v, w, u, n):
             v[2] - ri * (w[0] * n[1] - w[1] * n[0]) - u[2])
 
 
+def block_contact(r, n, t1, t2, half, ri):
+    """A particle's overlap with a finite plate that is a solid rectangle (a sleeper) and
+    the contact's unit normal into the specimen, ``(delta, n0, n1, n2)``; ``delta <= 0``:
+    no contact.
+
+    ``r`` is the centre relative to the plate's point, ``n`` its normal into the
+    specimen, ``t1``, ``t2`` its in-plane axes and ``half`` its half extents along them
+    (3-tuples, a 2-tuple), ``ri`` the radius. Where the centre projects inside the
+    rectangle the contact is its face's (``ri - r.n`` along ``n``); beyond, its closest
+    point on the rectangle's edge or corner, along the line from there to the centre,
+    as LIGGGHTS' mesh contact. The face rule alone (a finite pressure plate's, which
+    tile a membrane) let a particle slide under a sleeper's edge and appear at once
+    overlapping by three radii: the run blew up.
+    """
+    a = r[0] * t1[0] + r[1] * t1[1] + r[2] * t1[2]
+    b = r[0] * t2[0] + r[1] * t2[1] + r[2] * t2[2]
+    h = r[0] * n[0] + r[1] * n[1] + r[2] * n[2]
+    ca = min(max(a, -half[0]), half[0])
+    cb = min(max(b, -half[1]), half[1])
+    if ca == a and cb == b:
+        return ri - h, n[0], n[1], n[2]
+    d0 = (a - ca) * t1[0] + (b - cb) * t2[0] + h * n[0]
+    d1 = (a - ca) * t1[1] + (b - cb) * t2[1] + h * n[1]
+    d2 = (a - ca) * t1[2] + (b - cb) * t2[2] + h * n[2]
+    dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if dist == 0.0:
+        return 0.0, n[0], n[1], n[2]
+    return ri - dist, d0 / dist, d1 / dist, d2 / dist
+
+
 #: The stability rule that goes with the time-step rule: a particle that moves
 #: more than this fraction of its radius in one step is the sign of a blow-up,
 #: never of a test (a brittle collapse throws particles at a few m/s, ~1e-4 of a

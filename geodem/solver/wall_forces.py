@@ -17,9 +17,10 @@ import numpy as np
 
 from ..runtime import laws
 from .forces import contact_stiffness, regularised_coulomb, repulsive_force
-from .walls import PLANE, UNBOUNDED
+from .walls import PLANE, UNBOUNDED, VELOCITY
 
 wall_contact_velocity = nb.njit(inline="always")(laws.wall_contact_velocity)
+block_contact = nb.njit(inline="always")(laws.block_contact)
 
 
 @nb.njit(inline="always")
@@ -93,6 +94,19 @@ def _plane_overlap(r, n, gap, t1, t2, half):
 
 
 @nb.njit(inline="always")
+def _overlap(kind, control, r, n, gap, t1, t2, half, ri, wrad):
+    """A wall contact's overlap and unit normal into the specimen: a plane's (from ``gap``),
+    a finite pressure plate's face where the centre projects inside it, a finite
+    velocity-controlled plate's (a sleeper) as a solid rectangle
+    (:func:`~geodem.runtime.laws.block_contact`), a cylinder's."""
+    if kind == PLANE:
+        if half[0] < UNBOUNDED and control == VELOCITY:
+            return block_contact(r, n, t1, t2, half, ri)
+        return _plane_overlap(r, n, gap, t1, t2, half), n[0], n[1], n[2]
+    return _cylinder_overlap(r[0], r[1], r[2], n[0], n[1], n[2], ri, wrad)
+
+
+@nb.njit(inline="always")
 def _cylinder_overlap(r0, r1, r2, a0, a1, a2, ri, wrad):
     """Overlap with a cylinder (axis a through the point, radius wrad) and its inward normal."""
     ax = r0 * a0 + r1 * a1 + r2 * a2
@@ -131,7 +145,7 @@ def wall_contacts(p, walls, nl, law, stats, dt):
     wall_contacts_count, max_overlap_ratio = stats.wall_contacts, stats.max_overlap
     kind, point, normal, wrad, half = walls.kind, walls.point, walls.normal, walls.radius, \
         walls.half
-    t1, t2, seated, seat = walls.t1, walls.t2, walls.seated, walls.seat
+    t1, t2, seated, seat, control = walls.t1, walls.t2, walls.seated, walls.seat, walls.control
     shear = walls.shear
     springs = shear.shape[1] > 0
     wall_force[:, :] = 0.0
@@ -145,14 +159,11 @@ def wall_contacts(p, walls, nl, law, stats, dt):
         r0 = pos[i, 0] - point[w, 0]
         r1 = pos[i, 1] - point[w, 1]
         r2 = pos[i, 2] - point[w, 2]
-        n0, n1, n2 = normal[w, 0], normal[w, 1], normal[w, 2]
-        if kind[w] == PLANE:
-            delta = _plane_overlap((r0, r1, r2), (n0, n1, n2),
-                                   seat[w, i] if seated[w] else radius[i],
-                                   (t1[w, 0], t1[w, 1], t1[w, 2]), (t2[w, 0], t2[w, 1], t2[w, 2]),
-                                   (half[w, 0], half[w, 1]))
-        else:
-            delta, n0, n1, n2 = _cylinder_overlap(r0, r1, r2, n0, n1, n2, radius[i], wrad[w])
+        delta, n0, n1, n2 = _overlap(kind[w], control[w], (r0, r1, r2),
+                                     (normal[w, 0], normal[w, 1], normal[w, 2]),
+                                     seat[w, i] if seated[w] else radius[i],
+                                     (t1[w, 0], t1[w, 1], t1[w, 2]), (t2[w, 0], t2[w, 1], t2[w, 2]),
+                                     (half[w, 0], half[w, 1]), radius[i], wrad[w])
         if delta <= 0.0:
             if springs:         # apart: the spring forgets
                 shear[w, i, :] = 0.0
@@ -199,9 +210,10 @@ def wall_pairs(pos, radius, skin, walls):
             gap = r @ a - radius
             if walls.half[w, 0] < UNBOUNDED:
                 # a finite plate: only the centres that may come to project
-                # inside it within the skin
-                out = (np.abs(r @ walls.t1[w]) > walls.half[w, 0] + skin) \
-                    | (np.abs(r @ walls.t2[w]) > walls.half[w, 1] + skin)
+                # inside it within the skin (a block's edges reach a radius further)
+                reach = skin + (radius if walls.control[w] == VELOCITY else 0.0)
+                out = (np.abs(r @ walls.t1[w]) > walls.half[w, 0] + reach) \
+                    | (np.abs(r @ walls.t2[w]) > walls.half[w, 1] + reach)
                 gap = np.where(out, np.inf, gap)
         else:
             ax = r @ a

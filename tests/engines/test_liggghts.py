@@ -546,3 +546,23 @@ def test_small_bed_load_cycles_agree(tmp_path, bed_case):
     rows = case[1].record_interval
     assert (np.abs(cb["step_end"] - ca["step_end"]) <= rows).all()
     assert np.allclose(cb["force_high_N"], ca["force_high_N"], rtol=0.05)
+
+
+@pytest.mark.liggghts
+@pytest.mark.engine
+@pytest.mark.slow
+def test_small_bed_sleeper_agrees(tmp_path, bed_case):
+    """The sleeper (a finite plate: a solid rectangle in the reference, LIGGGHTS' mesh)
+    cycled twice between 100 and 800 N on the small bed: the same turns, to one history
+    row, and forces."""
+    import pandas as pd
+    case = bed_case(["test.kind=sleeper", "bed.sleeper=[\"60 mm\",\"60 mm\"]", "bed.cycles=2",
+                     "bed.cycle_force=[\"100 N\",\"800 N\"]", "test.max_strain=0.05"])
+    a, b = _both(tmp_path, *case)
+    assert a.metrics["stop_reason"] == b.metrics["stop_reason"] == "cycles"
+    ca = pd.read_csv(tmp_path / "reference" / "cycles.csv")
+    cb = pd.read_csv(tmp_path / "liggghts" / "cycles.csv")
+    print("\nsleeper cycles, reference:\n", ca, "\nLIGGGHTS:\n", cb)
+    assert len(ca) == len(cb) == 2
+    assert (np.abs(cb["step_end"] - ca["step_end"]) <= case[1].record_interval).all()
+    assert np.allclose(cb["force_high_N"], ca["force_high_N"], rtol=0.05)

@@ -175,7 +175,7 @@ def test_both_engines_run_a_beds_parts_and_refuse_what_their_walls_cannot_be():
     assert "frictional" in liggghts_rules.unsupported(rough, params, bodies=False)
     sleeper = dataclasses.replace(lc, plates=lc.plates[:1] + (dataclasses.replace(
         lc.plates[1], tangent=(1.0, 0.0, 0.0), half_extents=(0.01, 0.01)),))
-    assert "sleeper" in liggghts_rules.unsupported(sleeper, params, bodies=True)
+    assert liggghts_rules.unsupported(sleeper, params, bodies=True) is None
     # what YADE's walls cannot be: a cylinder's planes, a frictional sleeper in a bed
     assert "bed.container" in yade_rules.unsupported_bed("cylinder", "oedometer", 0.0)
     assert "platen_friction" in yade_rules.unsupported_bed("box", "sleeper", 0.5)
@@ -242,3 +242,34 @@ def test_a_beds_liggghts_deck_weighs_before_it_damps_and_does_not_spin():
     assert "include         liggghts_inputs/contact_bodies.in" in deck
     assert "wall/gran model hooke/stiffness tangential history" in deck
     assert "tangential history" in (ROOT / "liggghts_inputs" / "contact_bodies.in").read_text()
+
+
+def test_a_sleeper_is_a_solid_rectangle_and_a_membrane_plate_a_face():
+    """A particle sliding sideways under a sleeper's edge meets the edge (its overlap grows
+    from zero along the line from the edge): with the face rule alone it appeared at once
+    three radii deep and the run blew up. (A pressure plate of a membrane keeps the face
+    rule: its plates tile a surface.)"""
+    from geodem.runtime.laws import block_contact
+    from geodem.solver.walls import PLANE, Wall, Walls
+    n, t1, t2, half = (0.0, 0.0, -1.0), (1.0, 0.0, 0.0), (0.0, -1.0, 0.0), (0.05, 0.05)
+    ri = 0.003
+    # under the face: the face's overlap along n
+    assert block_contact((0.0, 0.0, -0.002), n, t1, t2, half, ri) == (
+        pytest.approx(0.001), 0.0, 0.0, -1.0)
+    # beside the edge, 2 mm below the face, 1 mm out: the edge pushes out and down
+    d, *m = block_contact((0.051, 0.0, -0.002), n, t1, t2, half, ri)
+    assert d == pytest.approx(ri - np.hypot(0.001, 0.002)) and m[0] > 0 and m[2] < 0
+    assert block_contact((0.06, 0.0, -0.002), n, t1, t2, half, ri)[0] < 0
+    # the solver: a particle moving in under the sleeper's edge meets it without a jump
+    walls = Walls()
+    walls.add(Wall("sleeper", PLANE, (0.0, 0.0, 0.01), n, 1.0, tangent=t1, half=half))
+    s = Settings(density=2650, youngs_modulus=1e9, damping="none", threads=1, timestep=1e-7)
+    sim = Simulation(np.array([[0.052, 0.0, 0.01 - 0.002]]), np.array([ri]), s, walls=walls)
+    sim.set_groups(np.ones(1, int), np.array([[0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]))
+    force = []
+    for _ in range(40):             # 2 mm at 1 m/s, across the edge at x = 0.05
+        sim.advance(500)
+        force.append(float(np.linalg.norm(sim.walls.force[0])))
+    k = np.pi / 2 * 1e9 * ri
+    assert force[0] > 0 and max(force) == pytest.approx(k * 0.001, rel=1e-6)
+    assert np.abs(np.diff(force)).max() < 0.2 * max(force)

@@ -84,19 +84,15 @@ def test_stones_that_fold_under_their_weight_are_refused(tmp_path):
         run_scene(scene, ROOT / "examples", tmp_path / "run", progress=False)
 
 
-def test_liggghts_refuses_a_sleeper_and_yade_a_cylinder_by_name(tmp_path):
+def test_yade_refuses_a_cylinder_by_name(tmp_path):
     from geodem.errors import GeodemError
     from geodem.workflows.run import write_scene
-    scene = load_scene(EXAMPLE, parse_set(SMALL + ["test.kind=sleeper"]))
-    with pytest.raises(GeodemError, match="sleeper"):
-        write_scene(scene, ROOT / "examples", tmp_path / "liggghts", engine="liggghts",
-                    progress=False)
     scene = load_scene(EXAMPLE, parse_set(SMALL + ["bed.container=cylinder",
                                                    "bed.size=[\"200 mm\"]"]))
     with pytest.raises(GeodemError, match="bed.container"):
         write_scene(scene, ROOT / "examples", tmp_path / "yade", engine="yade",
                     progress=False)
-    assert not (tmp_path / "yade").exists() and not (tmp_path / "liggghts").exists()
+    assert not (tmp_path / "yade").exists()
 
 
 @pytest.mark.slow
