@@ -412,7 +412,7 @@ def settle(specimen, scene, progress=False):
     for factor in ([bed.settle_gravity] if bed.settle_gravity > 1.0 else []) + [1.0]:
         if factor == 1.0 and steps:
             _release(sim, g, bed.settle_gravity)
-        ratio = _settle_phase(sim, tuple(factor * x for x in g), budget, bed.rest_ratio,
+        ratio = _settle_phase(sim, g, factor, budget, bed.rest_ratio,
                               progress and f"x{factor:g} gravity")
         steps.append(int(sim.step) - sum(steps))
         if ratio >= bed.rest_ratio:
@@ -426,28 +426,33 @@ def settle(specimen, scene, progress=False):
                             "unbalanced_force_ratio": ratio, "timestep_s": dt}
 
 
-#: Steps over which a heap at rest under ``bed.settle_gravity`` is brought to gravity.
-RELEASE_STEPS = 50_000
+#: Steps over which a heap at rest under ``bed.settle_gravity`` is brought to gravity, and
+#: the steps of each of its stages (a fall of 1000^(1/400) = 1.7 % each).
+RELEASE_STEPS = 200_000
+RELEASE_STAGE = 500
 
 
 def _release(sim, g, factor):
     """Bring the gravity from ``factor g`` down to ``g`` geometrically over
     :data:`RELEASE_STEPS` steps. Coulomb's friction holds a heap whose every force falls in
-    proportion, so only the contacts' elastic compression relaxes, hundreds of times
-    slower than a stone rings on its contacts (~1e-5 s): released at once from 1000 g to
-    g, a 20-stone heap sprang up (unbalanced force ratio 50) and took longer to calm than
-    it took to settle; by decades, each at rest, each decade took longer than the one
-    before."""
-    chunks = RELEASE_STEPS // SETTLE_CHECK_STEPS
+    proportion, so only the contacts' elastic compression relaxes, if slowly against a
+    stone's rocking on its contacts (~0.2 ms): released at once from 1000 g to g, a
+    20-stone heap sprang up (unbalanced force ratio 50) and took longer to calm than it
+    took to settle; by decades, each at rest, each decade took longer than the one before;
+    in 25 stages of 24 % over 50 000 steps it still sprang up (ratio 12)."""
+    chunks = RELEASE_STEPS // RELEASE_STAGE
     for k in range(1, chunks + 1):
         sim.gravity = tuple(float(factor) ** (1.0 - k / chunks) * x for x in g)
-        sim.advance(SETTLE_CHECK_STEPS)
+        sim.advance(RELEASE_STAGE)
 
 
-def _settle_phase(sim, g, budget, rest_ratio, label):
-    """Step ``sim`` under gravity ``g`` until the heap rests (its unbalanced force ratio
-    below ``rest_ratio`` and its kinetic energy below 1e-3 of its potential) or its step
-    count reaches ``budget``; return the last ratio.
+def _settle_phase(sim, g, factor, budget, rest_ratio, label):
+    """Step ``sim`` under ``factor`` times gravity ``g`` until the heap rests (its
+    unbalanced force ratio below ``rest_ratio`` and its kinetic energy below 1e-3 of its
+    potential energy, both under that gravity) or its step count reaches ``budget``;
+    return the last ratio. (Against the potential under g itself the phase under 1000 g
+    did not end: the stones' ringing on their bonds keeps an energy that scales with the
+    gravity.)
 
     A multiple of gravity is a change of time scale alone while the contacts' overlaps stay
     far below the particles' size: every force (weights, contacts, Cundall's damping,
@@ -455,16 +460,16 @@ def _settle_phase(sim, g, budget, rest_ratio, label):
     times faster. The phase at gravity itself then lets the stones' elastic compression
     relax.
     """
-    sim.gravity = g
+    sim.gravity = tuple(factor * x for x in g)
     body = np.asarray(sim.state.particles.body)
     ratio = math.inf
     while sim.step < budget:
         sim.advance(SETTLE_CHECK_STEPS)
-        ratio = unbalanced_ratio(sim.force, sim.mass, body, g)
+        ratio = unbalanced_ratio(sim.force, sim.mass, body, sim.gravity)
         if label and sim.step % (25 * SETTLE_CHECK_STEPS) == 0:
             print(f"  settling ({label}): t = {sim.time:.4f} s, unbalanced force ratio "
                   f"{ratio:.3g}", flush=True)
-        if ratio < rest_ratio and sim.kinetic_energy() < 1e-3 * _potential(sim, g):
+        if ratio < rest_ratio and sim.kinetic_energy() < 1e-3 * _potential(sim, sim.gravity):
             return ratio
     return ratio
 

@@ -3,7 +3,7 @@
 Over the first steps of loading an engine's curve follows the reference's closely (to
 its own limit, or to 1.5 times what the ensemble below differs there: a stone may slip
 at once). From then on a heap is chaotic: reference runs whose positions differ by 1e-15
-alone spread by 4 % of the peak force by the first break (3 runs; 7-13 % on a heap
+alone spread by 5 % of the peak force by the first break (3 runs; 7-13 % on a heap
 settled under 100 g), so the engine must look like one more member of that ensemble: its
 curve within 1.5 times the ensemble's largest difference (as the seated platens' test of
 YADE), and as many bonds broken to one.

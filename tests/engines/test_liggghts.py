@@ -516,8 +516,8 @@ def test_small_bed_oedometer_agrees(tmp_path, bed_case):
     friction between stones and none within one, fix gravity before the damping, fix
     nve) and the reference solver (tests/engines/bed_agreement.py). Over the first 1200
     steps of loading the radius classes' stiffness (within stiffness_tolerance 0.005 of
-    each pair's) bound the difference; measured 2.6e-4 of the peak, then the curve within
-    0.019 against the reference ensemble's 0.038; one tension break each."""
+    each pair's) bound the difference; measured 3.5e-4 of the peak, then the curve within
+    0.032 against the reference ensemble's 0.052; one tension break each."""
     from .bed_agreement import check_small_bed
     case = bed_case()
     check_small_bed(tmp_path, liggghts, case,

@@ -317,9 +317,9 @@ def test_granite_ucs_with_both_options_agrees(tmp_path, example_case):
 def test_small_bed_oedometer_agrees(tmp_path, bed_case):
     """A bed's oedometer on YADE (gravity in its NewtonIntegrator, the stones' and the
     floor's Cundall-Strack springs, no spin) and the reference solver
-    (tests/engines/bed_agreement.py). Measured: 7.0e-5 of the peak over the first 1200
-    steps of loading (the ensemble 6.3e-5: a stone slips), then the curve within 0.018
-    against the reference ensemble's 0.038; one tension break each."""
+    (tests/engines/bed_agreement.py). Measured: 2.2e-5 of the peak over the first 1200
+    steps of loading (the ensemble 1.9e-5: a stone slips), then the curve within 0.036
+    against the reference ensemble's 0.052; one tension break each."""
     from .bed_agreement import check_small_bed
     case = bed_case()
     assert case[0].particles.n_bodies == 8 and case[2].gravity[2] < 0
