@@ -6,7 +6,7 @@ under ``mpirun -np 2``. Prints one JSON object: per engine the particle-steps pe
 of the stepping loop (``status.json``'s ``loop_wall_time_s``: settle and loading, not
 start-up), the steps and the particles.
 
-    python benchmarks/bed.py [--source runs/ballast_bed_40/specimen.npz] [--steps 2000]
+    python benchmarks/bed.py [--source runs/ballast_bed/specimen.npz] [--steps 2000]
                              [--engines reference reference2 yade liggghts liggghts_mpi2]
                              [-o DIR]
 
@@ -27,13 +27,14 @@ SMALL = ["bed.particles=120", "packing.n_particles=480", "bed.size=[\"150 mm\",\
 ENGINES = ("reference", "reference2", "yade", "liggghts", "liggghts_mpi2")
 
 
-def case(source, steps):
-    """(specimen, load case, params) of the bed under the oedometer for ``steps`` steps."""
+def case(source, steps, sets=()):
+    """(specimen, load case, params) of the bed under the oedometer for ``steps`` steps
+    (``sets``: --set overrides, e.g. the source's ``bed.size``)."""
     from geodem.construct.specimen import build_specimen
     from geodem.loadcases import loadcase_from_scene
     from geodem.scene import compile as scene_compile
     from geodem.scene.schema import load_scene, parse_set
-    sets = [f"specimen.source={Path(source).resolve()}"] if source else SMALL
+    sets = ([f"specimen.source={Path(source).resolve()}"] if source else SMALL) + list(sets)
     scene = load_scene(EXAMPLE, parse_set(sets + ["test.strain_rate=10",
                                                   f"test.max_steps={steps}",
                                                   "test.record_interval=500"]))
@@ -57,12 +58,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--source", help="a settled bed's specimen.npz (default: the small bed)")
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--set", action="append", default=[],
+                    help="KEY=VALUE (the source's [bed] keys: its container is the load case's)")
     ap.add_argument("--engines", nargs="+", default=list(ENGINES), choices=ENGINES)
     ap.add_argument("-o", "--output", default=str(ROOT / "runs" / "bench_bed"))
     args = ap.parse_args(argv)
     from geodem.workflows.execute import run_written
     t = time.perf_counter()
-    sp, lc, params = case(args.source, args.steps)
+    sp, lc, params = case(args.source, args.steps, args.set)
     out = {"particles": len(sp.particles), "stones": sp.particles.n_bodies,
            "steps": args.steps, "build_s": time.perf_counter() - t, "engines": {}}
     for name in args.engines:

@@ -9,8 +9,10 @@ settlement after the first and the last cycle, wall time) and draws
 ``bed_breakage.png``: force against settlement in the oedometer, settlement against
 cycle under the sleeper, breakable beside unbreakable.
 
-    python benchmarks/bed_breakage.py --source runs/ballast_bed_40/specimen.npz \\
-        [--scene examples/ballast_bed_40.toml] [--cycles 100] [--set KEY=VALUE ...] [-o DIR]
+    python benchmarks/bed_breakage.py --source runs/ballast_bed/specimen.npz \\
+        [--scene examples/ballast_bed.toml] [--cycles 100] [--set KEY=VALUE ...] [-o DIR]
+
+(the scene's ``[bed]`` must be the source's: its container is the load case's).
 """
 import argparse
 import json
@@ -75,7 +77,7 @@ def plot(out_dir, names):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--source", required=True, help="a settled bed's specimen.npz")
-    ap.add_argument("--scene", default=str(ROOT / "examples" / "ballast_bed_40.toml"))
+    ap.add_argument("--scene", default=str(ROOT / "examples" / "ballast_bed.toml"))
     ap.add_argument("--cycles", type=int, default=100)
     ap.add_argument("--set", action="append", default=[], help="KEY=VALUE for every run")
     ap.add_argument("--only", nargs="+", help="run only these of the four")
