@@ -107,10 +107,11 @@ def body_types(radius, body, tolerance):
     cls, class_r = radius_classes(radius, tolerance)
     if not bodies_meet(body):
         return cls, class_r, np.full(len(class_r), -1, np.int64)
-    ids, index = np.unique(np.asarray(body, np.int64), return_inverse=True)
-    nc = len(class_r)
-    return (index * nc + cls).astype(np.int64), np.tile(class_r, len(ids)), \
-        np.repeat(ids, nc)
+    # the (body, class) pairs that occur, not every body's copy of every class: 40
+    # stones of a wide grading made 4802 types (tables of 23 million entries each)
+    pairs, index = np.unique(np.column_stack([np.asarray(body, np.int64), cls]), axis=0,
+                             return_inverse=True)
+    return (index.ravel() + 1).astype(np.int64), class_r[pairs[:, 1] - 1], pairs[:, 0]
 
 
 def contact_tables(kn, type_body, plate_friction, bodies):
