@@ -41,15 +41,9 @@ def _bed_frame(specimen, test, bed, kind):
     ez = np.array([0.0, 0.0, 1.0])
     ex, ey = footprint_extent(bed)
     centre = np.array([ex / 2, ey / 2, 0.0])
-    under = np.ones(len(p), bool)
+    top = float((p.pos[:, 2] + p.radius).max())
     if kind == "sleeper":
-        # the sleeper starts on the highest particle under it, not on the bed's highest
-        half = np.array(bed.sleeper) / 2
-        under = (np.abs(p.pos[:, :2] - centre[:2]) <= half).all(axis=1)
-        if not under.any():
-            raise SceneError("bed.sleeper", f"no stone lies under the sleeper's footprint "
-                             f"{list(bed.sleeper)} m at the bed's centre")
-    top = float((p.pos[under, 2] + p.radius[under]).max())
+        top = _sleeper_start(p, centre, np.array(bed.sleeper) / 2, bed)
     speed = test.strain_rate * top
     plates = [dataclasses.replace(velocity_plate("floor", centre, ez, (0.0, 0.0, 0.0), test),
                                   friction=float(bed.floor_friction))]
@@ -74,6 +68,21 @@ def _bed_frame(specimen, test, bed, kind):
         lo, hi = bed.cycle_force
         cycles = C.Cycles(count=int(bed.cycles), low_Pa=lo / area, high_Pa=hi / area)
     return tuple(plates), measure, cycles
+
+
+def _sleeper_start(p, centre, half, bed):
+    """The height at which a sleeper of ``half`` extents lowered onto the bed first touches
+    a particle: not the bed's highest particle (a sleeper over a lower stone would travel
+    to it through the air and report that as settlement), and the edges' too (a solid
+    rectangle, :func:`geodem.runtime.laws.block_contact`: a particle beyond an edge by
+    ``e < r`` touches it at ``z + sqrt(r^2 - e^2)``)."""
+    excess = np.maximum(np.abs(p.pos[:, :2] - centre[:2]) - half, 0.0)
+    e2 = (excess ** 2).sum(axis=1)
+    near = e2 < p.radius ** 2
+    if not ((excess == 0).all(axis=1)).any():
+        raise SceneError("bed.sleeper", f"no stone lies under the sleeper's footprint "
+                         f"{list(bed.sleeper)} m at the bed's centre")
+    return float((p.pos[near, 2] + np.sqrt(p.radius[near] ** 2 - e2[near])).max())
 
 
 def _bed_test(specimen, test, bed, kind):

@@ -144,9 +144,13 @@ def test_the_sleeper_starts_on_the_stones_under_it(bed_run):
                                                    "bed.sleeper=[\"40 mm\",\"40 mm\"]"]))
     lc = sleeper(sp, scene.test, scene.bed)
     p = sp.particles
-    under = (np.abs(p.pos[:, :2] - [0.1, 0.05]) <= 0.02).all(axis=1)
-    assert lc.plate("platen").point[2] == pytest.approx(float((p.pos[under, 2]
-                                                               + p.radius[under]).max()))
+    # the sleeper is a solid rectangle: the particles under it and those beyond its edges
+    # by less than their radius
+    e = np.linalg.norm(np.maximum(np.abs(p.pos[:, :2] - [0.1, 0.05]) - 0.02, 0.0), axis=1)
+    near = e < p.radius
+    start = float((p.pos[near, 2] + np.sqrt(p.radius[near] ** 2 - e[near] ** 2)).max())
+    assert lc.plate("platen").point[2] == pytest.approx(start)
+    assert start < float((p.pos[:, 2] + p.radius).max())
     assert lc.measure.area_m2 == pytest.approx(0.04 * 0.04)
 
 
