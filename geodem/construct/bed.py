@@ -12,9 +12,10 @@ The stones are then deposited one by one, the largest first: each is lowered ver
 at the lowest of 200 random places in the container's footprint, until one of its
 particles touches the floor or a particle of a stone already there (a random sequential
 deposition; sound because nothing overlaps and every stone rests on something). The heap
-is then settled under gravity on the reference solver, with the bed's inter-stone law and
-every bond held, until its unbalanced force ratio falls below ``bed.rest_ratio``: the
-specimen every engine starts from is a bed at rest.
+is then settled on the reference solver, with the bed's inter-stone law and every bond
+held, first under ``bed.settle_gravity`` times gravity, then, the gravity brought down
+(:func:`_release`), under gravity itself, until its unbalanced force ratio falls below
+``bed.rest_ratio``: the specimen every engine starts from is a bed at rest.
 """
 import math
 
