@@ -9,6 +9,41 @@ from .pairs import _accumulate, _apart, _index, _pair_normal, contact_push
 
 
 @nb.njit(inline="always")
+def cundall_strack(s, n, u, kt_dt, cap):
+    """One step of Cundall and Strack's tangential spring: the force ``s`` turned into the
+    tangent plane of the normal ``n`` (its length kept), grown by ``kt_dt`` times the
+    tangential part of ``u`` (the sliding velocity the force opposes, of the other side
+    relative to this one) and capped at ``cap`` (Coulomb's ``mu F_n``); 3-tuples in and
+    out. The stones' contacts (:func:`body_push`) and a bed's frictional walls
+    (:func:`~geodem.solver.wall_forces.wall_contacts`) take it."""
+    s0, s1, s2 = s
+    n0, n1, n2 = n
+    old = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    if old > 0.0:
+        sn = s0 * n0 + s1 * n1 + s2 * n2
+        s0 -= sn * n0
+        s1 -= sn * n1
+        s2 -= sn * n2
+        now = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        if now > 0.0:
+            s0 *= old / now
+            s1 *= old / now
+            s2 *= old / now
+    u0, u1, u2 = u
+    un = u0 * n0 + u1 * n1 + u2 * n2
+    s0 += kt_dt * (u0 - un * n0)
+    s1 += kt_dt * (u1 - un * n1)
+    s2 += kt_dt * (u2 - un * n2)
+    mag = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    if mag > cap:
+        scale = cap / mag
+        s0 *= scale
+        s1 *= scale
+        s2 *= scale
+    return s0, s1, s2
+
+
+@nb.njit(inline="always")
 def body_push(i, j, q, motion, shear, body_law, dt):
     """Particle ``i``'s contact with ``j`` of another body (two stones of a bed).
 
@@ -41,31 +76,8 @@ def body_push(i, j, q, motion, shear, body_law, dt):
     f = repulsive_force(k, delta, zeta, meff, vr0 * n0 + vr1 * n1 + vr2 * n2)
     # a bed's particles do not spin (Simulation.law): the contact points move with
     # the centres, so the sliding velocity is the relative velocity's tangential part
-    vc0, vc1, vc2 = vr0, vr1, vr2
-    vn = vc0 * n0 + vc1 * n1 + vc2 * n2
-    s0, s1, s2 = shear[q, 0], shear[q, 1], shear[q, 2]
-    old = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-    if old > 0.0:
-        sn = s0 * n0 + s1 * n1 + s2 * n2
-        s0 -= sn * n0
-        s1 -= sn * n1
-        s2 -= sn * n2
-        now = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-        if now > 0.0:
-            s0 *= old / now
-            s1 *= old / now
-            s2 *= old / now
-    kt = ratio * k * dt
-    s0 += kt * (vc0 - vn * n0)
-    s1 += kt * (vc1 - vn * n1)
-    s2 += kt * (vc2 - vn * n2)
-    cap = mu * max(f, 0.0)
-    mag = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-    if mag > cap:
-        scale = cap / mag
-        s0 *= scale
-        s1 *= scale
-        s2 *= scale
+    s0, s1, s2 = cundall_strack((shear[q, 0], shear[q, 1], shear[q, 2]), (n0, n1, n2),
+                                (vr0, vr1, vr2), ratio * k * dt, mu * max(f, 0.0))
     shear[q, 0] = s0
     shear[q, 1] = s1
     shear[q, 2] = s2

@@ -16,6 +16,7 @@ import numba as nb
 import numpy as np
 
 from ..runtime import laws
+from .bodies import cundall_strack
 from .forces import contact_stiffness, regularised_coulomb, repulsive_force
 from .walls import PLANE, UNBOUNDED, VELOCITY
 
@@ -35,33 +36,12 @@ def _wall_friction(mu, f, k, m, ri, v, w, u, n):
 
 @nb.njit(inline="always")
 def _wall_spring(shear, w, i, mu, f, kt_dt, ri, v, om, u, n):
-    """The tangential spring force of a wall contact with history (``shear[w, i]``), as
-    :func:`~geodem.solver.bodies.body_push`'s: turned into the tangent plane (its length
-    kept), grown by ``-k_t v_t dt`` of the contact point's sliding, capped at ``mu F_n``."""
+    """The tangential spring force of a wall contact with history (``shear[w, i]``):
+    :func:`~geodem.solver.bodies.cundall_strack` of the contact point's sliding."""
     vc0, vc1, vc2 = wall_contact_velocity(ri, v, om, u, n)
-    n0, n1, n2 = n
-    s0, s1, s2 = shear[w, i, 0], shear[w, i, 1], shear[w, i, 2]
-    old = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-    if old > 0.0:
-        sn = s0 * n0 + s1 * n1 + s2 * n2
-        s0 -= sn * n0
-        s1 -= sn * n1
-        s2 -= sn * n2
-        now = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-        if now > 0.0:
-            s0 *= old / now
-            s1 *= old / now
-            s2 *= old / now
-    vn = vc0 * n0 + vc1 * n1 + vc2 * n2
-    s0 -= kt_dt * (vc0 - vn * n0)
-    s1 -= kt_dt * (vc1 - vn * n1)
-    s2 -= kt_dt * (vc2 - vn * n2)
-    cap = mu * f
-    mag = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-    if mag > cap:
-        s0 *= cap / mag
-        s1 *= cap / mag
-        s2 *= cap / mag
+    # the particle's friction opposes its contact point's sliding on the wall
+    s0, s1, s2 = cundall_strack((shear[w, i, 0], shear[w, i, 1], shear[w, i, 2]), n,
+                                (-vc0, -vc1, -vc2), kt_dt, mu * f)
     shear[w, i, 0] = s0
     shear[w, i, 1] = s1
     shear[w, i, 2] = s2

@@ -67,3 +67,28 @@ def check_small_bed(tmp_path, engine, case, early_limit):
         assert abs(r["b"] - r["a"]) <= 1
     assert got["weight"] < 2e-3          # the floor carries the weight before the load
     return got
+
+
+#: The sleeper's two cycles between 100 and 800 N on the small bed (bed_case's overrides).
+SLEEPER_CYCLES = ["test.kind=sleeper", "bed.sleeper=[\"60 mm\",\"60 mm\"]", "bed.cycles=2",
+                  "bed.cycle_force=[\"100 N\",\"800 N\"]", "test.max_strain=0.05"]
+
+
+def check_cycles(tmp_path, engine, case, rows_apart, rtol):
+    """Run ``case`` (two load cycles) on the reference and ``engine``: both stop at the
+    end of the cycles, turn within ``rows_apart`` history rows of each other (the loop
+    turns the platen at a row: one row apart where the force crosses a bound between two
+    rows) and reach the same high forces within ``rtol``."""
+    sp, lc, params = case
+    a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"),
+                    vtk=False)
+    name = engine.ENGINE.name
+    b = run_written(engine.ENGINE, engine.write(sp, lc, params, tmp_path / name))
+    assert a.metrics["stop_reason"] == b.metrics["stop_reason"] == "cycles"
+    ca = pd.read_csv(tmp_path / "reference" / "cycles.csv")
+    cb = pd.read_csv(tmp_path / name / "cycles.csv")
+    print(f"\ncycles, reference:\n{ca}\n{name}:\n{cb}")
+    assert len(ca) == len(cb) == lc.cycles.count
+    assert (np.abs(cb["step_end"] - ca["step_end"]) <= rows_apart * lc.record_interval).all()
+    assert np.allclose(cb["force_high_N"], ca["force_high_N"], rtol=rtol)
+

@@ -532,20 +532,10 @@ def test_small_bed_oedometer_agrees(tmp_path, bed_case):
 def test_small_bed_load_cycles_agree(tmp_path, bed_case):
     """The oedometer's platen cycled twice between 1 and 3 kN on the small bed: LIGGGHTS
     turns it (its move/mesh velocity variables) at the reference's steps, to its forces."""
-    import pandas as pd
+    from .bed_agreement import check_cycles
     case = bed_case(["bed.cycles=2", "bed.cycle_force=[\"1 kN\",\"3 kN\"]",
                      "test.max_strain=0.05"])
-    a, b = _both(tmp_path, *case)
-    assert a.metrics["stop_reason"] == b.metrics["stop_reason"] == "cycles"
-    ca = pd.read_csv(tmp_path / "reference" / "cycles.csv")
-    cb = pd.read_csv(tmp_path / "liggghts" / "cycles.csv")
-    print("\ncycles, reference:\n", ca, "\nLIGGGHTS:\n", cb)
-    assert len(ca) == len(cb) == 2
-    # the loop turns the platen at a history row: one row apart where the force crosses
-    # a bound between two rows
-    rows = case[1].record_interval
-    assert (np.abs(cb["step_end"] - ca["step_end"]) <= rows).all()
-    assert np.allclose(cb["force_high_N"], ca["force_high_N"], rtol=0.05)
+    check_cycles(tmp_path, liggghts, case, rows_apart=1, rtol=0.05)
 
 
 @pytest.mark.liggghts
@@ -555,14 +545,5 @@ def test_small_bed_sleeper_agrees(tmp_path, bed_case):
     """The sleeper (a finite plate: a solid rectangle in the reference, LIGGGHTS' mesh)
     cycled twice between 100 and 800 N on the small bed: the same turns, to one history
     row, and forces."""
-    import pandas as pd
-    case = bed_case(["test.kind=sleeper", "bed.sleeper=[\"60 mm\",\"60 mm\"]", "bed.cycles=2",
-                     "bed.cycle_force=[\"100 N\",\"800 N\"]", "test.max_strain=0.05"])
-    a, b = _both(tmp_path, *case)
-    assert a.metrics["stop_reason"] == b.metrics["stop_reason"] == "cycles"
-    ca = pd.read_csv(tmp_path / "reference" / "cycles.csv")
-    cb = pd.read_csv(tmp_path / "liggghts" / "cycles.csv")
-    print("\nsleeper cycles, reference:\n", ca, "\nLIGGGHTS:\n", cb)
-    assert len(ca) == len(cb) == 2
-    assert (np.abs(cb["step_end"] - ca["step_end"]) <= case[1].record_interval).all()
-    assert np.allclose(cb["force_high_N"], ca["force_high_N"], rtol=0.05)
+    from .bed_agreement import SLEEPER_CYCLES, check_cycles
+    check_cycles(tmp_path, liggghts, bed_case(SLEEPER_CYCLES), rows_apart=1, rtol=0.05)

@@ -329,16 +329,7 @@ def test_small_bed_oedometer_agrees(tmp_path, bed_case):
 def test_small_bed_sleeper_cycles_agree(tmp_path, bed_case):
     """The sleeper (a finite plate: YADE's Python plates) cycled twice between 100 and 800
     N on the same bed: both engines turn at the same steps, with the same peak forces."""
-    import pandas as pd
-    sp, lc, params = bed_case([
-        "test.kind=sleeper", "bed.sleeper=[\"60 mm\",\"60 mm\"]", "bed.cycles=2",
-        "bed.cycle_force=[\"100 N\",\"800 N\"]", "test.max_strain=0.05"])
-    assert lc.cycles.count == 2 and any(p.finite for p in lc.plates)
-    a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"),
-                    vtk=False)
-    b = run_written(yade.ENGINE, yade.write(sp, lc, params, tmp_path / "yade"))
-    assert a.metrics["stop_reason"] == b.metrics["stop_reason"] == "cycles"
-    ca = pd.read_csv(tmp_path / "reference" / "cycles.csv")
-    cb = pd.read_csv(tmp_path / "yade" / "cycles.csv")
-    assert list(ca["step_end"]) == list(cb["step_end"]) and len(ca) == 2
-    assert np.allclose(cb["force_high_N"], ca["force_high_N"], rtol=2e-3)
+    from .bed_agreement import SLEEPER_CYCLES, check_cycles
+    case = bed_case(SLEEPER_CYCLES)
+    assert case[1].cycles.count == 2 and any(p.finite for p in case[1].plates)
+    check_cycles(tmp_path, yade, case, rows_apart=0, rtol=2e-3)
