@@ -448,29 +448,35 @@ def _release(sim, g, factor):
 
 
 def _settle_phase(sim, g, factor, budget, rest_ratio, label):
-    """Step ``sim`` under ``factor`` times gravity ``g`` until the heap rests (its
-    unbalanced force ratio below ``rest_ratio`` and its kinetic energy below 1e-3 of its
-    potential energy, both under that gravity) or its step count reaches ``budget``;
-    return the last ratio. (Against the potential under g itself the phase under 1000 g
-    did not end: the stones' ringing on their bonds keeps an energy that scales with the
-    gravity.)
+    """Step ``sim`` under ``factor`` times gravity ``g`` until the heap rests or its step
+    count reaches ``budget``; return the last unbalanced force ratio, relative to the
+    stones' weight under ``g`` itself.
+
+    At rest means at rest on the scale of the heap under ``g``: the stones' mean unbalanced
+    force below ``rest_ratio`` of their weight under ``g`` and their kinetic energy below
+    1e-3 of their potential energy under ``g``, so ``factor`` times stricter than the same
+    test under ``factor g``. What is still moving when gravity is brought down keeps its
+    momentum: a 40-stone heap whose mean ratio was 0.8 % under 1000 g (the median 3e-7,
+    one stone tipping over at 13 %) took that stone's motion, 10^2 of its weight under g,
+    into the release, and a 20-stone heap released at 1.7 % under 1000 g stood at ratio
+    12.7 under g and needed 0.08 s to calm.
 
     A multiple of gravity is a change of time scale alone while the contacts' overlaps stay
     far below the particles' size: every force (weights, contacts, Cundall's damping,
     Coulomb's friction) scales with it, so that the heap takes the same path sqrt(multiple)
-    times faster. The phase at gravity itself then lets the stones' elastic compression
-    relax.
+    times faster. The phase at gravity itself then confirms the rest.
     """
     sim.gravity = tuple(factor * x for x in g)
     body = np.asarray(sim.state.particles.body)
     ratio = math.inf
     while sim.step < budget:
         sim.advance(SETTLE_CHECK_STEPS)
-        ratio = unbalanced_ratio(sim.force, sim.mass, body, sim.gravity)
+        ratio = factor * unbalanced_ratio(sim.force, sim.mass, body, sim.gravity)
         if label and sim.step % (25 * SETTLE_CHECK_STEPS) == 0:
             print(f"  settling ({label}): t = {sim.time:.4f} s, unbalanced force ratio "
-                  f"{ratio:.3g}", flush=True)
-        if ratio < rest_ratio and sim.kinetic_energy() < 1e-3 * _potential(sim, sim.gravity):
+                  f"{ratio:.3g} (of the weight under g)", flush=True)
+        if (ratio < rest_ratio
+                and factor * sim.kinetic_energy() < 1e-3 * _potential(sim, g)):
             return ratio
     return ratio
 

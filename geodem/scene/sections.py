@@ -309,8 +309,9 @@ class BedSection:
     settle_time: float = param(1.0, "time budget of the settling under gravity [s] (refused "
                                     "beyond)", low=0, low_open=True)
     settle_gravity: float = param(1000.0, "the heap first settles under this multiple of "
-                                          "gravity, which then falls to gravity over 50 000 "
-                                          "steps: the same path in sqrt(multiple) times "
+                                          "gravity until at rest on the scale of the heap "
+                                          "under gravity, which then falls to gravity in "
+                                          "stages: the same path in sqrt(multiple) times "
                                           "fewer steps while the contacts stay stiff (1: "
                                           "gravity alone; docs/bed.md)", low=1)
     stress: float = param(0.0, "oedometer: stop once the platen's stress reaches this (0: at "
