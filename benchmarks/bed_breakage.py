@@ -5,7 +5,8 @@ Each run is ``geodem run`` of the scene on the reference solver with the settled
 ``specimen.source`` (so that the four runs load one and the same bed) and
 ``bed.breakable`` true or false. Prints one JSON object (per run: settlement, the
 platen's largest force, bonds broken, stones broken, fragments, Marsal's index, the
-settlement after the first and the last cycle, wall time) and draws
+settlement after the first and the last cycle, steps, wall time and threads, the force
+chains' measures settled and at the end) and draws
 ``bed_breakage.png``: force against settlement in the oedometer, settlement against
 cycle under the sleeper, breakable beside unbreakable.
 
@@ -22,7 +23,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = ("settlement_m", "max_platen_force_N", "bonds_broken", "stones_broken", "fragments",
-        "breakage_index_marsal", "load_cycles", "stop_reason", "status")
+        "breakage_index_marsal", "load_cycles", "stop_reason", "status", "steps")
 
 
 def runs(cycles):
@@ -42,6 +43,9 @@ def one(scene_path, source, sets, run_dir):
     _, m = run_scene(scene, Path(scene_path).parent, run_dir, progress=False)
     out = {k: m[k] for k in KEYS if k in m}
     out["wall_s"] = time.perf_counter() - t
+    out["threads"] = scene.solver.threads
+    # the normal forces between stones, settled and at the end (analysis/force_chains.py)
+    out["force_chains"] = m["bed"]["force_chains"]
     cyc = Path(run_dir) / "cycles.csv"
     if cyc.exists():
         import pandas as pd

@@ -9,7 +9,8 @@ size on the bed's own sieves; the breakage index is Marsal's (1967): the sum, ov
 sieve intervals, of the positive decreases of the percentage of mass retained.
 
 Everything is computed from files every engine writes (specimen.npz, history.csv,
-breaks.csv, final_state.npz), so it is the same for every engine.
+breaks.csv, final_state.npz), so it is the same for every engine; so are the force chains
+between the stones (:mod:`geodem.analysis.force_chains`, ``force_chains.csv``).
 """
 import numpy as np
 import pandas as pd
@@ -148,6 +149,7 @@ def bed_measures(run_dir, res, specimen):
                   "passing_after": after}).to_csv(run_dir / "grading.csv", index=False)
     cyc = cycle_table(h)
     cyc.to_csv(run_dir / "cycles.csv", index=False)
+    chains = _chains(run_dir, specimen, res.params.material.youngs_modulus)
     last = h.iloc[-1]
     return {"settlement_m": float(last["settlement_m"]),
             "max_platen_force_N": float(h["axial_force_N"].max()),
@@ -162,7 +164,23 @@ def bed_measures(run_dir, res, specimen):
                     "fragments": int(len(t)), "fragment_mass_kg": float(t["mass_kg"].sum()),
                     "stone_mass_kg": float(st["mass_kg"].sum()),
                     "breakage_index_marsal": marsal_index(bed.before, after),
-                    "permanent_settlement_per_cycle_m": _per_cycle(cyc)}}
+                    "permanent_settlement_per_cycle_m": _per_cycle(cyc),
+                    "force_chains": chains}}
+
+
+def _chains(run_dir, specimen, youngs_modulus):
+    """force_chains.csv of the settled bed (``settled``) and of the run's end (``final``),
+    and the chains' measures of each."""
+    from ..runtime.loop import FINAL_STATE
+    from .force_chains import chain_statistics, chain_table
+    p = specimen.particles
+    with np.load(run_dir / FINAL_STATE) as d:
+        final = np.asarray(d["pos"], float)
+    tables = {when: chain_table(pos, p.radius, p.body, youngs_modulus)
+              for when, pos in (("settled", p.pos), ("final", final))}
+    pd.concat([t.assign(state=when) for when, t in tables.items()],
+              ignore_index=True).to_csv(run_dir / "force_chains.csv", index=False)
+    return {when: chain_statistics(t) for when, t in tables.items()}
 
 
 def bed_status(m):

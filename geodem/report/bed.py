@@ -4,16 +4,21 @@
   each cycle's top and end against the cycle number;
 - ``grading.png``: the grading before and after, on the bed's sieves;
 - ``broken_bonds.png``: the bonds broken in each stone, over its bonds;
+- ``force_chains.png``: the normal forces between stones, settled and at the run's end,
+  as lines between the stones' centres seen from the side, their width the force;
 - ``bed_initial.vtu``, ``bed_final.vtu``: the particles with their stone and fragment
-  (ParaView: Glyph filter, scale by ``radius``, colour by ``stone`` or ``fragment``).
+  (ParaView: Glyph filter, scale by ``radius``, colour by ``stone`` or ``fragment``);
+  ``force_chains_final.vtu``: each contact between two stones a line between the two
+  particles' centres with its ``normal_force_N`` (ParaView: Tube filter, radius by it).
 """
 from pathlib import Path
 
 import numpy as np
 
 
-def write_bed_figures(run_dir, specimen):
-    """Draw the bed's figures and write its VTK files into ``run_dir``."""
+def write_bed_figures(run_dir, specimen, youngs_modulus):
+    """Draw the bed's figures and write its VTK files into ``run_dir`` (``youngs_modulus``
+    the contacts' E, for the force chains)."""
     import pandas as pd
 
     from .style import pyplot
@@ -56,13 +61,43 @@ def write_bed_figures(run_dir, specimen):
     ax.set_ylabel("bonds broken [%]")
     fig.savefig(run_dir / "broken_bonds.png", dpi=120)
     plt.close(fig)
-    _vtk(run_dir, specimen)
+    _force_chain_figure(plt, run_dir, specimen)
+    _vtk(run_dir, specimen, youngs_modulus)
 
 
-def _vtk(run_dir, specimen):
-    from ..analysis.bed import fragments
+def _force_chain_figure(plt, run_dir, specimen):
+    import pandas as pd
+
     from ..runtime.loop import FINAL_STATE
-    from .vtk import write_spheres
+    p = specimen.particles
+    chains = pd.read_csv(run_dir / "force_chains.csv")
+    with np.load(run_dir / FINAL_STATE) as d:
+        final = np.asarray(d["pos"], float)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), layout="constrained", sharey=True)
+    for ax, (when, pos) in zip(axes, (("settled", p.pos), ("final", final))):
+        t = chains[chains["state"] == when]
+        w = np.bincount(p.body, weights=p.mass)
+        centre = np.stack([np.bincount(p.body, weights=p.mass * pos[:, k]) / w
+                           for k in range(3)], 1)
+        ax.scatter(1e3 * centre[:, 0], 1e3 * centre[:, 2], s=8, c="0.5", zorder=3)
+        top = float(t["normal_force_N"].max()) if len(t) else 1.0
+        for a, b, f in zip(t["stone_a"], t["stone_b"], t["normal_force_N"]):
+            ax.plot(1e3 * centre[[a, b], 0], 1e3 * centre[[a, b], 2], color="C3",
+                    lw=0.3 + 4.0 * f / top, solid_capstyle="round")
+        ax.set_title(f"{when}: largest {top:.3g} N")
+        ax.set_xlabel("x [mm]")
+        ax.set_aspect("equal")
+    axes[0].set_ylabel("z [mm]")
+    fig.suptitle(f"{run_dir.name}: normal forces between stones (width: force)")
+    fig.savefig(run_dir / "force_chains.png", dpi=120)
+    plt.close(fig)
+
+
+def _vtk(run_dir, specimen, youngs_modulus):
+    from ..analysis.bed import fragments
+    from ..analysis.force_chains import stone_contacts
+    from ..runtime.loop import FINAL_STATE
+    from .vtk import write_bonds, write_spheres
     p, b = specimen.particles, specimen.bonds
     write_spheres(run_dir / "bed_initial.vtu", p.pos, p.radius, stone=p.body,
                   fragment=p.body)
@@ -70,3 +105,6 @@ def _vtk(run_dir, specimen):
         pos, intact = d["pos"], np.asarray(d["intact"], bool)
     write_spheres(run_dir / "bed_final.vtu", pos, p.radius, stone=p.body,
                   fragment=fragments(len(p), b.i, b.j, intact))
+    i, j, force, _ = stone_contacts(pos, p.radius, p.body, youngs_modulus)
+    write_bonds(run_dir / "force_chains_final.vtu", pos, i, j,
+                normal_force_N=np.linalg.norm(force, axis=1))

@@ -238,7 +238,7 @@ def write_figures(run_dir, metrics=None):
                      int(res.loadcase.axis), title, bounds=(p0.min(axis=0), p0.max(axis=0)))
     if kind in ("oedometer", "sleeper"):
         from ..report.bed import write_bed_figures
-        write_bed_figures(run_dir, res.specimen())
+        write_bed_figures(run_dir, res.specimen(), res.params.material.youngs_modulus)
     if kind == "crushing":
         from ..report.stones import write_crushing_figures
         write_crushing_figures(run_dir, res.specimen())

@@ -71,3 +71,68 @@ def test_a_bed_is_loaded_not_failed_and_a_dynamic_one_says_so():
     m = {"status": "failed_before_loading", "warnings": []}
     bed_status(m)
     assert m["status"] == "failed_before_loading"
+
+
+def test_force_chains_are_the_normal_forces_between_stones():
+    """Two particles of stones 0 and 1 overlap by 1 um: k delta with k = pi/2 E r_ij, on
+    the line of centres; a third of stone 1 touching the second (the same stone) adds
+    nothing; stones 2 and 0 overlap by 2 um elsewhere: a pair of its own, the strong one."""
+    import math
+
+    from geodem.analysis.force_chains import chain_statistics, chain_table, stone_contacts
+    E, r = 10e9, 1e-3
+    pos = np.array([[0, 0, 0], [2 * r - 1e-6, 0, 0], [4 * r - 2e-6, 0, 0],
+                    [0, 0, 5 * r], [2 * r - 2e-6, 0, 5 * r]], float)
+    radius = np.full(5, r)
+    body = np.array([0, 1, 1, 2, 0])
+    i, j, force, point = stone_contacts(pos, radius, body, E)
+    pairs = {(int(a), int(b)) for a, b in zip(i, j)}
+    assert pairs == {(0, 1), (3, 4)}
+    k = 0.5 * math.pi * E * r
+    f01 = force[[a == 0 and b == 1 for a, b in zip(i, j)]][0]
+    assert f01 == pytest.approx([k * 1e-6, 0, 0], rel=1e-9)
+    t = chain_table(pos, radius, body, E)
+    assert list(zip(t["stone_a"], t["stone_b"])) == [(0, 1), (0, 2)]
+    assert t["normal_force_N"].tolist() == pytest.approx([k * 1e-6, k * 2e-6], rel=1e-9)
+    s = chain_statistics(t)
+    assert s["stone_pairs"] == 2 and s["max_force_N"] == pytest.approx(k * 2e-6)
+    assert s["strong_fraction"] == 0.5 and s["strong_force_share"] == pytest.approx(2 / 3)
+
+
+class _Heap:
+    """A stand-in for a settling Simulation: two stones of one particle each whose
+    resultant is ``unbalance`` of their weight under the gravity it is given."""
+
+    def __init__(self, unbalance):
+        from types import SimpleNamespace
+        self.unbalance, self.step, self.time = unbalance, 0, 0.0
+        self.mass = np.array([1.0, 1.0])
+        self.pos = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+        self.state = SimpleNamespace(particles=SimpleNamespace(body=np.array([0, 1])))
+        self.gravity = (0.0, 0.0, -1.0)
+
+    def advance(self, n):
+        self.step += n
+
+    @property
+    def force(self):
+        g = np.asarray(self.gravity)
+        # contacts that carry the weight but for ``unbalance`` of it
+        return -(1.0 - self.unbalance) * self.mass[:, None] * g
+
+    def kinetic_energy(self):
+        return 0.0
+
+
+def test_a_heap_rests_under_a_multiple_of_gravity_only_on_the_scale_of_gravity_itself():
+    """Under 1000 g an unbalance of 0.5 % of the weight there is 5 times the weight under
+    g: what still moves keeps its momentum when gravity is brought down, so the phase
+    goes on (to its budget); 5e-6 of the weight under 1000 g is 0.5 % under g: at rest."""
+    from geodem.construct.bed import SETTLE_CHECK_STEPS, _settle_phase
+    g = (0.0, 0.0, -9.81)
+    moving = _Heap(0.005)
+    ratio = _settle_phase(moving, g, 1000.0, 10 * SETTLE_CHECK_STEPS, 0.01, None)
+    assert ratio == pytest.approx(5.0) and moving.step == 10 * SETTLE_CHECK_STEPS
+    resting = _Heap(5e-6)
+    ratio = _settle_phase(resting, g, 1000.0, 10 * SETTLE_CHECK_STEPS, 0.01, None)
+    assert ratio == pytest.approx(0.005) and resting.step == SETTLE_CHECK_STEPS

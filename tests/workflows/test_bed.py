@@ -63,8 +63,12 @@ def test_the_cycles_run_and_the_fragments_mass_adds_up(bed_run):
     frag = pd.read_csv(bed_run / "fragments.csv")
     assert np.isclose(frag["mass_kg"].sum(), m["bed"]["stone_mass_kg"])
     for name in ("settlement.png", "grading.png", "broken_bonds.png", "bed_final.vtu",
-                 "bed_history.csv", "stones.csv"):
+                 "bed_history.csv", "stones.csv", "force_chains.csv", "force_chains.png",
+                 "force_chains_final.vtu"):
         assert (bed_run / name).exists(), name
+    chains = pd.read_csv(bed_run / "force_chains.csv")
+    assert set(chains["state"]) <= {"settled", "final"}
+    assert set(m["bed"]["force_chains"]) == {"settled", "final"}
 
 
 def test_a_bed_without_its_friction_is_refused(tmp_path):
