@@ -8,10 +8,14 @@ start-up), the steps and the particles.
 
     python benchmarks/bed.py [--source runs/ballast_bed/specimen.npz] [--steps 2000]
                              [--engines reference reference2 yade liggghts liggghts_mpi2]
-                             [-o DIR]
+                             [--liggghts-tolerance 0.02] [-o DIR]
 
 Without ``--source`` the bed is the engine tests' small one (8 stones of 120 particles,
 built here, ~30 s). The run directories go under ``-o`` (default runs/bench_bed).
+``--liggghts-tolerance``: LIGGGHTS' ``stiffness_tolerance`` (its default 0.005 keeps each
+pair's k_n within 0.5 %; a bed's atom types are its stones' radius classes, and LIGGGHTS
+reads its per-type-pair tables in a time that grows faster than their size: 2068 types
+of 40 stones did not get past reading them in 6 minutes).
 """
 import argparse
 import dataclasses
@@ -43,15 +47,17 @@ def case(source, steps, sets=()):
     return sp, lc, scene_compile.params_from_scene(scene, sp, lc)
 
 
-def engine(name):
+def engine(name, liggghts_tolerance=None):
     """The engine of a row and its settings."""
     from geodem.engines import liggghts, reference, yade
     if name == "reference2":
         return reference.ENGINE, {"threads": 2}
-    if name == "liggghts_mpi2":
-        return liggghts.ENGINE.configured(ranks=2), {}
-    return {"reference": reference.ENGINE, "yade": yade.ENGINE,
-            "liggghts": liggghts.ENGINE}[name], {}
+    if name.startswith("liggghts"):
+        changes = {"ranks": 2} if name == "liggghts_mpi2" else {}
+        if liggghts_tolerance is not None:
+            changes["stiffness_tolerance"] = liggghts_tolerance
+        return liggghts.ENGINE.configured(**changes), {}
+    return {"reference": reference.ENGINE, "yade": yade.ENGINE}[name], {}
 
 
 def main(argv=None):
@@ -61,6 +67,8 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[],
                     help="KEY=VALUE (the source's [bed] keys: its container is the load case's)")
     ap.add_argument("--engines", nargs="+", default=list(ENGINES), choices=ENGINES)
+    ap.add_argument("--liggghts-tolerance", type=float, default=None,
+                    help="LIGGGHTS' stiffness_tolerance (default: the engine's)")
     ap.add_argument("-o", "--output", default=str(ROOT / "runs" / "bench_bed"))
     args = ap.parse_args(argv)
     from geodem.workflows.execute import run_written
@@ -69,7 +77,7 @@ def main(argv=None):
     out = {"particles": len(sp.particles), "stones": sp.particles.n_bodies,
            "steps": args.steps, "build_s": time.perf_counter() - t, "engines": {}}
     for name in args.engines:
-        eng, solver = engine(name)
+        eng, solver = engine(name, args.liggghts_tolerance)
         p = dataclasses.replace(params, solver=dataclasses.replace(params.solver, **solver))
         try:
             res = run_written(eng, eng.write(sp, lc, p, Path(args.output) / name),
@@ -79,8 +87,11 @@ def main(argv=None):
             continue
         st = res.status
         out["engines"][name] = {"steps": st.steps, "loop_wall_time_s": st.loop_wall_time_s,
+                                "wall_time_s": st.wall_time_s,
                                 "particle_steps_per_s": st.steps * st.n_particles
                                 / st.loop_wall_time_s}
+        if name.startswith("liggghts"):
+            out["engines"][name]["stiffness_tolerance"] = eng.options.stiffness_tolerance
         print(name, out["engines"][name], file=sys.stderr, flush=True)
     ref = out["engines"].get("reference", {}).get("particle_steps_per_s")
     if ref:

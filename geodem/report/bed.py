@@ -66,6 +66,8 @@ def write_bed_figures(run_dir, specimen, youngs_modulus):
 
 
 def _force_chain_figure(plt, run_dir, specimen):
+    """force_chains.png: settled and final, seen from above (x-y) and from the side
+    (x-z), each pair of stones in contact a line between their centres."""
     import pandas as pd
 
     from ..runtime.loop import FINAL_STATE
@@ -73,22 +75,26 @@ def _force_chain_figure(plt, run_dir, specimen):
     chains = pd.read_csv(run_dir / "force_chains.csv")
     with np.load(run_dir / FINAL_STATE) as d:
         final = np.asarray(d["pos"], float)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), layout="constrained", sharey=True)
-    for ax, (when, pos) in zip(axes, (("settled", p.pos), ("final", final))):
+    w = np.bincount(p.body, weights=p.mass)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), layout="constrained",
+                             height_ratios=(2, 1), sharex=True)
+    for col, (when, pos) in enumerate((("settled", p.pos), ("final", final))):
         t = chains[chains["state"] == when]
-        w = np.bincount(p.body, weights=p.mass)
-        centre = np.stack([np.bincount(p.body, weights=p.mass * pos[:, k]) / w
-                           for k in range(3)], 1)
-        ax.scatter(1e3 * centre[:, 0], 1e3 * centre[:, 2], s=8, c="0.5", zorder=3)
+        centre = 1e3 * np.stack([np.bincount(p.body, weights=p.mass * pos[:, k]) / w
+                                 for k in range(3)], 1)
         top = float(t["normal_force_N"].max()) if len(t) else 1.0
-        for a, b, f in zip(t["stone_a"], t["stone_b"], t["normal_force_N"]):
-            ax.plot(1e3 * centre[[a, b], 0], 1e3 * centre[[a, b], 2], color="C3",
-                    lw=0.3 + 4.0 * f / top, solid_capstyle="round")
-        ax.set_title(f"{when}: largest {top:.3g} N")
-        ax.set_xlabel("x [mm]")
-        ax.set_aspect("equal")
-    axes[0].set_ylabel("z [mm]")
-    fig.suptitle(f"{run_dir.name}: normal forces between stones (width: force)")
+        for row, k in enumerate((1, 2)):
+            ax = axes[row, col]
+            ax.scatter(centre[:, 0], centre[:, k], s=8, c="0.5", zorder=3)
+            for a, b, f in zip(t["stone_a"], t["stone_b"], t["normal_force_N"]):
+                ax.plot(centre[[a, b], 0], centre[[a, b], k], color="C3",
+                        lw=0.3 + 4.0 * f / top, solid_capstyle="round")
+            ax.set_ylabel(f"{'xyz'[k]} [mm]")
+        axes[0, col].set_aspect("equal")
+        axes[0, col].set_title(f"{when}: {len(t)} pairs, largest {top:.3g} N")
+        axes[1, col].set_xlabel("x [mm]")
+    fig.suptitle(f"{run_dir.name}: normal forces between stones (width: force), from "
+                 "above and from the side")
     fig.savefig(run_dir / "force_chains.png", dpi=120)
     plt.close(fig)
 
