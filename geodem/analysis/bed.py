@@ -55,7 +55,9 @@ def marsal_index(before, after):
         p = np.append(np.asarray(passing, float), 1.0)
         return 100.0 * np.diff(np.concatenate([[0.0], p]))[::-1]
     d = retained(before) - retained(after)
-    return float(d[d > 0].sum())
+    # below 1e-9 % a decrease is the order the masses were summed in (the fragments of
+    # unbroken stones against the stones: 4e-15 % seen), not a grain that moved
+    return float(d[d > 1e-9].sum())
 
 
 class BedState:
