@@ -20,19 +20,28 @@ def load_args(args):
 
 
 def engine_from_args(args):
-    """The engine of ``--engine`` with ``--mpi``/``--chunk`` (LIGGGHTS' driver settings)."""
+    """The engine of ``--engine`` with ``--mpi``/``--chunk``/``--stiffness-tolerance``
+    (LIGGGHTS' driver settings)."""
     from ..engines import get_engine
     eng = get_engine(args.engine)
-    changes = {k: v for k, v in (("ranks", args.mpi), ("chunk_steps", args.chunk))
+    flags = {"ranks": "--mpi", "chunk_steps": "--chunk",
+             "stiffness_tolerance": "--stiffness-tolerance"}
+    changes = {k: v for k, v in (("ranks", args.mpi), ("chunk_steps", args.chunk),
+                                 ("stiffness_tolerance",
+                                  getattr(args, "stiffness_tolerance", None)))
                if v is not None}
     if changes:
         if args.engine != "liggghts":
-            raise GeodemError(f"--mpi and --chunk are LIGGGHTS' options, not {args.engine}'s "
-                              "(use --engine liggghts)")
-        bad = [f"--{'mpi' if k == 'ranks' else k.split('_')[0]} {v}" for k, v in changes.items()
-               if v < 1]
+            raise GeodemError(f"{', '.join(flags[k] for k in changes)}: LIGGGHTS' options, "
+                              f"not {args.engine}'s (use --engine liggghts)")
+        bad = [f"{flags[k]} {v}" for k, v in changes.items()
+               if k != "stiffness_tolerance" and v < 1]
         if bad:
             raise GeodemError(f"{', '.join(bad)}: must be at least 1")
+        tol = changes.get("stiffness_tolerance")
+        if tol is not None and not 0 < tol < 0.5:
+            raise GeodemError(f"--stiffness-tolerance {tol}: must be in (0, 0.5) (a fraction "
+                              "of each pair's k_n)")
         eng = eng.configured(**changes)
     return eng
 

@@ -205,6 +205,10 @@ def build_parser():
                    help="LIGGGHTS: run the driver under mpirun -np N")
     p.add_argument("--chunk", type=int, default=None, metavar="STEPS",
                    help="LIGGGHTS: most steps between two reads by the driver (default 20)")
+    p.add_argument("--stiffness-tolerance", type=float, default=None, metavar="FRACTION",
+                   help="LIGGGHTS: each pair's contact k_n within this fraction of pi/2 E "
+                        "r_ij (default 0.005); a bed of many stones needs a coarser one "
+                        "(docs/liggghts_engine.md)")
     p.add_argument("--write-only", action="store_true",
                    help="write the run directory and stop (LIGGGHTS: deck.in, data.lmp and "
                         "plain.in, a deck for a LIGGGHTS of your own, without the driver)")

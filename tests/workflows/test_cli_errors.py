@@ -97,6 +97,9 @@ def test_liggghts_options_need_liggghts(tmp_path, capsys):
     for extra, says in ((["--mpi", "2"], "LIGGGHTS' options"),
                         (["--engine", "liggghts", "--mpi", "0"], "--mpi 0: must be at least 1"),
                         (["--engine", "liggghts", "--chunk", "0"], "--chunk 0: must be at least 1"),
+                        (["--stiffness-tolerance", "0.02"], "--stiffness-tolerance: LIGGGHTS'"),
+                        (["--engine", "liggghts", "--stiffness-tolerance", "0.5"],
+                         "--stiffness-tolerance 0.5: must be in (0, 0.5)"),
                         # mpirun on this machine only: more ranks than cores only take turns
                         (["--engine", "liggghts", "--mpi", "100000"], "use at most"),
                         # refused before the packing, not after it
