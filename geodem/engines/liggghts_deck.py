@@ -114,6 +114,34 @@ def body_types(radius, body, tolerance):
     return (index.ravel() + 1).astype(np.int64), class_r[pairs[:, 1] - 1], pairs[:, 0]
 
 
+#: Most atom types a deck may have. LIGGGHTS reads a per-type-pair table (``properties.in``:
+#: n^2 numbers on one line) in a time that grows faster than its length: 562 types (a
+#: 40-stone bed at stiffness_tolerance 0.02) were read and stepped 7000 times in 27 s,
+#: 2068 (the same bed at 0.005) were not read in 6 minutes.
+MAX_TYPES = 1000
+
+
+def check_types(n_types, radius, body, tolerance):
+    """Refuse a deck of more than :data:`MAX_TYPES` atom types, naming the
+    ``--stiffness-tolerance`` that would bring it under (a bed's types are its stones'
+    radius classes)."""
+    if n_types <= MAX_TYPES:
+        return
+    from ..errors import GeodemError
+    better = next((t for t in (0.01, 0.02, 0.05, 0.1, 0.2)
+                   if t > tolerance and len(body_types(radius, body, t)[1]) + 8 <= MAX_TYPES),
+                  None)
+    raise GeodemError(
+        f"LIGGGHTS: {n_types} atom types (the radius classes of stiffness_tolerance "
+        f"{tolerance:g}{', each stone its own' if bodies_meet(body) else ''}) make per-type-"
+        f"pair tables LIGGGHTS takes more than minutes to read (more than {MAX_TYPES} types; "
+        "2068 were not read in 6 minutes)"
+        + (f": run with --stiffness-tolerance {better:g} (each pair's k_n then within that "
+           "fraction of pi/2 E r_ij)" if better else "")
+        + "; the specimen built is kept in the run directory's specimen.npz "
+          "(--set specimen.source=...)")
+
+
 def contact_tables(kn, type_body, plate_friction, bodies):
     """(kt, friction) per pair of types where ``bodies`` meet, else (None, None): ``kt =
     tangential_ratio k_n``; friction ``bodies.friction`` between two bodies' types, 0
@@ -279,6 +307,7 @@ def write_deck(run_dir, spec, lc, params, options):
     atom_type, class_r, type_body = body_types(radius, body, options.stiffness_tolerance)
     # a plate type per stiffness (and, where bodies meet, friction: a bed's floor has some)
     keys = sorted({_plate_key(p, bodies) for p in lc.plates})
+    check_types(len(class_r) + len(keys), radius, body, options.stiffness_tolerance)
     kn = stiffness_table(class_r, [k[0] for k in keys], params.material.youngs_modulus)
     kt, friction = contact_tables(kn, type_body, [k[1] for k in keys],
                                   params.bodies if bodies else None)

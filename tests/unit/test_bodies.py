@@ -273,3 +273,20 @@ def test_a_sleeper_is_a_solid_rectangle_and_a_membrane_plate_a_face():
     k = np.pi / 2 * 1e9 * ri
     assert force[0] > 0 and max(force) == pytest.approx(k * 0.001, rel=1e-6)
     assert np.abs(np.diff(force)).max() < 0.2 * max(force)
+
+
+def test_a_liggghts_deck_of_too_many_types_is_refused_with_a_tolerance_that_fits():
+    """40 stones each of 30 radii spread by 2 % steps make 1200 types at the default 0.5 %
+    (LIGGGHTS would not finish reading their tables): refused before a file is written,
+    naming the --stiffness-tolerance that brings the types under the limit."""
+    from geodem.engines import liggghts_deck as D
+    from geodem.errors import GeodemError
+    r = np.tile(1e-3 * 1.02 ** np.arange(30), 40)
+    body = np.repeat(np.arange(40), 30)
+    n = len(D.body_types(r, body, 0.005)[1])
+    assert n > D.MAX_TYPES
+    with pytest.raises(GeodemError, match=r"--stiffness-tolerance 0\.0[25]"):
+        D.check_types(n + 1, r, body, 0.005)
+    better = float(str(pytest.raises(GeodemError, D.check_types, n + 1, r, body, 0.005)
+                       .value).split("--stiffness-tolerance ")[1].split()[0])
+    D.check_types(len(D.body_types(r, body, better)[1]) + 1, r, body, better)   # accepted
