@@ -31,6 +31,17 @@ def fragments(n, bond_i, bond_j, intact):
     return connected_components(g, directed=False)[1]
 
 
+#: What result.json's ``bed.settling`` repeats of the specimen's settling.
+SETTLING_KEYS = ("settle_steps", "settle_steps_by_phase", "settle_time_s", "settle_gravity",
+                 "unbalanced_force_ratio")
+
+
+def stones_broken(fragment_table, stones):
+    """The stones split into more than one fragment (a stone whose broken bonds still
+    leave it in one piece is damaged, not broken: its bonds broken are in stones.csv)."""
+    return int((np.bincount(fragment_table["stone"], minlength=stones) > 1).sum())
+
+
 def fragment_table(labels, body, mass, apparent_density):
     """One row per fragment: its stone, particles, mass [kg] and size [m]."""
     df = pd.DataFrame({"fragment": labels, "stone": body, "mass_kg": mass})
@@ -80,6 +91,7 @@ class BedState:
         self.before = grading(t0["size_m"], t0["mass_kg"], self.sieves)
 
     def table(self, intact):
+        """The fragment table (:func:`fragment_table`) of the bonds ``intact``."""
         return fragment_table(fragments(self.n, self.bi, self.bj, intact), self.body,
                               self.mass, self.rho)
 
@@ -91,10 +103,10 @@ class BedState:
     def row(self, step):
         intact, t = self.at(step)
         broken = ~intact
-        per_stone = np.bincount(self.bond_stone[broken], minlength=self.stones)
         after = grading(t["size_m"], t["mass_kg"], self.sieves)
         single = t["particles"] == 1
-        return {"bonds_broken": int(broken.sum()), "stones_broken": int((per_stone > 0).sum()),
+        return {"bonds_broken": int(broken.sum()),
+                "stones_broken": stones_broken(t, self.stones),
                 "fragments": int(len(t)), "largest_fragment_kg": float(t["mass_kg"].max()),
                 "fines_kg": float(t.loc[single, "mass_kg"].sum()),
                 "breakage_index": marsal_index(self.before, after)}
@@ -159,15 +171,18 @@ def bed_measures(run_dir, res, specimen):
             "load_cycles": int(last["load_cycle"]) + int(res.status is not None
                                                         and res.status.stop_reason == "cycles"),
             "bonds_broken": int(broken.sum()),
-            "stones_broken": int((st["bonds_broken"] > 0).sum()),
+            "stones_broken": stones_broken(t, bed.stones),
             "fragments": int(len(t)),
             "breakage_index_marsal": marsal_index(bed.before, after),
-            "bed": {"stones": bed.stones, "stones_broken": int((st["bonds_broken"] > 0).sum()),
+            "bed": {"stones": bed.stones, "stones_broken": stones_broken(t, bed.stones),
+                    "stones_with_broken_bonds": int((st["bonds_broken"] > 0).sum()),
                     "fragments": int(len(t)), "fragment_mass_kg": float(t["mass_kg"].sum()),
                     "stone_mass_kg": float(st["mass_kg"].sum()),
                     "breakage_index_marsal": marsal_index(bed.before, after),
                     "permanent_settlement_per_cycle_m": _per_cycle(cyc),
-                    "force_chains": chains}}
+                    "force_chains": chains,
+                    # how the heap came to rest (construct/bed.settle), before this run
+                    "settling": {k: specimen.info["bed"][k] for k in SETTLING_KEYS}}}
 
 
 def _chains(run_dir, specimen, youngs_modulus):

@@ -513,10 +513,14 @@ def bed_specimen(scene, packing, bond, stream, progress=False):
     order = np.argsort(-sizes, kind="stable")
     stones = []
     for n, k in enumerate(order):
+        # a stone's number is its place in the bed (the largest first), as every table and
+        # file numbers it; its draw (k) seeds its shape
         if progress:
-            print(f"  stone {int(k)} ({n + 1} of {bed.stones}): equivalent diameter "
+            print(f"  stone {n} of {bed.stones}: equivalent diameter "
                   f"{1e3 * sizes[k]:.1f} mm", flush=True)
-        stones.append(cut_stone(scene, packing, int(k), float(sizes[k]), rng, bond, stream))
+        stone = cut_stone(scene, packing, int(k), float(sizes[k]), rng, bond, stream)
+        stone.info["stone"], stone.info["draw"] = n, int(k)
+        stones.append(stone)
     placed = deposit(stones, bed, rng)
     geometry = container_geometry(bed)
     merged = merge(placed, geometry)

@@ -182,7 +182,8 @@ def _specimen(scene, parts, bonds, geometry, info, cinfo):
         "scene_sections": sections,
     })
     warnings = [_over_strength_warning(bonds, parts)]
-    if len(parts) < SIZE_INDEPENDENT_PARTICLES:
+    # (a rock sample's strength; a bed's stones have their own particle counts)
+    if len(parts) < SIZE_INDEPENDENT_PARTICLES and scene.specimen.shape != "bed":
         warnings.append(f"{len(parts)} particles: below about {SIZE_INDEPENDENT_PARTICLES} the "
                         "paper finds the strength size-dependent (section 3.1)")
     info["warnings"] = [w for w in warnings if w]
@@ -203,6 +204,18 @@ def check_network_keys(scene, source):
                                  f"comes from specimen.source, built with {theirs[key]!r}; "
                                  "set specimen.rebond = true to bond it again, or leave "
                                  "the key at the source's value")
+
+
+#: The keys that made a bed's heap (its stones and their settling); a reused bed
+#: (``specimen.source``) refuses other values. Its loading (breakable, stress, cycles,
+#: sleeper) and its contacts' friction may differ.
+BED_BUILD_KEYS = {"bed": ("stones", "particles", "grading", "gravity", "settle_gravity"),
+                  "stone": ("aspect", "variation", "surface_move", "normal_move", "sets")}
+
+
+def _plain(v):
+    """Lists for tuples (a section's values as its TOML reads back)."""
+    return [_plain(x) for x in v] if isinstance(v, (list, tuple)) else v
 
 
 def _differs(a, b):
@@ -247,6 +260,16 @@ def _bed_source(scene, src):
             raise SceneError(f"bed.{key}", f"the reused bed ({scene.specimen.source}) was "
                              f"built with bed.{key} = {then!r}, not {now!r}: its walls are "
                              "the load case's; give the source's, or build a new bed")
+    # what made the heap: a scene that names other stones would run the source's silently
+    recorded = src.info.get("scene_sections", {})
+    for section, keys in BED_BUILD_KEYS.items():
+        mine, theirs = section_to_dict(getattr(scene, section)), recorded.get(section, {})
+        for key in keys:
+            if key in theirs and _differs(_plain(mine[key]), _plain(theirs[key])):
+                raise SceneError(f"{section}.{key}", f"the reused bed "
+                                 f"({scene.specimen.source}) was built with {section}.{key} "
+                                 f"= {theirs[key]!r}, not {mine[key]!r}: give the source's, "
+                                 "or build a new bed (without specimen.source)")
     rebonded = rebond_properties(scene, src)
     p = rebonded.particles
     if not scene.bed.breakable:

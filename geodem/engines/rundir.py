@@ -36,11 +36,12 @@ OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, PEAK_ST
 #: plot, an export) are not geodem's to delete.
 FIGURES = ("stress_strain.png", "failure.png", "contact_areas.png", "stone.png",
            "lateral_strain.png", "compare_stress_strain.png", "settlement.png", "grading.png",
-           "broken_bonds.png")
+           "broken_bonds.png", "force_chains.png")
 #: The bed's tables (geodem.analysis.bed), computed with result.json.
-BED_TABLES = ("bed_history.csv", "stones.csv", "fragments.csv", "grading.csv", "cycles.csv")
+BED_TABLES = ("bed_history.csv", "stones.csv", "fragments.csv", "grading.csv", "cycles.csv",
+              "force_chains.csv")
 WRITTEN_PATTERNS = ("particles_*.vtu", "bonds_*.vtu", "stone.stl", "stone.obj", "bed_*.vtu",
-                    SNAPSHOT_PREFIX + "*.npz") + BED_TABLES
+                    "force_chains_*.vtu", SNAPSHOT_PREFIX + "*.npz") + BED_TABLES
 
 
 def _json_default(o):

@@ -9,7 +9,8 @@
 - ``bed_initial.vtu``, ``bed_final.vtu``: the particles with their stone and fragment
   (ParaView: Glyph filter, scale by ``radius``, colour by ``stone`` or ``fragment``);
   ``force_chains_final.vtu``: each contact between two stones a line between the two
-  particles' centres with its ``normal_force_N`` (ParaView: Tube filter, radius by it).
+  particles' centres with its ``normal_force_N`` (ParaView: Tube filter, radius by it;
+  not written where no two stones touch).
 """
 from pathlib import Path
 
@@ -77,7 +78,7 @@ def _force_chain_figure(plt, run_dir, specimen):
         final = np.asarray(d["pos"], float)
     w = np.bincount(p.body, weights=p.mass)
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), layout="constrained",
-                             height_ratios=(2, 1), sharex=True)
+                             height_ratios=(2, 1))
     for col, (when, pos) in enumerate((("settled", p.pos), ("final", final))):
         t = chains[chains["state"] == when]
         centre = 1e3 * np.stack([np.bincount(p.body, weights=p.mass * pos[:, k]) / w
@@ -90,11 +91,12 @@ def _force_chain_figure(plt, run_dir, specimen):
                 ax.plot(centre[[a, b], 0], centre[[a, b], k], color="C3",
                         lw=0.3 + 4.0 * f / top, solid_capstyle="round")
             ax.set_ylabel(f"{'xyz'[k]} [mm]")
+            ax.set_xlabel("x [mm]")
         axes[0, col].set_aspect("equal")
-        axes[0, col].set_title(f"{when}: {len(t)} pairs, largest {top:.3g} N")
-        axes[1, col].set_xlabel("x [mm]")
-    fig.suptitle(f"{run_dir.name}: normal forces between stones (width: force), from "
-                 "above and from the side")
+        axes[0, col].set_title(f"{when}: {len(t)} pairs of stones in contact, largest "
+                               f"{top:.3g} N" if len(t) else f"{when}: no stones in contact")
+    fig.suptitle(f"{run_dir.name}: normal forces between stones from above and from the "
+                 "side (line width: the force over its panel's largest)")
     fig.savefig(run_dir / "force_chains.png", dpi=120)
     plt.close(fig)
 
@@ -112,5 +114,6 @@ def _vtk(run_dir, specimen, youngs_modulus):
     write_spheres(run_dir / "bed_final.vtu", pos, p.radius, stone=p.body,
                   fragment=fragments(len(p), b.i, b.j, intact))
     i, j, force, _ = stone_contacts(pos, p.radius, p.body, youngs_modulus)
-    write_bonds(run_dir / "force_chains_final.vtu", pos, i, j,
-                normal_force_N=np.linalg.norm(force, axis=1))
+    if len(i):   # (a VTK file of no cells does not read back)
+        write_bonds(run_dir / "force_chains_final.vtu", pos, i, j,
+                    normal_force_N=np.linalg.norm(force, axis=1))

@@ -63,12 +63,18 @@ def test_the_cycles_run_and_the_fragments_mass_adds_up(bed_run):
     frag = pd.read_csv(bed_run / "fragments.csv")
     assert np.isclose(frag["mass_kg"].sum(), m["bed"]["stone_mass_kg"])
     for name in ("settlement.png", "grading.png", "broken_bonds.png", "bed_final.vtu",
-                 "bed_history.csv", "stones.csv", "force_chains.csv", "force_chains.png",
-                 "force_chains_final.vtu"):
+                 "bed_history.csv", "stones.csv", "force_chains.csv", "force_chains.png"):
         assert (bed_run / name).exists(), name
     chains = pd.read_csv(bed_run / "force_chains.csv")
     assert set(chains["state"]) <= {"settled", "final"}
     assert set(m["bed"]["force_chains"]) == {"settled", "final"}
+    # the VTK file of the chains where two stones touch at the end (it reads back), none
+    # where they do not (a file of no cells does not)
+    vtu = bed_run / "force_chains_final.vtu"
+    assert vtu.exists() == (m["bed"]["force_chains"]["final"]["stone_pairs"] > 0)
+    if vtu.exists():
+        import meshio
+        assert len(meshio.read(vtu).cells[0].data) >= 1
 
 
 def test_a_bed_without_its_friction_is_refused(tmp_path):
@@ -185,6 +191,15 @@ def test_a_reused_bed_keeps_its_container_and_the_table_has_no_rock_failure_rows
     with pytest.raises(SceneError, match="bed.size"):
         run_scene(scene, ROOT / "examples", tmp_path / "run", progress=False)
     assert not (tmp_path / "run").exists()
+    # nor may it name other stones (a new user's 5 stones of a finer grading ran the
+    # source's 3 without a word)
+    for other, key in (("bed.stones=5", "bed.stones"),
+                       ("bed.grading=[[10,0],[20,100]]", "bed.grading"),
+                       ("stone.aspect=[0.5,0.5]", "stone.aspect")):
+        scene = load_scene(EXAMPLE, parse_set(SMALL + [src, other]))
+        with pytest.raises(SceneError, match=key.replace(".", r"\.")):
+            run_scene(scene, ROOT / "examples", tmp_path / "run", progress=False)
+        assert not (tmp_path / "run").exists()
     m = json.loads((bed_run / "result.json").read_text())
     table = format_table(m)
     assert "Marsal" in table and "crack initiation" not in table
