@@ -6,7 +6,8 @@ under ``mpirun -np 2``. Prints one JSON object: per engine the particle-steps pe
 of the stepping loop (``status.json``'s ``loop_wall_time_s``: settle and loading, not
 start-up), the steps and the particles.
 
-    python benchmarks/bed.py [--source runs/ballast_bed/specimen.npz] [--steps 2000]
+    python benchmarks/bed.py [--source runs/ballast_bed/specimen.npz] [--scene SCENE]
+                             [--steps 2000]
                              [--engines reference reference2 yade liggghts liggghts_mpi2]
                              [--liggghts-tolerance 0.02] [-o DIR]
 
@@ -31,18 +32,18 @@ SMALL = ["bed.particles=120", "packing.n_particles=480", "bed.size=[\"150 mm\",\
 ENGINES = ("reference", "reference2", "yade", "liggghts", "liggghts_mpi2")
 
 
-def case(source, steps, sets=()):
+def case(source, steps, sets=(), scene_path=EXAMPLE):
     """(specimen, load case, params) of the bed under the oedometer for ``steps`` steps
-    (``sets``: --set overrides, e.g. the source's ``bed.size``)."""
+    (``sets``: --set overrides; ``scene_path``: the scene that built ``source``)."""
     from geodem.construct.specimen import build_specimen
     from geodem.loadcases import loadcase_from_scene
     from geodem.scene import compile as scene_compile
     from geodem.scene.schema import load_scene, parse_set
     sets = ([f"specimen.source={Path(source).resolve()}"] if source else SMALL) + list(sets)
-    scene = load_scene(EXAMPLE, parse_set(sets + ["test.strain_rate=10",
+    scene = load_scene(scene_path, parse_set(sets + ["test.strain_rate=10",
                                                   f"test.max_steps={steps}",
                                                   "test.record_interval=500"]))
-    sp = build_specimen(scene, EXAMPLE.parent)
+    sp = build_specimen(scene, Path(scene_path).parent)
     lc = loadcase_from_scene(scene, sp)
     return sp, lc, scene_compile.params_from_scene(scene, sp, lc)
 
@@ -50,19 +51,21 @@ def case(source, steps, sets=()):
 def engine(name, liggghts_tolerance=None):
     """The engine of a row and its settings."""
     from geodem.engines import liggghts, reference, yade
-    if name == "reference2":
-        return reference.ENGINE, {"threads": 2}
+    if name in ("reference", "reference2"):     # one thread, two: whatever the scene says
+        return reference.ENGINE, {"threads": 2 if name == "reference2" else 1}
     if name.startswith("liggghts"):
         changes = {"ranks": 2} if name == "liggghts_mpi2" else {}
         if liggghts_tolerance is not None:
             changes["stiffness_tolerance"] = liggghts_tolerance
         return liggghts.ENGINE.configured(**changes), {}
-    return {"reference": reference.ENGINE, "yade": yade.ENGINE}[name], {}
+    return yade.ENGINE, {}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--source", help="a settled bed's specimen.npz (default: the small bed)")
+    ap.add_argument("--scene", default=str(EXAMPLE),
+                    help="the scene that built --source (a reused bed refuses other stones)")
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--set", action="append", default=[],
                     help="KEY=VALUE (the source's [bed] keys: its container is the load case's)")
@@ -73,7 +76,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     from geodem.workflows.execute import run_written
     t = time.perf_counter()
-    sp, lc, params = case(args.source, args.steps, args.set)
+    sp, lc, params = case(args.source, args.steps, args.set, args.scene)
     out = {"particles": len(sp.particles), "stones": sp.particles.n_bodies,
            "steps": args.steps, "build_s": time.perf_counter() - t, "engines": {}}
     for name in args.engines:
