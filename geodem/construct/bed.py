@@ -18,6 +18,7 @@ held, first under ``bed.settle_gravity`` times gravity, then, the gravity brough
 ``bed.rest_ratio``: the specimen every engine starts from is a bed at rest.
 """
 import math
+import sys
 
 import numpy as np
 
@@ -473,8 +474,9 @@ def _settle_phase(sim, g, factor, budget, rest_ratio, label):
         sim.advance(SETTLE_CHECK_STEPS)
         ratio = factor * unbalanced_ratio(sim.force, sim.mass, body, sim.gravity)
         if label and sim.step % (25 * SETTLE_CHECK_STEPS) == 0:
+            # stderr, as tqdm's bars: stdout is result.json alone under geodem run --json
             print(f"  settling ({label}): t = {sim.time:.4f} s, unbalanced force ratio "
-                  f"{ratio:.3g} (of the weight under g)", flush=True)
+                  f"{ratio:.3g} (of the weight under g)", file=sys.stderr, flush=True)
         if (ratio < rest_ratio
                 and factor * sim.kinetic_energy() < 1e-3 * _potential(sim, g)):
             return ratio
@@ -517,7 +519,7 @@ def bed_specimen(scene, packing, bond, stream, progress=False):
         # file numbers it; its draw (k) seeds its shape
         if progress:
             print(f"  stone {n} of {bed.stones}: equivalent diameter "
-                  f"{1e3 * sizes[k]:.1f} mm", flush=True)
+                  f"{1e3 * sizes[k]:.1f} mm", file=sys.stderr, flush=True)
         stone = cut_stone(scene, packing, int(k), float(sizes[k]), rng, bond, stream)
         stone.info["stone"], stone.info["draw"] = n, int(k)
         stones.append(stone)

@@ -136,3 +136,12 @@ def test_a_heap_rests_under_a_multiple_of_gravity_only_on_the_scale_of_gravity_i
     resting = _Heap(5e-6)
     ratio = _settle_phase(resting, g, 1000.0, 10 * SETTLE_CHECK_STEPS, 0.01, None)
     assert ratio == pytest.approx(0.005) and resting.step == SETTLE_CHECK_STEPS
+
+
+def test_the_settling_tells_its_progress_on_stderr(capsys):
+    """stdout is result.json alone under ``geodem run --json``: the settling's lines go to
+    stderr with tqdm's bars (they went to stdout and broke the JSON)."""
+    from geodem.construct.bed import SETTLE_CHECK_STEPS, _settle_phase
+    _settle_phase(_Heap(0.5), (0.0, 0.0, -9.81), 1.0, 25 * SETTLE_CHECK_STEPS, 0.01, "x1")
+    out, err = capsys.readouterr()
+    assert out == "" and "settling (x1)" in err
