@@ -121,16 +121,17 @@ def body_types(radius, body, tolerance):
 MAX_TYPES = 1000
 
 
-def check_types(n_types, radius, body, tolerance):
-    """Refuse a deck of more than :data:`MAX_TYPES` atom types, naming the
+def check_types(n_classes, n_plates, radius, body, tolerance):
+    """Refuse a deck of more than :data:`MAX_TYPES` atom types (``n_classes`` particle
+    types of :func:`body_types`, ``n_plates`` plate types), naming the
     ``--stiffness-tolerance`` that would bring it under (a bed's types are its stones'
     radius classes)."""
+    n_types = n_classes + n_plates
     if n_types <= MAX_TYPES:
         return
     from ..errors import GeodemError
-    better = next((t for t in (0.01, 0.02, 0.05, 0.1, 0.2)
-                   if t > tolerance and len(body_types(radius, body, t)[1]) + 8 <= MAX_TYPES),
-                  None)
+    better = next((t for t in (0.01, 0.02, 0.05, 0.1, 0.2) if t > tolerance and
+                   len(body_types(radius, body, t)[1]) + n_plates <= MAX_TYPES), None)
     raise GeodemError(
         f"LIGGGHTS: {n_types} atom types (the radius classes of stiffness_tolerance "
         f"{tolerance:g}{', each stone its own' if bodies_meet(body) else ''}) make per-type-"
@@ -307,7 +308,7 @@ def write_deck(run_dir, spec, lc, params, options):
     atom_type, class_r, type_body = body_types(radius, body, options.stiffness_tolerance)
     # a plate type per stiffness (and, where bodies meet, friction: a bed's floor has some)
     keys = sorted({_plate_key(p, bodies) for p in lc.plates})
-    check_types(len(class_r) + len(keys), radius, body, options.stiffness_tolerance)
+    check_types(len(class_r), len(keys), radius, body, options.stiffness_tolerance)
     kn = stiffness_table(class_r, [k[0] for k in keys], params.material.youngs_modulus)
     kt, friction = contact_tables(kn, type_body, [k[1] for k in keys],
                                   params.bodies if bodies else None)

@@ -286,7 +286,7 @@ def test_a_liggghts_deck_of_too_many_types_is_refused_with_a_tolerance_that_fits
     n = len(D.body_types(r, body, 0.005)[1])
     assert n > D.MAX_TYPES
     with pytest.raises(GeodemError, match=r"--stiffness-tolerance 0\.0[25]"):
-        D.check_types(n + 1, r, body, 0.005)
-    better = float(str(pytest.raises(GeodemError, D.check_types, n + 1, r, body, 0.005)
+        D.check_types(n, 1, r, body, 0.005)
+    better = float(str(pytest.raises(GeodemError, D.check_types, n, 1, r, body, 0.005)
                        .value).split("--stiffness-tolerance ")[1].split()[0])
-    D.check_types(len(D.body_types(r, body, better)[1]) + 1, r, body, better)   # accepted
+    D.check_types(len(D.body_types(r, body, better)[1]), 1, r, body, better)   # accepted
