@@ -5,7 +5,8 @@
 - ``grading.png``: the grading before and after, on the bed's sieves;
 - ``broken_bonds.png``: the bonds broken in each stone, over its bonds;
 - ``force_chains.png``: the normal forces between stones, settled and at the run's end,
-  as lines between the stones' centres seen from the side, their width the force;
+  as lines between the stones' centres seen from above and from the side, their width
+  the force;
 - ``bed_initial.vtu``, ``bed_final.vtu``: the particles with their stone and fragment
   (ParaView: Glyph filter, scale by ``radius``, colour by ``stone`` or ``fragment``);
   ``force_chains_final.vtu``: each contact between two stones a line between the two
@@ -62,20 +63,20 @@ def write_bed_figures(run_dir, specimen, youngs_modulus):
     ax.set_ylabel("bonds broken [%]")
     fig.savefig(run_dir / "broken_bonds.png", dpi=120)
     plt.close(fig)
-    _force_chain_figure(plt, run_dir, specimen)
-    _vtk(run_dir, specimen, youngs_modulus)
-
-
-def _force_chain_figure(plt, run_dir, specimen):
-    """force_chains.png: settled and final, seen from above (x-y) and from the side
-    (x-z), each pair of stones in contact a line between their centres."""
-    import pandas as pd
-
     from ..runtime.loop import FINAL_STATE
+    with np.load(run_dir / FINAL_STATE) as d:
+        final, intact = np.asarray(d["pos"], float), np.asarray(d["intact"], bool)
+    _force_chain_figure(plt, run_dir, specimen, final)
+    _vtk(run_dir, specimen, final, intact, youngs_modulus)
+
+
+def _force_chain_figure(plt, run_dir, specimen, final):
+    """force_chains.png: settled and final (positions ``final``), seen from above (x-y)
+    and from the side (x-z), each pair of stones in contact a line between their
+    centres."""
+    import pandas as pd
     p = specimen.particles
     chains = pd.read_csv(run_dir / "force_chains.csv")
-    with np.load(run_dir / FINAL_STATE) as d:
-        final = np.asarray(d["pos"], float)
     w = np.bincount(p.body, weights=p.mass)
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), layout="constrained",
                              height_ratios=(2, 1))
@@ -101,16 +102,15 @@ def _force_chain_figure(plt, run_dir, specimen):
     plt.close(fig)
 
 
-def _vtk(run_dir, specimen, youngs_modulus):
+def _vtk(run_dir, specimen, pos, intact, youngs_modulus):
+    """bed_initial.vtu, bed_final.vtu (the final positions ``pos``, bonds ``intact``) and
+    force_chains_final.vtu."""
     from ..analysis.bed import fragments
     from ..analysis.force_chains import stone_contacts
-    from ..runtime.loop import FINAL_STATE
     from .vtk import write_bonds, write_spheres
     p, b = specimen.particles, specimen.bonds
     write_spheres(run_dir / "bed_initial.vtu", p.pos, p.radius, stone=p.body,
                   fragment=p.body)
-    with np.load(run_dir / FINAL_STATE) as d:
-        pos, intact = d["pos"], np.asarray(d["intact"], bool)
     write_spheres(run_dir / "bed_final.vtu", pos, p.radius, stone=p.body,
                   fragment=fragments(len(p), b.i, b.j, intact))
     i, j, force, _ = stone_contacts(pos, p.radius, p.body, youngs_modulus)
