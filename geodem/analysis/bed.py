@@ -15,6 +15,8 @@ between the stones (:mod:`geodem.analysis.force_chains`, ``force_chains.csv``).
 import numpy as np
 import pandas as pd
 
+from ..engines.rundir import BED
+
 #: Columns of bed_history.csv, one row per history row.
 BED_HISTORY_COLUMNS = ("step", "time_s", "load_cycle", "settlement_m", "axial_force_N",
                        "bonds_broken", "stones_broken", "fragments", "largest_fragment_kg",
@@ -144,11 +146,11 @@ def bed_measures(run_dir, res, specimen):
                      "load_cycle": int(r["load_cycle"]), "settlement_m": r["settlement_m"],
                      "axial_force_N": r["axial_force_N"], **cache})
     bh = pd.DataFrame(rows, columns=list(BED_HISTORY_COLUMNS))
-    bh.to_csv(run_dir / "bed_history.csv", index=False)
+    bh.to_csv(run_dir / BED.history, index=False)
     with np.load(run_dir / FINAL_STATE) as d:
         intact = np.asarray(d["intact"], bool)
     t = bed.table(intact)
-    t.to_csv(run_dir / "fragments.csv", index=False)
+    t.to_csv(run_dir / BED.fragments, index=False)
     broken = ~intact
     st = pd.DataFrame({"stone": np.arange(bed.stones),
                        "particles": np.bincount(bed.body, minlength=bed.stones),
@@ -157,12 +159,12 @@ def bed_measures(run_dir, res, specimen):
                        "bonds_broken": np.bincount(bed.bond_stone[broken],
                                                    minlength=bed.stones),
                        "fragments": np.bincount(t["stone"], minlength=bed.stones)})
-    st.to_csv(run_dir / "stones.csv", index=False)
+    st.to_csv(run_dir / BED.stones, index=False)
     after = grading(t["size_m"], t["mass_kg"], bed.sieves)
     pd.DataFrame({"sieve_m": bed.sieves, "passing_before": bed.before,
-                  "passing_after": after}).to_csv(run_dir / "grading.csv", index=False)
+                  "passing_after": after}).to_csv(run_dir / BED.grading, index=False)
     cyc = cycle_table(h)
-    cyc.to_csv(run_dir / "cycles.csv", index=False)
+    cyc.to_csv(run_dir / BED.cycles, index=False)
     chains = _chains(run_dir, specimen, res.params.material.youngs_modulus)
     last = h.iloc[-1]
     return {"settlement_m": float(last["settlement_m"]),
@@ -196,7 +198,7 @@ def _chains(run_dir, specimen, youngs_modulus):
     tables = {when: chain_table(pos, p.radius, p.body, youngs_modulus)
               for when, pos in (("settled", p.pos), ("final", final))}
     pd.concat([t.assign(state=when) for when, t in tables.items()],
-              ignore_index=True).to_csv(run_dir / "force_chains.csv", index=False)
+              ignore_index=True).to_csv(run_dir / BED.force_chains, index=False)
     return {when: chain_statistics(t) for when, t in tables.items()}
 
 

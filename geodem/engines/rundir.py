@@ -12,6 +12,7 @@ import json
 import math
 import os
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,17 +32,36 @@ OUTPUT_FILES = ("history.csv", "breaks.csv", "result.json", FINAL_STATE, PEAK_ST
                 "log.txt", contract.STATUS_FILE)
 
 
+class BedFiles(NamedTuple):
+    """The names of the bed's files: its tables (geodem.analysis.bed, computed with
+    result.json), figures and VTK files (geodem.report.bed)."""
+    history: str = "bed_history.csv"
+    stones: str = "stones.csv"
+    fragments: str = "fragments.csv"
+    grading: str = "grading.csv"
+    cycles: str = "cycles.csv"
+    force_chains: str = "force_chains.csv"
+    settlement_figure: str = "settlement.png"
+    grading_figure: str = "grading.png"
+    broken_bonds_figure: str = "broken_bonds.png"
+    force_chains_figure: str = "force_chains.png"
+    initial_vtk: str = "bed_initial.vtu"
+    final_vtk: str = "bed_final.vtu"
+    force_chains_vtk: str = "force_chains_final.vtu"
+
+
+BED = BedFiles()
+BED_TABLES = (BED.history, BED.stones, BED.fragments, BED.grading, BED.cycles,
+              BED.force_chains)
 #: The figures a run writes (workflows/run.py, report/), and the patterns of its VTK,
 #: stone and snapshot files: what a rerun clears. A user's own files beside them (a
 #: plot, an export) are not geodem's to delete.
 FIGURES = ("stress_strain.png", "failure.png", "contact_areas.png", "stone.png",
-           "lateral_strain.png", "compare_stress_strain.png", "settlement.png", "grading.png",
-           "broken_bonds.png", "force_chains.png")
-#: The bed's tables (geodem.analysis.bed), computed with result.json.
-BED_TABLES = ("bed_history.csv", "stones.csv", "fragments.csv", "grading.csv", "cycles.csv",
-              "force_chains.csv")
-WRITTEN_PATTERNS = ("particles_*.vtu", "bonds_*.vtu", "stone.stl", "stone.obj", "bed_*.vtu",
-                    "force_chains_*.vtu", SNAPSHOT_PREFIX + "*.npz") + BED_TABLES
+           "lateral_strain.png", "compare_stress_strain.png", BED.settlement_figure,
+           BED.grading_figure, BED.broken_bonds_figure, BED.force_chains_figure)
+WRITTEN_PATTERNS = ("particles_*.vtu", "bonds_*.vtu", "stone.stl", "stone.obj",
+                    BED.initial_vtk, BED.final_vtk, BED.force_chains_vtk,
+                    SNAPSHOT_PREFIX + "*.npz") + BED_TABLES
 
 
 def _json_default(o):

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engines.rundir import BED
+
 
 def write_bed_figures(run_dir, specimen, youngs_modulus):
     """Draw the bed's figures and write its VTK files into ``run_dir`` (``youngs_modulus``
@@ -26,8 +28,8 @@ def write_bed_figures(run_dir, specimen, youngs_modulus):
     from .style import pyplot
     plt = pyplot()
     run_dir = Path(run_dir)
-    h = pd.read_csv(run_dir / "bed_history.csv")
-    cyc = pd.read_csv(run_dir / "cycles.csv")
+    h = pd.read_csv(run_dir / BED.history)
+    cyc = pd.read_csv(run_dir / BED.cycles)
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
     a.plot(1e3 * h["settlement_m"], 1e-3 * h["axial_force_N"], lw=1)
     a.set_xlabel("settlement [mm]")
@@ -43,9 +45,9 @@ def write_bed_figures(run_dir, specimen, youngs_modulus):
     if len(cyc) > 1:
         b.set_ylabel("settlement [mm]")
     fig.suptitle(f"{run_dir.name}: settlement")
-    fig.savefig(run_dir / "settlement.png", dpi=120)
+    fig.savefig(run_dir / BED.settlement_figure, dpi=120)
     plt.close(fig)
-    g = pd.read_csv(run_dir / "grading.csv")
+    g = pd.read_csv(run_dir / BED.grading)
     fig, ax = plt.subplots(figsize=(5, 4), layout="constrained")
     ax.semilogx(1e3 * g["sieve_m"], 100 * g["passing_before"], "o-", label="before")
     ax.semilogx(1e3 * g["sieve_m"], 100 * g["passing_after"], "s--", label="after")
@@ -54,14 +56,14 @@ def write_bed_figures(run_dir, specimen, youngs_modulus):
     ax.set_xlabel("sieve [mm]")
     ax.set_ylabel("passing by mass [%]")
     ax.legend()
-    fig.savefig(run_dir / "grading.png", dpi=120)
+    fig.savefig(run_dir / BED.grading_figure, dpi=120)
     plt.close(fig)
-    st = pd.read_csv(run_dir / "stones.csv")
+    st = pd.read_csv(run_dir / BED.stones)
     fig, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
     ax.bar(st["stone"], 100 * st["bonds_broken"] / st["bonds"].clip(lower=1))
     ax.set_xlabel("stone")
     ax.set_ylabel("bonds broken [%]")
-    fig.savefig(run_dir / "broken_bonds.png", dpi=120)
+    fig.savefig(run_dir / BED.broken_bonds_figure, dpi=120)
     plt.close(fig)
     from ..runtime.loop import FINAL_STATE
     with np.load(run_dir / FINAL_STATE) as d:
@@ -76,7 +78,7 @@ def _force_chain_figure(plt, run_dir, specimen, final):
     centres."""
     import pandas as pd
     p = specimen.particles
-    chains = pd.read_csv(run_dir / "force_chains.csv")
+    chains = pd.read_csv(run_dir / BED.force_chains)
     w = np.bincount(p.body, weights=p.mass)
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), layout="constrained",
                              height_ratios=(2, 1))
@@ -98,7 +100,7 @@ def _force_chain_figure(plt, run_dir, specimen, final):
                                f"{top:.3g} N" if len(t) else f"{when}: no stones in contact")
     fig.suptitle(f"{run_dir.name}: normal forces between stones from above and from the "
                  "side (line width: the force over its panel's largest)")
-    fig.savefig(run_dir / "force_chains.png", dpi=120)
+    fig.savefig(run_dir / BED.force_chains_figure, dpi=120)
     plt.close(fig)
 
 
@@ -109,11 +111,11 @@ def _vtk(run_dir, specimen, pos, intact, youngs_modulus):
     from ..analysis.force_chains import stone_contacts
     from .vtk import write_bonds, write_spheres
     p, b = specimen.particles, specimen.bonds
-    write_spheres(run_dir / "bed_initial.vtu", p.pos, p.radius, stone=p.body,
+    write_spheres(run_dir / BED.initial_vtk, p.pos, p.radius, stone=p.body,
                   fragment=p.body)
-    write_spheres(run_dir / "bed_final.vtu", pos, p.radius, stone=p.body,
+    write_spheres(run_dir / BED.final_vtk, pos, p.radius, stone=p.body,
                   fragment=fragments(len(p), b.i, b.j, intact))
     i, j, force, _ = stone_contacts(pos, p.radius, p.body, youngs_modulus)
     if len(i):   # (a VTK file of no cells does not read back)
-        write_bonds(run_dir / "force_chains_final.vtu", pos, i, j,
+        write_bonds(run_dir / BED.force_chains_vtk, pos, i, j,
                     normal_force_N=np.linalg.norm(force, axis=1))
