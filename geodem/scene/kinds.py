@@ -70,6 +70,10 @@ class TestKind:
         Scene sections beyond ``[test]`` the builder takes, as keyword
         arguments of those names (the triaxial test's ``triaxial`` and
         ``material``).
+    rock_rows : bool
+        The table ends with :data:`ROCK_ROWS` (a specimen of rock: its bond coordination
+        beside the paper's packing, its peak strain) before the wall time; a bed of
+        stones, which is loaded, not failed, has its own rows alone.
     volumetric : bool
         A compression test whose history's middle third has a lateral strain:
         the crack measures read off its volumetric strain (Martin's crack
@@ -92,6 +96,7 @@ class TestKind:
     paper_material: str = "granite"
     reads: tuple = ()
     volumetric: bool = False
+    rock_rows: bool = True
 
     def build(self, specimen, test, **sections):
         """The load case of ``test`` (a ``[test]`` section) for ``specimen``; ``sections``
@@ -104,19 +109,21 @@ class TestKind:
         return getattr(importlib.import_module(module), func)(specimen, test, **sections)
 
     def table_rows(self):
-        """Every row of this kind's table: its own, then the common ones."""
-        return self.report_rows + COMMON_ROWS
+        """Every row of this kind's table: its own, the rock's (:attr:`rock_rows`), then
+        the wall time."""
+        return self.report_rows + (ROCK_ROWS if self.rock_rows else ()) + (WALL_TIME_ROW,)
 
 
-#: Rows every test's table ends with.
-COMMON_ROWS = (
+#: Rows a test of a rock specimen's table ends with, before the wall time.
+ROCK_ROWS = (
     # The bonds join the packing's contacts (section 2.2): the paper's bond
     # coordination is its packing's coordination.
     ReportRow("mean bond coordination", "mean_bond_coordination", 1,
               "packing.mean_coordination_eq4"),
     ReportRow("peak strain [%]", "peak_strain", 100),
-    ReportRow("wall time [s]", "wall_time_s", 1),
 )
+#: Every test's table's last row.
+WALL_TIME_ROW = ReportRow("wall time [s]", "wall_time_s", 1)
 
 #: name -> TestKind, in registration order.
 KINDS = {}
@@ -278,6 +285,7 @@ for _name, _label in (("oedometer", "oedometer test of a bed of stones"),
         axis_labels=("settlement / bed height [%]", "platen stress [MPa]"),
         paper_material="ballast",
         reads=("bed",),
+        rock_rows=False,
     ))
 
 

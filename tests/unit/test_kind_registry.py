@@ -186,3 +186,15 @@ def test_the_table_says_how_the_specimen_failed():
     assert failure_rows(m)[0][2] is None
     assert not any("vol. strain" in label for label, _, _ in failure_rows(m))
     assert failure_rows({"kind": "uniaxial_compression", "failure": None}) == []
+
+
+@pytest.mark.parametrize("kind", ["oedometer", "sleeper"])
+def test_a_beds_table_has_no_rock_rows_and_no_papers_values(kind):
+    # A bed is loaded, not failed: the paper's packing coordination and a peak strain
+    # are numbers of a rock specimen, not of a heap of stones.
+    rows = paper_rows(_metrics(kind))
+    labels = [r[0] for r in rows]
+    assert "mean bond coordination" not in labels and "peak strain [%]" not in labels
+    assert labels[-1] == "wall time [s]" and "settlement [mm]" in labels
+    assert all(ref is None for _, _, ref in rows)
+    assert "peak strain [%]" in [r[0] for r in paper_rows(_metrics("uniaxial_compression"))]
