@@ -25,6 +25,7 @@ import numpy as np
 from ..errors import SceneError
 from ..geometry.box import Box
 from ..specimen import Bonds, Particles, Specimen
+from .settling import settle
 
 #: Random places tried per stone; the lowest is kept.
 PLACES_PER_STONE = 200
@@ -33,8 +34,6 @@ PLACES_PER_STONE = 200
 CYLINDER_PLANES = 24
 #: The random streams of the bed (sub-streams of the scene's seed).
 _BED_STREAM = 0xBED
-#: Steps between two checks of the settling bed.
-SETTLE_CHECK_STEPS = 2000
 
 
 def sample_sizes(sieves, passing, n, rng):
@@ -195,21 +194,6 @@ def container_geometry(bed):
     from ..geometry.cylinder import Cylinder
     d = bed.size[0]
     return Cylinder((d / 2, d / 2, 0.0), d, bed.fill_height)
-
-
-def unbalanced_ratio(force, mass, body, g):
-    """Mean |resultant force| over mean weight of the stones (0 at rest).
-
-    ``force`` (N, 3) are the particles' contact and bond forces; a stone's resultant
-    adds its particles' weight ``m g``. Its bonds' forces cancel in it, so that the
-    stones' stiff inner vibrations (a bond's 1e-11 m is a particle's weight) do not
-    hide whether the stones rest on each other.
-    """
-    n = int(body.max()) + 1
-    net = force + mass[:, None] * np.asarray(g, float)
-    res = np.stack([np.bincount(body, weights=net[:, k], minlength=n) for k in range(3)], 1)
-    weight = np.bincount(body, weights=mass, minlength=n) * float(np.linalg.norm(g))
-    return float(np.linalg.norm(res, axis=1).mean() / weight.mean()) if weight.any() else 0.0
 
 
 def _turned_shape(shape, rng, centre):
@@ -377,129 +361,12 @@ def cut_stone(scene, packing, k, size, rng, bond, stream):
     return placed
 
 
-def settle(specimen, scene, progress=False):
-    """The deposited heap settled under gravity on the reference solver (bonds held, the
-    bed's contact law, the container's walls); returns (positions, what it took).
+def deposited_bed(scene, packing, bond, stream, progress=False):
+    """The stones of ``scene.bed`` drawn, graded and deposited, not yet settled.
 
-    Raises
-    ------
-    SceneError
-        Where the heap is not at rest (``bed.rest_ratio``) within ``bed.settle_time``.
-    """
-    from ..runtime import laws
-    from ..solver.settings import Settings
-    from ..solver.simulation import Simulation
-    from ..solver.walls import PLANE, Wall, Walls
-    bed, mat, sv = scene.bed, scene.material, scene.solver
-    p = specimen.particles
-    walls = Walls()
-    walls.add(Wall("floor", PLANE, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 1.0,
-                   friction=bed.floor_friction))
-    for name, point, normal in container_walls(bed)[0]:
-        walls.add(Wall(name, PLANE, point, normal, 1.0, friction=bed.wall_friction))
-    g = (0.0, 0.0, -bed.gravity)
-    b = specimen.bonds
-    dt = laws.stable_timestep(p.radius, p.mass, mat.youngs_modulus, 1.0, b.i, b.j, b.stiffness,
-                              sv.timestep_safety)
-    settings = Settings(density=mat.density, youngs_modulus=mat.youngs_modulus,
-                        friction=mat.friction, damping=sv.damping,
-                        damping_coefficient=sv.damping_coefficient, timestep=dt,
-                        skin=sv.skin, threads=sv.threads, break_check_interval=0,
-                        virial=False, gravity=g, body_friction=bed.friction,
-                        tangential_ratio=bed.tangential_ratio)
-    sim = Simulation(p.pos, p.radius, settings, bonds=specimen.bonds, walls=walls,
-                     bodies=p.body)
-    budget = int(math.ceil(bed.settle_time / dt))
-    ratio, steps = math.inf, []
-    for factor in ([bed.settle_gravity] if bed.settle_gravity > 1.0 else []) + [1.0]:
-        if factor == 1.0 and steps:
-            _release(sim, g, bed.settle_gravity)
-        ratio = _settle_phase(sim, g, factor, budget, bed.rest_ratio,
-                              progress and f"x{factor:g} gravity")
-        steps.append(int(sim.step) - sum(steps))
-        if ratio >= bed.rest_ratio:
-            raise SceneError("bed.settle_time", f"the bed is not at rest after {sim.time:.3g} s "
-                             f"under {factor:g} x gravity (unbalanced force ratio {ratio:.3g} > "
-                             f"bed.rest_ratio {bed.rest_ratio}): raise bed.settle_time or the "
-                             "damping")
-    return sim.pos.copy(), {"settle_steps": int(sim.step), "settle_time_s": float(sim.time),
-                            "settle_gravity": float(bed.settle_gravity),
-                            "settle_steps_by_phase": steps,
-                            "unbalanced_force_ratio": ratio, "timestep_s": dt}
-
-
-#: Steps over which a heap at rest under ``bed.settle_gravity`` is brought to gravity, and
-#: the steps of each of its stages (a fall of 1000^(1/400) = 1.7 % each).
-RELEASE_STEPS = 200_000
-RELEASE_STAGE = 500
-
-
-def _release(sim, g, factor):
-    """Bring the gravity from ``factor g`` down to ``g`` geometrically over
-    :data:`RELEASE_STEPS` steps. Coulomb's friction holds a heap whose every force falls in
-    proportion, so only the contacts' elastic compression relaxes, if slowly against a
-    stone's rocking on its contacts (~0.2 ms): released at once from 1000 g to g, a
-    20-stone heap sprang up (unbalanced force ratio 50) and took longer to calm than it
-    took to settle; by decades, each at rest, each decade took longer than the one before;
-    in 25 stages of 24 % over 50 000 steps it still sprang up (ratio 12)."""
-    chunks = RELEASE_STEPS // RELEASE_STAGE
-    for k in range(1, chunks + 1):
-        sim.gravity = tuple(float(factor) ** (1.0 - k / chunks) * x for x in g)
-        sim.advance(RELEASE_STAGE)
-
-
-def _settle_phase(sim, g, factor, budget, rest_ratio, label):
-    """Step ``sim`` under ``factor`` times gravity ``g`` until the heap rests or its step
-    count reaches ``budget``; return the last unbalanced force ratio, relative to the
-    stones' weight under ``g`` itself.
-
-    At rest means at rest on the scale of the heap under ``g``: the stones' mean unbalanced
-    force below ``rest_ratio`` of their weight under ``g`` and their kinetic energy below
-    1e-3 of their potential energy under ``g``, so ``factor`` times stricter than the same
-    test under ``factor g``. What is still moving when gravity is brought down keeps its
-    momentum: a 40-stone heap whose mean ratio was 0.8 % under 1000 g (the median 3e-7,
-    one stone tipping over at 13 %) took that stone's motion, 10^2 of its weight under g,
-    into the release, and a 20-stone heap released at 1.7 % under 1000 g stood at ratio
-    12.7 under g and needed 0.08 s to calm.
-
-    A multiple of gravity is a change of time scale alone while the contacts' overlaps stay
-    far below the particles' size: every force (weights, contacts, Cundall's damping,
-    Coulomb's friction) scales with it, so that the heap takes the same path sqrt(multiple)
-    times faster. The phase at gravity itself then confirms the rest.
-    """
-    sim.gravity = tuple(factor * x for x in g)
-    body = np.asarray(sim.state.particles.body)
-    ratio = math.inf
-    while sim.step < budget:
-        sim.advance(SETTLE_CHECK_STEPS)
-        ratio = factor * unbalanced_ratio(sim.force, sim.mass, body, sim.gravity)
-        if label and sim.step % (25 * SETTLE_CHECK_STEPS) == 0:
-            # stderr, as tqdm's bars: stdout is result.json alone under geodem run --json
-            print(f"  settling ({label}): t = {sim.time:.4f} s, unbalanced force ratio "
-                  f"{ratio:.3g} (of the weight under g)", file=sys.stderr, flush=True)
-        if (ratio < rest_ratio
-                and factor * sim.kinetic_energy() < 1e-3 * _potential(sim, g)):
-            return ratio
-    return ratio
-
-
-def _potential(sim, g):
-    """The heap's potential energy above its lowest particle (a scale of its motion)."""
-    z = sim.pos[:, 2]
-    return float((sim.mass * (z - z.min())).sum() * np.linalg.norm(g))
-
-
-def bed_specimen(scene, packing, bond, stream, progress=False):
-    """The bed of ``scene.bed`` from ``packing``: stones drawn, graded, deposited, settled.
-
-    ``bond`` and ``stream``: as :func:`cut_stone` takes them.
-
-    Returns
-    -------
-    Specimen
-        Its particles' ``body`` the stone of each, its geometry the container up to the
-        fill height, ``info["bed"]`` the stones (size, mass, particles, bonds), the
-        grading drawn and the settling.
+    ``bond`` and ``stream``: as :func:`cut_stone` takes them. Returns (the heap as one
+    Specimen, its particles' ``body`` the stone of each; the stones, each a Specimen
+    with its ``info``).
     """
     bed = scene.bed
     if bed.friction < 0:
@@ -524,9 +391,26 @@ def bed_specimen(scene, packing, bond, stream, progress=False):
         stone.info["stone"], stone.info["draw"] = n, int(k)
         stones.append(stone)
     placed = deposit(stones, bed, rng)
-    geometry = container_geometry(bed)
-    merged = merge(placed, geometry)
-    pos, how = settle(merged, scene, progress)
+    return merge(placed, container_geometry(bed)), stones
+
+
+def bed_specimen(scene, packing, bond, stream, progress=False):
+    """The bed of ``scene.bed`` from ``packing``: stones drawn, graded, deposited
+    (:func:`deposited_bed`), settled (:func:`~geodem.construct.settling.settle`).
+
+    ``bond`` and ``stream``: as :func:`cut_stone` takes them.
+
+    Returns
+    -------
+    Specimen
+        Its particles' ``body`` the stone of each, its geometry the container up to the
+        fill height, ``info["bed"]`` the stones (size, mass, particles, bonds), the
+        grading drawn and the settling.
+    """
+    bed = scene.bed
+    merged, stones = deposited_bed(scene, packing, bond, stream, progress)
+    geometry = merged.geometry
+    pos, how = settle(merged, scene, container_walls(bed)[0], progress)
     p = merged.particles
     from ..scene.fields import section_to_dict
     from ..specimen import bond_statistics

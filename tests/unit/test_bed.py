@@ -128,7 +128,7 @@ def test_a_heap_rests_under_a_multiple_of_gravity_only_on_the_scale_of_gravity_i
     """Under 1000 g an unbalance of 0.5 % of the weight there is 5 times the weight under
     g: what still moves keeps its momentum when gravity is brought down, so the phase
     goes on (to its budget); 5e-6 of the weight under 1000 g is 0.5 % under g: at rest."""
-    from geodem.construct.bed import SETTLE_CHECK_STEPS, _settle_phase
+    from geodem.construct.settling import SETTLE_CHECK_STEPS, _settle_phase
     g = (0.0, 0.0, -9.81)
     moving = _Heap(0.005)
     ratio = _settle_phase(moving, g, 1000.0, 10 * SETTLE_CHECK_STEPS, 0.01, None)
@@ -141,7 +141,7 @@ def test_a_heap_rests_under_a_multiple_of_gravity_only_on_the_scale_of_gravity_i
 def test_the_settling_tells_its_progress_on_stderr(capsys):
     """stdout is result.json alone under ``geodem run --json``: the settling's lines go to
     stderr with tqdm's bars (they went to stdout and broke the JSON)."""
-    from geodem.construct.bed import SETTLE_CHECK_STEPS, _settle_phase
+    from geodem.construct.settling import SETTLE_CHECK_STEPS, _settle_phase
     _settle_phase(_Heap(0.5), (0.0, 0.0, -9.81), 1.0, 25 * SETTLE_CHECK_STEPS, 0.01, "x1")
     out, err = capsys.readouterr()
     assert out == "" and "settling (x1)" in err
