@@ -81,6 +81,46 @@ def test_the_tangential_history_survives_the_neighbour_list_rebuilds():
     assert sim.n_rebuilds > 3 and abs(moved) < 1e-7
 
 
+def _touching_unbonded_pairs(sim):
+    """The pairs (i, j) of different bodies whose spheres overlap, by brute force."""
+    d = np.linalg.norm(sim.pos[:, None] - sim.pos[None], axis=2)
+    body = sim.state.particles.body
+    i, j = np.nonzero((d < sim.radius[:, None] + sim.radius[None]) & (body[:, None] != body))
+    return set(zip(i.tolist(), j.tolist()))
+
+
+def test_a_running_bed_sees_what_a_fresh_one_sees_once_it_has_the_history():
+    """After the list's rebuilds, every touching pair of two bodies is in the Verlet list,
+    and the forces are those of a fresh Simulation at the same positions and velocities
+    given the same tangential history: the list and its carried springs miss nothing. A
+    fresh one without the history does not hold the block (the hand-off of a settled
+    bed's positions alone loses what holds it, docs/bed.md)."""
+    from geodem.solver import bodies
+    sim, _, nf = _slope(15, 0.5, skin=0.02)
+    assert sim.n_rebuilds > 3
+    nl = sim.state.neighbours
+    listed = {(i, int(nl.nbr[q])) for i in range(sim.n) for q in range(nl.start[i], nl.start[i + 1])}
+    touching = _touching_unbonded_pairs(sim)
+    assert touching and touching <= listed
+    forces = {}
+    for history in ("running", "carried", "none"):
+        if history == "running":
+            s = sim
+        else:
+            s = Simulation(sim.pos, sim.radius, sim.settings, bonds=sim.bonds,
+                           bodies=sim.state.particles.body)
+            s.set_groups(sim.group, sim.state.particles.group_vel)
+            s.vel[:] = sim.vel
+            if history == "carried":
+                new = s.state.neighbours
+                bodies.carry_shear(nl.start, nl.nbr, nl.shear, new.start, new.nbr, new.shear)
+        s.advance(1)
+        forces[history] = s.force[nf:].sum(axis=0) + s.mass[nf:].sum() * np.asarray(s.gravity)
+    weight = sim.mass[nf:].sum() * 9.81
+    assert np.linalg.norm(forces["carried"] - forces["running"]) < 1e-9 * weight
+    assert np.linalg.norm(forces["none"] - forces["running"]) > 0.1 * weight
+
+
 def _tripods_on_a_wall(deg, bodies):
     """Two bonded tripods apart on a frictional plane (mu = 0.5) under gravity tilted by
     ``deg``; ``bodies`` ids of the two. Returns (the simulation, drift of the last 27 ms)."""
