@@ -183,7 +183,7 @@ def bed_measures(run_dir, res, specimen):
                     "breakage_index_marsal": marsal_index(bed.before, after),
                     "permanent_settlement_per_cycle_m": _per_cycle(cyc),
                     "force_chains": chains,
-                    # how the heap came to rest (construct/bed.settle), before this run
+                    # how the heap came to rest (construct/settling.settle), before this run
                     "settling": {k: specimen.info["bed"][k] for k in SETTLING_KEYS}}}
 
 
