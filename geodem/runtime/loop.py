@@ -39,6 +39,12 @@ PEAK_STATE = "peak_state.npz"
 #: ``snapshot_strain_<e>.npz``: positions and bonds at each of ``analysis.vtk_strains``,
 #: written by every engine's loop and turned into VTK by the host (geodem.report.vtk).
 SNAPSHOT_PREFIX = "snapshot_"
+#: Steps between two looks at the measuring plate's stress under load cycles: it turns
+#: at the first look past a cycle's force, not at the next history row (at the sleeper
+#: example's 1000-step rows a 0.2-1.5 kN cycle turned at 69 N and 1.6 kN, and its
+#: settlement moved 17 % with record_interval); a sleeper's 50 000-step cycle of 4.5 kN
+#: rises ~9 N in 50 steps.
+CYCLE_TURN_STEPS = 50
 
 
 class Unstable(Exception):
@@ -421,10 +427,29 @@ class Loop:
             self.b.set_plate_velocity(name, -v)
         elif self.unloading and stress <= cyc.low_Pa:
             self.unloading = False
-            self.probe.cycle += 1
-            if self.probe.cycle >= cyc.count:
+            if self.probe.cycle + 1 >= cyc.count:
+                # the row written next is the last cycle's end; the analysis counts it
                 return "cycles"
+            self.probe.cycle += 1
             self.b.set_plate_velocity(name, v)
+        return None
+
+    def _advance(self, n):
+        """Advance ``n`` steps; under load cycles by :data:`CYCLE_TURN_STEPS` at a time,
+        turning the plate where its stress passes a cycle's force (:meth:`_cycle`).
+        Returns ``"cycles"`` once the last cycle is done (the steps stop there), else
+        None."""
+        if not self.lc.cycles.count:
+            self.b.advance(n)
+            return None
+        while n > 0:
+            m = min(CYCLE_TURN_STEPS, n)
+            self.b.advance(m)
+            n -= m
+            done = self._cycle(self.lc.sign * self.probe.force() / self.probe.area
+                               - self.offset)
+            if done:
+                return done
         return None
 
     def run(self):
@@ -444,14 +469,13 @@ class Loop:
                 n = min(lc.record_interval, end - b.step)
                 if n <= 0:
                     break
-                b.advance(n)
+                cycled = self._advance(n)
                 strain = self.probe.strain()
                 row = self.record(strain)
                 self.prev = (b.step, strain)
                 done = self.rule.update(lc.sign * strain, self._stress(row),
-                                        row["kinetic_energy_nonaffine_J"], self.breaks.broken())
-                if lc.cycles.count and not done:
-                    done = self._cycle(self._stress(row))
+                                        row["kinetic_energy_nonaffine_J"],
+                                        self.breaks.broken()) or cycled
                 if done:
                     self.reason = done
                     break

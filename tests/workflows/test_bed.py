@@ -77,6 +77,28 @@ def test_the_cycles_run_and_the_fragments_mass_adds_up(bed_run):
         assert len(meshio.read(vtu).cells[0].data) >= 1
 
 
+@pytest.mark.slow
+def test_cycles_turn_at_their_forces_whatever_the_record_interval(bed_run, tmp_path):
+    """The platen turns where its force passes a cycle's force, looked for every
+    CYCLE_TURN_STEPS, not at the next history row: the same bed cycled with rows 40 times
+    as far apart runs the same steps, so the rows both write are the same rows. (Turned at
+    the rows, the example's sleeper turned a 0.2-1.5 kN cycle at 69 N and 1.6 kN with rows
+    of 1000 steps, and its settlement moved by 17 % with record_interval.)"""
+    from geodem.runtime.loop import CYCLE_TURN_STEPS
+    runs = {}
+    for every in (50, 2000):
+        assert every % CYCLE_TURN_STEPS == 0
+        out = tmp_path / f"rows_{every}"
+        scene = load_scene(EXAMPLE, parse_set(SMALL + [
+            f"test.record_interval={every}", f"specimen.source={bed_run / 'specimen.npz'}"]))
+        run_scene(scene, ROOT / "examples", out, progress=False)
+        runs[every] = pd.read_csv(out / "history.csv")
+    both = runs[2000].merge(runs[50], on="step", suffixes=("", "_fine"))
+    assert len(both) >= 0.9 * len(runs[2000]) and both["load_cycle"].max() == 1
+    for col in ("settlement_m", "axial_force_N", "load_cycle"):
+        assert np.allclose(both[col], both[col + "_fine"], rtol=1e-9, atol=0), col
+
+
 def test_a_bed_without_its_friction_is_refused(tmp_path):
     from geodem.errors import SceneError
     scene = load_scene(EXAMPLE, parse_set(SMALL + ["bed.friction=-1"]))
