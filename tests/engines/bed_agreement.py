@@ -76,9 +76,10 @@ SLEEPER_CYCLES = ["test.kind=sleeper", "bed.sleeper=[\"60 mm\",\"60 mm\"]", "bed
 
 def check_cycles(tmp_path, engine, case, rows_apart, rtol):
     """Run ``case`` (two load cycles) on the reference and ``engine``: both stop at the
-    end of the cycles, turn within ``rows_apart`` history rows of each other (the loop
-    turns the platen at a row: one row apart where the force crosses a bound between two
-    rows) and reach the same high forces within ``rtol``."""
+    end of the cycles, end each cycle within ``rows_apart`` history rows of each other (the
+    loop turns the platen every ``CYCLE_TURN_STEPS``, so two engines whose forces cross a
+    bound on either side of a look turn that many steps apart) and reach the same high
+    forces within ``rtol``."""
     sp, lc, params = case
     a = run_written(reference.ENGINE, reference.write(sp, lc, params, tmp_path / "reference"),
                     vtk=False)
