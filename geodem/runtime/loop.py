@@ -352,7 +352,12 @@ class Loop:
 
     def _stress(self, row):
         """The row's stress in the loading sense, less the confinement (the deviator)."""
-        return self.lc.sign * row["axial_stress_Pa"] - self.offset
+        return self._deviator(row["axial_stress_Pa"])
+
+    def _deviator(self, axial_stress):
+        """An axial stress (the probe's force over its area) in the loading sense, less the
+        confinement."""
+        return self.lc.sign * axial_stress - self.offset
 
     def confine(self):
         """The hydrostatic confining phase of :class:`~geodem.runtime.contract.Confinement`.
@@ -446,8 +451,7 @@ class Loop:
             m = min(CYCLE_TURN_STEPS, n)
             self.b.advance(m)
             n -= m
-            done = self._cycle(self.lc.sign * self.probe.force() / self.probe.area
-                               - self.offset)
+            done = self._cycle(self._deviator(self.probe.force() / self.probe.area))
             if done:
                 return done
         return None

@@ -99,7 +99,8 @@ def test_a_running_bed_sees_what_a_fresh_one_sees_once_it_has_the_history():
     sim, _, nf = _slope(15, 0.5, skin=0.02)
     assert sim.n_rebuilds > 3
     nl = sim.state.neighbours
-    listed = {(i, int(nl.nbr[q])) for i in range(sim.n) for q in range(nl.start[i], nl.start[i + 1])}
+    listed = {(i, int(nl.nbr[q])) for i in range(sim.n)
+              for q in range(nl.start[i], nl.start[i + 1])}
     touching = _touching_unbonded_pairs(sim)
     assert touching and touching <= listed
     forces = {}
